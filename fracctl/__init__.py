@@ -1,0 +1,79 @@
+"""fracctl: design robust fractional-order (FO) controllers.
+
+Check the stability of FO characteristic equations, build plants and controllers in CasADi
+with a discretised fractional operator, simulate closed loops fast, tune gains under a
+stability constraint and measure robustness under parameter uncertainty.  The first plant is
+the n-link flexible-joint electrically driven robot (FJEDR) of the paper in ``shared/paper``.
+
+Data flow (each arrow is one public function taking frozen objects or arrays)::
+
+    "70s^1.8+1400s+2000" -> FOPolynomial -> check_stability -> StabilityReport
+    Scenario (TOML | built-in) -> robots + controllers + operators -> compiled CasADi step
+        -> simulate -> SimResult -> metrics -> tune   (gains s.t. stability margin >= delta)
+                                            -> robust (many SimResults over sampled plants)
+                                            -> plotting / report
+
+Public names are imported lazily, so ``import fracctl`` stays cheap and
+``fracctl.check_stability`` does not load CasADi.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+#: public name -> module (inside fracctl) that defines it
+_EXPORTS: dict[str, str] = {
+    "FOPolynomial": "polynomial",
+    "check_stability": "stability",
+    "StabilityReport": "stability",
+    "fracdiff": "operators",
+    "FOTransferFunction": "fotf",
+    "Scenario": "scenario",
+    "load_scenario": "scenario",
+    "simulate": "simulate",
+    "SimResult": "simulate",
+    "tune": "tune",
+    "TuningResult": "tune",
+    "robust": "robust",
+    "RobustResult": "robust",
+}
+
+_SUBMODULES = (
+    "errors",
+    "polynomial",
+    "stability",
+    "operators",
+    "fotf",
+    "robots",
+    "controllers",
+    "trajectories",
+    "scenario",
+    "simulate",
+    "metrics",
+    "analysis",
+    "tune",
+    "robust",
+    "plotting",
+    "io",
+    "cli",
+)
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        module = importlib.import_module(f".{_EXPORTS[name]}", __name__)
+        value = getattr(module, name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'fracctl' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS) | set(_SUBMODULES))

@@ -1,0 +1,7 @@
+"""``python -m fracctl`` is the ``fracctl`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,79 @@
+"""Small validators shared by every module that takes user input.
+
+Each raises the given :class:`~fracctl.errors.FracctlError` subclass (``ConfigError`` by
+default) with a message that names the value and the rule.
+"""
+
+from __future__ import annotations
+
+import math
+from numbers import Real
+
+import numpy as np
+
+from .errors import ConfigError, DimensionError, FracctlError
+
+__all__ = ["real", "positive", "in_range", "finite_array", "shape"]
+
+
+def real(name: str, value: object, error: type[FracctlError] = ConfigError) -> float:
+    """Return ``value`` as a finite float, or raise naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, Real | np.floating | np.integer):
+        raise error(f"{name} must be a real number; got {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise error(f"{name} must be finite; got {out!r}")
+    return out
+
+
+def positive(name: str, value: object, error: type[FracctlError] = ConfigError) -> float:
+    """Return ``value`` as a float > 0, or raise naming ``name``."""
+    out = real(name, value, error)
+    if out <= 0:
+        raise error(f"{name} must be > 0; got {out!r}")
+    return out
+
+
+def in_range(
+    name: str,
+    value: object,
+    lo: float,
+    hi: float,
+    *,
+    lo_closed: bool = False,
+    hi_closed: bool = False,
+    error: type[FracctlError] = ConfigError,
+) -> float:
+    """Return ``value`` as a float inside the interval, or raise naming it and the interval.
+
+    The interval is written as in mathematics: ``(0, 2)``, ``[0, 100)``, ...
+    """
+    out = real(name, value, error)
+    ok_lo = out >= lo if lo_closed else out > lo
+    ok_hi = out <= hi if hi_closed else out < hi
+    if not (ok_lo and ok_hi):
+        interval = f"{'[' if lo_closed else '('}{lo:g}, {hi:g}{']' if hi_closed else ')'}"
+        raise error(f"{name} must be in {interval}; got {out!r}")
+    return out
+
+
+def finite_array(
+    name: str, value: object, error: type[FracctlError] = ConfigError
+) -> np.ndarray:
+    """Return ``value`` as a float ndarray with only finite entries, or raise naming ``name``."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{name} must be an array of real numbers; got {value!r}") from exc
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise error(f"{name} must be finite; got {float(arr[idx])!r} at index {idx}")
+    return arr
+
+
+def shape(name: str, arr: np.ndarray, expected: tuple[int, ...]) -> np.ndarray:
+    """Check ``arr.shape == expected``; raise DimensionError ``"name: expected (2,), got (3,)"``."""
+    if tuple(arr.shape) != tuple(expected):
+        raise DimensionError(f"{name} must have shape {tuple(expected)}; got {tuple(arr.shape)}")
+    return arr

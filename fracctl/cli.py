@@ -1,0 +1,82 @@
+"""The ``fracctl`` command line: ``main(argv) -> int``.
+
+Each sub-command lives in its own module under :mod:`fracctl.commands` and provides
+
+* ``HELP``: one line for ``fracctl --help``;
+* ``add_arguments(parser)``: its options;
+* ``run(args) -> int``: the work, returning the exit code.
+
+Exit codes: 0 success, 1 a negative answer (not stable, nothing feasible), 2 bad input or
+configuration, 3 a run that failed (diverged, worker lost beyond retries), 130 interrupted.
+A :class:`~fracctl.errors.FracctlError` is printed as one line on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+from . import __version__
+from .errors import FracctlError
+
+#: Sub-commands in the order ``--help`` lists them (module names in fracctl.commands).
+COMMANDS: tuple[str, ...] = ("stability",)
+
+EPILOG = """examples:
+  fracctl stability "70s^1.8+1400s+2000"
+  fracctl stability "90s^1.6+1000s+2000" --json
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line and exit 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the top-level parser with every sub-command registered."""
+    parser = _Parser(
+        prog="fracctl",
+        description="Design robust fractional-order controllers.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"fracctl {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMANDS:
+        module = importlib.import_module(f"fracctl.commands.{name}")
+        p = sub.add_parser(
+            name,
+            help=module.HELP,
+            description=getattr(module, "DESCRIPTION", module.HELP),
+            epilog=getattr(module, "EPILOG", None),
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code (see the module docstring)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(args._run(args))
+    except FracctlError as err:
+        print(f"fracctl {args.command}: error: {err}", file=sys.stderr)
+        return err.exit_code
+    except KeyboardInterrupt:
+        print(f"fracctl {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

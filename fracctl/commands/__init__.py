@@ -1,0 +1,1 @@
+"""Sub-commands of the ``fracctl`` command line, one module each (see :mod:`fracctl.cli`)."""

@@ -1,0 +1,24 @@
+"""Discretised fractional operators (issue 3): whole-signal numerics and streaming forms.
+
+Whole signal (NumPy, O(N log N), zero-padded FFT): :func:`fracdiff` with kinds ``"gl"``
+(eq (2)), ``"rl"`` (eq (3)), ``"caputo"`` (eq (5)), schemes ``"gl"`` (first order) and
+``"bdf2"`` (Lubich convolution quadrature, second order).
+
+Streaming (one sample in, one value out; NumPy and CasADi): :class:`FullMemoryGL`,
+:class:`ShortMemoryGL`, :class:`SumOfExponentialsGL`.
+
+Weights: :func:`gl_weights` (``w_j = (-1)^j binom(alpha, j)``), :func:`bdf2_weights`.
+"""
+
+from __future__ import annotations
+
+from .streaming import FullMemoryGL, ShortMemoryGL, SumOfExponentialsGL
+from .weights import bdf2_weights, gl_weights
+
+__all__ = [
+    "FullMemoryGL",
+    "ShortMemoryGL",
+    "SumOfExponentialsGL",
+    "bdf2_weights",
+    "gl_weights",
+]

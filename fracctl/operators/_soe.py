@@ -1,0 +1,158 @@
+"""Sum-of-exponentials (SOE) approximation of the tail of the Grünwald-Letnikov weights.
+
+For ``-1 < b < 2`` and ``j > b`` the GL weights have the exact integral form (a Beta integral,
+``t = exp(-s)``)::
+
+    w_j = -(sin(pi b) / pi) * integral_0^inf exp(-s j) exp(b s) (1 - exp(-s))^b ds.
+
+The trapezoidal rule in ``u = log s`` with step ``du`` turns it into ``sum_i c_i lambda_i^j`` with
+``lambda_i = exp(-s_i)``: a sum of decaying exponentials, no fitting.  The rule converges like
+``exp(-pi^2 / du)``; the ``s`` range is cut where the integrand is negligible for every
+``L < j <= n_steps``.  Integral orders ``alpha <= -1/2`` are reduced to ``b = alpha + k`` followed
+by ``k`` running sums (``(1 - z)^alpha = (1 - z)^b / (1 - z)^k``, exact), which keeps the mode count
+small.  Every construction is checked against the exact weights; the measured worst relative
+weight error is returned with the modes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from ..errors import ConfigError
+from ._checks import is_integer
+from .weights import gl_weights
+
+__all__ = ["SOEModes", "soe_modes"]
+
+
+@dataclass(frozen=True, eq=False)
+class SOEModes:
+    """The modes of an SOE operator (read-only arrays).
+
+    Attributes
+    ----------
+    base_order : float
+        ``b = alpha + n_sums``, the order whose weights the modes reproduce.
+    n_sums : int
+        Number of running sums applied after the base operator (0, 1 or 2).
+    taps : ndarray (recent + 1,)
+        Exact base weights ``w_0 .. w_L``.
+    lam : ndarray (p,)
+        Mode decay factors ``lambda_i`` in (0, 1).
+    coef : ndarray (p,)
+        Mode coefficients for the normalised modes ``m_i(k) = sum_{j > L} lambda_i^(j-L-1)
+        x_{k-j}``, i.e. ``c_i lambda_i^(L+1)``.
+    rel_error : float
+        Measured max over ``L < j <= n_steps`` of ``|w~_j - w_j| / |w_j|`` for the weights of the
+        full order ``alpha`` (after the running sums).
+    tail_l1 : float
+        ``sum_{L < j <= n_steps} |w_j|`` of the full order (for the output error bound).
+    """
+
+    base_order: float
+    n_sums: int
+    taps: np.ndarray
+    lam: np.ndarray
+    coef: np.ndarray
+    rel_error: float
+    tail_l1: float
+
+
+def _nodes(b: float, recent: int, n_steps: int, tol: float, du: float):
+    """Trapezoid nodes ``s_i`` and normalised coefficients for base order ``b``."""
+    eps = tol * 1e-2
+    s_min = eps ** (1.0 / (1.0 + b)) / n_steps
+    s_max = (math.log(1.0 / eps) + 5.0) / (recent + 1 - b)
+    u = np.arange(math.log(s_min), math.log(s_max) + du, du)
+    s = np.exp(u)
+    sign = -math.copysign(1.0, math.sin(math.pi * b))
+    log_c = (
+        math.log(abs(math.sin(math.pi * b)) / math.pi * du)
+        + u
+        + b * s
+        + b * np.log(-np.expm1(-s))
+        - (recent + 1) * s
+    )
+    return np.exp(-s), sign * np.exp(log_c)
+
+
+def _check_points(recent: int, n_steps: int) -> np.ndarray:
+    """Indices j (> recent) where the weights are compared: dense near L, log-spaced beyond."""
+    dense = np.arange(recent + 1, min(n_steps, recent + 2000) + 1)
+    if n_steps <= recent + 2000:
+        return dense
+    sparse = np.unique(np.geomspace(recent + 2000, n_steps, 4000).astype(np.int64))
+    return np.unique(np.concatenate([dense, sparse, [n_steps]]))
+
+
+def _soe_weights(lam, coef, recent, j):
+    """Tail weights ``sum_i coef_i lambda_i^(j - L - 1)`` at indices ``j`` (chunked)."""
+    out = np.empty(j.size)
+    log_lam = np.log(lam)
+    for lo in range(0, j.size, 4096):
+        jj = j[lo : lo + 4096, None] - (recent + 1)
+        out[lo : lo + 4096] = np.exp(jj * log_lam[None, :]) @ coef
+    return out
+
+
+@lru_cache(maxsize=64)
+def soe_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEModes:
+    """Build and verify the SOE modes of the GL weights of order ``alpha``.
+
+    Parameters
+    ----------
+    alpha : float
+        Order in (-2, 2], nonzero (validated by the caller).
+    recent : int
+        Number ``L`` of exact recent taps (``L >= 2``).
+    n_steps : int
+        Horizon over which the weights are verified.
+    tol : float
+        Target max relative error of the weights ``w_j``, ``L < j <= n_steps``.
+
+    Returns
+    -------
+    SOEModes
+
+    Raises
+    ------
+    ConfigError
+        If the tolerance cannot be reached (below about 1e-14).
+    """
+    n_sums = 0 if alpha > -0.5 else (1 if alpha > -1.5 else 2)
+    b = alpha + n_sums
+    taps = gl_weights(b, recent + 1)
+    exact_full = gl_weights(alpha, n_steps + 1)
+    tail_l1 = float(np.sum(np.abs(exact_full[recent + 1 :])))
+    if is_integer(b):  # (1 - z)^b is a polynomial of degree <= L: no tail at all
+        lam = np.zeros(0)
+        coef = np.zeros(0)
+        return SOEModes(b, n_sums, taps, lam, coef, 0.0, tail_l1)
+    du = math.pi**2 / (math.log(1.0 / tol) + 6.0)
+    for _ in range(12):
+        lam, coef = _nodes(b, recent, n_steps, tol, du)
+        if n_sums == 0:
+            j = _check_points(recent, n_steps)
+            approx = _soe_weights(lam, coef, recent, j)
+            exact = exact_full[j]
+        else:
+            j = np.arange(recent + 1, n_steps + 1)
+            base = np.concatenate([taps, _soe_weights(lam, coef, recent, j)])
+            for _k in range(n_sums):
+                base = np.cumsum(base)
+            approx, exact = base[recent + 1 :], exact_full[recent + 1 :]
+        rel = float(np.max(np.abs(approx - exact) / np.abs(exact)))
+        if rel <= tol:
+            lam.flags.writeable = False
+            coef.flags.writeable = False
+            taps.flags.writeable = False
+            return SOEModes(b, n_sums, taps, lam, coef, rel, tail_l1)
+        du *= 0.85
+    raise ConfigError(
+        f"tol must be reachable by the sum-of-exponentials rule (about 1e-14 or more); got "
+        f"{tol!r} (best relative weight error {rel:.2e} with {lam.size} modes)"
+    )

@@ -1,0 +1,647 @@
+"""Figures of closed-loop runs: the paper's Figures 2-9 and comparisons of several runs.
+
+Every ``plot_*`` function takes one run or several and returns a :class:`matplotlib.figure.Figure`
+built without :mod:`matplotlib.pyplot` (no global state, safe on the Agg backend, nothing to
+close).  A *run* is anything with the signals of the :class:`~fracctl.simulate.SimResult`
+contract:
+
+* a ``SimResult`` (attributes ``t``, ``signals``, optionally ``scenario`` and ``metrics``);
+* a mapping with a ``"t"`` entry and signal entries, e.g. ``numpy.load("signals.npz")``.
+
+Several runs are given as a sequence (labels from ``labels=`` or the scenario names) or as a
+mapping ``{label: run}``, e.g. ``plot_error_norms({"paper gains": r0, "tuned": r1})``.
+
+Signals used (arrays of ``N + 1`` rows, ``n`` joint columns unless stated):
+``q``, ``q_d`` (link angles, desired link angles, rad), ``X``, ``X_d`` (end effector and its
+reference, ``(N + 1, 2)``, m), ``u`` (applied voltage after the limiter, eqs (23)-(24), V) and
+``v`` (the unclipped demand, V).
+
+Figures of the paper (section 7) and the function drawing each:
+
+====== ===================================== =============================================
+Fig.   paper caption                         function
+====== ===================================== =============================================
+2, 7   Tracking performance in TS            :func:`plot_task_tracking`
+3, 8   Norm of tracking error in TS          :func:`plot_error_norms` (``space="task"``)
+4      Norm of tracking error in JS          :func:`plot_error_norms` (``space="joint"``)
+5      Tracking performance in JS            :func:`plot_joint_tracking`
+6, 9   The control efforts for both joints   :func:`plot_voltages`
+====== ===================================== =============================================
+
+:func:`paper_figures` draws the whole set for one run (Figs 2-6 for a joint-space controller,
+Figs 7-9 for a task-space one, plus the figures the paper leaves out), :func:`save_figure`
+writes one atomically.
+"""
+
+from __future__ import annotations
+
+import io as _io
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from .errors import ConfigError, DimensionError
+from .io import write_bytes
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "Run",
+    "as_runs",
+    "error_norm",
+    "scenario_setting",
+    "plot_task_tracking",
+    "plot_error_norms",
+    "plot_joint_tracking",
+    "plot_voltages",
+    "plot_voltage_demand",
+    "paper_figures",
+    "PAPER_FIGURES",
+    "FIGURE_NAMES",
+    "save_figure",
+    "save_figures",
+]
+
+#: Paper figure number -> caption (section 7 of the paper).
+PAPER_FIGURES: dict[int, str] = {
+    2: "Tracking performance in TS",
+    3: "Norm of tracking error in TS",
+    4: "Norm of tracking error in JS",
+    5: "Tracking performance in JS",
+    6: "The control efforts for both joints",
+    7: "Tracking performance in TS",
+    8: "Norm of tracking error in TS",
+    9: "The control efforts for both joints",
+}
+
+#: Figure names :func:`paper_figures` returns, by controller space, in display order.
+FIGURE_NAMES: dict[str, tuple[str, ...]] = {
+    "joint": (
+        "fig2_task_tracking",
+        "fig3_task_error_norm",
+        "fig4_joint_error_norm",
+        "fig5_joint_tracking",
+        "fig6_voltages",
+        "voltage_demand",
+    ),
+    "task": (
+        "fig7_task_tracking",
+        "fig8_task_error_norm",
+        "fig9_voltages",
+        "joint_error_norm",
+        "joint_tracking",
+        "voltage_demand",
+    ),
+}
+
+_REF_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.2}
+_FIGSIZE = (8.0, 4.8)
+
+
+# ----------------------------------------------------------------------------------------------
+# Runs: a uniform view of SimResults and signal mappings
+# ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Run:
+    """One run's time base and signals, with the label it is drawn under.
+
+    Parameters
+    ----------
+    label : str
+        Legend entry.
+    t : ndarray, shape (N + 1,)
+        Time, s.
+    signals : Mapping[str, ndarray]
+        Signal arrays with ``N + 1`` rows (see the module docstring).
+    source : object
+        The object the run was made from (a SimResult, a mapping ...), for settings look-ups.
+    """
+
+    label: str
+    t: np.ndarray
+    signals: Mapping[str, np.ndarray]
+    source: Any = None
+
+    def signal(self, name: str) -> np.ndarray:
+        """Return signal ``name`` as a 2-D float array with ``len(t)`` rows.
+
+        Raises
+        ------
+        ConfigError
+            If the run has no such signal.
+        DimensionError
+            If its number of rows differs from ``len(t)``.
+        """
+        if name not in self.signals:
+            have = ", ".join(sorted(k for k in self.signals if k != "t")) or "none"
+            raise ConfigError(f"run {self.label!r} has no signal {name!r}; it has: {have}")
+        arr = np.asarray(self.signals[name], dtype=float)
+        if arr.ndim == 1:
+            arr = arr[:, None]
+        if arr.ndim != 2 or arr.shape[0] != self.t.shape[0]:
+            raise DimensionError(
+                f"signal {name!r} of run {self.label!r} must have shape ({self.t.shape[0]}, n); "
+                f"got {arr.shape}"
+            )
+        return arr
+
+
+def _flatten(d: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in d.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def scenario_setting(obj: Any, key: str, default: Any = None) -> Any:
+    """Return a scenario setting by dotted key (``"controller.v_max"``), or ``default``.
+
+    ``obj`` is a Scenario, a SimResult (its ``scenario`` is used), a :class:`Run`, or a mapping
+    as returned by ``Scenario.to_dict()``.  Attribute access is tried first, then the flattened
+    ``to_dict()``.
+    """
+    if isinstance(obj, Run):
+        obj = obj.source
+    scenario = getattr(obj, "scenario", obj)
+    if scenario is None:
+        return default
+    node: Any = scenario
+    for part in key.split("."):
+        if isinstance(node, Mapping):
+            if part not in node:
+                node = None
+                break
+            node = node[part]
+        elif hasattr(node, part):
+            node = getattr(node, part)
+        else:
+            node = None
+            break
+    if node is not None:
+        return node
+    to_dict = getattr(scenario, "to_dict", None)
+    if callable(to_dict):
+        return _flatten(to_dict()).get(key, default)
+    return default
+
+
+def _label_of(obj: Any, i: int) -> str:
+    name = scenario_setting(obj, "name")
+    return str(name) if name else f"run {i + 1}"
+
+
+def _as_run(obj: Any, label: str) -> Run:
+    if isinstance(obj, Run):
+        return Run(label, obj.t, obj.signals, obj.source)
+    if hasattr(obj, "t") and hasattr(obj, "signals"):
+        t, signals = obj.t, obj.signals
+    elif isinstance(obj, Mapping) or hasattr(obj, "files"):  # dict or numpy NpzFile
+        if "t" not in obj:
+            raise ConfigError("a run given as a mapping needs a 't' entry (time, s)")
+        t, signals = obj["t"], obj
+    else:
+        raise ConfigError(
+            "expected a SimResult, a mapping of signals with 't', or a sequence/mapping of "
+            f"those; got {type(obj).__name__}"
+        )
+    t = np.asarray(t, dtype=float).ravel()
+    if t.size < 2:
+        raise DimensionError(f"run {label!r} needs at least 2 time samples; got {t.size}")
+    return Run(label, t, signals, obj)
+
+
+def as_runs(results: Any, labels: Sequence[str] | None = None) -> list[Run]:
+    """Normalise one run, a sequence of runs or a mapping ``{label: run}`` to a list of Runs.
+
+    Labels come from ``labels`` (one per run), the mapping's keys, or the scenario names
+    (``"run i"`` when there is none); repeated labels get a ``" #k"`` suffix.
+    """
+    if isinstance(results, Mapping) and "t" not in results:
+        items = [(str(k), v) for k, v in results.items()]
+    elif isinstance(results, Sequence) and not isinstance(results, str | bytes):
+        items = [(None, v) for v in results]
+    else:
+        items = [(None, results)]
+    if not items:
+        raise ConfigError("no runs to plot; got an empty collection")
+    if labels is not None:
+        labels = list(labels)
+        if len(labels) != len(items):
+            raise ConfigError(
+                f"labels must have one entry per run ({len(items)}); got {len(labels)}"
+            )
+        items = [(str(lab), v) for lab, (_, v) in zip(labels, items, strict=True)]
+    names = [lab if lab is not None else _label_of(v, i) for i, (lab, v) in enumerate(items)]
+    seen: dict[str, int] = {}
+    unique = []
+    for name in names:
+        k = seen.get(name, 0)
+        seen[name] = k + 1
+        unique.append(name if names.count(name) == 1 else f"{name} #{k + 1}")
+    return [_as_run(v, name) for name, (_, v) in zip(unique, items, strict=True)]
+
+
+def error_norm(run: Any, space: str = "task") -> np.ndarray:
+    """Euclidean norm of the tracking error at every sample.
+
+    ``space="task"``: ``||X_d - X||`` (m), the quantity of the paper's Figs 3 and 8;
+    ``space="joint"``: ``||q_d - q||`` (rad), Fig. 4.
+    """
+    run = run if isinstance(run, Run) else as_runs(run)[0]
+    if space == "task":
+        err = run.signal("X_d") - run.signal("X")
+    elif space == "joint":
+        err = run.signal("q_d") - run.signal("q")
+    else:
+        raise ConfigError(f"space must be 'task' or 'joint'; got {space!r}")
+    return np.sqrt(np.sum(err * err, axis=1))
+
+
+# ----------------------------------------------------------------------------------------------
+# Figure helpers
+# ----------------------------------------------------------------------------------------------
+def _new_figure(nrows: int = 1, ncols: int = 1, *, figsize=_FIGSIZE, sharex: bool = True):
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize, layout="constrained")
+    axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
+    return fig, axes
+
+
+def _colors(k: int) -> list:
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    return [cmap(i % 10) for i in range(k)]
+
+
+def _title(fig: Figure, title: str | None, default: str) -> None:
+    fig.suptitle(default if title is None else title)
+
+
+def _mark_steady_state(ax: Axes, t_ss: float | None) -> None:
+    if t_ss is not None and np.isfinite(t_ss):
+        ax.axvspan(float(t_ss), ax.get_xlim()[1], color="0.92", zorder=0, lw=0)
+        ax.axvline(float(t_ss), color="0.5", lw=0.8, ls=":")
+
+
+def _t_ss_of(runs: list[Run], t_ss: float | None) -> float | None:
+    if t_ss is not None:
+        return float(t_ss)
+    value = scenario_setting(runs[0], "sim.t_ss")
+    return None if value is None else float(value)
+
+
+def _v_max_of(runs: list[Run], v_max: float | None) -> float | None:
+    if v_max is not None:
+        return float(v_max)
+    value = scenario_setting(runs[0], "controller.v_max")
+    return None if value is None else float(value)
+
+
+def _n_joints(runs: list[Run], name: str) -> int:
+    n = {run.signal(name).shape[1] for run in runs}
+    if len(n) != 1:
+        raise DimensionError(f"runs must have the same number of joints; got {sorted(n)}")
+    return n.pop()
+
+
+# ----------------------------------------------------------------------------------------------
+# The figures
+# ----------------------------------------------------------------------------------------------
+def plot_task_tracking(
+    results: Any,
+    labels: Sequence[str] | None = None,
+    *,
+    kind: str = "both",
+    title: str | None = None,
+) -> Figure:
+    """End effector against its reference in task space (paper Figs 2 and 7).
+
+    Parameters
+    ----------
+    results : run, sequence of runs or mapping ``{label: run}``
+        Needs signals ``X`` and ``X_d``, shape ``(N + 1, 2)``, m.
+    labels : sequence of str, optional
+        Legend entries, one per run.
+    kind : {"both", "path", "components"}
+        ``"path"``: the x-y plane (Fig. 2); ``"components"``: x(t) and y(t) (Fig. 7);
+        ``"both"``: the path on the left, the components on the right.
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if kind not in ("both", "path", "components"):
+        raise ConfigError(f"kind must be 'both', 'path' or 'components'; got {kind!r}")
+    runs = as_runs(results, labels)
+    colors = _colors(len(runs))
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(10.0, 4.8) if kind == "both" else _FIGSIZE, layout="constrained")
+    if kind == "both":
+        grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.3))
+        ax_path = fig.add_subplot(grid[:, 0])
+        ax_x = fig.add_subplot(grid[0, 1])
+        ax_y = fig.add_subplot(grid[1, 1], sharex=ax_x)
+    elif kind == "path":
+        ax_path, ax_x, ax_y = fig.add_subplot(1, 1, 1), None, None
+    else:
+        ax_path = None
+        ax_x = fig.add_subplot(2, 1, 1)
+        ax_y = fig.add_subplot(2, 1, 2, sharex=ax_x)
+    ref = runs[0]
+    Xd = ref.signal("X_d")
+    if ax_path is not None:
+        ax_path.plot(Xd[:, 0], Xd[:, 1], label="desired $X_d$", **_REF_STYLE)
+        for run, c in zip(runs, colors, strict=True):
+            X = run.signal("X")
+            ax_path.plot(X[:, 0], X[:, 1], color=c, lw=1.2, label=run.label)
+            ax_path.plot(X[0, 0], X[0, 1], "o", color=c, ms=4)
+        ax_path.set_aspect("equal", adjustable="datalim")
+        ax_path.set_xlabel("x [m]")
+        ax_path.set_ylabel("y [m]")
+        ax_path.set_title("path in the x-y plane (o: start)", fontsize="medium")
+        ax_path.grid(True, alpha=0.3)
+        ax_path.legend(fontsize="small", loc="best")
+    if ax_x is not None:
+        for k, (ax, comp) in enumerate(((ax_x, "x"), (ax_y, "y"))):
+            ax.plot(ref.t, Xd[:, k], label=f"desired ${comp}_d$", **_REF_STYLE)
+            for run, c in zip(runs, colors, strict=True):
+                ax.plot(run.t, run.signal("X")[:, k], color=c, lw=1.0, label=run.label)
+            ax.set_ylabel(f"{comp} [m]")
+            ax.grid(True, alpha=0.3)
+        ax_x.legend(fontsize="small", loc="upper right")
+        ax_x.tick_params(labelbottom=False)
+        ax_y.set_xlabel("time [s]")
+    _title(fig, title, "Tracking performance in task space")
+    return fig
+
+
+def plot_error_norms(
+    results: Any,
+    labels: Sequence[str] | None = None,
+    *,
+    space: str = "task",
+    t_ss: float | None = None,
+    logy: bool = False,
+    title: str | None = None,
+) -> Figure:
+    """Norm of the tracking error against time (paper Figs 3, 4 and 8).
+
+    Parameters
+    ----------
+    results : run, sequence of runs or mapping ``{label: run}``
+    labels : sequence of str, optional
+    space : {"task", "joint"}
+        ``||X_d - X||`` in m, or ``||q_d - q||`` in rad.
+    t_ss : float, optional
+        Start of the steady state, s (default: the scenario's ``sim.t_ss``).  The steady-state
+        region is shaded and each run's steady-state maximum drawn as a dotted line and given in
+        the legend.
+    logy : bool
+        Logarithmic error axis (useful when runs differ by orders of magnitude).
+    title : str, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    runs = as_runs(results, labels)
+    unit = {"task": "m", "joint": "rad"}.get(space)
+    if unit is None:
+        raise ConfigError(f"space must be 'task' or 'joint'; got {space!r}")
+    t_ss = _t_ss_of(runs, t_ss)
+    fig, axes = _new_figure()
+    ax = axes[0, 0]
+    symbol = r"\|X_d - X\|" if space == "task" else r"\|q_d - q\|"
+    for run, c in zip(runs, _colors(len(runs)), strict=True):
+        e = error_norm(run, space)
+        label = run.label
+        if t_ss is not None and np.any(run.t >= t_ss):
+            e_max = float(np.max(e[run.t >= t_ss]))
+            label = f"{run.label} (max for t >= {t_ss:g} s: {e_max:.3g} {unit})"
+            ax.axhline(e_max, color=c, lw=0.8, ls=":")
+        ax.plot(run.t, e, color=c, lw=1.0, label=label)
+    if logy:
+        ax.set_yscale("log")
+    else:
+        ax.set_ylim(bottom=0.0)
+    ax.set_xlim(min(r.t[0] for r in runs), max(r.t[-1] for r in runs))
+    _mark_steady_state(ax, t_ss)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"${symbol}$ [{unit}]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small", loc="best")
+    default = "Norm of tracking error in " + ("task space" if space == "task" else "joint space")
+    if t_ss is not None:
+        default += " (shaded: steady state)"
+    _title(fig, title, default)
+    return fig
+
+
+def plot_joint_tracking(
+    results: Any,
+    labels: Sequence[str] | None = None,
+    *,
+    title: str | None = None,
+) -> Figure:
+    """Link angles ``q`` against the desired ``q_d``, one panel per joint (paper Fig. 5)."""
+    runs = as_runs(results, labels)
+    n = _n_joints(runs, "q")
+    fig, axes = _new_figure(n, 1, figsize=(8.0, 2.4 * n + 0.6))
+    colors = _colors(len(runs))
+    ref = runs[0]
+    qd = ref.signal("q_d")
+    for i in range(n):
+        ax = axes[i, 0]
+        ax.plot(ref.t, qd[:, i], label=f"desired $q_{{d,{i + 1}}}$", **_REF_STYLE)
+        for run, c in zip(runs, colors, strict=True):
+            ax.plot(run.t, run.signal("q")[:, i], color=c, lw=1.0, label=run.label)
+        ax.set_ylabel(f"$q_{i + 1}$ [rad]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small", loc="upper right")
+    axes[-1, 0].set_xlabel("time [s]")
+    _title(fig, title, "Tracking performance in joint space")
+    return fig
+
+
+def plot_voltages(
+    results: Any,
+    labels: Sequence[str] | None = None,
+    *,
+    v_max: float | None = None,
+    show_demand: bool = False,
+    title: str | None = None,
+) -> Figure:
+    """Applied motor voltages ``u``, one panel per joint (paper Figs 6 and 9).
+
+    Parameters
+    ----------
+    results : run, sequence of runs or mapping ``{label: run}``
+    labels : sequence of str, optional
+    v_max : float, optional
+        Limit of the voltage limiter (23)-(24), V (default: the scenario's
+        ``controller.v_max``); drawn as dashed lines at +-v_max.
+    show_demand : bool
+        Also draw the unclipped demand ``v`` (thin, translucent); the voltage axis stays at
+        +-1.3 v_max so that a kilovolt start-up spike does not flatten the picture.
+    title : str, optional
+    """
+    runs = as_runs(results, labels)
+    v_max = _v_max_of(runs, v_max)
+    n = _n_joints(runs, "u")
+    fig, axes = _new_figure(n, 1, figsize=(8.0, 2.4 * n + 0.6))
+    colors = _colors(len(runs))
+    for i in range(n):
+        ax = axes[i, 0]
+        for run, c in zip(runs, colors, strict=True):
+            if show_demand:
+                ax.plot(run.t, run.signal("v")[:, i], color=c, lw=0.6, alpha=0.35,
+                        label=f"{run.label}: demand v")
+            ax.plot(run.t, run.signal("u")[:, i], color=c, lw=0.9, label=run.label)
+        if v_max is not None:
+            for sign in (1.0, -1.0):
+                ax.axhline(sign * v_max, color="tab:red", lw=0.9, ls="--",
+                           label=f"limit $\\pm v_{{max}}$ = {v_max:g} V" if sign > 0 else None)
+            if show_demand:
+                ax.set_ylim(-1.3 * v_max, 1.3 * v_max)
+        ax.set_ylabel(f"$u_{i + 1}$ [V]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small", loc="upper right")
+    axes[-1, 0].set_xlabel("time [s]")
+    _title(fig, title, "Control voltages (after the limiter)")
+    return fig
+
+
+def plot_voltage_demand(
+    results: Any,
+    labels: Sequence[str] | None = None,
+    *,
+    v_max: float | None = None,
+    t_max: float | None = 1.0,
+    title: str | None = None,
+) -> Figure:
+    """The unclipped voltage demand ``v`` on a symmetric-log axis, with the applied ``u``.
+
+    Starting from rest, the D^(1+gamma) term of the outer loop makes the demand spike to
+    kilovolts for a fraction of a second; the limiter (23)-(24) hides it from Figs 6 and 9.
+
+    Parameters
+    ----------
+    t_max : float or None
+        Show ``t <= t_max`` s (default 1 s, the start-up); ``None`` for the whole run.
+    """
+    runs = as_runs(results, labels)
+    v_max = _v_max_of(runs, v_max)
+    n = _n_joints(runs, "v")
+    fig, axes = _new_figure(n, 1, figsize=(8.0, 2.4 * n + 0.6))
+    colors = _colors(len(runs))
+    for i in range(n):
+        ax = axes[i, 0]
+        for run, c in zip(runs, colors, strict=True):
+            keep = slice(None) if t_max is None else run.t <= t_max
+            v = run.signal("v")[keep, i]
+            peak = float(np.max(np.abs(v))) if v.size else float("nan")
+            ax.plot(run.t[keep], run.signal("u")[keep, i], color=c, lw=3.0, alpha=0.3,
+                    label=f"{run.label}: applied u")
+            ax.plot(run.t[keep], v, color=c, lw=0.9,
+                    label=f"{run.label}: demand v (peak {peak:.3g} V)")
+        if v_max is not None:
+            for sign in (1.0, -1.0):
+                ax.axhline(sign * v_max, color="tab:red", lw=0.8, ls="--",
+                           label=f"$\\pm v_{{max}}$ = {v_max:g} V" if sign > 0 else None)
+        ax.set_yscale("symlog", linthresh=max(1.0, (v_max or 10.0) / 4))
+        ax.set_ylabel(f"$v_{i + 1}$, symlog [V]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small", loc="upper right")
+    axes[-1, 0].set_xlabel("time [s]")
+    window = "" if t_max is None else f", t <= {t_max:g} s"
+    _title(fig, title, f"Unclipped voltage demand vs applied voltage{window}")
+    return fig
+
+
+def paper_figures(result: Any, *, label: str | None = None) -> dict[str, Figure]:
+    """Draw the paper's figures for one run: name -> Figure (names in :data:`FIGURE_NAMES`).
+
+    A joint-space controller (``controller.space == "joint"``, Simulation 1) gives Figs 2-6; a
+    task-space one (Simulation 2) gives Figs 7-9 and the joint-space figures the paper does not
+    show.  Both add ``"voltage_demand"`` (:func:`plot_voltage_demand`), which the paper omits.
+    """
+    run = as_runs(result, None if label is None else [label])[0]
+    space = scenario_setting(run, "controller.space", "joint")
+    if space not in FIGURE_NAMES:
+        raise ConfigError(f"controller.space must be 'joint' or 'task'; got {space!r}")
+    name = scenario_setting(run, "name") or run.label
+
+    def cap(num: int | None, text: str) -> str:
+        prefix = f"Fig. {num}: " if num is not None else ""
+        return f"{prefix}{text} ({name})"
+
+    if space == "joint":
+        return {
+            "fig2_task_tracking": plot_task_tracking(run, title=cap(2, PAPER_FIGURES[2])),
+            "fig3_task_error_norm": plot_error_norms(run, space="task",
+                                                     title=cap(3, PAPER_FIGURES[3])),
+            "fig4_joint_error_norm": plot_error_norms(run, space="joint",
+                                                      title=cap(4, PAPER_FIGURES[4])),
+            "fig5_joint_tracking": plot_joint_tracking(run, title=cap(5, PAPER_FIGURES[5])),
+            "fig6_voltages": plot_voltages(run, title=cap(6, PAPER_FIGURES[6])),
+            "voltage_demand": plot_voltage_demand(
+                run, title=cap(None, "Unclipped voltage demand at start-up")),
+        }
+    return {
+        "fig7_task_tracking": plot_task_tracking(run, title=cap(7, PAPER_FIGURES[7])),
+        "fig8_task_error_norm": plot_error_norms(run, space="task",
+                                                 title=cap(8, PAPER_FIGURES[8])),
+        "fig9_voltages": plot_voltages(run, title=cap(9, PAPER_FIGURES[9])),
+        "joint_error_norm": plot_error_norms(run, space="joint",
+                                             title=cap(None, "Norm of tracking error in JS")),
+        "joint_tracking": plot_joint_tracking(run, title=cap(None, "Tracking performance in JS")),
+        "voltage_demand": plot_voltage_demand(
+            run, title=cap(None, "Unclipped voltage demand at start-up")),
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# Output
+# ----------------------------------------------------------------------------------------------
+def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path:
+    """Render ``fig`` and write it atomically to ``path``; the format follows the suffix.
+
+    Supported suffixes: those of matplotlib's Agg/vector backends (``.png``, ``.pdf``,
+    ``.svg``, ...).  Returns the path.
+    """
+    target = Path(path)
+    fmt = target.suffix.lstrip(".").lower()
+    if not fmt:
+        raise ConfigError(f"figure path needs a suffix such as .png; got {os.fspath(path)!r}")
+    supported = fig.canvas.get_supported_filetypes()
+    if fmt not in supported:
+        raise ConfigError(
+            f"figure format must be one of {', '.join(sorted(supported))}; got {fmt!r}"
+        )
+    buf = _io.BytesIO()
+    fig.savefig(buf, format=fmt, dpi=dpi)
+    return write_bytes(target, buf.getvalue())
+
+
+def save_figures(
+    figures: Mapping[str, Figure], out_dir: str | os.PathLike, *, fmt: str = "png",
+    dpi: int = 110,
+) -> dict[str, Path]:
+    """Save ``{name: Figure}`` as ``out_dir/name.fmt``; return ``{name: path}``."""
+    out = Path(out_dir)
+    return {name: save_figure(fig, out / f"{name}.{fmt}", dpi=dpi) for name, fig in figures.items()}

@@ -150,7 +150,7 @@ def test_arithmetic_agrees_with_evaluation(p, q, s, k):
     assert _close((k - p)(s), k - p(s), scale)
     assert _close((p**2)(s), p(s) ** 2, scale)
     assert (p - p).is_zero
-    assert p * 1 == p and p + 0 == p and -(-p) == p
+    assert p * 1 == p and p + 0 == p and (p.__neg__()).__neg__() == p
 
 
 def test_evaluation_principal_branch_closed_forms():

@@ -1,0 +1,119 @@
+"""The tuning history: one JSON line per evaluated candidate, written as the search goes.
+
+The first line is a header describing the run (scenario, space, objective, delta, seed); every
+other line is one evaluation record (:func:`fracctl.io.append_jsonl`, flushed and fsync'ed).
+A torn last line (a crash in mid-write) is skipped on reading.  On ``--resume`` the header must
+match the new run, and the records answer the optimiser's asks without re-simulating anything.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError
+from ..io import append_jsonl, read_jsonl, to_jsonable
+
+__all__ = ["History", "HISTORY_NAME"]
+
+#: File name of the history inside a tuning directory.
+HISTORY_NAME = "history.jsonl"
+
+_HEADER_KEYS = ("scenario", "space", "objective", "delta", "seed", "popsize", "sigma0")
+
+
+class History:
+    """Append-only record of evaluated candidates, keyed by candidate.
+
+    Parameters
+    ----------
+    path : path or None
+        The JSONL file; ``None`` keeps the history in memory only.
+    header : dict
+        Description of the run; written as the first line of a new file, compared with the
+        first line of an existing one (keys in ``_HEADER_KEYS``).
+    resume : bool
+        When the file exists: ``True`` reads it and checks the header, ``False`` raises
+        (never overwrite a previous run's history silently).
+    """
+
+    def __init__(self, path: str | os.PathLike | None, header: Mapping[str, Any],
+                 *, resume: bool = False) -> None:
+        self.path = None if path is None else Path(path)
+        self.header = to_jsonable(dict(header))
+        self._records: dict[str, dict] = {}
+        self._order: list[str] = []
+        self.n_loaded = 0
+        self.torn_line: int | None = None
+        if self.path is None:
+            return
+        if self.path.exists() and self.path.stat().st_size > 0:
+            if not resume:
+                raise ConfigError(
+                    f"{self.path} already exists; use --resume {self.path.parent} to continue "
+                    "that run or choose another --out directory"
+                )
+            self._load()
+        else:
+            append_jsonl(self.path, {"type": "header", **self.header})
+
+    def _on_torn(self, line: int) -> None:
+        self.torn_line = line
+
+    def _load(self) -> None:
+        assert self.path is not None
+        try:
+            lines = read_jsonl(self.path, on_torn=self._on_torn)
+        except ValueError as exc:
+            raise ConfigError(f"cannot resume: {exc}") from exc
+        if not lines or not isinstance(lines[0], dict) or lines[0].get("type") != "header":
+            raise ConfigError(f"cannot resume: {self.path} does not start with a header line")
+        old = lines[0]
+        for key in _HEADER_KEYS:
+            if key in self.header and old.get(key) != self.header.get(key):
+                raise ConfigError(
+                    f"cannot resume from {self.path}: its {key} differs from this run's "
+                    f"({old.get(key)!r} != {self.header.get(key)!r}); resume with the same "
+                    "scenario, space, objective, delta and seed"
+                )
+        for rec in lines[1:]:
+            if isinstance(rec, dict) and rec.get("type") == "eval" and "key" in rec:
+                if rec["key"] not in self._records:
+                    self._order.append(rec["key"])
+                self._records[rec["key"]] = rec
+        self.n_loaded = len(self._records)
+        if self.torn_line is not None:
+            # cut the torn line so that appends start on a fresh line
+            text = self.path.read_text(encoding="utf-8")
+            keep = text.splitlines(keepends=True)[: self.torn_line - 1]
+            from ..io import write_text
+
+            write_text(self.path, "".join(keep))
+
+    def __contains__(self, key: str) -> bool:
+        return key in self._records
+
+    def __len__(self) -> int:
+        return len(self._records)
+
+    def get(self, key: str) -> dict | None:
+        """The record of a candidate key, or None."""
+        return self._records.get(key)
+
+    def add(self, record: Mapping[str, Any]) -> dict:
+        """Append one evaluation record (dict with a ``key``) to memory and to the file."""
+        rec = to_jsonable({"type": "eval", **dict(record)})
+        key = rec["key"]
+        if key not in self._records:
+            self._order.append(key)
+        self._records[key] = rec
+        if self.path is not None:
+            append_jsonl(self.path, rec)
+        return rec
+
+    def records(self) -> Iterator[dict]:
+        """Records in the order they were first added."""
+        for key in self._order:
+            yield self._records[key]

@@ -1,0 +1,221 @@
+"""What the tuner minimises and what it must respect.
+
+An :class:`Objective` names one metric of a simulation (default ``"itae"``: the integral of
+time times the absolute tracking error, task space for a task-space scenario) and a tuple of
+:class:`Constraint` on other metrics.  The default constraints (:func:`default_objective`):
+
+* ``u_peak_ss_V <= v_max``: peak applied voltage in steady state (eqs (23)-(24));
+* ``saturated_fraction_ss <= 0``: the limiter is never active in steady state (``u`` is clipped,
+  so the first constraint alone could not fail; this one makes ``|v| <= v_max`` hold);
+* ``chatter <= 0.05``: the chatter metric of :mod:`fracctl.metrics` (notes section 5: the
+  electromechanical mode at ~92 Hz shows only in the voltage);
+* ``diverged == False``.
+
+Candidates are ranked by a *tiered* cost, so that CMA-ES (rank based, invariant to monotone
+transformations) prefers any feasible candidate to any infeasible one, and inside each tier is
+pulled towards feasibility:
+
+============================ ===================================================
+tier                         cost
+============================ ===================================================
+feasible                     ``J / (J + J0)`` in [0, 1) (J0: scale, the paper's J)
+simulated, constraint broken ``1 + min(sum of relative violations, 1e3)``
+diverged or failed           ``1e4``
+rejected by stability test   ``1e5 + min((delta - margin) / delta, 1e3)``
+============================ ===================================================
+
+The stability margin thus enters the search as a smooth (piecewise linear) penalty; a rejected
+candidate is never simulated.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from .._validate import real
+from ..errors import ConfigError
+
+__all__ = [
+    "Constraint",
+    "Objective",
+    "default_objective",
+    "as_objective",
+    "TIER_INFEASIBLE",
+    "TIER_FAILED",
+    "TIER_REJECTED",
+    "DEFAULT_CHATTER_MAX",
+]
+
+TIER_INFEASIBLE = 1.0
+TIER_FAILED = 1.0e4
+TIER_REJECTED = 1.0e5
+_CAP = 1.0e3
+
+#: Default upper bound of the chatter metric.
+DEFAULT_CHATTER_MAX = 0.05
+
+_OPS = ("<=", ">=", "==")
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``metric op limit`` on a simulation metric.
+
+    Parameters
+    ----------
+    metric : str
+        Key of ``SimResult.metrics``.
+    op : {"<=", ">=", "=="}
+    limit : float or bool
+    """
+
+    metric: str
+    op: str
+    limit: float | bool
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.metric, str) or not self.metric:
+            raise ConfigError(f"constraint metric must be a non-empty string; got {self.metric!r}")
+        if self.op not in _OPS:
+            raise ConfigError(f"constraint operator must be one of {_OPS}; got {self.op!r}")
+        if not isinstance(self.limit, bool):
+            object.__setattr__(self, "limit", real(f"limit of {self.metric}", self.limit))
+
+    def violation(self, metrics: Mapping[str, Any]) -> float:
+        """Relative violation (0 when met, > 0 when broken, inf when the metric is missing)."""
+        if self.metric not in metrics:
+            raise ConfigError(
+                f"constraint on unknown metric {self.metric!r}; available: {sorted(metrics)}"
+            )
+        value = metrics[self.metric]
+        if isinstance(self.limit, bool) or self.op == "==":
+            return 0.0 if _as_float(value) == _as_float(self.limit) else 1.0
+        x = _as_float(value)
+        if not math.isfinite(x):
+            return math.inf
+        lim = float(self.limit)
+        excess = x - lim if self.op == "<=" else lim - x
+        if excess <= 0:
+            return 0.0
+        return excess / max(abs(lim), 1e-3) if lim != 0 else excess
+
+    def __str__(self) -> str:
+        return f"{self.metric} {self.op} {self.limit:g}" if not isinstance(
+            self.limit, bool) else f"{self.metric} {self.op} {self.limit}"
+
+    def to_dict(self) -> dict:
+        """JSON-able description."""
+        return {"metric": self.metric, "op": self.op, "limit": self.limit}
+
+
+def _as_float(value: Any) -> float:
+    if isinstance(value, bool):
+        return 1.0 if value else 0.0
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+@dataclass(frozen=True)
+class Objective:
+    """The metric to minimise and the constraints to meet.
+
+    Parameters
+    ----------
+    metric : str
+        Key of ``SimResult.metrics`` to minimise (default ``"itae"``).
+    constraints : tuple of Constraint
+    scale : float or None
+        ``J0`` of the feasible tier ``J / (J + J0)``; ``None``: the reference (paper) value
+        measured in the same run (falls back to 1).
+    """
+
+    metric: str = "itae"
+    constraints: tuple[Constraint, ...] = field(default=())
+    scale: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.metric, str) or not self.metric:
+            raise ConfigError(f"objective metric must be a non-empty string; got {self.metric!r}")
+        cons = tuple(self.constraints)
+        for c in cons:
+            if not isinstance(c, Constraint):
+                raise ConfigError(f"constraints must be Constraint objects; got {c!r}")
+        object.__setattr__(self, "constraints", cons)
+        if self.scale is not None:
+            s = real("objective scale", self.scale)
+            if s <= 0:
+                raise ConfigError(f"objective scale must be > 0; got {s!r}")
+
+    def violations(self, metrics: Mapping[str, Any]) -> dict[str, float]:
+        """Relative violation of every constraint, keyed by ``str(constraint)``."""
+        return {str(c): c.violation(metrics) for c in self.constraints}
+
+    def value(self, metrics: Mapping[str, Any]) -> float:
+        """The objective metric as a float (nan when absent or not a number)."""
+        if self.metric not in metrics:
+            raise ConfigError(
+                f"objective metric {self.metric!r} is not a simulation metric; "
+                f"available: {sorted(metrics)}"
+            )
+        return _as_float(metrics[self.metric])
+
+    def score(self, metrics: Mapping[str, Any], scale: float = 1.0) -> tuple[str, float, dict]:
+        """Return ``(status, cost, violations)`` for a simulated candidate (see module doc)."""
+        viol = self.violations(metrics)
+        diverged = bool(metrics.get("diverged", False))
+        j = self.value(metrics)
+        if diverged or not math.isfinite(j):
+            return "diverged", TIER_FAILED, viol
+        total = sum(viol.values())
+        if total > 0:
+            return "infeasible", TIER_INFEASIBLE + min(total, _CAP), viol
+        j0 = self.scale if self.scale is not None else scale
+        j = max(j, 0.0)
+        return "feasible", j / (j + j0), viol
+
+    def to_dict(self) -> dict:
+        """JSON-able description."""
+        return {
+            "metric": self.metric,
+            "constraints": [c.to_dict() for c in self.constraints],
+            "scale": self.scale,
+        }
+
+
+def rejected_cost(margin: float, delta: float) -> float:
+    """Cost of a candidate rejected by the stability test (smooth in the margin)."""
+    if not math.isfinite(margin):
+        return TIER_REJECTED + _CAP
+    return TIER_REJECTED + min(max((delta - margin) / delta, 0.0), _CAP)
+
+
+def default_objective(v_max: float, chatter_max: float = DEFAULT_CHATTER_MAX) -> Objective:
+    """ITAE subject to the default constraints (module docstring)."""
+    v_max = real("v_max", v_max)
+    return Objective(
+        "itae",
+        (
+            Constraint("u_peak_ss_V", "<=", v_max),
+            Constraint("saturated_fraction_ss", "<=", 0.0),
+            Constraint("chatter", "<=", chatter_max),
+            Constraint("diverged", "==", False),
+        ),
+    )
+
+
+def as_objective(spec: object, v_max: float | None) -> Objective:
+    """Build an :class:`Objective` from ``None`` (default), a metric name or an Objective."""
+    if isinstance(spec, Objective):
+        return spec
+    if spec is None or isinstance(spec, str):
+        if v_max is None:
+            base = Objective("itae", (Constraint("diverged", "==", False),))
+        else:
+            base = default_objective(v_max)
+        return base if spec is None else Objective(spec, base.constraints)
+    raise ConfigError(f"objective must be None, a metric name or an Objective; got {spec!r}")

@@ -1,0 +1,162 @@
+"""The result of a tuning run: paper gains against tuned gains, with the evidence."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["TuningResult", "comparison_table", "TABLE_METRICS"]
+
+#: Rows of the comparison table: (key, label, format).
+TABLE_METRICS: tuple[tuple[str, str, str], ...] = (
+    ("itae", "ITAE (objective)", ".5g"),
+    ("ts_error_max_ss_m", "max steady-state task error [m]", ".4g"),
+    ("js_error_max_ss_rad", "max steady-state joint error [rad]", ".4g"),
+    ("u_peak_ss_V", "peak |u| in steady state [V]", ".4g"),
+    ("saturated_fraction_ss", "saturated fraction (steady state)", ".4g"),
+    ("chatter", "chatter", ".4g"),
+    ("diverged", "diverged", ""),
+)
+
+
+@dataclass(frozen=True)
+class TuningResult:
+    """What :func:`fracctl.tune` returns.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The input scenario with the tuned gains (written as ``DIR/tuned.toml``).
+    reference_scenario : Scenario
+        The input scenario (the paper's gains for the built-in ones).
+    params : dict
+        The tuned values of the searched parameters.
+    gains : dict
+        Every controller gain of the tuned scenario (kd, kp, ki, gamma, c1, rho, epsilon).
+    comparison : dict
+        ``{"paper": row, "tuned": row}``; a row has ``gains``, ``metrics`` (from a full
+        :func:`fracctl.simulate` run, the same as ``fracctl simulate`` reports), ``margins``
+        (``{"paper": .., "true": ..}`` in radians), ``verdicts``, ``feasible`` and
+        ``violations``.
+    ratio : float
+        Tuned objective divided by the paper's (acceptance: <= 0.5).
+    status : str
+        ``"completed"``, ``"exhausted"`` (the optimiser stopped proposing new candidates) or
+        ``"interrupted"``.
+    counts : dict
+        ``evaluated`` (towards the budget), ``simulated`` (new simulations in this call),
+        ``rejected`` (by the stability test, never simulated), ``from_history``, ``generations``,
+        ``restarts``.
+    settings : dict
+        ``budget``, ``seed``, ``delta``, ``space``, ``objective``, ``popsize``, ``sigma0``.
+    timings : dict
+        ``search_s``, ``final_s`` (the two full simulations), ``total_s``.
+    out : str or None
+        Output directory.
+    results : dict
+        ``{"paper": SimResult, "tuned": SimResult}`` with full signals (not serialised).
+    """
+
+    scenario: Any
+    reference_scenario: Any
+    params: dict
+    gains: dict
+    comparison: dict
+    ratio: float
+    status: str
+    counts: dict
+    settings: dict
+    timings: dict
+    out: str | None = None
+    results: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def to_dict(self) -> dict:
+        """JSON-able summary (the content of ``DIR/tuning.json``)."""
+        return {
+            "status": self.status,
+            "scenario": getattr(self.reference_scenario, "name", None),
+            "params": self.params,
+            "gains": self.gains,
+            "ratio": self.ratio,
+            "comparison": self.comparison,
+            "counts": self.counts,
+            "settings": self.settings,
+            "timings": self.timings,
+            "out": self.out,
+            "tuned_scenario": self.scenario.to_dict() if self.scenario is not None else None,
+        }
+
+    def table(self) -> str:
+        """The comparison table (paper gains against tuned gains)."""
+        return comparison_table(self.comparison, self.settings)
+
+    def __str__(self) -> str:
+        return self.table()
+
+    def plot(self, kind: str = "error"):
+        """Figure of paper vs tuned: ``kind`` = ``"error"`` (task error norm) or ``"voltage"``."""
+        from .. import plotting
+
+        runs = {"paper gains": self.results["paper"], "tuned gains": self.results["tuned"]}
+        if kind == "error":
+            return plotting.plot_error_norms(runs, space=_space_of(self.scenario))
+        if kind == "voltage":
+            return plotting.plot_voltages(runs)
+        from ..errors import ConfigError
+
+        raise ConfigError(f"kind must be 'error' or 'voltage'; got {kind!r}")
+
+
+def _space_of(scenario: Any) -> str:
+    try:
+        return "task" if scenario.controller.space == "task" else "joint"
+    except AttributeError:
+        return "task"
+
+
+def _fmt(value: Any, spec: str) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int | float):
+        if isinstance(value, float) and not math.isfinite(value):
+            return str(value)
+        return format(value, spec or "g")
+    return str(value)
+
+
+def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
+                     settings: Mapping[str, Any] | None = None) -> str:
+    """Plain-text table of the paper and tuned rows of a comparison."""
+    cols = [c for c in ("paper", "tuned") if c in comparison]
+    header = ["", *[f"{c} gains" for c in cols]]
+    rows: list[list[str]] = []
+    names = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")
+    for n in names:
+        vals = [comparison[c].get("gains", {}).get(n) for c in cols]
+        if any(v is not None for v in vals):
+            rows.append([n, *[_fmt(v, ".5g") for v in vals]])
+    for key, label, spec in TABLE_METRICS:
+        vals = [comparison[c].get("metrics", {}).get(key) for c in cols]
+        if any(v is not None for v in vals):
+            rows.append([label, *[_fmt(v, spec) for v in vals]])
+    delta = (settings or {}).get("delta")
+    for test, label in (("paper", "margin, paper's eq (33) [rad]"),
+                        ("true", "margin, true loop (notes 4) [rad]")):
+        vals = [comparison[c].get("margins", {}).get(test) for c in cols]
+        if any(v is not None for v in vals):
+            lab = f"{label} (>= {delta:g})" if delta is not None else label
+            rows.append([lab, *[_fmt(v, ".4f") for v in vals]])
+    rows.append(["meets every constraint",
+                 *[_fmt(bool(comparison[c].get("feasible")), "") for c in cols]])
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]
+    lines = ["  ".join(h.ljust(w) if i == 0 else h.rjust(w)
+                       for i, (h, w) in enumerate(zip(header, widths, strict=True)))]
+    lines.append("  ".join("-" * w for w in widths))
+    for r in rows:
+        lines.append("  ".join(c.ljust(w) if i == 0 else c.rjust(w)
+                               for i, (c, w) in enumerate(zip(r, widths, strict=True))))
+    return "\n".join(lines)

@@ -1,0 +1,396 @@
+"""The search engine: seeded CMA-ES with the stability test in front of every simulation.
+
+:func:`run_search` takes a :class:`Problem` (space, objective, delta, a margins function and a
+batch evaluator, both injectable) and
+
+1. evaluates the reference candidate (the scenario's own gains: the paper's) -- always
+   simulated, whatever its margins, because it is the baseline of the comparison;
+2. runs CMA-ES (:mod:`cma`, Hansen) in the unit cube of the space, started at the reference
+   with step ``sigma0``; each generation's population is decoded to rounded candidates, and
+   each candidate is answered, in this order, by
+
+   * the history (a candidate evaluated before, in this run or in the run being resumed);
+   * the stability test: :math:`|\\arg w| > \\pi/(2m) + \\delta` on every polynomial the
+     margins function returns (the paper's eq (33) and the true per-joint loop of notes
+     section 4); a candidate that fails is *rejected without simulation*;
+   * one call of the batch evaluator on all the generation's survivors (parallel inside);
+
+3. restarts CMA-ES (from the best candidate, with a fresh derived seed) when it stops or
+   proposes nothing new, until ``budget`` distinct candidates have been evaluated.
+
+Reproducibility: the global NumPy random state that :mod:`cma` uses is swapped in and out
+around every ``ask``/``tell`` (:class:`_RandomState`), so a seed fixes the whole sequence of
+candidates whatever else runs in the process, and the history is written in population order
+after each batch, so parallelism cannot reorder it.  Resuming replays the same asks; answers
+come from the history, so nothing in it is simulated again and the result is the same as an
+uninterrupted run's.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, FracctlError, SimulationDiverged
+from .history import History
+from .objective import TIER_FAILED, Objective, rejected_cost
+from .space import SearchSpace, candidate_key
+
+__all__ = ["Problem", "SearchOutcome", "run_search", "check_budget", "check_seed"]
+
+#: margins(candidate) -> {test name: {"verdict": str, "margin": float, ...}}
+MarginsFn = Callable[[Mapping[str, float]], Mapping[str, Mapping[str, Any]]]
+#: evaluate(candidates) -> list of metrics dicts (or an exception instance per failed run)
+BatchFn = Callable[[Sequence[Mapping[str, float]]], Sequence[Any]]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """Everything the engine needs; each callable can be replaced (tests, other plants).
+
+    Parameters
+    ----------
+    space : SearchSpace
+    objective : Objective
+    delta : float
+        Required stability margin (radians, the margin of
+        :func:`fracctl.stability.check_stability`).
+    margins : callable
+        ``margins(candidate) -> {name: {"verdict": ..., "margin": ...}}``; pure and cheap.
+    evaluate : callable
+        ``evaluate(candidates) -> [metrics dict | Exception, ...]`` in the same order.
+    reference : dict
+        The reference candidate (values of every space parameter, the paper's gains).
+    """
+
+    space: SearchSpace
+    objective: Objective
+    delta: float
+    margins: MarginsFn
+    evaluate: BatchFn
+    reference: Mapping[str, float]
+    metric_keys: tuple[str, ...] | None = None
+
+
+@dataclass
+class SearchOutcome:
+    """What :func:`run_search` found (mutable while the search runs)."""
+
+    reference: dict | None = None
+    best: dict | None = None
+    n_evaluated: int = 0
+    n_new: int = 0
+    n_simulated: int = 0
+    n_rejected: int = 0
+    n_from_history: int = 0
+    generations: int = 0
+    restarts: int = 0
+    status: str = "running"
+    stop_reason: str = ""
+    wall_s: float = 0.0
+    records: list[dict] = field(default_factory=list)
+
+
+def check_budget(budget: object) -> int:
+    """Validate a budget: an integer >= 1."""
+    if isinstance(budget, bool) or not isinstance(budget, int | np.integer):
+        raise ConfigError(f"budget must be an integer >= 1; got {budget!r}")
+    if budget < 1:
+        raise ConfigError(f"budget must be >= 1 (the number of candidates to evaluate); "
+                          f"got {int(budget)}")
+    return int(budget)
+
+
+def check_seed(seed: object) -> int:
+    """Validate a seed: an integer >= 0."""
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise ConfigError(f"seed must be an integer >= 0; got {seed!r}")
+    return int(seed)
+
+
+def _derived_seed(seed: int, restart: int) -> int:
+    """A cma seed (uint32, never 0: cma reads 0 as 'seed from the clock')."""
+    s = int(np.random.SeedSequence([seed, restart]).generate_state(1)[0])
+    return s or 1
+
+
+class _RandomState:
+    """The global NumPy random state cma uses, kept private to one search."""
+
+    def __init__(self, seed: int) -> None:
+        rs = np.random.RandomState(seed)
+        self._state = rs.get_state()
+
+    @contextmanager
+    def active(self):
+        # cma draws from the legacy global state: swapping it is the point of this class
+        outer = np.random.get_state()  # noqa: NPY002
+        np.random.set_state(self._state)  # noqa: NPY002
+        try:
+            yield
+        finally:
+            self._state = np.random.get_state()  # noqa: NPY002
+            np.random.set_state(outer)  # noqa: NPY002
+
+
+class _Engine:
+    """Answers candidates from the history, the stability test or the batch evaluator."""
+
+    def __init__(self, problem: Problem, history: History, outcome: SearchOutcome,
+                 on_record: Callable[[dict], None] | None) -> None:
+        self.p = problem
+        self.h = history
+        self.out = outcome
+        self.on_record = on_record
+        self.scale = 1.0
+        self.counted: set[str] = set()
+
+    def _stability(self, cand: Mapping[str, float]) -> tuple[bool, dict, float]:
+        """(passed, per-test report, worst margin) of one candidate."""
+        margins: dict[str, dict] = {}
+        worst = math.inf
+        ok = True
+        for name, rep in self.p.margins(cand).items():
+            verdict = str(rep.get("verdict"))
+            margin = float(rep.get("margin", math.nan))
+            passed = verdict == "stable" and math.isfinite(margin) and margin >= self.p.delta
+            margins[name] = {**dict(rep), "passed": passed}
+            ok = ok and passed
+            m = margin if math.isfinite(margin) else -math.inf
+            if verdict != "stable":
+                m = min(m, 0.0)
+            worst = min(worst, m)
+        return ok, margins, worst
+
+    def _metrics_subset(self, metrics: Mapping[str, Any]) -> dict:
+        keys = self.p.metric_keys
+        if keys is None:
+            return dict(metrics)
+        return {k: metrics[k] for k in keys if k in metrics}
+
+    def evaluate(self, cands: Sequence[Mapping[str, float]], generation: int,
+                 limit: int | None, role: str = "search") -> list[dict | None]:
+        """Records for ``cands``; new candidates beyond ``limit`` get None (not evaluated)."""
+        out: list[dict | None] = [None] * len(cands)
+        keys = [candidate_key(c) for c in cands]
+        pending: list[tuple[dict, dict, str, float]] = []
+        new_keys: set[str] = set()
+        for i, (cand, key) in enumerate(zip(cands, keys, strict=True)):
+            rec = self.h.get(key)
+            if rec is not None:
+                out[i] = rec
+                if key not in self.counted:
+                    self._count(rec, from_history=True)
+                continue
+            if key in new_keys or (limit is not None and len(new_keys) >= limit):
+                continue
+            new_keys.add(key)
+            ok, margins, worst = self._stability(cand)
+            if ok or role == "reference":
+                pending.append((dict(cand), margins, key, worst))
+                continue
+            self._store({
+                "key": key, "role": role, "generation": generation,
+                "params": dict(cand), "status": "rejected",
+                "cost": rejected_cost(worst, self.p.delta), "objective": None,
+                "margins": margins, "metrics": None, "violations": None,
+                "reason": _rejection_reason(margins, self.p.delta),
+            })
+        if pending:
+            results = list(self.p.evaluate([c for c, _, _, _ in pending]))
+            if len(results) != len(pending):
+                raise FracctlError(
+                    f"the evaluator returned {len(results)} results for {len(pending)} candidates"
+                )
+            for (cand, margins, key, worst), res in zip(pending, results, strict=True):
+                rec = self._score(key, cand, margins, res, generation, role)
+                if not all(m["passed"] for m in margins.values()):
+                    rec["status"] = "rejected"
+                    rec["cost"] = rejected_cost(worst, self.p.delta)
+                    rec["reason"] = _rejection_reason(margins, self.p.delta)
+                self._store(rec, simulated=True)
+        for i, key in enumerate(keys):
+            if out[i] is None:
+                out[i] = self.h.get(key)
+        return out
+
+    def _score(self, key: str, cand: dict, margins: dict, res: Any, generation: int,
+               role: str) -> dict:
+        rec: dict[str, Any] = {"key": key, "role": role, "generation": generation,
+                               "params": cand, "margins": margins}
+        if isinstance(res, BaseException):
+            status = "diverged" if isinstance(res, SimulationDiverged) else "failed"
+            rec.update(status=status, cost=TIER_FAILED, objective=None, metrics=None,
+                       violations=None, reason=f"{type(res).__name__}: {res}")
+            return rec
+        status, cost, viol = self.p.objective.score(res, self.scale)
+        rec.update(status=status, cost=cost, objective=self.p.objective.value(res),
+                   metrics=self._metrics_subset(res), violations=viol)
+        if status == "infeasible":
+            rec["reason"] = "violates " + ", ".join(k for k, v in viol.items() if v > 0)
+        return rec
+
+    def _store(self, rec: dict, simulated: bool = False) -> dict:
+        stored = self.h.add(rec)
+        self.out.n_new += 1
+        if simulated:
+            self.out.n_simulated += 1
+        self._count(stored, from_history=False)
+        return stored
+
+    def _count(self, rec: dict, from_history: bool) -> None:
+        self.counted.add(rec["key"])
+        if rec.get("role") == "reference":
+            self.out.reference = rec
+            return
+        self.out.n_evaluated += 1
+        if from_history:
+            self.out.n_from_history += 1
+        if rec["status"] == "rejected":
+            self.out.n_rejected += 1
+        self.out.records.append(rec)
+        if rec["status"] == "feasible":
+            b = self.out.best
+            if b is None or rec["cost"] < b["cost"]:
+                self.out.best = rec
+        if self.on_record is not None:
+            self.on_record(rec)
+
+
+def _rejection_reason(margins: Mapping[str, Mapping[str, Any]], delta: float) -> str:
+    bad = [
+        f"{name}: {m.get('verdict')} with margin {float(m.get('margin', math.nan)):.4g}"
+        for name, m in margins.items() if not m.get("passed")
+    ]
+    return f"stability margin below delta = {delta:g} ({'; '.join(bad)})"
+
+
+def run_search(
+    problem: Problem,
+    *,
+    budget: int,
+    seed: int,
+    history: History,
+    popsize: int | None = None,
+    sigma0: float = 0.25,
+    on_record: Callable[[dict], None] | None = None,
+    max_restarts: int = 20,
+) -> SearchOutcome:
+    """Run the seeded CMA-ES search described in the module docstring.
+
+    Parameters
+    ----------
+    problem : Problem
+    budget : int
+        Number of distinct candidates to evaluate (stability test, then simulation if it
+        passes); the reference is extra.
+    seed : int
+        Seed of the search (>= 0).
+    history : History
+        Where records go; records already in it answer the search without evaluation.
+    popsize : int, optional
+        CMA-ES population (default ``4 + floor(3 ln n)``).
+    sigma0 : float
+        Initial step in the unit cube.
+    on_record : callable, optional
+        Called with every record counted towards the budget (progress bars).
+    max_restarts : int
+        Cap on CMA-ES restarts.
+
+    Returns
+    -------
+    SearchOutcome
+        ``best`` is the best *feasible* record (None when there is none); ``status`` is
+        ``"completed"`` or ``"exhausted"`` (no new candidates could be proposed).
+    """
+    import cma
+
+    budget = check_budget(budget)
+    seed = check_seed(seed)
+    space: SearchSpace = problem.space
+    outcome = SearchOutcome()
+    engine = _Engine(problem, history, outcome, on_record)
+
+    ref = {name: float(problem.reference[name]) for name in space.names}
+    ref_rec = engine.evaluate([ref], generation=-1, limit=None, role="reference")[0]
+    outcome.reference = ref_rec
+    j_ref = ref_rec.get("objective") if ref_rec else None
+    if j_ref is not None and isinstance(j_ref, int | float) and math.isfinite(j_ref) \
+            and j_ref > 0:
+        engine.scale = float(j_ref)
+
+    x0 = space.encode(ref)
+    # keep x0 off the faces of the cube so that the first population is not half clipped
+    x0 = np.clip(x0, 0.05, 0.95)
+    n = space.dim
+    lam = popsize if popsize is not None else 4 + int(3 * math.log(n))
+    if isinstance(lam, bool) or not isinstance(lam, int | np.integer) or lam < 2:
+        raise ConfigError(f"popsize must be an integer >= 2; got {popsize!r}")
+    if not (isinstance(sigma0, int | float) and 0 < sigma0 <= 1):
+        raise ConfigError(f"sigma0 must be in (0, 1]; got {sigma0!r}")
+
+    generation = 0
+    restart = 0
+    stale_total = 0
+    started = time.perf_counter()
+    while outcome.n_evaluated < budget:
+        rng = _RandomState(_derived_seed(seed, restart))
+        opts = {
+            "seed": _derived_seed(seed, restart),
+            "popsize": int(lam),
+            "bounds": [0.0, 1.0],
+            "verbose": -9,
+            "verb_log": 0,
+            "verb_disp": 0,
+            "tolx": 1e-4,
+            "tolfun": 1e-12,
+            "tolflatfitness": 3,
+        }
+        # cma needs n >= 2: a 1-D space gets a dummy coordinate that nothing reads
+        start = x0.tolist() if n > 1 else [float(x0[0]), 0.5]
+        with rng.active():
+            es = cma.CMAEvolutionStrategy(start, sigma0, opts)
+        stale = 0
+        while outcome.n_evaluated < budget:
+            with rng.active():
+                X = es.ask()
+            cands = [space.decode(np.asarray(x)[:n]) for x in X]
+            before = outcome.n_evaluated
+            recs = engine.evaluate(cands, generation, limit=budget - outcome.n_evaluated)
+            generation += 1
+            outcome.generations = generation
+            if any(r is None for r in recs):
+                break  # budget reached inside this generation
+            costs = [float(r["cost"]) for r in recs]
+            with rng.active():
+                es.tell(X, costs)
+                stop = es.stop()
+            stale = stale + 1 if outcome.n_evaluated == before else 0
+            stale_total = stale_total + 1 if outcome.n_evaluated == before else 0
+            if stop or stale >= 3:
+                break
+        if outcome.n_evaluated >= budget:
+            break
+        if stale_total >= 30 or restart >= max_restarts:
+            outcome.status = "exhausted"
+            outcome.stop_reason = (
+                f"the search proposed no new candidate after {restart} restarts; "
+                f"{outcome.n_evaluated} of {budget} evaluated"
+            )
+            break
+        restart += 1
+        outcome.restarts = restart
+        base = outcome.best or min(outcome.records, key=lambda r: r["cost"], default=None)
+        if base is not None:
+            x0 = np.clip(space.encode(base["params"]), 0.05, 0.95)
+    if outcome.status == "running":
+        outcome.status = "completed"
+    outcome.stop_reason = outcome.stop_reason or f"budget of {budget} candidates evaluated"
+    outcome.wall_s = time.perf_counter() - started
+    return outcome

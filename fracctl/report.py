@@ -43,6 +43,7 @@ from .io import to_jsonable, write_json, write_npz, write_text
 
 __all__ = [
     "Claim",
+    "flag_set",
     "paper_claims",
     "result_dict",
     "summary_markdown",
@@ -131,7 +132,7 @@ def _metric(result: Any, key: str) -> Any:
     return metrics.get(key)
 
 
-def _is_true(value: Any) -> bool:
+def flag_set(value: Any) -> bool:
     """Truth of a flag metric (bool, 0/1, or a positive measure meaning 'present')."""
     if value is None:
         return False
@@ -230,7 +231,7 @@ def _chatter_claim(result: Any, where: str) -> Claim:
     paper = "\"continuous and soft\"; rule: chatter metric false"
     if value is None:
         return Claim(claim, where, paper, "metric 'chatter' not reported", None)
-    return Claim(claim, where, paper, f"chatter = {_fmt(value)}", not _is_true(value))
+    return Claim(claim, where, paper, f"chatter = {_fmt(value)}", not flag_set(value))
 
 
 def paper_claims(result: Any) -> list[Claim]:
@@ -268,7 +269,7 @@ def paper_claims(result: Any) -> list[Claim]:
             _chatter_claim(result, "Sec. 8"),
         ]
     if name == "paper-sim2":
-        diverged = _is_true(_metric(result, "diverged"))
+        diverged = flag_set(_metric(result, "diverged"))
         converge = _claim_value(
             result, "ts_error_max_ss_m", lambda x: float(x) < 0.01 and not diverged,
             lambda x: f"{1000 * float(x):.2f} mm" + (" (diverged)" if diverged else ""),
@@ -358,14 +359,14 @@ def _notes(result: Any) -> list[str]:
             "t^-gamma (paper notes, section 6); see voltage_demand.png."
         )
         notes.append(text)
-    if _is_true(_metric(result, "chatter")):
+    if flag_set(_metric(result, "chatter")):
         notes.append(
             "WARNING: the applied voltage chatters. With R_hat >= R (exact or over-estimated "
             "armature resistance) or a large SMC gain rho the electromechanical mode at "
             "sqrt(k_m k_b / (L J_m)) (about 92 Hz) is undamped and the voltage switches between "
             "+-v_max; the error plots hide it (paper notes, section 5)."
         )
-    if _is_true(_metric(result, "diverged")):
+    if flag_set(_metric(result, "diverged")):
         notes.append("WARNING: the run diverged; its metrics are not meaningful.")
     ss_frac = _metric(result, "saturated_fraction_ss")
     if ss_frac is not None and float(ss_frac) > 0.0:

@@ -1,0 +1,155 @@
+"""``fracctl simulate SCENARIO [--out DIR] [--json] [--set KEY=VALUE ...]``.
+
+Simulates a closed loop (a built-in scenario or a TOML file), then writes its outputs with
+:func:`fracctl.report.write_run`: ``result.json``, ``signals.npz``, the figures of the paper
+(Figs 2-6 or 7-9) and ``summary.md``.  Nothing is written until the simulation has succeeded,
+and the outputs appear complete or not at all.
+
+Exit codes: 0 success; 2 bad input (unknown scenario, unreadable TOML, bad ``--set``, ``--out``
+a file); 3 the run diverged (the message names the time and the state).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+from ..errors import ConfigError, SimulationDiverged
+
+HELP = "simulate a closed loop and write result.json, signals.npz, figures and summary.md"
+
+DESCRIPTION = """\
+Simulate the flexible-joint electrically driven robot under the paper's controllers.
+
+SCENARIO is a built-in name (paper-sim1: joint-space FO-PID, Simulation 1 of the paper;
+paper-sim2: task-space controller, Simulation 2) or a TOML file (see fracctl.scenario).
+The run's outputs go to DIR (default ./fracctl-out/<scenario name>):
+
+  result.json   scenario, metrics, stability, timings, and the paper's claims vs ours
+  signals.npz   t and every signal (q, q_d, theta, current, u, v, X, X_d ...)
+  *.png         the paper's figures (Figs 2-6 or 7-9) and the start-up voltage demand
+  summary.md    one page: claims table, metrics, stability verdict, timings, notes, figures
+
+Exit codes: 0 success, 2 bad input or configuration, 3 the run diverged."""
+
+EPILOG = """examples:
+  fracctl simulate paper-sim1
+  fracctl simulate paper-sim2 --out runs/sim2 --json
+  fracctl simulate paper-sim2 --set controller.kd=80 --set sim.duration=10
+  fracctl simulate my-robot.toml --out runs/mine --no-figures
+"""
+
+#: Default parent of the output directory (relative to the working directory).
+DEFAULT_OUT_PARENT = Path("fracctl-out")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the options of ``fracctl simulate``."""
+    parser.add_argument("scenario", metavar="SCENARIO",
+                        help="built-in scenario (paper-sim1, paper-sim2) or a .toml file")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="output directory (default: ./fracctl-out/<scenario name>)")
+    parser.add_argument("--json", action="store_true",
+                        help="print result.json on stdout instead of the short summary")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="override a scenario setting, e.g. controller.kd=80 (repeatable)")
+    parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    parser.add_argument("--format", dest="fmt", default="png", choices=("png", "svg", "pdf"),
+                        help="figure format (default: png)")
+    parser.add_argument("--dpi", type=int, default=110, help="figure resolution (default: 110)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def parse_overrides(items: list[str]) -> dict[str, str]:
+    """``["controller.kd=80", ...]`` -> ``{"controller.kd": "80"}`` (the last one wins).
+
+    Raises
+    ------
+    ConfigError
+        For an item without ``=`` or with an empty key.
+    """
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError(f"--set expects KEY=VALUE (e.g. controller.kd=80); got {item!r}")
+        out[key] = value.strip()
+    return out
+
+
+def default_out_dir(name: str) -> Path:
+    """``./fracctl-out/<name>`` with characters other than letters, digits, ``.-_`` replaced."""
+    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "run"
+    return DEFAULT_OUT_PARENT / safe
+
+
+def _diverged_message(err: SimulationDiverged) -> str:
+    text = str(err)
+    if err.time is not None and "t =" not in text:
+        text += f" at t = {err.time:.6g} s"
+    if err.state and "state" not in text:
+        state = ", ".join(f"{k} = {v}" for k, v in err.state.items())
+        text += f" (state: {state})"
+    return text
+
+
+def _short_summary(result, out: Path) -> str:
+    from .. import report
+
+    m = result.metrics
+    lines = [f"{result.scenario.name}: simulated {result.t[-1]:g} s"]
+    keys = [("ts_error_max_ss_m", "task-space error max (ss)", 1000.0, "mm"),
+            ("js_error_max_ss_rad", "joint-space error max (ss)", 1.0, "rad"),
+            ("u_peak_V", "peak |u|", 1.0, "V"),
+            ("v_demand_peak_V", "peak unclipped demand |v|", 1.0, "V"),
+            ("saturated_fraction_ss", "saturated fraction (ss)", 1.0, "")]
+    for key, label, scale, unit in keys:
+        if key in m:
+            lines.append(f"  {label}: {scale * float(m[key]):.4g} {unit}".rstrip())
+    if "chatter" in m:
+        lines.append(f"  chatter: {'yes' if report.flag_set(m['chatter']) else 'no'}")
+    for claim in report.paper_claims(result):
+        verdict = {True: "pass", False: "FAIL", None: "n/a"}[claim.passed]
+        lines.append(f"  [{verdict}] {claim.claim}: {claim.ours}")
+    lines.append(f"outputs in {out}/ (summary.md, result.json, signals.npz)")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fracctl simulate``; return the exit code."""
+    from .. import report
+    from ..scenario import load_scenario
+
+    overrides = parse_overrides(args.overrides)
+    scenario = load_scenario(args.scenario)
+    if overrides:
+        scenario = scenario.with_overrides(overrides)
+    if args.dpi <= 0:
+        raise ConfigError(f"--dpi must be > 0; got {args.dpi}")
+    out = Path(args.out) if args.out else default_out_dir(scenario.name)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
+
+    from .. import simulate as simulate_module  # CasADi is loaded only for a valid request
+
+    progress = False if args.no_progress else None  # None: a bar when stderr is a TTY
+    try:
+        result = simulate_module.simulate(scenario, progress=progress)
+    except SimulationDiverged as err:
+        raise SimulationDiverged(_diverged_message(err), err.time, err.state) from err
+    if report.flag_set(result.metrics.get("diverged")):
+        raise SimulationDiverged(
+            f"scenario {scenario.name!r} diverged (metrics['diverged'] is set); nothing written"
+        )
+
+    report.write_run(result, out, figures=not args.no_figures, overrides=overrides,
+                     fmt=args.fmt, dpi=args.dpi)
+    if args.json:
+        sys.stdout.write((out / "result.json").read_text(encoding="utf-8"))
+    else:
+        print(_short_summary(result, out))
+    return 0

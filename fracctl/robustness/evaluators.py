@@ -1,0 +1,179 @@
+"""What a worker does with a batch of sampled plants.
+
+An *evaluator spec* is a small picklable object with a ``key`` (identifying what it builds) and
+``build()``, which returns a callable ``evaluate(parameters: list[dict]) -> list[dict]`` mapping
+each sample's parameters to an outcome ``{"status", "metrics", "error"}``.  Workers build each
+spec once and keep it in a per-process cache keyed by ``spec.key``, so an expensive build (the
+compiled simulator) happens once per worker process however many batches it runs.
+
+:func:`run_batch` is the task every executor runs; it never lets one bad sample take down the
+batch: when the batch call raises, the samples are re-evaluated one by one and a sample whose
+evaluation raises is recorded as ``"failed"`` with the error message.
+
+Statuses: ``"ok"``; ``"diverged"`` (the closed loop ran away: a robustness finding, not an
+error); ``"failed"`` (the evaluation raised, or the worker was lost beyond its retries).
+"""
+
+from __future__ import annotations
+
+import math
+import traceback
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..errors import SimulationDiverged
+
+__all__ = [
+    "Batch",
+    "EvaluatorSpec",
+    "CallableEvaluator",
+    "run_batch",
+    "outcome_ok",
+    "outcome_failed",
+    "build_cached",
+]
+
+Outcome = dict[str, Any]
+Evaluate = Callable[[Sequence[Mapping[str, np.ndarray]]], list[Outcome]]
+
+
+@dataclass(frozen=True)
+class Batch:
+    """A task: sample indices and their parameters (same order)."""
+
+    batch_id: int
+    indices: tuple[int, ...]
+    parameters: tuple[dict[str, np.ndarray], ...]
+
+    def __len__(self) -> int:
+        return len(self.indices)
+
+
+class EvaluatorSpec(Protocol):
+    """A picklable description of an evaluator (see the module docstring)."""
+
+    key: str
+
+    def build(self) -> Evaluate: ...
+
+
+def _clean_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, val in metrics.items():
+        if isinstance(val, bool | np.bool_):
+            out[str(k)] = bool(val)
+        elif isinstance(val, int | float | np.integer | np.floating):
+            out[str(k)] = float(val)
+        else:
+            arr = np.asarray(val, dtype=float)
+            out[str(k)] = float(arr) if arr.ndim == 0 else arr.tolist()
+    return out
+
+
+def outcome_ok(metrics: Mapping[str, Any]) -> Outcome:
+    """Outcome of a finished simulation; ``"diverged"`` when the metrics say so."""
+    m = _clean_metrics(metrics)
+    diverged = bool(m.get("diverged", False))
+    if not diverged:
+        # a non-finite scalar metric means the run went away even if no flag was raised
+        diverged = any(
+            isinstance(x, float) and not math.isfinite(x) for x in m.values()
+        )
+        if diverged:
+            m["diverged"] = True
+    return {"status": "diverged" if diverged else "ok", "metrics": m, "error": None}
+
+
+def outcome_failed(error: str) -> Outcome:
+    """Outcome of a sample whose evaluation could not finish."""
+    return {"status": "failed", "metrics": {}, "error": error}
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc).strip() or traceback.format_exception_only(type(exc), exc)[-1].strip()
+    return f"{type(exc).__name__}: {text}"
+
+
+@dataclass(frozen=True)
+class CallableEvaluator:
+    """Evaluate each sample with ``func(parameters) -> metrics`` (a picklable function).
+
+    Injectable work for studies whose model is not the compiled simulator (and for testing the
+    executors).  ``SimulationDiverged`` raised by ``func`` gives a ``"diverged"`` outcome; any
+    other exception a ``"failed"`` one.
+    """
+
+    func: Callable[[Mapping[str, np.ndarray]], Mapping[str, Any]]
+    key: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.key:
+            name = getattr(self.func, "__qualname__", repr(self.func))
+            module = getattr(self.func, "__module__", "")
+            object.__setattr__(self, "key", f"callable:{module}.{name}")
+
+    def build(self) -> Evaluate:
+        func = self.func
+
+        def evaluate(parameters: Sequence[Mapping[str, np.ndarray]]) -> list[Outcome]:
+            out = []
+            for p in parameters:
+                try:
+                    out.append(outcome_ok(func(p)))
+                except SimulationDiverged as exc:
+                    o = outcome_ok({"diverged": True})
+                    o["error"] = _describe(exc)
+                    out.append(o)
+                except Exception as exc:  # noqa: BLE001 - recorded, never dropped
+                    out.append(outcome_failed(_describe(exc)))
+            return out
+
+        return evaluate
+
+
+#: per-process cache of built evaluators (spec.key -> evaluate)
+_CACHE: dict[str, Evaluate] = {}
+#: how many times this process built an evaluator (for tests and benchmarks)
+BUILD_COUNT: dict[str, int] = {}
+
+
+def build_cached(spec: EvaluatorSpec) -> Evaluate:
+    """Build ``spec`` once per process and return the cached evaluator."""
+    fn = _CACHE.get(spec.key)
+    if fn is None:
+        fn = spec.build()
+        _CACHE[spec.key] = fn
+        BUILD_COUNT[spec.key] = BUILD_COUNT.get(spec.key, 0) + 1
+    return fn
+
+
+def run_batch(spec: EvaluatorSpec, batch: Batch) -> list[dict[str, Any]]:
+    """Evaluate a batch; return one record per sample (index, status, metrics, error).
+
+    Parameters are not echoed back (the driver has them).  If building the evaluator or the
+    batch call raises, each sample is retried alone so that the failure lands on the sample(s)
+    that cause it.
+    """
+    try:
+        evaluate = build_cached(spec)
+    except Exception as exc:  # noqa: BLE001 - every sample is reported as failed
+        msg = f"building the evaluator failed: {_describe(exc)}"
+        return [{"index": i, **outcome_failed(msg)} for i in batch.indices]
+    try:
+        outcomes = evaluate(list(batch.parameters))
+        if len(outcomes) != len(batch):
+            raise RuntimeError(
+                f"evaluator returned {len(outcomes)} outcomes for {len(batch)} samples"
+            )
+    except Exception:  # noqa: BLE001 - isolate the culprit sample by sample
+        outcomes = []
+        for p in batch.parameters:
+            try:
+                (one,) = evaluate([p])
+            except Exception as exc:  # noqa: BLE001
+                one = outcome_failed(_describe(exc))
+            outcomes.append(one)
+    return [{"index": int(i), **o} for i, o in zip(batch.indices, outcomes, strict=True)]

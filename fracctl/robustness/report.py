@@ -1,0 +1,261 @@
+"""Figures and the one-page summary of a Monte-Carlo study.
+
+Files written into the study directory (each atomically):
+
+``metrics_hist.png``
+    A histogram per metric over the ``ok`` samples, the worst case marked.
+``metrics_box.png``
+    Box plots (5-95 % whiskers) of the same metrics.
+``sensitivity.png``
+    The primary metric against each parameter's relative deviation from nominal, joint by
+    joint, chattering and diverged samples marked: which plants lose the design.
+``worst_tracking.png``, ``worst_voltages.png``
+    The worst sample of the primary metric re-simulated with full signals, against the nominal
+    plant (models that can re-simulate only).
+``summary.md``
+    The page tying them together.
+
+Figures are built with :class:`matplotlib.figure.Figure` directly (no pyplot state).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..io import write_text
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .models import Model
+    from .study import RobustResult
+
+__all__ = ["write_report", "summary_markdown", "primary_metric", "FIGURES"]
+
+FIGURES = ("metrics_hist", "metrics_box", "sensitivity", "worst_tracking", "worst_voltages")
+_PREFERRED = ("itae", "ts_error_max_ss_m", "js_error_max_ss_rad")
+_MAX_PANELS = 12
+
+
+def primary_metric(result: RobustResult, model: Any = None) -> str | None:
+    """The metric the worst case is taken on: the model's objective, else ITAE, else first."""
+    names = list(result.metrics)
+    wanted = getattr(model, "primary_metric", None)
+    for name in (wanted, *_PREFERRED):
+        if name in names:
+            return name
+    return names[0] if names else None
+
+
+def _fmt(x: Any) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, float):
+        if not math.isfinite(x):
+            return str(x)
+        return f"{x:.4g}"
+    return str(x)
+
+
+def _panels(result: RobustResult) -> list[str]:
+    return [m for m in result.metrics if result.values(m).size][:_MAX_PANELS]
+
+
+def _grid(k: int) -> tuple[int, int]:
+    ncols = min(4, max(1, k))
+    return math.ceil(k / ncols), ncols
+
+
+def hist_figure(result: RobustResult) -> Any:
+    from matplotlib.figure import Figure
+
+    names = _panels(result)
+    nrows, ncols = _grid(len(names))
+    fig = Figure(figsize=(3.2 * ncols, 2.6 * nrows), layout="constrained")
+    for k, name in enumerate(names):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        vals = result.values(name)
+        ax.hist(vals, bins=max(5, min(40, int(np.sqrt(vals.size)) + 1)), color="C0")
+        ax.axvline(result.metrics[name]["worst"], color="C3", linestyle="--", label="worst")
+        ax.set_title(name, fontsize=9)
+        ax.tick_params(labelsize=7)
+    fig.suptitle(f"{result.scenario}: metrics over {result.summary['counts']['ok']} plants")
+    return fig
+
+
+def box_figure(result: RobustResult) -> Any:
+    from matplotlib.figure import Figure
+
+    names = _panels(result)
+    nrows, ncols = _grid(len(names))
+    fig = Figure(figsize=(2.6 * ncols, 2.8 * nrows), layout="constrained")
+    for k, name in enumerate(names):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        ax.boxplot([result.values(name)], whis=(5, 95))
+        ax.set_xticks([1], [name], fontsize=8)
+        ax.tick_params(labelsize=7)
+    fig.suptitle(f"{result.scenario}: box plots (whiskers 5-95 %)")
+    return fig
+
+
+def sensitivity_figure(result: RobustResult, metric: str) -> Any:
+    from matplotlib.figure import Figure
+
+    names = [n for n in result.uncertainty.names if n in result.nominal]
+    nrows, ncols = _grid(len(names))
+    fig = Figure(figsize=(3.0 * ncols, 2.5 * nrows), layout="constrained")
+    chatter = set(result.summary["chattering_indices"])
+    for k, name in enumerate(names):
+        ax = fig.add_subplot(nrows, ncols, k + 1)
+        nom = np.atleast_1d(np.asarray(result.nominal[name], dtype=float))
+        for j in range(nom.size):
+            xs, ys, cs = [], [], []
+            for r in result.records:
+                if r["status"] != "ok" or metric not in r["metrics"]:
+                    continue
+                val = np.atleast_1d(np.asarray(r["parameters"][name], dtype=float))[j]
+                x = val / nom[j] - 1.0 if nom[j] != 0 else val
+                xs.append(100.0 * x if nom[j] != 0 else x)
+                ys.append(float(r["metrics"][metric]))
+                cs.append(r["index"] in chatter)
+            xs_a, ys_a, cs_a = np.array(xs), np.array(ys), np.array(cs, dtype=bool)
+            if xs_a.size:
+                ax.scatter(xs_a[~cs_a], ys_a[~cs_a], s=6, color=f"C{j}", label=f"joint {j + 1}")
+                if cs_a.any():
+                    ax.scatter(xs_a[cs_a], ys_a[cs_a], s=14, marker="x", color=f"C{j}")
+        ax.set_xlabel(f"{name} deviation [%]" if np.all(nom != 0) else f"{name}", fontsize=8)
+        ax.tick_params(labelsize=7)
+        if k == 0:
+            ax.set_ylabel(metric, fontsize=8)
+            ax.legend(fontsize=6)
+    fig.suptitle(f"{result.scenario}: {metric} against the plant parameters (x: chattering)")
+    return fig
+
+
+def summary_markdown(
+    result: RobustResult, metric: str | None, figures: dict[str, str]
+) -> str:
+    """The one-page summary (Markdown)."""
+    s = result.summary
+    c, f = s["counts"], s["fractions"]
+    t = result.timings
+    lines = [
+        f"# Robustness study: {result.scenario}",
+        "",
+        f"{result.samples} sampled plants, seed {result.seed}, executor "
+        f"`{result.executor.get('name')}` ({result.executor.get('slots')} slots); "
+        f"{_fmt(t.get('simulated'))} simulated in this run at {_fmt(t.get('sims_per_s'))} "
+        "sims/s.",
+        "",
+        "The sampled parameters are those of the **true plant**; the controller (gains and its "
+        "estimates R_hat, k_b_hat, link lengths) is the scenario's and never changes.",
+        "",
+        "## Uncertainty",
+        "",
+        *[f"- {line}" for line in result.uncertainty.describe()],
+        "",
+        "## Outcomes",
+        "",
+        "| outcome | samples | fraction |",
+        "|---|---:|---:|",
+        f"| completed | {c['completed']} | |",
+        f"| diverged | {c['diverged']} | {_fmt(f['diverged'])} |",
+        f"| saturated (saturated fraction in steady state > "
+        f"{_fmt(s['thresholds']['saturation'])}) | {c['saturated']} | {_fmt(f['saturated'])} |",
+        f"| chattering (chatter > {_fmt(s['thresholds']['chatter'])}) | {c['chattering']} | "
+        f"{_fmt(f['chattering'])} |",
+        f"| failed (not simulated: error or worker lost) | {c['failed']} | {_fmt(f['failed'])} |",
+        "",
+        "Fractions of diverged, saturated and chattering samples are shares of the completed "
+        "samples. Chatter at about 85 Hz between +-v_max is the inner-loop trap of R_hat >= R "
+        "(paper-notes section 5): a plant whose true resistance falls below the controller's "
+        "estimate loses the damping of its electromechanical mode.",
+        "",
+        "## Metrics (over the samples that did not diverge)",
+        "",
+        "| metric | mean | q05 | median | q95 | worst | worst sample |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, m in result.metrics.items():
+        lines.append(
+            f"| {name} | {_fmt(m['mean'])} | {_fmt(m['q05'])} | {_fmt(m['q50'])} | "
+            f"{_fmt(m['q95'])} | {_fmt(m['worst'])} | {m['worst_index']} |"
+        )
+    if metric is not None and metric in result.metrics:
+        m = result.metrics[metric]
+        lines += ["", f"## Worst case of `{metric}`: sample {m['worst_index']}", ""]
+        lines += ["| parameter | value | deviation from nominal |", "|---|---|---|"]
+        dev = m.get("worst_deviation") or {}
+        for name, val in m["worst_parameters"].items():
+            d = dev.get(name)
+            dtxt = ", ".join(f"{100 * x:+.1f} %" for x in d) if d else "-"
+            vtxt = ", ".join(_fmt(float(x)) for x in np.atleast_1d(val))
+            lines.append(f"| {name} | {vtxt} | {dtxt} |")
+    if s["failed"]:
+        lines += ["", "## Failed samples", ""]
+        for item in s["failed"][:20]:
+            lines.append(f"- sample {item['index']}: {item['error']}")
+        if len(s["failed"]) > 20:
+            lines.append(f"- ... and {len(s['failed']) - 20} more (see samples.jsonl)")
+    if s["diverged_indices"]:
+        shown = ", ".join(str(i) for i in s["diverged_indices"][:30])
+        lines += ["", f"Diverged samples: {shown}"]
+    if figures:
+        lines += ["", "## Figures", ""]
+        for name, path in figures.items():
+            lines.append(f"![{name}]({path})")
+    lines += [
+        "",
+        "Files: `samples.jsonl` (one line per sample), `robust.json` (these statistics), "
+        "`study.json` (what was asked; `fracctl robust --resume DIR` continues it).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def write_report(result: RobustResult, model: Model, out: Path) -> dict[str, Path]:
+    """Write the figures and ``summary.md`` into ``out``; return ``{name: path}``."""
+    from ..plotting import save_figure
+
+    written: dict[str, Path] = {}
+    metric = primary_metric(result, model)
+    if _panels(result):
+        written["metrics_hist"] = save_figure(hist_figure(result), out / "metrics_hist.png")
+        written["metrics_box"] = save_figure(box_figure(result), out / "metrics_box.png")
+    if metric is not None:
+        written["sensitivity"] = save_figure(
+            sensitivity_figure(result, metric), out / "sensitivity.png"
+        )
+        worst = result.metrics[metric]
+        figs = _worst_case_figures(model, result, worst["worst_parameters"], worst["worst_index"])
+        for name, fig in figs.items():
+            written[name] = save_figure(fig, out / f"{name}.png")
+    rel = {name: path.name for name, path in written.items()}
+    written["summary"] = write_text(out / "summary.md", summary_markdown(result, metric, rel))
+    return written
+
+
+def _worst_case_figures(
+    model: Any, result: RobustResult, parameters: dict[str, Any], index: int
+) -> dict[str, Any]:
+    worst = model.resimulate(parameters)
+    if worst is None:
+        return {}
+    from .. import plotting
+
+    nominal = model.resimulate(result.nominal)
+    runs = {"nominal plant": nominal, f"worst plant (sample {index})": worst}
+    figs = {
+        "worst_voltages": plotting.plot_voltages(
+            runs, title=f"{result.scenario}: voltages, nominal vs worst plant"
+        ),
+    }
+    try:
+        figs["worst_tracking"] = plotting.plot_task_tracking(
+            runs, title=f"{result.scenario}: tracking, nominal vs worst plant"
+        )
+    except Exception:  # noqa: BLE001 - a model without task-space signals
+        figs["worst_tracking"] = plotting.plot_error_norms(runs, space="joint")
+    return figs

@@ -1,0 +1,418 @@
+"""``robust()``: a Monte-Carlo study of one design over sampled plants, streamed to a directory.
+
+Flow: validate everything (sample count, seed, uncertainty against the plant's parameter
+names, executor address), open the executor (an unreachable scheduler fails here, before any
+file exists), then create the output directory, write ``study.json``, sample the missing
+indices (:mod:`.sampling`: parameters depend on (seed, index) alone), cut them into batches,
+append each finished sample to ``samples.jsonl`` as its batch arrives, and at the end write
+``robust.json`` (the summary of :mod:`.aggregate`) atomically, the figures and ``summary.md``.
+
+Files in ``out``:
+
+``study.json``
+    What was asked: model (scenario), uncertainty, seed, sample count, fracctl version.
+``samples.jsonl``
+    One line per finished sample: ``index``, ``status`` (ok | diverged | failed),
+    ``parameters`` (the true plant's sampled values), ``metrics``, ``error``.
+``robust.json``
+    ``RobustResult.to_dict()``: the summary statistics, fractions, worst cases, failures,
+    executor and timings.
+``summary.md`` and figures
+    Written by :mod:`.report`.
+
+Resume: ``robust(..., out=DIR, resume=True)`` (or ``fracctl robust --resume DIR``) reads
+``study.json`` and ``samples.jsonl`` and runs only the indices without a record, plus those
+whose last record failed.  The sample count may be raised on resume (sampling by index makes
+the first samples identical); everything else must match ``study.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..errors import ConfigError
+from ..io import append_jsonl, read_jsonl, to_jsonable, write_json
+from .aggregate import latest_records, summarize
+from .evaluators import Batch
+from .executors import Executor, make_executor
+from .models import Model
+from .sampling import check_seed, sample_parameters
+from .uncertainty import Uncertainty, as_uncertainty
+
+__all__ = ["RobustResult", "robust", "check_samples", "make_batches", "default_batch_size"]
+
+STUDY_FILE = "study.json"
+SAMPLES_FILE = "samples.jsonl"
+RESULT_FILE = "robust.json"
+MAX_BATCH = 64
+
+
+def check_samples(samples: object) -> int:
+    """Return ``samples`` as a positive int, or raise ConfigError naming it."""
+    if isinstance(samples, bool) or not isinstance(samples, int | np.integer):
+        raise ConfigError(f"samples must be a positive integer; got {samples!r}")
+    if int(samples) < 1:
+        raise ConfigError(f"samples must be a positive integer; got {int(samples)}")
+    return int(samples)
+
+
+def default_batch_size(n: int, slots: int) -> int:
+    """About four batches per slot (load balance), at most ``MAX_BATCH`` samples each."""
+    return max(1, min(MAX_BATCH, math.ceil(n / (4 * max(1, slots)))))
+
+
+def make_batches(
+    indices: Sequence[int], parameters: Sequence[dict[str, np.ndarray]], size: int
+) -> list[Batch]:
+    """Cut (index, parameters) pairs into batches of ``size`` in index order."""
+    out = []
+    for k, start in enumerate(range(0, len(indices), size)):
+        out.append(
+            Batch(
+                batch_id=k,
+                indices=tuple(int(i) for i in indices[start : start + size]),
+                parameters=tuple(parameters[start : start + size]),
+            )
+        )
+    return out
+
+
+@dataclass(frozen=True)
+class RobustResult:
+    """The outcome of a Monte-Carlo study.
+
+    Attributes
+    ----------
+    scenario : str
+        The model's (scenario's) name.
+    seed, samples : int
+    uncertainty : Uncertainty
+    nominal : dict
+        Nominal value of every uncertain parameter.
+    records : tuple of dict
+        One record per sample index (sorted), as stored in ``samples.jsonl``.
+    summary : dict
+        :func:`fracctl.robustness.aggregate.summarize`: per-metric statistics and worst cases,
+        fractions diverged / saturated / chattering, failed samples.
+    executor, timings : dict
+    out : Path or None
+        The study directory, when one was written.
+    """
+
+    scenario: str
+    seed: int
+    samples: int
+    uncertainty: Uncertainty
+    nominal: dict[str, list[float]]
+    records: tuple[dict[str, Any], ...]
+    summary: dict[str, Any]
+    executor: dict[str, Any] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+    out: Path | None = None
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """Per-metric statistics (``summary["metrics"]``)."""
+        return self.summary["metrics"]
+
+    @property
+    def fractions(self) -> dict[str, float]:
+        """Fractions of completed samples that diverge, saturate or chatter (and failed)."""
+        return self.summary["fractions"]
+
+    @property
+    def failed(self) -> list[dict[str, Any]]:
+        """``[{"index", "error"}]`` of the samples that failed."""
+        return self.summary["failed"]
+
+    def record(self, index: int) -> dict[str, Any]:
+        """The record of sample ``index``."""
+        for r in self.records:
+            if r["index"] == index:
+                return r
+        raise KeyError(index)
+
+    def worst(self, metric: str) -> dict[str, Any]:
+        """The record of the worst sample for ``metric``."""
+        if metric not in self.metrics:
+            raise ConfigError(f"unknown metric {metric!r}; known: {sorted(self.metrics)}")
+        return self.record(self.metrics[metric]["worst_index"])
+
+    def values(self, metric: str) -> np.ndarray:
+        """The metric over the ``ok`` samples, in index order."""
+        return np.array(
+            [float(r["metrics"][metric]) for r in self.records
+             if r["status"] == "ok" and metric in r["metrics"]]
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_jsonable(
+            {
+                "scenario": self.scenario,
+                "seed": self.seed,
+                "samples": self.samples,
+                "uncertainty": self.uncertainty.to_dict(),
+                "nominal": self.nominal,
+                "summary": self.summary,
+                "executor": self.executor,
+                "timings": self.timings,
+            }
+        )
+
+
+def _progress_bar(total: int, initial: int, progress: bool | None) -> Any:
+    from tqdm import tqdm
+
+    disable = (not sys.stderr.isatty()) if progress is None else not progress
+    return tqdm(
+        total=total, initial=initial, disable=disable, file=sys.stderr, unit="sim",
+        desc="robust", dynamic_ncols=True,
+    )
+
+
+def _manifest(model: Model, unc: Uncertainty, seed: int, samples: int) -> dict[str, Any]:
+    return to_jsonable(
+        {
+            "fracctl_version": __version__,
+            "model": model.to_dict(),
+            "uncertainty": unc.to_dict(),
+            "seed": seed,
+            "samples": samples,
+        }
+    )
+
+
+def _check_resume(out: Path, manifest: dict[str, Any]) -> dict[str, Any]:
+    path = out / STUDY_FILE
+    if not path.is_file():
+        raise ConfigError(f"--resume {out}: no {STUDY_FILE} there; not a fracctl robust study")
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"--resume {out}: cannot read {STUDY_FILE}: {exc}") from exc
+    for key in ("model", "uncertainty", "seed"):
+        if old.get(key) != manifest.get(key):
+            raise ConfigError(
+                f"--resume {out}: {key} differs from the study's ({STUDY_FILE}); "
+                f"resume with the same {key}, or start a new study in another directory"
+            )
+    if manifest["samples"] < int(old.get("samples", 0)):
+        raise ConfigError(
+            f"--resume {out}: samples must be >= the study's {old['samples']}; "
+            f"got {manifest['samples']}"
+        )
+    return old
+
+
+def robust(
+    scenario: Any,
+    uncertainty: Any = None,
+    samples: int = 100,
+    seed: int = 0,
+    executor: Any = None,
+    *,
+    out: str | os.PathLike | None = None,
+    resume: bool = False,
+    batch_size: int | None = None,
+    workers: int | None = None,
+    progress: bool | None = None,
+    report: bool = True,
+) -> RobustResult:
+    """Monte-Carlo study of a closed loop over sampled true-plant parameters.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or Model
+        A scenario (or its name / TOML path: the paper's closed loop, simulated by the compiled
+        simulator) or any :class:`~fracctl.robustness.models.Model`.
+    uncertainty : Uncertainty, mapping, float or None
+        Which plant parameters vary and how (:mod:`fracctl.robustness.uncertainty`); a number
+        means every parameter uniform +-that percent; ``None`` takes the scenario's
+        ``uncertainty`` table, or uniform +-10 % on every parameter.
+    samples : int
+        Number of sampled plants (> 0).
+    seed : int
+        Study seed (>= 0); sample ``i`` depends on (seed, i) only.
+    executor : str or Executor, optional
+        ``"local"`` (default: processes over the cores), ``"serial"``, ``"dask"`` (a Dask
+        LocalCluster), ``"tcp://HOST:PORT"`` (an existing Dask scheduler) or an Executor.
+    out : path, optional
+        Study directory (created once the executor is up; must not hold another study).
+    resume : bool
+        Continue the study in ``out``.
+    batch_size : int, optional
+        Simulations per task (default: about four tasks per worker, at most 64).
+    workers : int, optional
+        Processes of the local executor / a Dask LocalCluster (default: the usable cores).
+    progress : bool, optional
+        Progress bar on stderr (default: when stderr is a terminal).
+    report : bool
+        Write figures and ``summary.md`` into ``out`` (when ``out`` is given).
+
+    Returns
+    -------
+    RobustResult
+    """
+    t0 = time.perf_counter()
+    samples = check_samples(samples)
+    seed = check_seed(seed)
+    if batch_size is not None and (
+        isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1
+    ):
+        raise ConfigError(f"batch_size must be a positive integer; got {batch_size!r}")
+    model = _as_model(scenario)
+    if uncertainty is None:
+        uncertainty = _scenario_uncertainty(model)
+    unc = as_uncertainty(uncertainty, model.known)
+    if not unc.parameters:
+        raise ConfigError("uncertainty lists no parameters; nothing to sample")
+    nominal = model.nominal()
+    manifest = _manifest(model, unc, seed, samples)
+    out_path = Path(out) if out is not None else None
+    previous: list[dict[str, Any]] = []
+    if resume:
+        if out_path is None:
+            raise ConfigError("resume needs the study directory (out=DIR / --resume DIR)")
+        _check_resume(out_path, manifest)
+        previous = _read_log(out_path / SAMPLES_FILE)
+    elif out_path is not None and (
+        (out_path / STUDY_FILE).exists() or (out_path / SAMPLES_FILE).exists()
+    ):
+        raise ConfigError(
+            f"{out_path} already holds a robust study; use --resume {out_path} to continue it "
+            "or choose another --out"
+        )
+    elif out_path is not None and out_path.exists() and not out_path.is_dir():
+        raise ConfigError(f"--out {out_path} exists and is not a directory")
+
+    done = {
+        i: r for i, r in latest_records(previous).items() if r.get("status") != "failed"
+    }
+    todo = [i for i in range(samples) if i not in done]
+    params = [sample_parameters(unc, nominal, seed, i) for i in todo]
+
+    ex: Executor = make_executor(executor, workers=workers)
+    new_records: list[dict[str, Any]] = []
+    t_open = time.perf_counter()
+    spec = model.evaluator_spec()
+    t_spec = time.perf_counter()
+    with ex:
+        ex.open(spec)  # fails fast (e.g. unreachable scheduler) before any file is written
+        t_run = time.perf_counter()
+        if out_path is not None:
+            out_path.mkdir(parents=True, exist_ok=True)
+            write_json(out_path / STUDY_FILE, manifest)
+        if todo:
+            size = batch_size or default_batch_size(len(todo), ex.slots)
+            by_index = dict(zip(todo, params, strict=True))
+            bar = _progress_bar(samples, samples - len(todo), progress)
+            try:
+                for recs in ex.run(make_batches(todo, params, size)):
+                    for r in sorted(recs, key=lambda r: r["index"]):
+                        rec = to_jsonable(
+                            {
+                                "index": r["index"],
+                                "status": r["status"],
+                                "parameters": by_index[r["index"]],
+                                "metrics": r.get("metrics", {}),
+                                "error": r.get("error"),
+                            }
+                        )
+                        if out_path is not None:
+                            append_jsonl(out_path / SAMPLES_FILE, rec)
+                        new_records.append(rec)
+                    bar.update(len(recs))
+            finally:
+                bar.close()
+        t_end = time.perf_counter()
+        executor_info = ex.describe()
+
+    all_records = latest_records([*done.values(), *new_records])
+    missing = [i for i in range(samples) if i not in all_records]
+    if missing:  # an executor bug, never silently: every sample must be accounted for
+        raise RuntimeError(f"robust: no record for samples {missing[:10]}")
+    records = tuple(all_records[i] for i in range(samples))
+    nominal_list = {k: np.asarray(nominal[k]).tolist() for k in unc.names}
+    summary = summarize(records, unc, samples=samples, nominal=nominal_list)
+    ran = len(todo)
+    run_s = t_end - t_run
+    timings = {
+        "prepare_s": t_spec - t_open,
+        "executor_start_s": t_run - t_spec,
+        "run_s": run_s,
+        "simulated": ran,
+        "sims_per_s": ran / run_s if ran and run_s > 0 else math.nan,
+        "total_s": time.perf_counter() - t0,
+    }
+    result = RobustResult(
+        scenario=model.name,
+        seed=seed,
+        samples=samples,
+        uncertainty=unc,
+        nominal=nominal_list,
+        records=records,
+        summary=summary,
+        executor=executor_info,
+        timings=timings,
+        out=out_path,
+    )
+    if out_path is not None:
+        if report:
+            from .report import write_report
+
+            write_report(result, model, out_path)
+        write_json(out_path / RESULT_FILE, result.to_dict())
+    return result
+
+
+def _read_log(path: Path) -> list[dict[str, Any]]:
+    """Records of ``samples.jsonl``; a torn last line (an interrupted write) is cut off so that
+    appending continues on a line boundary."""
+    if not path.exists():
+        return []
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with open(path, "r+b") as fh:
+            fh.truncate(data.rfind(b"\n") + 1)
+    try:
+        return read_jsonl(path)
+    except ValueError as exc:
+        raise ConfigError(f"--resume: {exc}; the study log is damaged") from exc
+
+
+def _as_model(scenario: Any) -> Model:
+    if hasattr(scenario, "evaluator_spec") and hasattr(scenario, "nominal"):
+        return scenario
+    from .scenario_model import ScenarioModel
+
+    return ScenarioModel.from_scenario(scenario)
+
+
+def _scenario_uncertainty(model: Model) -> Any:
+    table = getattr(model, "uncertainty_table", None)
+    return table() if callable(table) else None
+
+
+def load_records(out: str | os.PathLike) -> list[dict[str, Any]]:
+    """The records of a study directory (latest per index), sorted by index."""
+    recs = latest_records(read_jsonl(Path(out) / SAMPLES_FILE))
+    return [recs[i] for i in sorted(recs)]
+
+
+def read_study(out: str | os.PathLike) -> Mapping[str, Any]:
+    """``study.json`` of a study directory."""
+    path = Path(out) / STUDY_FILE
+    if not path.is_file():
+        raise ConfigError(f"{out}: no {STUDY_FILE}; not a fracctl robust study")
+    return json.loads(path.read_text(encoding="utf-8"))

@@ -1,0 +1,78 @@
+"""Executors give the serial executor's records exactly: a process pool (also when one of its
+processes dies mid-study) and a Dask LocalCluster; the evaluator is built once per worker."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fracctl.errors import ConfigError
+from fracctl.robustness import FunctionModel, LocalExecutor, Uncertainty, robust
+from fracctl.robustness.executors import DaskExecutor, check_address
+
+NOMINAL = {"R": [1.6, 1.6], "k_b": [0.26, 0.26]}
+UNC = Uncertainty.uniform(10, tuple(NOMINAL))
+KILL_MARKER = "FRACCTL_TEST_KILL_MARKER"
+
+
+def metrics_of(p):
+    """Closed form of the sampled parameters, plus which process evaluated it."""
+    r = np.asarray(p["R"]) / 1.6
+    kb = np.asarray(p["k_b"]) / 0.26
+    marker = os.environ.get(KILL_MARKER)
+    if marker and not Path(marker).exists():
+        Path(marker).write_text(str(os.getpid()))
+        os._exit(17)  # this worker process dies in the middle of its batch
+    return {"err": float(np.sum(np.log(r) ** 2) + np.prod(kb)), "chatter": float(1 - r.min())}
+
+
+def model():
+    return FunctionModel("closed-form", NOMINAL, metrics_of)
+
+
+def test_check_address():
+    assert check_address("tcp://127.0.0.1:8786") == "tcp://127.0.0.1:8786"
+    for bad in ("127.0.0.1:8786", "tcp://host", "http://h:1", "tcp://h:99999", 5):
+        with pytest.raises(ConfigError, match="scheduler"):
+            check_address(bad)
+
+
+def test_process_pool_matches_serial_and_survives_a_dead_worker(tmp_path, monkeypatch):
+    serial = robust(model(), UNC, samples=48, seed=9, executor="serial", report=False)
+    marker = tmp_path / "killed"
+    monkeypatch.setenv(KILL_MARKER, str(marker))
+    ex = LocalExecutor(2)
+    res = robust(model(), UNC, samples=48, seed=9, executor=ex, batch_size=4,
+                 out=tmp_path / "pool", report=False)
+    assert marker.exists(), "the test must really kill a worker process"
+    assert ex.restarts >= 1
+    assert res.records == serial.records  # bitwise equal, every sample accounted for
+    assert res.summary == serial.summary
+    assert [r["status"] for r in res.records] == ["ok"] * 48
+
+
+def test_dask_local_cluster_matches_serial():
+    serial = robust(model(), UNC, samples=30, seed=4, executor="serial", report=False)
+    ex = DaskExecutor("local", workers=2)
+    res = robust(model(), UNC, samples=30, seed=4, executor=ex, batch_size=5, report=False)
+    assert res.records == serial.records
+    assert res.executor["name"] == "dask" and res.executor["slots"] == 2
+
+
+def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
+    import socket
+    import time
+
+    with socket.socket() as s:  # a free port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    out = tmp_path / "never"
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError, match=rf"cannot reach Dask scheduler at tcp://127.0.0.1:{port}"):
+        robust(model(), UNC, samples=4, executor=DaskExecutor(f"tcp://127.0.0.1:{port}",
+                                                              connect_timeout=2), out=out)
+    assert time.perf_counter() - t0 < 15
+    assert not out.exists()

@@ -61,6 +61,7 @@ __all__ = [
     "plot_joint_tracking",
     "plot_voltages",
     "plot_voltage_demand",
+    "plot_overview",
     "paper_figures",
     "PAPER_FIGURES",
     "FIGURE_NAMES",
@@ -365,17 +366,7 @@ def plot_task_tracking(
     ref = runs[0]
     Xd = ref.signal("X_d")
     if ax_path is not None:
-        ax_path.plot(Xd[:, 0], Xd[:, 1], label="desired $X_d$", **_REF_STYLE)
-        for run, c in zip(runs, colors, strict=True):
-            X = run.signal("X")
-            ax_path.plot(X[:, 0], X[:, 1], color=c, lw=1.2, label=run.label)
-            ax_path.plot(X[0, 0], X[0, 1], "o", color=c, ms=4)
-        ax_path.set_aspect("equal", adjustable="datalim")
-        ax_path.set_xlabel("x [m]")
-        ax_path.set_ylabel("y [m]")
-        ax_path.set_title("path in the x-y plane (o: start)", fontsize="medium")
-        ax_path.grid(True, alpha=0.3)
-        ax_path.legend(fontsize="small", loc="best")
+        _draw_path(ax_path, runs)
     if ax_x is not None:
         for k, (ax, comp) in enumerate(((ax_x, "x"), (ax_y, "y"))):
             ax.plot(ref.t, Xd[:, k], label=f"desired ${comp}_d$", **_REF_STYLE)
@@ -388,6 +379,21 @@ def plot_task_tracking(
         ax_y.set_xlabel("time [s]")
     _title(fig, title, "Tracking performance in task space")
     return fig
+
+
+def _draw_path(ax: Axes, runs: list[Run]) -> None:
+    Xd = runs[0].signal("X_d")
+    ax.plot(Xd[:, 0], Xd[:, 1], label="desired $X_d$", **_REF_STYLE)
+    for run, c in zip(runs, _colors(len(runs)), strict=True):
+        X = run.signal("X")
+        ax.plot(X[:, 0], X[:, 1], color=c, lw=1.2, label=run.label)
+        ax.plot(X[0, 0], X[0, 1], "o", color=c, ms=4)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title("path in the x-y plane (o: start)", fontsize="medium")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small", loc="best")
 
 
 def plot_error_norms(
@@ -420,12 +426,21 @@ def plot_error_norms(
     matplotlib.figure.Figure
     """
     runs = as_runs(results, labels)
+    t_ss = _t_ss_of(runs, t_ss)
+    fig, axes = _new_figure()
+    _draw_error_norm(axes[0, 0], runs, space, t_ss, logy)
+    default = "Norm of tracking error in " + ("task space" if space == "task" else "joint space")
+    if t_ss is not None:
+        default += " (shaded: steady state)"
+    _title(fig, title, default)
+    return fig
+
+
+def _draw_error_norm(ax: Axes, runs: list[Run], space: str, t_ss: float | None,
+                     logy: bool) -> None:
     unit = {"task": "m", "joint": "rad"}.get(space)
     if unit is None:
         raise ConfigError(f"space must be 'task' or 'joint'; got {space!r}")
-    t_ss = _t_ss_of(runs, t_ss)
-    fig, axes = _new_figure()
-    ax = axes[0, 0]
     symbol = r"\|X_d - X\|" if space == "task" else r"\|q_d - q\|"
     for run, c in zip(runs, _colors(len(runs)), strict=True):
         e = error_norm(run, space)
@@ -445,11 +460,6 @@ def plot_error_norms(
     ax.set_ylabel(f"${symbol}$ [{unit}]")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small", loc="best")
-    default = "Norm of tracking error in " + ("task space" if space == "task" else "joint space")
-    if t_ss is not None:
-        default += " (shaded: steady state)"
-    _title(fig, title, default)
-    return fig
 
 
 def plot_joint_tracking(
@@ -504,25 +514,66 @@ def plot_voltages(
     v_max = _v_max_of(runs, v_max)
     n = _n_joints(runs, "u")
     fig, axes = _new_figure(n, 1, figsize=(8.0, 2.4 * n + 0.6))
-    colors = _colors(len(runs))
     for i in range(n):
-        ax = axes[i, 0]
-        for run, c in zip(runs, colors, strict=True):
-            if show_demand:
-                ax.plot(run.t, run.signal("v")[:, i], color=c, lw=0.6, alpha=0.35,
-                        label=f"{run.label}: demand v")
-            ax.plot(run.t, run.signal("u")[:, i], color=c, lw=0.9, label=run.label)
-        if v_max is not None:
-            for sign in (1.0, -1.0):
-                ax.axhline(sign * v_max, color="tab:red", lw=0.9, ls="--",
-                           label=f"limit $\\pm v_{{max}}$ = {v_max:g} V" if sign > 0 else None)
-            if show_demand:
-                ax.set_ylim(-1.3 * v_max, 1.3 * v_max)
-        ax.set_ylabel(f"$u_{i + 1}$ [V]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize="small", loc="upper right")
+        _draw_voltages(axes[i, 0], runs, i, v_max, show_demand)
     axes[-1, 0].set_xlabel("time [s]")
     _title(fig, title, "Control voltages (after the limiter)")
+    return fig
+
+
+def _draw_voltages(ax: Axes, runs: list[Run], i: int, v_max: float | None,
+                   show_demand: bool) -> None:
+    for run, c in zip(runs, _colors(len(runs)), strict=True):
+        if show_demand:
+            ax.plot(run.t, run.signal("v")[:, i], color=c, lw=0.6, alpha=0.35,
+                    label=f"{run.label}: demand v")
+        ax.plot(run.t, run.signal("u")[:, i], color=c, lw=0.9, label=run.label)
+    if v_max is not None:
+        for sign in (1.0, -1.0):
+            ax.axhline(sign * v_max, color="tab:red", lw=0.9, ls="--",
+                       label=f"limit $\\pm v_{{max}}$ = {v_max:g} V" if sign > 0 else None)
+        if show_demand:
+            ax.set_ylim(-1.3 * v_max, 1.3 * v_max)
+    ax.set_ylabel(f"$u_{i + 1}$ [V]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small", loc="upper right")
+
+
+def plot_overview(
+    results: Any,
+    labels: Sequence[str] | None = None,
+    *,
+    t_ss: float | None = None,
+    v_max: float | None = None,
+    logy: bool = False,
+    title: str | None = None,
+) -> Figure:
+    """One figure with the essentials of one or several runs (what ``SimResult.plot()`` shows).
+
+    Panels: the x-y path (Figs 2, 7), the task- and joint-space error norms (Figs 3, 4, 8) and
+    the voltage of each joint (Figs 6, 9).  Handy to compare gains (``{"paper": r0, "tuned":
+    r1}``) or worst-case Monte-Carlo samples.
+    """
+    runs = as_runs(results, labels)
+    t_ss = _t_ss_of(runs, t_ss)
+    v_max = _v_max_of(runs, v_max)
+    n = _n_joints(runs, "u")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(12.0, 2.2 * (n + 1) + 0.6), layout="constrained")
+    outer = fig.add_gridspec(1, 2, width_ratios=(1.0, 1.2))
+    left = outer[0, 0].subgridspec(2, 1)
+    right = outer[0, 1].subgridspec(n + 1, 1)
+    _draw_path(fig.add_subplot(left[0, 0]), runs)
+    ax_ts = fig.add_subplot(left[1, 0])
+    _draw_error_norm(ax_ts, runs, "task", t_ss, logy)
+    ax_js = fig.add_subplot(right[0, 0], sharex=ax_ts)
+    _draw_error_norm(ax_js, runs, "joint", t_ss, logy)
+    for i in range(n):
+        ax = fig.add_subplot(right[i + 1, 0], sharex=ax_ts)
+        _draw_voltages(ax, runs, i, v_max, False)
+        ax.set_xlabel("time [s]" if i == n - 1 else "")
+    _title(fig, title, "Closed-loop overview")
     return fig
 
 

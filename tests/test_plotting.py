@@ -217,3 +217,15 @@ def test_lazy_matplotlib_and_no_pyplot():
         out = subprocess.run([sys.executable, "-c", code, f"{tmp}/f.png"], capture_output=True,
                              text=True, timeout=60, env=env, cwd=str(Path(__file__).parents[1]))
     assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_plot_overview_panels(sim1):
+    other = make_result(n=N, kappa=0.95)
+    fig = plotting.plot_overview({"paper gains": sim1, "tuned": other})
+    assert len(fig.axes) == 2 + 1 + 2  # path, TS error | JS error, u_1, u_2
+    assert [ax.get_ylabel() for ax in fig.axes] == [
+        "y [m]", r"$\|X_d - X\|$ [m]", r"$\|q_d - q\|$ [rad]", "$u_1$ [V]", "$u_2$ [V]"]
+    ts = fig.axes[1]
+    (tuned,) = [k for k in _lines(ts) if k.startswith("tuned")]
+    assert f"{(1 / 0.95 - 1) * (math.hypot(*CENTRE) + RADIUS):.3g} m" in tuned
+    assert fig._suptitle.get_text() == "Closed-loop overview"

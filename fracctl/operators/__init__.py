@@ -14,8 +14,12 @@ from __future__ import annotations
 
 from .streaming import FullMemoryGL, ShortMemoryGL, SumOfExponentialsGL
 from .weights import bdf2_weights, gl_weights
+from .whole import KINDS, SCHEMES, fracdiff
 
 __all__ = [
+    "KINDS",
+    "SCHEMES",
+    "fracdiff",
     "FullMemoryGL",
     "ShortMemoryGL",
     "SumOfExponentialsGL",

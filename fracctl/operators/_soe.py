@@ -80,22 +80,22 @@ def _nodes(b: float, recent: int, n_steps: int, tol: float, du: float):
     return np.exp(-s), sign * np.exp(log_c)
 
 
-def _check_points(recent: int, n_steps: int) -> np.ndarray:
-    """Indices j (> recent) where the weights are compared: dense near L, log-spaced beyond."""
-    dense = np.arange(recent + 1, min(n_steps, recent + 2000) + 1)
-    if n_steps <= recent + 2000:
-        return dense
-    sparse = np.unique(np.geomspace(recent + 2000, n_steps, 4000).astype(np.int64))
-    return np.unique(np.concatenate([dense, sparse, [n_steps]]))
+def _soe_weights(lam: np.ndarray, coef: np.ndarray, recent: int, n_steps: int) -> np.ndarray:
+    """Tail weights ``sum_i coef_i lambda_i^(j - L - 1)`` for every ``L < j <= n_steps``.
 
-
-def _soe_weights(lam, coef, recent, j):
-    """Tail weights ``sum_i coef_i lambda_i^(j - L - 1)`` at indices ``j`` (chunked)."""
-    out = np.empty(j.size)
+    Blocked: ``W[j0 + r] = (lambda^r) @ (coef lambda^(j0 - L - 1))`` with one small matrix of
+    powers, so the cost is one matrix-vector product per block (about ``p n_steps`` flops).
+    """
+    count = n_steps - recent
+    block = 1024
+    r = np.arange(block, dtype=float)
     log_lam = np.log(lam)
-    for lo in range(0, j.size, 4096):
-        jj = j[lo : lo + 4096, None] - (recent + 1)
-        out[lo : lo + 4096] = np.exp(jj * log_lam[None, :]) @ coef
+    powers = np.exp(np.outer(r, log_lam))  # (block, p)
+    out = np.empty(count)
+    for lo in range(0, count, block):
+        v = coef * np.exp(lo * log_lam)
+        hi = min(lo + block, count)
+        out[lo:hi] = powers[: hi - lo] @ v
     return out
 
 
@@ -135,16 +135,10 @@ def soe_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEModes:
     du = math.pi**2 / (math.log(1.0 / tol) + 6.0)
     for _ in range(12):
         lam, coef = _nodes(b, recent, n_steps, tol, du)
-        if n_sums == 0:
-            j = _check_points(recent, n_steps)
-            approx = _soe_weights(lam, coef, recent, j)
-            exact = exact_full[j]
-        else:
-            j = np.arange(recent + 1, n_steps + 1)
-            base = np.concatenate([taps, _soe_weights(lam, coef, recent, j)])
-            for _k in range(n_sums):
-                base = np.cumsum(base)
-            approx, exact = base[recent + 1 :], exact_full[recent + 1 :]
+        base = np.concatenate([taps, _soe_weights(lam, coef, recent, n_steps)])
+        for _k in range(n_sums):
+            base = np.cumsum(base)
+        approx, exact = base[recent + 1 :], exact_full[recent + 1 :]
         rel = float(np.max(np.abs(approx - exact) / np.abs(exact)))
         if rel <= tol:
             lam.flags.writeable = False

@@ -53,8 +53,8 @@ def bdf2_weights(alpha: float, n: int) -> np.ndarray:
     """Convolution-quadrature weights of BDF2: coefficients of ``(3/2 - 2z + z^2/2)^alpha``.
 
     Computed as ``(3/2)^alpha`` times the product of the series of ``(1 - z)^alpha`` (the GL
-    weights) and of ``(1 - z/3)^alpha`` (GL weights scaled by ``3^-j``, which fall below 1e-17
-    of the first after 40 terms, so the product is a short direct convolution: O(40 n)).
+    weights) and of ``(1 - z/3)^alpha`` (GL weights scaled by ``3^-j``, which fall below 1e-16
+    of the first after 36 terms, so the product is a short direct convolution: O(36 n)).
 
     Parameters
     ----------
@@ -71,6 +71,6 @@ def bdf2_weights(alpha: float, n: int) -> np.ndarray:
     a = real("alpha", alpha, OrderError)
     n = check_count("n (number of weights)", n, 1)
     g = gl_weights(a, n)
-    m = min(n, 40)
+    m = min(n, 36)
     short = g[:m] * 3.0 ** -np.arange(m, dtype=float)
     return (1.5**a) * np.convolve(g, short)[:n]

@@ -1,0 +1,191 @@
+"""Whole-signal fractional derivatives and integrals on a uniform grid (NumPy, O(N log N)).
+
+``fracdiff(x, alpha, h, kind, scheme)`` samples ``t_n = n h``, ``n = 0 .. N-1``, lower terminal
+``a = t_0 = 0``.  Every convolution is a *linear* one: a real FFT of length
+``next_fast_len(2N - 1)`` (zero padding), never the N-point circular product.
+
+Kinds (the initial-condition convention)
+----------------------------------------
+``"gl"``  Grünwald-Letnikov, eq (2) of the paper (left side misprinted there as ``f(t)``; it is
+          ``aD_t^alpha f(t)``): zero history, ``x = 0`` for ``t < 0``.
+``"rl"``  Riemann-Liouville, eq (3): the same operator as ``"gl"`` for functions sampled from
+          ``t = 0`` (the GL limit equals the RL derivative); no initial values are removed, so
+          ``D^alpha 1 = t^-alpha / Gamma(1 - alpha)`` is singular at ``t = 0``.
+``"caputo"``  Caputo, eq (5) with ``1/Gamma(n - alpha)`` (the paper misprints it as
+          ``1/Gamma(alpha - n)``): ``D_C^alpha x = D_RL^alpha (x - sum_{k<n} x^(k)(0) t^k / k!)``,
+          ``n = ceil(alpha)``; ``x(0)`` is the first sample, ``x'(0)`` (for ``1 < alpha <= 2``) the
+          third-order one-sided difference of the first four samples.  For ``alpha < 0`` Caputo
+          and RL integrals coincide.
+
+Schemes
+-------
+``"gl"``    the Grünwald sum ``h^-alpha sum_j w_j x_{n-j}``, ``w_j = (-1)^j binom(alpha, j)``
+            (convolution quadrature on backward Euler): first order.  Default for kind ``"gl"``.
+``"bdf2"``  Lubich's convolution quadrature on BDF2 (weights of ``(3/2 - 2z + z^2/2)^alpha``)
+            with starting corrections that make it exact for ``1`` and ``t``: the linear
+            interpolant ``c0 + c1 t/h`` of the first two samples is removed, the quadrature is
+            applied to the rest and the exact derivative of the linear part,
+            ``c0 t^-alpha/Gamma(1-alpha) + (c1/h) t^(1-alpha)/Gamma(2-alpha)``, is added.
+            Second order for smooth ``x``.  Default for kinds ``"rl"`` and ``"caputo"``.
+
+The value at ``t = 0``: ``0`` for integrals and for Caputo derivatives; for RL/GL derivatives the
+exact value is infinite when ``x(0) != 0``, and ``h^-alpha w_0 x_0`` (the uncorrected quadrature)
+is returned.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.fft as sfft
+from scipy.special import rgamma
+
+from .._validate import finite_array
+from ..errors import ConfigError, DimensionError
+from ._checks import check_order, check_step
+from .weights import bdf2_weights, gl_weights
+
+__all__ = ["fracdiff", "KINDS", "SCHEMES"]
+
+KINDS = ("gl", "rl", "caputo")
+SCHEMES = ("gl", "bdf2")
+
+#: Minimum number of samples of each (scheme, needs x'(0)) combination.
+_MIN_SAMPLES = {"gl": 1, "bdf2": 2}
+
+
+def _causal_convolve(w: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """First N terms of the linear convolution ``w * x`` along the last axis (zero-padded FFT)."""
+    n = x.shape[-1]
+    m = sfft.next_fast_len(2 * n - 1, real=True)
+    fw = sfft.rfft(w, m)
+    fx = sfft.rfft(x, m, axis=-1)
+    fx *= fw
+    return sfft.irfft(fx, m, axis=-1, overwrite_x=True)[..., :n]
+
+
+def _taylor_slope(x: np.ndarray, h: float) -> np.ndarray:
+    """``x'(0)`` from the third-order one-sided difference of ``x_0 .. x_3``."""
+    return (-11.0 * x[..., 0] + 18.0 * x[..., 1] - 9.0 * x[..., 2] + 2.0 * x[..., 3]) / (6.0 * h)
+
+
+def fracdiff(
+    x: object,
+    alpha: float,
+    h: float,
+    kind: str = "rl",
+    scheme: str | None = None,
+    *,
+    correction: int = 2,
+    axis: int = -1,
+) -> np.ndarray:
+    """Fractional derivative (``alpha > 0``) or integral (``alpha < 0``) of a sampled signal.
+
+    Parameters
+    ----------
+    x : array_like
+        Samples ``x(t_n)``, ``t_n = n h``, along ``axis``; finite.
+    alpha : float
+        Order in (-2, 2], nonzero; ``1 < alpha < 2`` is supported (e.g. ``D^(1+gamma)``).
+    h : float
+        Grid step, > 0.
+    kind : {"rl", "gl", "caputo"}
+        Definition: eq (3), eq (2) or eq (5) of the paper (see the module docstring for the
+        initial-condition convention of each).
+    scheme : {"gl", "bdf2"}, optional
+        Discretisation; default ``"gl"`` for kind ``"gl"``, ``"bdf2"`` otherwise.
+    correction : int
+        ``"bdf2"`` only: degree ``d`` in {-1, 0, 1, 2} of the polynomials the starting correction
+        makes exact (the interpolant of ``x_0 .. x_d``); ``-1`` is the bare quadrature.  The
+        default ``2`` gives a max error of ``O(h^min(2, 3 - alpha))`` over all samples for smooth
+        ``x``; ``d = 1`` leaves ``O(h^(2 - alpha))`` at ``t ~ h``.
+    axis : int
+        Time axis of ``x``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Same shape as ``x``.
+
+    Raises
+    ------
+    OrderError
+        ``alpha`` zero or outside (-2, 2].
+    ConfigError
+        Non-positive ``h``, NaN/inf samples, unknown ``kind``, ``scheme`` or ``correction``.
+    DimensionError
+        Fewer samples than the scheme needs (``gl``: 1, ``bdf2``: ``d + 1``; Caputo with
+        ``1 < alpha <= 2``: 4).
+    """
+    a = check_order(alpha)
+    h = check_step(h)
+    if kind not in KINDS:
+        raise ConfigError(f"kind must be one of {', '.join(KINDS)}; got {kind!r}")
+    if scheme is None:
+        scheme = "gl" if kind == "gl" else "bdf2"
+    if scheme not in SCHEMES:
+        raise ConfigError(f"scheme must be one of {', '.join(SCHEMES)}; got {scheme!r}")
+    if isinstance(correction, bool) or correction not in (-1, 0, 1, 2):
+        raise ConfigError(f"correction must be one of -1, 0, 1, 2; got {correction!r}")
+    d = correction if scheme == "bdf2" else -1
+    arr = finite_array("x (the signal)", x)
+    if arr.ndim == 0:
+        raise DimensionError("x must have at least one dimension (the time axis); got a scalar")
+    arr = np.moveaxis(arr, axis, -1)
+    n = arr.shape[-1]
+    caputo = kind == "caputo" and a > 0.0
+    need = max(d + 1, 4 if (caputo and a > 1.0) else 1)
+    if n < need:
+        raise DimensionError(
+            f"x must have at least {need} samples for kind {kind!r}, scheme {scheme!r}, "
+            f"alpha = {a:g}" + (f" and correction {d}" if scheme == "bdf2" else "") + f"; got {n}"
+        )
+    scale = h ** (-a)
+    j = np.arange(n, dtype=float)
+    z = arr
+    if caputo:  # remove the Taylor polynomial of eq (5): x(0) and, for alpha > 1, x'(0) t
+        z = arr - arr[..., :1]
+        if a > 1.0:
+            z = z - _taylor_slope(arr, h)[..., None] * (h * j)
+
+    if scheme == "gl":
+        return np.moveaxis(scale * _causal_convolve(gl_weights(a, n), z), -1, axis)
+
+    w = bdf2_weights(a, n)
+    c = _interpolant(z, d)  # coefficients of P(j) = sum_k c_k j^k through z_0 .. z_d
+    resid = z
+    if c:  # z - P(j), Horner
+        poly = c[-1][..., None] * np.ones(n)
+        for ck in c[-2::-1]:
+            poly = poly * j
+            poly += ck[..., None]
+        resid = z - poly
+    y = _causal_convolve(w, resid)
+    if c:
+        # exact: D^alpha (t/h)^k = h^-alpha k! / Gamma(k + 1 - alpha) n^(k - alpha)
+        tn = j[1:]
+        pw = tn ** (-a)
+        for k, ck in enumerate(c):
+            if k:
+                pw = pw * tn
+            y[..., 1:] += (math.factorial(k) * rgamma(k + 1.0 - a)) * ck[..., None] * pw
+    y *= scale
+    if a > 0.0 and not caputo:
+        y[..., 0] = scale * w[0] * arr[..., 0]  # exact value infinite when x(0) != 0
+    else:
+        y[..., 0] = 0.0
+    return np.moveaxis(y, -1, axis)
+
+
+def _interpolant(z: np.ndarray, d: int) -> list[np.ndarray]:
+    """Monomial coefficients (in ``j = t/h``) of the interpolant of ``z_0 .. z_d``."""
+    if d < 0:
+        return []
+    z0 = z[..., 0]
+    if d == 0:
+        return [z0]
+    if d == 1:
+        return [z0, z[..., 1] - z0]
+    c2 = 0.5 * (z[..., 2] - 2.0 * z[..., 1] + z0)
+    return [z0, z[..., 1] - z0 - c2, c2]

@@ -42,7 +42,16 @@ from .history import History
 from .objective import TIER_FAILED, Objective, rejected_cost
 from .space import SearchSpace, candidate_key
 
-__all__ = ["Problem", "SearchOutcome", "run_search", "check_budget", "check_seed"]
+__all__ = ["Problem", "SearchOutcome", "run_search", "check_budget", "check_seed", "num"]
+
+
+def num(x: Any) -> float:
+    """A record's number as a float (the JSON files spell non-finite values "nan", "inf")."""
+    if isinstance(x, str):
+        return {"nan": math.nan, "inf": math.inf, "-inf": -math.inf}.get(x, math.nan)
+    if x is None:
+        return math.nan
+    return float(x)
 
 #: margins(candidate) -> {test name: {"verdict": str, "margin": float, ...}}
 MarginsFn = Callable[[Mapping[str, float]], Mapping[str, Mapping[str, Any]]]
@@ -281,6 +290,7 @@ def run_search(
     sigma0: float = 0.25,
     on_record: Callable[[dict], None] | None = None,
     max_restarts: int = 20,
+    outcome: SearchOutcome | None = None,
 ) -> SearchOutcome:
     """Run the seeded CMA-ES search described in the module docstring.
 
@@ -302,6 +312,9 @@ def run_search(
         Called with every record counted towards the budget (progress bars).
     max_restarts : int
         Cap on CMA-ES restarts.
+    outcome : SearchOutcome, optional
+        Filled in place as the search goes (so that a caller still holds the partial result
+        when the search is interrupted).
 
     Returns
     -------
@@ -314,7 +327,7 @@ def run_search(
     budget = check_budget(budget)
     seed = check_seed(seed)
     space: SearchSpace = problem.space
-    outcome = SearchOutcome()
+    outcome = SearchOutcome() if outcome is None else outcome
     engine = _Engine(problem, history, outcome, on_record)
 
     ref = {name: float(problem.reference[name]) for name in space.names}

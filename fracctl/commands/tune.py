@@ -1,0 +1,207 @@
+"""``fracctl tune [SCENARIO] [--out DIR] [--budget N] [--seed S] [--resume DIR] [--json]``.
+
+Searches the controller gains of a scenario (default ``paper-sim2``) with the stability test in
+front of every simulation, and writes DIR/history.jsonl (as it goes), DIR/tuning.json,
+DIR/tuned.toml, the comparison figures and DIR/summary.md (:mod:`fracctl.tuning.core`).
+
+Exit codes: 0 tuned gains found; 1 nothing feasible (the reason is printed); 2 bad input;
+3 a failed run; 130 interrupted (the history and a partial tuning.json are kept).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ..errors import ConfigError
+
+HELP = "tune the gains under the stability constraint (paper gains vs tuned gains)"
+
+DESCRIPTION = """\
+Tune the controller gains of SCENARIO (default paper-sim2) with a seeded CMA-ES search.
+
+Every candidate is checked first with the commensurate-order test |arg w| > pi/(2m) + delta
+on the paper's polynomial (eq 33) and on the true per-joint closed loop (notes section 4);
+a candidate that fails is rejected without simulation.  The others are simulated and scored
+by the ITAE of the tracking error subject to |u| <= v_max and no saturation in steady state,
+no chatter and no divergence.  At the end a table compares the paper's gains with the tuned
+ones (ITAE, errors, voltage, saturation, chatter, both margins).
+
+Files in DIR (default ./fracctl-out/tune-<scenario name>):
+
+  history.jsonl  every evaluated candidate and its cost, written as the search goes
+  tuning.json    paper vs tuned gains, metrics, margins, counts, settings, timings
+  tuned.toml     the tuned scenario: `fracctl simulate DIR/tuned.toml` reproduces its metrics
+  error_norm.png, voltages.png   paper vs tuned
+  summary.md     the one-page summary
+
+Ctrl-C keeps the history (and a partial tuning.json); --resume DIR continues from it without
+re-simulating anything.  Exit codes: 0 tuned, 1 nothing feasible, 2 bad input, 3 failed run,
+130 interrupted."""
+
+EPILOG = """examples:
+  fracctl tune
+  fracctl tune paper-sim2 --budget 100 --seed 1 --out runs/tune1
+  fracctl tune --resume runs/tune1 --budget 200
+  fracctl tune paper-sim1 --space all --delta 0.03 --json
+  fracctl tune paper-sim2 --space kd=20:400,kp=200:5000,ki=200:2e4,gamma=0.3:0.9
+"""
+
+#: Default parent of the output directory (relative to the working directory).
+DEFAULT_OUT_PARENT = Path("fracctl-out")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the options of ``fracctl tune``."""
+    from ..tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA
+
+    parser.add_argument("scenario", metavar="SCENARIO", nargs="?", default=None,
+                        help="built-in scenario or .toml file (default paper-sim2; with "
+                             "--resume: the history's)")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="output directory (default ./fracctl-out/tune-<scenario name>)")
+    parser.add_argument("--budget", metavar="N", type=_int, default=None,
+                        help=f"candidates to evaluate (default {DEFAULT_BUDGET})")
+    parser.add_argument("--seed", metavar="S", type=_int, default=None,
+                        help="seed of the search (default 0; with --resume: the history's)")
+    parser.add_argument("--resume", metavar="DIR", default=None,
+                        help="continue the run in DIR from its history")
+    parser.add_argument("--json", action="store_true",
+                        help="print tuning.json on stdout instead of the table")
+    parser.add_argument("--delta", metavar="RAD", type=float, default=None,
+                        help=f"stability margin required on both tests (default "
+                             f"{DEFAULT_DELTA})")
+    parser.add_argument("--space", metavar="SPEC", default=None,
+                        help="'outer' (kd,kp,ki,gamma; default), 'all' (+ c1,rho,epsilon), "
+                             "names 'kd,kp', or bounds 'kd=5:500,gamma=0.3:0.9'")
+    parser.add_argument("--popsize", metavar="N", type=_int, default=None,
+                        help="CMA-ES population (default 4 + 3 ln n)")
+    parser.add_argument("--workers", metavar="N", type=_int, default=None,
+                        help="parallel simulations (default: available cores)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="override a scenario setting before tuning, e.g. sim.duration=10")
+    parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _int(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer; got {text!r}") from None
+
+
+def parse_space(text: str | None):
+    """``None`` | ``outer`` | ``all`` | ``kd,kp`` | ``kd=5:500,gamma=0.3:0.9``."""
+    if text is None:
+        return None
+    text = text.strip()
+    if text in ("outer", "all", "outer+inner"):
+        return text
+    if "=" not in text:
+        return [t.strip() for t in text.split(",") if t.strip()]
+    out: dict[str, tuple[float, float]] = {}
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        name, sep, bounds = part.partition("=")
+        lo, colon, hi = bounds.partition(":")
+        if not sep or not colon:
+            raise ConfigError(f"--space: expected NAME=LO:HI; got {part!r}")
+        try:
+            out[name.strip()] = (float(lo), float(hi))
+        except ValueError:
+            raise ConfigError(f"--space: bounds of {name.strip()} must be numbers; "
+                              f"got {bounds!r}") from None
+    if not out:
+        raise ConfigError(f"--space: no parameter given in {text!r}")
+    return out
+
+
+def _parse_overrides(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set expects KEY=VALUE; got {item!r}")
+        out[key.strip()] = value
+    return out
+
+
+def _from_history(directory: Path) -> dict:
+    from ..io import read_jsonl
+    from ..tuning.history import HISTORY_NAME
+
+    path = directory / HISTORY_NAME
+    if not path.is_file():
+        raise ConfigError(f"cannot resume: no {HISTORY_NAME} in {str(directory)!r}")
+    try:
+        lines = read_jsonl(path)
+    except ValueError as exc:
+        raise ConfigError(f"cannot resume: {exc}") from exc
+    if not lines or lines[0].get("type") != "header":
+        raise ConfigError(f"cannot resume: {path} has no header line")
+    return lines[0]
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fracctl tune``; return the exit code."""
+    from ..io import to_jsonable
+    from ..scenario import Scenario, load_scenario
+    from ..tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA, DEFAULT_SCENARIO, tune
+    from ..tuning.space import as_space
+
+    space = parse_space(args.space)
+    overrides = _parse_overrides(args.overrides)
+    seed, delta, popsize = args.seed, args.delta, args.popsize
+    if args.resume is not None:
+        header = _from_history(Path(args.resume))
+        if args.scenario is None and not overrides:
+            scenario = Scenario.from_dict(header["scenario"])
+        else:
+            scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
+        if space is None and "space" in header:
+            space = {p["name"]: {k: v for k, v in p.items() if k != "name"}
+                     for p in header["space"]["parameters"]}
+            space = as_space(space)
+        seed = header.get("seed", 0) if seed is None else seed
+        delta = header.get("delta", DEFAULT_DELTA) if delta is None else delta
+        popsize = header.get("popsize") if popsize is None else popsize
+        out = None
+    else:
+        scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
+        out = args.out
+    if overrides:
+        scenario = scenario.with_overrides(overrides)
+    if args.resume is None and out is None:
+        out = DEFAULT_OUT_PARENT / f"tune-{scenario.name}"
+    result = tune(
+        scenario,
+        space=space,
+        budget=DEFAULT_BUDGET if args.budget is None else args.budget,
+        seed=0 if seed is None else seed,
+        delta=DEFAULT_DELTA if delta is None else delta,
+        out=out,
+        resume=args.resume,
+        progress=False if args.no_progress else None,
+        popsize=popsize,
+        workers=args.workers,
+        figures=not args.no_figures,
+    )
+    if args.json:
+        print(json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False))
+    else:
+        c = result.counts
+        print(result.table())
+        print()
+        print(f"tuned/paper {result.settings['objective']['metric']} = {result.ratio:.3g}; "
+              f"{c['evaluated']} candidates ({c['rejected']} rejected by the stability test "
+              f"before simulation, {c['from_history']} from the history), "
+              f"{result.timings['total_s']:.1f} s")
+        print(f"wrote {result.out}/tuning.json, tuned.toml, history.jsonl, summary.md")
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,447 @@
+"""``tune(scenario, ...)``: the search, the final evidence and the files of a tuning run.
+
+Files written to ``out`` (every one atomically, :mod:`fracctl.io`):
+
+``history.jsonl``
+    a header line, then one line per evaluated candidate, written as the search goes
+    (:mod:`fracctl.tuning.history`); ``resume=DIR`` continues from it.
+``tuning.json``
+    :meth:`TuningResult.to_dict`: paper gains against tuned gains with their metrics and both
+    stability margins, counts, settings and timings.  Written also when the run is interrupted
+    (``"status": "interrupted"``), fails, or finds nothing feasible (``"status":
+    "infeasible"``), with the best record so far.
+``tuned.toml``
+    the input scenario with the tuned gains: ``fracctl simulate DIR/tuned.toml`` reproduces the
+    reported metrics exactly (they come from simulating that very file).
+``error_norm.png``, ``voltages.png``
+    paper vs tuned: the error norm of the controlled space and the motor voltages.
+``summary.md``
+    the one-page summary: settings, the comparison table, counts, timings and figures.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from .._validate import positive
+from ..errors import ConfigError, TuningError
+from ..io import to_jsonable, write_json, write_text
+from .history import HISTORY_NAME, History
+from .objective import Objective, as_objective
+from .result import TuningResult, comparison_table
+from .search import Problem, SearchOutcome, check_budget, check_seed, num, run_search
+from .space import SearchSpace, as_space
+
+__all__ = ["tune", "DEFAULT_BUDGET", "DEFAULT_DELTA", "DEFAULT_SCENARIO"]
+
+#: Default number of candidates (fits < 5 min on 2 cores with the final simulations).
+DEFAULT_BUDGET = 240
+#: Default stability margin delta [rad] on both tests (|arg w| >= pi/(2m) + delta).
+DEFAULT_DELTA = 0.05
+#: Scenario tuned when none is given.
+DEFAULT_SCENARIO = "paper-sim2"
+
+
+def _load(scenario: Any) -> Any:
+    from ..scenario import Scenario, load_scenario
+
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, str | os.PathLike):
+        return load_scenario(scenario)
+    raise ConfigError(f"scenario must be a Scenario, a built-in name or a TOML path; "
+                      f"got {scenario!r}")
+
+
+def _progress_bar(total: int, progress: bool | None, desc: str):
+    from tqdm import tqdm
+
+    disable = (not sys.stderr.isatty()) if progress is None else not progress
+    return tqdm(total=total, desc=desc, unit="cand", disable=disable, file=sys.stderr,
+                dynamic_ncols=True, leave=True)
+
+
+def tune(
+    scenario: Any = DEFAULT_SCENARIO,
+    space: Any = None,
+    objective: Any = None,
+    budget: int = DEFAULT_BUDGET,
+    seed: int = 0,
+    *,
+    delta: float = DEFAULT_DELTA,
+    out: str | os.PathLike | None = None,
+    resume: str | os.PathLike | None = None,
+    progress: bool | None = None,
+    popsize: int | None = None,
+    sigma0: float = 0.25,
+    workers: int | None = None,
+    figures: bool = True,
+    evaluator: Callable | None = None,
+    margins: Callable | None = None,
+) -> TuningResult:
+    """Tune the controller of ``scenario`` under the stability constraint.
+
+    Every candidate is first checked with the commensurate-order test
+    ``|arg w| > pi/(2m) + delta`` on the paper's polynomial (eq (33)) and on the true
+    per-joint closed-loop polynomial (notes section 4); one that fails is rejected without
+    simulation.  The others are simulated and scored by ``objective`` (default: ITAE of the
+    tracking error of the controlled space subject to ``u_peak_ss_V <= v_max``, no saturation
+    in steady state, no chatter, no divergence; :mod:`fracctl.tuning.objective`).  The search
+    is a seeded CMA-ES (:mod:`fracctl.tuning.search`).
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        A scenario, a built-in name (default ``"paper-sim2"``) or a TOML path.  Its own gains
+        (the paper's, for the built-ins) are the reference and the starting point.
+    space : None, str, sequence or mapping, or SearchSpace
+        Parameters and bounds (:func:`fracctl.tuning.space.as_space`); default the outer gains
+        ``kd, kp, ki, gamma``; ``"all"`` adds ``c1, rho, epsilon``.
+    objective : None, str or Objective
+        What to minimise and the constraints (:func:`fracctl.tuning.objective.as_objective`).
+    budget : int
+        Distinct candidates to evaluate (>= 1; default 240).
+    seed : int
+        Seed (>= 0): a seed fixes the whole run (history included), however many workers run.
+    delta : float
+        Required margin [rad] of both stability tests (default 0.05).
+    out : path, optional
+        Output directory (see the module docstring); ``None`` writes nothing.
+    resume : path, optional
+        Continue the run in this directory (its history answers without re-simulating).
+    progress : bool, optional
+        Progress bar on stderr (default: when stderr is a terminal).
+    popsize, sigma0 : optional
+        CMA-ES population and initial step in the unit cube.
+    workers : int, optional
+        Parallel simulations (default: the available cores).
+    figures : bool
+        Draw the comparison figures when ``out`` is given.
+    evaluator, margins : callable, optional
+        Replace the batch simulator or the stability tests (see
+        :class:`fracctl.tuning.search.Problem`).
+
+    Returns
+    -------
+    TuningResult
+
+    Raises
+    ------
+    ConfigError
+        Bad bounds, unknown parameters, a budget below 1, a history that does not match.
+    TuningError
+        No candidate met every constraint (the message says why); exit code 1.
+    """
+    t_start = time.perf_counter()
+    budget = check_budget(budget)
+    seed = check_seed(seed)
+    delta = positive("delta", delta)
+    if not math.isfinite(delta) or delta >= math.pi / 2:
+        raise ConfigError(f"delta must be in (0, pi/2) radians; got {delta!r}")
+    scen = _load(scenario)
+    sp: SearchSpace = as_space(space)
+    obj: Objective = as_objective(objective, v_max=scen.controller.v_max)
+
+    from .problem import (
+        METRIC_KEYS,
+        apply_params,
+        make_evaluator,
+        scenario_params,
+        stability_margins,
+    )
+
+    reference = scenario_params(scen)
+    # validate the space against the controller's own rules (e.g. gamma in (0, 1))
+    for p in sp.parameters:
+        apply_params(scen, {p.name: p.lo})
+        apply_params(scen, {p.name: p.hi})
+
+    directory: Path | None = None
+    if resume is not None:
+        directory = Path(resume)
+        if out is not None and Path(out) != directory:
+            raise ConfigError("give either --out DIR or --resume DIR (the run continues in DIR)")
+        if not (directory / HISTORY_NAME).is_file():
+            raise ConfigError(f"cannot resume: no {HISTORY_NAME} in {os.fspath(directory)!r}")
+    elif out is not None:
+        directory = Path(out)
+        if directory.exists() and not directory.is_dir():
+            raise ConfigError(f"--out must be a directory; {os.fspath(directory)!r} is a file")
+
+    lam = popsize if popsize is not None else 4 + int(3 * math.log(sp.dim))
+    header = {
+        "scenario": scen.to_dict(),
+        "space": sp.to_dict(),
+        "objective": obj.to_dict(),
+        "delta": delta,
+        "seed": seed,
+        "popsize": lam,
+        "sigma0": sigma0,
+    }
+    history = History(None if directory is None else directory / HISTORY_NAME, header,
+                      resume=resume is not None)
+
+    def margins_of(cand: Mapping[str, float]) -> Mapping[str, Any]:
+        full = {**reference, **cand}
+        return stability_margins(scen, full)
+
+    batch = evaluator
+    if batch is None:
+        sim = make_evaluator(scen, workers=workers)
+
+        def batch(cands):
+            return sim([{**reference, **c} for c in cands])
+
+    problem = Problem(
+        space=sp, objective=obj, delta=delta,
+        margins=margins if margins is not None else margins_of,
+        evaluate=batch, reference={n: reference[n] for n in sp.names},
+        metric_keys=METRIC_KEYS,
+    )
+    settings = {
+        "budget": budget, "seed": seed, "delta": delta, "space": sp.to_dict(),
+        "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
+    }
+    outcome = SearchOutcome()
+    bar = _progress_bar(budget, progress, f"tune {scen.name}")
+
+    def on_record(rec: dict) -> None:
+        bar.update(1)
+        best = outcome.best
+        post = {"best": f"{best['objective']:.4g}" if best else "-",
+                "rejected": outcome.n_rejected}
+        if outcome.reference and outcome.reference.get("objective") is not None:
+            post["paper"] = f"{outcome.reference['objective']:.4g}"
+        bar.set_postfix(post, refresh=False)
+
+    try:
+        run_search(problem, budget=budget, seed=seed, history=history, popsize=lam,
+                   sigma0=sigma0, on_record=on_record, outcome=outcome)
+    except KeyboardInterrupt:
+        bar.close()
+        _write_partial(directory, "interrupted", scen, outcome, settings, t_start,
+                       "interrupted (Ctrl-C); resume with --resume DIR")
+        raise
+    except BaseException as exc:
+        bar.close()
+        _write_partial(directory, "failed", scen, outcome, settings, t_start,
+                       f"{type(exc).__name__}: {exc}")
+        raise
+    bar.close()
+    t_search = time.perf_counter() - t_start
+
+    if outcome.best is None:
+        reason = _infeasible_reason(outcome, delta, budget)
+        _write_partial(directory, "infeasible", scen, outcome, settings, t_start, reason)
+        raise TuningError(reason)
+
+    # -- the evidence: full simulations of the paper's and the tuned gains ----------------
+    t0 = time.perf_counter()
+    from ..simulate import simulate
+
+    feasible = sorted((r for r in outcome.records if r["status"] == "feasible"),
+                      key=lambda r: r["cost"])
+    tuned_name = f"{scen.name}-tuned"
+    chosen = None
+    for rec in feasible[:3]:
+        cand = apply_params(scen, {**reference, **rec["params"]}, name=tuned_name)
+        if directory is not None:
+            cand.to_toml(directory / "tuned.toml")
+            from ..scenario import load_scenario
+
+            cand = load_scenario(directory / "tuned.toml")
+        res = simulate(cand)
+        status, _, viol = obj.score(res.metrics, 1.0)
+        if status == "feasible":
+            chosen = (rec, cand, res, viol)
+            break
+    if chosen is None:
+        reason = ("the best candidates of the search broke a constraint when simulated again "
+                  "with full signals; no feasible gains to report")
+        _write_partial(directory, "infeasible", scen, outcome, settings, t_start, reason)
+        raise TuningError(reason)
+    rec, tuned_scen, tuned_res, tuned_viol = chosen
+    paper_res = simulate(scen)
+    t_final = time.perf_counter() - t0
+
+    comparison = {
+        "paper": _row(scen, paper_res, problem.margins(reference), obj, delta),
+        "tuned": _row(tuned_scen, tuned_res, problem.margins({**reference, **rec["params"]}),
+                      obj, delta),
+    }
+    j_paper = comparison["paper"]["metrics"].get(obj.metric)
+    j_tuned = comparison["tuned"]["metrics"].get(obj.metric)
+    ratio = (float(j_tuned) / float(j_paper)) if j_paper and j_tuned is not None \
+        and float(j_paper) > 0 else math.nan
+    counts = _counts(outcome)
+    timings = {"search_s": t_search, "final_s": t_final,
+               "total_s": time.perf_counter() - t_start}
+    result = TuningResult(
+        scenario=tuned_scen, reference_scenario=scen,
+        params=dict(rec["params"]),
+        gains={n: float(getattr(tuned_scen.controller, n)) for n in reference},
+        comparison=comparison, ratio=ratio, status=outcome.status, counts=counts,
+        settings=settings, timings=timings,
+        out=None if directory is None else os.fspath(directory),
+        results={"paper": paper_res, "tuned": tuned_res},
+    )
+    if directory is not None:
+        _write_outputs(directory, result, figures)
+    return result
+
+
+def _row(scen: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
+         delta: float) -> dict:
+    status, _, viol = obj.score(res.metrics, 1.0)
+    stable = all(m["verdict"] == "stable" and m["margin"] >= delta for m in margins.values())
+    c = scen.controller
+    return {
+        "gains": {n: float(getattr(c, n)) for n in
+                  ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")},
+        "metrics": {k: to_jsonable(v) for k, v in res.metrics.items()},
+        "margins": {k: m["margin"] for k, m in margins.items()},
+        "verdicts": {k: m["verdict"] for k, m in margins.items()},
+        "polynomials": {k: m.get("polynomial") for k, m in margins.items()},
+        "sheets": {k: m.get("sheets") for k, m in margins.items()},
+        "violations": viol,
+        "stable_with_margin": stable,
+        "feasible": status == "feasible" and stable,
+    }
+
+
+def _counts(outcome: SearchOutcome) -> dict:
+    return {
+        "evaluated": outcome.n_evaluated,
+        "simulated": outcome.n_simulated,
+        "rejected": outcome.n_rejected,
+        "from_history": outcome.n_from_history,
+        "generations": outcome.generations,
+        "restarts": outcome.restarts,
+    }
+
+
+def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int) -> str:
+    recs = outcome.records
+    n = len(recs)
+    if n and outcome.n_rejected == n:
+        def worst(r: dict) -> float:
+            vals = [num(m.get("margin")) for m in r["margins"].values()]
+            return min((v if math.isfinite(v) else -math.inf) for v in vals)
+
+        best = max(recs, key=worst)
+        worst_margin = worst(best)
+        return (f"no stable candidate: all {n} candidates failed the stability test with "
+                f"margin >= delta = {delta:g} rad (largest margin found {worst_margin:.4g} at "
+                f"{best['params']}); widen the bounds or lower --delta")
+    counts: dict[str, int] = {}
+    for r in recs:
+        if r["status"] == "infeasible":
+            for k, v in (r.get("violations") or {}).items():
+                if v > 0:
+                    counts[k] = counts.get(k, 0) + 1
+    by = ", ".join(f"{k} ({v}x)" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
+    n_div = sum(r["status"] in ("diverged", "failed") for r in recs)
+    return (f"no feasible candidate in {n} evaluations (budget {budget}): "
+            f"{outcome.n_rejected} rejected by the stability test (margin < {delta:g} rad), "
+            f"{n_div} diverged or failed"
+            + (f", the others broke {by}" if by else "")
+            + "; raise --budget, widen the bounds or relax the constraints")
+
+
+def _write_partial(directory: Path | None, status: str, scen: Any, outcome: SearchOutcome,
+                   settings: dict, t_start: float, reason: str) -> None:
+    if directory is None:
+        return
+    best = outcome.best
+    data = {
+        "status": status,
+        "reason": reason,
+        "scenario": scen.name,
+        "best_so_far": best,
+        "reference": outcome.reference,
+        "counts": _counts(outcome),
+        "settings": settings,
+        "timings": {"total_s": time.perf_counter() - t_start},
+        "history": HISTORY_NAME,
+    }
+    try:
+        write_json(directory / "tuning.json", data)
+    except OSError:  # pragma: no cover - a full disk must not hide the original error
+        pass
+
+
+def _write_outputs(directory: Path, result: TuningResult, figures: bool) -> None:
+    fig_files: dict[str, str] = {}
+    if figures:
+        from .. import plotting
+
+        runs = {"paper gains": result.results["paper"], "tuned gains": result.results["tuned"]}
+        space = "task" if result.scenario.controller.space == "task" else "joint"
+        fig = plotting.plot_error_norms(runs, space=space)
+        plotting.save_figure(fig, directory / "error_norm.png")
+        fig_files["error_norm"] = "error_norm.png"
+        fig = plotting.plot_voltages(runs)
+        plotting.save_figure(fig, directory / "voltages.png")
+        fig_files["voltages"] = "voltages.png"
+    write_text(directory / "summary.md", summary_markdown(result, fig_files))
+    write_json(directory / "tuning.json", result.to_dict())
+
+
+def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
+    """The one-page summary of a tuning run (Markdown)."""
+    s = result.settings
+    c = result.counts
+    ref = result.reference_scenario
+    obj = s["objective"]
+    cons = ", ".join(f"{k['metric']} {k['op']} {k['limit']}" for k in obj["constraints"])
+    lines = [
+        f"# fracctl tune: {ref.name}",
+        "",
+        f"Objective: minimise **{obj['metric']}** subject to {cons}; both stability margins "
+        f"(paper's eq (33) and the true per-joint loop, notes section 4) >= delta = "
+        f"{s['delta']:g} rad, checked before any simulation.",
+        "",
+        f"Search: CMA-ES, seed {s['seed']}, population {s['popsize']}, budget {s['budget']} "
+        f"candidates; space: "
+        + ", ".join(f"{p['name']} in [{p['lo']:g}, {p['hi']:g}] ({p['scale']}"
+                    + (f", step {p['step']:g}" if p.get("step") else "") + ")"
+                    for p in s["space"]["parameters"]),
+        "",
+        f"Status: **{result.status}**. Tuned/paper {obj['metric']}: **{result.ratio:.3g}**.",
+        "",
+        "## Paper gains against tuned gains",
+        "",
+        "```",
+        comparison_table(result.comparison, s),
+        "```",
+        "",
+        "Stability polynomials of the tuned gains:",
+        "",
+    ]
+    for test, poly in result.comparison["tuned"]["polynomials"].items():
+        lines.append(f"- {test}: `{poly}` (m = {result.comparison['tuned']['sheets'][test]})")
+    lines += [
+        "",
+        "## Counts and timings",
+        "",
+        f"- candidates evaluated: {c['evaluated']} (rejected by the stability test without "
+        f"simulation: {c['rejected']}; answered from a resumed history: {c['from_history']})",
+        f"- new simulations in this run: {c['simulated']}; generations: {c['generations']}; "
+        f"restarts: {c['restarts']}",
+        f"- search {result.timings['search_s']:.1f} s, final simulations "
+        f"{result.timings['final_s']:.1f} s, total {result.timings['total_s']:.1f} s",
+        "",
+        "Reproduce: `fracctl simulate tuned.toml` gives the tuned column's metrics exactly.",
+        "",
+    ]
+    if figures:
+        lines += ["## Figures", ""]
+        for name, path in figures.items():
+            lines += [f"![{name}]({path})", ""]
+    return "\n".join(lines)

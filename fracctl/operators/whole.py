@@ -22,11 +22,11 @@ Schemes
 ``"gl"``    the Grünwald sum ``h^-alpha sum_j w_j x_{n-j}``, ``w_j = (-1)^j binom(alpha, j)``
             (convolution quadrature on backward Euler): first order.  Default for kind ``"gl"``.
 ``"bdf2"``  Lubich's convolution quadrature on BDF2 (weights of ``(3/2 - 2z + z^2/2)^alpha``)
-            with starting corrections that make it exact for ``1`` and ``t``: the linear
-            interpolant ``c0 + c1 t/h`` of the first two samples is removed, the quadrature is
-            applied to the rest and the exact derivative of the linear part,
-            ``c0 t^-alpha/Gamma(1-alpha) + (c1/h) t^(1-alpha)/Gamma(2-alpha)``, is added.
-            Second order for smooth ``x``.  Default for kinds ``"rl"`` and ``"caputo"``.
+            with starting corrections that make it exact for polynomials of degree
+            ``correction`` (default 1: ``1`` and ``t``): the interpolant ``P`` of the first
+            samples is removed, the quadrature is applied to ``x - P`` and the exact derivative
+            of ``P`` (``D^alpha t^k = k! t^(k-alpha) / Gamma(k+1-alpha)``) is added.  Second
+            order for smooth ``x``.  Default for kinds ``"rl"`` and ``"caputo"``.
 
 The value at ``t = 0``: ``0`` for integrals and for Caputo derivatives; for RL/GL derivatives the
 exact value is infinite when ``x(0) != 0``, and ``h^-alpha w_0 x_0`` (the uncorrected quadrature)
@@ -36,6 +36,7 @@ is returned.
 from __future__ import annotations
 
 import math
+from numbers import Integral
 
 import numpy as np
 import scipy.fft as sfft
@@ -77,7 +78,7 @@ def fracdiff(
     kind: str = "rl",
     scheme: str | None = None,
     *,
-    correction: int = 2,
+    correction: int = 1,
     axis: int = -1,
 ) -> np.ndarray:
     """Fractional derivative (``alpha > 0``) or integral (``alpha < 0``) of a sampled signal.
@@ -97,9 +98,13 @@ def fracdiff(
         Discretisation; default ``"gl"`` for kind ``"gl"``, ``"bdf2"`` otherwise.
     correction : int
         ``"bdf2"`` only: degree ``d`` in {-1, 0, 1, 2} of the polynomials the starting correction
-        makes exact (the interpolant of ``x_0 .. x_d``); ``-1`` is the bare quadrature.  The
-        default ``2`` gives a max error of ``O(h^min(2, 3 - alpha))`` over all samples for smooth
-        ``x``; ``d = 1`` leaves ``O(h^(2 - alpha))`` at ``t ~ h``.
+        makes exact (it removes the interpolant of ``x_0 .. x_d``); ``-1`` is the bare
+        quadrature.  The default ``1`` (Lubich's choice for a second-order rule: exact for ``1``
+        and ``t``) gives ``O(h^2)`` for ``t`` bounded away from 0 and ``O(h^(2 - alpha))`` at
+        ``t ~ h`` for smooth ``x``, and keeps order ``1 + beta`` for ``t^beta`` components.
+        ``d = 2`` is exact for quadratics (``O(h^min(2, 3 - alpha))`` over all samples for smooth
+        ``x``) but degrades to order ``beta`` for non-smooth signals such as
+        ``E_alpha(-t^alpha) = 1 - t^alpha / Gamma(1 + alpha) + ...``.
     axis : int
         Time axis of ``x``.
 
@@ -126,9 +131,13 @@ def fracdiff(
         scheme = "gl" if kind == "gl" else "bdf2"
     if scheme not in SCHEMES:
         raise ConfigError(f"scheme must be one of {', '.join(SCHEMES)}; got {scheme!r}")
-    if isinstance(correction, bool) or correction not in (-1, 0, 1, 2):
+    if (
+        isinstance(correction, bool)
+        or not isinstance(correction, Integral)
+        or correction not in (-1, 0, 1, 2)
+    ):
         raise ConfigError(f"correction must be one of -1, 0, 1, 2; got {correction!r}")
-    d = correction if scheme == "bdf2" else -1
+    d = int(correction) if scheme == "bdf2" else -1
     arr = finite_array("x (the signal)", x)
     if arr.ndim == 0:
         raise DimensionError("x must have at least one dimension (the time axis); got a scalar")

@@ -73,6 +73,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delta", metavar="RAD", type=float, default=None,
                         help=f"stability margin required on both tests (default "
                              f"{DEFAULT_DELTA})")
+    parser.add_argument("--margin", choices=("w", "s"), default=None,
+                        help="margin compared with delta: w = the paper's |arg w| - pi/(2m) "
+                             "(default), s = the s-plane angle |arg s| - pi/2 (independent of m)")
     parser.add_argument("--space", metavar="SPEC", default=None,
                         help="'outer' (kd,kp,ki,gamma; default), 'all' (+ c1,rho,epsilon), "
                              "names 'kd,kp', or bounds 'kd=5:500,gamma=0.3:0.9'")
@@ -157,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
 
     space = parse_space(args.space)
     overrides = _parse_overrides(args.overrides)
-    seed, delta, popsize = args.seed, args.delta, args.popsize
+    seed, delta, popsize, margin = args.seed, args.delta, args.popsize, args.margin
     if args.resume is not None:
         header = _from_history(Path(args.resume))
         if args.scenario is None and not overrides:
@@ -171,6 +174,7 @@ def run(args: argparse.Namespace) -> int:
         seed = header.get("seed", 0) if seed is None else seed
         delta = header.get("delta", DEFAULT_DELTA) if delta is None else delta
         popsize = header.get("popsize") if popsize is None else popsize
+        margin = header.get("margin", "w") if margin is None else margin
         out = None
     else:
         scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
@@ -190,6 +194,7 @@ def run(args: argparse.Namespace) -> int:
         progress=False if args.no_progress else None,
         popsize=popsize,
         workers=args.workers,
+        margin="w" if margin is None else margin,
         figures=not args.no_figures,
     )
     if args.json:

@@ -81,6 +81,7 @@ def tune(
     popsize: int | None = None,
     sigma0: float = 0.25,
     workers: int | None = None,
+    margin: str = "w",
     figures: bool = True,
     evaluator: Callable | None = None,
     margins: Callable | None = None,
@@ -121,6 +122,11 @@ def tune(
         CMA-ES population and initial step in the unit cube.
     workers : int, optional
         Parallel simulations (default: the available cores).
+    margin : {"w", "s"}
+        The margin compared with ``delta``: ``"w"`` (default) the paper's rule
+        ``min |arg w| - pi/(2m)`` on the natural commensurate form (what ``fracctl stability``
+        prints); ``"s"`` the s-plane angle margin ``min |arg s| - pi/2``, independent of m.
+        Both are reported.
     figures : bool
         Draw the comparison figures when ``out`` is given.
     evaluator, margins : callable, optional
@@ -150,10 +156,10 @@ def tune(
 
     from .problem import (
         METRIC_KEYS,
+        StabilityTests,
         apply_params,
         make_evaluator,
         scenario_params,
-        stability_margins,
     )
 
     reference = scenario_params(scen)
@@ -180,16 +186,17 @@ def tune(
         "space": sp.to_dict(),
         "objective": obj.to_dict(),
         "delta": delta,
+        "margin": margin,
         "seed": seed,
         "popsize": lam,
         "sigma0": sigma0,
     }
+    tests = StabilityTests(scen, margin=margin)
     history = History(None if directory is None else directory / HISTORY_NAME, header,
                       resume=resume is not None)
 
     def margins_of(cand: Mapping[str, float]) -> Mapping[str, Any]:
-        full = {**reference, **cand}
-        return stability_margins(scen, full)
+        return tests({**reference, **cand})
 
     batch = evaluator
     if batch is None:
@@ -205,7 +212,8 @@ def tune(
         metric_keys=METRIC_KEYS,
     )
     settings = {
-        "budget": budget, "seed": seed, "delta": delta, "space": sp.to_dict(),
+        "budget": budget, "seed": seed, "delta": delta, "margin": margin,
+        "space": sp.to_dict(),
         "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
     }
     outcome = SearchOutcome()
@@ -306,6 +314,8 @@ def _row(scen: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
                   ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")},
         "metrics": {k: to_jsonable(v) for k, v in res.metrics.items()},
         "margins": {k: m["margin"] for k, m in margins.items()},
+        "margins_w": {k: m.get("margin_w") for k, m in margins.items()},
+        "margins_s": {k: m.get("margin_s") for k, m in margins.items()},
         "verdicts": {k: m["verdict"] for k, m in margins.items()},
         "polynomials": {k: m.get("polynomial") for k, m in margins.items()},
         "sheets": {k: m.get("sheets") for k, m in margins.items()},

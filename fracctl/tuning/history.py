@@ -21,7 +21,7 @@ __all__ = ["History", "HISTORY_NAME"]
 #: File name of the history inside a tuning directory.
 HISTORY_NAME = "history.jsonl"
 
-_HEADER_KEYS = ("scenario", "space", "objective", "delta", "seed", "popsize", "sigma0")
+_HEADER_KEYS = ("scenario", "space", "objective", "delta", "margin", "seed", "popsize", "sigma0")
 
 
 class History:

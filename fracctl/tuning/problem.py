@@ -3,9 +3,9 @@ and its simulations.
 
 * :func:`scenario_params` / :func:`apply_params`: read and write the tunable controller
   parameters (``kd, kp, ki, gamma, c1, rho, epsilon``; :mod:`fracctl.controllers`).
-* :func:`stability_margins`: the two tests every candidate must pass before it is simulated,
-  both with :func:`fracctl.stability.check_stability` (commensurate-order test
-  ``|arg w| > pi/(2m)``, eq (32)):
+* :class:`StabilityTests` / :func:`stability_margins`: the two tests every candidate must pass
+  before it is simulated, both with :func:`fracctl.stability.check_stability`
+  (commensurate-order test ``|arg w| > pi/(2m)``, eq (32)):
 
   ``paper``
       the paper's characteristic polynomial ``K_d s^(1+gamma) + K_p s + K_I`` (eq (33)/(55)),
@@ -35,14 +35,18 @@ __all__ = [
     "TUNABLE",
     "scenario_params",
     "apply_params",
-    "stability_polynomials",
+    "StabilityTests",
     "stability_margins",
+    "MARGIN_KINDS",
     "make_evaluator",
     "METRIC_KEYS",
 ]
 
 #: Controller fields the tuner may change (names of :class:`fracctl.controllers.ControllerConfig`).
 TUNABLE: tuple[str, ...] = OUTER + INNER
+
+#: Margins the tuner can compare with delta (see :class:`StabilityTests`).
+MARGIN_KINDS: tuple[str, ...] = ("w", "s")
 
 #: Metrics kept in every history record.
 METRIC_KEYS: tuple[str, ...] = (
@@ -80,80 +84,84 @@ def apply_params(scenario: Any, params: Mapping[str, float], *, name: str | None
     return dataclasses.replace(scenario, **changes)
 
 
-def stability_polynomials(scenario: Any, params: Mapping[str, float] | None = None) -> dict:
-    """``{"paper": FOPolynomial, "true": [FOPolynomial per joint]}`` for the given gains."""
-    from .. import analysis
+class StabilityTests:
+    """Both stability tests of a scenario's controller, for any gains (module docstring).
 
-    scen = apply_params(scenario, params) if params else scenario
-    c = scen.controller
-    paper = analysis.paper_polynomial(
-        analysis.OuterGains(kd=c.kd, kp=c.kp, ki=c.ki, gamma=c.gamma)
-    )
-    true = [analysis.flexible_loop_polynomial(plant, outer)
-            for plant, outer in _joint_models(scen)]
-    return {"paper": paper, "true": true}
+    The per-joint plants, link inertias ``d`` and the task-space gain ``kappa`` come from
+    :func:`fracctl.analysis.joint_models` once; each call only builds the two polynomials of
+    the candidate's gains and checks them with :func:`fracctl.stability.check_stability`.
 
+    Parameters
+    ----------
+    scenario : Scenario
+    margin : {"w", "s"}
+        Which margin of the report is compared with delta: ``"w"`` (default) the paper's rule,
+        ``min |arg w| - pi/(2m)`` on the natural commensurate form; ``"s"`` the s-plane angle
+        margin ``min |arg s| - pi/2``, which does not depend on m.
+    """
 
-def _joint_models(scen: Any) -> list[tuple[Any, Any]]:
-    """(JointPlant, OuterGains) per joint, from :func:`fracctl.analysis.joint_models`."""
-    from .. import analysis
+    def __init__(self, scenario: Any, margin: str = "w", **options: Any) -> None:
+        from .. import analysis
 
-    models = analysis.joint_models(scen)
-    out = []
-    for m in models:
-        plant = getattr(m, "plant", None)
-        outer = getattr(m, "outer", None)
-        if plant is None and isinstance(m, tuple | list):
-            plant, outer = m[0], m[-1]
-        out.append((plant, outer))
-    return out
+        if margin not in MARGIN_KINDS:
+            raise ConfigError(f"margin must be one of {MARGIN_KINDS}; got {margin!r}")
+        self.margin = margin
+        self.options = options
+        models, self.configuration = analysis.joint_models(scenario)
+        self.plants = [plant for plant, _, _ in models]
+        self.kappas = [outer.kappa for _, _, outer in models]
+        self.reference = scenario_params(scenario)
 
+    def polynomials(self, params: Mapping[str, float] | None = None) -> dict[str, Any]:
+        """``{"paper": FOPolynomial, "true": [FOPolynomial per joint]}`` for the gains."""
+        from .. import analysis
 
-def _report_entry(report: Any) -> dict[str, Any]:
-    margin = float(report.margin) if report.margin is not None else math.nan
-    return {
-        "verdict": str(report.verdict),
-        "margin": margin,
-        "sheets": report.sheets,
-        "method": getattr(report, "method", None),
-    }
+        g = {**self.reference, **dict(params or {})}
+        outer = [analysis.OuterGains(kd=g["kd"], kp=g["kp"], ki=g["ki"], gamma=g["gamma"],
+                                     kappa=k) for k in self.kappas]
+        return {
+            "paper": analysis.paper_polynomial(analysis.OuterGains(
+                kd=g["kd"], kp=g["kp"], ki=g["ki"], gamma=g["gamma"])),
+            "true": [analysis.flexible_loop_polynomial(p, o)
+                     for p, o in zip(self.plants, outer, strict=True)],
+        }
+
+    def __call__(self, params: Mapping[str, float] | None = None) -> dict[str, dict[str, Any]]:
+        """``{"paper": {...}, "true": {...}}``: ``verdict`` ("stable" only when every
+        polynomial of the test is), ``margin`` (the chosen kind, radians, smallest over the
+        joints), ``margin_w``, ``margin_s``, ``sheets`` (m), ``polynomial`` (the worst joint's).
+        """
+        from ..stability import check_stability
+
+        out: dict[str, dict[str, Any]] = {}
+        for name, poly in self.polynomials(params).items():
+            group = poly if isinstance(poly, list) else [poly]
+            entries = []
+            for p in group:
+                try:
+                    rep = check_stability(p, **self.options)
+                    e = {"verdict": str(rep.verdict), "margin_w": float(rep.margin),
+                         "margin_s": float(rep.margin_s), "sheets": rep.sheets}
+                except FracctlError as exc:  # e.g. no commensurate form fine enough
+                    e = {"verdict": "inconclusive", "margin_w": math.nan,
+                         "margin_s": math.nan, "sheets": None, "reason": str(exc)}
+                e["margin"] = e["margin_w"] if self.margin == "w" else e["margin_s"]
+                e["polynomial"] = str(p)
+                entries.append(e)
+            worst = min(entries, key=lambda e: e["margin"] if math.isfinite(e["margin"])
+                        else -math.inf)
+            verdict = "stable" if all(e["verdict"] == "stable" for e in entries) else next(
+                e["verdict"] for e in entries if e["verdict"] != "stable")
+            out[name] = {**worst, "verdict": verdict}
+            if len(entries) > 1:
+                out[name]["joints"] = [e["margin"] for e in entries]
+        return out
 
 
 def stability_margins(scenario: Any, params: Mapping[str, float] | None = None,
-                      **options: Any) -> dict[str, dict[str, Any]]:
-    """Both stability tests of a candidate (module docstring).
-
-    Returns
-    -------
-    dict
-        ``{"paper": {...}, "true": {...}}``, each with ``verdict`` (``"stable"`` only when
-        every polynomial of the test is stable), ``margin`` (radians; the smallest over the
-        joints), ``sheets`` (m), ``method`` and ``polynomial`` (text, the worst joint's).
-    """
-    from ..stability import check_stability
-
-    polys = stability_polynomials(scenario, params)
-    out: dict[str, dict[str, Any]] = {}
-    for name, poly in polys.items():
-        group = poly if isinstance(poly, list) else [poly]
-        entries = []
-        for p in group:
-            try:
-                rep = check_stability(p, **options)
-                e = _report_entry(rep)
-            except FracctlError as exc:  # e.g. no commensurate form fine enough
-                e = {"verdict": "inconclusive", "margin": math.nan, "sheets": None,
-                     "method": None, "reason": str(exc)}
-            e["polynomial"] = str(p)
-            entries.append(e)
-        worst = min(entries, key=lambda e: e["margin"] if math.isfinite(e["margin"])
-                    else -math.inf)
-        verdict = "stable" if all(e["verdict"] == "stable" for e in entries) else next(
-            e["verdict"] for e in entries if e["verdict"] != "stable")
-        out[name] = {**worst, "verdict": verdict}
-        if len(entries) > 1:
-            out[name]["joints"] = [e["margin"] for e in entries]
-    return out
+                      margin: str = "w", **options: Any) -> dict[str, dict[str, Any]]:
+    """Both stability tests of ``scenario`` with the gains ``params`` (:class:`StabilityTests`)."""
+    return StabilityTests(scenario, margin=margin, **options)(params)
 
 
 def make_evaluator(scenario: Any, *, workers: int | None = None):

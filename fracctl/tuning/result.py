@@ -144,11 +144,16 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
         if any(v is not None for v in vals):
             rows.append([label, *[_fmt(v, spec) for v in vals]])
     delta = (settings or {}).get("delta")
-    for test, label in (("paper", "margin, paper's eq (33) [rad]"),
-                        ("true", "margin, true loop (notes 4) [rad]")):
-        vals = [comparison[c].get("margins", {}).get(test) for c in cols]
-        if any(v is not None for v in vals):
-            lab = f"{label} (>= {delta:g})" if delta is not None else label
+    kind = (settings or {}).get("margin", "w")
+    for test, label in (("paper", "paper's eq (33)"), ("true", "true loop (notes 4)")):
+        for k, key, desc in (("w", "margins_w", "|arg w|-pi/2m"), ("s", "margins_s",
+                                                                    "|arg s|-pi/2")):
+            vals = [comparison[c].get(key, {}).get(test) for c in cols]
+            if not any(v is not None for v in vals):
+                continue
+            lab = f"margin {desc}, {label} [rad]"
+            if delta is not None and k == kind:
+                lab += f" (>= {delta:g})"
             rows.append([lab, *[_fmt(v, ".4f") for v in vals]])
     rows.append(["meets every constraint",
                  *[_fmt(bool(comparison[c].get("feasible")), "") for c in cols]])

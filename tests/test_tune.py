@@ -1,0 +1,114 @@
+"""fracctl.tune: input checking, stability gate, interruption and the no-feasible-answer path.
+
+The simulator is replaced by a counting stand-in here (the search stops before the final
+simulations); tests/test_tune_e2e.py runs the real closed loop.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+import fracctl
+from fracctl.errors import ConfigError, TuningError
+from fracctl.io import read_jsonl
+from fracctl.tuning.problem import stability_margins
+
+
+class Counting:
+    """Stand-in batch simulator: metrics of a smooth bowl; raises after ``stop_after`` calls."""
+
+    def __init__(self, stop_after: int | None = None):
+        self.seen: list[dict] = []
+        self.stop_after = stop_after
+
+    def __call__(self, cands):
+        if self.stop_after is not None and len(self.seen) >= self.stop_after:
+            raise KeyboardInterrupt
+        out = []
+        for c in cands:
+            self.seen.append(dict(c))
+            j = math.log(c["kd"] / 50.0) ** 2 + math.log(c["kp"] / 800.0) ** 2 + 0.01
+            out.append({"itae": j, "u_peak_ss_V": 20.0, "saturated_fraction_ss": 0.0,
+                        "chatter": 0.0, "diverged": False})
+        return out
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"space": {"kd": (10.0, 10.0)}}, "empty"),
+        ({"space": {"kp": (500.0, 50.0)}}, "reversed"),
+        ({"space": {"kz": (1.0, 2.0)}}, "unknown parameter"),
+        ({"space": {"gamma": (0.2, 1.5)}}, "gamma"),
+        ({"budget": 0}, "budget must be >= 1"),
+        ({"budget": -5}, "budget must be >= 1"),
+        ({"seed": -1}, "seed"),
+        ({"delta": 0.0}, "delta"),
+        ({"delta": 2.0}, "delta"),
+        ({"scenario": "paper-sim9"}, "paper-sim9"),
+    ],
+)
+def test_bad_input_is_a_clear_error_before_any_simulation(kwargs, match):
+    sim = Counting()
+    kw = {"budget": 5, "progress": False, "evaluator": sim, **kwargs}
+    with pytest.raises(ConfigError, match=match):
+        fracctl.tune(kw.pop("scenario", "paper-sim2"), **kw)
+    assert sim.seen == []
+
+
+def test_out_and_resume_paths_are_checked(tmp_path):
+    sim = Counting()
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(ConfigError, match="is a file"):
+        fracctl.tune("paper-sim2", budget=3, out=f, evaluator=sim, progress=False)
+    with pytest.raises(ConfigError, match="no history.jsonl"):
+        fracctl.tune("paper-sim2", budget=3, resume=tmp_path, evaluator=sim, progress=False)
+    assert sim.seen == []
+
+
+def test_true_loop_margin_of_the_paper_gains():
+    # Simulation 2's gains (K_d = 90, K_p = 1000, K_I = 2000, gamma = 0.6, m = 5): the paper's
+    # polynomial 90 s^1.6 + 1000 s + 2000 has the margin of an independent root computation,
+    # and the true loop (notes section 4) is much closer to the stability limit.
+    sc = fracctl.load_scenario("paper-sim2")
+    m = stability_margins(sc)
+    assert m["paper"]["verdict"] == "stable" and m["paper"]["sheets"] == 5
+    assert m["paper"]["margin"] == pytest.approx(0.28654, abs=1e-4)
+    assert m["true"]["verdict"] == "stable"
+    assert 0 < m["true"]["margin"] < m["paper"]["margin"]
+
+
+def test_no_stable_candidate_is_tuning_error_with_the_reason(tmp_path):
+    sim = Counting()
+    with pytest.raises(TuningError, match="no stable candidate") as info:
+        fracctl.tune("paper-sim2", budget=12, seed=0, delta=1.5, out=tmp_path, evaluator=sim,
+                     progress=False)
+    assert info.value.exit_code == 1
+    assert len(sim.seen) == 1  # only the reference (the paper's gains) was simulated
+    data = json.loads((tmp_path / "tuning.json").read_text())
+    assert data["status"] == "infeasible" and data["best_so_far"] is None
+    assert data["counts"]["rejected"] == 12
+    recs = read_jsonl(tmp_path / "history.jsonl")
+    assert len(recs) == 1 + 1 + 12  # header, reference, 12 rejected candidates
+    assert all(r["metrics"] is None for r in recs[2:])
+
+
+def test_ctrl_c_keeps_history_and_writes_partial_result(tmp_path):
+    sim = Counting(stop_after=20)
+    with pytest.raises(KeyboardInterrupt):
+        fracctl.tune("paper-sim2", budget=60, seed=2, out=tmp_path, evaluator=sim,
+                     progress=False)
+    data = json.loads((tmp_path / "tuning.json").read_text())
+    assert data["status"] == "interrupted" and "resume" in data["reason"]
+    recs = read_jsonl(tmp_path / "history.jsonl")
+    assert recs[0]["type"] == "header" and recs[0]["seed"] == 2
+    simulated = [r for r in recs[1:] if r["metrics"] is not None]
+    assert len(simulated) == len(sim.seen)  # every finished simulation is in the history
+    # a second run into the same directory must not overwrite it
+    with pytest.raises(ConfigError, match="--resume"):
+        fracctl.tune("paper-sim2", budget=60, seed=2, out=tmp_path, evaluator=Counting(),
+                     progress=False)

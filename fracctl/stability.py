@@ -276,7 +276,7 @@ def _commensurate(orders: tuple[float, ...], tol: float, max_sheets: int):
     pairs = []
     for a in orders:
         pq = _as_fraction(a, tol, max_sheets)
-        if pq is None:
+        if pq is None or pq in pairs:  # distinct orders must stay distinct
             return None
         pairs.append(pq)
         m = m * pq[1] // math.gcd(m, pq[1])
@@ -322,13 +322,28 @@ def _riemann_sheet(coef, expo_int, m, opts):
         lc = log_abs + expo * log_rho
         c = np.zeros(degree + 1)
         c[idx] = np.sign(coef) * np.exp(lc - lc.max())
-        w = np.roots(c) * math.exp(log_rho)
-        v, eta = _newton_polish(coef, expo, np.log(w.astype(complex)), 3)
+        if np.any(c[idx] == 0):  # a coefficient underflowed: only the scaled form works
+            continue
+        z = np.roots(c)
+        if z.size != degree:
+            continue
+        # work with v = Log w (= Log z + log rho): no overflow however large the roots
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = np.log(z.astype(complex)) + log_rho
+        if not np.all(np.isfinite(v)):
+            continue
+        v, eta = _newton_polish(coef, expo, v, 3)
         attempts.append((v, eta))
         if eta.max() <= opts["residual_tol"]:
             break
+    if not attempts:
+        zeros = _Zeros("riemann-sheet", np.zeros(0, complex), np.zeros(0), np.zeros(0))
+        zeros.ok, zeros.reason = False, "the w-polynomial's roots are outside the float range"
+        nan = np.full(degree, complex(np.nan, np.nan))
+        return zeros, nan, nan
     v, eta = min(attempts, key=lambda ve: ve[1].max())
-    w = np.exp(v)
+    with np.errstate(over="ignore", invalid="ignore"):
+        w = np.exp(v)
     derivs, scale = _exp_sums(coef, expo, v, 4)
     reach_v = _reach(derivs, scale, opts["boundary_tol"] + eta)
     principal = np.abs(v.imag) <= math.pi / m * (1 + 1e-12)
@@ -345,13 +360,13 @@ def _riemann_sheet(coef, expo_int, m, opts):
             f"the w-polynomial of degree {degree} is ill-conditioned: a root has backward error "
             f"{eta.max():.1e} > residual_tol = {opts['residual_tol']:g}"
         )
-    return zeros, w, reach_v, eta
+    return zeros, v, w
 
 
 def _track(coef, alpha, opts):
     """Zero tracking for orders with no usable commensurate form (see the module docstring)."""
     degree = float(alpha.max())
-    m_max = max(1, int(_TRACK_MAX_DEGREE // degree))
+    m_max = max(1, min(2 * _TRACK_MAX_DEGREE, int(_TRACK_MAX_DEGREE // degree)))
     ms = np.arange(1, m_max + 1)
     scaled = np.rint(np.multiply.outer(ms, alpha))
     err = np.max(np.abs(alpha[None, :] - scaled / ms[:, None]), axis=1)
@@ -365,8 +380,9 @@ def _track(coef, alpha, opts):
             np.zeros(0),
             np.zeros(0),
             ok=False,
-            reason=f"no approximation of the orders by multiples of 1/m' with m'*{degree:g} "
-            f"<= {_TRACK_MAX_DEGREE} keeps them apart",
+            reason=f"no approximation of the orders by multiples of 1/m' (m' <= {m_max}) keeps "
+            "them apart and positive",
+            info={"too_fine": True},
         )
     good = valid & (err <= _TRACK_ORDER_ERR)
     i = int(np.argmax(good)) if good.any() else int(np.argmin(np.where(valid, err, np.inf)))
@@ -378,8 +394,9 @@ def _track(coef, alpha, opts):
     log_rho = (log_abs[e1 == 0][0] - log_abs[e1 == n_deg][0]) / n_deg
     lc = log_abs + e1 * log_rho
     c[n_deg - e1] = np.sign(coef) * np.exp(lc - lc.max())
-    w = np.roots(c) * math.exp(log_rho)
-    u0 = m1 * np.log(w.astype(complex))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u0 = m1 * (np.log(np.roots(c).astype(complex)) + log_rho)
+    u0 = u0[np.isfinite(u0)]
     u0 = u0[np.abs(u0.imag) < 1.5 * math.pi]
     info = {"m_approx": m1, "order_error": float(err[i])}
     base_steps = max(1, math.ceil(float(err[i]) / _TRACK_STEP))
@@ -724,7 +741,7 @@ def check_stability(poly: Any, **options: Any) -> StabilityReport:
             need = "no commensurate form" if form is None else f"m = {form[0]}"
             raise CommensurateOrderError(
                 f"sheets = {m_forced} is not a commensurate form of the orders "
-                f"{', '.join(f'{a:g}' for a in orders_all)} ({need}; sheets must be a multiple "
+                f"{', '.join(map(repr, orders_all.tolist()))} ({need}; sheets must be a multiple "
                 "of the LCM of their denominators)"
             )
         form = (m_forced, [e * (m_forced // form[0]) for e in form[1]])
@@ -733,7 +750,7 @@ def check_stability(poly: Any, **options: Any) -> StabilityReport:
         raise CommensurateOrderError(
             "the Riemann-sheet test needs a commensurate form with m <= max_sheets = "
             f"{opts['max_sheets']} and a w-polynomial of degree <= max_degree = "
-            f"{opts['max_degree']}; the orders {', '.join(f'{a:g}' for a in orders_all)} have "
+            f"{opts['max_degree']}; the orders {', '.join(map(repr, orders_all.tolist()))} have "
             + ("none" if form is None else f"m = {form[0]}, degree {max(form[1])}")
             + f" (rational_tol = {opts['rational_tol']:g})"
         )
@@ -775,16 +792,26 @@ def check_stability(poly: Any, **options: Any) -> StabilityReport:
             options=public_opts,
         )
 
-    zeros = None
+    def too_fine(detail: str) -> CommensurateOrderError:
+        return CommensurateOrderError(
+            f"the orders {', '.join(map(repr, orders_all.tolist()))} are too fine to decide: no "
+            f"commensurate form with m <= {opts['max_sheets']} and degree <= "
+            f"{opts['max_degree']} (rational_tol = {opts['rational_tol']:g}), and {detail}; "
+            "round the orders or raise max_sheets/max_degree"
+        )
+
     notes = []
+    alpha_used = alpha
     if m is not None:
-        zeros, w, reach_v, _eta = _riemann_sheet(coef, expo_int, m, opts)
+        # the orders as the fractions e_k/m that the w-polynomial uses (within rational_tol)
+        alpha_used = np.asarray(expo_int, dtype=float) / m
+        zeros, v, w = _riemann_sheet(coef, expo_int, m, opts)
         roots = w
-        root_arg = np.abs(np.angle(w))
+        root_arg = np.abs(v.imag)
         root_sheet = np.where(
             root_arg <= math.pi / m * (1 + 1e-12),
             0,
-            np.ceil((root_arg * m / math.pi - 1) / 2 - 1e-12).astype(int),
+            np.nan_to_num(np.ceil((root_arg * m / math.pi - 1) / 2 - 1e-12), nan=-1).astype(int),
         ).astype(int)
         if not zeros.ok:
             notes.append(zeros.reason)
@@ -792,12 +819,16 @@ def check_stability(poly: Any, **options: Any) -> StabilityReport:
                 fallback = _track(coef, alpha, opts)
                 if fallback.ok:
                     zeros = fallback
+                    alpha_used = alpha
                     m = None
                     w_poly = None
     else:
         zeros = _track(coef, alpha, opts)
+        if zeros.info.get("too_fine"):
+            raise too_fine(zeros.reason)
     if m is None:
-        roots = np.exp(zeros.u) if zeros.u.size else np.zeros(0, complex)
+        with np.errstate(over="ignore", invalid="ignore"):
+            roots = np.exp(zeros.u) if zeros.u.size else np.zeros(0, complex)
         root_arg = np.abs(zeros.u.imag)
         root_sheet = np.zeros(roots.size, int)
 
@@ -811,7 +842,8 @@ def check_stability(poly: Any, **options: Any) -> StabilityReport:
     if origin:
         margin, margin_s = min(margin, 0.0), min(margin_s, 0.0)
     n_u, n_b = zeros.counts()
-    poles = np.exp(zeros.u) if zeros.u.size else np.zeros(0, complex)
+    with np.errstate(over="ignore", invalid="ignore"):
+        poles = np.exp(zeros.u) if zeros.u.size else np.zeros(0, complex)
     if origin:
         n_b += 1
         poles = np.concatenate([poles, [0j]])
@@ -822,14 +854,9 @@ def check_stability(poly: Any, **options: Any) -> StabilityReport:
 
     # --- cross-check and verdict
     if zeros.ok:
-        agree, why, checks = _cross_check(coef, alpha, zeros, opts)
-        if not agree and not checks[0]["ok"] and m is None and form is None:
-            raise CommensurateOrderError(
-                f"the orders {', '.join(f'{a:g}' for a in orders_all)} are too fine to decide: "
-                f"no commensurate form with m <= {opts['max_sheets']} (rational_tol = "
-                f"{opts['rational_tol']:g}) and the argument principle failed "
-                f"({checks[0]['note']})"
-            )
+        agree, why, checks = _cross_check(coef, alpha_used, zeros, opts)
+        if not agree and not checks[0]["ok"] and zeros.method == "zero-tracking":
+            raise too_fine(f"the argument principle failed ({checks[0]['note']})")
     else:
         agree, why = False, zeros.reason
     if agree:

@@ -127,12 +127,14 @@ def soe_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEModes:
     b = alpha + n_sums
     taps = gl_weights(b, recent + 1)
     exact_full = gl_weights(alpha, n_steps + 1)
-    tail_l1 = float(np.sum(np.abs(exact_full[recent + 1 :])))
-    if is_integer(b):  # (1 - z)^b is a polynomial of degree <= L: no tail at all
+    tail_l1 = float(np.sum(np.abs(exact_full[recent + 1 :])))  # 0 when n_steps <= recent
+    if is_integer(b) or n_steps <= recent:
+        # (1 - z)^b is a polynomial of degree <= L, or the horizon fits in the exact taps
         lam = np.zeros(0)
         coef = np.zeros(0)
         return SOEModes(b, n_sums, taps, lam, coef, 0.0, tail_l1)
     du = math.pi**2 / (math.log(1.0 / tol) + 6.0)
+    best = math.inf
     for _ in range(12):
         lam, coef = _nodes(b, recent, n_steps, tol, du)
         base = np.concatenate([taps, _soe_weights(lam, coef, recent, n_steps)])
@@ -145,6 +147,9 @@ def soe_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEModes:
             coef.flags.writeable = False
             taps.flags.writeable = False
             return SOEModes(b, n_sums, taps, lam, coef, rel, tail_l1)
+        if rel > 0.5 * best:  # no longer improving: rounding floor reached
+            break
+        best = rel
         du *= 0.85
     raise ConfigError(
         f"tol must be reachable by the sum-of-exponentials rule (about 1e-14 or more); got "

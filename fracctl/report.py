@@ -49,7 +49,14 @@ __all__ = [
     "summary_markdown",
     "write_run",
     "OUTPUT_FILES",
+    "CHATTER_LIMIT_PER_S",
+    "chatter_detected",
 ]
+
+#: Voltage reversals per second (the ``chatter`` metric, steady state, max over the joints) above
+#: which the voltage is reported as chattering.  The paper's 10 s circle needs well under 1/s;
+#: the 85 Hz inner-loop chatter of paper notes section 5 gives about 170/s.
+CHATTER_LIMIT_PER_S = 10.0
 
 #: Files every run writes besides its figures.
 OUTPUT_FILES: tuple[str, ...] = ("result.json", "signals.npz", "summary.md")
@@ -89,7 +96,17 @@ _METRIC_DOC: dict[str, tuple[str, str]] = {
     "v_demand_peak_V": ("peak unclipped demand |v|", "V"),
     "saturated_fraction": ("fraction of samples at the limit", "-"),
     "saturated_fraction_ss": ("fraction of samples at the limit, steady state", "-"),
-    "chatter": ("voltage chatter detected", "-"),
+    "chatter": ("voltage reversals per second (ss), max over joints", "1/s"),
+    "chatter_per_joint": ("voltage reversals per second (ss), per joint", "1/s"),
+    "ts_error_max_m": ("max ||X_d - X||, whole run", "m"),
+    "ts_error_rms_m": ("RMS ||X_d - X||, whole run", "m"),
+    "js_error_max_rad": ("max ||q_d - q||, whole run", "rad"),
+    "js_error_rms_rad": ("RMS ||q_d - q||, whole run", "rad"),
+    "itae_ts": ("ITAE of ||X_d - X||", "m s^2"),
+    "itae_js": ("ITAE of ||q_d - q||", "rad s^2"),
+    "u_peak_per_joint_V": ("peak applied voltage |u| per joint", "V"),
+    "v_demand_peak_ss_V": ("peak unclipped demand |v|, steady state", "V"),
+    "saturated_fraction_per_joint": ("fraction of samples at the limit, per joint", "-"),
     "diverged": ("run diverged", "-"),
 }
 
@@ -142,6 +159,19 @@ def flag_set(value: Any) -> bool:
         return float(value) > 0.0
     except (TypeError, ValueError):
         return bool(value)
+
+
+def chatter_detected(value: Any) -> bool:
+    """Whether the ``chatter`` metric signals chatter.
+
+    A number is a reversal rate (1/s), compared with :data:`CHATTER_LIMIT_PER_S`; a bool is
+    taken as it is.
+    """
+    if value is None:
+        return False
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    return float(value) > CHATTER_LIMIT_PER_S
 
 
 def _scenario_name(result: Any) -> str:
@@ -228,10 +258,12 @@ def _saturation_claim(result: Any, where: str) -> Claim:
 def _chatter_claim(result: Any, where: str) -> Claim:
     value = _metric(result, "chatter")
     claim = "control efforts continuous and soft (no chatter)"
-    paper = "\"continuous and soft\"; rule: chatter metric false"
+    paper = f"\"continuous and soft\"; rule: < {CHATTER_LIMIT_PER_S:g} voltage reversals/s (ss)"
     if value is None:
         return Claim(claim, where, paper, "metric 'chatter' not reported", None)
-    return Claim(claim, where, paper, f"chatter = {_fmt(value)}", not flag_set(value))
+    ours = (f"{float(value):.3g} reversals/s" if not isinstance(value, bool | np.bool_)
+            else f"chatter = {_fmt(value)}")
+    return Claim(claim, where, paper, ours, not chatter_detected(value))
 
 
 def paper_claims(result: Any) -> list[Claim]:
@@ -359,12 +391,14 @@ def _notes(result: Any) -> list[str]:
             "t^-gamma (paper notes, section 6); see voltage_demand.png."
         )
         notes.append(text)
-    if flag_set(_metric(result, "chatter")):
+    rate = _metric(result, "chatter")
+    if chatter_detected(rate):
+        what = "" if isinstance(rate, bool | np.bool_) else f" ({float(rate):.3g} reversals/s)"
         notes.append(
-            "WARNING: the applied voltage chatters. With R_hat >= R (exact or over-estimated "
-            "armature resistance) or a large SMC gain rho the electromechanical mode at "
-            "sqrt(k_m k_b / (L J_m)) (about 92 Hz) is undamped and the voltage switches between "
-            "+-v_max; the error plots hide it (paper notes, section 5)."
+            f"WARNING: the applied voltage chatters{what}. With R_hat >= R (exact or "
+            "over-estimated armature resistance) or a large SMC gain rho the electromechanical "
+            "mode at sqrt(k_m k_b / (L J_m)) (about 92 Hz) is undamped and the voltage switches "
+            "between +-v_max; the error plots hide it (paper notes, section 5)."
         )
     if flag_set(_metric(result, "diverged")):
         notes.append("WARNING: the run diverged; its metrics are not meaningful.")

@@ -100,7 +100,7 @@ def closed_form_metrics(
         "u_peak_V": v_max,
         "v_demand_peak_V": V0,
         "saturated_fraction_ss": 0.0,
-        "chatter": False,
+        "chatter": 0.2,
         "diverged": False,
     }
 

@@ -42,8 +42,9 @@ def test_sim1_claims_pass_and_fail_at_the_paper_thresholds():
     assert sat[2].passed is False and "peak |u| (ss) 40 V of 40 V" in sat[2].ours
     unstable = report.paper_claims(make_result(n=N, verdict="unstable"))
     assert unstable[3].passed is False and unstable[3].ours.startswith("unstable")
-    chat = report.paper_claims(make_result(n=N, chatter=True))
-    assert chat[4].passed is False
+    chat = report.paper_claims(make_result(n=N, chatter=170.0))
+    assert chat[4].passed is False and chat[4].ours == "170 reversals/s"
+    assert report.paper_claims(make_result(n=N, chatter=9.9))[4].passed is True
 
 
 def test_missing_metric_is_not_a_pass():
@@ -86,7 +87,7 @@ def test_summary_tables_are_well_formed_and_show_the_numbers():
     assert all(len(r) == 4 for r in metrics)  # the |...| in descriptions are escaped
     values = {r[0].strip("`"): r[2] for r in metrics[2:]}
     assert float(values["ts_error_max_ss_m"]) == pytest.approx(_kinematic_max(0.9), rel=1e-3)
-    assert values["diverged"] == "no"
+    assert values["diverged"] == "no" and values["chatter"] == "0.2"
     assert "`controller.kd=80`" in md
     assert "5 of 5 claims reproduced" in md
     assert "## Figures" not in md
@@ -105,8 +106,8 @@ def test_notes_report_the_hidden_demand_with_its_window():
     assert f"peaks at {V0:.4g} V against v_max = 40 V" in md
     assert f"between t = 0 s and {last:.4g} s" in md
     assert "WARNING" not in md
-    warn = report.summary_markdown(make_result(n=N, chatter=True, saturated_fraction_ss=0.02))
-    assert "WARNING: the applied voltage chatters" in warn
+    warn = report.summary_markdown(make_result(n=N, chatter=170.0, saturated_fraction_ss=0.02))
+    assert "WARNING: the applied voltage chatters (170 reversals/s)" in warn
     assert "at the limit for 2 % of the steady state" in warn
 
 

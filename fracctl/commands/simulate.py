@@ -111,7 +111,8 @@ def _short_summary(result, out: Path) -> str:
         if key in m:
             lines.append(f"  {label}: {scale * float(m[key]):.4g} {unit}".rstrip())
     if "chatter" in m:
-        lines.append(f"  chatter: {'yes' if report.flag_set(m['chatter']) else 'no'}")
+        flag = "chattering" if report.chatter_detected(m["chatter"]) else "smooth"
+        lines.append(f"  chatter: {report._fmt(m['chatter'])} reversals/s ({flag})")
     for claim in report.paper_claims(result):
         verdict = {True: "pass", False: "FAIL", None: "n/a"}[claim.passed]
         lines.append(f"  [{verdict}] {claim.claim}: {claim.ours}")

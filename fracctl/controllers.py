@@ -1,0 +1,231 @@
+"""The paper's two-loop voltage controller: inner sliding-mode law and FO-PID^gamma outer loops.
+
+Inner loop (motor angle), eqs (13), (20)/(25), limiter (23)-(24)::
+
+    e = theta_d - theta,   S = e + c1 int_0^t e,
+    v = R_hat I + kb_hat theta_d_dot + kb_hat c1 e + rho sat(S / epsilon)          (25)
+    u = v if |v| <= v_max else v_max sign(v)                                        (23)-(24)
+
+Joint-space outer loop, eq (21), with q_d from the inverse kinematics of X_d using the
+*estimated* link lengths (this is why Simulation 1 has about 7 cm of task-space error)::
+
+    E = q_d - q,   theta_d = K_d D^gamma E + K_p E + K_I int E,
+    theta_d_dot = K_d D^(1+gamma) E + K_p E_dot + K_I E                               (31)
+
+Task-space outer loop, eq (50), with the estimated Jacobian J_hat::
+
+    E_x = X_d - X,  theta_d = int J_hat(q)^-1 (K_d D^(1+gamma) E_x + K_p E_x_dot + K_I E_x)
+
+The controller sees only its estimates (R_hat, kb_hat, link lengths); the plant uses the true
+parameters.  Choices the paper leaves open (notes section 3) are explicit fields of
+:class:`ControllerConfig` or of the scenario's ``sim`` section:
+
+* D^gamma is the streaming GL operator (sum of exponentials) of the sampled error; D^(1+gamma)
+  is its first difference divided by h (zero history before t = 0);
+* integrals are forward (explicit) Euler sums over the controller samples;
+* the integrator preset: the joint-space integrator ``K_I int E`` starts at the value making
+  theta_d(0) = theta(0) in (21); the task-space integral (50) starts at theta(0); so e(0) = 0;
+* measurement (task space): ``"external"`` measures X = h(q) and X_dot = J(q) q_dot with the
+  *true* link lengths (default, an external end-effector measurement); ``"model"`` uses the
+  estimated lengths.
+
+Sampling: the controller runs at the simulation step h and its voltage is held (zero-order
+hold) over the step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ._validate import in_range, positive, real
+from .errors import ConfigError, DimensionError
+from .robots import _tuple
+
+__all__ = [
+    "ControllerConfig",
+    "sat",
+    "voltage_limiter",
+    "inner_voltage",
+    "inv2",
+    "sat_np",
+    "voltage_limiter_np",
+]
+
+SPACES = ("joint", "task")
+MEASUREMENTS = ("external", "model")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Gains and estimates of the controller (eqs 13, 20-25, 50).
+
+    Parameters
+    ----------
+    space : {"joint", "task"}
+        Outer loop: joint space (21) or task space (50).
+    c1 : float
+        Sliding-surface integral gain of (13) [1/s], > 0.
+    kd, kp, ki : float
+        Outer-loop gains K_d, K_p, K_I (>= 0; in joint space they produce a motor angle
+        [rad motor / rad link ...]; the gear ratio makes them act as r*K on the link side).
+    gamma : float
+        Fractional order of D^gamma, in (0, 1).  Structural: it selects the compiled binary.
+    epsilon : float
+        Boundary-layer width of sat(S/epsilon) in (20) [rad s], > 0.  Default 0.2.
+    rho : float
+        Switching gain of (20) [V], >= 0.  Default 2 V (must exceed the motor-model mismatch,
+        about 1.7 V; 3 V and more makes the voltage chatter, notes section 5).
+    v_max : float
+        Voltage limit of (23)-(24) [V], > 0.  Default 40 V.
+    R_hat : tuple of float
+        Estimated armature resistance per joint [Ohm] (default 0.9 R).  R_hat >= R makes the
+        electromechanical mode at about 92 Hz unstable (notes section 5).
+    kb_hat : tuple of float
+        Estimated back-emf constant per joint [V s/rad] (default 0.9 k_b).
+    link_lengths : tuple of float
+        Estimated link lengths used by the inverse kinematics (joint space) and J_hat (task
+        space) [m] (default 0.9x the true lengths).
+    measurement : {"external", "model"}
+        How X and X_dot are measured in task space (see the module docstring).
+    operator_tol : float
+        Weight tolerance of the sum-of-exponentials GL operator (default 1e-10).
+    operator_recent : int
+        Exact recent taps of that operator (default 16).
+    """
+
+    space: str
+    c1: float
+    kd: float
+    kp: float
+    ki: float
+    gamma: float
+    R_hat: tuple[float, ...]
+    kb_hat: tuple[float, ...]
+    link_lengths: tuple[float, ...]
+    epsilon: float = 0.2
+    rho: float = 2.0
+    v_max: float = 40.0
+    measurement: str = "external"
+    operator_tol: float = 1e-10
+    operator_recent: int = 16
+
+    def __post_init__(self) -> None:
+        if self.space not in SPACES:
+            raise ConfigError(f"controller.space must be one of {SPACES}; got {self.space!r}")
+        if self.measurement not in MEASUREMENTS:
+            raise ConfigError(
+                f"controller.measurement must be one of {MEASUREMENTS}; got {self.measurement!r}"
+            )
+        object.__setattr__(self, "c1", positive("controller.c1", self.c1))
+        for name in ("kd", "kp", "ki", "rho"):
+            val = real(f"controller.{name}", getattr(self, name))
+            if val < 0:
+                raise ConfigError(f"controller.{name} must be >= 0; got {val!r}")
+            object.__setattr__(self, name, val)
+        object.__setattr__(self, "gamma", in_range("controller.gamma", self.gamma, 0.0, 1.0))
+        object.__setattr__(self, "epsilon", positive("controller.epsilon", self.epsilon))
+        object.__setattr__(self, "v_max", positive("controller.v_max", self.v_max))
+        n = len(_tuple("controller.kb_hat", self.kb_hat))
+        object.__setattr__(self, "kb_hat", _tuple("controller.kb_hat", self.kb_hat, n))
+        r_hat = _tuple("controller.R_hat", self.R_hat, n, pos=False)
+        if any(v < 0 for v in r_hat):
+            raise ConfigError(f"controller.R_hat must be >= 0; got {list(r_hat)}")
+        object.__setattr__(self, "R_hat", r_hat)
+        object.__setattr__(
+            self, "link_lengths", _tuple("controller.link_lengths", self.link_lengths, n)
+        )
+        object.__setattr__(
+            self, "operator_tol", in_range("controller.operator_tol", self.operator_tol, 0, 1)
+        )
+        if not isinstance(self.operator_recent, int) or self.operator_recent < 2:
+            raise ConfigError(
+                f"controller.operator_recent must be an integer >= 2; got {self.operator_recent!r}"
+            )
+        if self.space == "task" and n != 2:
+            raise DimensionError(
+                f"the task-space controller (50) needs a square Jacobian: 2 joints for a planar "
+                f"arm; got {n}"
+            )
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.kb_hat)
+
+    def polynomial_terms(self) -> tuple[tuple[float, float], ...]:
+        """The paper's characteristic pseudo-polynomial of (33): K_d s^(1+gamma) + K_p s + K_I."""
+        return ((self.kd, 1.0 + self.gamma), (self.kp, 1.0), (self.ki, 0.0))
+
+
+# --------------------------------------------------------------------------------------------
+# CasADi building blocks (work on SX/MX; ``v_max`` etc. may be symbols)
+# --------------------------------------------------------------------------------------------
+
+
+def sat(x):
+    """Saturation function of eq (19): ``sign(x)`` for ``|x| >= 1``, else ``x`` (CasADi)."""
+    return ca.if_else(ca.fabs(x) >= 1, ca.sign(x), x)
+
+
+def voltage_limiter(v, v_max):
+    """Voltage limiter of eqs (23)-(24): ``v`` if ``|v| <= v_max``, else ``v_max sign(v)``.
+
+    Written with ``sign`` as in the paper (not ``fmin/fmax``), so that a NaN demand stays NaN
+    and divergence is detected.
+    """
+    return ca.if_else(ca.fabs(v) <= v_max, v, v_max * ca.sign(v))
+
+
+def inner_voltage(R_hat, kb_hat, c1, rho, epsilon, current, thd_d, e, S):
+    """Unclipped voltage demand v of eq (25) (element-wise, CasADi)."""
+    return R_hat * current + kb_hat * thd_d + kb_hat * c1 * e + rho * sat(S / epsilon)
+
+
+def inv2(A):
+    """Closed-form inverse of a 2 x 2 CasADi matrix (the Jacobians of a planar two-link arm)."""
+    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    return ca.vertcat(
+        ca.horzcat(A[1, 1] / det, -A[0, 1] / det), ca.horzcat(-A[1, 0] / det, A[0, 0] / det)
+    )
+
+
+def outer_joint(cfg_sym, y, y_prev, h, E, E_dot, zeta):
+    """Joint-space outer loop (21) and its derivative (31).
+
+    ``zeta`` is the integrator state ``K_I int E`` (preset included); ``y`` = D^gamma E of the
+    current sample, ``y_prev`` that of the previous one.  Returns ``(theta_d, theta_d_dot,
+    zeta_next)``.
+    """
+    d1 = (y - y_prev) / h
+    theta_d = cfg_sym.kd * y + cfg_sym.kp * E + zeta
+    theta_d_dot = cfg_sym.kd * d1 + cfg_sym.kp * E_dot + cfg_sym.ki * E
+    return theta_d, theta_d_dot, zeta + h * cfg_sym.ki * E
+
+
+def outer_task(cfg_sym, y, y_prev, h, E_x, E_x_dot, J_hat, Theta):
+    """Task-space outer loop (50).  ``Theta`` is the integral (theta_d); returns like
+    :func:`outer_joint`."""
+    d1 = (y - y_prev) / h
+    w = cfg_sym.kd * d1 + cfg_sym.kp * E_x_dot + cfg_sym.ki * E_x
+    theta_d_dot = ca.mtimes(inv2(J_hat), w)
+    return Theta, theta_d_dot, Theta + h * theta_d_dot
+
+
+# --------------------------------------------------------------------------------------------
+# NumPy versions (reference simulator)
+# --------------------------------------------------------------------------------------------
+
+
+def sat_np(x: np.ndarray) -> np.ndarray:
+    """NumPy eq (19)."""
+    x = np.asarray(x, dtype=float)
+    return np.where(np.abs(x) >= 1, np.sign(x), x)
+
+
+def voltage_limiter_np(v: np.ndarray, v_max: float) -> np.ndarray:
+    """NumPy eqs (23)-(24)."""
+    v = np.asarray(v, dtype=float)
+    return np.where(np.abs(v) <= v_max, v, v_max * np.sign(v))

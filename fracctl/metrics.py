@@ -1,0 +1,225 @@
+"""Closed-loop performance metrics: pure functions on arrays.
+
+The compiled simulator accumulates the same quantities inside its loop (so that tuning and
+Monte-Carlo need no signal arrays); :func:`summarize` computes them from signals with exactly the
+same rules, and the tests check that both agree.
+
+Rules (samples t_0 .. t_N, uniform step):
+
+* error norms are Euclidean norms over the components at each sample; ``*_ss`` uses the samples
+  with ``t >= t_ss``;
+* ITAE = integral of t * ||e(t)|| dt by the trapezoidal rule;
+* saturated: ``|v| > v_max`` for the unclipped demand v of eq (25); the fraction counts samples at
+  which *any* joint saturates (``saturated_fraction_per_joint`` per joint);
+* chatter: voltage reversals per second in the steady state, counted with a hysteresis of
+  ``threshold`` volts (a reversal is a change of direction after the signal has moved back by more
+  than ``threshold`` from its last extreme), the largest over the joints.  A smooth tracking
+  voltage on the 10 s circle gives well under 1 reversal/s; the 85 Hz chatter of notes section 5
+  gives about 170/s.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._validate import positive
+from .errors import DimensionError
+
+__all__ = [
+    "error_norm",
+    "steady_mask",
+    "max_error",
+    "rms_error",
+    "itae",
+    "peak_abs",
+    "saturated_fraction",
+    "reversal_count",
+    "chatter",
+    "high_frequency_fraction",
+    "summarize",
+]
+
+
+def _2d(name: str, a) -> np.ndarray:
+    arr = np.asarray(a, dtype=float)
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.ndim != 2:
+        raise DimensionError(f"{name} must be (N,) or (N, n); got shape {arr.shape}")
+    return arr
+
+
+def _check_t(t, arr: np.ndarray) -> np.ndarray:
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.shape[0] != arr.shape[0]:
+        raise DimensionError(f"t must have shape ({arr.shape[0]},); got {t.shape}")
+    return t
+
+
+def error_norm(err) -> np.ndarray:
+    """Euclidean norm of each row of ``err`` (N, n) -> (N,)."""
+    return np.sqrt(np.sum(_2d("err", err) ** 2, axis=1))
+
+
+def steady_mask(t, t_ss: float | None) -> np.ndarray:
+    """Boolean mask of the samples with ``t >= t_ss`` (all samples when t_ss is None)."""
+    t = np.asarray(t, dtype=float)
+    return np.ones(t.shape, bool) if t_ss is None else t >= t_ss
+
+
+def max_error(e_norm, t, t_ss: float | None = None) -> float:
+    """Maximum of an error norm over the samples with t >= t_ss."""
+    e = np.asarray(e_norm, dtype=float)
+    m = steady_mask(_check_t(t, e[:, None]), t_ss)
+    return float(np.max(e[m])) if m.any() else float("nan")
+
+
+def rms_error(e_norm, t, t_ss: float | None = None) -> float:
+    """Root mean square of an error norm over the samples with t >= t_ss."""
+    e = np.asarray(e_norm, dtype=float)
+    m = steady_mask(_check_t(t, e[:, None]), t_ss)
+    return float(np.sqrt(np.mean(e[m] ** 2))) if m.any() else float("nan")
+
+
+def itae(t, e_norm) -> float:
+    """Integral of time-weighted absolute error, trapezoidal rule: int t ||e|| dt."""
+    e = np.asarray(e_norm, dtype=float)
+    t = _check_t(t, e[:, None])
+    f = t * e
+    return float(np.sum(0.5 * np.diff(t) * (f[1:] + f[:-1])))
+
+
+def peak_abs(u, t, t_ss: float | None = None) -> np.ndarray:
+    """Peak |u| per column over the samples with t >= t_ss -> (n,)."""
+    u = _2d("u", u)
+    m = steady_mask(_check_t(t, u), t_ss)
+    return np.max(np.abs(u[m]), axis=0)
+
+
+def saturated_fraction(v, v_max: float, t, t_ss: float | None = None, *, per_joint=False):
+    """Fraction of samples (t >= t_ss) with ``|v| > v_max``: any joint, or per joint."""
+    v = _2d("v", v)
+    v_max = positive("v_max", v_max)
+    m = steady_mask(_check_t(t, v), t_ss)
+    sat = np.abs(v[m]) > v_max
+    if per_joint:
+        return sat.mean(axis=0)
+    return float(np.mean(np.any(sat, axis=1)))
+
+
+def reversal_count(u, threshold: float) -> np.ndarray:
+    """Direction reversals of each column of ``u`` with hysteresis ``threshold`` -> (n,).
+
+    A reversal is counted when, moving in one direction, the signal falls back by more than
+    ``threshold`` from its running extreme.  The first direction is not a reversal.
+    """
+    u = _2d("u", u)
+    delta = positive("threshold", threshold)
+    out = np.zeros(u.shape[1])
+    for j in range(u.shape[1]):
+        col = u[:, j].tolist()
+        if not col:
+            continue
+        lo = hi = col[0]
+        d = 0
+        rev = 0
+        for x in col[1:]:
+            if d == 0:
+                hi = max(hi, x)
+                lo = min(lo, x)
+                if x < hi - delta:
+                    d, lo = -1, x
+                elif x > lo + delta:
+                    d, hi = 1, x
+            elif d > 0:
+                hi = max(hi, x)
+                if x < hi - delta:
+                    d, lo, rev = -1, x, rev + 1
+            else:
+                lo = min(lo, x)
+                if x > lo + delta:
+                    d, hi, rev = 1, x, rev + 1
+        out[j] = rev
+    return out
+
+
+def chatter(u, t, t_ss: float | None, threshold: float = 1.0, *, per_joint=False):
+    """Voltage reversals per second (hysteresis ``threshold`` V) over t >= t_ss.
+
+    The duration is the number of steady-state samples times the step.  Returns the largest
+    over the joints, or the per-joint array.
+    """
+    u = _2d("u", u)
+    t = _check_t(t, u)
+    m = steady_mask(t, t_ss)
+    if m.sum() < 2:
+        return np.zeros(u.shape[1]) if per_joint else 0.0
+    dt = float(t[1] - t[0])
+    rate = reversal_count(u[m], threshold) / (m.sum() * dt)
+    return rate if per_joint else float(np.max(rate))
+
+
+def high_frequency_fraction(u, dt: float, cutoff_hz: float = 20.0) -> np.ndarray:
+    """Fraction of the energy of each (mean-removed) column above ``cutoff_hz`` -> (n,).
+
+    A spectral chatter indicator; with 85 Hz chatter most of the energy is above 20 Hz.
+    """
+    u = _2d("u", u)
+    dt = positive("dt", dt)
+    x = u - u.mean(axis=0)
+    spec = np.abs(np.fft.rfft(x, axis=0)) ** 2
+    f = np.fft.rfftfreq(u.shape[0], dt)
+    total = spec.sum(axis=0)
+    high = spec[f > cutoff_hz].sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(total > 0, high / total, 0.0)
+
+
+def summarize(
+    t,
+    signals: dict,
+    *,
+    v_max: float,
+    t_ss: float,
+    chatter_threshold: float = 1.0,
+    space: str = "task",
+) -> dict:
+    """Every metric of a run from its signals (same keys and rules as the compiled simulator).
+
+    ``signals`` needs ``X``, ``X_d``, ``q``, ``q_d``, ``u``, ``v``.  ``space`` picks the ITAE
+    objective: task-space error for ``"task"``, joint-space error for ``"joint"``.
+    """
+    t = np.asarray(t, dtype=float)
+    ets = error_norm(np.asarray(signals["X_d"]) - np.asarray(signals["X"]))
+    ejs = error_norm(np.asarray(signals["q_d"]) - np.asarray(signals["q"]))
+    u, v = _2d("u", signals["u"]), _2d("v", signals["v"])
+    itae_ts, itae_js = itae(t, ets), itae(t, ejs)
+    up, ups = peak_abs(u, t), peak_abs(u, t, t_ss)
+    vp, vps = peak_abs(v, t), peak_abs(v, t, t_ss)
+    ch = chatter(u, t, t_ss, chatter_threshold, per_joint=True)
+    finite = bool(np.all(np.isfinite(ets)) and np.all(np.isfinite(v)))
+    return {
+        "ts_error_max_m": max_error(ets, t),
+        "ts_error_max_ss_m": max_error(ets, t, t_ss),
+        "ts_error_rms_m": rms_error(ets, t),
+        "ts_error_rms_ss_m": rms_error(ets, t, t_ss),
+        "js_error_max_rad": max_error(ejs, t),
+        "js_error_max_ss_rad": max_error(ejs, t, t_ss),
+        "js_error_rms_rad": rms_error(ejs, t),
+        "js_error_rms_ss_rad": rms_error(ejs, t, t_ss),
+        "itae": itae_ts if space == "task" else itae_js,
+        "itae_ts": itae_ts,
+        "itae_js": itae_js,
+        "u_peak_V": float(np.max(up)),
+        "u_peak_ss_V": float(np.max(ups)),
+        "u_peak_per_joint_V": up.tolist(),
+        "v_demand_peak_V": float(np.max(vp)),
+        "v_demand_peak_ss_V": float(np.max(vps)),
+        "saturated_fraction": saturated_fraction(v, v_max, t),
+        "saturated_fraction_ss": saturated_fraction(v, v_max, t, t_ss),
+        "saturated_fraction_per_joint": saturated_fraction(v, v_max, t, per_joint=True).tolist(),
+        "chatter": float(np.max(ch)),
+        "chatter_per_joint": ch.tolist(),
+        "diverged": not finite,
+    }
+

@@ -1,0 +1,548 @@
+"""Scenarios: plant + controller + reference + disturbance + simulation settings + uncertainty.
+
+A :class:`Scenario` is a frozen description; :func:`load_scenario` reads a built-in one
+(``"paper-sim1"``, ``"paper-sim2"``) or a TOML file; :meth:`Scenario.with_overrides` applies
+dotted ``key=value`` overrides (the CLI's ``--set``).  Every default is documented on its field.
+
+TOML layout (every section and key optional except where a built-in is not used)::
+
+    name = "my-run"
+    base = "paper-sim2"          # start from a built-in, then override what follows
+    [robot.links]   mass, length, com, inertia, gravity
+    [robot.motors]  K, r, J_m, B_m, k_m, L, R, k_b
+    [controller]    space, c1, kd, kp, ki, gamma, epsilon, rho, v_max, R_hat, kb_hat,
+                    link_lengths, measurement, operator_tol, operator_recent
+    [trajectory]    center, radius, period, phase, direction
+    [disturbance]   amplitude, frequency, phase, bias
+    [sim]           h, duration, t_ss, chunk, substeps, initial, chatter_threshold,
+                    q_bound, qdot_bound, current_bound
+    [uncertainty]   distribution, relative = {"motors.R" = 0.1, ...}
+
+Overrides: ``"controller.kd=90"``; a per-joint field takes a list ``"[1.6, 1.6]"``, a
+comma list ``"1.6,1.6"`` or one number for every joint (``"robot.motors.R=1.6"``);
+``"uncertainty.relative.motors.R=0.2"`` sets one relative spread.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ._validate import in_range, positive, real
+from .controllers import ControllerConfig
+from .errors import ConfigError, DimensionError
+from .robots import LinkParams, MotorParams, RobotParams, _tuple, two_link_params
+from .trajectories import Circle
+
+__all__ = [
+    "Disturbance",
+    "SimSettings",
+    "Uncertainty",
+    "Scenario",
+    "load_scenario",
+    "builtin_scenarios",
+    "paper_sim1",
+    "paper_sim2",
+]
+
+INITIAL_MODES = ("auto", "true", "estimated")
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Voltage disturbance phi(t) of eq (8): ``phi_i = bias_i + a_i sin(2 pi f_i t + p_i)`` [V].
+
+    The paper gives none; the default is zero.  Fields are per joint.
+
+    Parameters
+    ----------
+    amplitude : tuple of float
+        a_i [V].
+    frequency : tuple of float
+        f_i [Hz] (>= 0).
+    phase : tuple of float
+        p_i [rad].
+    bias : tuple of float
+        Constant part [V].
+    """
+
+    amplitude: tuple[float, ...] = (0.0, 0.0)
+    frequency: tuple[float, ...] = (1.0, 1.0)
+    phase: tuple[float, ...] = (0.0, 0.0)
+    bias: tuple[float, ...] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        n = len(_tuple("disturbance.amplitude", self.amplitude, pos=False))
+        for name in ("amplitude", "frequency", "phase", "bias"):
+            vals = _tuple(f"disturbance.{name}", getattr(self, name), n, pos=False)
+            object.__setattr__(self, name, vals)
+        if any(f < 0 for f in self.frequency):
+            raise ConfigError(f"disturbance.frequency must be >= 0; got {list(self.frequency)}")
+
+    @property
+    def n(self) -> int:
+        return len(self.amplitude)
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Simulation settings (notes section 3 defaults).
+
+    Parameters
+    ----------
+    h : float
+        Step [s] of the controller sample (zero-order hold), the fractional operator and the
+        plant integrator (default 2e-4; 4e-4 starts to excite the 92 Hz mode).
+    duration : float
+        Simulated time [s] (default 20: two laps of the circle).
+    t_ss : float
+        Start of the steady state [s] for the ``*_ss`` metrics (default 5).
+    chunk : int
+        Steps per inner loop of the compiled simulator (default 100; structural).
+    substeps : int
+        Classical RK4 sub-steps per sample, with the voltage held (default 1; structural).
+    initial : {"auto", "true", "estimated"}
+        Link lengths for the inverse kinematics of the initial state (on the path X_d(0) with
+        matched velocity X_d_dot(0)).  ``"auto"`` (default) makes the controller's tracking
+        error zero at t = 0 ("initial tracking errors are considered zero"): the estimated
+        lengths for the joint-space loop (its q_d), the true ones for the task-space loop.
+    chatter_threshold : float
+        Hysteresis [V] of the voltage-reversal counter behind the ``chatter`` metric (default 1).
+    q_bound, qdot_bound, current_bound : float
+        Runaway bounds on |q| [rad], |q_dot| [rad/s] (and the motor-side r*theta, r*theta_dot)
+        and |I| [A]; crossing one (or a non-finite state) is divergence (defaults 50, 500, 1000).
+    """
+
+    h: float = 2e-4
+    duration: float = 20.0
+    t_ss: float = 5.0
+    chunk: int = 100
+    substeps: int = 1
+    initial: str = "auto"
+    chatter_threshold: float = 1.0
+    q_bound: float = 50.0
+    qdot_bound: float = 500.0
+    current_bound: float = 1000.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "h", in_range("sim.h", self.h, 0.0, 0.1))
+        object.__setattr__(self, "duration", positive("sim.duration", self.duration))
+        t_ss = real("sim.t_ss", self.t_ss)
+        if not 0 <= t_ss < self.duration:
+            raise ConfigError(f"sim.t_ss must be in [0, duration={self.duration:g}); got {t_ss!r}")
+        object.__setattr__(self, "t_ss", t_ss)
+        for name, lo in (("chunk", 1), ("substeps", 1)):
+            val = getattr(self, name)
+            if isinstance(val, bool) or not isinstance(val, int) or val < lo:
+                raise ConfigError(f"sim.{name} must be an integer >= {lo}; got {val!r}")
+        if self.initial not in INITIAL_MODES:
+            raise ConfigError(f"sim.initial must be one of {INITIAL_MODES}; got {self.initial!r}")
+        for name in ("chatter_threshold", "q_bound", "qdot_bound", "current_bound"):
+            object.__setattr__(self, name, positive(f"sim.{name}", getattr(self, name)))
+        n = self.n_steps
+        if n < 2:
+            raise ConfigError(f"sim.duration / sim.h must give at least 2 steps; got {n}")
+
+    @property
+    def n_steps(self) -> int:
+        """Number of steps N = round(duration / h)."""
+        return int(round(self.duration / self.h))
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Parameter uncertainty of the true plant, for Monte-Carlo (:mod:`fracctl.robust`).
+
+    Parameters
+    ----------
+    distribution : {"uniform", "normal"}
+        ``uniform``: each parameter is nominal * (1 + U(-f, f)); ``normal``: nominal *
+        (1 + N(0, f)), with f the relative spread.
+    relative : tuple of (key, fraction)
+        Relative spreads keyed by robot parameter (``"motors.R"``, ``"links.mass"``, ...).
+        Default: 10% on every motor parameter and on link masses and inertias (the paper's
+        "10% uncertainty in motor and link parameters").
+    """
+
+    distribution: str = "uniform"
+    relative: tuple[tuple[str, float], ...] = (
+        ("motors.R", 0.1),
+        ("motors.k_m", 0.1),
+        ("motors.k_b", 0.1),
+        ("motors.L", 0.1),
+        ("motors.J_m", 0.1),
+        ("motors.B_m", 0.1),
+        ("links.mass", 0.1),
+        ("links.inertia", 0.1),
+    )
+
+    def __post_init__(self) -> None:
+        if self.distribution not in ("uniform", "normal"):
+            raise ConfigError(
+                f"uncertainty.distribution must be 'uniform' or 'normal'; got {self.distribution!r}"
+            )
+        items = self.relative.items() if isinstance(self.relative, Mapping) else self.relative
+        out = []
+        valid = _robot_keys()
+        for key, frac in items:
+            if key not in valid:
+                raise ConfigError(
+                    f"uncertainty.relative: unknown robot parameter {key!r}; expected one of "
+                    f"{sorted(valid)}"
+                )
+            out.append((key, in_range(f"uncertainty.relative.{key}", frac, 0, 1, lo_closed=True)))
+        object.__setattr__(self, "relative", tuple(out))
+
+    def as_dict(self) -> dict[str, float]:
+        """The spreads as a plain dict."""
+        return dict(self.relative)
+
+
+def _robot_keys() -> set[str]:
+    return {f"links.{f.name}" for f in dataclasses.fields(LinkParams)} | {
+        f"motors.{f.name}" for f in dataclasses.fields(MotorParams)
+    }
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete simulation description (frozen; change with :meth:`with_overrides` or
+    ``dataclasses.replace``).
+
+    Parameters
+    ----------
+    name : str
+    robot : RobotParams
+        The *true* plant.
+    controller : ControllerConfig
+        Gains and the controller's estimates.
+    trajectory : Circle
+    disturbance : Disturbance
+    sim : SimSettings
+    uncertainty : Uncertainty
+    description : str
+    """
+
+    name: str
+    robot: RobotParams
+    controller: ControllerConfig
+    trajectory: Circle = field(default_factory=Circle)
+    disturbance: Disturbance = field(default_factory=Disturbance)
+    sim: SimSettings = field(default_factory=SimSettings)
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        n = self.robot.n
+        if self.controller.n != n:
+            raise DimensionError(
+                f"controller estimates are for {self.controller.n} joints; the robot has {n}"
+            )
+        if self.disturbance.n != n:
+            raise DimensionError(f"disturbance is for {self.disturbance.n} joints; robot has {n}")
+        if n != 2:
+            raise DimensionError(
+                f"the simulator's inverse kinematics and task space need a 2-link arm; got n = {n}"
+            )
+
+    # -- dict / TOML -----------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Nested plain-Python dict (lists for tuples), round-trips with :meth:`from_dict`."""
+
+        def conv(obj):
+            if dataclasses.is_dataclass(obj):
+                return {f.name: conv(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+            if isinstance(obj, tuple):
+                return [conv(v) for v in obj]
+            return obj
+
+        d = conv(self)
+        d["uncertainty"]["relative"] = dict(self.uncertainty.relative)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Scenario:
+        """Build from a nested dict; unknown keys raise ConfigError naming them."""
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"a scenario must be a table/dict; got {type(d).__name__}")
+        d = dict(d)
+        base = d.pop("base", None)
+        if base is not None:
+            merged = _merge(load_scenario(str(base)).to_dict(), d, "")
+            merged["name"] = d.get("name", merged["name"])
+            return cls.from_dict(merged)
+        top = {f.name for f in dataclasses.fields(cls)}
+        _unknown(d, top, "")
+        for req in ("name", "robot", "controller"):
+            if req not in d:
+                raise ConfigError(f"scenario key {req!r} is missing (or give base = 'paper-sim1')")
+        robot = d["robot"]
+        _unknown(robot, {"links", "motors"}, "robot.")
+        try:
+            rp = RobotParams(
+                links=_build(LinkParams, robot.get("links", {}), "robot.links."),
+                motors=_build(MotorParams, robot.get("motors", {}), "robot.motors."),
+            )
+            unc = dict(d.get("uncertainty", {}))
+            if "relative" in unc and isinstance(unc["relative"], Mapping):
+                unc["relative"] = tuple(unc["relative"].items())
+            return cls(
+                name=str(d["name"]),
+                description=str(d.get("description", "")),
+                robot=rp,
+                controller=_build(ControllerConfig, d["controller"], "controller."),
+                trajectory=_build(Circle, d.get("trajectory", {}), "trajectory."),
+                disturbance=_build(Disturbance, d.get("disturbance", {}), "disturbance."),
+                sim=_build(SimSettings, d.get("sim", {}), "sim."),
+                uncertainty=_build(Uncertainty, unc, "uncertainty."),
+            )
+        except TypeError as exc:  # a missing required field of a section
+            raise ConfigError(f"incomplete scenario: {exc}") from exc
+        except DimensionError as exc:  # wrong number of per-joint values: a configuration error
+            raise ConfigError(str(exc)) from exc
+
+    def to_toml(self, path: str | os.PathLike) -> Path:
+        """Write the scenario as TOML, atomically; returns the path."""
+        import tomli_w
+
+        from .io import write_text
+
+        return write_text(path, tomli_w.dumps(self.to_dict()))
+
+    def to_json(self) -> str:
+        """The dict as a JSON string."""
+        return json.dumps(self.to_dict())
+
+    # -- overrides ---------------------------------------------------------------------------
+    def with_overrides(self, overrides: Mapping[str, Any] | None = None, **kw: Any) -> Scenario:
+        """Return a copy with dotted-key overrides applied.
+
+        Parameters
+        ----------
+        overrides : mapping of str to value
+            ``{"controller.kd": "90", "robot.motors.R": [1.6, 1.6], "sim.duration": 2}``.
+            String values are parsed according to the field's type (numbers, lists, a single
+            number for a per-joint field, strings).
+
+        Raises
+        ------
+        ConfigError
+            For an unknown key (naming it and the valid keys of its section) or a bad value
+            (naming the key and the rule).
+        """
+        items = dict(overrides or {})
+        items.update(kw)
+        d = self.to_dict()
+        for key, value in items.items():
+            _set_dotted(d, str(key), value, self.robot.n)
+        return Scenario.from_dict(d)
+
+    def keys(self) -> list[str]:
+        """Every overridable dotted key."""
+        out: list[str] = []
+
+        def walk(node, prefix):
+            for k, v in node.items():
+                if isinstance(v, dict) and k != "relative":
+                    walk(v, f"{prefix}{k}.")
+                elif k == "relative":
+                    out.extend(f"{prefix}relative.{r}" for r in sorted(_robot_keys()))
+                else:
+                    out.append(f"{prefix}{k}")
+
+        walk(self.to_dict(), "")
+        return out
+
+
+def _unknown(d: Mapping, valid: set[str], prefix: str) -> None:
+    for k in d:
+        if k not in valid:
+            raise ConfigError(
+                f"unknown scenario key {prefix}{k!r}; valid keys here: "
+                f"{', '.join(prefix + v for v in sorted(valid))}"
+            )
+
+
+def _build(cls, d: Mapping, prefix: str):
+    if not isinstance(d, Mapping):
+        raise ConfigError(f"scenario section {prefix[:-1]!r} must be a table; got {d!r}")
+    names = {f.name for f in dataclasses.fields(cls) if f.init and not f.name.startswith("_")}
+    _unknown(d, names, prefix)
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
+    return cls(**kwargs)
+
+
+def _merge(base: dict, new: Mapping, prefix: str) -> dict:
+    out = dict(base)
+    for k, v in new.items():
+        if isinstance(v, Mapping) and isinstance(out.get(k), dict) and k != "relative":
+            out[k] = _merge(out[k], v, f"{prefix}{k}.")
+        else:
+            out[k] = v
+    return out
+
+
+def _parse_value(key: str, text: str, current: Any, n: int) -> Any:
+    s = text.strip()
+    try:
+        if isinstance(current, bool):
+            if s.lower() in ("true", "1", "yes"):
+                return True
+            if s.lower() in ("false", "0", "no"):
+                return False
+            raise ValueError
+        if isinstance(current, int):
+            f = float(s)
+            if not f.is_integer():
+                raise ValueError
+            return int(f)
+        if isinstance(current, float):
+            return float(s)
+        if isinstance(current, list):
+            body = s[1:-1] if s.startswith("[") and s.endswith("]") else s
+            parts = [p for p in body.replace(";", ",").split(",") if p.strip()]
+            vals = [float(p) for p in parts]
+            if len(vals) == 1 and len(current) > 1:
+                vals = vals * len(current)
+            return vals
+        return s
+    except ValueError:
+        kind = type(current).__name__
+        raise ConfigError(
+            f"{key}: cannot read {text!r} as {kind} (current value {current!r})"
+        ) from None
+
+
+def _set_dotted(d: dict, key: str, value: Any, n: int) -> None:
+    parts = key.split(".")
+    if parts[0] == "uncertainty" and len(parts) > 2 and parts[1] == "relative":
+        sub = ".".join(parts[2:])
+        if sub not in _robot_keys():
+            raise ConfigError(
+                f"unknown scenario key {key!r}: {sub!r} is not a robot parameter; expected one "
+                f"of {sorted(_robot_keys())}"
+            )
+        if isinstance(value, str):
+            value = _parse_value(key, value, 0.0, n)
+        d["uncertainty"]["relative"][sub] = value
+        return
+    node = d
+    for i, p in enumerate(parts[:-1]):
+        if not isinstance(node, dict) or p not in node or not isinstance(node[p], dict):
+            where = ".".join(parts[: i + 1])
+            raise ConfigError(f"unknown scenario key {key!r} (no section {where!r})")
+        node = node[p]
+    last = parts[-1]
+    if last not in node:
+        prefix = ".".join(parts[:-1])
+        valid = ", ".join(sorted(node))
+        raise ConfigError(f"unknown scenario key {key!r}; valid keys in {prefix!r}: {valid}")
+    current = node[last]
+    if isinstance(value, str) and not (isinstance(current, str)):
+        value = _parse_value(key, value, current, n)
+    elif isinstance(current, list) and isinstance(value, int | float) and not isinstance(
+        value, bool
+    ):
+        value = [float(value)] * len(current)
+    elif isinstance(current, float) and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(f"{key} must be finite; got {value!r}")
+    node[last] = value
+
+
+# ------------------------------------------------------------------------------------------------
+# built-in scenarios
+# ------------------------------------------------------------------------------------------------
+
+
+def _paper_controller(space: str, robot: RobotParams, **gains: float) -> ControllerConfig:
+    m = robot.motors
+    return ControllerConfig(
+        space=space,
+        R_hat=tuple(0.9 * v for v in m.R),
+        kb_hat=tuple(0.9 * v for v in m.k_b),
+        link_lengths=tuple(0.9 * v for v in robot.links.length),
+        epsilon=0.2,
+        rho=2.0,
+        v_max=40.0,
+        **gains,
+    )
+
+
+def paper_sim1() -> Scenario:
+    """Simulation 1 of the paper: joint-space controller (21), (23)-(25).
+
+    c1 = 50, K_d = 70, K_p = 1400, gamma = 0.8, K_I = 2000, epsilon = 0.2; R_hat = 0.9 R,
+    kb_hat = 0.9 k_b, link lengths estimated at 0.9x; notes section 3 for the rest.
+    """
+    robot = two_link_params()
+    return Scenario(
+        name="paper-sim1",
+        description="Paper, Simulation 1: joint-space FO-PID outer loop, 0.9x link lengths",
+        robot=robot,
+        controller=_paper_controller(
+            "joint", robot, c1=50.0, kd=70.0, kp=1400.0, ki=2000.0, gamma=0.8
+        ),
+    )
+
+
+def paper_sim2() -> Scenario:
+    """Simulation 2 of the paper: task-space controller (50), (23)-(25).
+
+    c1 = 10, K_d = 90, K_p = 1000, K_I = 2000, gamma = 0.6, epsilon = 0.2; same uncertainty.
+    """
+    robot = two_link_params()
+    return Scenario(
+        name="paper-sim2",
+        description="Paper, Simulation 2: task-space FO-PID outer loop with J_hat (0.9x lengths)",
+        robot=robot,
+        controller=_paper_controller(
+            "task", robot, c1=10.0, kd=90.0, kp=1000.0, ki=2000.0, gamma=0.6
+        ),
+    )
+
+
+_BUILTINS = {"paper-sim1": paper_sim1, "paper-sim2": paper_sim2}
+
+
+def builtin_scenarios() -> tuple[str, ...]:
+    """Names of the built-in scenarios."""
+    return tuple(_BUILTINS)
+
+
+def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
+    """Load a built-in scenario by name or a TOML file.
+
+    Raises
+    ------
+    ConfigError
+        Unknown name, unreadable file, bad TOML, unknown key or bad value.
+    """
+    key = os.fspath(name_or_path)
+    if key in _BUILTINS:
+        return _BUILTINS[key]()
+    path = Path(key)
+    if path.suffix.lower() != ".toml" and not path.exists():
+        raise ConfigError(
+            f"unknown scenario {key!r}: expected a built-in ({', '.join(_BUILTINS)}) or a "
+            f".toml file"
+        )
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read scenario file {key!r}: {exc.strerror}") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"scenario file {key!r} is not valid TOML: {exc}") from exc
+    if "name" not in data:
+        data["name"] = path.stem
+    return Scenario.from_dict(data)

@@ -34,7 +34,7 @@ def test_eq57_roots_table_and_verdict():
         (-1.0608 + 0j, 3.1416),
     ]
     assert r.roots.shape == (9,)
-    for z, (w_paper, arg_paper) in zip(r.roots, paper, strict=True):
+    for z, (w_paper, _arg) in zip(r.roots, paper, strict=True):
         assert round(z.real, 4) == pytest.approx(w_paper.real, abs=1e-12)
         assert round(z.imag, 4) == pytest.approx(w_paper.imag, abs=1e-12)
     assert np.round(r.root_abs_arg, 4).tolist() == [a for _, a in paper]

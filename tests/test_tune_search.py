@@ -172,7 +172,7 @@ def test_default_objective_constraints():
           "diverged": False}
     assert obj.score(ok)[0] == "feasible"
     assert obj.score({**ok, "saturated_fraction_ss": 0.01})[0] == "infeasible"
-    assert obj.score({**ok, "chatter": 1.0})[0] == "infeasible"
+    assert obj.score({**ok, "chatter": 170.0})[0] == "infeasible"
     assert obj.score({**ok, "diverged": True})[0] == "diverged"
     status, cost, viol = obj.score({**ok, "u_peak_ss_V": 44.0})
     assert status == "infeasible" and viol["u_peak_ss_V <= 40"] == pytest.approx(0.1)

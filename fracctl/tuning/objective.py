@@ -7,8 +7,9 @@ time times the absolute tracking error, task space for a task-space scenario) an
 * ``u_peak_ss_V <= v_max``: peak applied voltage in steady state (eqs (23)-(24));
 * ``saturated_fraction_ss <= 0``: the limiter is never active in steady state (``u`` is clipped,
   so the first constraint alone could not fail; this one makes ``|v| <= v_max`` hold);
-* ``chatter <= 0.05``: the chatter metric of :mod:`fracctl.metrics` (notes section 5: the
-  electromechanical mode at ~92 Hz shows only in the voltage);
+* ``chatter <= 5``: voltage reversals per second in steady state (:func:`fracctl.metrics.chatter`,
+  1 V hysteresis): a smooth tracking voltage on the 10 s circle gives well under 1/s, the 85 Hz
+  chatter of the electromechanical mode (notes section 5, visible only in the voltage) ~170/s;
 * ``diverged == False``.
 
 Candidates are ranked by a *tiered* cost, so that CMA-ES (rank based, invariant to monotone
@@ -54,8 +55,8 @@ TIER_FAILED = 1.0e4
 TIER_REJECTED = 1.0e5
 _CAP = 1.0e3
 
-#: Default upper bound of the chatter metric.
-DEFAULT_CHATTER_MAX = 0.05
+#: Default upper bound of the chatter metric [voltage reversals per second, steady state].
+DEFAULT_CHATTER_MAX = 5.0
 
 _OPS = ("<=", ">=", "==")
 

@@ -28,7 +28,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -73,6 +73,9 @@ class SimStructure:
         Steps per inner mapaccum.
     substeps : int
         RK4 sub-steps per sample.
+    disturbance : bool
+        Whether the sinusoidal part of phi(t) is built in (any nonzero amplitude); a binary with
+        it also runs scenarios without (amplitude 0), not the other way round.
     """
 
     n: int
@@ -85,6 +88,7 @@ class SimStructure:
     n_steps: int
     chunk: int
     substeps: int
+    disturbance: bool = False
 
     @classmethod
     def from_scenario(cls, sc) -> SimStructure:
@@ -100,6 +104,15 @@ class SimStructure:
             n_steps=int(s.n_steps),
             chunk=int(min(s.chunk, s.n_steps)),
             substeps=int(s.substeps),
+            disturbance=any(a != 0 for a in sc.disturbance.amplitude),
+        )
+
+    def runs(self, other: SimStructure) -> bool:
+        """True if a binary of this structure can run scenarios of structure ``other``."""
+        if self == other:
+            return True
+        return self.disturbance and not other.disturbance and (
+            replace(other, disturbance=True) == self
         )
 
     def key(self) -> str:
@@ -403,6 +416,8 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
     dist = P.dist
 
     def phi(tt):
+        if not st.disturbance:  # no sinusoid: skip the sin() calls of every RK4 stage
+            return vec(dist.bias)
         return ca.vertcat(
             *[
                 dist.bias[i]
@@ -445,16 +460,16 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
     new["div_time"] = ca.if_else(ca.logic_and(bad, ca.logic_not(was)), t + h, acc["div_time"])
     new["k"] = k + 1
 
+    # after divergence only the plant is frozen (at its last good value, reported to the user);
+    # the controller keeps running on it, and the metrics are flagged by "diverged"
     ctrl_next = ca.vertcat(zeta_next, W_next, y, *op_next)
-    ctrl_now = xs[sl.slices["zeta"].start : sl.acc_start]
     keep_plant = ca.if_else(bad, x, xn)
-    keep_ctrl = ca.if_else(bad, ctrl_now, ctrl_next)
     acc_vec = ca.vertcat(*[new[a] for a in sl.SCALAR_ACC + sl.VECTOR_ACC])
     acc_k_vec = ca.vertcat(*[acc_k[a] for a in sl.SCALAR_ACC + sl.VECTOR_ACC])
-    xs_next = ca.vertcat(keep_plant, keep_ctrl, acc_vec)
+    xs_next = ca.vertcat(keep_plant, ctrl_next, acc_vec)
     sig = ca.vertcat(q, qd, th, thd, cur, q_d, theta_d, u, v, S, X_true, Xd)
-    step = ca.Function("fracctl_step", [xs, p], [xs_next, sig, acc_k_vec], ["xs", "p"],
-                       ["xs_next", "sig", "acc_k"])
+    outs = ca.cse([xs_next, sig, acc_k_vec])  # common subexpressions (fewer instructions)
+    step = ca.Function("fracctl_step", [xs, p], outs, ["xs", "p"], ["xs_next", "sig", "acc_k"])
     return step, pl, sl
 
 
@@ -581,6 +596,10 @@ def c_compiler() -> str | None:
     return None
 
 
+#: -fno-math-errno lets gcc inline sqrt and fuse sin/cos pairs (about 2x here); no -ffast-math:
+#: NaN must propagate so that divergence is detected.
+CFLAGS = ("-O3", "-fno-math-errno", "-shared", "-fPIC")
+
 FUNCTION_NAMES = ("run_metrics", "run_signals", "chunk_metrics", "chunk_signals", "step")
 
 
@@ -620,7 +639,7 @@ def compile_functions(st: SimStructure, funcs: dict[str, ca.Function] | None = N
             gen.add(funcs[name])
         gen.generate(tmp + os.sep)
         out = Path(tmp) / f"fracctl_{key}.so"
-        cmd = [cc, "-O3", "-shared", "-fPIC", "-o", str(out), str(Path(tmp) / cname), "-lm"]
+        cmd = [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / cname), "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             print(f"fracctl: C compilation failed ({proc.stderr.strip()[:200]}); simulating with "

@@ -253,7 +253,7 @@ class CompiledSimulator:
 
     def accepts(self, scenario: Scenario) -> bool:
         """True if ``scenario`` runs on this binary (same structure)."""
-        return cp.SimStructure.from_scenario(scenario) == self.structure
+        return self.structure.runs(cp.SimStructure.from_scenario(scenario))
 
     # -- inputs ------------------------------------------------------------------------------
     def inputs(self, scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:

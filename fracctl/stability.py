@@ -259,6 +259,19 @@ def _newton_polish(coef, expo, u, iterations):
     return u, eta
 
 
+_CUT_TOL = 1e-6
+
+
+def _principal(arg_s: np.ndarray, m: int) -> np.ndarray:
+    """Which zeros lie on the principal sheet, ``-pi < arg s <= pi``, given ``arg s`` (``m arg w``
+    or ``Im Log s``).  A zero on the cut is counted once, as the limit from above: the interval
+    is ``(-pi + tol, pi + tol]`` with ``tol = 1e-6`` (a multiple zero on the cut splits into
+    zeros a little above and below it).  With ``m = 1`` there is no cut: every root counts."""
+    if m == 1:
+        return np.ones(np.shape(arg_s), bool)
+    return (arg_s > -math.pi + _CUT_TOL) & (arg_s <= math.pi + _CUT_TOL)
+
+
 @lru_cache(maxsize=4096)
 def _as_fraction(order: float, tol: float, max_den: int) -> tuple[int, int] | None:
     """``(p, q)`` with ``|order - p/q| <= tol`` and ``q <= max_den``, or None."""
@@ -346,7 +359,7 @@ def _riemann_sheet(coef, expo_int, m, opts):
         w = np.exp(v)
     derivs, scale = _exp_sums(coef, expo, v, 4)
     reach_v = _reach(derivs, scale, opts["boundary_tol"] + eta)
-    principal = np.abs(v.imag) <= math.pi / m * (1 + 1e-12)
+    principal = _principal(m * v.imag, m)
     zeros = _Zeros(
         "riemann-sheet",
         u=m * v[principal],
@@ -429,7 +442,7 @@ def _track(coef, alpha, opts):
             break
     info["continuation_steps"] = steps
     u, eta = _newton_polish(coef, alpha, u, 3)
-    keep = np.abs(u.imag) <= math.pi * (1 + 1e-12)
+    keep = _principal(u.imag, 0)
     u, eta = u[keep], eta[keep]
     derivs, scale = _exp_sums(coef, alpha, u, 4)
     reach = _reach(derivs, scale, opts["boundary_tol"] + eta)
@@ -809,9 +822,9 @@ def check_stability(poly: Any, **options: Any) -> StabilityReport:
         roots = w
         root_arg = np.abs(v.imag)
         root_sheet = np.where(
-            root_arg <= math.pi / m * (1 + 1e-12),
+            _principal(m * v.imag, m),
             0,
-            np.nan_to_num(np.ceil((root_arg * m / math.pi - 1) / 2 - 1e-12), nan=-1).astype(int),
+            np.maximum(1, np.nan_to_num(np.ceil((root_arg * m / math.pi - 1) / 2 - 1e-12), nan=1)),
         ).astype(int)
         if not zeros.ok:
             notes.append(zeros.reason)

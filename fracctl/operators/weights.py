@@ -70,7 +70,12 @@ def bdf2_weights(alpha: float, n: int) -> np.ndarray:
     """
     a = real("alpha", alpha, OrderError)
     n = check_count("n (number of weights)", n, 1)
+    return _bdf2_scaled(a, n, 1.0)
+
+
+def _bdf2_scaled(a: float, n: int, factor: float) -> np.ndarray:
+    """``factor`` times the BDF2 weights (the factor folded into the 36 short taps)."""
     g = gl_weights(a, n)
     m = min(n, 36)
-    short = g[:m] * 3.0 ** -np.arange(m, dtype=float)
-    return (1.5**a) * np.convolve(g, short)[:n]
+    short = g[:m] * ((factor * 1.5**a) * 3.0 ** -np.arange(m, dtype=float))
+    return np.convolve(g, short)[:n]

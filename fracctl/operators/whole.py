@@ -45,7 +45,7 @@ from scipy.special import rgamma
 from .._validate import finite_array
 from ..errors import ConfigError, DimensionError
 from ._checks import check_order, check_step
-from .weights import bdf2_weights, gl_weights
+from .weights import _bdf2_scaled, gl_weights
 
 __all__ = ["fracdiff", "KINDS", "SCHEMES"]
 
@@ -161,27 +161,35 @@ def fracdiff(
     if scheme == "gl":
         return np.moveaxis(scale * _causal_convolve(gl_weights(a, n), z), -1, axis)
 
-    w = bdf2_weights(a, n)
+    w = _bdf2_scaled(a, n, scale)  # h^-alpha folded into the weights
     c = _interpolant(z, d)  # coefficients of P(j) = sum_k c_k j^k through z_0 .. z_d
     resid = z
     if c:  # z - P(j), Horner
-        poly = c[-1][..., None] * np.ones(n)
-        for ck in c[-2::-1]:
-            poly = poly * j
+        poly = np.multiply.outer(c[-1], j) if len(c) > 1 else None
+        for ck in c[-2:0:-1]:
             poly += ck[..., None]
-        resid = z - poly
+            poly *= j
+        resid = z - c[0][..., None]
+        if poly is not None:
+            resid -= poly
     y = _causal_convolve(w, resid)
     if c:
-        # exact: D^alpha (t/h)^k = h^-alpha k! / Gamma(k + 1 - alpha) n^(k - alpha)
+        # exact: D^alpha (t/h)^k = h^-alpha k! / Gamma(k + 1 - alpha) n^(k - alpha), i.e.
+        # h^-alpha n^-alpha sum_k k! c_k n^k / Gamma(k + 1 - alpha), summed by Horner
         tn = j[1:]
-        pw = tn ** (-a)
-        for k, ck in enumerate(c):
-            if k:
-                pw = pw * tn
-            y[..., 1:] += (math.factorial(k) * rgamma(k + 1.0 - a)) * ck[..., None] * pw
-    y *= scale
+        coef = [(scale * math.factorial(k) * rgamma(k + 1.0 - a)) * ck for k, ck in enumerate(c)]
+        if len(coef) == 1:
+            part = np.multiply.outer(coef[0], np.ones_like(tn))
+        else:
+            part = np.multiply.outer(coef[-1], tn)
+            for ck in coef[-2:0:-1]:
+                part += ck[..., None]
+                part *= tn
+            part += coef[0][..., None]
+        part *= tn ** (-a)
+        y[..., 1:] += part
     if a > 0.0 and not caputo:
-        y[..., 0] = scale * w[0] * arr[..., 0]  # exact value infinite when x(0) != 0
+        y[..., 0] = w[0] * arr[..., 0]  # exact value infinite when x(0) != 0
     else:
         y[..., 0] = 0.0
     return np.moveaxis(y, -1, axis)

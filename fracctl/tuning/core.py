@@ -264,7 +264,7 @@ def tune(
             from ..scenario import load_scenario
 
             cand = load_scenario(directory / "tuned.toml")
-        res = simulate(cand)
+        res = simulate(cand, on_divergence="return")
         status, _, viol = obj.score(res.metrics, 1.0)
         if status == "feasible":
             chosen = (rec, cand, res, viol)
@@ -275,7 +275,7 @@ def tune(
         _write_partial(directory, "infeasible", scen, outcome, settings, t_start, reason)
         raise TuningError(reason)
     rec, tuned_scen, tuned_res, tuned_viol = chosen
-    paper_res = simulate(scen)
+    paper_res = simulate(scen, on_divergence="return")
     t_final = time.perf_counter() - t0
 
     comparison = {
@@ -393,10 +393,11 @@ def _write_outputs(directory: Path, result: TuningResult, figures: bool) -> None
 
         runs = {"paper gains": result.results["paper"], "tuned gains": result.results["tuned"]}
         space = "task" if result.scenario.controller.space == "task" else "joint"
-        fig = plotting.plot_error_norms(runs, space=space)
+        fig = plotting.plot_error_norms(runs, space=space, logy=True,
+                                        title=f"{space}-space error norm: paper vs tuned gains")
         plotting.save_figure(fig, directory / "error_norm.png")
         fig_files["error_norm"] = "error_norm.png"
-        fig = plotting.plot_voltages(runs)
+        fig = plotting.plot_voltages(runs, title="motor voltages: paper vs tuned gains")
         plotting.save_figure(fig, directory / "voltages.png")
         fig_files["voltages"] = "voltages.png"
     write_text(directory / "summary.md", summary_markdown(result, fig_files))

@@ -1,0 +1,150 @@
+"""fracctl.tune on the real compiled closed loop, with tiny budgets and a 2 s horizon.
+
+The paper's Simulation 2 (task space) shortened to 2 s (steady state from 1 s) so that one run
+takes milliseconds; gamma stays at the paper's 0.6 in most tests so that one binary serves
+every candidate.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+import fracctl
+from fracctl.io import read_jsonl
+from fracctl.scenario import load_scenario
+from fracctl.simulate import simulate
+from fracctl.stability import check_stability
+from fracctl.tuning.evaluate import BatchEvaluator
+from fracctl.tuning.problem import StabilityTests
+from fracctl.tuning.space import candidate_key
+
+SHORT = {"sim.duration": 2.0, "sim.t_ss": 1.0}
+SPACE = {"kd": (30.0, 600.0), "kp": (300.0, 5000.0), "ki": (500.0, 5.0e4)}
+DELTA = 0.05
+
+
+@pytest.fixture(scope="module")
+def short():
+    return load_scenario("paper-sim2").with_overrides(SHORT)
+
+
+class Recording:
+    """The real batch evaluator, recording every candidate it is asked to simulate."""
+
+    def __init__(self, scenario, stop_after_calls: int | None = None, workers: int = 1):
+        self.inner = BatchEvaluator(scenario, workers=workers)
+        self.seen: list[dict] = []
+        self.calls = 0
+        self.stop_after_calls = stop_after_calls
+
+    def __call__(self, cands):
+        if self.stop_after_calls is not None and self.calls >= self.stop_after_calls:
+            raise KeyboardInterrupt
+        self.calls += 1
+        self.seen.extend(dict(c) for c in cands)
+        return self.inner(cands)
+
+
+@pytest.fixture(scope="module")
+def run_a(short, tmp_path_factory):
+    out = tmp_path_factory.mktemp("tune_a")
+    rec = Recording(short)
+    res = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=out,
+                       progress=False, evaluator=rec)
+    return res, rec, out
+
+
+def test_best_is_feasible_stable_and_the_best_feasible_record(run_a):
+    res, _, out = run_a
+    tuned = res.comparison["tuned"]
+    assert tuned["feasible"] and res.status == "completed"
+    m = tuned["metrics"]
+    assert m["u_peak_ss_V"] <= res.scenario.controller.v_max
+    assert m["saturated_fraction_ss"] == 0 and not m["diverged"] and m["chatter"] <= 5.0
+    # margins recomputed independently from the polynomials written in tuning.json
+    for test in ("paper", "true"):
+        rep = check_stability(tuned["polynomials"][test])
+        assert rep.verdict == "stable" and rep.margin >= DELTA
+    assert tuned["margins"]["true"] == pytest.approx(min(
+        check_stability(p).margin for p in StabilityTests(
+            res.scenario).polynomials()["true"]), abs=1e-12)
+    recs = read_jsonl(out / "history.jsonl")[1:]
+    feas = [r for r in recs if r["status"] == "feasible"]
+    assert res.params == min(feas, key=lambda r: r["cost"])["params"]
+    assert m["itae"] == pytest.approx(min(r["objective"] for r in feas), rel=1e-12)
+    # the paper's gains fail delta on the true loop (margin 0.042 < 0.05): reported, not hidden
+    assert res.comparison["paper"]["margins"]["true"] == pytest.approx(0.04189, abs=1e-4)
+    assert not res.comparison["paper"]["feasible"]
+
+
+def test_unstable_candidates_never_reach_the_simulator(run_a):
+    res, rec, out = run_a
+    recs = read_jsonl(out / "history.jsonl")[1:]
+    rejected = [r for r in recs if r["status"] == "rejected" and r["role"] == "search"]
+    assert rejected and res.counts["rejected"] == len(rejected)
+    assert all(r["metrics"] is None for r in rejected)
+    keys = {json.dumps(r["params"], sort_keys=True) for r in rejected}
+    seen = [json.dumps(c, sort_keys=True) for c in rec.seen]
+    assert not keys & set(seen)
+    # everything simulated (but the reference) passes both tests with margin >= delta
+    tests = StabilityTests(res.reference_scenario)
+    for c in rec.seen[1:]:
+        for t in tests(c).values():
+            assert t["verdict"] == "stable" and t["margin"] >= DELTA
+    assert len(rec.seen) == 1 + res.counts["evaluated"] - res.counts["rejected"]
+
+
+def test_outputs_and_exact_reproduction_from_tuned_toml(run_a):
+    res, _, out = run_a
+    for name in ("history.jsonl", "tuning.json", "tuned.toml", "error_norm.png",
+                 "voltages.png", "summary.md"):
+        assert (out / name).is_file(), name
+    data = json.loads((out / "tuning.json").read_text())
+    assert data["status"] == "completed" and data["params"] == res.params
+    again = simulate(load_scenario(out / "tuned.toml"))
+    for key, value in data["comparison"]["tuned"]["metrics"].items():
+        if isinstance(value, float):
+            assert again.metrics[key] == value, key  # bit for bit
+    assert "paper gains" in (out / "summary.md").read_text()
+
+
+def test_same_seed_same_history_whatever_the_threads(run_a, short, tmp_path):
+    res, _, out = run_a
+    rec = Recording(short, workers=2)
+    res2 = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
+                        progress=False, evaluator=rec, figures=False)
+    assert (tmp_path / "history.jsonl").read_text() == (out / "history.jsonl").read_text()
+    assert res2.params == res.params
+    assert res2.comparison["tuned"]["metrics"] == res.comparison["tuned"]["metrics"]
+
+
+def test_interrupted_run_resumes_to_the_same_result(run_a, short, tmp_path):
+    res, _, out = run_a
+    first = Recording(short, stop_after_calls=2)
+    with pytest.raises(KeyboardInterrupt):
+        fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
+                     progress=False, evaluator=first, figures=False)
+    assert json.loads((tmp_path / "tuning.json").read_text())["status"] == "interrupted"
+    done = {r["key"] for r in read_jsonl(tmp_path / "history.jsonl")[1:]}
+    second = Recording(short)
+    res2 = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, resume=tmp_path,
+                        progress=False, evaluator=second, figures=False)
+    assert not {candidate_key(c) for c in second.seen} & done
+    assert res2.counts["from_history"] == len(done) - 1  # the reference is not counted
+    assert res2.params == res.params
+    assert (tmp_path / "history.jsonl").read_text() == (out / "history.jsonl").read_text()
+
+
+def test_gamma_in_the_space(short, tmp_path):
+    # gamma on its 0.05 grid: every simulated gamma is a grid value, each gets its binary
+    space = {**SPACE, "gamma": (0.55, 0.65)}
+    rec = Recording(short)
+    res = fracctl.tune(short, space=space, budget=10, seed=0, delta=DELTA, progress=False,
+                       evaluator=rec)
+    gammas = {c["gamma"] for c in rec.seen}
+    assert gammas <= {0.55, 0.6, 0.65}
+    assert res.comparison["tuned"]["feasible"]
+    assert math.isclose(res.gains["gamma"], res.params["gamma"])

@@ -111,7 +111,7 @@ def test_soe_matches_full_memory_over_1e5_steps(a):
     assert np.max(np.abs(y_ca - ref)) <= 1e-9 * scale
     np.testing.assert_allclose(y_ca, y, rtol=0, atol=1e-12 * scale)
     # fixed state: L recent taps + p modes, cost independent of the horizon
-    assert op.state_size == op.recent + op.n_modes < 120
+    assert op.state_size == op.recent + op.n_modes < 64  # 16 taps + about 40 modes
     assert op.flops_per_step == 2 * (op.recent + 1) + 4 * op.n_modes
 
 

@@ -10,8 +10,10 @@ The trapezoidal rule in ``u = log s`` with step ``du`` turns it into ``sum_i c_i
 ``exp(-pi^2 / du)``; the ``s`` range is cut where the integrand is negligible for every
 ``L < j <= n_steps``.  Integral orders ``alpha <= -1/2`` are reduced to ``b = alpha + k`` followed
 by ``k`` running sums (``(1 - z)^alpha = (1 - z)^b / (1 - z)^k``, exact), which keeps the mode count
-small.  Every construction is checked against the exact weights; the measured worst relative
-weight error is returned with the modes.
+small.  The modes with ``s < K / n_steps`` (nearly constant over the horizon, about half of them)
+are then replaced by a Gauss rule of their measure with 7-15 nodes (Lanczos), which halves the
+mode count.  Every construction is checked against the exact weights over the whole horizon; the
+measured worst relative weight error is returned with the modes.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+from scipy.linalg import eigh_tridiagonal
 
 from ..errors import ConfigError
 from ._checks import is_integer
@@ -99,6 +102,62 @@ def _soe_weights(lam: np.ndarray, coef: np.ndarray, recent: int, n_steps: int) -
     return out
 
 
+def _gauss_discrete(x: np.ndarray, w: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss rule with ``m`` nodes for the discrete measure ``sum_i w_i delta(x - x_i)``,
+    ``w_i > 0`` (Lanczos with full reorthogonalisation, then the Jacobi matrix's eigenpairs)."""
+    m = min(m, x.size)
+    q = np.sqrt(w)
+    mass = float(q @ q)
+    q = q / math.sqrt(mass)
+    basis = np.zeros((m, x.size))
+    diag = np.zeros(m)
+    off = np.zeros(m)
+    q_prev = np.zeros_like(q)
+    b = 0.0
+    for k in range(m):
+        basis[k] = q
+        v = x * q
+        diag[k] = q @ v
+        v = v - diag[k] * q - b * q_prev
+        for _ in range(2):
+            v -= basis[: k + 1].T @ (basis[: k + 1] @ v)
+        b = float(np.linalg.norm(v))
+        off[k] = b
+        if b <= 1e-14 * max(1.0, abs(diag[k])):
+            m = k + 1
+            break
+        q_prev, q = q, v / b
+    nodes, vecs = eigh_tridiagonal(diag[:m], off[: m - 1])
+    return np.clip(nodes, x.min(), x.max()), mass * vecs[0] ** 2
+
+
+def _compress_slow_modes(lam, coef, n_steps: int, k_cut: float, m: int):
+    """Replace the modes with ``s = -log(lambda) < k_cut / n_steps`` (nearly constant over the
+    horizon) by the ``m``-node Gauss rule of their (one-signed) measure: exact for polynomials
+    of degree ``2m - 1`` in ``s``, so ``exp(-s k)``, ``k <= n_steps``, is reproduced closely."""
+    s = -np.log(lam)
+    s_cut = k_cut / n_steps
+    low = s < s_cut
+    if low.sum() <= m:
+        return lam, coef
+    sign = math.copysign(1.0, coef[low][0])
+    nodes, weights = _gauss_discrete(s[low] / s_cut, np.abs(coef[low]), m)
+    s_new = np.concatenate([nodes * s_cut, s[~low]])
+    return np.exp(-s_new), np.concatenate([sign * weights, coef[~low]])
+
+
+#: (k_cut, Gauss nodes) tried in turn, fewest modes first, after the plain rule is verified.
+_COMPRESSIONS = ((100.0, 15), (10.0, 10), (2.0, 7))
+
+
+def _max_rel_error(lam, coef, taps, exact_full, recent, n_steps, n_sums) -> float:
+    base = np.concatenate([taps, _soe_weights(lam, coef, recent, n_steps)])
+    for _k in range(n_sums):
+        base = np.cumsum(base)
+    approx, exact = base[recent + 1 :], exact_full[recent + 1 :]
+    return float(np.max(np.abs(approx - exact) / np.abs(exact)))
+
+
 @lru_cache(maxsize=64)
 def soe_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEModes:
     """Build and verify the SOE modes of the GL weights of order ``alpha``.
@@ -137,15 +196,18 @@ def soe_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEModes:
     best = math.inf
     for _ in range(12):
         lam, coef = _nodes(b, recent, n_steps, tol, du)
-        base = np.concatenate([taps, _soe_weights(lam, coef, recent, n_steps)])
-        for _k in range(n_sums):
-            base = np.cumsum(base)
-        approx, exact = base[recent + 1 :], exact_full[recent + 1 :]
-        rel = float(np.max(np.abs(approx - exact) / np.abs(exact)))
+        rel = _max_rel_error(lam, coef, taps, exact_full, recent, n_steps, n_sums)
         if rel <= tol:
-            lam.flags.writeable = False
-            coef.flags.writeable = False
-            taps.flags.writeable = False
+            for k_cut, m in _COMPRESSIONS:
+                lam_c, coef_c = _compress_slow_modes(lam, coef, n_steps, k_cut, m)
+                if lam_c.size >= lam.size:
+                    continue
+                rel_c = _max_rel_error(lam_c, coef_c, taps, exact_full, recent, n_steps, n_sums)
+                if rel_c <= tol:
+                    lam, coef, rel = lam_c, coef_c, rel_c
+                    break
+            for arr in (lam, coef, taps):
+                arr.flags.writeable = False
             return SOEModes(b, n_sums, taps, lam, coef, rel, tail_l1)
         if rel > 0.5 * best:  # no longer improving: rounding floor reached
             break

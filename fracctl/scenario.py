@@ -136,7 +136,10 @@ class SimSettings:
         object.__setattr__(self, "duration", positive("sim.duration", self.duration))
         t_ss = real("sim.t_ss", self.t_ss)
         if not 0 <= t_ss < self.duration:
-            raise ConfigError(f"sim.t_ss must be in [0, duration={self.duration:g}); got {t_ss!r}")
+            raise ConfigError(
+                f"sim.t_ss must be in [0, duration={self.duration:g}); got {t_ss!r} (when "
+                f"shortening sim.duration, set sim.t_ss too)"
+            )
         object.__setattr__(self, "t_ss", t_ss)
         for name, lo in (("chunk", 1), ("substeps", 1)):
             val = getattr(self, name)

@@ -1,0 +1,129 @@
+"""Scenarios: built-ins, TOML round trip, overrides and their errors."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from fracctl.errors import ConfigError
+from fracctl.scenario import Scenario, builtin_scenarios, load_scenario
+
+
+def test_builtin_paper_gains():
+    assert set(builtin_scenarios()) == {"paper-sim1", "paper-sim2"}
+    c1 = load_scenario("paper-sim1").controller
+    assert (c1.space, c1.c1, c1.kd, c1.kp, c1.gamma, c1.ki, c1.epsilon) == (
+        "joint", 50.0, 70.0, 1400.0, 0.8, 2000.0, 0.2)
+    c2 = load_scenario("paper-sim2").controller
+    assert (c2.space, c2.c1, c2.kd, c2.kp, c2.ki, c2.gamma, c2.epsilon) == (
+        "task", 10.0, 90.0, 1000.0, 2000.0, 0.6, 0.2)
+    for c in (c1, c2):  # notes section 3 defaults
+        assert c.v_max == 40.0 and c.rho == 2.0
+        assert c.R_hat == pytest.approx((1.44, 1.44)) and c.kb_hat == pytest.approx((0.234,) * 2)
+        assert c.link_lengths == pytest.approx((0.9, 0.9))
+    s = load_scenario("paper-sim1")
+    assert (s.sim.h, s.sim.duration, s.sim.t_ss, s.sim.n_steps) == (2e-4, 20.0, 5.0, 100_000)
+    t = s.trajectory
+    assert (t.center, t.radius, t.period, t.direction) == ((0.35, 0.35), 0.15, 10.0, 1)
+    X, _, _ = t.evaluate(0.0)
+    assert X.tolist() == [0.5, 0.35]
+    assert s.disturbance.amplitude == (0.0, 0.0)
+
+
+def test_dict_and_toml_round_trip(tmp_path):
+    for name in builtin_scenarios():
+        s = load_scenario(name)
+        assert Scenario.from_dict(s.to_dict()) == s
+        path = s.to_toml(tmp_path / f"{name}.toml")
+        assert load_scenario(str(path)) == s
+
+
+def test_toml_with_base_and_overrides(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text(
+        'base = "paper-sim2"\nname = "mine"\n[controller]\nkd = 55.0\n'
+        '[robot.motors]\nR = [1.7, 1.5]\n[sim]\nduration = 2.0\nt_ss = 1.0\n'
+        '[uncertainty.relative]\n"motors.R" = 0.3\n'
+    )
+    s = load_scenario(str(path))
+    assert s.name == "mine" and s.controller.kd == 55.0 and s.controller.kp == 1000.0
+    assert s.robot.motors.R == (1.7, 1.5) and s.sim.duration == 2.0
+    assert s.uncertainty.as_dict() == {"motors.R": 0.3}
+
+
+def test_with_overrides_parses_strings_and_typed_values():
+    s = load_scenario("paper-sim1")
+    o = s.with_overrides({
+        "controller.kd": "90", "robot.motors.R": "1.5", "controller.R_hat": "[1.6, 1.4]",
+        "sim.chunk": "50", "controller.space": "task", "trajectory.center": "0.3,0.4",
+        "uncertainty.relative.links.mass": "0.05",
+    })
+    assert o.controller.kd == 90.0 and o.robot.motors.R == (1.5, 1.5)
+    assert o.controller.R_hat == (1.6, 1.4) and o.sim.chunk == 50
+    assert o.controller.space == "task" and o.trajectory.center == (0.3, 0.4)
+    assert o.uncertainty.as_dict()["links.mass"] == 0.05
+    short = s.with_overrides({"sim.duration": 2, "sim.t_ss": 1, "controller.kp": 10})
+    assert short.sim.duration == 2.0 and short.sim.t_ss == 1.0 and short.controller.kp == 10.0
+    assert s.with_overrides(**{}) == s
+    # every listed key accepts its own value back
+    d = s.to_dict()
+    for key in s.keys():
+        if key.startswith("uncertainty.relative."):
+            continue
+        node = d
+        for part in key.split("."):
+            node = node[part]
+        assert s.with_overrides({key: node}) == s, key
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("controller.kdd", "1", "unknown scenario key 'controller.kdd'"),
+        ("control.kd", "1", "unknown scenario key 'control.kd'"),
+        ("controller.gamma", "1.2", r"controller.gamma must be in \(0, 1\)"),
+        ("controller.kd", "ninety", "controller.kd: cannot read 'ninety'"),
+        ("sim.h", "0", r"sim.h must be in \(0, 0.1\)"),
+        ("sim.t_ss", "30", r"sim.t_ss must be in \[0, duration=20\)"),
+        ("sim.chunk", "2.5", "sim.chunk: cannot read"),
+        ("sim.initial", "random", "sim.initial must be one of"),
+        ("robot.motors.R", "[1, 2, 3]", "robot.motors.R must have 2 values"),
+        ("robot.links.mass", "-1", r"robot.links.mass\[0\] must be > 0"),
+        ("trajectory.period", "0", "trajectory.period must be > 0"),
+        ("disturbance.frequency", "-1", "disturbance.frequency must be >= 0"),
+        ("uncertainty.relative.motors.X", "0.1", "'motors.X' is not a robot parameter"),
+        ("uncertainty.relative.motors.R", "2", r"relative.motors.R must be in \[0, 1\)"),
+        ("controller.kd", float("inf"), "controller.kd must be finite"),
+    ],
+)
+def test_override_errors_name_the_key(key, value, match):
+    with pytest.raises(ConfigError, match=match):
+        load_scenario("paper-sim1").with_overrides({key: value})
+
+
+def test_load_errors(tmp_path):
+    with pytest.raises(ConfigError, match="unknown scenario 'paper-sim3'"):
+        load_scenario("paper-sim3")
+    with pytest.raises(ConfigError, match="cannot read scenario file"):
+        load_scenario(str(tmp_path / "missing.toml"))
+    bad = tmp_path / "bad.toml"
+    bad.write_text("name = [unclosed\n")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        load_scenario(str(bad))
+    unknown = tmp_path / "unknown.toml"
+    unknown.write_text('base = "paper-sim1"\n[controler]\nkd = 1.0\n')
+    with pytest.raises(ConfigError, match="unknown scenario key 'controler'"):
+        load_scenario(str(unknown))
+    incomplete = tmp_path / "incomplete.toml"
+    incomplete.write_text('name = "x"\n')
+    with pytest.raises(ConfigError, match="'robot' is missing"):
+        load_scenario(str(incomplete))
+
+
+def test_frozen_and_replace():
+    s = load_scenario("paper-sim2")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s.name = "x"  # type: ignore[misc]
+    c = dataclasses.replace(s.controller, kd=10.0)
+    assert dataclasses.replace(s, controller=c).controller.kd == 10.0

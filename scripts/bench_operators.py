@@ -137,10 +137,14 @@ def bench_whole(sizes, budget_s, progress) -> tuple[list[dict], dict]:
         x = t**2
         fn = methods[name]
         max_repeats = 25 if name.startswith("fracctl") else 5
-        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            sec, y, reps = timed(lambda fn=fn, x=x, h=h: fn(x, h), budget_s, max_repeats)
-        y = np.asarray(y, dtype=float)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                sec, y, reps = timed(lambda fn=fn, x=x, h=h: fn(x, h), budget_s, max_repeats)
+            y = np.asarray(y, dtype=float).reshape(n)
+        except Exception as exc:  # a peer whose API changed: report it, keep going
+            status[name] = f"failed at N = {n}: {type(exc).__name__}: {exc}"
+            continue
         err = np.abs(y - exact(t))
         rows.append(
             {

@@ -460,9 +460,9 @@ def _track(coef, alpha, opts):
 
 def _segment_distance(start: np.ndarray, step: np.ndarray) -> np.ndarray:
     """Distance from 0 to the segments ``start + tau * step``, ``0 <= tau <= 1``."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tau = -(start.real * step.real + start.imag * step.imag) / np.abs(step) ** 2
-    tau = np.clip(np.nan_to_num(tau, nan=0.0), 0.0, 1.0)
+    norm2 = step.real**2 + step.imag**2
+    dot = start.real * step.real + start.imag * step.imag
+    tau = np.clip(-dot / np.where(norm2 > 0, norm2, 1.0), 0.0, 1.0)
     return np.abs(start + tau * step)
 
 
@@ -500,7 +500,7 @@ def _winding(coef, alpha, theta, boundary_tol) -> _Winding:
         mag = np.exp(log_mag)
         return mag @ phase, (mag * (alpha[None, :] - alpha[dom][:, None])) @ phase, mag, dom
 
-    t = np.linspace(log_small, log_big, max(9, min(257, int(4 * span * alpha.max()) + 9)))
+    t = np.linspace(log_small, log_big, max(9, min(257, int(2 * span * alpha.max()) + 9)))
     f, fp, mag, dom = evaluate(t)
     near_mask = np.abs(f) <= boundary_tol * mag.sum(axis=1)
     rounding = 16 * _EPS * n
@@ -516,16 +516,23 @@ def _winding(coef, alpha, theta, boundary_tol) -> _Winding:
             bound_l = np.sum(mag[:-1] * np.abs(np.expm1(dl * hh)), axis=1)
             bound_r = np.sum(mag[1:] * np.abs(np.expm1(-dr * hh)), axis=1)
             certified = (bound_l < absf[:-1] - noise[:-1]) | (bound_r < absf[1:] - noise[1:])
+            stuck = near_mask[:-1] | near_mask[1:]
+            todo = ~certified & ~stuck
+            if not todo.any():
+                break
             # second order: g lies within sup|g''| h^2/2 of the tangent segment
-            curv_l = np.sum(mag[:-1] * dl**2 * np.maximum(1.0, np.exp(dl * hh)), axis=1)
-            curv_r = np.sum(mag[1:] * dr**2 * np.maximum(1.0, np.exp(-dr * hh)), axis=1)
-            reach_l = _segment_distance(f[:-1], fp[:-1] * h) - noise[:-1]
-            reach_r = _segment_distance(f[1:], -fp[1:] * h) - noise[1:]
-            certified |= (0.5 * curv_l * h**2 < reach_l) | (0.5 * curv_r * h**2 < reach_r)
-        stuck = near_mask[:-1] | near_mask[1:]
-        todo = ~certified & ~stuck
-        if not todo.any():
-            break
+            j = np.flatnonzero(todo)
+            hj, dlj, drj = h[j], dl[j], dr[j]
+            curv_l = np.sum(mag[j] * dlj**2 * np.maximum(1.0, np.exp(dlj * hj[:, None])), axis=1)
+            curv_r = np.sum(
+                mag[j + 1] * drj**2 * np.maximum(1.0, np.exp(-drj * hj[:, None])), axis=1
+            )
+            reach_l = _segment_distance(f[j], fp[j] * hj) - noise[j]
+            reach_r = _segment_distance(f[j + 1], -fp[j + 1] * hj) - noise[j + 1]
+            second = (0.5 * curv_l * hj**2 < reach_l) | (0.5 * curv_r * hj**2 < reach_r)
+            todo[j[second]] = False
+            if not todo.any():
+                break
         tiny = h <= 1e-15 * np.maximum(1.0, np.abs(t[:-1]))
         if (todo & tiny).any():
             return _Winding(False, reason="step size underflow on the ray", points=t.size)

@@ -158,7 +158,9 @@ def test_batching_covers_every_index_once():
 
 # --------------------------------------------------------------------------- statistics
 def test_study_statistics_match_an_independent_count(tmp_path):
-    unc = Uncertainty.from_dict({"parameters": ["R", "k_b"], "percent": 10}, KNOWN)
+    unc = Uncertainty.from_dict(
+        {"parameters": ["R", "k_b"], "percent": 10, "chatter_threshold": 0.05}, KNOWN
+    )
     res = robust(model(), unc, samples=60, seed=3, executor=SerialExecutor(), out=tmp_path / "s")
     nom = model().nominal()
     # independent re-derivation of every outcome from the sampled parameters

@@ -16,7 +16,6 @@ error); ``"failed"`` (the evaluation raised, or the worker was lost beyond its r
 
 from __future__ import annotations
 
-import math
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -60,30 +59,24 @@ class EvaluatorSpec(Protocol):
     def build(self) -> Evaluate: ...
 
 
-def _clean_metrics(metrics: Mapping[str, Any]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, val in metrics.items():
-        if isinstance(val, bool | np.bool_):
-            out[str(k)] = bool(val)
-        elif isinstance(val, int | float | np.integer | np.floating):
-            out[str(k)] = float(val)
-        else:
-            arr = np.asarray(val, dtype=float)
-            out[str(k)] = float(arr) if arr.ndim == 0 else arr.tolist()
-    return out
+def _clean(val: Any) -> Any:
+    if val is None or isinstance(val, str):
+        return val
+    if isinstance(val, bool | np.bool_):
+        return bool(val)
+    if isinstance(val, int | float | np.integer | np.floating):
+        return float(val)
+    if isinstance(val, Mapping):
+        return {str(k): _clean(x) for k, x in val.items()}
+    if isinstance(val, list | tuple | np.ndarray):
+        return [_clean(x) for x in (val.tolist() if isinstance(val, np.ndarray) else val)]
+    return val
 
 
 def outcome_ok(metrics: Mapping[str, Any]) -> Outcome:
-    """Outcome of a finished simulation; ``"diverged"`` when the metrics say so."""
-    m = _clean_metrics(metrics)
+    """Outcome of a finished simulation; ``"diverged"`` when ``metrics["diverged"]`` is set."""
+    m = {str(k): _clean(x) for k, x in metrics.items()}
     diverged = bool(m.get("diverged", False))
-    if not diverged:
-        # a non-finite scalar metric means the run went away even if no flag was raised
-        diverged = any(
-            isinstance(x, float) and not math.isfinite(x) for x in m.values()
-        )
-        if diverged:
-            m["diverged"] = True
     return {"status": "diverged" if diverged else "ok", "metrics": m, "error": None}
 
 
@@ -140,11 +133,16 @@ _CACHE: dict[str, Evaluate] = {}
 BUILD_COUNT: dict[str, int] = {}
 
 
+_CACHE_SIZE = 8
+
+
 def build_cached(spec: EvaluatorSpec) -> Evaluate:
     """Build ``spec`` once per process and return the cached evaluator."""
     fn = _CACHE.get(spec.key)
     if fn is None:
         fn = spec.build()
+        while len(_CACHE) >= _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
         _CACHE[spec.key] = fn
         BUILD_COUNT[spec.key] = BUILD_COUNT.get(spec.key, 0) + 1
     return fn

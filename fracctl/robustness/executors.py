@@ -31,7 +31,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 from .. import _validate as v
-from ..errors import ConfigError
+from ..errors import ConfigError, ExecutorError
 from .evaluators import Batch, EvaluatorSpec, build_cached, outcome_failed, run_batch
 
 __all__ = [
@@ -79,6 +79,10 @@ class Executor:
     name = "executor"
     #: number of batches that can run at the same time
     slots: int = 1
+
+    def connect(self) -> Executor:
+        """Reach the workers' infrastructure (a scheduler) before anything is built; no-op here."""
+        return self
 
     def open(self, spec: EvaluatorSpec) -> Executor:  # pragma: no cover - interface
         raise NotImplementedError
@@ -133,6 +137,20 @@ def _init_worker(spec: EvaluatorSpec) -> None:
         pass
 
 
+def _warm(delay: float) -> int:
+    """A no-op task that holds its process briefly (so the pool starts every process)."""
+    import time
+
+    time.sleep(delay)
+    return os.getpid()
+
+
+def _warm_worker(spec: EvaluatorSpec) -> str:
+    """Build the evaluator on a Dask worker before the study (``client.run``)."""
+    build_cached(spec)
+    return spec.key
+
+
 def _pool_task(batch: Batch) -> list[dict[str, Any]]:
     if _WORKER_SPEC is None:  # pragma: no cover - initializer always runs first
         raise RuntimeError("worker has no evaluator spec")
@@ -171,8 +189,16 @@ class LocalExecutor(Executor):
         )
 
     def open(self, spec: EvaluatorSpec) -> LocalExecutor:
+        """Start every worker process and build the evaluator in each (the pool initializer)."""
+        import time
+
         self._spec = spec
         self._start_pool()
+        pids: set[int] = set()
+        t_end = time.monotonic() + 120.0
+        while len(pids) < self.slots and time.monotonic() < t_end:
+            futs = [self._pool.submit(_warm, 0.05) for _ in range(self.slots)]
+            pids.update(f.result() for f in futs)
         return self
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
@@ -291,7 +317,10 @@ class DaskExecutor(Executor):
         self._spec_future: Any = None
         self.resubmitted = 0
 
-    def open(self, spec: EvaluatorSpec) -> DaskExecutor:
+    def connect(self) -> DaskExecutor:
+        """Start the LocalCluster or connect to the scheduler (ConfigError if unreachable)."""
+        if self.client is not None:
+            return self
         distributed = _import_distributed()
         try:
             if self.address == "local":
@@ -302,7 +331,7 @@ class DaskExecutor(Executor):
                     dashboard_address=None,
                     silence_logs=logging.ERROR,
                 )
-                self.client = distributed.Client(self._cluster)
+                self.client = distributed.Client(self._cluster, set_as_default=False)
             else:
                 self.client = distributed.Client(
                     self.address, timeout=self.connect_timeout, set_as_default=False
@@ -313,12 +342,22 @@ class DaskExecutor(Executor):
                 f"cannot reach Dask scheduler at {self.address}: {exc}"
             ) from exc
         if self.address != "local":
-            n = len(self.client.scheduler_info().get("workers", {}))
-            self.slots = max(1, sum(
-                w.get("nthreads", 1)
-                for w in self.client.scheduler_info().get("workers", {}).values()
-            )) if n else 1
+            workers = self.client.scheduler_info().get("workers", {})
+            self.slots = max(1, sum(w.get("nthreads", 1) for w in workers.values()))
+        return self
+
+    def open(self, spec: EvaluatorSpec) -> DaskExecutor:
+        """Connect, ship ``spec`` to every worker once and build it there."""
+        self.connect()
         self._spec_future = self.client.scatter(spec, broadcast=True, hash=False)
+        try:  # build the evaluator (load the simulator) on every worker now
+            self.client.run(_warm_worker, spec)
+        except Exception as exc:  # noqa: BLE001 - e.g. fracctl not importable on a worker
+            self.close()
+            raise ExecutorError(
+                f"the Dask workers at {self.address} cannot run fracctl: "
+                f"{type(exc).__name__}: {exc}"
+            ) from exc
         return self
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
@@ -342,7 +381,7 @@ class DaskExecutor(Executor):
         futures = {}
         for b in batches:
             futures[submit(b)] = b
-        ac = distributed.as_completed(list(futures))
+        ac = distributed.as_completed(list(futures), loop=self.client.loop)
         for fut in ac:
             b = futures.pop(fut)
             if fut.status == "finished":

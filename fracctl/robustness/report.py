@@ -59,8 +59,23 @@ def _fmt(x: Any) -> str:
     return str(x)
 
 
+#: metrics drawn when present (the closed loop's); other models get all of theirs
+PANEL_METRICS = (
+    "ts_error_max_ss_m",
+    "ts_error_rms_ss_m",
+    "js_error_max_ss_rad",
+    "itae",
+    "u_peak_ss_V",
+    "v_demand_peak_V",
+    "saturated_fraction_ss",
+    "chatter",
+)
+
+
 def _panels(result: RobustResult) -> list[str]:
-    return [m for m in result.metrics if result.values(m).size][:_MAX_PANELS]
+    names = [m for m in result.metrics if result.values(m).size]
+    chosen = [m for m in PANEL_METRICS if m in names]
+    return (chosen or names)[:_MAX_PANELS]
 
 
 def _grid(k: int) -> tuple[int, int]:

@@ -274,7 +274,7 @@ def robust(
     model = _as_model(scenario)
     if uncertainty is None:
         uncertainty = _scenario_uncertainty(model)
-    unc = as_uncertainty(uncertainty, model.known)
+    unc = as_uncertainty(uncertainty, model.known, getattr(model, "default_parameters", None))
     if not unc.parameters:
         raise ConfigError("uncertainty lists no parameters; nothing to sample")
     nominal = model.nominal()
@@ -304,11 +304,12 @@ def robust(
 
     ex: Executor = make_executor(executor, workers=workers)
     new_records: list[dict[str, Any]] = []
-    t_open = time.perf_counter()
-    spec = model.evaluator_spec()
-    t_spec = time.perf_counter()
     with ex:
-        ex.open(spec)  # fails fast (e.g. unreachable scheduler) before any file is written
+        ex.connect()  # fails fast (unreachable scheduler) before anything is built or written
+        t_open = time.perf_counter()
+        spec = model.evaluator_spec()  # compiles the simulator once, here
+        t_spec = time.perf_counter()
+        ex.open(spec)  # ships the spec and builds it on every worker
         t_run = time.perf_counter()
         if out_path is not None:
             out_path.mkdir(parents=True, exist_ok=True)

@@ -26,7 +26,7 @@ In a scenario's TOML (``[uncertainty]`` table)::
     percent = 10                  # default spread for every listed parameter (uniform +-10 %)
     parameters = ["R", "k_b"]     # optional: the uncertain parameters (default: all of them)
     saturation_threshold = 0.01   # a sample "saturates" if saturated_fraction_ss exceeds it
-    chatter_threshold = 0.05      # a sample "chatters" if its chatter metric exceeds it
+    chatter_threshold = 20        # a sample "chatters" above 20 voltage reversals/s
 
     [uncertainty.R]               # optional per-parameter overrides
     percent = 20
@@ -143,12 +143,15 @@ class Uncertainty:
         A sample counts as saturating when its steady-state saturated fraction (share of
         steps with |v| > v_max, eqs (23)-(24)) exceeds this value, in [0, 1).
     chatter_threshold : float
-        A sample counts as chattering when its ``chatter`` metric exceeds this value.
+        A sample counts as chattering when its ``chatter`` metric exceeds this value: voltage
+        reversals per second in the steady state (:mod:`fracctl.metrics`).  Default 20: a
+        smooth tracking voltage gives well under 1/s, the 85 Hz chatter of the R_hat >= R trap
+        (paper-notes section 5) about 170/s.
     """
 
     parameters: tuple[ParameterUncertainty, ...] = ()
     saturation_threshold: float = 0.01
-    chatter_threshold: float = 0.05
+    chatter_threshold: float = 20.0
     names: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -198,11 +201,15 @@ class Uncertainty:
 
     @classmethod
     def from_dict(
-        cls, data: Mapping[str, Any] | None, known: Sequence[str]
+        cls,
+        data: Mapping[str, Any] | None,
+        known: Sequence[str],
+        defaults: Sequence[str] | None = None,
     ) -> Uncertainty:
         """Read the ``[uncertainty]`` table; ``known`` are the plant's parameter names.
 
-        Missing entries take the defaults: every known parameter, uniform +-10 %.
+        Missing entries take the defaults: the parameters ``defaults`` (default: every known
+        parameter), uniform +-10 %.
         """
         data = dict(data or {})
         known = tuple(known)
@@ -227,7 +234,7 @@ class Uncertainty:
         distribution = data.get("distribution", "uniform")
         names = data.get("parameters")
         if names is None:
-            names = [k for k in known]
+            names = list(known if defaults is None else defaults)
         elif isinstance(names, str) or not isinstance(names, Sequence):
             raise ConfigError(f"uncertainty.parameters must be a list of names; got {names!r}")
         names = list(names)
@@ -271,25 +278,27 @@ class Uncertainty:
         return [p.describe() for p in self.parameters]
 
 
-def as_uncertainty(obj: Any, known: Sequence[str]) -> Uncertainty:
+def as_uncertainty(
+    obj: Any, known: Sequence[str], defaults: Sequence[str] | None = None
+) -> Uncertainty:
     """Coerce ``obj`` to an :class:`Uncertainty` over the plant parameters ``known``.
 
-    ``obj`` may be an Uncertainty, ``None`` (every parameter uniform +-10 %), a number (every
-    parameter uniform +-that percent), a mapping (the TOML table), or an object with
-    ``to_dict()``.
+    ``obj`` may be an Uncertainty, ``None`` (the ``defaults`` parameters, or every known one,
+    uniform +-10 %), a number (the same parameters uniform +-that percent), a mapping (the TOML
+    table), or an object with ``to_dict()``.
     """
     if isinstance(obj, Uncertainty):
         return obj.check_names(known)
     if obj is None:
-        return Uncertainty.from_dict({}, known)
+        return Uncertainty.from_dict({}, known, defaults)
     if isinstance(obj, bool):
         raise ConfigError(f"uncertainty must be a percent, a table or None; got {obj!r}")
     if isinstance(obj, int | float):
         if not math.isfinite(float(obj)):
             raise ConfigError(f"uncertainty percent must be finite; got {obj!r}")
-        return Uncertainty.from_dict({"percent": obj}, known)
+        return Uncertainty.from_dict({"percent": obj}, known, defaults)
     if isinstance(obj, Mapping):
-        return Uncertainty.from_dict(obj, known)
+        return Uncertainty.from_dict(obj, known, defaults)
     if hasattr(obj, "to_dict"):
-        return Uncertainty.from_dict(obj.to_dict(), known)
+        return Uncertainty.from_dict(obj.to_dict(), known, defaults)
     raise ConfigError(f"uncertainty must be a percent, a table or None; got {obj!r}")

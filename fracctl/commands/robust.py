@@ -1,0 +1,206 @@
+"""``fracctl robust SCENARIO --samples N [--scheduler ADDRESS] [--out DIR] [--json]``.
+
+Monte-Carlo robustness of one design: sample the true plant's parameters, simulate each closed
+loop with the compiled simulator (local processes by default, or Dask), stream the samples to
+DIR, and summarise them (:func:`fracctl.robust`).  Bad input (sample count, percentages,
+parameter names, an unreachable scheduler) is reported before anything is written.
+
+Exit codes: 0 the study completed (diverging or chattering plants are findings, not errors);
+2 bad input or configuration; 3 some samples failed (error or worker lost beyond retries;
+they are listed in DIR/summary.md and samples.jsonl, and ``--resume DIR`` re-runs them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError
+from .simulate import default_out_dir, parse_overrides
+
+HELP = "Monte-Carlo robustness over plant uncertainty (local processes or Dask)"
+
+DESCRIPTION = """\
+Sample the true plant's parameters (link masses, inertias, lengths, joint stiffness, motor
+R, L, k_m, k_b, J_m, B_m, disturbance amplitude), simulate every closed loop with one compiled
+simulator, and report per metric the mean, quantiles and the worst case with the parameters
+that produced it, and the fractions of plants that diverge, saturate or chatter.  The
+controller (gains, estimates R_hat, k_b_hat, link lengths) stays the scenario's.
+
+Uncertainty: the scenario's [uncertainty] table by default (see fracctl.scenario);
+--percent X makes every listed parameter uniform +-X %; --uncertainty FILE reads a table with
+per-parameter distributions (see fracctl.robustness.uncertainty).
+
+Executors: local processes over the cores (default); --scheduler local starts a Dask
+LocalCluster; --scheduler tcp://HOST:PORT uses a running Dask scheduler (its workers need
+fracctl installed).  The same seed gives the same samples and results on every executor.
+
+Outputs in DIR (default ./fracctl-out/<scenario>-robust): study.json, samples.jsonl (one
+line per sample, as they finish), robust.json, metrics_hist.png, metrics_box.png,
+sensitivity.png, worst_tracking.png, worst_voltages.png, summary.md.
+
+Exit codes: 0 completed, 2 bad input or configuration, 3 some samples failed."""
+
+EPILOG = """examples:
+  fracctl robust paper-sim2 --samples 200
+  fracctl robust paper-sim2 --samples 2000 --percent 20 --scheduler local --out runs/mc
+  fracctl robust paper-sim1 --samples 5000 --scheduler tcp://10.0.0.5:8786 --json
+  fracctl robust --resume runs/mc
+"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the options of ``fracctl robust``."""
+    parser.add_argument("scenario", metavar="SCENARIO", nargs="?", default=None,
+                        help="built-in scenario (paper-sim1, paper-sim2) or a .toml file "
+                             "(optional with --resume)")
+    parser.add_argument("--samples", type=int, default=None, metavar="N",
+                        help="number of sampled plants (default 100; with --resume: the "
+                             "study's, or more to extend it)")
+    parser.add_argument("--seed", type=int, default=None, help="study seed (default 0)")
+    parser.add_argument("--percent", type=float, default=None, metavar="X",
+                        help="every uncertain parameter uniform +-X %% (0 <= X < 100)")
+    parser.add_argument("--uncertainty", metavar="FILE", default=None,
+                        help="TOML file with an [uncertainty] table (per-parameter spreads)")
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help="override a scenario setting, e.g. sim.duration=10 (repeatable)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                        help="Dask: 'local' (start a LocalCluster) or tcp://HOST:PORT")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="processes of the local executor or LocalCluster (default: cores)")
+    parser.add_argument("--batch-size", type=int, default=None, metavar="B",
+                        help="simulations per task (default: about 4 tasks per worker, <= 64)")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help="study directory (default: ./fracctl-out/<scenario>-robust)")
+    parser.add_argument("--resume", metavar="DIR", default=None,
+                        help="continue the study in DIR (runs the missing and failed samples)")
+    parser.add_argument("--json", action="store_true",
+                        help="print robust.json on stdout instead of the short summary")
+    parser.add_argument("--no-figures", action="store_true",
+                        help="write no figures (samples, robust.json and summary.md only)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def _read_uncertainty_file(path: str) -> dict[str, Any]:
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"cannot read --uncertainty file {path!r}: {exc.strerror}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"--uncertainty file {path!r} is not valid TOML: {exc}") from exc
+    table = data.get("uncertainty", data)
+    if not isinstance(table, dict):
+        raise ConfigError(f"--uncertainty file {path!r}: [uncertainty] must be a table")
+    return table
+
+
+def _short_summary(res: Any) -> str:
+    s = res.summary
+    c, f = s["counts"], s["fractions"]
+
+    def pct(x: float) -> str:
+        if x is None or (isinstance(x, float) and math.isnan(x)):
+            return "n/a"
+        return f"{100 * x:.1f} %"
+
+    lines = [
+        f"{res.scenario}: {res.samples} plants, seed {res.seed}, executor "
+        f"{res.executor.get('name')} ({res.executor.get('slots')} slots), "
+        f"{res.timings.get('sims_per_s', float('nan')):.3g} sims/s",
+        f"  diverged {c['diverged']} ({pct(f['diverged'])}), saturated {c['saturated']} "
+        f"({pct(f['saturated'])}), chattering {c['chattering']} ({pct(f['chattering'])}), "
+        f"failed {c['failed']}",
+    ]
+    for key in ("ts_error_max_ss_m", "js_error_max_ss_rad", "itae", "u_peak_ss_V"):
+        m = res.metrics.get(key)
+        if m:
+            lines.append(
+                f"  {key}: mean {m['mean']:.4g}, median {m['q50']:.4g}, q95 {m['q95']:.4g}, "
+                f"worst {m['worst']:.4g} (sample {m['worst_index']})"
+            )
+    if res.out is not None:
+        lines.append(f"outputs in {res.out}/ (summary.md, robust.json, samples.jsonl)")
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fracctl robust``; return the exit code."""
+    from ..robustness import study
+    from ..robustness.executors import DaskExecutor, LocalExecutor, check_address
+    from ..robustness.scenario_model import ScenarioModel
+    from ..robustness.uncertainty import Uncertainty
+
+    overrides = parse_overrides(args.overrides)
+    if args.percent is not None and args.uncertainty is not None:
+        raise ConfigError("give either --percent or --uncertainty, not both")
+    if args.percent is not None and not (0 <= args.percent < 100) or (
+        args.percent is not None and not math.isfinite(args.percent)
+    ):
+        raise ConfigError(f"--percent must be in [0, 100); got {args.percent:g}")
+    if args.samples is not None and args.samples < 1:
+        raise ConfigError(f"--samples must be a positive integer; got {args.samples}")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers must be a positive integer; got {args.workers}")
+    if args.batch_size is not None and args.batch_size < 1:
+        raise ConfigError(f"--batch-size must be a positive integer; got {args.batch_size}")
+    if args.scheduler is not None:
+        check_address(args.scheduler)
+
+    if args.resume is not None:
+        if args.out is not None and Path(args.out) != Path(args.resume):
+            raise ConfigError("--resume DIR continues DIR; do not give a different --out")
+        manifest = study.read_study(args.resume)
+        model = ScenarioModel.from_manifest(manifest.get("model", {}))
+        if args.scenario is not None or overrides or args.percent is not None \
+                or args.uncertainty is not None or args.seed is not None:
+            raise ConfigError(
+                "--resume DIR takes the scenario, uncertainty and seed from DIR/study.json; "
+                "give only --samples (to extend), --scheduler, --workers, --batch-size"
+            )
+        unc = Uncertainty.from_dict(manifest.get("uncertainty"), model.known)
+        seed = int(manifest.get("seed", 0))
+        samples = args.samples if args.samples is not None else int(manifest.get("samples", 0))
+        out = Path(args.resume)
+    else:
+        if args.scenario is None:
+            raise ConfigError("give a SCENARIO (paper-sim1, paper-sim2 or a .toml file), "
+                              "or --resume DIR")
+        model = ScenarioModel.from_scenario(args.scenario, overrides=overrides)
+        if args.percent is not None:
+            unc = model.uniform_uncertainty(args.percent)
+        elif args.uncertainty is not None:
+            unc = Uncertainty.from_dict(_read_uncertainty_file(args.uncertainty), model.known)
+        else:
+            unc = None
+        seed = args.seed if args.seed is not None else 0
+        samples = args.samples if args.samples is not None else 100
+        out = Path(args.out) if args.out else default_out_dir(f"{model.name}-robust")
+
+    if args.scheduler is not None:
+        executor: Any = DaskExecutor(args.scheduler, workers=args.workers)
+    else:
+        executor = LocalExecutor(args.workers)
+    res = study.robust(
+        model, unc, samples=samples, seed=seed, executor=executor, out=out,
+        resume=args.resume is not None, batch_size=args.batch_size,
+        progress=False if args.no_progress else None, report=not args.no_figures,
+    )
+    if args.json:
+        sys.stdout.write(json.dumps(res.to_dict(), indent=2) + "\n")
+    else:
+        print(_short_summary(res))
+    failed = res.summary["counts"]["failed"]
+    if failed:
+        print(
+            f"fracctl robust: {failed} of {res.samples} samples failed (see {out}/summary.md); "
+            f"fracctl robust --resume {out} re-runs them",
+            file=sys.stderr,
+        )
+        return 3
+    return 0

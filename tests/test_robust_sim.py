@@ -1,0 +1,90 @@
+"""Monte-Carlo of the paper's closed loop on the compiled simulator (short horizons).
+
+The physics check is paper-notes section 5: the controller's current feedback R_hat I damps the
+electromechanical mode at sqrt(k_m k_b / (L J_m)) (about 92 Hz) only while the true armature
+resistance exceeds R_hat; with R below R_hat the voltage chatters between +-v_max.  Sampling
+only R around the paper's value (R_hat = 0.9 R stays fixed in the controller) must therefore
+flag the plants with some R_j < R_hat_j as chattering, and the plants with every R_j well
+above R_hat_j as smooth.  (The sampled loop, zero-order hold at h = 2e-4, needs a little more
+resistance than the continuous-time analysis: measured, the boundary sits near R = 1.04 R_hat,
+so samples with min_j R_j / R_hat_j in [1, 1.07] are not called.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fracctl.robustness import Uncertainty, robust
+from fracctl.robustness.scenario_model import (
+    DEFAULT_PARAMETERS,
+    KNOWN_PARAMETERS,
+    ScenarioModel,
+    apply_parameters,
+)
+from fracctl.simulate import simulate
+
+# one structure (h, N) for every test here and in test_dask_cluster: one compiled binary
+SETTINGS = {"sim.duration": "1.0", "sim.t_ss": "0.5"}
+
+
+@pytest.fixture(scope="module")
+def model():
+    return ScenarioModel.from_scenario("paper-sim2", overrides=SETTINGS)
+
+
+def test_sampling_changes_the_plant_never_the_controller(model):
+    base = model.scenario
+    params = {"motors.R": [1.2, 2.0], "links.length": [0.95, 1.05],
+              "disturbance.amplitude": [0.3, 0.1]}
+    sc = apply_parameters(base, params)
+    assert sc.robot.motors.R == (1.2, 2.0) and sc.robot.links.length == (0.95, 1.05)
+    assert sc.disturbance.amplitude == (0.3, 0.1)
+    assert sc.controller == base.controller  # R_hat = 0.9 * 1.6, J_hat lengths 0.9 m, gains
+    assert sc.controller.R_hat == pytest.approx((1.44, 1.44))
+    assert sc.robot.motors.k_b == base.robot.motors.k_b and sc.sim == base.sim
+    assert set(DEFAULT_PARAMETERS) < set(KNOWN_PARAMETERS)
+    assert {"links.com", "motors.r"} == set(KNOWN_PARAMETERS) - set(DEFAULT_PARAMETERS)
+
+
+def test_zero_spread_reproduces_the_nominal_simulation(model):
+    res = robust(model, 0.0, samples=2, seed=1, executor="serial", report=False)
+    ref = simulate(model.scenario, signals=False, on_divergence="return").metrics
+    for rec in res.records:
+        assert rec["status"] == "ok"
+        for key in ("ts_error_max_ss_m", "itae", "u_peak_V", "chatter", "saturated_fraction"):
+            assert rec["metrics"][key] == ref[key]
+
+
+def test_inner_loop_trap_r_below_r_hat_chatters(model, tmp_path):
+    unc = Uncertainty.from_dict({"parameters": ["motors.R"], "percent": 25}, model.known)
+    res = robust(model, unc, samples=16, seed=6, executor="serial", out=tmp_path / "trap")
+    r_hat = np.asarray(model.scenario.controller.R_hat)
+    below, above = 0, 0
+    for rec in res.records:
+        ratio = np.asarray(rec["parameters"]["motors.R"]) / r_hat
+        chatters = rec["index"] in res.summary["chattering_indices"]
+        if 1.0 <= np.min(ratio) <= 1.07:
+            continue  # too close to the stability boundary to call
+        if np.any(ratio < 1):
+            below += 1
+            assert chatters, f"R/R_hat = {ratio} should chatter ({rec['metrics']['chatter']}/s)"
+            assert rec["metrics"]["saturated_fraction_ss"] > 0.05
+        else:
+            above += 1
+            assert not chatters, f"R/R_hat = {ratio} should not chatter"
+            assert rec["metrics"]["u_peak_ss_V"] < 0.9 * rec["metrics"]["v_max_V"]
+    assert below >= 3 and above >= 3  # both sides of the boundary are exercised
+    # every sample's metrics are those of simulating its plant directly (signals path)
+    worst = res.worst("itae")
+    direct = simulate(model.apply(worst["parameters"]), on_divergence="return")
+    assert worst["metrics"]["itae"] == pytest.approx(direct.metrics["itae"], rel=1e-12)
+    assert worst["metrics"]["chatter"] == pytest.approx(direct.metrics["chatter"], rel=1e-12)
+    # the report: worst-case trajectories re-simulated, the page names the worst sample
+    out = tmp_path / "trap"
+    for name in ("worst_tracking.png", "worst_voltages.png", "metrics_box.png",
+                 "sensitivity.png"):
+        assert (out / name).stat().st_size > 5000
+    page = (out / "summary.md").read_text()
+    assert f"## Worst case of `itae`: sample {worst['index']}" in page
+    assert "motors.R: uniform +-25 %" in page

@@ -29,6 +29,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .._validate import positive
 from ..errors import ConfigError, TuningError
 from ..io import to_jsonable, write_json, write_text
@@ -249,7 +251,23 @@ def tune(
         _write_partial(directory, "infeasible", scen, outcome, settings, t_start, reason)
         raise TuningError(reason)
 
-    # -- the evidence: full simulations of the paper's and the tuned gains ----------------
+    try:
+        result = _finish(scen, reference, obj, delta, problem, outcome, settings, directory,
+                         figures, t_start, t_search)
+    except KeyboardInterrupt:
+        _write_partial(directory, "interrupted", scen, outcome, settings, t_start,
+                       "interrupted (Ctrl-C) during the final simulations; the search is "
+                       "complete in the history: resume with --resume DIR")
+        raise
+    return result
+
+
+def _finish(scen: Any, reference: dict, obj: Objective, delta: float, problem: Problem,
+            outcome: SearchOutcome, settings: dict, directory: Path | None, figures: bool,
+            t_start: float, t_search: float) -> TuningResult:
+    """Full simulations of the paper's and the tuned gains, the result and its files."""
+    from .problem import apply_params
+
     t0 = time.perf_counter()
     from ..simulate import simulate
 
@@ -395,6 +413,12 @@ def _write_outputs(directory: Path, result: TuningResult, figures: bool) -> None
         space = "task" if result.scenario.controller.space == "task" else "joint"
         fig = plotting.plot_error_norms(runs, space=space, logy=True,
                                         title=f"{space}-space error norm: paper vs tuned gains")
+        # the error starts at zero (matched initial state): show the decades that matter
+        t_ss = result.scenario.sim.t_ss
+        floor = min(float(np.min(plotting.error_norm(r, space)[np.asarray(r.t) >= t_ss]))
+                    for r in runs.values())
+        if floor > 0 and math.isfinite(floor):
+            fig.axes[0].set_ylim(bottom=0.2 * floor)
         plotting.save_figure(fig, directory / "error_norm.png")
         fig_files["error_norm"] = "error_norm.png"
         fig = plotting.plot_voltages(runs, title="motor voltages: paper vs tuned gains")

@@ -95,7 +95,7 @@ _WIND_MAX_ROUNDS = 200
 
 
 # --------------------------------------------------------------------------- report
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class StabilityReport:
     """The verdict of :func:`check_stability` and the evidence for it.
 
@@ -164,6 +164,12 @@ class StabilityReport:
     w_polynomial: FOPolynomial | None
     checks: tuple[dict, ...] = ()
     options: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("roots", "poles", "root_abs_arg", "root_sheet"):
+            arr = np.array(getattr(self, name))
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
 
     @property
     def stable(self) -> bool:
@@ -990,28 +996,36 @@ def _format_report(r: StabilityReport) -> str:
     lines.append("")
     lines.append(f"  {'root':<8}{name:<24}{'|arg ' + name + '|':>9}   sheet")
     k = 1
-    for group in _group_pairs(r.roots):
-        z = r.roots[group[0]]
+    nonzero = r.roots[r.roots != 0]
+    for group in _group_pairs(nonzero):
+        z = nonzero[group[0]]
         pair = len(group) == 2
         label = f"{name}{k},{k + 1}" if pair else f"{name}{k}"
         k += len(group)
-        if z == 0:
-            lines.append(f"  {label:<8}{'0':>8}{'':16}{'-':>9}   (s = 0)")
-            continue
         sheet = int(r.root_sheet[group[0]])
         sheet_txt = "0 principal" if sheet == 0 else (f"±{sheet}" if pair else f"{sheet}")
         arg = float(r.root_abs_arg[group[0]])
         lines.append(f"  {label:<8}{_fmt_complex(z, pair):<24}{arg:9.4f}   {sheet_txt}")
+    n_zero = r.roots.size - nonzero.size
+    if n_zero:
+        label = f"{name}{k}" if n_zero == 1 else f"{name}{k}..{k + n_zero - 1}"
+        fold = "" if n_zero == 1 else f" ({n_zero}-fold)"
+        lines.append(f"  {label:<8}{'0' + fold:<24}{'-':>9}   s = 0: a zero at the origin")
     if r.roots.size == 0:
         lines.append("  (none)")
     lines.append("")
     if r.poles.size:
-        shown = [_fmt_complex(r.poles[g[0]], len(g) == 2).strip() for g in _group_pairs(r.poles)]
+        shown = [
+            "0" if r.poles[g[0]] == 0 else _fmt_complex(r.poles[g[0]], len(g) == 2).strip()
+            for g in _group_pairs(r.poles)
+        ]
         via = f"s = w^{m}" if m is not None else "located directly"
         lines.append(f"s-plane poles (principal sheet, {via}): {', '.join(shown)}")
     else:
         lines.append("s-plane poles: none on the principal sheet")
-    if m is not None:
+    if r.zero_at_origin:
+        lines.append(f"margin: {r.margin:.4f} rad (a zero at s = 0 is on the boundary)")
+    elif m is not None:
         finite = r.root_abs_arg[np.isfinite(r.root_abs_arg)]
         smallest = float(finite.min()) if finite.size else float("nan")
         lines.append(
@@ -1020,7 +1034,12 @@ def _format_report(r: StabilityReport) -> str:
         )
     else:
         lines.append(f"margin: min |arg s| - pi/2 = {r.margin:.4f} rad")
-    agreed = f"  [{' + '.join(r.methods_agreed)} agree]" if r.methods_agreed else ""
+    if len(r.methods_agreed) > 1:
+        agreed = f"  [{' + '.join(r.methods_agreed)} agree]"
+    elif r.methods_agreed:
+        agreed = f"  [{r.methods_agreed[0]}]"
+    else:
+        agreed = "  [no two methods agree]"
     lines.append(f"verdict: {r.verdict}{agreed}")
     lines.append(f"reason: {r.reason}")
     return "\n".join(lines)

@@ -203,6 +203,7 @@ ROUTH_CASES = [
     [1e-4, 1, 1e4, 1e9],
     [1, 6, 15, 20, 15, 6, 1],
     [1, 1, 4, 3, 2],
+    [-1, -3, -2],
 ]
 
 
@@ -318,3 +319,29 @@ def test_margin_is_continuous_through_the_sheet_boundary():
     assert values[:3] == pytest.approx([PI / 2] * 3, abs=1e-12)
     assert values[3] == pytest.approx(PI / 1.001 - PI / 2, abs=1e-9)
     assert abs(values[3] - values[2]) < 0.004
+
+
+def test_disagreeing_methods_give_inconclusive(monkeypatch):
+    """If the argument principle counted differently, the verdict must not be stable."""
+    import fracctl.stability as stability
+
+    real = stability._winding
+
+    def off_by_two(*args, **kwargs):
+        out = real(*args, **kwargs)
+        if out.count is not None:
+            out.count += 2
+        return out
+
+    monkeypatch.setattr(stability, "_winding", off_by_two)
+    r = check_stability("70s^1.8+1400s+2000")
+    assert r.verdict == "inconclusive" and r.methods_agreed == ()
+    assert "finds 0 zero(s) with Re s > 0 but the argument principle counts 2" in r.reason
+
+
+def test_report_is_immutable():
+    r = check_stability("s^2 + 3s + 2")
+    with pytest.raises(ValueError):
+        r.roots[0] = 0
+    with pytest.raises(AttributeError):
+        r.verdict = "unstable"

@@ -23,6 +23,13 @@ so it cannot fail. This module checks the loop that is really there, per joint:
         (L s + R - R_hat)(J_m s^2 + B_m s + r^2 K) s
             + k_m (k_b s^2 + (k_b_hat c1 + rho/epsilon) s + rho c1/epsilon) = 0.
 
+    Sampling: the simulated controller computes u at t_k = k h and holds it over the step
+    (zero-order hold). With ``h > 0`` the hold is modelled as a half-sample delay by its
+    first-order Pade approximant (1 - s h/4)/(1 + s h/4) on the applied voltage (one more state);
+    at h = 2e-4 s this reproduces the exact sampled-data (ZOH) eigenvalue of the
+    electromechanical mode to about 0.5 % and takes about 0.01 from its damping ratio.
+    :func:`analyse` uses the scenario's ``sim.h``; the per-joint functions default to h = 0.
+
     The current feedback R_hat I cancels the armature resistance: with dR = R - R_hat the
     only damping of the electromechanical pair near sqrt(k_m k_b / (L J_m)) (581 rad/s, 92 Hz for
     the paper's motor) is dR/L and B_m/J_m, and the position gain k_m (k_b_hat c1 + rho/epsilon)
@@ -48,7 +55,8 @@ so it cannot fail. This module checks the loop that is really there, per joint:
     pair -13.3 +- 36.2i that the paper never sees (notes section 4).
 
 (c) **Full loop** (:func:`full_loop_polynomial`): (a) with the coupled link and (b)'s outer law
-    together, no ideal inner loop; eliminating I, theta and z::
+    together, no ideal inner loop; eliminating I, theta and z (written for h = 0; with h > 0,
+    s (L s + dR), N_theta and N_d take the Pade delay, see ``_electrical``)::
 
         s^2 (L s + dR)(M(s)(d s^2 + K) - r^2 K^2) + k_m s N_theta(s) (d s^2 + K)
             + k_m r K kappa N_d(s) (K_d s^(1+gamma) + K_p s + K_I) = 0,
@@ -305,72 +313,114 @@ def _link(link: str) -> str:
     return link
 
 
+def _sample_period(h: object) -> float:
+    v = real("h (controller sample period)", h)
+    if v < 0:
+        raise ConfigError(f"h (controller sample period) must be >= 0 s; got {v!r}")
+    return v
+
+
+def _electrical(plant: JointPlant, gains: InnerGains, h: float = 0.0):
+    """Polynomials (E, N_theta, N_d) of the electrical loop: ``E I = N_d theta_d - N_theta theta``.
+
+    The voltage equation (8) under the law (20), multiplied by s (1 + tau s), tau = h/4, with the
+    zero-order hold of the sampled controller modelled as a half-sample delay by its first-order
+    Pade approximant P(s) = (1 - tau s)/(1 + tau s) on the applied voltage::
+
+        E       = s (1 + tau s)(L s + R) - (1 - tau s) R_hat s
+        N_theta = (1 - tau s)(k_c s + a c1) + (1 + tau s) k_b s^2
+        N_d     = (1 - tau s)(k_b_hat s^2 + k_c s + a c1)
+
+    with a = rho/epsilon and k_c = k_b_hat c1 + a. For h = 0 (a continuous controller):
+    E = s (L s + R - R_hat).
+    """
+    p, g = plant, gains
+    a = g.rho / g.epsilon
+    kc = g.k_b_hat * g.c1 + a
+    tau = _sample_period(h) / 4.0
+    pn, pd = np.array([-tau, 1.0]), np.array([tau, 1.0])
+    e_poly = np.polysub(
+        np.polymul(np.polymul([1.0, 0.0], pd), [p.L, p.R]), np.polymul(pn, [g.R_hat, 0.0])
+    )
+    n_theta = np.polyadd(np.polymul(pn, [kc, a * g.c1]), np.polymul(pd, [p.k_b, 0.0, 0.0]))
+    n_d = np.polymul(pn, [g.k_b_hat, kc, a * g.c1])
+    return (np.trim_zeros(e_poly, "f"), np.trim_zeros(n_theta, "f"),
+            np.trim_zeros(n_d, "f"))
+
+
 def inner_loop_matrices(
-    plant: JointPlant, gains: InnerGains, link: str = "frozen"
+    plant: JointPlant, gains: InnerGains, link: str = "frozen", h: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, tuple[str, ...]]:
     """State-space matrices (A, B, C, D, state names) of the linearised inner loop.
 
-    States (I, theta, theta_dot, z) and, with ``link="coupled"``, (q, q_dot); inputs
-    (theta_d, theta_d_dot, q) ("frozen") or (theta_d, theta_d_dot) ("coupled"); outputs
+    States (I, theta, theta_dot, z), with ``link="coupled"`` also (q, q_dot), and for h > 0 the
+    state xi of the Pade half-sample delay (u = 2 xi - u_c, tau xi_dot = u_c - xi, tau = h/4);
+    inputs (theta_d, theta_d_dot, q) ("frozen") or (theta_d, theta_d_dot) ("coupled"); outputs
     (theta, I, u, S) and, coupled, q. See the module docstring (a) for the equations.
     """
     p, g = plant, gains
     a = g.rho / g.epsilon  # the boundary-layer gain rho/epsilon [V/rad]
-    kpos = g.k_b_hat * g.c1 + a
-    dR = p.R - g.R_hat
-    A = np.array(
-        [
-            [-dR / p.L, -kpos / p.L, -p.k_b / p.L, a * g.c1 / p.L],
-            [0.0, 0.0, 1.0, 0.0],
-            [p.k_m / p.J_m, -p.r**2 * p.K / p.J_m, -p.B_m / p.J_m, 0.0],
-            [0.0, -1.0, 0.0, 0.0],
-        ]
-    )
-    B = np.array(
-        [
-            [kpos / p.L, g.k_b_hat / p.L, 0.0],
-            [0.0, 0.0, 0.0],
-            [0.0, 0.0, p.r * p.K / p.J_m],
-            [1.0, 0.0, 0.0],
-        ]
-    )
-    # outputs theta, I, u, S with u = R_hat I - kpos theta + a c1 z + kpos theta_d + k_b_hat td_dot
-    C = np.array(
-        [
-            [0.0, 1.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0, 0.0],
-            [g.R_hat, -kpos, 0.0, a * g.c1],
-            [0.0, -1.0, 0.0, g.c1],
-        ]
-    )
-    D = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [kpos, g.k_b_hat, 0.0], [1.0, 0.0, 0.0]])
-    names: tuple[str, ...] = ("I", "theta", "theta_dot", "z")
-    if _link(link) == "coupled":
-        A = np.pad(A, ((0, 2), (0, 2)))
+    kc = g.k_b_hat * g.c1 + a
+    coupled = _link(link) == "coupled"
+    hh = _sample_period(h)
+    names: list[str] = ["I", "theta", "theta_dot", "z"] + (["q", "q_dot"] if coupled else [])
+    nx, nw = len(names), (2 if coupled else 3)
+    # plant without the voltage: L I_dot = -R I - k_b theta_dot + u, motor, integrator, link
+    A = np.zeros((nx, nx))
+    A[0, 0], A[0, 2] = -p.R / p.L, -p.k_b / p.L
+    A[1, 2] = 1.0
+    A[2, 0], A[2, 1], A[2, 2] = p.k_m / p.J_m, -p.r**2 * p.K / p.J_m, -p.B_m / p.J_m
+    A[3, 1] = -1.0
+    Bw = np.zeros((nx, nw))
+    Bw[3, 0] = 1.0
+    if coupled:
         A[2, 4] = p.r * p.K / p.J_m
         A[4, 5] = 1.0
-        A[5, 1] = p.K * p.r / p.d
-        A[5, 4] = -p.K / p.d
-        B = np.pad(B[:, :2], ((0, 2), (0, 0)))
-        C = np.vstack([np.pad(C, ((0, 0), (0, 2))), [0.0, 0.0, 0.0, 0.0, 1.0, 0.0]])
-        D = np.vstack([D[:, :2], [0.0, 0.0]])
-        names = names + ("q", "q_dot")
-    return A, B, C, D, names
+        A[5, 1], A[5, 4] = p.K * p.r / p.d, -p.K / p.d
+    else:
+        Bw[2, 2] = p.r * p.K / p.J_m
+    bu = np.zeros(nx)
+    bu[0] = 1.0 / p.L
+    # the law (20) inside the boundary layer: u_c = cu x + du w
+    cu = np.zeros(nx)
+    cu[0], cu[1], cu[3] = g.R_hat, -kc, a * g.c1
+    du = np.zeros(nw)
+    du[0], du[1] = kc, g.k_b_hat
+    if hh == 0.0:
+        Acl = A + np.outer(bu, cu)
+        Bcl = Bw + np.outer(bu, du)
+        cu_out, du_out = cu, du
+    else:
+        tau = hh / 4.0
+        names.append("xi")
+        Acl = np.zeros((nx + 1, nx + 1))
+        Acl[:nx, :nx] = A - np.outer(bu, cu)  # u = 2 xi - u_c
+        Acl[:nx, nx] = 2.0 * bu
+        Acl[nx, :nx] = cu / tau
+        Acl[nx, nx] = -1.0 / tau
+        Bcl = np.vstack([Bw - np.outer(bu, du), du / tau])
+        cu_out = np.concatenate([-cu, [2.0]])
+        du_out = -du
+    n = Acl.shape[0]
+    rows = [np.eye(n)[1], np.eye(n)[0], cu_out, -np.eye(n)[1] + g.c1 * np.eye(n)[3]]
+    drows = [np.zeros(nw), np.zeros(nw), du_out, np.eye(nw)[0]]
+    if coupled:
+        rows.append(np.eye(n)[4])
+        drows.append(np.zeros(nw))
+    return Acl, Bcl, np.array(rows), np.array(drows), tuple(names)
 
 
-def inner_loop_polynomial(plant: JointPlant, gains: InnerGains) -> np.ndarray:
-    """Coefficients (highest power first) of the inner loop's characteristic quartic, q frozen.
+def inner_loop_polynomial(plant: JointPlant, gains: InnerGains, h: float = 0.0) -> np.ndarray:
+    """Coefficients (highest power first) of the inner loop's characteristic polynomial, q frozen.
 
-    ``(L s + R - R_hat)(J_m s^2 + B_m s + r^2 K) s + k_m (k_b s^2 + (k_b_hat c1 + rho/eps) s
-    + rho c1/eps)`` (module docstring (a)).
+    ``E(s) (J_m s^2 + B_m s + r^2 K) + k_m N_theta(s)`` (:func:`_electrical`); for h = 0 the
+    quartic ``(L s + R - R_hat)(J_m s^2 + B_m s + r^2 K) s + k_m (k_b s^2 + (k_b_hat c1 +
+    rho/eps) s + rho c1/eps)`` of the module docstring (a), a quintic with the delay.
     """
-    p, g = plant, gains
-    a = g.rho / g.epsilon
+    p = plant
+    e_poly, n_theta, _ = _electrical(plant, gains, h)
     mech = np.array([p.J_m, p.B_m, p.r**2 * p.K])
-    elec = np.array([p.L, p.R - g.R_hat])
-    left = np.polymul(np.polymul(elec, mech), [1.0, 0.0])
-    right = p.k_m * np.array([p.k_b, g.k_b_hat * g.c1 + a, a * g.c1])
-    return np.polyadd(left, right)
+    return np.polyadd(np.polymul(e_poly, mech), p.k_m * n_theta)
 
 
 @dataclass(frozen=True, eq=False)
@@ -391,6 +441,8 @@ class InnerLoop:
         One per real eigenvalue or conjugate pair, by decreasing natural frequency.
     electromechanical : Mode
         The mode nearest sqrt(k_m k_b / (L J_m)).
+    h : float
+        Controller sample period [s] (0: continuous).
     """
 
     plant: JointPlant
@@ -400,6 +452,7 @@ class InnerLoop:
     eigenvalues: np.ndarray
     modes: tuple[Mode, ...]
     electromechanical: Mode
+    h: float = 0.0
 
     @property
     def stable(self) -> bool:
@@ -415,6 +468,7 @@ class InnerLoop:
         """JSON-ready dict: modes (complex), damping ratios, natural frequencies, verdict."""
         return {
             "link": self.link,
+            "h_s": self.h,
             "states": list(self.system.state_labels),
             "modes": [m.value for m in self.modes],
             "damping": [m.damping for m in self.modes],
@@ -427,7 +481,9 @@ class InnerLoop:
         }
 
 
-def inner_loop(plant: JointPlant, gains: InnerGains, link: str = "frozen") -> InnerLoop:
+def inner_loop(
+    plant: JointPlant, gains: InnerGains, link: str = "frozen", h: float = 0.0
+) -> InnerLoop:
     """Linearise the inner voltage/sliding-mode loop of one joint (module docstring (a)).
 
     Parameters
@@ -436,6 +492,11 @@ def inner_loop(plant: JointPlant, gains: InnerGains, link: str = "frozen") -> In
     gains : InnerGains
     link : {"frozen", "coupled"}
         q as an input (default), or the joint's link on its spring as two more states.
+    h : float
+        Controller sample period [s] (zero-order hold); 0 (default) for a continuous
+        controller. A hold is modelled as a half-sample delay (first-order Pade, one more
+        state); at h = 2e-4 s this reproduces the exact sampled-data eigenvalue of the
+        electromechanical mode to about 0.5 %.
 
     Returns
     -------
@@ -443,7 +504,7 @@ def inner_loop(plant: JointPlant, gains: InnerGains, link: str = "frozen") -> In
     """
     import control
 
-    A, B, C, D, names = inner_loop_matrices(plant, gains, link)
+    A, B, C, D, names = inner_loop_matrices(plant, gains, link, h)
     inputs = ["theta_d", "theta_d_dot", "q"][: B.shape[1]]
     outputs = ["theta", "I", "u", "S", "q"][: C.shape[0]]
     sys = control.ss(
@@ -453,21 +514,19 @@ def inner_loop(plant: JointPlant, gains: InnerGains, link: str = "frozen") -> In
     modes = modes_of(ev)
     wem = electromechanical_frequency(plant)
     em = min(modes, key=lambda m: abs(m.natural_frequency - wem) + (0 if m.value.imag else wem))
-    return InnerLoop(plant, gains, _link(link), sys, ev, modes, em)
+    return InnerLoop(plant, gains, _link(link), sys, ev, modes, em, _sample_period(h))
 
 
-def inner_loop_tf(plant: JointPlant, gains: InnerGains) -> Any:
+def inner_loop_tf(plant: JointPlant, gains: InnerGains, h: float = 0.0) -> Any:
     """theta(s)/theta_d(s) of the inner loop with q frozen and theta_d_dot = s theta_d.
 
-    ``k_m N_d(s) / ((L s + R - R_hat)(J_m s^2 + B_m s + r^2 K) s + k_m N_theta(s))``
-    (module docstring (a), (c)), as a :class:`control.TransferFunction`.
+    ``k_m N_d(s) / (E(s) (J_m s^2 + B_m s + r^2 K) + k_m N_theta(s))`` (:func:`_electrical`),
+    as a :class:`control.TransferFunction`.
     """
     import control
 
-    g = gains
-    a = g.rho / g.epsilon
-    num = plant.k_m * np.array([g.k_b_hat, g.k_b_hat * g.c1 + a, a * g.c1])
-    return control.tf(num, inner_loop_polynomial(plant, gains))
+    _, _, n_d = _electrical(plant, gains, h)
+    return control.tf(plant.k_m * n_d, inner_loop_polynomial(plant, gains, h))
 
 
 #: Parameters :func:`inner_loop_sweep` can vary.
@@ -489,7 +548,7 @@ class InnerSweep:
         Its damping ratio.
     min_damping : ndarray (n,)
         Smallest damping over all modes at each value.
-    eigenvalues : ndarray of complex (n, 4)
+    eigenvalues : ndarray of complex (n, number of states)
     """
 
     parameter: str
@@ -527,9 +586,16 @@ class InnerSweep:
 
 
 def inner_loop_sweep(
-    plant: JointPlant, gains: InnerGains, parameter: str, values: Sequence[float]
+    plant: JointPlant,
+    gains: InnerGains,
+    parameter: str,
+    values: Sequence[float],
+    h: float = 0.0,
 ) -> InnerSweep:
-    """Inner-loop modes (q frozen) over ``values`` of one parameter (see :class:`InnerSweep`)."""
+    """Inner-loop modes (q frozen) over ``values`` of one parameter (see :class:`InnerSweep`).
+
+    ``h``: controller sample period [s] as in :func:`inner_loop`.
+    """
     if parameter not in SWEEP_PARAMETERS:
         raise ConfigError(
             f"sweep parameter must be one of {', '.join(SWEEP_PARAMETERS)}; got {parameter!r}"
@@ -543,7 +609,7 @@ def inner_loop_sweep(
             gv = replace(gains, k_b_hat=v * plant.k_b)
         else:
             gv = replace(gains, **{parameter: v})
-        loop = inner_loop(plant, gv)
+        loop = inner_loop(plant, gv, h=h)
         em.append(loop.electromechanical.value)
         zeta.append(loop.electromechanical.damping)
         zmin.append(loop.min_damping)
@@ -590,32 +656,40 @@ def flexible_loop_polynomial(plant: JointPlant, outer: OuterGains):
     )
 
 
-def full_loop_polynomial(plant: JointPlant, inner: InnerGains, outer: OuterGains):
+def _link_polynomials(plant: JointPlant, inner: InnerGains, h: float):
+    """(den, n_d) of q/theta_d = k_m r K N_d / den, den = E (M (d s^2 + K) - r^2 K^2)
+    + k_m N_theta (d s^2 + K)."""
+    p = plant
+    e_poly, n_theta, n_d = _electrical(plant, inner, h)
+    mech = np.array([p.J_m, p.B_m, p.r**2 * p.K])
+    link = np.array([p.d, 0.0, p.K])
+    inner_mech = np.polysub(np.polymul(mech, link), [p.r**2 * p.K**2])
+    den = np.polyadd(np.polymul(e_poly, inner_mech), p.k_m * np.polymul(n_theta, link))
+    return den, n_d
+
+
+def full_loop_polynomial(
+    plant: JointPlant, inner: InnerGains, outer: OuterGains, h: float = 0.0
+):
     """The whole linearised joint loop: inner SMC + motor + spring + link + outer law.
 
-    See the module docstring (c). A pseudo-polynomial of degree 7 with the fractional terms
-    s^(3+gamma), s^(2+gamma), s^(1+gamma).
+    See the module docstring (c): ``s den(s) + k_m r K kappa N_d(s) (K_d s^(1+gamma) + K_p s +
+    K_I)`` with den, N_d of :func:`link_transfer_function`; with h > 0 the sampled controller's
+    hold enters as a half-sample Pade delay (:func:`_electrical`); the discretisation of the
+    outer law itself (GL operator, Euler sums) is not modelled. A pseudo-polynomial of degree 7
+    (8 with the delay) with the fractional terms s^(k+gamma).
     """
     from .polynomial import FOPolynomial
 
-    p, g, o = plant, inner, outer
-    a = g.rho / g.epsilon
-    dR = p.R - g.R_hat
-    mech = np.array([p.J_m, p.B_m, p.r**2 * p.K])
-    link = np.array([p.d, 0.0, p.K])
-    n_theta = np.array([p.k_b, g.k_b_hat * g.c1 + a, a * g.c1])
-    n_d = np.array([g.k_b_hat, g.k_b_hat * g.c1 + a, a * g.c1])
-    # integer part: s^2 (L s + dR)(M (d s^2 + K) - r^2 K^2) + k_m s N_theta (d s^2 + K)
-    inner_mech = np.polysub(np.polymul(mech, link), [p.r**2 * p.K**2])
-    part1 = np.polymul(np.polymul([p.L, dR], inner_mech), [1.0, 0.0, 0.0])
-    part2 = p.k_m * np.polymul(np.polymul(n_theta, link), [1.0, 0.0])
-    integer = np.polyadd(part1, part2)
+    p, o = plant, outer
+    den, n_d = _link_polynomials(plant, inner, h)
+    integer = np.polymul(den, [1.0, 0.0])
     deg = integer.size - 1
     terms = [(float(c), float(deg - i)) for i, c in enumerate(integer)]
-    # fractional part: k_m r K kappa N_d(s) (K_d s^(1+gamma) + K_p s + K_I)
     gain = p.k_m * p.r * p.K * o.kappa
+    nd = n_d.size - 1
     for j, cd in enumerate(n_d):
-        pw = 2.0 - j
+        pw = float(nd - j)
         terms += [
             (gain * cd * o.kd, pw + 1.0 + o.gamma),
             (gain * cd * o.kp, pw + 1.0),
@@ -624,26 +698,17 @@ def full_loop_polynomial(plant: JointPlant, inner: InnerGains, outer: OuterGains
     return FOPolynomial.from_terms([(c, a_) for c, a_ in terms if c != 0.0])
 
 
-def link_transfer_function(plant: JointPlant, inner: InnerGains) -> Any:
+def link_transfer_function(plant: JointPlant, inner: InnerGains, h: float = 0.0) -> Any:
     """q(s)/theta_d(s) of the inner loop with the coupled link, theta_d_dot = s theta_d.
 
-    ``k_m r K N_d / (s (L s + dR)(M (d s^2 + K) - r^2 K^2) + k_m N_theta (d s^2 + K))``
-    (module docstring (c)), as a :class:`control.TransferFunction`.
+    ``k_m r K N_d / (E (M (d s^2 + K) - r^2 K^2) + k_m N_theta (d s^2 + K))``, M = J_m s^2 +
+    B_m s + r^2 K (module docstring (c), :func:`_electrical`), as a
+    :class:`control.TransferFunction`.
     """
     import control
 
-    p, g = plant, inner
-    a = g.rho / g.epsilon
-    mech = np.array([p.J_m, p.B_m, p.r**2 * p.K])
-    link = np.array([p.d, 0.0, p.K])
-    n_theta = np.array([p.k_b, g.k_b_hat * g.c1 + a, a * g.c1])
-    n_d = np.array([g.k_b_hat, g.k_b_hat * g.c1 + a, a * g.c1])
-    inner_mech = np.polysub(np.polymul(mech, link), [p.r**2 * p.K**2])
-    den = np.polyadd(
-        np.polymul(np.polymul([p.L, p.R - g.R_hat], inner_mech), [1.0, 0.0]),
-        p.k_m * np.polymul(n_theta, link),
-    )
-    return control.tf(p.k_m * p.r * p.K * n_d, den)
+    den, n_d = _link_polynomials(plant, inner, h)
+    return control.tf(plant.k_m * plant.r * plant.K * n_d, den)
 
 
 def outer_controller(outer: OuterGains):
@@ -659,12 +724,17 @@ LOOP_MODELS = ("paper", "rigid", "flexible", "full")
 
 
 def true_loop_open(
-    plant: JointPlant, outer: OuterGains, model: str = "flexible", inner: InnerGains | None = None
+    plant: JointPlant,
+    outer: OuterGains,
+    model: str = "flexible",
+    inner: InnerGains | None = None,
+    h: float = 0.0,
 ):
     """Loop transfer function L(s) of the joint (module docstring (b), (c)).
 
     ``"rigid"``: r C(s); ``"flexible"``: C(s) K r / (d s^2 + K); ``"full"``: C(s) q(s)/theta_d(s)
-    with the real inner loop (needs ``inner``). C(s) = :func:`outer_controller`.
+    with the real inner loop (needs ``inner``; ``h`` as in :func:`full_loop_polynomial`).
+    C(s) = :func:`outer_controller`.
     """
     from .fotf import as_fotf, s
 
@@ -676,7 +746,7 @@ def true_loop_open(
     if model == "full":
         if inner is None:
             raise ConfigError("the full loop needs the inner-loop gains (inner=InnerGains(...))")
-        return c * as_fotf(link_transfer_function(plant, inner))
+        return c * as_fotf(link_transfer_function(plant, inner, h))
     raise ConfigError(f"model must be one of rigid, flexible, full; got {model!r}")
 
 
@@ -797,6 +867,7 @@ def true_loop(
     *,
     models: Sequence[str] = LOOP_MODELS,
     margins: bool = True,
+    h: float = 0.0,
     **options: Any,
 ) -> dict[str, LoopCheck]:
     """Check the paper's polynomial and the true joint loops (module docstring (b), (c)).
@@ -810,6 +881,8 @@ def true_loop(
         Any of ``"paper"``, ``"rigid"``, ``"flexible"``, ``"full"``.
     margins : bool
         Also compute gain/phase margins from the exact loop response.
+    h : float
+        Controller sample period [s] for the full loop (0: continuous).
     **options
         Passed to :func:`fracctl.stability.check_stability`.
 
@@ -829,10 +902,10 @@ def true_loop(
         elif model == "full":
             if inner is None:
                 raise ConfigError("the full loop needs the inner-loop gains (inner=...)")
-            poly = full_loop_polynomial(plant, inner, outer)
+            poly = full_loop_polynomial(plant, inner, outer, h)
         else:
             raise ConfigError(f"model must be one of {', '.join(LOOP_MODELS)}; got {model!r}")
-        loop = true_loop_open(plant, outer, model, inner) if margins else None
+        loop = true_loop_open(plant, outer, model, inner, h) if margins else None
         out[model] = _loop_check(model, poly, loop, **options)
     return out
 
@@ -878,6 +951,7 @@ def check_joint(
     joint: int = 1,
     min_damping: float = DEFAULT_MIN_DAMPING,
     inner_min_damping: float = DEFAULT_INNER_MIN_DAMPING,
+    h: float = 0.0,
     **options: Any,
 ) -> JointCheck:
     """Run the whole design check of one joint (module docstring (d)).
@@ -887,14 +961,15 @@ def check_joint(
     or one of its complex principal-sheet roots has damping below ``min_damping`` (in the full
     loop, roots at or above half the electromechanical frequency are inner-loop modes and are
     judged by ``inner_min_damping``). Each warning says whether the paper's test passes (the
-    case the paper cannot see).
+    case the paper cannot see). ``h`` is the controller's sample period [s] for the inner and
+    full loops (0: continuous; see :func:`inner_loop`).
     """
     zmin = in_range("min_damping", min_damping, -1.0, 1.0, lo_closed=True, hi_closed=True)
     zin = in_range(
         "inner_min_damping", inner_min_damping, -1.0, 1.0, lo_closed=True, hi_closed=True
     )
-    il = inner_loop(plant, inner)
-    loops = true_loop(plant, outer, inner, **options)
+    il = inner_loop(plant, inner, h=h)
+    loops = true_loop(plant, outer, inner, h=h, **options)
     paper = loops["paper"]
     tag = "although the paper's test passes" if paper.stable else "and the paper's test fails"
     warns: list[str] = []
@@ -924,9 +999,9 @@ def check_joint(
     for key in ("rigid", "flexible", "full"):
         lc = loops[key]
         if not lc.stable:
-            warns.append(
-                f"{j}: {names[key]} is {lc.report.verdict.upper()} {tag}: {lc.polynomial}"
-            )
+            bad = [m for m in lc.roots if m.value.real >= 0]
+            where = f" (root {_c(bad[0].value)}, damping {bad[0].damping:.3f})" if bad else ""
+            warns.append(f"{j}: {names[key]} is {lc.report.verdict.upper()}{where} {tag}")
             continue
         for root in lc.roots:
             # in the full loop, the electromechanical (inner-loop) modes are judged by the
@@ -959,6 +1034,8 @@ class DesignCheck:
         Where the link inertia and the task-space gain kappa were evaluated.
     min_damping, inner_min_damping : float
         The thresholds used.
+    h : float
+        Controller sample period [s] used for the inner and full loops (0: continuous).
     """
 
     scenario: str
@@ -966,6 +1043,7 @@ class DesignCheck:
     configuration: dict = field(default_factory=dict)
     min_damping: float = DEFAULT_MIN_DAMPING
     inner_min_damping: float = DEFAULT_INNER_MIN_DAMPING
+    h: float = 0.0
 
     @property
     def warnings(self) -> tuple[str, ...]:
@@ -993,6 +1071,7 @@ class DesignCheck:
                 "min_damping": self.min_damping,
                 "inner_min_damping": self.inner_min_damping,
             },
+            "h_s": self.h,
             "inner_loop": inner,
             **per,
             "warnings": list(self.warnings),
@@ -1004,6 +1083,9 @@ class DesignCheck:
         rows = [
             f"design check of {self.scenario}",
             f"  link inertia and kappa at {self.configuration.get('description', '?')}",
+            "  inner and full loops "
+            + (f"with the sampled controller's hold (h = {self.h:g} s)" if self.h
+               else "with a continuous controller"),
             "",
         ]
         head = (
@@ -1189,6 +1271,7 @@ def analyse(
     q: Sequence[float] | None = None,
     min_damping: float = DEFAULT_MIN_DAMPING,
     inner_min_damping: float = DEFAULT_INNER_MIN_DAMPING,
+    h: float | None = None,
     **options: Any,
 ) -> DesignCheck:
     """The design check of every joint of a scenario (:func:`check_joint`, :func:`joint_models`).
@@ -1201,6 +1284,9 @@ def analyse(
         Representative configuration (default: the reference circle's centre).
     min_damping, inner_min_damping : float
         Thresholds of "poorly damped" (defaults 0.4 and 0.1).
+    h : float, optional
+        Controller sample period [s]; default the scenario's ``sim.h`` (the simulated
+        controller holds its voltage over each step); 0 for a continuous controller.
     **options
         Passed to :func:`fracctl.stability.check_stability`.
     """
@@ -1209,11 +1295,14 @@ def analyse(
 
         scenario = load_scenario(scenario)
     models, config = joint_models(scenario, q)
+    hh = _sample_period(scenario.sim.h if h is None else h)
     joints = tuple(
         check_joint(
             plant, inner, outer, joint=j + 1, min_damping=min_damping,
-            inner_min_damping=inner_min_damping, **options,
+            inner_min_damping=inner_min_damping, h=hh, **options,
         )
         for j, (plant, inner, outer) in enumerate(models)
     )
-    return DesignCheck(scenario.name, joints, config, float(min_damping), float(inner_min_damping))
+    return DesignCheck(
+        scenario.name, joints, config, float(min_damping), float(inner_min_damping), hh
+    )

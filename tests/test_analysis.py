@@ -247,7 +247,9 @@ def _link_tf_from_state_space(g):
     q_tdd = control.ss2tf(sys[4, 1])
     gq = control.minreal(q_td + control.tf([1.0, 0.0], [1.0]) * q_tdd, verbose=False)
     assert len(gq.poles()) == 6  # I, theta, theta_dot, z, q, q_dot
-    return gq
+    num = np.asarray(gq.num_array[0, 0], dtype=float)
+    num[np.abs(num) < 1e-12 * np.abs(num).max()] = 0.0  # ss2tf rounding noise (~1e-16 rel.)
+    return control.tf(np.trim_zeros(num, "f"), gq.den_array[0, 0])
 
 
 def test_full_loop_polynomial_against_the_state_space():
@@ -341,3 +343,76 @@ def test_bad_input(call, words):
     assert isinstance(info.value, FracctlError)
     for word in words:
         assert word in str(info.value), str(info.value)
+
+
+# --------------------------------------------------------------------------- sampling
+
+
+def _exact_zoh_mode(g, h):
+    """Electromechanical eigenvalue of the sampled inner loop, exactly (q frozen): the plant
+    under a zero-order hold (matrix exponential), the law at the samples, the integrator
+    W_{k+1} = W_k + h e_k as in fracctl.simulate; mapped back by s = log(z)/h."""
+    from scipy.linalg import expm
+
+    p = PLANT
+    a = g.rho / g.epsilon
+    kc = g.k_b_hat * g.c1 + a
+    Ap = np.array([[-p.R / p.L, 0, -p.k_b / p.L], [0, 0, 1],
+                   [p.k_m / p.J_m, -p.r**2 * p.K / p.J_m, -p.B_m / p.J_m]])
+    M = np.zeros((4, 4))
+    M[:3, :3], M[0, 3] = Ap * h, h / p.L
+    E = expm(M)
+    Phi, Gam = E[:3, :3], E[:3, 3:]
+    Acl = np.zeros((4, 4))
+    Acl[:3, :3] = Phi + Gam @ np.array([[g.R_hat, -kc, 0.0]])
+    Acl[:3, 3:] = Gam * a * g.c1
+    Acl[3, 1], Acl[3, 3] = -h, 1.0
+    s_eq = np.log(np.linalg.eigvals(Acl).astype(complex)) / h
+    return s_eq[np.argmax(s_eq.imag)]
+
+
+@pytest.mark.parametrize("gains", [SIM1, SIM2, replace(SIM2, R_hat=1.6), replace(SIM1, rho=3.0)])
+@pytest.mark.parametrize("h", [1e-4, 2e-4, 4e-4])
+def test_pade_hold_matches_the_exact_sampled_loop(gains, h):
+    exact = _exact_zoh_mode(gains, h)
+    em = an.inner_loop(PLANT, gains, h=h).electromechanical.value
+    assert abs(em - exact) < 0.015 * abs(exact)
+    tol = 2.5e-3 if h <= 2e-4 else 5e-3  # the Pade delay is a low-frequency approximation
+    assert -em.real / abs(em) == pytest.approx(-exact.real / abs(exact), abs=tol)
+    poly_roots = np.roots(an.inner_loop_polynomial(PLANT, gains, h))
+    assert np.min(np.abs(poly_roots - em)) < 1e-6 * abs(em)
+    # for the damped (R_hat < R) loops, sampling takes damping away: the hold is a delay
+    if gains.R_hat < PLANT.R:
+        assert -em.real / abs(em) < an.inner_loop(PLANT, gains).electromechanical.damping
+
+
+@pytest.mark.parametrize(
+    "name, overrides, unstable",
+    [
+        ("paper-sim2", {"controller.R_hat": "1.6"}, True),   # exact motor model (notes 5)
+        ("paper-sim2", {}, False),                           # R_hat = 0.9 R
+        ("paper-sim1", {"controller.rho": "3"}, True),       # rho = 3 V in Simulation 1
+        ("paper-sim1", {}, False),                           # rho = 2 V
+    ],
+)
+def test_simulation_chatters_exactly_where_the_analysis_says_unstable(name, overrides, unstable):
+    """fracctl.simulate (the compiled nonlinear two-link loop, sampled at h) against the
+    per-joint linear analysis with the same sample period."""
+    from fracctl.scenario import load_scenario
+    from fracctl.simulate import simulate
+
+    sc = load_scenario(name).with_overrides({**overrides, "sim.duration": "3", "sim.t_ss": "1.5"})
+    check = an.analyse(sc)
+    says_unstable = any(not jc.inner.stable or not jc.loops["full"].stable for jc in check.joints)
+    assert says_unstable == unstable
+    assert all(jc.loops["paper"].stable for jc in check.joints)  # the paper sees nothing
+    m = simulate(sc, signals=False, on_divergence="return").metrics
+    assert not m["diverged"]
+    if unstable:
+        assert m["chatter"] > 100 and m["saturated_fraction_ss"] > 0.05  # +-v_max reversals
+        bad = [r for jc in check.joints for r in (*jc.inner.modes, *jc.loops["full"].roots)
+               if r.value.real > 0]
+        f_mode = max(r.frequency_hz for r in bad)
+        assert m["chatter"] / 2 == pytest.approx(f_mode, rel=0.15)  # ~85 Hz either way
+    else:
+        assert m["chatter"] == 0 and m["saturated_fraction_ss"] == 0

@@ -20,8 +20,10 @@ def test_check_json_and_outputs(tmp_path, capsys):
     assert data["scenario"] == "paper-sim1"
     inner = data["inner_loop"][0]
     em = inner["electromechanical"]["value"]
-    assert abs(complex(em["re"], em["im"])) == pytest.approx(575.36, rel=1e-4)
-    assert inner["electromechanical"]["damping"] == pytest.approx(0.0693, abs=1e-4)
+    # sampled at the scenario's h = 2e-4 s: 85 Hz, damping 0.057 (0.069 for a continuous law)
+    assert data["h_s"] == 2e-4 and inner["h_s"] == 2e-4
+    assert abs(complex(em["re"], em["im"])) / (2 * 3.14159265) == pytest.approx(85.3, abs=0.1)
+    assert inner["electromechanical"]["damping"] == pytest.approx(0.0570, abs=5e-4)
     assert all(set(m) == {"re", "im"} for m in inner["modes"])
     assert len(inner["damping"]) == len(inner["modes"])
     true = data["true_loop"][0]
@@ -71,3 +73,13 @@ def test_check_bad_input_exit_2(argv, words, tmp_path, capsys):
     assert err.count("\n") == 1 and "Traceback" not in err
     for word in words:
         assert word in err
+
+
+def test_check_continuous_controller(tmp_path, capsys):
+    rc = main(["check", "paper-sim1", "--continuous", "--json", "--no-plot", "--out",
+               str(tmp_path)])
+    data = _json(capsys)
+    assert rc == 1 and data["h_s"] == 0.0
+    em = data["inner_loop"][0]["electromechanical"]
+    assert em["damping"] == pytest.approx(0.0693, abs=1e-4)  # c1 = 50, R_hat = 0.9 R
+    assert abs(complex(em["value"]["re"], em["value"]["im"])) == pytest.approx(575.36, rel=1e-4)

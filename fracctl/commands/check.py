@@ -31,7 +31,8 @@ damping), the paper's polynomial K_d s^(1+gamma) + K_p s + K_I, and the true loo
 gear ratio r and the joint flexibility K (ideal inner loop: rigid and flexible joint; full:
 with the real inner loop), each checked with check_stability; gain/phase margins from the exact
 loop response. The link inertia d_jj and the task-space gain kappa are taken at the centre of
-the reference circle (or --q).
+the reference circle (or --q). The inner and full loops include the hold of the controller
+sampled at the scenario's sim.h (a half-sample Pade delay); --continuous drops it.
 
 Warnings: the paper's test fails; an inner-loop mode is unstable or has damping below
 --inner-min-damping (default 0.1); a true loop is not stable or its least damped root has
@@ -66,6 +67,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--q", default=None, metavar="Q1,Q2",
                         help="link angles [rad] of the configuration for d_jj and kappa "
                              "(default: inverse kinematics of the reference centre)")
+    parser.add_argument("--continuous", action="store_true",
+                        help="analyse a continuous controller (ignore the sample period sim.h)")
     parser.add_argument("--no-plot", action="store_true", help="do not write root_map.png")
 
 
@@ -97,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
         kwargs["min_damping"] = args.min_damping
     if args.inner_min_damping is not None:
         kwargs["inner_min_damping"] = args.inner_min_damping
+    if args.continuous:
+        kwargs["h"] = 0.0
     result = analysis.analyse(scenario, q=_parse_q(args.q), **kwargs)
     data = result.to_dict()
     write_json(out / "check.json", data)

@@ -35,7 +35,10 @@ so it cannot fail. This module checks the loop that is really there, per joint:
     the paper's motor) is dR/L and B_m/J_m, and the position gain k_m (k_b_hat c1 + rho/epsilon)
     of the quartic's s-coefficient pushes the pair to the right. The Hurwitz condition
     a3 a2 > a4 a1 fails for dR = 0 (R_hat = R): the pair is unstable for R_hat >= R, and its
-    damping falls as rho/epsilon and c1 grow (notes section 5).
+    damping falls as rho/epsilon and c1 grow (notes section 5). Paper's motor, k_b_hat = 0.9 k_b,
+    rho = 2 V, epsilon = 0.2: R_hat = 0.9 R gives -58.3 +- 574.8i (damping 0.101) for c1 = 10
+    (Simulation 2) and damping 0.069 for c1 = 50 (Simulation 1); R_hat = R gives
+    +21.1 +- 583.2i. Sampled at h = 2e-4 s: damping 0.091 and 0.057, 85 Hz.
 
 (b) **True loop** (:func:`true_loop`): the outer FO-PID^gamma (21) closed around the joint with an
     ideal inner loop (theta = theta_d). theta is the *motor* angle, q = r theta for a rigid joint,
@@ -66,8 +69,20 @@ so it cannot fail. This module checks the loop that is really there, per joint:
 
 (d) **Design check** (:func:`check_joint`, :func:`analyse`): warns when the paper's test
     passes while the true or full loop is unstable or poorly damped (damping of the s-plane
-    roots on the principal sheet below ``min_damping``, default 0.4, about 25 % overshoot), or
+    roots on the principal sheet below ``min_damping``, default 0.4, about 25 % overshoot;
+    full-loop roots above half the electromechanical frequency count as inner-loop modes), or
     an inner-loop mode is unstable or has damping below ``inner_min_damping`` (default 0.1).
+    Sampled at the scenario's h, it predicts the chatter of the compiled simulation: R_hat = R
+    (inner loop unstable) and rho = 3 V in Simulation 1 (joint 2's full loop unstable, its
+    electromechanical root at +5.3 +- 522i, while the q-frozen inner loop is still damped).
+
+Assumptions and limits: one joint at a time (the other joints and the coupling terms of D(q),
+C(q, q_dot) and g(q) left out; gravity's stiffness dg/dq is small against K); the link inertia
+frozen at one configuration; the task-space law reduced to a scalar gain kappa per joint
+(the diagonal of J_hat^-1 J, exact for uniformly scaled link lengths); linear inside the
+boundary layer and below v_max (the large-signal behaviour, the limit cycle of the voltage, is
+not predicted, only its onset); the outer law's discretisation (GL operator, first differences)
+not modelled.
 
 All functions take plain frozen dataclasses of numbers (:class:`JointPlant`,
 :class:`InnerGains`, :class:`OuterGains`); :func:`joint_models` and :func:`analyse` read them
@@ -1145,16 +1160,19 @@ class DesignCheck:
                     w_max_o = max(w_max_o, max(abs(v) for v in vals))
                     ax_o.plot([v.real for v in vals], [v.imag for v in vals], mk, color=col,
                               mfc="none", label=f"joint {jc.joint}: {model}")
-            ev = jc.inner.eigenvalues
-            w_max_i = max(w_max_i, float(np.max(np.abs(ev))))
+            # the Pade pole of the hold (-4/h) is far out: show up to 3x the 92 Hz mode
+            w_cap = 3.0 * electromechanical_frequency(jc.plant)
+            ev = jc.inner.eigenvalues[np.abs(jc.inner.eigenvalues) <= w_cap]
+            w_max_i = max(w_max_i, float(np.max(np.abs(ev), initial=0.0)))
             ax_i.plot(ev.real, ev.imag, "x", color=col, label=f"joint {jc.joint}: inner loop")
-            full = [m.value for m in jc.loops["full"].roots]
+            full = [m.value for m in jc.loops["full"].roots if abs(m.value) <= w_cap]
             full += [v.conjugate() for v in full]
             ax_i.plot([v.real for v in full], [v.imag for v in full], "+", color=col,
                       label=f"joint {jc.joint}: full loop")
         for ax, wmax, zeta, title in (
             (ax_o, w_max_o, self.min_damping, "Joint loops: principal-sheet roots"),
-            (ax_i, w_max_i, self.inner_min_damping, "Inner loop eigenvalues (and full loop)"),
+            (ax_i, w_max_i, self.inner_min_damping,
+             "Inner loop eigenvalues and full loop, |s| < 3 sqrt(k_m k_b/(L J_m))"),
         ):
             r = 1.1 * wmax
             t = math.acos(max(min(zeta, 1.0), -1.0))

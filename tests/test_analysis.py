@@ -416,3 +416,19 @@ def test_simulation_chatters_exactly_where_the_analysis_says_unstable(name, over
         assert m["chatter"] / 2 == pytest.approx(f_mode, rel=0.15)  # ~85 Hz either way
     else:
         assert m["chatter"] == 0 and m["saturated_fraction_ss"] == 0
+
+
+def test_sweep_and_root_map_figures(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sw = an.inner_loop_sweep(PLANT, SIM2, "rho", [1.0, 2.0, 3.0], h=2e-4)
+    ax = sw.plot()
+    assert ax.get_xlabel() == "rho" and "damping" in ax.get_ylabel() and ax.get_title()
+    assert sw.eigenvalues.shape == (3, 5)  # four states and the hold's Pade state
+    result = an.analyse("paper-sim1")
+    path = result.save_root_map(tmp_path / "map.png")
+    assert path.read_bytes()[:4] == b"\x89PNG"
+    plt.close("all")

@@ -81,6 +81,9 @@ def _is_control_system(obj: Any) -> bool:
 def from_control(sys: Any) -> FOTransferFunction:
     """Convert a continuous-time SISO ``control.TransferFunction`` or ``StateSpace``.
 
+    A state-space system goes through ``control.ss2tf``; numerator coefficients below 1e-13
+    times the largest one are its rounding noise and are set to zero.
+
     Raises
     ------
     DimensionError
@@ -101,9 +104,12 @@ def from_control(sys: Any) -> FOTransferFunction:
         )
     if sys.dt not in (0, None):
         raise ConfigError(f"a continuous-time system is required (dt = 0); got dt = {sys.dt!r}")
-    tf = control.ss2tf(sys) if isinstance(sys, control.StateSpace) else sys
+    is_ss = isinstance(sys, control.StateSpace)
+    tf = control.ss2tf(sys) if is_ss else sys
     num = np.atleast_1d(np.asarray(tf.num_array[0, 0], dtype=float))
     den = np.atleast_1d(np.asarray(tf.den_array[0, 0], dtype=float))
+    if is_ss:  # ss2tf leaves rounding noise (~1e-16 relative) where coefficients are zero
+        num = np.where(np.abs(num) < 1e-13 * np.abs(num).max(initial=0.0), 0.0, num)
     return FOTransferFunction(_poly_from_coeffs(num), _poly_from_coeffs(den))
 
 

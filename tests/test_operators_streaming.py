@@ -152,6 +152,27 @@ def test_soe_tolerance_controls_modes_and_error():
     assert SumOfExponentialsGL(0.8, H, recent=4, n_steps=20_000).n_modes > loose.n_modes
 
 
+@pytest.mark.parametrize(("a", "recent"), [(0.8, 16), (-0.9, 16), (-1.7, 8), (0.8, 200)])
+def test_soe_state_space_form_and_both_step_paths(a, recent):
+    """step() (dense state-space form up to 160 states, structured beyond), the LTI matrices of
+    state_space() and the vectorised run() are one operator."""
+    h, n = 1e-3, 1500
+    x = test_signal(n, h)
+    op = SumOfExponentialsGL(a, h, n_steps=n, recent=recent)
+    y = op.run(x)
+    scale = np.max(np.abs(y))
+    _, ys = stream(op, x)
+    np.testing.assert_allclose(ys, y, rtol=0, atol=1e-12 * scale)
+    A, B, C, D = op.state_space()
+    assert A.shape == (op.state_size, op.state_size)
+    assert np.max(np.abs(np.linalg.eigvals(A))) <= 1.0 + 1e-12  # modes decay, sums marginal
+    s, yl = op.initial_state(), np.empty(n)
+    for k, xk in enumerate(x):
+        yl[k] = C @ s + D * xk
+        s = A @ s + B * xk
+    np.testing.assert_allclose(yl, y, rtol=0, atol=1e-12 * scale)
+
+
 def test_casadi_function_on_sx_and_mx_symbols():
     op = SumOfExponentialsGL(0.6, H, n_steps=10_000)
     f = op.casadi_function("d_gamma")

@@ -46,6 +46,9 @@ from .weights import gl_weights
 
 __all__ = ["FullMemoryGL", "ShortMemoryGL", "SumOfExponentialsGL"]
 
+#: Largest SOE state for which :meth:`SumOfExponentialsGL.step` uses the dense state-space form.
+_DENSE_MAX = 160
+
 
 def _signal(x: object) -> np.ndarray:
     arr = finite_array("x (the signal)", x)
@@ -201,6 +204,7 @@ class SumOfExponentialsGL:
     _coef: np.ndarray = field(init=False, repr=False, compare=False)
     _sums: int = field(init=False, repr=False, compare=False)
     _modes: object = field(init=False, repr=False, compare=False)
+    _ss: tuple | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         a = check_order(self.alpha)
@@ -221,6 +225,8 @@ class SumOfExponentialsGL:
         object.__setattr__(self, "_lam", modes.lam)
         object.__setattr__(self, "_coef", coef)
         object.__setattr__(self, "_sums", modes.n_sums)
+        dense = self._build_state_space() if self.state_size <= _DENSE_MAX else None
+        object.__setattr__(self, "_ss", dense)
 
     # -- description -------------------------------------------------------------------------
     @property
@@ -253,21 +259,66 @@ class SumOfExponentialsGL:
         """Zero history: ``np.zeros(state_size)``."""
         return np.zeros(self.state_size)
 
+    def _build_state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        L, p, h = self.recent, self._lam.size, self.h
+        n = self.state_size
+        a_mat = np.zeros((n, n))
+        b_vec = np.zeros(n)
+        a_mat[1:L, : L - 1] = np.eye(L - 1)  # shift the recent samples
+        b_vec[0] = 1.0
+        a_mat[L : L + p, L : L + p] = np.diag(self._lam)  # m_i <- lambda_i m_i + x_{k-L}
+        a_mat[L : L + p, L - 1] = 1.0
+        c_vec = np.concatenate([self._taps[1:], self._coef, np.zeros(self._sums)])
+        d = float(self._taps[0])
+        for i in range(self._sums):  # acc_i <- acc_i + h * (output of the previous level)
+            row = L + p + i
+            c_vec = h * c_vec
+            c_vec[row] = 1.0
+            d = h * d
+            a_mat[row] = c_vec
+            b_vec[row] = d
+        for arr in (a_mat, b_vec, c_vec):
+            arr.flags.writeable = False
+        return a_mat, b_vec, c_vec, d
+
+    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """The operator as a discrete LTI system: ``s' = A s + B x``, ``y = C s + D x``.
+
+        Returns
+        -------
+        A : ndarray (state_size, state_size)
+        B, C : ndarray (state_size,)
+        D : float
+        """
+        a_mat, b_vec, c_vec, d = self._ss or self._build_state_space()
+        return a_mat.copy(), b_vec.copy(), c_vec.copy(), d
+
     def step(self, state: np.ndarray, x: float) -> tuple[np.ndarray, float]:
-        """Advance one sample: returns ``(state_next, y_k)`` (no input checks, for speed)."""
-        L, p = self.recent, self._lam.size
-        taps = self._taps
-        buf = state[:L]
-        m = state[L : L + p]
-        y = float(taps[0] * x + taps[1:] @ buf + self._coef @ m)
-        new = np.empty_like(state)
+        """Advance one sample: returns ``(state_next, y_k)`` (no input checks, for speed).
+
+        Uses the dense state-space form (one matrix-vector product: fewer Python-level calls
+        than the structured update of :meth:`casadi_function`) up to 160 states, the structured
+        update beyond.
+        """
+        if self._ss is None:  # large state: structured update, O(L + p) work
+            L, p = self.recent, self._lam.size
+            new = np.empty_like(state)
+            new[0] = x
+            new[1:L] = state[: L - 1]
+            np.multiply(self._lam, state[L : L + p], out=new[L : L + p])
+            new[L : L + p] += state[L - 1]
+            taps = self._taps
+            y = float(taps[0] * x + taps[1:] @ state[:L] + self._coef @ state[L : L + p])
+            for i in range(self._sums):
+                y = float(state[L + p + i] + self.h * y)
+                new[L + p + i] = y
+            return new, y
+        a_mat, b_vec, c_vec, d = self._ss
+        y = float(c_vec @ state + d * x)
+        if self._sums:
+            return a_mat @ state + b_vec * x, y
+        new = a_mat @ state
         new[0] = x
-        new[1:L] = buf[: L - 1]
-        new[L : L + p] = self._lam * m + buf[L - 1]
-        h = self.h
-        for i in range(self._sums):
-            y = state[L + p + i] + h * y
-            new[L + p + i] = y
         return new, y
 
     def casadi_function(self, name: str = "fo_step") -> ca.Function:

@@ -148,3 +148,21 @@ def test_gamma_in_the_space(short, tmp_path):
     assert gammas <= {0.55, 0.6, 0.65}
     assert res.comparison["tuned"]["feasible"]
     assert math.isclose(res.gains["gamma"], res.params["gamma"])
+
+
+def test_inner_loop_parameters_reach_the_simulator(short):
+    # c1, rho, epsilon are numeric inputs of the same binary: no recompilation, and the tuned
+    # scenario carries the values the search chose
+    space = {"kd": (30.0, 600.0), "c1": (5.0, 50.0), "rho": (1.0, 3.0), "epsilon": (0.1, 0.5)}
+    rec = Recording(short)
+    res = fracctl.tune(short, space=space, budget=8, seed=3, delta=DELTA, progress=False,
+                       evaluator=rec)
+    assert rec.seen[0] == {"kd": 90.0, "c1": 10.0, "rho": 2.0, "epsilon": 0.2}  # the paper's
+    for c in rec.seen[1:]:
+        assert 5.0 <= c["c1"] <= 50.0 and 1.0 <= c["rho"] <= 3.0 and 0.1 <= c["epsilon"] <= 0.5
+    assert len({(c["c1"], c["rho"]) for c in rec.seen}) == len(rec.seen)
+    ctrl = res.scenario.controller
+    assert (ctrl.c1, ctrl.rho, ctrl.epsilon) == (res.params["c1"], res.params["rho"],
+                                                  res.params["epsilon"])
+    metrics = rec.inner([rec.seen[0], rec.seen[1]])
+    assert metrics[0]["itae"] != metrics[1]["itae"]

@@ -209,6 +209,20 @@ class FOTransferFunction:
 
         return check_stability(self.characteristic_polynomial(), **options)
 
+    def poles(self, **options: Any) -> np.ndarray:
+        """Zeros of the denominator on the principal sheet, in the s-plane (complex ndarray).
+
+        From :meth:`stability` (``w = s^(1/m)`` roots with ``|arg w| < pi/m`` mapped by
+        ``s = w^m``); for eq (55) the pair -1.508 +- 0.068i (notes section 1).
+        """
+        report = self.stability(**options)
+        poles = getattr(report, "poles", None)
+        if poles is not None:
+            return np.asarray(poles, dtype=complex)
+        w = np.asarray(report.roots, dtype=complex)
+        m = report.sheets or 1
+        return w[np.abs(np.angle(w)) < math.pi / m] ** m
+
     # ------------------------------------------------------------------ algebra
     def __add__(self, other: Any) -> FOTransferFunction:
         o = _coerce(other)

@@ -77,6 +77,15 @@ def test_feedback_characteristic_polynomial():
     np.testing.assert_allclose(cl.characteristic_polynomial()(POINTS), expected(POINTS))
 
 
+def test_poles_on_the_principal_sheet():
+    np.testing.assert_allclose(np.sort((1 / (s**2 + 3 * s + 2)).poles().real), [-2, -1],
+                               rtol=1e-10)
+    p = (1 / (70 * s**1.8 + 1400 * s + 2000)).poles()  # eq (55): w5,6 of eq (57) to the 5th
+    w56 = 0.8842 + 0.6303j
+    np.testing.assert_allclose(np.sort_complex(p), np.sort_complex([w56**5, np.conj(w56) ** 5]),
+                               rtol=2e-3)
+
+
 def test_exact_frequency_response_closed_forms():
     w = np.geomspace(1e-3, 1e3, 41)
     for a in (0.3, 1.0, 1.8, -0.6):

@@ -236,9 +236,10 @@ def test_mittag_leffler_solves_relaxation(a):
     """y = E_a(-t^a) solves D_C^a y = -y: the residual converges with order 1 + a (the t^a
     term of y limits it), for t away from 0."""
     errs = []
-    for n in (101, 201, 401):
-        t, h = grid(n)
-        y = mittag_leffler_neg(a, t)
+    fine = mittag_leffler_neg(a, grid(401)[0])  # nested grids: evaluate once, subsample
+    for step in (4, 2, 1):
+        t, h = grid(400 // step + 1)
+        y = fine[::step]
         errs.append(np.max(np.abs(fracdiff(y, a, h, kind="caputo") + y)[t >= 0.25]))
     assert eoc(errs) > 1 + a - 0.15, errs
     assert errs[-1] < 3e-4

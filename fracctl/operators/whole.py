@@ -28,6 +28,9 @@ Schemes
             of ``P`` (``D^alpha t^k = k! t^(k-alpha) / Gamma(k+1-alpha)``) is added.  Second
             order for smooth ``x``.  Default for kinds ``"rl"`` and ``"caputo"``.
 
+``Gamma`` is Euler's integral ``Gamma(n) = int_0^inf t^(n-1) e^(-t) dt`` (eq (4); the paper
+prints the lower limit as ``a`` and mixes ``t`` and ``tau``).
+
 The value at ``t = 0``: ``0`` for integrals and for Caputo derivatives; for RL/GL derivatives the
 exact value is infinite when ``x(0) != 0``, and ``h^-alpha w_0 x_0`` (the uncorrected quadrature)
 is returned.

@@ -67,6 +67,8 @@ __all__ = [
     "FIGURE_NAMES",
     "save_figure",
     "save_figures",
+    "thin_minmax",
+    "MAX_POINTS",
 ]
 
 #: Paper figure number -> caption (section 7 of the paper).
@@ -103,6 +105,48 @@ FIGURE_NAMES: dict[str, tuple[str, ...]] = {
 
 _REF_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.2}
 _FIGSIZE = (8.0, 4.8)
+
+
+#: Longest line drawn: longer time series are thinned to a min/max envelope of this many points
+#: (every bucket keeps its extremes, so peaks, steady-state maxima and chatter stay visible).
+MAX_POINTS = 4000
+
+
+def thin_minmax(t: np.ndarray, y: np.ndarray, max_points: int | None = None):
+    """Thin a time series to at most ``max_points`` samples keeping each bucket's min and max.
+
+    Returns ``(t_sub, y_sub)``; the first and last samples and the global extremes are kept.
+    Series no longer than ``max_points`` are returned unchanged.
+    """
+    max_points = MAX_POINTS if max_points is None else int(max_points)
+    t, y = np.asarray(t), np.asarray(y)
+    n = y.shape[0]
+    if n <= max_points or max_points < 4:
+        return t, y
+    buckets = (max_points - 2) // 2
+    size = -(-n // buckets)
+    pad = buckets * size - n
+    yy = np.concatenate([y, np.full(pad, y[-1])]) if pad else y
+    blocks = yy.reshape(buckets, size)
+    base = np.arange(buckets) * size
+    idx = np.concatenate([[0, n - 1], base + np.argmin(blocks, axis=1),
+                          base + np.argmax(blocks, axis=1)])
+    idx = np.unique(np.minimum(idx, n - 1))
+    return t[idx], y[idx]
+
+
+def _stride(n: int, max_points: int | None = None) -> np.ndarray:
+    """Indices of an evenly strided subsample of ``range(n)`` (last index included)."""
+    max_points = MAX_POINTS if max_points is None else int(max_points)
+    if n <= max_points:
+        return np.arange(n)
+    return np.unique(np.append(np.linspace(0, n - 1, max_points).astype(int), n - 1))
+
+
+def _line(ax: Axes, t: np.ndarray, y: np.ndarray, **kw):
+    """``ax.plot`` of a time series, thinned with :func:`thin_minmax`."""
+    tt, yy = thin_minmax(t, y)
+    return ax.plot(tt, yy, **kw)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -369,9 +413,9 @@ def plot_task_tracking(
         _draw_path(ax_path, runs)
     if ax_x is not None:
         for k, (ax, comp) in enumerate(((ax_x, "x"), (ax_y, "y"))):
-            ax.plot(ref.t, Xd[:, k], label=f"desired ${comp}_d$", **_REF_STYLE)
+            _line(ax, ref.t, Xd[:, k], label=f"desired ${comp}_d$", **_REF_STYLE)
             for run, c in zip(runs, colors, strict=True):
-                ax.plot(run.t, run.signal("X")[:, k], color=c, lw=1.0, label=run.label)
+                _line(ax, run.t, run.signal("X")[:, k], color=c, lw=1.0, label=run.label)
             ax.set_ylabel(f"{comp} [m]")
             ax.grid(True, alpha=0.3)
         ax_x.legend(fontsize="small", loc="upper right")
@@ -383,10 +427,12 @@ def plot_task_tracking(
 
 def _draw_path(ax: Axes, runs: list[Run]) -> None:
     Xd = runs[0].signal("X_d")
-    ax.plot(Xd[:, 0], Xd[:, 1], label="desired $X_d$", **_REF_STYLE)
+    xd_idx = _stride(Xd.shape[0])
+    ax.plot(Xd[xd_idx, 0], Xd[xd_idx, 1], label="desired $X_d$", **_REF_STYLE)
     for run, c in zip(runs, _colors(len(runs)), strict=True):
         X = run.signal("X")
-        ax.plot(X[:, 0], X[:, 1], color=c, lw=1.2, label=run.label)
+        idx = _stride(X.shape[0])
+        ax.plot(X[idx, 0], X[idx, 1], color=c, lw=1.2, label=run.label)
         ax.plot(X[0, 0], X[0, 1], "o", color=c, ms=4)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
@@ -449,7 +495,7 @@ def _draw_error_norm(ax: Axes, runs: list[Run], space: str, t_ss: float | None,
             e_max = float(np.max(e[run.t >= t_ss]))
             label = f"{run.label} (max for t >= {t_ss:g} s: {e_max:.3g} {unit})"
             ax.axhline(e_max, color=c, lw=0.8, ls=":")
-        ax.plot(run.t, e, color=c, lw=1.0, label=label)
+        _line(ax, run.t, e, color=c, lw=1.0, label=label)
     if logy:
         ax.set_yscale("log")
     else:
@@ -477,9 +523,9 @@ def plot_joint_tracking(
     qd = ref.signal("q_d")
     for i in range(n):
         ax = axes[i, 0]
-        ax.plot(ref.t, qd[:, i], label=f"desired $q_{{d,{i + 1}}}$", **_REF_STYLE)
+        _line(ax, ref.t, qd[:, i], label=f"desired $q_{{d,{i + 1}}}$", **_REF_STYLE)
         for run, c in zip(runs, colors, strict=True):
-            ax.plot(run.t, run.signal("q")[:, i], color=c, lw=1.0, label=run.label)
+            _line(ax, run.t, run.signal("q")[:, i], color=c, lw=1.0, label=run.label)
         ax.set_ylabel(f"$q_{i + 1}$ [rad]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small", loc="upper right")
@@ -525,9 +571,9 @@ def _draw_voltages(ax: Axes, runs: list[Run], i: int, v_max: float | None,
                    show_demand: bool) -> None:
     for run, c in zip(runs, _colors(len(runs)), strict=True):
         if show_demand:
-            ax.plot(run.t, run.signal("v")[:, i], color=c, lw=0.6, alpha=0.35,
+            _line(ax, run.t, run.signal("v")[:, i], color=c, lw=0.6, alpha=0.35,
                     label=f"{run.label}: demand v")
-        ax.plot(run.t, run.signal("u")[:, i], color=c, lw=0.9, label=run.label)
+        _line(ax, run.t, run.signal("u")[:, i], color=c, lw=0.9, label=run.label)
     if v_max is not None:
         for sign in (1.0, -1.0):
             ax.axhline(sign * v_max, color="tab:red", lw=0.9, ls="--",
@@ -606,9 +652,9 @@ def plot_voltage_demand(
             keep = slice(None) if t_max is None else run.t <= t_max
             v = run.signal("v")[keep, i]
             peak = float(np.max(np.abs(v))) if v.size else float("nan")
-            ax.plot(run.t[keep], run.signal("u")[keep, i], color=c, lw=3.0, alpha=0.3,
+            _line(ax, run.t[keep], run.signal("u")[keep, i], color=c, lw=3.0, alpha=0.3,
                     label=f"{run.label}: applied u")
-            ax.plot(run.t[keep], v, color=c, lw=0.9,
+            _line(ax, run.t[keep], v, color=c, lw=0.9,
                     label=f"{run.label}: demand v (peak {peak:.3g} V)")
         if v_max is not None:
             for sign in (1.0, -1.0):

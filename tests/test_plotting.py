@@ -229,3 +229,25 @@ def test_plot_overview_panels(sim1):
     (tuned,) = [k for k in _lines(ts) if k.startswith("tuned")]
     assert f"{(1 / 0.95 - 1) * (math.hypot(*CENTRE) + RADIUS):.3g} m" in tuned
     assert fig._suptitle.get_text() == "Closed-loop overview"
+
+
+def test_thin_minmax_keeps_extremes_and_ends():
+    # a 170 Hz square-ish chatter burst on a slow sine: the envelope must keep every extreme
+    t = np.linspace(0.0, 20.0, 100_001)
+    y = 10 * np.sin(2 * np.pi * t / 10) + np.where((t > 3) & (t < 3.5),
+                                                     5 * np.sign(np.sin(2 * np.pi * 170 * t)), 0)
+    tt, yy = plotting.thin_minmax(t, y, 4000)
+    assert len(tt) <= 4000 and tt[0] == 0.0 and tt[-1] == 20.0
+    assert yy.max() == y.max() and yy.min() == y.min()
+    burst = (tt > 3) & (tt < 3.5)
+    assert yy[burst].max() == y[(t > 3) & (t < 3.5)].max()  # the burst is still drawn
+    assert np.all(np.diff(tt) > 0)
+    short_t, short_y = plotting.thin_minmax(t[:100], y[:100], 4000)
+    assert short_t is not None and len(short_y) == 100
+    # a long run is drawn thinned: the error-norm line has at most MAX_POINTS points
+    long = {"t": t, "X": np.zeros((t.size, 2)), "X_d": np.stack([y, y], axis=1) * 1e-3}
+    fig = plotting.plot_error_norms(long, t_ss=5.0)
+    (line,) = [ln for ln in fig.axes[0].get_lines() if ln.get_label().startswith("run 1")]
+    assert len(line.get_ydata()) <= plotting.MAX_POINTS
+    expected = np.sqrt(2) * 1e-3 * np.abs(y[t >= 5]).max()
+    assert f"{expected:.3g} m" in line.get_label()

@@ -12,6 +12,7 @@ a file); 3 the run diverged (the message names the time and the state).
 from __future__ import annotations
 
 import argparse
+import importlib
 import re
 import sys
 from pathlib import Path
@@ -135,7 +136,9 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
 
-    from .. import simulate as simulate_module  # CasADi is loaded only for a valid request
+    # CasADi is loaded only for a valid request; import the module (fracctl.simulate the
+    # attribute is the function)
+    simulate_module = importlib.import_module("fracctl.simulate")
 
     progress = False if args.no_progress else None  # None: a bar when stderr is a TTY
     try:

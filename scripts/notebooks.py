@@ -23,7 +23,7 @@ Checks (shared with ``tests/test_notebooks.py``):
   ``FRACCTL_NOTEBOOK_QUICK`` switch;
 * figures: a hidden first cell (added in memory only) records every matplotlib ``Figure`` the
   notebook creates, with :mod:`matplotlib.pyplot` or without it; a hidden last cell renders
-  each one to PNG (so broken mathtext fails) and requires a title on every axes (or a
+  each one not drawn yet to PNG (so broken mathtext fails) and requires a title on every axes (or a
   suptitle) and x and y labels with a unit in square brackets (``"time [s]"``, ``"u [V]"``,
   ``"ratio [-]"``) on every visible axes or on an axes sharing that axis; a colorbar needs a
   labelled long axis.
@@ -83,7 +83,8 @@ def _fracctl_check_run():
     unit = re.compile(r"\\[[^\\]]+\\]")
     problems = []
     for n, fig in enumerate(_fracctl_check_figures, start=1):
-        fig.savefig(io.BytesIO(), format="png")
+        if fig.stale:  # not drawn yet (inline display draws): render, so broken labels fail
+            fig.savefig(io.BytesIO(), format="png")
         where = f"figure {n}"
         sup = fig.get_suptitle().strip()
         axes = [ax for ax in fig.axes if ax.get_visible() and ax.axison]
@@ -272,6 +273,10 @@ def main(argv: list[str] | None = None) -> int:
     from fracctl.io import write_text
     status = 0
     for path in _paths(args.notebooks):
+        if not path.exists():
+            print(f"{path}: missing")
+            status = 1
+            continue
         nb = nbformat.read(path, as_version=4)
         if args.command == "strip":
             write_text(path, nbformat.writes(strip(nb)) + "\n")

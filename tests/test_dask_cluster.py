@@ -107,7 +107,7 @@ SETTINGS = {"sim.duration": "1.0", "sim.t_ss": "0.5"}
 def test_study_survives_a_killed_worker_and_matches_local(cluster, tmp_path):
     model = ScenarioModel.from_scenario("paper-sim2", overrides=SETTINGS)
     local = robust(model, 10.0, samples=SAMPLES, seed=SEED, executor=LocalExecutor(2),
-                   batch_size=7, report=False)
+                   batch_size=7, figures=False)
 
     out = tmp_path / "dask-study"
     victim = cluster["workers"][0]
@@ -129,7 +129,7 @@ def test_study_survives_a_killed_worker_and_matches_local(cluster, tmp_path):
     killer.start()
     ex = DaskExecutor(cluster["address"], connect_timeout=10)
     res = robust(model, 10.0, samples=SAMPLES, seed=SEED, executor=ex, batch_size=3, out=out,
-                 report=False)
+                 figures=False)
     killer.join(timeout=5)
     assert killed.is_set(), "the worker must be killed while the study runs"
     assert done_at_kill[0] < SAMPLES // 2, f"killed too late: {done_at_kill[0]} samples done"

@@ -221,8 +221,8 @@ def test_resume_runs_only_missing_and_failed_samples(tmp_path):
     out = tmp_path / "study"
     unc = Uncertainty.from_dict({"parameters": ["R", "k_b"]}, KNOWN)
     full = robust(model(), unc, samples=40, seed=5, executor="serial", out=tmp_path / "full",
-                  report=False)
-    robust(model(), unc, samples=40, seed=5, executor="serial", out=out, report=False)
+                  figures=False)
+    robust(model(), unc, samples=40, seed=5, executor="serial", out=out, figures=False)
     lines = (out / "samples.jsonl").read_text().splitlines()
     # simulate an interruption: keep 15 lines and a torn 16th
     (out / "samples.jsonl").write_text("\n".join(lines[:15]) + "\n" + lines[15][:20])
@@ -230,13 +230,13 @@ def test_resume_runs_only_missing_and_failed_samples(tmp_path):
     kept = {json.loads(x)["index"] for x in lines[:15]}
     failed_kept = {json.loads(x)["index"] for x in lines[:15] if '"failed"' in x}
     res = robust(model(), unc, samples=40, seed=5, executor="serial", out=out, resume=True,
-                 report=False)
+                 figures=False)
     assert res.timings["simulated"] == 40 - len(kept) + len(failed_kept)
     assert res.records == full.records
     assert res.summary == full.summary
     # raising the sample count on resume extends the study with identical first samples
     more = robust(model(), unc, samples=50, seed=5, executor="serial", out=out, resume=True,
-                  report=False)
+                  figures=False)
     assert more.timings["simulated"] == 10 + len(full.failed)
     assert more.records[:40] == full.records
 
@@ -265,7 +265,7 @@ def test_bad_input_leaves_no_directory(tmp_path, kwargs, match):
 
 def test_existing_study_is_not_overwritten_and_resume_checks_it(tmp_path):
     out = tmp_path / "s"
-    robust(model(), 10, samples=3, seed=0, executor="serial", out=out, report=False)
+    robust(model(), 10, samples=3, seed=0, executor="serial", out=out, figures=False)
     before = (out / "samples.jsonl").read_text()
     with pytest.raises(ConfigError, match=r"already holds a robust study; use --resume"):
         robust(model(), 10, samples=3, seed=0, executor="serial", out=out)

@@ -41,12 +41,12 @@ def test_check_address():
 
 
 def test_process_pool_matches_serial_and_survives_a_dead_worker(tmp_path, monkeypatch):
-    serial = robust(model(), UNC, samples=48, seed=9, executor="serial", report=False)
+    serial = robust(model(), UNC, samples=48, seed=9, executor="serial", figures=False)
     marker = tmp_path / "killed"
     monkeypatch.setenv(KILL_MARKER, str(marker))
     ex = LocalExecutor(2)
     res = robust(model(), UNC, samples=48, seed=9, executor=ex, batch_size=4,
-                 out=tmp_path / "pool", report=False)
+                 out=tmp_path / "pool", figures=False)
     assert marker.exists(), "the test must really kill a worker process"
     assert ex.restarts >= 1
     assert res.records == serial.records  # bitwise equal, every sample accounted for
@@ -55,9 +55,9 @@ def test_process_pool_matches_serial_and_survives_a_dead_worker(tmp_path, monkey
 
 
 def test_dask_local_cluster_matches_serial():
-    serial = robust(model(), UNC, samples=30, seed=4, executor="serial", report=False)
+    serial = robust(model(), UNC, samples=30, seed=4, executor="serial", figures=False)
     ex = DaskExecutor("local", workers=2)
-    res = robust(model(), UNC, samples=30, seed=4, executor=ex, batch_size=5, report=False)
+    res = robust(model(), UNC, samples=30, seed=4, executor=ex, batch_size=5, figures=False)
     assert res.records == serial.records
     assert res.executor["name"] == "dask" and res.executor["slots"] == 2
 

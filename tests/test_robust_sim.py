@@ -48,7 +48,7 @@ def test_sampling_changes_the_plant_never_the_controller(model):
 
 
 def test_zero_spread_reproduces_the_nominal_simulation(model):
-    res = robust(model, 0.0, samples=2, seed=1, executor="serial", report=False)
+    res = robust(model, 0.0, samples=2, seed=1, executor="serial", figures=False)
     ref = simulate(model.scenario, signals=False, on_divergence="return").metrics
     for rec in res.records:
         assert rec["status"] == "ok"

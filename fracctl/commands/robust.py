@@ -72,6 +72,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="override a scenario setting, e.g. sim.duration=10 (repeatable)")
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
                         help="Dask: 'local' (start a LocalCluster) or tcp://HOST:PORT")
+    parser.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
+                        help="seconds to wait for a Dask scheduler (default 5)")
     parser.add_argument("--workers", type=int, default=None,
                         help="processes of the local executor or LocalCluster (default: cores)")
     parser.add_argument("--batch-size", type=int, default=None, metavar="B",
@@ -151,6 +153,8 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--batch-size must be a positive integer; got {args.batch_size}")
     if args.scheduler is not None:
         check_address(args.scheduler)
+    if not (args.connect_timeout > 0 and math.isfinite(args.connect_timeout)):
+        raise ConfigError(f"--connect-timeout must be > 0; got {args.connect_timeout:g}")
 
     if args.resume is not None:
         if args.out is not None and Path(args.out) != Path(args.resume):
@@ -183,13 +187,14 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else default_out_dir(f"{model.name}-robust")
 
     if args.scheduler is not None:
-        executor: Any = DaskExecutor(args.scheduler, workers=args.workers)
+        executor: Any = DaskExecutor(args.scheduler, workers=args.workers,
+                                     connect_timeout=args.connect_timeout)
     else:
         executor = LocalExecutor(args.workers)
     res = study.robust(
         model, unc, samples=samples, seed=seed, executor=executor, out=out,
         resume=args.resume is not None, batch_size=args.batch_size,
-        progress=False if args.no_progress else None, report=not args.no_figures,
+        progress=False if args.no_progress else None, figures=not args.no_figures,
     )
     if args.json:
         sys.stdout.write(json.dumps(res.to_dict(), indent=2) + "\n")

@@ -83,12 +83,19 @@ def _grid(k: int) -> tuple[int, int]:
     return math.ceil(k / ncols), ncols
 
 
+def _adjust(fig: Any, nrows: int) -> None:
+    """Fixed margins (a layout engine costs seconds per figure on a loaded machine)."""
+    top = 1.0 - 0.45 / fig.get_figheight()
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.6 / fig.get_figheight(), top=top,
+                        wspace=0.35, hspace=0.55)
+
+
 def hist_figure(result: RobustResult) -> Any:
     from matplotlib.figure import Figure
 
     names = _panels(result)
     nrows, ncols = _grid(len(names))
-    fig = Figure(figsize=(3.2 * ncols, 2.6 * nrows), layout="constrained")
+    fig = Figure(figsize=(3.2 * ncols, 2.6 * nrows))
     for k, name in enumerate(names):
         ax = fig.add_subplot(nrows, ncols, k + 1)
         vals = result.values(name)
@@ -97,6 +104,7 @@ def hist_figure(result: RobustResult) -> Any:
         ax.set_title(name, fontsize=9)
         ax.tick_params(labelsize=7)
     fig.suptitle(f"{result.scenario}: metrics over {result.summary['counts']['ok']} plants")
+    _adjust(fig, nrows)
     return fig
 
 
@@ -105,13 +113,14 @@ def box_figure(result: RobustResult) -> Any:
 
     names = _panels(result)
     nrows, ncols = _grid(len(names))
-    fig = Figure(figsize=(2.6 * ncols, 2.8 * nrows), layout="constrained")
+    fig = Figure(figsize=(2.6 * ncols, 2.8 * nrows))
     for k, name in enumerate(names):
         ax = fig.add_subplot(nrows, ncols, k + 1)
         ax.boxplot([result.values(name)], whis=(5, 95))
         ax.set_xticks([1], [name], fontsize=8)
         ax.tick_params(labelsize=7)
     fig.suptitle(f"{result.scenario}: box plots (whiskers 5-95 %)")
+    _adjust(fig, nrows)
     return fig
 
 
@@ -120,7 +129,7 @@ def sensitivity_figure(result: RobustResult, metric: str) -> Any:
 
     names = [n for n in result.uncertainty.names if n in result.nominal]
     nrows, ncols = _grid(len(names))
-    fig = Figure(figsize=(3.0 * ncols, 2.5 * nrows), layout="constrained")
+    fig = Figure(figsize=(3.0 * ncols, 2.5 * nrows))
     chatter = set(result.summary["chattering_indices"])
     for k, name in enumerate(names):
         ax = fig.add_subplot(nrows, ncols, k + 1)
@@ -146,6 +155,7 @@ def sensitivity_figure(result: RobustResult, metric: str) -> Any:
             ax.set_ylabel(metric, fontsize=8)
             ax.legend(fontsize=6)
     fig.suptitle(f"{result.scenario}: {metric} against the plant parameters (x: chattering)")
+    _adjust(fig, nrows)
     return fig
 
 
@@ -230,16 +240,21 @@ def summary_markdown(
     return "\n".join(lines)
 
 
-def write_report(result: RobustResult, model: Model, out: Path) -> dict[str, Path]:
-    """Write the figures and ``summary.md`` into ``out``; return ``{name: path}``."""
+def write_report(
+    result: RobustResult, model: Model, out: Path, *, figures: bool = True
+) -> dict[str, Path]:
+    """Write the figures (unless ``figures`` is False) and ``summary.md`` into ``out``; return
+    ``{name: path}``."""
     from ..plotting import save_figure
 
     written: dict[str, Path] = {}
     metric = primary_metric(result, model)
-    if _panels(result):
+    if not figures:
+        pass
+    elif _panels(result):
         written["metrics_hist"] = save_figure(hist_figure(result), out / "metrics_hist.png")
         written["metrics_box"] = save_figure(box_figure(result), out / "metrics_box.png")
-    if metric is not None:
+    if figures and metric is not None:
         written["sensitivity"] = save_figure(
             sensitivity_figure(result, metric), out / "sensitivity.png"
         )

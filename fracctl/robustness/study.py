@@ -227,7 +227,7 @@ def robust(
     batch_size: int | None = None,
     workers: int | None = None,
     progress: bool | None = None,
-    report: bool = True,
+    figures: bool = True,
 ) -> RobustResult:
     """Monte-Carlo study of a closed loop over sampled true-plant parameters.
 
@@ -257,8 +257,8 @@ def robust(
         Processes of the local executor / a Dask LocalCluster (default: the usable cores).
     progress : bool, optional
         Progress bar on stderr (default: when stderr is a terminal).
-    report : bool
-        Write figures and ``summary.md`` into ``out`` (when ``out`` is given).
+    figures : bool
+        Draw the figures into ``out`` (``summary.md`` is always written when ``out`` is given).
 
     Returns
     -------
@@ -369,10 +369,9 @@ def robust(
         out=out_path,
     )
     if out_path is not None:
-        if report:
-            from .report import write_report
+        from .report import write_report
 
-            write_report(result, model, out_path)
+        write_report(result, model, out_path, figures=figures)
         write_json(out_path / RESULT_FILE, result.to_dict())
     return result
 

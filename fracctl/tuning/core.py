@@ -224,10 +224,10 @@ def tune(
     def on_record(rec: dict) -> None:
         bar.update(1)
         best = outcome.best
-        post = {"best": f"{best['objective']:.4g}" if best else "-",
-                "rejected": outcome.n_rejected}
+        post = {f"best {obj.metric}": f"{best['objective']:.4g}" if best else "-"}
         if outcome.reference and outcome.reference.get("objective") is not None:
-            post["paper"] = f"{outcome.reference['objective']:.4g}"
+            post[f"paper {obj.metric}"] = f"{num(outcome.reference['objective']):.4g}"
+        post["rejected"] = outcome.n_rejected
         bar.set_postfix(post, refresh=False)
 
     try:

@@ -322,7 +322,12 @@ def run_search(
         ``best`` is the best *feasible* record (None when there is none); ``status`` is
         ``"completed"`` or ``"exhausted"`` (no new candidates could be proposed).
     """
-    import cma
+    try:
+        import cma
+    except ImportError:  # pragma: no cover - cma is a dependency of the "tune" extra
+        raise ConfigError(
+            "tuning needs the cma package (CMA-ES): pip install 'fracctl[tune]' or pip install cma"
+        ) from None
 
     budget = check_budget(budget)
     seed = check_seed(seed)

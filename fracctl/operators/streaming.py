@@ -17,7 +17,8 @@ and share one protocol:
     the same update as a ``casadi.Function`` ``[state (state_size, 1), x (1, 1)] ->
     [state_next (state_size, 1), y (1, 1)]`` built from SX, callable on SX and MX symbols;
 ``run(x)``
-    stream a whole signal from the zero state (vectorised, the same arithmetic as ``step``).
+    stream a whole signal from the zero state: the same recursion, vectorised (it agrees with a
+    loop over ``step`` to rounding).
 
 :class:`FullMemoryGL`
     the reference: every past sample up to ``n_steps`` (exact for ``k <= n_steps``).
@@ -27,7 +28,8 @@ and share one protocol:
     ``L`` exact recent taps plus ``p`` exponential modes of the exact integral form of the GL
     weights (see :mod:`fracctl.operators._soe`); state ``L + p`` (+1 or +2 running sums for
     integrals of order <= -1/2), about ``2L + 4p`` flops a step independent of ``k``, and a
-    verified bound on its deviation from full memory (:attr:`SumOfExponentialsGL.error_bound`).
+    verified bound on its deviation from full memory (:attr:`SumOfExponentialsGL.error_bound`);
+    also available as a discrete LTI system (:meth:`SumOfExponentialsGL.state_space`).
 """
 
 from __future__ import annotations

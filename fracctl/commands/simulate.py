@@ -92,7 +92,7 @@ def _diverged_message(err: SimulationDiverged) -> str:
     text = str(err)
     if err.time is not None and "t =" not in text:
         text += f" at t = {err.time:.6g} s"
-    if err.state and "state" not in text:
+    if err.state and not any(f"{k} =" in text for k in err.state):
         state = ", ".join(f"{k} = {v}" for k, v in err.state.items())
         text += f" (state: {state})"
     return text

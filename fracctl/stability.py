@@ -231,6 +231,23 @@ def _exp_sums(coef: np.ndarray, expo: np.ndarray, u: np.ndarray, nderiv: int):
     return derivs, mag.sum(axis=1)
 
 
+def _newton_step(coef: np.ndarray, expo: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Newton step for a zero of ``F(u) = sum_k coef_k exp(expo_k u)``, taken on the balanced
+    ``G = F exp(-beta u)`` with ``beta`` the |term|-weighted mean exponent at ``u``: the same
+    zeros, but no large common factor ``exp(expo u)`` whose log-derivative would cap the step
+    near ``1/expo`` where two nearly equal orders balance far from the origin."""
+    log_mag = np.log(np.abs(coef))[None, :] + np.multiply.outer(u.real, expo)
+    log_mag -= log_mag.max(axis=1, keepdims=True)
+    mag = np.exp(log_mag)
+    terms = mag * (np.sign(coef)[None, :] * np.exp(1j * np.multiply.outer(u.imag, expo)))
+    beta = (mag @ expo) / mag.sum(axis=1)
+    f = terms.sum(axis=1)
+    g_prime = terms @ expo - beta * f
+    with np.errstate(divide="ignore", invalid="ignore"):
+        step = f / g_prime
+    return np.where(np.isfinite(step), step, np.inf)
+
+
 def _reach(derivs: list[np.ndarray], scale: np.ndarray, eps: np.ndarray) -> np.ndarray:
     """Radius (in the log variable) within which a relative coefficient perturbation ``eps``
     can move a zero: ``min_j (j! eps S / |F^(j)|)^(1/j)`` for j = 1..4, at most pi."""
@@ -427,10 +444,7 @@ def _track(coef, alpha, opts):
             expo = alpha1 + tau * (alpha - alpha1)
             converged = np.zeros(u.shape, bool)
             for _ in range(40):
-                (f, df), _scale = _exp_sums(coef, expo, u, 1)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    step = f / df
-                step = np.where(np.isfinite(step), step, np.inf)
+                step = _newton_step(coef, expo, u)
                 u = u - np.where(converged, 0, step)
                 converged |= np.abs(step) <= 1e-13 * (1 + np.abs(u))
                 if converged.all() or not np.all(np.isfinite(u)):

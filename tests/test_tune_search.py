@@ -231,3 +231,11 @@ def test_torn_last_line_is_dropped_and_resumed(tmp_path):
     out = run(problem(q), budget=30, seed=1, path=path, resume=True)
     assert out.n_from_history == 20 and len(q.seen) == 10
     assert all(isinstance(r, dict) for r in read_jsonl(path))
+
+
+def test_a_feasible_optimal_reference_is_returned_not_a_worse_candidate():
+    space = as_space({"kd": (1, 1000), "kp": (10, 1e4)})
+    prob = Problem(space, Objective("itae"), 0.05, stable_everywhere, Quadratic(), OPT)
+    out = run(prob, budget=16)
+    assert out.best["role"] == "reference" and out.best["objective"] == 0.0
+    assert out.n_evaluated == 16 and all(r["objective"] > 0 for r in out.records)

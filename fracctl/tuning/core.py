@@ -271,8 +271,10 @@ def _finish(scen: Any, reference: dict, obj: Objective, delta: float, problem: P
     t0 = time.perf_counter()
     from ..simulate import simulate
 
-    feasible = sorted((r for r in outcome.records if r["status"] == "feasible"),
-                      key=lambda r: r["cost"])
+    pool = [r for r in outcome.records if r["status"] == "feasible"]
+    if outcome.best is not None and outcome.best not in pool:  # the reference itself
+        pool.append(outcome.best)
+    feasible = sorted(pool, key=lambda r: r["cost"])
     tuned_name = f"{scen.name}-tuned"
     chosen = None
     for rec in feasible[:3]:

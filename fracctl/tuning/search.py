@@ -257,6 +257,9 @@ class _Engine:
         self.counted.add(rec["key"])
         if rec.get("role") == "reference":
             self.out.reference = rec
+            # the reference competes for the best when it is feasible and inside the bounds
+            if rec["status"] == "feasible" and self.p.space.contains(rec["params"]):
+                self._consider(rec)
             return
         self.out.n_evaluated += 1
         if from_history:
@@ -265,11 +268,14 @@ class _Engine:
             self.out.n_rejected += 1
         self.out.records.append(rec)
         if rec["status"] == "feasible":
-            b = self.out.best
-            if b is None or rec["cost"] < b["cost"]:
-                self.out.best = rec
+            self._consider(rec)
         if self.on_record is not None:
             self.on_record(rec)
+
+    def _consider(self, rec: dict) -> None:
+        b = self.out.best
+        if b is None or rec["cost"] < b["cost"]:
+            self.out.best = rec
 
 
 def _rejection_reason(margins: Mapping[str, Mapping[str, Any]], delta: float) -> str:

@@ -54,9 +54,11 @@ right half-plane.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from fractions import Fraction
 from functools import lru_cache
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -68,19 +70,21 @@ from .polynomial import FOPolynomial, as_polynomial
 
 __all__ = ["check_stability", "StabilityReport", "DEFAULTS"]
 
-#: Documented default options of :func:`check_stability`.
-DEFAULTS: dict[str, Any] = {
-    # an order alpha is the fraction p/q (q <= max_sheets) when |alpha - p/q| <= rational_tol
-    "rational_tol": 1e-9,
-    # the largest m (number of Riemann sheets) the Riemann-sheet test accepts
-    "max_sheets": 1000,
-    # the largest degree of the w-polynomial rooted by the Riemann-sheet test
-    "max_degree": 300,
-    # relative coefficient perturbation that may move a zero onto the boundary: marginal
-    "boundary_tol": 1e-9,
-    # largest acceptable relative backward error |P(z)| / sum_k |a_k| |z^alpha_k| of a zero
-    "residual_tol": 1e-10,
-}
+#: Documented default options of :func:`check_stability` (read-only).
+DEFAULTS: Mapping[str, Any] = MappingProxyType(
+    {
+        # an order alpha is the fraction p/q (q <= max_sheets) when |alpha - p/q| <= rational_tol
+        "rational_tol": 1e-9,
+        # the largest m (number of Riemann sheets) the Riemann-sheet test accepts
+        "max_sheets": 1000,
+        # the largest degree of the w-polynomial rooted by the Riemann-sheet test
+        "max_degree": 300,
+        # relative coefficient perturbation that may move a zero onto the boundary: marginal
+        "boundary_tol": 1e-9,
+        # largest acceptable relative backward error |P(z)| / sum_k |a_k| |z^alpha_k| of a zero
+        "residual_tol": 1e-10,
+    }
+)
 
 _METHODS = ("auto", "riemann-sheet", "zero-tracking")
 _HALF_PI = 0.5 * math.pi
@@ -748,8 +752,10 @@ def check_stability(poly: Any, **options: Any) -> StabilityReport:
         Bad polynomial text, a negative order, a non-finite coefficient, the zero or a
         constant polynomial, an unknown option.
     CommensurateOrderError
-        Orders too fine for any method (e.g. ``s^1.0000000001 - s`` with wildly different
-        coefficients), or ``method="riemann-sheet"``/``sheets`` with no such commensurate form.
+        Orders too fine for any method: no commensurate form within ``max_sheets`` and
+        ``max_degree``, and no approximation by multiples of ``1/m'`` (``m' deg P <= 120``) that
+        keeps the orders distinct and the positive ones positive (e.g. orders 1.0000001 and 1,
+        or 1e-10); also ``method="riemann-sheet"`` or ``sheets`` with no such form.
 
     Examples
     --------

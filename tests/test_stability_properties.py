@@ -76,22 +76,22 @@ def test_a_finer_commensurate_order_changes_nothing(p, k):
 
 @SETTINGS
 @given(fo_polys(orders=st.floats(0.05, 2.9)))
-def test_exact_float_orders_two_methods_agree(p):
-    """Arbitrary float orders (mostly no commensurate form): a verdict is always cross-checked,
-    and zero tracking reproduces the Riemann-sheet zeros where both apply."""
+def test_exact_float_orders_are_decided_and_cross_checked(p):
+    """Arbitrary float orders (almost never a commensurate form): orders at least 0.05 apart
+    are always decided, by two agreeing methods, and every reported pole is a zero of P."""
+    orders = np.sort(p.orders)
+    assume(np.min(np.diff(orders)) >= 0.05)
     r = check_stability(p)
-    if r.verdict in ("stable", "unstable"):
-        assert len(r.methods_agreed) == 2
-        assert (r.margin_s > 0) == (r.verdict == "stable")
-        for s in r.poles:
-            scale = sum(abs(c) * abs(s) ** a for c, a in p.terms)
-            assert abs(p(s)) <= 1e-9 * scale
+    assert r.verdict in ("stable", "unstable", "marginal"), r.reason
+    assert len(r.methods_agreed) == 2
+    assert (r.margin_s > 0) == (r.verdict == "stable")
+    for s in r.poles:
+        scale = sum(abs(c) * abs(s) ** a for c, a in p.terms)
+        assert abs(p(s)) <= 1e-9 * scale
 
 
 @SETTINGS
-@given(
-    st.floats(1e-2, 1e4), st.floats(1e-2, 1e4), st.floats(1e-2, 1e4), st.floats(0.01, 0.99)
-)
+@given(st.floats(1e-2, 1e4), st.floats(1e-2, 1e4), st.floats(1e-2, 1e4), st.floats(0.01, 0.99))
 def test_paper_family_is_always_stable(kd, kp, ki, gamma):
     """Notes section 1: K_d s^(1+gamma) + K_p s + K_I has no zero with |arg s| <= pi/2 for
     positive gains and 0 < gamma < 1 (Im P > 0 on the closed upper right quadrant)."""

@@ -81,7 +81,8 @@ _FIGURE_STATEMENTS: dict[str, str] = {
     "continuous and soft\"",
     "joint_error_norm": "Not shown in the paper.",
     "joint_tracking": "Not shown in the paper.",
-    "voltage_demand": "Not shown in the paper: the limiter (23)-(24) hides the start-up demand.",
+    "voltage_demand": "Not shown in the paper: the unclipped demand v of eq. (25), which the "
+    "limiter (23)-(24) hides.",
 }
 
 _METRIC_DOC: dict[str, tuple[str, str]] = {
@@ -108,6 +109,8 @@ _METRIC_DOC: dict[str, tuple[str, str]] = {
     "v_demand_peak_ss_V": ("peak unclipped demand |v|, steady state", "V"),
     "saturated_fraction_per_joint": ("fraction of samples at the limit, per joint", "-"),
     "diverged": ("run diverged", "-"),
+    "diverged_at_s": ("time of divergence", "s"),
+    "v_max_V": ("limit of the voltage limiter (23)-(24)", "V"),
 }
 
 
@@ -337,19 +340,30 @@ def result_dict(result: Any, *, extra_timings: Mapping[str, float] | None = None
 # ----------------------------------------------------------------------------------------------
 # summary.md
 # ----------------------------------------------------------------------------------------------
+#: Settings shown in the summary's "Key settings" table (prefixes of dotted keys); the rest
+#: of the scenario goes to a collapsed table at the end.
+KEY_SETTINGS: tuple[str, ...] = (
+    "controller.space", "controller.c1", "controller.kd", "controller.kp", "controller.ki",
+    "controller.gamma", "controller.epsilon", "controller.rho", "controller.v_max",
+    "controller.R_hat", "controller.kb_hat", "controller.link_lengths",
+    "controller.measurement", "trajectory.", "sim.h", "sim.duration", "sim.t_ss",
+)
+
+
 def _settings_rows(result: Any) -> tuple[list[tuple[str, Any]], list[tuple[str, Any]]]:
-    """(key settings, plant parameters) as flattened (dotted key, value) pairs."""
+    """(key settings, every other setting) as flattened (dotted key, value) pairs."""
     scenario = getattr(result, "scenario", None)
     to_dict = getattr(scenario, "to_dict", None)
     if not callable(to_dict):
         return [], []
     flat = plotting._flatten(to_dict())
-    key_rows, plant_rows = [], []
+    key_rows, other_rows = [], []
     for key, value in flat.items():
-        if key == "name":
+        if key in ("name", "description"):
             continue
-        (plant_rows if key.startswith("robot.") else key_rows).append((key, value))
-    return key_rows, plant_rows
+        is_key = any(key == k or (k.endswith(".") and key.startswith(k)) for k in KEY_SETTINGS)
+        (key_rows if is_key else other_rows).append((key, value))
+    return key_rows, other_rows
 
 
 def _saturation_window(result: Any) -> tuple[float, float] | None:
@@ -391,6 +405,14 @@ def _notes(result: Any) -> list[str]:
             "t^-gamma (paper notes, section 6); see voltage_demand.png."
         )
         notes.append(text)
+    elif demand is not None and v_max is not None:
+        notes.append(
+            f"The limiter (23)-(24) never engages: the unclipped demand peaks at "
+            f"{float(demand):.4g} V < v_max = {float(v_max):g} V (a start on the path with "
+            "matched velocities and preset integrators, paper notes section 3, has no "
+            "start-up spike; from rest, D^(1+gamma) drives the demand to kilovolts, notes "
+            "section 6)."
+        )
     rate = _metric(result, "chatter")
     if chatter_detected(rate):
         what = "" if isinstance(rate, bool | np.bool_) else f" ({float(rate):.3g} reversals/s)"
@@ -507,6 +529,15 @@ def summary_markdown(
     if space is not None:
         out += [f"Controller space: **{space}**.", ""]
 
+    key_rows, other_rows = _settings_rows(result)
+    if key_rows or overrides:
+        out += ["## Key settings", ""]
+        if overrides:
+            out += ["Overridden with `--set`: "
+                    + ", ".join(f"`{k}={v}`" for k, v in overrides.items()), ""]
+        if key_rows:
+            out += [_table(("setting", "value"), [(f"`{k}`", v) for k, v in key_rows]), ""]
+
     claims = paper_claims(result)
     if claims:
         passed = sum(c.passed is True for c in claims)
@@ -539,19 +570,11 @@ def summary_markdown(
     if notes:
         out += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
 
-    key_rows, plant_rows = _settings_rows(result)
-    if key_rows or overrides:
-        out += ["## Settings", ""]
-        if overrides:
-            out += ["Overridden with `--set`: "
-                    + ", ".join(f"`{k}={v}`" for k, v in overrides.items()), ""]
-        if key_rows:
-            out += [_table(("setting", "value"), [(f"`{k}`", v) for k, v in key_rows]), ""]
-        if plant_rows:
-            out += ["<details><summary>plant parameters</summary>", "",
-                    _table(("parameter", "value"), [(f"`{k}`", v) for k, v in plant_rows]),
-                    "", "</details>", ""]
-
+    if other_rows:
+        out += ["## All other settings", "", "<details><summary>plant, disturbance, "
+                "uncertainty and simulation settings</summary>", "",
+                _table(("setting", "value"), [(f"`{k}`", v) for k, v in other_rows]),
+                "", "</details>", ""]
     if figures:
         out += ["## Figures", ""] + _figure_lines(figures, result)
     return "\n".join(out).rstrip() + "\n"

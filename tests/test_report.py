@@ -187,3 +187,15 @@ def test_out_must_be_a_directory(tmp_path):
     with pytest.raises(ConfigError, match="--out must be a directory"):
         report.write_run(make_result(n=N), target, figures=False)
     assert target.read_text() == "x" and [p.name for p in tmp_path.iterdir()] == ["file"]
+
+
+def test_summary_layout_and_idle_limiter_note():
+    md = report.summary_markdown(make_result(n=N, v_demand_peak_V=19.9))
+    heads = ("## Key settings", "## The paper's claims", "## Metrics", "## Stability",
+             "## Timings", "## Notes", "## All other settings")
+    order = [md.index(h) for h in heads]
+    assert order == sorted(order)
+    assert "never engages: the unclipped demand peaks at 19.9 V < v_max = 40 V" in md
+    key = md.split("## Key settings")[1].split("## The paper")[0]
+    assert "`controller.kd` | 70 |" in key and "`sim.t_ss` | 5 |" in key
+    assert "`robot.R` | [1.6, 1.6] |" in md.split("## All other settings")[1]

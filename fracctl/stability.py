@@ -439,9 +439,10 @@ def _track(coef, alpha, opts):
     u0 = u0[np.isfinite(u0)]
     u0 = u0[np.abs(u0.imag) < 1.5 * math.pi]
     info = {"m_approx": m1, "order_error": float(err[i])}
-    base_steps = max(1, math.ceil(float(err[i]) / _TRACK_STEP))
+    base_steps = math.ceil(float(err[i]) / _TRACK_STEP)  # 0: the approximation is exact
     failure = ""
-    for steps in (base_steps, 4 * base_steps, 16 * base_steps):
+    u, steps = u0, 0
+    for steps in (base_steps, 4 * base_steps, 16 * base_steps) if base_steps else ():
         u = u0.copy()
         failure = ""
         for tau in np.linspace(0.0, 1.0, steps + 1)[1:]:

@@ -570,13 +570,13 @@ def summary_markdown(
     if notes:
         out += ["## Notes", ""] + [f"- {n}" for n in notes] + [""]
 
+    if figures:
+        out += ["## Figures", ""] + _figure_lines(figures, result)
     if other_rows:
         out += ["## All other settings", "", "<details><summary>plant, disturbance, "
                 "uncertainty and simulation settings</summary>", "",
                 _table(("setting", "value"), [(f"`{k}`", v) for k, v in other_rows]),
                 "", "</details>", ""]
-    if figures:
-        out += ["## Figures", ""] + _figure_lines(figures, result)
     return "\n".join(out).rstrip() + "\n"
 
 

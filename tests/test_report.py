@@ -190,9 +190,10 @@ def test_out_must_be_a_directory(tmp_path):
 
 
 def test_summary_layout_and_idle_limiter_note():
-    md = report.summary_markdown(make_result(n=N, v_demand_peak_V=19.9))
+    md = report.summary_markdown(make_result(n=N, v_demand_peak_V=19.9),
+                                 figures={"fig3_task_error_norm": "fig3_task_error_norm.png"})
     heads = ("## Key settings", "## The paper's claims", "## Metrics", "## Stability",
-             "## Timings", "## Notes", "## All other settings")
+             "## Timings", "## Notes", "## Figures", "## All other settings")
     order = [md.index(h) for h in heads]
     assert order == sorted(order)
     assert "never engages: the unclipped demand peaks at 19.9 V < v_max = 40 V" in md

@@ -1,0 +1,224 @@
+"""The compiled closed-loop simulator against interpreted and independent references."""
+
+from __future__ import annotations
+
+import os
+import pickle
+import tempfile
+
+import casadi as ca
+import numpy as np
+import pytest
+
+os.environ.setdefault(
+    "FRACCTL_CACHE", os.path.join(tempfile.gettempdir(), f"fracctl-test-cache-{os.getuid()}")
+)
+
+from fracctl import _compile as cp  # noqa: E402
+from fracctl.errors import ConfigError, SimulationDiverged  # noqa: E402
+from fracctl.metrics import summarize  # noqa: E402
+from fracctl.scenario import load_scenario  # noqa: E402
+from fracctl.simulate import (  # noqa: E402
+    CompiledSimulator,
+    SimResult,
+    initial_conditions,
+    simulate,
+    simulate_reference,
+)
+
+SHORT = {"sim.duration": 0.1, "sim.t_ss": 0.05}  # 500 steps
+
+
+@pytest.fixture(scope="module", params=["paper-sim1", "paper-sim2"])
+def short(request):
+    return load_scenario(request.param).with_overrides(SHORT)
+
+
+@pytest.fixture(scope="module")
+def short_result(short):
+    return simulate(short)
+
+
+def _rel(a, b):
+    return np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)
+
+
+def test_compiled_agrees_with_interpreted_step(short, short_result):
+    """The generated C and the CasADi virtual machine evaluate the same step."""
+    st = cp.SimStructure.from_scenario(short)
+    step, _, sl = cp.build_step(st)
+    sim = CompiledSimulator.for_scenario(short)
+    assert sim.compiled
+    xs, p = sim.inputs(short)
+    sigs = []
+    for _ in range(st.n_steps + 1):
+        xs_next, sig, acc = step(xs, p)
+        sigs.append(np.array(sig).ravel())
+        xs = xs_next
+    sig = np.array(sigs)
+    layout = cp.signal_layout(st.n)
+    for name, rows in layout.items():
+        ref = sig[:, rows]
+        got = short_result.signals[name]
+        assert got.shape == ref.shape
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9 * max(1.0, np.abs(ref).max()))
+
+
+def test_compiled_agrees_with_numpy_reference(short, short_result):
+    """An independent plain NumPy loop of the same discrete algorithm (both operators).
+
+    The states agree to rounding; the voltage to about 1e-8 relative, because the
+    D^(1+gamma) term amplifies rounding by K_d k_b h^(-1-gamma) (about 1e8 here).
+    """
+    for op in ("soe", "full"):
+        ref = simulate_reference(short, operator=op)
+        for name in ("q", "q_dot", "theta", "X"):
+            assert _rel(short_result.signals[name], ref.signals[name]) < 1e-10, (op, name)
+        for name in ("current", "u", "v", "theta_d"):
+            assert _rel(short_result.signals[name], ref.signals[name]) < 1e-6, (op, name)
+        for key in ("ts_error_max_m", "js_error_max_rad", "itae", "u_peak_V"):
+            assert short_result.metrics[key] == pytest.approx(ref.metrics[key], rel=1e-6)
+
+
+def test_metrics_paths_agree(short, short_result):
+    """In-loop metrics (metrics-only path) == signal path == metrics.summarize on the arrays."""
+    sim = CompiledSimulator.for_scenario(short)
+    fast = sim.metrics(short)
+    full = short_result.metrics
+    c = short.controller
+    arr = summarize(short_result.t, short_result.signals, v_max=c.v_max, t_ss=short.sim.t_ss,
+                    chatter_threshold=short.sim.chatter_threshold, space=c.space)
+    for key, val in arr.items():
+        assert np.allclose(fast[key], full[key], rtol=1e-13, atol=0), key
+        assert np.allclose(full[key], val, rtol=1e-9, atol=1e-15), key
+
+
+def test_initial_state_on_path_with_zero_errors(short, short_result):
+    s = short_result.signals
+    n = short.robot.n
+    assert s["theta_d"][0] == pytest.approx(s["theta"][0], abs=1e-12)  # preset: e(0) = 0
+    if short.controller.space == "task":
+        np.testing.assert_allclose(s["X"][0], s["X_d"][0], atol=1e-14)
+    else:  # joint space: on the controller's q_d (estimated lengths)
+        np.testing.assert_allclose(s["q"][0], s["q_d"][0], atol=1e-14)
+    for name in ("q", "q_dot", "theta", "theta_dot", "current", "q_d", "theta_d", "u", "v", "S"):
+        assert s[name].shape == (501, n), name
+    assert s["X"].shape == s["X_d"].shape == (501, 2)
+    assert short_result.t[-1] == pytest.approx(0.1) and short_result.t.shape == (501,)
+
+
+def test_result_contract(short_result):
+    assert isinstance(short_result, SimResult)
+    d = short_result.to_dict()
+    assert set(d) == {"scenario", "metrics", "stability", "timings"}
+    assert d["stability"]["paper"]["verdict"] == "stable"
+    for key in ("ts_error_max_ss_m", "ts_error_rms_ss_m", "js_error_max_ss_rad",
+                "js_error_rms_ss_rad", "itae", "u_peak_V", "u_peak_ss_V", "v_demand_peak_V",
+                "saturated_fraction", "saturated_fraction_ss", "chatter", "diverged"):
+        assert key in d["metrics"], key
+    assert set(d["timings"]) >= {"compile_s", "run_s", "total_s"}
+    import json
+
+    from fracctl.io import to_jsonable
+
+    json.dumps(to_jsonable(d), allow_nan=False)
+
+
+def test_batch_matches_single_runs(short):
+    sim = CompiledSimulator.for_scenario(short)
+    variants = [short.with_overrides({"controller.kd": kd, "robot.motors.R": r})
+                for kd, r in ((70.0, 1.6), (40.0, 1.5), (90.0, 1.7))]
+    single = [sim.metrics(v) for v in variants]
+    for threads in (1, 2):
+        batch = sim.run_batch(variants, threads=threads)
+        for a, b in zip(batch, single, strict=True):
+            for key in ("itae", "ts_error_max_m", "u_peak_V", "chatter"):
+                assert a[key] == b[key], key
+    assert single[0]["itae"] != single[1]["itae"]  # the parameters really are inputs
+
+
+def test_pickle_and_cache(short):
+    sim = CompiledSimulator.for_scenario(short)
+    assert pickle.loads(pickle.dumps(sim)) is sim  # re-created from the structure (registry)
+    st = sim.structure
+    so = cp.cache_dir() / f"fracctl_{st.key()}.so"
+    assert so.exists()
+    funcs, info = cp.compile_functions(st)
+    assert info["cached"] and info["compile_s"] == 0.0
+    x0, p = sim.inputs(short)
+    a = np.array(funcs["run_metrics"](x0, p)[1])
+    b = np.array(sim._fns["run_metrics"](x0, p)[1])
+    np.testing.assert_array_equal(a, b)
+
+
+def test_progress_path_equals_single_call(short, short_result):
+    sim = CompiledSimulator.for_scenario(short)
+    t, sig, m = sim.run_signals(short, progress=True)
+    for name, arr in sig.items():
+        np.testing.assert_allclose(arr, short_result.signals[name], rtol=1e-14, atol=1e-12)
+    assert m["itae"] == pytest.approx(short_result.metrics["itae"], rel=1e-14)
+
+
+def test_virtual_machine_fallback(monkeypatch, tmp_path, capfd):
+    sc = load_scenario("paper-sim2").with_overrides({"sim.duration": 0.02, "sim.t_ss": 0.01})
+    monkeypatch.setenv("FRACCTL_CACHE", str(tmp_path))
+    monkeypatch.setattr(cp, "c_compiler", lambda: None)
+    vm = CompiledSimulator(cp.SimStructure.from_scenario(sc))
+    assert not vm.compiled
+    assert "no C compiler found" in capfd.readouterr().err
+    monkeypatch.undo()
+    compiled = CompiledSimulator.for_scenario(sc)
+    a, b = vm.metrics(sc), compiled.metrics(sc)
+    for key in ("itae", "ts_error_max_m", "u_peak_V"):
+        assert a[key] == pytest.approx(b[key], rel=1e-12)
+    t, sig, _ = vm.run_signals(sc)
+    assert sig["u"].shape == (101, 2)
+
+
+def test_divergence_runaway_bound():
+    # the runaway bound on |I|; the initial current holds gravity, I = r g(q) / k_m ~ 7.8 A
+    sc = load_scenario("paper-sim1").with_overrides(SHORT | {"sim.current_bound": 5.0})
+    i0 = initial_conditions(sc)["plant"][8]
+    assert i0 > 5.0
+    with pytest.raises(SimulationDiverged, match=r"diverged at t = 0.0002 s") as info:
+        simulate(sc)
+    assert info.value.time == pytest.approx(2e-4)
+    assert info.value.state["current"][0] == i0  # the last good state: the initial one
+    r = simulate(sc, on_divergence="return", signals=False)
+    assert r.metrics["diverged"] and r.metrics["diverged_at_s"] == pytest.approx(2e-4)
+    with pytest.raises(SimulationDiverged):
+        simulate_reference(sc)
+
+
+def test_divergence_of_an_unstable_current_loop():
+    # R_hat >> R is positive current feedback; without the limiter the current runs away
+    sc = load_scenario("paper-sim2").with_overrides(
+        SHORT | {"controller.R_hat": 20.0, "controller.v_max": 1e12}
+    )
+    r = simulate(sc, on_divergence="return")
+    t_div = r.metrics["diverged_at_s"]
+    assert r.metrics["diverged"] and 0 < t_div < 0.01
+    state = r.metrics["diverged_state"]
+    assert all(np.isfinite(v).all() for v in state.values())
+    assert max(abs(i) for i in state["current"]) <= 1000.0
+    ref = simulate_reference(sc, on_divergence="return")
+    assert ref.metrics["diverged_at_s"] == pytest.approx(t_div)
+
+
+def test_bad_inputs():
+    s1 = load_scenario("paper-sim1").with_overrides(SHORT)
+    sim = CompiledSimulator.for_scenario(s1)
+    with pytest.raises(ConfigError, match="structural settings differ"):
+        sim.inputs(s1.with_overrides({"controller.gamma": 0.7}))
+    with pytest.raises(ConfigError, match="on_divergence must be"):
+        simulate(s1, on_divergence="ignore")
+    with pytest.raises(ConfigError, match="outside the workspace"):
+        simulate(s1.with_overrides({"trajectory.center": [1.8, 0.0]}))
+    with pytest.raises(ConfigError, match="estimated"):  # reachable only by the true arm
+        simulate(s1.with_overrides({"trajectory.center": [1.85, 0.0], "trajectory.radius": 0.0}))
+    x0, p = sim.inputs(s1)
+    from fracctl.errors import DimensionError
+
+    with pytest.raises(DimensionError, match="p must have"):
+        sim.run_metrics(x0, p[:-1])
+    assert ca.__version__  # casadi importable (used by the simulator)

@@ -112,3 +112,33 @@ def test_ctrl_c_keeps_history_and_writes_partial_result(tmp_path):
     with pytest.raises(ConfigError, match="--resume"):
         fracctl.tune("paper-sim2", budget=60, seed=2, out=tmp_path, evaluator=Counting(),
                      progress=False)
+
+
+def _hurwitz_quartic(a):
+    """Routh-Hurwitz for a4 s^4 + a3 s^3 + a2 s^2 + a1 s + a0 (all a > 0)."""
+    a4, a3, a2, a1, a0 = a
+    return all(c > 0 for c in a) and a3 * a2 > a4 * a1 and a3 * a2 * a1 > a4 * a1**2 + a3**2 * a0
+
+
+@pytest.mark.parametrize("rho, epsilon, r_hat", [
+    (2.0, 0.2, None), (1.0, 0.2, None), (3.0, 0.2, None), (3.0, 0.05, None), (6.0, 0.05, None),
+    (0.5, 1.0, None), (2.0, 0.2, 1.6),  # R_hat = R: the current feedback cancels all damping
+])
+def test_inner_loop_test_agrees_with_routh_hurwitz(rho, epsilon, r_hat):
+    from fracctl.analysis import InnerGains, inner_loop_polynomial
+    from fracctl.tuning.problem import StabilityTests
+
+    sc = fracctl.load_scenario("paper-sim2")
+    if r_hat is not None:
+        sc = sc.with_overrides({"controller.R_hat": str(r_hat)})
+    tests = StabilityTests(sc, inner=True)
+    got = tests({"rho": rho, "epsilon": epsilon})["inner"]
+    expect = True
+    for plant, (rh, kbh) in zip(tests.plants, tests.estimates, strict=True):
+        coef = inner_loop_polynomial(plant, InnerGains(c1=10.0, rho=rho, epsilon=epsilon,
+                                                       R_hat=rh, k_b_hat=kbh))
+        expect = expect and _hurwitz_quartic(coef)
+    assert (got["verdict"] == "stable") == expect
+    assert got["sheets"] == 1 and got["margin"] == got["margin_s"]
+    if r_hat is not None:
+        assert got["verdict"] != "stable"  # notes section 5

@@ -151,16 +151,19 @@ def test_gamma_in_the_space(short, tmp_path):
 
 
 def test_inner_loop_parameters_reach_the_simulator(short):
-    # c1, rho, epsilon are numeric inputs of the same binary: no recompilation, and the tuned
-    # scenario carries the values the search chose
-    space = {"kd": (30.0, 600.0), "c1": (5.0, 50.0), "rho": (1.0, 3.0), "epsilon": (0.1, 0.5)}
+    # c1, rho, epsilon are numeric inputs of the same binary (no recompilation); with them in
+    # the space the inner SMC loop is a third stability test, and a small boundary layer
+    # (epsilon < ~0.05 at rho = 2) makes the ~92 Hz mode unstable (notes section 5)
+    space = {"kd": (30.0, 600.0), "c1": (5.0, 50.0), "rho": (1.0, 4.0), "epsilon": (0.02, 0.5)}
     rec = Recording(short)
-    res = fracctl.tune(short, space=space, budget=8, seed=3, delta=DELTA, progress=False,
+    res = fracctl.tune(short, space=space, budget=16, seed=3, delta=DELTA, progress=False,
                        evaluator=rec)
     assert rec.seen[0] == {"kd": 90.0, "c1": 10.0, "rho": 2.0, "epsilon": 0.2}  # the paper's
+    tests = StabilityTests(short, inner=True)
     for c in rec.seen[1:]:
-        assert 5.0 <= c["c1"] <= 50.0 and 1.0 <= c["rho"] <= 3.0 and 0.1 <= c["epsilon"] <= 0.5
-    assert len({(c["c1"], c["rho"]) for c in rec.seen}) == len(rec.seen)
+        assert 5.0 <= c["c1"] <= 50.0 and 1.0 <= c["rho"] <= 4.0 and 0.02 <= c["epsilon"] <= 0.5
+        assert all(t["verdict"] == "stable" and t["margin"] >= DELTA for t in tests(c).values())
+    assert "inner" in res.comparison["tuned"]["margins"]
     ctrl = res.scenario.controller
     assert (ctrl.c1, ctrl.rho, ctrl.epsilon) == (res.params["c1"], res.params["rho"],
                                                   res.params["epsilon"])

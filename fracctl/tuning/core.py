@@ -193,7 +193,9 @@ def tune(
         "popsize": lam,
         "sigma0": sigma0,
     }
-    tests = StabilityTests(scen, margin=margin)
+    from .space import INNER
+
+    tests = StabilityTests(scen, margin=margin, inner=any(n in INNER for n in sp.names))
     history = History(None if directory is None else directory / HISTORY_NAME, header,
                       resume=resume is not None)
 

@@ -98,33 +98,57 @@ class StabilityTests:
         Which margin of the report is compared with delta: ``"w"`` (default) the paper's rule,
         ``min |arg w| - pi/(2m)`` on the natural commensurate form; ``"s"`` the s-plane angle
         margin ``min |arg s| - pi/2``, which does not depend on m.
+    inner : bool
+        Add a third test, ``"inner"``: the linearised inner sliding-mode loop of every joint
+        (motor, current feedback, SMC law inside its boundary layer; the quartic of
+        :func:`fracctl.analysis.inner_loop_polynomial`, an integer-order polynomial, m = 1, so
+        both margins are the s-plane angle ``min |arg s| - pi/2``).  It catches the inner-loop
+        trap of notes section 5 (the ~92 Hz electromechanical mode pushed unstable by a large
+        rho/epsilon or c1) before simulation.  The tuner switches it on when the space holds
+        an inner-loop parameter (c1, rho, epsilon).
     """
 
-    def __init__(self, scenario: Any, margin: str = "w", **options: Any) -> None:
+    def __init__(self, scenario: Any, margin: str = "w", inner: bool = False,
+                 **options: Any) -> None:
         from .. import analysis
 
         if margin not in MARGIN_KINDS:
             raise ConfigError(f"margin must be one of {MARGIN_KINDS}; got {margin!r}")
         self.margin = margin
+        self.inner = bool(inner)
         self.options = options
         models, self.configuration = analysis.joint_models(scenario)
         self.plants = [plant for plant, _, _ in models]
         self.kappas = [outer.kappa for _, _, outer in models]
+        self.estimates = [(g.R_hat, g.k_b_hat) for _, g, _ in models]
         self.reference = scenario_params(scenario)
 
     def polynomials(self, params: Mapping[str, float] | None = None) -> dict[str, Any]:
-        """``{"paper": FOPolynomial, "true": [FOPolynomial per joint]}`` for the gains."""
+        """``{"paper": FOPolynomial, "true": [per joint], "inner": [per joint]}`` (inner only
+        when switched on) for the gains."""
         from .. import analysis
 
         g = {**self.reference, **dict(params or {})}
         outer = [analysis.OuterGains(kd=g["kd"], kp=g["kp"], ki=g["ki"], gamma=g["gamma"],
                                      kappa=k) for k in self.kappas]
-        return {
+        polys: dict[str, Any] = {
             "paper": analysis.paper_polynomial(analysis.OuterGains(
                 kd=g["kd"], kp=g["kp"], ki=g["ki"], gamma=g["gamma"])),
             "true": [analysis.flexible_loop_polynomial(p, o)
                      for p, o in zip(self.plants, outer, strict=True)],
         }
+        if self.inner:
+            from ..polynomial import FOPolynomial
+
+            polys["inner"] = []
+            for plant, (r_hat, kb_hat) in zip(self.plants, self.estimates, strict=True):
+                gains = analysis.InnerGains(c1=g["c1"], rho=g["rho"], epsilon=g["epsilon"],
+                                            R_hat=r_hat, k_b_hat=kb_hat)
+                coef = analysis.inner_loop_polynomial(plant, gains)
+                deg = len(coef) - 1
+                polys["inner"].append(FOPolynomial.from_terms(
+                    [(float(c), float(deg - i)) for i, c in enumerate(coef)]))
+        return polys
 
     def __call__(self, params: Mapping[str, float] | None = None) -> dict[str, dict[str, Any]]:
         """``{"paper": {...}, "true": {...}}``: ``verdict`` ("stable" only when every

@@ -145,7 +145,8 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
             rows.append([label, *[_fmt(v, spec) for v in vals]])
     delta = (settings or {}).get("delta")
     kind = (settings or {}).get("margin", "w")
-    for test, label in (("paper", "paper's eq (33)"), ("true", "true loop (notes 4)")):
+    for test, label in (("paper", "paper's eq (33)"), ("true", "true loop (notes 4)"),
+                        ("inner", "inner SMC loop (notes 5)")):
         for k, key, desc in (("w", "margins_w", "|arg w|-pi/2m"), ("s", "margins_s",
                                                                     "|arg s|-pi/2")):
             vals = [comparison[c].get(key, {}).get(test) for c in cols]

@@ -624,6 +624,11 @@ def _validated_options(options: dict) -> dict:
     ):
         raise ConfigError(f"sheets must be an integer >= 1 or None; got {sheets!r}")
     opts["sheets"] = None if sheets is None else int(sheets)
+    if sheets is not None and method == "zero-tracking":
+        raise ConfigError(
+            f"sheets = {sheets} asks for a commensurate form, which method='zero-tracking' "
+            "does not use; drop one of the two"
+        )
     return opts
 
 

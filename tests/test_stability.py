@@ -265,6 +265,8 @@ def test_forced_sheets_and_option_errors():
         check_stability("s + 1", method="routh")
     with pytest.raises(ConfigError, match="unknown option"):
         check_stability("s + 1", tolerance=1e-3)
+    with pytest.raises(ConfigError, match="does not use; drop one"):
+        check_stability("s + 1", sheets=2, method="zero-tracking")
     with pytest.raises(ConfigError, match="max_sheets must be an integer >= 1"):
         check_stability("s + 1", max_sheets=0.5)
 

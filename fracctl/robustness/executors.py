@@ -196,9 +196,15 @@ class LocalExecutor(Executor):
         self._start_pool()
         pids: set[int] = set()
         t_end = time.monotonic() + 120.0
-        while len(pids) < self.slots and time.monotonic() < t_end:
-            futs = [self._pool.submit(_warm, 0.05) for _ in range(self.slots)]
-            pids.update(f.result() for f in futs)
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            while len(pids) < self.slots and time.monotonic() < t_end:
+                futs = [self._pool.submit(_warm, 0.05) for _ in range(self.slots)]
+                pids.update(f.result() for f in futs)
+        except BrokenProcessPool as exc:
+            self.close()
+            raise ExecutorError(f"local worker processes died at start-up: {exc}") from exc
         return self
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
@@ -211,12 +217,19 @@ class LocalExecutor(Executor):
         todo = list(batches)
         while todo:
             futures = {}
-            for b in todo:
-                attempts[b.batch_id] += 1
-                futures[self._pool.submit(_pool_task, b)] = b
-            todo = []
-            pending = set(futures)
             broken = False
+            unsubmitted: list[Batch] = []
+            for k, b in enumerate(todo):
+                try:
+                    fut = self._pool.submit(_pool_task, b)
+                except BrokenProcessPool:  # a worker died while we were still submitting
+                    broken = True
+                    unsubmitted = todo[k:]
+                    break
+                attempts[b.batch_id] += 1
+                futures[fut] = b
+            todo = unsubmitted
+            pending = set(futures)
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for fut in done:

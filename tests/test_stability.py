@@ -104,6 +104,7 @@ CLOSED_FORM_CASES = [
     ("power", 2.01, 1.0),
     ("power", 2.0 - 5e-4, 1.0),  # m = 2000: no usable commensurate form
     ("power", 2.0 + 5e-4, 1.0),
+    ("power", 1.234, 1.0),  # 617/500: m = 500, too large a w-polynomial to root
     ("power", 2.5, 1.0),
     ("power", 3.5, 7.0),
     ("power", SQRT2, 1.0),

@@ -239,3 +239,22 @@ def test_a_feasible_optimal_reference_is_returned_not_a_worse_candidate():
     out = run(prob, budget=16)
     assert out.best["role"] == "reference" and out.best["objective"] == 0.0
     assert out.n_evaluated == 16 and all(r["objective"] > 0 for r in out.records)
+
+
+@pytest.mark.parametrize("kw, match", [({"popsize": 1}, "popsize"), ({"sigma0": 0.0}, "sigma0"),
+                                       ({"sigma0": 2.0}, "sigma0")])
+def test_bad_search_options_before_any_evaluation(kw, match):
+    q = Quadratic()
+    with pytest.raises(ConfigError, match=match):
+        run(problem(q), **kw)
+    assert q.seen == []
+
+
+def test_one_parameter_space():
+    # cma needs two coordinates: the second one is a dummy nothing reads
+    space = as_space({"kd": (1, 1000)})
+    q = Quadratic()
+    prob = Problem(space, Objective("itae"), 0.05, stable_everywhere,
+                   lambda cs: q([{**c, "kp": OPT["kp"]} for c in cs]), {"kd": 90.0})
+    out = run(prob, budget=60)
+    assert out.best["params"] == {"kd": pytest.approx(OPT["kd"], rel=2e-3)}

@@ -341,23 +341,22 @@ def run_search(
     outcome = SearchOutcome() if outcome is None else outcome
     engine = _Engine(problem, history, outcome, on_record)
 
-    ref = {name: float(problem.reference[name]) for name in space.names}
-    ref_rec = engine.evaluate([ref], generation=-1, limit=None, role="reference")[0]
-    outcome.reference = ref_rec
-    j_ref = ref_rec.get("objective") if ref_rec else None
-    if j_ref is not None and isinstance(j_ref, int | float) and math.isfinite(j_ref) \
-            and j_ref > 0:
-        engine.scale = float(j_ref)
-
-    x0 = space.encode(ref)
-    # keep x0 off the faces of the cube so that the first population is not half clipped
-    x0 = np.clip(x0, 0.05, 0.95)
     n = space.dim
     lam = popsize if popsize is not None else 4 + int(3 * math.log(n))
     if isinstance(lam, bool) or not isinstance(lam, int | np.integer) or lam < 2:
         raise ConfigError(f"popsize must be an integer >= 2; got {popsize!r}")
-    if not (isinstance(sigma0, int | float) and 0 < sigma0 <= 1):
+    if isinstance(sigma0, bool) or not (isinstance(sigma0, int | float) and 0 < sigma0 <= 1):
         raise ConfigError(f"sigma0 must be in (0, 1]; got {sigma0!r}")
+
+    ref = {name: float(problem.reference[name]) for name in space.names}
+    ref_rec = engine.evaluate([ref], generation=-1, limit=None, role="reference")[0]
+    outcome.reference = ref_rec
+    j_ref = num(ref_rec.get("objective")) if ref_rec else math.nan
+    if math.isfinite(j_ref) and j_ref > 0:
+        engine.scale = j_ref
+
+    # keep x0 off the faces of the cube so that the first population is not half clipped
+    x0 = np.clip(space.encode(ref), 0.05, 0.95)
 
     generation = 0
     restart = 0

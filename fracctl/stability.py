@@ -11,23 +11,32 @@ Methods
     Orders are read as fractions ``p_k/q_k`` (tolerance ``rational_tol``); ``m`` is the LCM of
     the denominators, ``w = s^(1/m)`` turns ``P`` into the integer polynomial
     ``Q(w) = sum_k a_k w^(m alpha_k)`` whose roots are computed as companion-matrix eigenvalues
-    (``numpy.roots``), polished by Newton's method and checked by their backward error.  The
-    principal sheet is ``|arg w| <= pi/m``; its roots map to the s-plane zeros ``s = w^m``.  The
-    system is stable iff every root has ``|arg w| > pi/(2m)`` (the paper's lemma (32) with
-    ``alpha = 1/m``).  Used when ``m <= max_sheets`` and ``deg Q <= max_degree``.
+    (``numpy.roots``, after scaling ``w`` when the coefficients span a wide range), polished
+    by Newton's method and checked by their backward error.  The principal sheet is
+    ``-pi/m < arg w <= pi/m`` (a zero on the cut, ``arg s = pi``, counted once; with ``m = 1``
+    there is no cut); its roots map to the s-plane zeros ``s = w^m``.  The system is stable iff
+    every root has ``|arg w| > pi/(2m)`` (the paper's lemma (32) with ``alpha = 1/m``).  Used
+    when ``m <= max_sheets`` and ``deg Q <= max_degree``; if its residuals are too large, zero
+    tracking takes over.
 ``zero-tracking`` (orders with no usable commensurate form: 0.6662, 1.234, sqrt(2), pi/2 ...)
-    The orders are approximated by multiples of ``1/m'`` with a small ``m'``; the approximate
-    zeros (roots of the ``w'``-polynomial) are followed by Newton continuation in ``u = Log s``
-    while the orders move to their exact values, where ``F(u) = sum_k a_k exp(alpha_k u)`` is
-    entire, so the branch cut is no obstacle.  Zeros with ``|Im u| <= pi`` are the principal-
-    sheet zeros of ``P``; each is checked by its backward error.
+    The orders are approximated by multiples of ``1/m'`` with a small ``m'`` (order error
+    <= 0.005 where possible, ``m' deg P <= 120``); the approximate zeros (roots of the
+    ``w'``-polynomial with ``|arg w'| < 1.5 pi/m'``) are followed by Newton continuation in
+    ``u = Log s`` (steps of at most 0.002 in the orders) while the orders move to their exact
+    values.  ``F(u) = sum_k a_k exp(alpha_k u)`` is entire, so the branch cut is no obstacle.
+    Zeros with ``-pi < Im u <= pi`` are the principal-sheet zeros of ``P``; each is checked by
+    its backward error; merged or unconverged paths make the method fail (then: inconclusive).
 ``argument-principle`` (the cross-check, independent of both: no roots, no rational forms)
     The number of zeros of ``P`` in the sector ``|arg s| < theta`` of the principal sheet is the
     winding number of ``P`` along the sector's boundary: a large arc where the leading term
     dominates and a small arc where the constant dominates (both by Rouche, in closed form) and
-    the ray ``arg s = theta``, sampled in ``log |s|`` with steps certified by a bound on
-    ``|P'|`` (every step changes ``arg P`` by less than ``pi/2``, proven, not hoped).  It uses
-    the exact float orders.
+    the ray ``arg s = theta``, sampled in ``log |s|`` with every step certified by a bound on
+    ``|P'|`` or on ``|P''|`` around the tangent (the image of the step provably avoids 0, so the
+    change of ``arg P`` is known exactly).  A sample with ``|P| <= boundary_tol sum|a_k s^a_k|``
+    is a zero on the ray.  It uses the float orders (the fractions ``e_k/m`` when it checks the
+    Riemann-sheet test, so that both judge the same polynomial).  For the axis itself
+    (``theta = pi/2``) this counts the zeros in the closed right half-plane; when zeros lie on
+    the axis, a second sector just inside it checks the count of the unstable ones.
 
 Three-way honesty
 -----------------

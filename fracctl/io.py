@@ -42,6 +42,7 @@ def atomic_writer(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBas
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual permissions
         with os.fdopen(fd, mode) as fh:
             yield fh
             fh.flush()
@@ -53,6 +54,13 @@ def atomic_writer(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBas
         except FileNotFoundError:
             pass
         raise
+
+
+def _umask() -> int:
+    """Return the process umask (reading it requires setting it; restored at once)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:

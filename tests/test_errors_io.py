@@ -99,3 +99,15 @@ def test_jsonl_raises_on_corruption_in_the_middle(tmp_path):
     log.write_text('{"i": 0}\nnot json\n{"i": 2}\n')
     with pytest.raises(ValueError, match="line 2"):
         io.read_jsonl(log)
+
+
+def test_atomic_files_get_umask_permissions(tmp_path):
+    import os
+    import stat
+
+    mask = os.umask(0o022)
+    try:
+        target = io.write_text(tmp_path / "summary.md", "x")
+    finally:
+        os.umask(mask)
+    assert stat.S_IMODE(target.stat().st_mode) == 0o644

@@ -273,9 +273,14 @@ def _reach(derivs: list[np.ndarray], scale: np.ndarray, eps: np.ndarray) -> np.n
 
 
 def _newton_polish(coef, expo, u, iterations):
-    """Newton steps ``u -= F/F'`` kept only where they lower the backward error."""
-    (f, df), scale = _exp_sums(coef, expo, u, 1)
+    """Newton steps ``u -= F/F'`` kept only where they lower the backward error.
+
+    Returns ``(u, eta, derivs, scale)``: the zeros, their backward errors, and
+    :func:`_exp_sums` with four derivatives at the returned zeros (for :func:`_reach`)."""
+    derivs, scale = _exp_sums(coef, expo, u, 4)
+    f, df = derivs[0], derivs[1]
     eta = np.abs(f) / scale
+    moved = False
     for _ in range(iterations):
         todo = eta > 8 * _EPS * len(coef)
         if not todo.any():
@@ -288,11 +293,14 @@ def _newton_polish(coef, expo, u, iterations):
         better = todo & (eta2 < eta)
         if not better.any():
             break
+        moved = True
         u = np.where(better, cand, u)
         f = np.where(better, f2, f)
         df = np.where(better, df2, df)
         eta = np.where(better, eta2, eta)
-    return u, eta
+    if moved:
+        derivs, scale = _exp_sums(coef, expo, u, 4)
+    return u, eta, derivs, scale
 
 
 _CUT_TOL = 1e-6
@@ -381,19 +389,18 @@ def _riemann_sheet(coef, expo_int, m, opts):
             v = np.log(z.astype(complex)) + log_rho
         if not np.all(np.isfinite(v)):
             continue
-        v, eta = _newton_polish(coef, expo, v, 3)
-        attempts.append((v, eta))
-        if eta.max() <= opts["residual_tol"]:
+        polished = _newton_polish(coef, expo, v, 3)
+        attempts.append(polished)
+        if polished[1].max() <= opts["residual_tol"]:
             break
     if not attempts:
         zeros = _Zeros("riemann-sheet", np.zeros(0, complex), np.zeros(0), np.zeros(0))
         zeros.ok, zeros.reason = False, "the w-polynomial's roots are outside the float range"
         nan = np.full(degree, complex(np.nan, np.nan))
         return zeros, nan, nan
-    v, eta = min(attempts, key=lambda ve: ve[1].max())
+    v, eta, derivs, scale = min(attempts, key=lambda attempt: attempt[1].max())
     with np.errstate(over="ignore", invalid="ignore"):
         w = np.exp(v)
-    derivs, scale = _exp_sums(coef, expo, v, 4)
     reach_v = _reach(derivs, scale, opts["boundary_tol"] + eta)
     principal = _principal(m * v.imag, m)
     zeros = _Zeros(
@@ -475,10 +482,10 @@ def _track(coef, alpha, opts):
         if not failure:
             break
     info["continuation_steps"] = steps
-    u, eta = _newton_polish(coef, alpha, u, 3)
+    u, eta, derivs, scale = _newton_polish(coef, alpha, u, 3)
     keep = _principal(u.imag, 0)
     u, eta = u[keep], eta[keep]
-    derivs, scale = _exp_sums(coef, alpha, u, 4)
+    derivs, scale = [d[keep] for d in derivs], scale[keep]
     reach = _reach(derivs, scale, opts["boundary_tol"] + eta)
     zeros = _Zeros("zero-tracking", u, reach, eta, info=info)
     if failure:

@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
 from fracctl.cli import main
 from fracctl.io import read_jsonl
 
+ROOT = Path(__file__).resolve().parents[1]
 SHORT = ["--set", "sim.duration=2", "--set", "sim.t_ss=1"]
 SPACE = ["--space", "kd=30:600,kp=300:5000,ki=500:5e4"]
 
@@ -55,13 +60,20 @@ def test_tune_json_resume_and_simulate_reproduces(capsys, tmp_path):
     assert data["comparison"]["tuned"]["feasible"] is True
     assert json.loads((out / "tuning.json").read_text())["params"] == data["params"]
 
-    # fracctl simulate on the tuned scenario gives the reported metrics exactly
+    # `fracctl simulate DIR/tuned.toml`, in a fresh process as a user runs it, gives the
+    # reported metrics exactly
     sim_out = tmp_path / "sim"
-    assert main(["simulate", str(out / "tuned.toml"), "--out", str(sim_out), "--json",
-                 "--no-figures"]) == 0
-    sim = json.loads(capsys.readouterr().out)
-    for key in ("itae", "ts_error_max_ss_m", "u_peak_ss_V", "saturated_fraction_ss", "chatter"):
-        assert sim["metrics"][key] == data["comparison"]["tuned"]["metrics"][key], key
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run(
+        [sys.executable, "-m", "fracctl", "simulate", str(out / "tuned.toml"), "--out",
+         str(sim_out), "--json", "--no-figures"],
+        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    sim = json.loads(proc.stdout)
+    reported = data["comparison"]["tuned"]["metrics"]
+    assert sim["metrics"] == reported  # every metric, bit for bit
 
     # --resume with a larger budget: the 16 candidates come from the history
     code = main(["tune", "--resume", str(out), "--budget", "24", "--no-progress",

@@ -32,6 +32,8 @@ SPACE = ["--space", "kd=30:600,kp=300:5000,ki=500:5e4"]
         (["paper-sim7"], "paper-sim7"),
         (["--set", "sim.nope=1"], "sim.nope"),
         (["--resume", "/nonexistent/dir"], "cannot resume"),
+        (["--constraint", "u_peak_ss_V<3"], "METRIC<=LIMIT"),
+        (["--constraint", "u_peak_ss_V<=high"], "must be a number"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(argv, message, capsys, tmp_path):
@@ -106,3 +108,11 @@ def test_ctrl_c_exits_130_and_keeps_the_history(monkeypatch, capsys, tmp_path):
     assert data["status"] == "interrupted"
     recs = read_jsonl(out / "history.jsonl")
     assert recs[0]["type"] == "header" and len(recs) > 2
+
+
+def test_a_constraint_nobody_meets_exits_1_naming_it(capsys, tmp_path):
+    # holding the arm against gravity needs about 13 V (notes section 3): 10 V is impossible
+    code = main(["tune", "--budget", "6", "--out", str(tmp_path / "o"), "--no-progress",
+                 "--no-figures", "--constraint", "u_peak_ss_V<=10", *SHORT, *SPACE])
+    err = capsys.readouterr().err
+    assert code == 1 and "no feasible candidate" in err and "u_peak_ss_V <= 10" in err

@@ -258,3 +258,15 @@ def test_one_parameter_space():
                    lambda cs: q([{**c, "kp": OPT["kp"]} for c in cs]), {"kd": 90.0})
     out = run(prob, budget=60)
     assert out.best["params"] == {"kd": pytest.approx(OPT["kd"], rel=2e-3)}
+
+
+def test_constraint_text_and_objective_round_trip():
+    from fracctl.tuning.objective import parse_constraint
+
+    assert parse_constraint("u_peak_ss_V<=30") == Constraint("u_peak_ss_V", "<=", 30.0)
+    assert parse_constraint(" chatter >= 1e-3 ") == Constraint("chatter", ">=", 1e-3)
+    assert parse_constraint("diverged==false") == Constraint("diverged", "==", False)
+    obj = default_objective(40.0).with_constraints((parse_constraint("u_peak_ss_V<=30"),))
+    assert [str(c) for c in obj.constraints].count("u_peak_ss_V <= 30") == 1
+    assert len(obj.constraints) == 4
+    assert Objective.from_dict(obj.to_dict()) == obj

@@ -47,6 +47,7 @@ EPILOG = """examples:
   fracctl tune --resume runs/tune1 --budget 200
   fracctl tune paper-sim1 --space all --delta 0.03 --json
   fracctl tune paper-sim2 --space kd=20:400,kp=200:5000,ki=200:2e4,gamma=0.3:0.9
+  fracctl tune --objective ts_error_rms_ss_m --constraint "u_peak_ss_V<=30"
 """
 
 #: Default parent of the output directory (relative to the working directory).
@@ -79,6 +80,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--space", metavar="SPEC", default=None,
                         help="'outer' (kd,kp,ki,gamma; default), 'all' (+ c1,rho,epsilon), "
                              "names 'kd,kp', or bounds 'kd=5:500,gamma=0.3:0.9'")
+    parser.add_argument("--objective", metavar="METRIC", default=None,
+                        help="simulation metric to minimise (default itae; e.g. "
+                             "ts_error_rms_ss_m)")
+    parser.add_argument("--constraint", dest="constraints", action="append", default=[],
+                        metavar="EXPR",
+                        help="add or replace a constraint, e.g. 'u_peak_ss_V<=30' or "
+                             "'chatter<=2' (repeatable; defaults: u_peak_ss_V<=v_max, "
+                             "saturated_fraction_ss<=0, chatter<=5, diverged==false)")
     parser.add_argument("--popsize", metavar="N", type=_int, default=None,
                         help="CMA-ES population (default 4 + 3 ln n)")
     parser.add_argument("--workers", metavar="N", type=_int, default=None,
@@ -156,10 +165,13 @@ def run(args: argparse.Namespace) -> int:
     from ..io import to_jsonable
     from ..scenario import Scenario, load_scenario
     from ..tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA, DEFAULT_SCENARIO, tune
+    from ..tuning.objective import Objective, as_objective, parse_constraint
     from ..tuning.space import as_space
 
     space = parse_space(args.space)
     overrides = _parse_overrides(args.overrides)
+    extra = tuple(parse_constraint(c) for c in args.constraints)
+    objective = None
     seed, delta, popsize, margin = args.seed, args.delta, args.popsize, args.margin
     if args.resume is not None:
         header = _from_history(Path(args.resume))
@@ -175,6 +187,8 @@ def run(args: argparse.Namespace) -> int:
         delta = header.get("delta", DEFAULT_DELTA) if delta is None else delta
         popsize = header.get("popsize") if popsize is None else popsize
         margin = header.get("margin", "w") if margin is None else margin
+        if args.objective is None and not extra and "objective" in header:
+            objective = Objective.from_dict(header["objective"])
         out = None
     else:
         scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
@@ -183,9 +197,14 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_overrides(overrides)
     if args.resume is None and out is None:
         out = DEFAULT_OUT_PARENT / f"tune-{scenario.name}"
+    if objective is None:
+        objective = as_objective(args.objective, v_max=scenario.controller.v_max)
+        if extra:
+            objective = objective.with_constraints(extra)
     result = tune(
         scenario,
         space=space,
+        objective=objective,
         budget=DEFAULT_BUDGET if args.budget is None else args.budget,
         seed=0 if seed is None else seed,
         delta=DEFAULT_DELTA if delta is None else delta,

@@ -44,6 +44,7 @@ __all__ = [
     "Objective",
     "default_objective",
     "as_objective",
+    "parse_constraint",
     "TIER_INFEASIBLE",
     "TIER_FAILED",
     "TIER_REJECTED",
@@ -187,6 +188,23 @@ class Objective:
             "scale": self.scale,
         }
 
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> Objective:
+        """Inverse of :meth:`to_dict` (e.g. from a history header)."""
+        try:
+            cons = tuple(Constraint(c["metric"], c["op"], c["limit"])
+                         for c in d.get("constraints", ()))
+            return cls(d["metric"], cons, d.get("scale"))
+        except (KeyError, TypeError) as exc:
+            raise ConfigError(f"not an objective description: {d!r}") from exc
+
+    def with_constraints(self, extra: tuple[Constraint, ...]) -> Objective:
+        """A copy where each of ``extra`` replaces the constraint on the same metric (or is
+        added)."""
+        metrics = {c.metric for c in extra}
+        kept = tuple(c for c in self.constraints if c.metric not in metrics)
+        return Objective(self.metric, kept + tuple(extra), self.scale)
+
 
 def rejected_cost(margin: float, delta: float) -> float:
     """Cost of a candidate rejected by the stability test (smooth in the margin)."""
@@ -207,6 +225,26 @@ def default_objective(v_max: float, chatter_max: float = DEFAULT_CHATTER_MAX) ->
             Constraint("diverged", "==", False),
         ),
     )
+
+
+def parse_constraint(text: str) -> Constraint:
+    """``"u_peak_ss_V<=30"``, ``"chatter <= 2"``, ``"diverged==false"`` -> Constraint."""
+    for op in _OPS:
+        if op in text:
+            metric, _, value = text.partition(op)
+            metric, value = metric.strip(), value.strip()
+            if not metric or not value:
+                break
+            low = value.lower()
+            if low in ("true", "false"):
+                return Constraint(metric, op, low == "true")
+            try:
+                return Constraint(metric, op, float(value))
+            except ValueError:
+                raise ConfigError(f"constraint {text!r}: the limit must be a number or "
+                                  f"true/false; got {value!r}") from None
+    raise ConfigError(f"constraint must read METRIC<=LIMIT, METRIC>=LIMIT or METRIC==LIMIT; "
+                      f"got {text!r}")
 
 
 def as_objective(spec: object, v_max: float | None) -> Objective:

@@ -96,6 +96,7 @@ DEFAULTS: Mapping[str, Any] = MappingProxyType(
 )
 
 _METHODS = ("auto", "riemann-sheet", "zero-tracking")
+_VERDICTS = ("stable", "unstable", "marginal", "inconclusive")
 _HALF_PI = 0.5 * math.pi
 _EPS = float(np.finfo(float).eps)
 # zero-tracking: degree cap of the approximating w'-polynomial, target order error, step size
@@ -179,6 +180,10 @@ class StabilityReport:
     options: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        if self.verdict not in _VERDICTS:
+            raise ConfigError(
+                f"verdict must be one of {', '.join(_VERDICTS)}; got {self.verdict!r}"
+            )
         for name in ("roots", "poles", "root_abs_arg", "root_sheet"):
             arr = np.array(getattr(self, name))
             arr.setflags(write=False)

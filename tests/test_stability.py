@@ -3,6 +3,7 @@ irrational cases, bad input.  Every expected answer is known independently of th
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -348,3 +349,5 @@ def test_report_is_immutable():
         r.roots[0] = 0
     with pytest.raises(AttributeError):
         r.verdict = "unstable"
+    with pytest.raises(ConfigError, match="verdict must be one of"):
+        dataclasses.replace(r, verdict="probably stable")

@@ -116,3 +116,14 @@ def test_a_constraint_nobody_meets_exits_1_naming_it(capsys, tmp_path):
                  "--no-figures", "--constraint", "u_peak_ss_V<=10", *SHORT, *SPACE])
     err = capsys.readouterr().err
     assert code == 1 and "no feasible candidate" in err and "u_peak_ss_V <= 10" in err
+
+
+def test_default_directory_never_overwrites_an_earlier_run(monkeypatch, tmp_path):
+    from fracctl.commands import tune as cmd
+
+    monkeypatch.chdir(tmp_path)
+    base = cmd.DEFAULT_OUT_PARENT / "tune-paper-sim2"
+    assert cmd._fresh_default_dir(base) == base
+    (tmp_path / base).mkdir(parents=True)
+    (tmp_path / base / "history.jsonl").write_text("{}\n")
+    assert cmd._fresh_default_dir(base) == base.with_name("tune-paper-sim2-2")

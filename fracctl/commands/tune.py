@@ -29,7 +29,8 @@ by the ITAE of the tracking error subject to |u| <= v_max and no saturation in s
 no chatter and no divergence.  At the end a table compares the paper's gains with the tuned
 ones (ITAE, errors, voltage, saturation, chatter, both margins).
 
-Files in DIR (default ./fracctl-out/tune-<scenario name>):
+Files in DIR (default ./fracctl-out/tune-<scenario name>, or -2, -3 ... when an earlier run
+is there; an explicit --out DIR holding a history is never overwritten: use --resume DIR):
 
   history.jsonl  every evaluated candidate and its cost, written as the search goes
   tuning.json    paper vs tuned gains, metrics, margins, counts, settings, timings
@@ -144,6 +145,18 @@ def _parse_overrides(items: list[str]) -> dict[str, str]:
     return out
 
 
+def _fresh_default_dir(base: Path) -> Path:
+    """``base``, or ``base-2``, ``base-3`` ... when an earlier run's history is there (an
+    explicit ``--out`` is never renamed: reusing it needs ``--resume``)."""
+    from ..tuning.history import HISTORY_NAME
+
+    candidate, k = base, 1
+    while (candidate / HISTORY_NAME).exists():
+        k += 1
+        candidate = base.with_name(f"{base.name}-{k}")
+    return candidate
+
+
 def _from_history(directory: Path) -> dict:
     from ..io import read_jsonl
     from ..tuning.history import HISTORY_NAME
@@ -196,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
     if overrides:
         scenario = scenario.with_overrides(overrides)
     if args.resume is None and out is None:
-        out = DEFAULT_OUT_PARENT / f"tune-{scenario.name}"
+        out = _fresh_default_dir(DEFAULT_OUT_PARENT / f"tune-{scenario.name}")
     if objective is None:
         objective = as_objective(args.objective, v_max=scenario.controller.v_max)
         if extra:

@@ -31,7 +31,7 @@ threads).  What is *structural* (selects the binary): ``controller.space``,
 ``controller.operator_recent``, ``sim.h``, ``sim.duration`` (through N), ``sim.chunk``,
 ``sim.substeps`` and n; everything else (true plant parameters, the other gains, the estimates,
 the reference, the disturbance, ``sim.t_ss``, ``sim.chatter_threshold`` and the runaway bounds)
-is a numeric input.  Tuning gamma therefore recompiles once per distinct gamma (about 2-4 s,
+is a numeric input.  Tuning gamma therefore recompiles once per distinct gamma (about 1.5 s,
 then cached on disk).
 
 Divergence: a non-finite state or demand, or |q|, |r theta| > ``sim.q_bound``, |q_dot|,
@@ -497,7 +497,9 @@ def simulate(
     if not isinstance(sc, Scenario):
         raise ConfigError(f"scenario must be a Scenario or a name/path; got {type(sc).__name__}")
     t0 = time.perf_counter()
-    sim = simulator or CompiledSimulator.for_scenario(sc)
+    structure = cp.SimStructure.from_scenario(sc)
+    fresh = simulator is None and structure.key() not in _SIMULATORS
+    sim = simulator or _get_simulator(structure)
     t1 = time.perf_counter()
     if signals:
         t, sig, m = sim.run_signals(sc, progress=progress)
@@ -508,8 +510,8 @@ def simulate(
     t2 = time.perf_counter()
     if m["diverged"] and on_divergence == "raise":
         _raise_diverged(sc, m)
-    fresh = t1 - t0 > 0.05
     timings = {
+        # graph construction + C compilation in this call (0 when cached or already loaded)
         "compile_s": sim.info["build_s"] + sim.info["compile_s"] if fresh else 0.0,
         "load_s": t1 - t0,
         "run_s": t2 - t1,

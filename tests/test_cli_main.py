@@ -1,0 +1,44 @@
+"""The top-level command line: dispatch, usage errors, closed pipes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from fracctl import cli
+
+
+def test_every_registered_command_has_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--help"])
+    assert exc.value.code == 0
+    out = capsys.readouterr().out
+    for name in cli.COMMANDS:
+        assert name in out
+
+
+def test_no_command_is_a_usage_error(capsys):
+    assert cli.main([]) == 2
+
+
+def test_unknown_option_is_one_line_and_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["stability", "--no-such-option", "s+1"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unrecognized arguments" in err[0]
+
+
+def test_closed_pipe_is_not_a_traceback():
+    # `fracctl stability ... --json | head -c 1`: the reader closes the pipe early
+    proc = subprocess.run(
+        f"{sys.executable} -m fracctl stability '70s^1.8+1400s+2000' --json | head -c 1",
+        shell=True,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert proc.stdout == "{"
+    assert "Traceback" not in proc.stderr

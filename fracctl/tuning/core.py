@@ -464,7 +464,15 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
         "",
     ]
     for test, poly in result.comparison["tuned"]["polynomials"].items():
-        lines.append(f"- {test}: `{poly}` (m = {result.comparison['tuned']['sheets'][test]})")
+        lines.append(f"- {test}: `{poly}` (m = {result.comparison['tuned']['sheets'][test]}"
+                     + ("; the worst joint" if test != "paper" else "") + ")")
+    paper = result.comparison["paper"]
+    if not paper["feasible"]:
+        why = [f"{k} margin {num(v):.4g} < delta" for k, v in paper["margins"].items()
+               if not num(v) >= s["delta"]]
+        why += [k for k, v in (paper.get("violations") or {}).items() if v > 0]
+        lines += ["", "The paper's gains do not meet every requirement: " + "; ".join(why)
+                  + "."]
     lines += [
         "",
         "## Counts and timings",

@@ -113,6 +113,9 @@ class SimSettings:
         matched velocity X_d_dot(0)).  ``"auto"`` (default) makes the controller's tracking
         error zero at t = 0 ("initial tracking errors are considered zero"): the estimated
         lengths for the joint-space loop (its q_d), the true ones for the task-space loop.
+        ``"true"`` in joint space starts with E(0) = q_d(0) - q(0) of about 0.1 rad, whose
+        D^gamma spike (h^-gamma E(0)) winds the integrators up: the loop then sits at v_max
+        with about 1 rad of error (tests/test_paper_claims.py).
     chatter_threshold : float
         Hysteresis [V] of the voltage-reversal counter behind the ``chatter`` metric (default 1).
     q_bound, qdot_bound, current_bound : float

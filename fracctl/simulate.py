@@ -348,6 +348,7 @@ class CompiledSimulator:
         xs = ca.DM(x0)
         parts = []
         bar = _bar(n_chunks + rem, progress)
+        div = self.state_layout.slices["diverged"].start
         try:
             for _ in range(n_chunks):
                 if signals:
@@ -356,6 +357,9 @@ class CompiledSimulator:
                 else:
                     xs = chunk(xs, p)
                 bar.update(1)
+                if not signals and float(xs[div]) > 0:  # diverged: stop early (flagged)
+                    rem = 0
+                    break
             for _ in range(rem):
                 xs, sig, _ = step(xs, p)
                 if signals:

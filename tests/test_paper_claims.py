@@ -86,3 +86,26 @@ def test_compressed_operator_matches_full_memory(name):
         if isinstance(val, float) and key != "chatter":
             assert fast[key] == pytest.approx(val, rel=1e-6, abs=1e-12), key
     assert fast["chatter"] == full["chatter"]
+
+
+def test_large_switching_gain_also_chatters(sim1):
+    """Notes section 5: rho of about 3 V and more does the same in Simulation 1."""
+    sc = load_scenario("paper-sim1").with_overrides({"controller.rho": 3.5})
+    m = CompiledSimulator.for_scenario(sc).metrics(sc)
+    assert sim1["chatter"] < 1.0 and m["chatter"] > 100.0 and m["saturated_fraction_ss"] > 0.05
+
+
+def test_step_4e4_excites_the_electromechanical_mode(sim1):
+    """Notes section 3: h = 4e-4 starts to excite the 92 Hz mode (joint-space loop)."""
+    m = simulate(load_scenario("paper-sim1").with_overrides({"sim.h": 4e-4}), signals=False)
+    assert m.metrics["chatter"] > 50.0 > sim1["chatter"]
+
+
+def test_joint_space_start_off_the_controllers_path_sits_at_the_limit():
+    """Why sim.initial = "auto": starting on the true path gives the joint-space loop an initial
+    error E(0) = q_d(0) - q(0) != 0, whose D^gamma spike (h^-gamma E(0)) winds the integrators up:
+    the loop then sits at v_max with about 1 rad of error (cf. notes section 3)."""
+    sc = load_scenario("paper-sim1").with_overrides({"sim.initial": "true"})
+    m = CompiledSimulator.for_scenario(sc).metrics(sc)
+    assert m["saturated_fraction_ss"] > 0.9 and m["js_error_max_ss_rad"] > 0.5
+    assert m["v_demand_peak_V"] > 1e5

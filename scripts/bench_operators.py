@@ -122,6 +122,9 @@ def _dist_version(name: str) -> str:
 
 # -- whole signal ----------------------------------------------------------------------------
 def bench_whole(sizes, budget_s, progress) -> tuple[list[dict], dict]:
+    """Per size, round-robin over the methods (each call alternates with the others, so that
+    the fast methods are timed before and after the slow ones under the same machine load);
+    a method stops repeating when its budget or its repeat count is used up."""
     methods = {
         "fracctl fracdiff bdf2": lambda x, h: fracdiff(x, ALPHA, h, kind="rl", scheme="bdf2"),
         "fracctl fracdiff gl": lambda x, h: fracdiff(x, ALPHA, h, kind="gl", scheme="gl"),
@@ -130,33 +133,50 @@ def bench_whole(sizes, budget_s, progress) -> tuple[list[dict], dict]:
     peers, status = peer_methods()
     methods |= peers
     rows = []
-    jobs = [(n, name) for n in sizes for name in methods]
-    for n, name in tqdm(jobs, desc="whole signal", disable=not progress, file=sys.stderr):
+    bar = tqdm(total=len(sizes), desc="whole signal", disable=not progress, file=sys.stderr)
+    for n in sizes:
         t = np.linspace(0.0, 1.0, n)
         h = float(t[1] - t[0])
         x = t**2
-        fn = methods[name]
-        max_repeats = 25 if name.startswith("fracctl") else 5
-        try:
-            with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                sec, y, reps = timed(lambda fn=fn, x=x, h=h: fn(x, h), budget_s, max_repeats)
-            y = np.asarray(y, dtype=float).reshape(n)
-        except Exception as exc:  # a peer whose API changed: report it, keep going
-            status[name] = f"failed at N = {n}: {type(exc).__name__}: {exc}"
-            continue
-        err = np.abs(y - exact(t))
-        rows.append(
-            {
-                "method": name,
-                "N": n,
-                "time_s": sec,
-                "repeats": reps,
-                "max_error": float(np.nanmax(err)),
-                "nan_samples": int(np.isnan(y).sum()),
-                "max_error_t_ge_0.1": float(np.nanmax(err[t >= 0.1])),
-            }
-        )
+        times: dict[str, list[float]] = {name: [] for name in methods}
+        outputs: dict[str, np.ndarray] = {}
+        active = list(methods)
+        while active:
+            for name in list(active):
+                fn = methods[name]
+                try:
+                    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        t0 = time.perf_counter()
+                        y = fn(x, h)
+                        times[name].append(time.perf_counter() - t0)
+                    outputs[name] = np.asarray(y, dtype=float).reshape(n)
+                except Exception as exc:  # a peer whose API changed: report it, keep going
+                    status[name] = f"failed at N = {n}: {type(exc).__name__}: {exc}"
+                    active.remove(name)
+                    times.pop(name)
+                    continue
+                cap = 31 if name.startswith("fracctl") else 5
+                used = sum(times[name])
+                if len(times[name]) >= cap or used + times[name][-1] > budget_s:
+                    active.remove(name)
+        for name, ts in times.items():
+            y = outputs[name]
+            err = np.abs(y - exact(t))
+            rows.append(
+                {
+                    "method": name,
+                    "N": n,
+                    "time_s": float(np.median(ts)),
+                    "time_min_s": float(np.min(ts)),
+                    "repeats": len(ts),
+                    "max_error": float(np.nanmax(err)),
+                    "nan_samples": int(np.isnan(y).sum()),
+                    "max_error_t_ge_0.1": float(np.nanmax(err[t >= 0.1])),
+                }
+            )
+        bar.update()
+    bar.close()
     return rows, status
 
 
@@ -227,13 +247,13 @@ def bench_streaming(progress) -> tuple[list[dict], list[dict]]:
         )
     per_step = []
     op = SumOfExponentialsGL(0.8, h, n_steps=n)  # one operator, streamed for more and more steps
-    for steps in (1_000, 10_000, 100_000):
-        _, sec = casadi_stream(op, x[:steps])
+    for steps, reps in ((1_000, 21), (10_000, 7), (100_000, 3)):
+        secs = [casadi_stream(op, x[:steps])[1] for _ in range(reps)]
         per_step.append(
             {
                 "steps": steps,
                 "state_size": op.state_size,
-                "casadi_us_per_step": 1e6 * sec / steps,
+                "casadi_us_per_step": 1e6 * float(np.median(secs)) / steps,
                 # an operator built for this horizon: modes grow like log(horizon)
                 "state_size_for_this_horizon": SumOfExponentialsGL(
                     0.8, h, n_steps=steps
@@ -307,6 +327,15 @@ def summarise(whole, status, stream, per_step, sizes) -> dict:
 
 def print_report(rep: dict) -> None:
     print(f"D^{rep['alpha']} of {rep['signal']}; one thread; median of repeats")
+    load = rep["load_average_1min"]
+    print(
+        f"load average {load['start']:.2f} -> {load['end']:.2f} on {rep['cpus']} CPUs"
+        + (
+            "  (busy machine: absolute times are inflated; compare the ratios of this run)"
+            if max(load.values()) > 0.5 * (rep["cpus"] or 1)
+            else ""
+        )
+    )
     print("peers: " + ", ".join(f"{k} {v}" for k, v in rep["peers"].items()))
     print()
     print(f"{'method':<28} {'N':>7} {'time':>11} {'reps':>4} {'max error':>10} {'t>=0.1':>10}")
@@ -383,9 +412,12 @@ def main(argv: list[str] | None = None) -> int:
     if any(n < 4 for n in args.sizes):
         parser.error(f"--sizes must all be >= 4; got {args.sizes}")
     progress = not args.no_progress and sys.stderr.isatty()
+    load_start = os.getloadavg()[0]
     whole, status = bench_whole(sorted(args.sizes), args.budget, progress)
     stream, per_step = bench_streaming(progress)
     rep = summarise(whole, status, stream, per_step, sorted(args.sizes))
+    rep["load_average_1min"] = {"start": load_start, "end": os.getloadavg()[0]}
+    rep["cpus"] = os.cpu_count()
     if args.out:
         write_json(args.out, rep)
     if args.json:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 import fracctl
@@ -75,9 +76,18 @@ def test_best_is_feasible_stable_and_the_best_feasible_record(run_a):
     feas = [r for r in recs if r["status"] == "feasible"]
     assert res.params == min(feas, key=lambda r: r["cost"])["params"]
     assert m["itae"] == pytest.approx(min(r["objective"] for r in feas), rel=1e-12)
-    # the paper's gains fail delta on the true loop (margin 0.042 < 0.05): reported, not hidden
-    assert res.comparison["paper"]["margins"]["true"] == pytest.approx(0.04189, abs=1e-4)
-    assert not res.comparison["paper"]["feasible"]
+    # the paper's gains fail delta on the true loop: reported, not hidden.  Independent check:
+    # roots of the w-polynomial (m = 5) of joint 1's d s^3 + K r kappa (K_d s^1.6 + K_p s + K_I)
+    # + K s with d = d_11 at the circle centre and kappa = l / l_hat = 1 / 0.9
+    d11 = StabilityTests(res.reference_scenario).plants[0].d
+    K, r, kappa = 500.0, 0.02, 1 / 0.9
+    w = np.zeros(16)
+    for c, order in ((d11, 3), (K * r * kappa * 90, 1.6), (K * (1 + r * kappa * 1000), 1),
+                     (K * r * kappa * 2000, 0)):
+        w[15 - round(order * 5)] += c
+    m_true = np.min(np.abs(np.angle(np.roots(w)))) - np.pi / 10
+    assert res.comparison["paper"]["margins"]["true"] == pytest.approx(m_true, abs=1e-9)
+    assert 0 < m_true < DELTA and not res.comparison["paper"]["feasible"]
 
 
 def test_unstable_candidates_never_reach_the_simulator(run_a):

@@ -94,6 +94,9 @@ class ControllerConfig:
         Weight tolerance of the sum-of-exponentials GL operator (default 1e-10).
     operator_recent : int
         Exact recent taps of that operator (default 16).
+    integrator_preset : bool
+        Start the outer integrator so that theta_d(0) = theta(0) (default True, notes section
+        3); False starts it at zero (K_I int E = 0 in (21), theta_d(0) = 0 in (50)).
     """
 
     space: str
@@ -111,6 +114,7 @@ class ControllerConfig:
     measurement: str = "external"
     operator_tol: float = 1e-10
     operator_recent: int = 16
+    integrator_preset: bool = True
 
     def __post_init__(self) -> None:
         if self.space not in SPACES:
@@ -143,6 +147,11 @@ class ControllerConfig:
         if not isinstance(self.operator_recent, int) or self.operator_recent < 2:
             raise ConfigError(
                 f"controller.operator_recent must be an integer >= 2; got {self.operator_recent!r}"
+            )
+        if not isinstance(self.integrator_preset, bool):
+            raise ConfigError(
+                "controller.integrator_preset must be true or false; got "
+                f"{self.integrator_preset!r}"
             )
         if self.space == "task" and n != 2:
             raise DimensionError(

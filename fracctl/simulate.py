@@ -161,7 +161,8 @@ def initial_conditions(sc: Scenario, operator=None) -> dict[str, np.ndarray]:
     the lengths of the inverse kinematics), at the quasi-static state of
     :func:`fracctl.robots.equilibrium_state`.  The integrator preset makes theta_d(0) = theta(0):
     joint space ``K_I int E (0) = theta(0) - K_d D^gamma E(0) - K_p E(0)`` in (21), task space
-    ``theta_d(0) = theta(0)`` in (50); hence e(0) = 0 and S(0) = 0.
+    ``theta_d(0) = theta(0)`` in (50); hence e(0) = 0 and S(0) = 0 (``controller.integrator_preset
+    = false`` starts the integrator at zero instead).
 
     Returns
     -------
@@ -191,6 +192,8 @@ def initial_conditions(sc: Scenario, operator=None) -> dict[str, np.ndarray]:
         l_meas = sc.robot.links.length if c.measurement == "external" else c.link_lengths
         E0 = Xd0 - robots.forward_kinematics_np(l_meas, q0)
         zeta = th0.copy()
+    if not c.integrator_preset:
+        zeta = np.zeros(n)
     return {"plant": plant, "zeta": zeta, "E0": E0, "q0": q0}
 
 

@@ -109,3 +109,11 @@ def test_joint_space_start_off_the_controllers_path_sits_at_the_limit():
     m = CompiledSimulator.for_scenario(sc).metrics(sc)
     assert m["saturated_fraction_ss"] > 0.9 and m["js_error_max_ss_rad"] > 0.5
     assert m["v_demand_peak_V"] > 1e5
+
+
+def test_without_the_integrator_preset_the_joint_loop_sits_at_the_limit():
+    """Notes section 3: without the preset theta_d(0) = theta(0) the joint-space loop sits at
+    v_max with about 1 rad of error."""
+    sc = load_scenario("paper-sim1").with_overrides({"controller.integrator_preset": "false"})
+    m = CompiledSimulator.for_scenario(sc).metrics(sc)
+    assert m["saturated_fraction_ss"] > 0.9 and m["js_error_max_ss_rad"] > 0.5

@@ -22,8 +22,19 @@ Compiled-simulator API (for tuning and Monte-Carlo: one binary, many parameter v
     sim.run_batch_arrays(X0, P, threads=1) -> list[dict]    # X0 (n_state, B), P (n_param, B)
     sim.run_signals(scenario) -> (t, signals, metrics)      # every sample, for figures
     sim.param_layout.slices["controller.kd"] -> slice       # where a parameter sits in p
+    sim.n_state, sim.n_param, sim.structure (SimStructure), sim.compiled (bool),
+    sim.info (dict: path of the .so, key, build_s, compile_s, cached)
     pickle.dumps(sim)                     # re-created on unpickle from the structure (the .so
                                           # comes from the cache, or is rebuilt)
+
+Metric dicts (every run path returns the same keys): ``ts_error_{max,rms}[_ss]_m``,
+``js_error_{max,rms}[_ss]_rad``, ``itae`` (task-space error for task-space scenarios,
+joint-space otherwise), ``itae_ts``, ``itae_js``, ``u_peak_V``, ``u_peak_ss_V``,
+``u_peak_per_joint_V``, ``v_demand_peak_V``, ``v_demand_peak_ss_V``, ``saturated_fraction``,
+``saturated_fraction_ss``, ``saturated_fraction_per_joint``, ``chatter`` (voltage reversals per
+second in steady state, hysteresis ``sim.chatter_threshold``), ``chatter_per_joint``,
+``diverged``, ``diverged_at_s`` (None unless diverged), ``v_max_V``, and when diverged
+``diverged_state`` (the last good plant state by signal name).
 
 ``run_batch*`` evaluates ``Function.map(B, "thread", threads)`` of the compiled run (GIL-free
 threads).  What is *structural* (selects the binary): ``controller.space``,

@@ -603,8 +603,7 @@ CFLAGS = ("-O3", "-fno-math-errno", "-shared", "-fPIC")
 FUNCTION_NAMES = ("run_metrics", "run_signals", "chunk_metrics", "chunk_signals", "step")
 
 
-def compile_functions(st: SimStructure, funcs: dict[str, ca.Function] | None = None,
-                      *, verbose: bool = False):
+def compile_functions(st: SimStructure, funcs: dict[str, ca.Function] | None = None):
     """Return ``(functions, info)``: compiled externals (from the cache if present) or, without a
     C compiler, the CasADi virtual-machine functions.
 
@@ -631,7 +630,18 @@ def compile_functions(st: SimStructure, funcs: dict[str, ca.Function] | None = N
         info["path"] = None
         return {k: funcs[k] for k in FUNCTION_NAMES}, info
     t1 = time.perf_counter()
-    so.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        so.parent.mkdir(parents=True, exist_ok=True)
+        if not os.access(so.parent, os.W_OK):
+            raise PermissionError(so.parent)
+    except OSError:
+        uid = os.getuid() if hasattr(os, "getuid") else "user"
+        fallback = Path(tempfile.gettempdir()) / f"fracctl-cache-{uid}"
+        print(f"fracctl: cache directory {so.parent} is not writable; using {fallback} "
+              "(set FRACCTL_CACHE)", file=sys.stderr)
+        fallback.mkdir(parents=True, exist_ok=True)
+        so = fallback / so.name
+        info["path"] = str(so)
     with tempfile.TemporaryDirectory(dir=so.parent, prefix=".build_") as tmp:
         cname = f"fracctl_{key}.c"
         gen = ca.CodeGenerator(cname, {"with_header": False})

@@ -222,3 +222,11 @@ def test_bad_inputs():
     with pytest.raises(DimensionError, match="p must have"):
         sim.run_metrics(x0, p[:-1])
     assert ca.__version__  # casadi importable (used by the simulator)
+
+
+def test_non_finite_state_is_divergence(short):
+    sim = CompiledSimulator.for_scenario(short)
+    x0, p = sim.inputs(short)
+    x0[sim.state_layout.slices["plant"].start + 1] = np.nan  # q_2
+    m = sim.run_metrics(x0, p)
+    assert m["diverged"] and m["diverged_at_s"] == pytest.approx(short.sim.h)

@@ -49,6 +49,10 @@ class Counting:
         ({"delta": 0.0}, "delta"),
         ({"delta": 2.0}, "delta"),
         ({"scenario": "paper-sim9"}, "paper-sim9"),
+        ({"popsize": 1}, "popsize"),
+        ({"sigma0": 0.0}, "sigma0"),
+        ({"margin": "z"}, "margin"),
+        ({"objective": 3}, "objective"),
     ],
 )
 def test_bad_input_is_a_clear_error_before_any_simulation(kwargs, match):
@@ -57,6 +61,14 @@ def test_bad_input_is_a_clear_error_before_any_simulation(kwargs, match):
     with pytest.raises(ConfigError, match=match):
         fracctl.tune(kw.pop("scenario", "paper-sim2"), **kw)
     assert sim.seen == []
+
+
+def test_bad_options_leave_no_history_behind(tmp_path):
+    with pytest.raises(ConfigError, match="workers"):
+        fracctl.tune("paper-sim2", budget=3, out=tmp_path, workers=0, progress=False)
+    with pytest.raises(ConfigError, match="popsize"):
+        fracctl.tune("paper-sim2", budget=3, out=tmp_path, popsize=0, progress=False)
+    assert not (tmp_path / "history.jsonl").exists()
 
 
 def test_out_and_resume_paths_are_checked(tmp_path):

@@ -37,7 +37,16 @@ from ..io import to_jsonable, write_json, write_text
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
 from .result import TuningResult, comparison_table
-from .search import Problem, SearchOutcome, check_budget, check_seed, num, run_search
+from .search import (
+    Problem,
+    SearchOutcome,
+    check_budget,
+    check_popsize,
+    check_seed,
+    check_sigma0,
+    num,
+    run_search,
+)
 from .space import SearchSpace, as_space
 
 __all__ = ["tune", "DEFAULT_BUDGET", "DEFAULT_DELTA", "DEFAULT_SCENARIO"]
@@ -182,7 +191,18 @@ def tune(
         if directory.exists() and not directory.is_dir():
             raise ConfigError(f"--out must be a directory; {os.fspath(directory)!r} is a file")
 
-    lam = popsize if popsize is not None else 4 + int(3 * math.log(sp.dim))
+    lam = check_popsize(popsize, sp.dim)
+    sigma0 = check_sigma0(sigma0)
+    from .space import INNER
+
+    tests = StabilityTests(scen, margin=margin, inner=any(n in INNER for n in sp.names))
+    batch = evaluator
+    if batch is None:
+        sim = make_evaluator(scen, workers=workers)
+
+        def batch(cands):
+            return sim([{**reference, **c} for c in cands])
+
     header = {
         "scenario": scen.to_dict(),
         "space": sp.to_dict(),
@@ -193,21 +213,11 @@ def tune(
         "popsize": lam,
         "sigma0": sigma0,
     }
-    from .space import INNER
-
-    tests = StabilityTests(scen, margin=margin, inner=any(n in INNER for n in sp.names))
     history = History(None if directory is None else directory / HISTORY_NAME, header,
                       resume=resume is not None)
 
     def margins_of(cand: Mapping[str, float]) -> Mapping[str, Any]:
         return tests({**reference, **cand})
-
-    batch = evaluator
-    if batch is None:
-        sim = make_evaluator(scen, workers=workers)
-
-        def batch(cands):
-            return sim([{**reference, **c} for c in cands])
 
     problem = Problem(
         space=sp, objective=obj, delta=delta,

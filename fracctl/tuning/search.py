@@ -42,7 +42,16 @@ from .history import History
 from .objective import TIER_FAILED, Objective, rejected_cost
 from .space import SearchSpace, candidate_key
 
-__all__ = ["Problem", "SearchOutcome", "run_search", "check_budget", "check_seed", "num"]
+__all__ = [
+    "Problem",
+    "SearchOutcome",
+    "run_search",
+    "check_budget",
+    "check_seed",
+    "check_popsize",
+    "check_sigma0",
+    "num",
+]
 
 
 def num(x: Any) -> float:
@@ -121,6 +130,21 @@ def check_seed(seed: object) -> int:
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ConfigError(f"seed must be an integer >= 0; got {seed!r}")
     return int(seed)
+
+
+def check_popsize(popsize: object, dim: int) -> int:
+    """Validate a CMA-ES population (integer >= 2); None gives ``4 + floor(3 ln dim)``."""
+    lam = 4 + int(3 * math.log(dim)) if popsize is None else popsize
+    if isinstance(lam, bool) or not isinstance(lam, int | np.integer) or lam < 2:
+        raise ConfigError(f"popsize must be an integer >= 2; got {popsize!r}")
+    return int(lam)
+
+
+def check_sigma0(sigma0: object) -> float:
+    """Validate the initial CMA-ES step in the unit cube: a number in (0, 1]."""
+    if isinstance(sigma0, bool) or not (isinstance(sigma0, int | float) and 0 < sigma0 <= 1):
+        raise ConfigError(f"sigma0 must be in (0, 1]; got {sigma0!r}")
+    return float(sigma0)
 
 
 def _derived_seed(seed: int, restart: int) -> int:
@@ -342,11 +366,8 @@ def run_search(
     engine = _Engine(problem, history, outcome, on_record)
 
     n = space.dim
-    lam = popsize if popsize is not None else 4 + int(3 * math.log(n))
-    if isinstance(lam, bool) or not isinstance(lam, int | np.integer) or lam < 2:
-        raise ConfigError(f"popsize must be an integer >= 2; got {popsize!r}")
-    if isinstance(sigma0, bool) or not (isinstance(sigma0, int | float) and 0 < sigma0 <= 1):
-        raise ConfigError(f"sigma0 must be in (0, 1]; got {sigma0!r}")
+    lam = check_popsize(popsize, n)
+    sigma0 = check_sigma0(sigma0)
 
     ref = {name: float(problem.reference[name]) for name in space.names}
     ref_rec = engine.evaluate([ref], generation=-1, limit=None, role="reference")[0]

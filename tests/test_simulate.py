@@ -230,3 +230,11 @@ def test_non_finite_state_is_divergence(short):
     x0[sim.state_layout.slices["plant"].start + 1] = np.nan  # q_2
     m = sim.run_metrics(x0, p)
     assert m["diverged"] and m["diverged_at_s"] == pytest.approx(short.sim.h)
+
+
+def test_package_level_simulate_is_callable(short):
+    import fracctl
+
+    # "from fracctl.simulate import ..." above made fracctl.simulate the module: still callable
+    r = fracctl.simulate(short, signals=False)
+    assert r.metrics["itae"] == pytest.approx(simulate(short, signals=False).metrics["itae"])

@@ -37,7 +37,20 @@ import numpy as np
 
 from . import controllers as ctl
 from . import robots, trajectories
-from .errors import ConfigError, DimensionError
+from .errors import DimensionError
+
+__all__ = [
+    "SimStructure",
+    "ParamLayout",
+    "StateLayout",
+    "build_step",
+    "build_loops",
+    "compile_functions",
+    "cache_dir",
+    "c_compiler",
+    "signal_layout",
+    "check_dims",
+]
 
 BUILD_VERSION = "1"
 
@@ -667,6 +680,7 @@ def _load(so: Path) -> dict[str, ca.Function]:
 
 
 def check_dims(name: str, arr: np.ndarray, size: int) -> np.ndarray:
+    """``arr`` as a float (size, B) array, or DimensionError naming ``name``."""
     arr = np.asarray(arr, dtype=float)
     if arr.ndim == 1:
         arr = arr[:, None]
@@ -674,6 +688,3 @@ def check_dims(name: str, arr: np.ndarray, size: int) -> np.ndarray:
         raise DimensionError(f"{name} must have {size} rows; got {arr.shape[0]}")
     return arr
 
-
-__all__ = ["SimStructure", "ParamLayout", "StateLayout", "build_step", "build_loops",
-           "compile_functions", "cache_dir", "c_compiler", "signal_layout", "ConfigError"]

@@ -299,14 +299,18 @@ class CompiledSimulator:
         x0, p = self.inputs(scenario)
         return self.run_metrics(x0, p)
 
-    def run_metrics(self, x0: np.ndarray, p: np.ndarray, *, progress: bool = False) -> dict:
-        """Metrics from raw inputs (see :meth:`inputs`)."""
+    def run_metrics(
+        self, x0: np.ndarray, p: np.ndarray, *, progress: bool | None = None
+    ) -> dict:
+        """Metrics from raw inputs (see :meth:`inputs`).  ``progress=None``: a bar only for a
+        long virtual-machine run on a terminal."""
         x0 = cp.check_dims("x0", x0, self.n_state)
         p = cp.check_dims("p", p, self.n_param)
-        if self.compiled and not progress:
+        use_bar = _want_progress(progress, self.compiled, self.structure.n_steps)
+        if self.compiled and not use_bar:
             xs, acc = self._fns["run_metrics"](x0, p)
         else:
-            xs, acc, _ = self._python_loop(x0, p, signals=False, progress=progress)
+            xs, acc, _ = self._python_loop(x0, p, signals=False, progress=use_bar)
         return self.metrics_from_acc(np.asarray(acc).ravel(), np.asarray(xs).ravel(), p)
 
     def run_signals(self, scenario: Scenario, *, progress: bool | None = None):
@@ -524,7 +528,7 @@ def simulate(
         t, sig, m = sim.run_signals(sc, progress=progress)
     else:
         x0, p = sim.inputs(sc)
-        m = sim.run_metrics(x0, p, progress=bool(progress))
+        m = sim.run_metrics(x0, p, progress=progress)
         t, sig = np.arange(sim.structure.n_steps + 1) * sim.structure.h, {}
     t2 = time.perf_counter()
     if m["diverged"] and on_divergence == "raise":

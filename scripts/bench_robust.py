@@ -9,8 +9,9 @@ Measured in one run, on the same sampled plants (paper-sim2, 20 s at h = 2e-4: 1
   ``map(B, "thread", workers)`` inside each task.
 
 Throughput is simulations per second of the study's run phase (workers already started and the
-simulator loaded; start-up is reported separately).  Targets: local >= 20 sims/s; Dask >= 90 %
-of local.  The records of the executors are compared: the same seed must give the same results.
+simulator loaded; start-up is reported separately), best of ``--repeat`` alternating runs.
+Targets: local >= 20 sims/s; Dask >= 90 % of local.  The records of the executors are
+compared: the same seed must give the same results.
 
 Usage::
 
@@ -21,9 +22,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
+
+# one BLAS/OpenMP thread per process for every executor (the local pool and Dask's nanny set
+# the same in their workers), so that the serial baseline is measured the same way
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
@@ -69,6 +76,8 @@ def main(argv=None) -> int:
                     help="override sim.duration (default: the scenario's 20 s)")
     ap.add_argument("--threads-layout", action="store_true",
                     help="also measure Dask with 1 worker x --workers CasADi threads")
+    ap.add_argument("--repeat", type=int, default=2,
+                    help="measurements per executor, alternating (best is reported)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
 
@@ -90,18 +99,25 @@ def main(argv=None) -> int:
     }
     base_res, out["serial"] = _measure(model, SerialExecutor(), args.baseline_samples,
                                        args.seed, args.percent, args.batch_size)
-    local_res, out["local"] = _measure(model, LocalExecutor(args.workers), args.samples,
-                                       args.seed, args.percent, args.batch_size)
-    dask_res, out["dask"] = _measure(model, DaskExecutor("local", workers=args.workers),
-                                     args.samples, args.seed, args.percent, args.batch_size)
-    same = (local_res.records == dask_res.records
-            and local_res.records[: args.baseline_samples] == base_res.records)
+    runs: dict[str, list] = {"local": [], "dask": [], "dask_threads": []}
+    makers = {
+        "local": (model, lambda: LocalExecutor(args.workers)),
+        "dask": (model, lambda: DaskExecutor("local", workers=args.workers)),
+    }
     if args.threads_layout:
-        tmodel = ScenarioModel(sc, threads=args.workers)
-        thr_res, out["dask_threads"] = _measure(tmodel, DaskExecutor("local", workers=1),
-                                                args.samples, args.seed, args.percent,
-                                                args.batch_size)
-        same = same and thr_res.records == local_res.records
+        makers["dask_threads"] = (ScenarioModel(sc, threads=args.workers),
+                                  lambda: DaskExecutor("local", workers=1))
+    # alternate the executors, best of --repeat (the machine is shared and noisy)
+    for _ in range(args.repeat):
+        for key, (mdl, make) in makers.items():
+            runs[key].append(_measure(mdl, make(), args.samples, args.seed, args.percent,
+                                      args.batch_size))
+    same = base_res.records == runs["local"][0][0].records[: args.baseline_samples]
+    for key in makers:
+        same = same and all(r.records == runs["local"][0][0].records for r, _ in runs[key])
+        best = max(runs[key], key=lambda rm: rm[1]["sims_per_s"])[1]
+        best["all_sims_per_s"] = [m["sims_per_s"] for _, m in runs[key]]
+        out[key] = best
     serial, local, dask = (out[k]["sims_per_s"] for k in ("serial", "local", "dask"))
     out["ratios"] = {
         "local_vs_serial": local / serial,
@@ -126,8 +142,9 @@ def main(argv=None) -> int:
             rows.append((f"Dask (1 worker x {args.workers} CasADi threads)", "dask_threads"))
         for label, key in rows:
             r = out[key]
+            allv = ", ".join(f"{x:.2f}" for x in r.get("all_sims_per_s", []))
             print(f"  {label:<42} {r['sims_per_s']:7.2f} sims/s  ({r['samples']} sims in "
-                  f"{r['run_s']:.2f} s; start-up {r['startup_s']:.2f} s)")
+                  f"{r['run_s']:.2f} s; start-up {r['startup_s']:.2f} s) {allv}")
         print(f"  local / serial = {out['ratios']['local_vs_serial']:.2f}x; "
               f"Dask / local = {out['ratios']['dask_vs_local']:.3f}")
         for name, ok in out["targets"].items():

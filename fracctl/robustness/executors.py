@@ -10,8 +10,11 @@ failed, never dropped.
     In this process (no parallelism): the reference, and the cheapest for tiny studies.
 ``LocalExecutor`` (the default)
     A pool of ``workers`` processes (default: the usable cores), started with the ``spawn``
-    method; the spec is handed to each process once by the pool initializer.  A worker that dies
-    breaks the pool: the pool is restarted and unfinished batches are resubmitted.
+    method (clean processes, safe when the caller has threads) with one BLAS/OpenMP thread
+    each; the spec is handed to each process once by the pool initializer, which builds it.
+    A worker that dies breaks the pool: the pool is restarted and unfinished batches are
+    resubmitted.  As with Dask's LocalCluster and any ``spawn`` pool, a *script* that starts a
+    study must guard its top level with ``if __name__ == "__main__":``.
 ``DaskExecutor``
     Dask distributed: ``address="local"`` starts a LocalCluster of ``workers`` single-threaded
     worker processes, ``"tcp://HOST:PORT"`` connects to an existing scheduler (failing within
@@ -43,6 +46,8 @@ __all__ = [
     "default_workers",
 ]
 
+#: thread-count variables set to 1 for the local worker processes
+_SINGLE_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 _ADDRESS = re.compile(r"^(tcp|tls)://[^\s:/]+:\d{1,5}$")
 
 
@@ -175,11 +180,21 @@ class LocalExecutor(Executor):
         self.max_attempts = _check_attempts(max_attempts)
         self._spec: EvaluatorSpec | None = None
         self._pool: Any = None
+        self._env_set: list[str] = []
         self.restarts = 0
 
     def _start_pool(self) -> None:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
+
+        # one BLAS/OpenMP thread per worker process, as Dask's nanny does (unless the user
+        # chose): the processes already fill the cores, and idle BLAS threads spinning on a
+        # loaded 2-core machine cost up to a third of the throughput.  The processes are
+        # spawned lazily, so the variables stay set for the pool's lifetime.
+        for var in _SINGLE_THREAD_ENV:
+            if var not in os.environ:
+                os.environ[var] = "1"
+                self._env_set.append(var)
 
         self._pool = ProcessPoolExecutor(
             max_workers=self.slots,
@@ -259,6 +274,9 @@ class LocalExecutor(Executor):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+        for var in self._env_set:
+            os.environ.pop(var, None)
+        self._env_set = []
 
     def describe(self) -> dict[str, Any]:
         return {"name": self.name, "slots": self.slots, "restarts": self.restarts}

@@ -263,6 +263,12 @@ def robust(
     Returns
     -------
     RobustResult
+
+    Notes
+    -----
+    The local executor and a Dask LocalCluster start fresh worker processes (``spawn``), so a
+    script that calls ``robust`` must guard its top level with ``if __name__ == "__main__":``
+    (as for any multiprocessing or Dask LocalCluster code); notebooks and the CLI need nothing.
     """
     t0 = time.perf_counter()
     samples = check_samples(samples)

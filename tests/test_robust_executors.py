@@ -3,6 +3,7 @@ processes dies mid-study) and a Dask LocalCluster; the evaluator is built once p
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -10,7 +11,13 @@ import numpy as np
 import pytest
 
 from fracctl.errors import ConfigError
-from fracctl.robustness import FunctionModel, LocalExecutor, Uncertainty, robust
+from fracctl.robustness import (
+    FunctionModel,
+    LocalExecutor,
+    Uncertainty,
+    robust,
+    sample_parameters,
+)
 from fracctl.robustness.executors import DaskExecutor, check_address
 
 NOMINAL = {"R": [1.6, 1.6], "k_b": [0.26, 0.26]}
@@ -76,3 +83,67 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
                                                               connect_timeout=2), out=out)
     assert time.perf_counter() - t0 < 15
     assert not out.exists()
+
+
+def slow_metrics(p):
+    """metrics_of, slowly enough to interrupt a study in the middle."""
+    import time
+
+    time.sleep(0.05)
+    r = np.asarray(p["R"]) / 1.6
+    return {"err": float(np.sum(np.log(r) ** 2)), "chatter": float(1 - r.min())}
+
+
+STUDY_SCRIPT = """
+import sys
+sys.path[:0] = {paths!r}
+from fracctl.robustness import FunctionModel, LocalExecutor, Uncertainty, robust
+from test_robust_executors import NOMINAL, slow_metrics
+
+if __name__ == "__main__":
+    model = FunctionModel("slow", NOMINAL, slow_metrics)
+    robust(model, Uncertainty.uniform(10, tuple(NOMINAL)), samples=40, seed=12,
+           executor=LocalExecutor(2), batch_size=2, out={out!r}, figures=False)
+"""
+
+
+def test_interrupted_study_resumes_to_the_uninterrupted_result(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "study"
+    script = tmp_path / "study.py"
+    here = str(Path(__file__).resolve().parent)
+    script.write_text(STUDY_SCRIPT.format(paths=[str(Path(here).parent), here], out=str(out)))
+    errlog = open(tmp_path / "stderr.txt", "w")  # noqa: SIM115 - closed below
+    proc = subprocess.Popen([sys.executable, str(script)], stderr=errlog,
+                            start_new_session=True)
+    log = out / "samples.jsonl"
+    try:
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end and not (log.exists() and log.stat().st_size > 0):
+            time.sleep(0.02)
+        os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C: the driver and its workers
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        errlog.close()
+    assert proc.returncode != 0, (tmp_path / "stderr.txt").read_text()  # it was interrupted
+    done = len(log.read_text().splitlines())
+    assert 0 < done < 40
+    assert not (out / "robust.json").exists()  # the summary is written only at the end
+    model = FunctionModel("slow", NOMINAL, slow_metrics)
+    unc = Uncertainty.uniform(10, tuple(NOMINAL))
+    res = robust(model, unc, samples=40, seed=12, executor="serial", out=out, resume=True,
+                 figures=False)
+    assert res.timings["simulated"] == 40 - done
+    for i, rec in enumerate(res.records):  # every sample: its own (seed, index) draw, once
+        p = sample_parameters(unc, model.nominal(), 12, i)
+        assert rec["index"] == i and rec["parameters"]["R"] == p["R"].tolist()
+        assert rec["metrics"]["err"] == float(np.sum(np.log(p["R"] / 1.6) ** 2))
+    assert sorted(json.loads(x)["index"] for x in log.read_text().splitlines()) == list(range(40))
+    assert (out / "robust.json").exists()

@@ -110,7 +110,7 @@ def test_no_stable_candidate_is_tuning_error_with_the_reason(tmp_path):
 
 
 def test_ctrl_c_keeps_history_and_writes_partial_result(tmp_path):
-    sim = Counting(stop_after=20)
+    sim = Counting(stop_after=6)
     with pytest.raises(KeyboardInterrupt):
         fracctl.tune("paper-sim2", budget=60, seed=2, out=tmp_path, evaluator=sim,
                      progress=False)

@@ -65,10 +65,12 @@ def test_best_is_feasible_stable_and_the_best_feasible_record(run_a):
     m = tuned["metrics"]
     assert m["u_peak_ss_V"] <= res.scenario.controller.v_max
     assert m["saturated_fraction_ss"] == 0 and not m["diverged"] and m["chatter"] <= 5.0
-    # margins recomputed independently from the polynomials written in tuning.json
+    # margins recomputed from the polynomials written in tuning.json
     for test in ("paper", "true"):
         rep = check_stability(tuned["polynomials"][test])
         assert rep.verdict == "stable" and rep.margin >= DELTA
+    rep = check_stability(tuned["polynomials"]["full"])  # inner SMC loop included, s-plane
+    assert rep.verdict == "stable" and rep.margin_s >= 0.03
     assert tuned["margins"]["true"] == pytest.approx(min(
         check_stability(p).margin for p in StabilityTests(
             res.scenario).polynomials()["true"]), abs=1e-12)
@@ -102,8 +104,11 @@ def test_unstable_candidates_never_reach_the_simulator(run_a):
     # everything simulated (but the reference) passes both tests with margin >= delta
     tests = StabilityTests(res.reference_scenario)
     for c in rec.seen[1:]:
-        for t in tests(c).values():
-            assert t["verdict"] == "stable" and t["margin"] >= DELTA
+        found = tests(c)
+        assert {k: t["threshold"] for k, t in found.items()} == {
+            "paper": DELTA, "true": DELTA, "full": 0.03}
+        for t in found.values():
+            assert t["verdict"] == "stable" and t["margin"] >= t["threshold"]
     assert len(rec.seen) == 1 + res.counts["evaluated"] - res.counts["rejected"]
 
 
@@ -172,7 +177,8 @@ def test_inner_loop_parameters_reach_the_simulator(short):
     tests = StabilityTests(short, inner=True)
     for c in rec.seen[1:]:
         assert 5.0 <= c["c1"] <= 50.0 and 1.0 <= c["rho"] <= 4.0 and 0.02 <= c["epsilon"] <= 0.5
-        assert all(t["verdict"] == "stable" and t["margin"] >= DELTA for t in tests(c).values())
+        assert all(t["verdict"] == "stable" and t["margin"] >= t["threshold"]
+                   for t in tests(c).values())
     assert "inner" in res.comparison["tuned"]["margins"]
     ctrl = res.scenario.controller
     assert (ctrl.c1, ctrl.rho, ctrl.epsilon) == (res.params["c1"], res.params["rho"],

@@ -120,11 +120,12 @@ def test_unconstrained_quadratic_reaches_its_minimum():
 def test_constrained_optimum_is_on_the_boundary_and_feasible():
     # kd <= 20 cuts off the bowl's centre (kd* = 37): the optimum is kd = 20, kp = 420
     cons = (Constraint("u_peak", "<=", 20.0),)
-    out = run(problem(Quadratic(), constraints=cons), budget=200)
+    out = run(problem(Quadratic(), constraints=cons), budget=300)
     best = out.best
     assert best["status"] == "feasible" and best["params"]["kd"] <= 20.0
     assert best["params"]["kd"] == pytest.approx(20.0, rel=5e-3)
-    assert best["params"]["kp"] == pytest.approx(420.0, rel=5e-3)
+    # along the boundary the bowl is flat to second order: kp converges more slowly than J
+    assert best["params"]["kp"] == pytest.approx(420.0, rel=3e-2)
     assert best["objective"] == pytest.approx(math.log(20 / 37) ** 2, rel=2e-2)
     # every feasible record meets the constraint; the best is the least-cost feasible one
     feas = [r for r in out.records if r["status"] == "feasible"]
@@ -256,7 +257,7 @@ def test_one_parameter_space():
     q = Quadratic()
     prob = Problem(space, Objective("itae"), 0.05, stable_everywhere,
                    lambda cs: q([{**c, "kp": OPT["kp"]} for c in cs]), {"kd": 90.0})
-    out = run(prob, budget=60)
+    out = run(prob, budget=150)
     assert out.best["params"] == {"kd": pytest.approx(OPT["kd"], rel=2e-3)}
 
 
@@ -270,3 +271,22 @@ def test_constraint_text_and_objective_round_trip():
     assert [str(c) for c in obj.constraints].count("u_peak_ss_V <= 30") == 1
     assert len(obj.constraints) == 4
     assert Objective.from_dict(obj.to_dict()) == obj
+
+
+def test_initial_design_is_seeded_sobol_and_optional():
+    from scipy.stats import qmc
+
+    from fracctl.tuning.search import _derived_seed
+
+    q = Quadratic()
+    out = run(problem(q), budget=30, seed=9, initial=8)
+    first = [r["params"] for r in out.records[:8]]
+    assert all(r["generation"] == 0 for r in out.records[:8])
+    pts = qmc.Sobol(d=2, scramble=True, seed=_derived_seed(9, 10_000)).random_base2(3)
+    space = problem(q).space
+    assert first == [space.decode(u) for u in pts]
+    q0 = Quadratic()
+    out0 = run(problem(q0), budget=30, seed=9, initial=0)
+    assert out0.records[0]["generation"] == 0 and out0.records[0]["params"] != first[0]
+    with pytest.raises(ConfigError, match="initial"):
+        run(problem(Quadratic()), initial=-1)

@@ -23,8 +23,10 @@ DESCRIPTION = """\
 Tune the controller gains of SCENARIO (default paper-sim2) with a seeded CMA-ES search.
 
 Every candidate is checked first with the commensurate-order test |arg w| > pi/(2m) + delta
-on the paper's polynomial (eq 33) and on the true per-joint closed loop (notes section 4);
-a candidate that fails is rejected without simulation.  The others are simulated and scored
+on the paper's polynomial (eq 33) and on the true per-joint closed loop (notes section 4),
+and on the whole linearised joint loop with the inner SMC loop (s-plane margin >=
+--delta-full: the ~92 Hz mode of notes section 5 that makes the voltage chatter); a
+candidate that fails is rejected without simulation.  The others are simulated and scored
 by the ITAE of the tracking error subject to |u| <= v_max and no saturation in steady state,
 no chatter and no divergence.  At the end a table compares the paper's gains with the tuned
 ones (ITAE, errors, voltage, saturation, chatter, both margins).
@@ -75,6 +77,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delta", metavar="RAD", type=float, default=None,
                         help=f"stability margin required on both tests (default "
                              f"{DEFAULT_DELTA})")
+    parser.add_argument("--delta-full", metavar="RAD", type=float, default=None,
+                        help="s-plane margin required of the full linearised loop, inner SMC "
+                             "loop included (default 0.03)")
     parser.add_argument("--margin", choices=("w", "s"), default=None,
                         help="margin compared with delta: w = the paper's |arg w| - pi/(2m) "
                              "(default), s = the s-plane angle |arg s| - pi/2 (independent of m)")
@@ -177,7 +182,13 @@ def run(args: argparse.Namespace) -> int:
     """Run ``fracctl tune``; return the exit code."""
     from ..io import to_jsonable
     from ..scenario import Scenario, load_scenario
-    from ..tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA, DEFAULT_SCENARIO, tune
+    from ..tuning.core import (
+        DEFAULT_BUDGET,
+        DEFAULT_DELTA,
+        DEFAULT_DELTA_FULL,
+        DEFAULT_SCENARIO,
+        tune,
+    )
     from ..tuning.objective import Objective, as_objective, parse_constraint
     from ..tuning.space import as_space
 
@@ -186,6 +197,8 @@ def run(args: argparse.Namespace) -> int:
     extra = tuple(parse_constraint(c) for c in args.constraints)
     objective = None
     seed, delta, popsize, margin = args.seed, args.delta, args.popsize, args.margin
+    initial = None
+    delta_full = args.delta_full
     if args.resume is not None:
         header = _from_history(Path(args.resume))
         if args.scenario is None and not overrides:
@@ -199,7 +212,10 @@ def run(args: argparse.Namespace) -> int:
         seed = header.get("seed", 0) if seed is None else seed
         delta = header.get("delta", DEFAULT_DELTA) if delta is None else delta
         popsize = header.get("popsize") if popsize is None else popsize
+        initial = header.get("initial")
         margin = header.get("margin", "w") if margin is None else margin
+        if delta_full is None and header.get("delta_full") is not None:
+            delta_full = header["delta_full"]
         if args.objective is None and not extra and "objective" in header:
             objective = Objective.from_dict(header["objective"])
         out = None
@@ -221,10 +237,12 @@ def run(args: argparse.Namespace) -> int:
         budget=DEFAULT_BUDGET if args.budget is None else args.budget,
         seed=0 if seed is None else seed,
         delta=DEFAULT_DELTA if delta is None else delta,
+        delta_full=DEFAULT_DELTA_FULL if delta_full is None else delta_full,
         out=out,
         resume=args.resume,
         progress=False if args.no_progress else None,
         popsize=popsize,
+        initial=initial,
         workers=args.workers,
         margin="w" if margin is None else margin,
         figures=not args.no_figures,

@@ -41,6 +41,7 @@ from .search import (
     Problem,
     SearchOutcome,
     check_budget,
+    check_initial,
     check_popsize,
     check_seed,
     check_sigma0,
@@ -49,12 +50,16 @@ from .search import (
 )
 from .space import SearchSpace, as_space
 
-__all__ = ["tune", "DEFAULT_BUDGET", "DEFAULT_DELTA", "DEFAULT_SCENARIO"]
+__all__ = ["tune", "DEFAULT_BUDGET", "DEFAULT_DELTA", "DEFAULT_DELTA_FULL", "DEFAULT_SCENARIO"]
 
-#: Default number of candidates (fits < 5 min on 2 cores with the final simulations).
-DEFAULT_BUDGET = 240
-#: Default stability margin delta [rad] on both tests (|arg w| >= pi/(2m) + delta).
+#: Default number of candidates (stability-checked; about 40 % pass and are simulated).
+#: About 1 min on 2 cores from an empty compile cache, final simulations included.
+DEFAULT_BUDGET = 480
+#: Default stability margin delta [rad] of the paper's and the true-loop tests
+#: (|arg w| >= pi/(2m) + delta).
 DEFAULT_DELTA = 0.05
+#: Default s-plane angle margin [rad] of the full-loop (and inner-loop) test.
+DEFAULT_DELTA_FULL = 0.03
 #: Scenario tuned when none is given.
 DEFAULT_SCENARIO = "paper-sim2"
 
@@ -86,11 +91,14 @@ def tune(
     seed: int = 0,
     *,
     delta: float = DEFAULT_DELTA,
+    delta_full: float = DEFAULT_DELTA_FULL,
+    full_loop: bool = True,
     out: str | os.PathLike | None = None,
     resume: str | os.PathLike | None = None,
     progress: bool | None = None,
     popsize: int | None = None,
     sigma0: float = 0.25,
+    initial: int | None = None,
     workers: int | None = None,
     margin: str = "w",
     figures: bool = True,
@@ -101,11 +109,13 @@ def tune(
 
     Every candidate is first checked with the commensurate-order test
     ``|arg w| > pi/(2m) + delta`` on the paper's polynomial (eq (33)) and on the true
-    per-joint closed-loop polynomial (notes section 4); one that fails is rejected without
-    simulation.  The others are simulated and scored by ``objective`` (default: ITAE of the
-    tracking error of the controlled space subject to ``u_peak_ss_V <= v_max``, no saturation
-    in steady state, no chatter, no divergence; :mod:`fracctl.tuning.objective`).  The search
-    is a seeded CMA-ES (:mod:`fracctl.tuning.search`).
+    per-joint closed-loop polynomial (notes section 4), and on the whole linearised joint loop
+    with the inner SMC loop (s-plane margin >= ``delta_full``; notes section 5); one that
+    fails is rejected without simulation (:class:`~fracctl.tuning.problem.StabilityTests`).
+    The others are simulated and scored by ``objective`` (default: ITAE of the tracking error
+    of the controlled space subject to ``u_peak_ss_V <= v_max``, no saturation in steady
+    state, no chatter, no divergence; :mod:`fracctl.tuning.objective`).  The search is a
+    seeded CMA-ES (:mod:`fracctl.tuning.search`).
 
     Parameters
     ----------
@@ -118,11 +128,16 @@ def tune(
     objective : None, str or Objective
         What to minimise and the constraints (:func:`fracctl.tuning.objective.as_objective`).
     budget : int
-        Distinct candidates to evaluate (>= 1; default 240).
+        Distinct candidates to evaluate (>= 1; default 480), the initial design included.
     seed : int
         Seed (>= 0): a seed fixes the whole run (history included), however many workers run.
     delta : float
-        Required margin [rad] of both stability tests (default 0.05).
+        Required margin [rad] of the paper's and the true-loop tests (default 0.05).
+    delta_full : float
+        Required s-plane angle margin [rad] of the full-loop test (and of the inner-loop test
+        when c1, rho or epsilon are searched); default 0.03.
+    full_loop : bool
+        Include the full-loop test (default True).
     out : path, optional
         Output directory (see the module docstring); ``None`` writes nothing.
     resume : path, optional
@@ -131,6 +146,9 @@ def tune(
         Progress bar on stderr (default: when stderr is a terminal).
     popsize, sigma0 : optional
         CMA-ES population and initial step in the unit cube.
+    initial : int, optional
+        Size of the seeded Sobol' initial design evaluated before CMA-ES (default
+        ``2 * popsize``); CMA-ES starts from the best record so far.
     workers : int, optional
         Parallel simulations (default: the available cores).
     margin : {"w", "s"}
@@ -161,6 +179,9 @@ def tune(
     delta = positive("delta", delta)
     if not math.isfinite(delta) or delta >= math.pi / 2:
         raise ConfigError(f"delta must be in (0, pi/2) radians; got {delta!r}")
+    delta_full = positive("delta_full", delta_full)
+    if delta_full >= math.pi / 2:
+        raise ConfigError(f"delta_full must be in (0, pi/2) radians; got {delta_full!r}")
     scen = _load(scenario)
     sp: SearchSpace = as_space(space)
     obj: Objective = as_objective(objective, v_max=scen.controller.v_max)
@@ -193,9 +214,11 @@ def tune(
 
     lam = check_popsize(popsize, sp.dim)
     sigma0 = check_sigma0(sigma0)
+    n_init = check_initial(initial, lam)
     from .space import INNER
 
-    tests = StabilityTests(scen, margin=margin, inner=any(n in INNER for n in sp.names))
+    tests = StabilityTests(scen, margin=margin, delta=delta, full=bool(full_loop),
+                           inner=any(n in INNER for n in sp.names), delta_full=delta_full)
     batch = evaluator
     if batch is None:
         sim = make_evaluator(scen, workers=workers)
@@ -209,9 +232,11 @@ def tune(
         "objective": obj.to_dict(),
         "delta": delta,
         "margin": margin,
+        "delta_full": delta_full if full_loop else None,
         "seed": seed,
         "popsize": lam,
         "sigma0": sigma0,
+        "initial": n_init,
     }
     history = History(None if directory is None else directory / HISTORY_NAME, header,
                       resume=resume is not None)
@@ -227,8 +252,8 @@ def tune(
     )
     settings = {
         "budget": budget, "seed": seed, "delta": delta, "margin": margin,
-        "space": sp.to_dict(),
-        "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
+        "delta_full": delta_full if full_loop else None, "space": sp.to_dict(),
+        "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0, "initial": n_init,
     }
     outcome = SearchOutcome()
     bar = _progress_bar(budget, progress, f"tune {scen.name}")
@@ -244,7 +269,7 @@ def tune(
 
     try:
         run_search(problem, budget=budget, seed=seed, history=history, popsize=lam,
-                   sigma0=sigma0, on_record=on_record, outcome=outcome)
+                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init)
     except KeyboardInterrupt:
         bar.close()
         _write_partial(directory, "interrupted", scen, outcome, settings, t_start,
@@ -339,7 +364,8 @@ def _finish(scen: Any, reference: dict, obj: Objective, delta: float, problem: P
 def _row(scen: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
          delta: float) -> dict:
     status, _, viol = obj.score(res.metrics, 1.0)
-    stable = all(m["verdict"] == "stable" and m["margin"] >= delta for m in margins.values())
+    stable = all(m["verdict"] == "stable" and num(m["margin"]) >= num(m.get("threshold", delta))
+                 for m in margins.values())
     c = scen.controller
     return {
         "gains": {n: float(getattr(c, n)) for n in
@@ -349,6 +375,7 @@ def _row(scen: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
         "margins_w": {k: m.get("margin_w") for k, m in margins.items()},
         "margins_s": {k: m.get("margin_s") for k, m in margins.items()},
         "verdicts": {k: m["verdict"] for k, m in margins.items()},
+        "thresholds": {k: m.get("threshold", delta) for k, m in margins.items()},
         "polynomials": {k: m.get("polynomial") for k, m in margins.items()},
         "sheets": {k: m.get("sheets") for k, m in margins.items()},
         "violations": viol,
@@ -452,12 +479,15 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
     lines = [
         f"# fracctl tune: {ref.name}",
         "",
-        f"Objective: minimise **{obj['metric']}** subject to {cons}; both stability margins "
+        f"Objective: minimise **{obj['metric']}** subject to {cons}; stability margins "
         f"(paper's eq (33) and the true per-joint loop, notes section 4) >= delta = "
-        f"{s['delta']:g} rad, checked before any simulation.",
+        f"{s['delta']:g} rad"
+        + (f", and the full linearised loop with the inner SMC loop (notes section 5) >= "
+           f"{s['delta_full']:g} rad in the s-plane" if s.get("delta_full") else "")
+        + ", all checked before any simulation.",
         "",
-        f"Search: CMA-ES, seed {s['seed']}, population {s['popsize']}, budget {s['budget']} "
-        f"candidates; space: "
+        f"Search: {s['initial']} seeded Sobol' points, then CMA-ES from the best; seed "
+        f"{s['seed']}, population {s['popsize']}, budget {s['budget']} candidates; space: "
         + ", ".join(f"{p['name']} in [{p['lo']:g}, {p['hi']:g}] ({p['scale']}"
                     + (f", step {p['step']:g}" if p.get("step") else "") + ")"
                     for p in s["space"]["parameters"]),

@@ -22,7 +22,7 @@ tier                         cost
 feasible                     ``J / (J + J0)`` in [0, 1) (J0: scale, the paper's J)
 simulated, constraint broken ``1 + min(sum of relative violations, 1e3)``
 diverged or failed           ``1e4``
-rejected by stability test   ``1e5 + min((delta - margin) / delta, 1e3)``
+rejected by stability test   ``1e5 + min(sum of (threshold - margin) / threshold, 1e3)``
 ============================ ===================================================
 
 The stability margin thus enters the search as a smooth (piecewise linear) penalty; a rejected
@@ -206,11 +206,14 @@ class Objective:
         return Objective(self.metric, kept + tuple(extra), self.scale)
 
 
-def rejected_cost(margin: float, delta: float) -> float:
-    """Cost of a candidate rejected by the stability test (smooth in the margin)."""
-    if not math.isfinite(margin):
+def rejected_cost(shortfall: float) -> float:
+    """Cost of a candidate rejected by the stability tests, smooth in its margins.
+
+    ``shortfall`` is the sum over the tests of ``max(0, (threshold - margin) / threshold)``.
+    """
+    if not math.isfinite(shortfall):
         return TIER_REJECTED + _CAP
-    return TIER_REJECTED + min(max((delta - margin) / delta, 0.0), _CAP)
+    return TIER_REJECTED + min(max(shortfall, 0.0), _CAP)
 
 
 def default_objective(v_max: float, chatter_max: float = DEFAULT_CHATTER_MAX) -> Objective:

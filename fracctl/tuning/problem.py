@@ -3,9 +3,9 @@ and its simulations.
 
 * :func:`scenario_params` / :func:`apply_params`: read and write the tunable controller
   parameters (``kd, kp, ki, gamma, c1, rho, epsilon``; :mod:`fracctl.controllers`).
-* :class:`StabilityTests` / :func:`stability_margins`: the two tests every candidate must pass
-  before it is simulated, both with :func:`fracctl.stability.check_stability`
-  (commensurate-order test ``|arg w| > pi/(2m)``, eq (32)):
+* :class:`StabilityTests` / :func:`stability_margins`: the tests every candidate must pass
+  before it is simulated, all with :func:`fracctl.stability.check_stability`
+  (commensurate-order test ``|arg w| > pi/(2m)``, eq (32)); the two of the issue:
 
   ``paper``
       the paper's characteristic polynomial ``K_d s^(1+gamma) + K_p s + K_I`` (eq (33)/(55)),
@@ -15,7 +15,10 @@ and its simulations.
       ``d s^3 + K r kappa K_d s^(1+gamma) + K (1 + r kappa K_p) s + K r kappa K_I`` (notes
       section 4), :func:`fracctl.analysis.flexible_loop_polynomial`, for every joint (kappa =
       l / l_hat for the task-space law (50), d = d_jj at the centre of the reference circle);
-      the reported margin is the smallest over the joints.
+      the reported margin is the smallest over the joints;
+
+  and ``full`` (the whole linearised joint loop, inner SMC loop included) and ``inner``
+  (when c1, rho or epsilon are searched), see :class:`StabilityTests`.
 
 * :func:`make_evaluator`: the batch evaluator -- the simulator's compiled batch API, metrics
   accumulated inside the compiled loop, no signal arrays.
@@ -85,36 +88,63 @@ def apply_params(scenario: Any, params: Mapping[str, float], *, name: str | None
 
 
 class StabilityTests:
-    """Both stability tests of a scenario's controller, for any gains (module docstring).
+    """The stability tests of a scenario's controller, for any gains (module docstring).
 
     The per-joint plants, link inertias ``d`` and the task-space gain ``kappa`` come from
-    :func:`fracctl.analysis.joint_models` once; each call only builds the two polynomials of
-    the candidate's gains and checks them with :func:`fracctl.stability.check_stability`.
+    :func:`fracctl.analysis.joint_models` once; each call only builds the candidate's
+    polynomials and checks them with :func:`fracctl.stability.check_stability`.
+
+    ==========  ==================================================  =========  ============
+    test        polynomial                                          margin     threshold
+    ==========  ==================================================  =========  ============
+    ``paper``   ``K_d s^(1+gamma) + K_p s + K_I`` (eq (33))         ``margin``  ``delta``
+    ``true``    ``d s^3 + K r kappa K_d s^(1+gamma)                 ``margin``  ``delta``
+                + K (1 + r kappa K_p) s + K r kappa K_I`` (notes 4)
+    ``full``    inner SMC + motor + spring + link + outer law,      s-plane    ``delta_full``
+                :func:`fracctl.analysis.full_loop_polynomial`
+    ``inner``   the inner SMC loop alone (integer quartic, m = 1),  s-plane    ``delta_full``
+                :func:`fracctl.analysis.inner_loop_polynomial`
+    ==========  ==================================================  =========  ============
+
+    ``paper`` and ``true`` are the two tests of the issue: the commensurate-order rule
+    ``|arg w| > pi/(2m) + delta``.  ``full`` is what makes the search robust: raising K_d
+    (or gamma) feeds the ~92 Hz electromechanical mode of the inner loop (notes section 5),
+    and the simulated voltage starts to chatter between +-v_max when that mode's s-plane
+    angle margin falls below about 0.02 rad (paper-sim2: K_d = 440 -> 0.022, smooth; 460 ->
+    0.017, 155 reversals/s); its w-plane margin cannot be held to ``delta`` (the inner loop's
+    own damping caps it near 0.02 at m = 5 for the paper's gains), so it uses the s-plane
+    margin and its own ``delta_full`` (default 0.03 rad).  ``inner`` is on when the space
+    holds c1, rho or epsilon.
 
     Parameters
     ----------
     scenario : Scenario
     margin : {"w", "s"}
-        Which margin of the report is compared with delta: ``"w"`` (default) the paper's rule,
-        ``min |arg w| - pi/(2m)`` on the natural commensurate form; ``"s"`` the s-plane angle
-        margin ``min |arg s| - pi/2``, which does not depend on m.
-    inner : bool
-        Add a third test, ``"inner"``: the linearised inner sliding-mode loop of every joint
-        (motor, current feedback, SMC law inside its boundary layer; the quartic of
-        :func:`fracctl.analysis.inner_loop_polynomial`, an integer-order polynomial, m = 1, so
-        both margins are the s-plane angle ``min |arg s| - pi/2``).  It catches the inner-loop
-        trap of notes section 5 (the ~92 Hz electromechanical mode pushed unstable by a large
-        rho/epsilon or c1) before simulation.  The tuner switches it on when the space holds
-        an inner-loop parameter (c1, rho, epsilon).
+        Margin of ``paper`` and ``true`` compared with ``delta``: ``"w"`` (default) the
+        paper's rule ``min |arg w| - pi/(2m)`` on the natural commensurate form; ``"s"`` the
+        s-plane angle ``min |arg s| - pi/2``, which does not depend on m.
+    delta : float
+        Threshold of ``paper`` and ``true`` [rad].
+    full, inner : bool
+        Include the ``full`` (default) and ``inner`` tests.
+    delta_full : float
+        Threshold of ``full`` and ``inner`` (s-plane angle margin) [rad].
+    **options
+        Passed to :func:`~fracctl.stability.check_stability`.
     """
 
-    def __init__(self, scenario: Any, margin: str = "w", inner: bool = False,
+    def __init__(self, scenario: Any, margin: str = "w", *, delta: float = 0.05,
+                 full: bool = True, inner: bool = False, delta_full: float = 0.03,
                  **options: Any) -> None:
         from .. import analysis
+        from .._validate import positive
 
         if margin not in MARGIN_KINDS:
             raise ConfigError(f"margin must be one of {MARGIN_KINDS}; got {margin!r}")
         self.margin = margin
+        self.delta = positive("delta", delta)
+        self.delta_full = positive("delta_full", delta_full)
+        self.full = bool(full)
         self.inner = bool(inner)
         self.options = options
         models, self.configuration = analysis.joint_models(scenario)
@@ -123,9 +153,18 @@ class StabilityTests:
         self.estimates = [(g.R_hat, g.k_b_hat) for _, g, _ in models]
         self.reference = scenario_params(scenario)
 
+    def kinds(self) -> dict[str, tuple[str, float]]:
+        """``{test: (margin kind, threshold)}`` of the tests switched on."""
+        out = {"paper": (self.margin, self.delta), "true": (self.margin, self.delta)}
+        if self.full:
+            out["full"] = ("s", self.delta_full)
+        if self.inner:
+            out["inner"] = ("s", self.delta_full)
+        return out
+
     def polynomials(self, params: Mapping[str, float] | None = None) -> dict[str, Any]:
-        """``{"paper": FOPolynomial, "true": [per joint], "inner": [per joint]}`` (inner only
-        when switched on) for the gains."""
+        """``{"paper": FOPolynomial, "true": [per joint], "full": [...], "inner": [...]}``
+        (the tests switched on) for the gains."""
         from .. import analysis
 
         g = {**self.reference, **dict(params or {})}
@@ -137,13 +176,19 @@ class StabilityTests:
             "true": [analysis.flexible_loop_polynomial(p, o)
                      for p, o in zip(self.plants, outer, strict=True)],
         }
+        if not (self.full or self.inner):
+            return polys
+        inner = [analysis.InnerGains(c1=g["c1"], rho=g["rho"], epsilon=g["epsilon"],
+                                     R_hat=r_hat, k_b_hat=kb_hat)
+                 for r_hat, kb_hat in self.estimates]
+        if self.full:
+            polys["full"] = [analysis.full_loop_polynomial(p, i, o)
+                             for p, i, o in zip(self.plants, inner, outer, strict=True)]
         if self.inner:
             from ..polynomial import FOPolynomial
 
             polys["inner"] = []
-            for plant, (r_hat, kb_hat) in zip(self.plants, self.estimates, strict=True):
-                gains = analysis.InnerGains(c1=g["c1"], rho=g["rho"], epsilon=g["epsilon"],
-                                            R_hat=r_hat, k_b_hat=kb_hat)
+            for plant, gains in zip(self.plants, inner, strict=True):
                 coef = analysis.inner_loop_polynomial(plant, gains)
                 deg = len(coef) - 1
                 polys["inner"].append(FOPolynomial.from_terms(
@@ -151,14 +196,17 @@ class StabilityTests:
         return polys
 
     def __call__(self, params: Mapping[str, float] | None = None) -> dict[str, dict[str, Any]]:
-        """``{"paper": {...}, "true": {...}}``: ``verdict`` ("stable" only when every
-        polynomial of the test is), ``margin`` (the chosen kind, radians, smallest over the
-        joints), ``margin_w``, ``margin_s``, ``sheets`` (m), ``polynomial`` (the worst joint's).
+        """``{test: {...}}`` with ``verdict`` ("stable" only when every joint's polynomial
+        is), ``margin`` (the test's kind, radians, smallest over the joints), ``threshold``,
+        ``kind``, ``margin_w``, ``margin_s``, ``sheets`` (m) and ``polynomial`` (the worst
+        joint's).
         """
         from ..stability import check_stability
 
+        kinds = self.kinds()
         out: dict[str, dict[str, Any]] = {}
         for name, poly in self.polynomials(params).items():
+            kind, threshold = kinds[name]
             group = poly if isinstance(poly, list) else [poly]
             entries = []
             for p in group:
@@ -169,14 +217,14 @@ class StabilityTests:
                 except FracctlError as exc:  # e.g. no commensurate form fine enough
                     e = {"verdict": "inconclusive", "margin_w": math.nan,
                          "margin_s": math.nan, "sheets": None, "reason": str(exc)}
-                e["margin"] = e["margin_w"] if self.margin == "w" else e["margin_s"]
+                e["margin"] = e["margin_w"] if kind == "w" else e["margin_s"]
                 e["polynomial"] = str(p)
                 entries.append(e)
             worst = min(entries, key=lambda e: e["margin"] if math.isfinite(e["margin"])
                         else -math.inf)
             verdict = "stable" if all(e["verdict"] == "stable" for e in entries) else next(
                 e["verdict"] for e in entries if e["verdict"] != "stable")
-            out[name] = {**worst, "verdict": verdict}
+            out[name] = {**worst, "verdict": verdict, "kind": kind, "threshold": threshold}
             if len(entries) > 1:
                 out[name]["joints"] = [e["margin"] for e in entries]
         return out
@@ -184,7 +232,8 @@ class StabilityTests:
 
 def stability_margins(scenario: Any, params: Mapping[str, float] | None = None,
                       margin: str = "w", **options: Any) -> dict[str, dict[str, Any]]:
-    """Both stability tests of ``scenario`` with the gains ``params`` (:class:`StabilityTests`)."""
+    """The stability tests of ``scenario`` with the gains ``params`` (:class:`StabilityTests`;
+    ``options`` go to its constructor)."""
     return StabilityTests(scenario, margin=margin, **options)(params)
 
 

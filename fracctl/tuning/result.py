@@ -143,18 +143,22 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
         vals = [comparison[c].get("metrics", {}).get(key) for c in cols]
         if any(v is not None for v in vals):
             rows.append([label, *[_fmt(v, spec) for v in vals]])
-    delta = (settings or {}).get("delta")
     kind = (settings or {}).get("margin", "w")
     for test, label in (("paper", "paper's eq (33)"), ("true", "true loop (notes 4)"),
-                        ("inner", "inner SMC loop (notes 5)")):
+                        ("full", "full loop (notes 4-5)"), ("inner", "inner SMC loop")):
         for k, key, desc in (("w", "margins_w", "|arg w|-pi/2m"), ("s", "margins_s",
                                                                     "|arg s|-pi/2")):
             vals = [comparison[c].get(key, {}).get(test) for c in cols]
             if not any(v is not None for v in vals):
                 continue
+            if test in ("full", "inner") and k == "w":
+                continue  # judged in the s-plane (see fracctl.tuning.problem)
             lab = f"margin {desc}, {label} [rad]"
-            if delta is not None and k == kind:
-                lab += f" (>= {delta:g})"
+            thr = next((comparison[c].get("thresholds", {}).get(test) for c in cols
+                        if comparison[c].get("thresholds", {}).get(test) is not None), None)
+            judged = k == ("s" if test in ("full", "inner") else kind)
+            if thr is not None and judged:
+                lab += f" (>= {thr:g})"
             rows.append([lab, *[_fmt(v, ".4f") for v in vals]])
     rows.append(["meets every constraint",
                  *[_fmt(bool(comparison[c].get("feasible")), "") for c in cols]])

@@ -5,17 +5,25 @@ batch evaluator, both injectable) and
 
 1. evaluates the reference candidate (the scenario's own gains: the paper's) -- always
    simulated, whatever its margins, because it is the baseline of the comparison;
-2. runs CMA-ES (:mod:`cma`, Hansen) in the unit cube of the space, started at the reference
-   with step ``sigma0``; each generation's population is decoded to rounded candidates, and
-   each candidate is answered, in this order, by
+2. evaluates an initial design: ``initial`` scrambled Sobol' points of the unit cube (seeded;
+   default ``2 * popsize``).  The paper's gains of Simulation 2 fail delta on the true loop,
+   and a CMA-ES started there spends its first generations on rejected candidates, whose
+   penalty pulls towards *low* gains (more stable, much slower): starting from the best
+   record of a space-filling design made the result far less dependent on the seed
+   (paper-sim2, budget 240, four seeds: tuned/paper ITAE 0.03-0.08 instead of 0.02-0.9);
+3. runs CMA-ES (:mod:`cma`, Hansen) in the unit cube of the space from the best record so far
+   (feasible first) with step ``sigma0``; each generation's population is decoded to rounded
+   candidates, and each candidate is answered, in this order, by
 
    * the history (a candidate evaluated before, in this run or in the run being resumed);
-   * the stability test: :math:`|\\arg w| > \\pi/(2m) + \\delta` on every polynomial the
-     margins function returns (the paper's eq (33) and the true per-joint loop of notes
-     section 4); a candidate that fails is *rejected without simulation*;
+   * the stability tests: every test the margins function returns must be "stable" with a
+     margin >= its threshold (``delta`` by default): the paper's eq (33) and the true
+     per-joint loop of notes section 4 with ``|arg w| > pi/(2m) + delta``, the full
+     loop with the inner SMC loop in the s-plane; a candidate that fails is *rejected
+     without simulation*;
    * one call of the batch evaluator on all the generation's survivors (parallel inside);
 
-3. restarts CMA-ES (from the best candidate, with a fresh derived seed) when it stops or
+4. restarts CMA-ES (from the best record, with a fresh derived seed) when it stops or
    proposes nothing new, until ``budget`` distinct candidates have been evaluated.
 
 Reproducibility: the global NumPy random state that :mod:`cma` uses is swapped in and out
@@ -50,6 +58,7 @@ __all__ = [
     "check_seed",
     "check_popsize",
     "check_sigma0",
+    "check_initial",
     "num",
 ]
 
@@ -147,6 +156,23 @@ def check_sigma0(sigma0: object) -> float:
     return float(sigma0)
 
 
+def check_initial(initial: object, popsize: int) -> int:
+    """Size of the initial design: an integer >= 0; None gives ``2 * popsize``."""
+    k = 2 * popsize if initial is None else initial
+    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
+        raise ConfigError(f"initial must be an integer >= 0; got {initial!r}")
+    return int(k)
+
+
+def _best_start(outcome: SearchOutcome) -> dict | None:
+    """The record CMA-ES (re)starts from: the best feasible one, else the least-cost one
+    (the reference included)."""
+    if outcome.best is not None:
+        return outcome.best
+    pool = list(outcome.records) + ([outcome.reference] if outcome.reference else [])
+    return min(pool, key=lambda r: r["cost"], default=None)
+
+
 def _derived_seed(seed: int, restart: int) -> int:
     """A cma seed (uint32, never 0: cma reads 0 as 'seed from the clock')."""
     s = int(np.random.SeedSequence([seed, restart]).generate_state(1)[0])
@@ -185,21 +211,27 @@ class _Engine:
         self.counted: set[str] = set()
 
     def _stability(self, cand: Mapping[str, float]) -> tuple[bool, dict, float]:
-        """(passed, per-test report, worst margin) of one candidate."""
+        """(passed, per-test report, shortfall) of one candidate.
+
+        A test passes when its verdict is "stable" and its margin reaches its ``threshold``
+        (``delta`` when the test gives none).  The shortfall, the sum over the tests of
+        ``max(0, (threshold - margin) / threshold)``, is the smooth penalty of a rejection.
+        """
         margins: dict[str, dict] = {}
-        worst = math.inf
+        shortfall = 0.0
         ok = True
         for name, rep in self.p.margins(cand).items():
             verdict = str(rep.get("verdict"))
             margin = float(rep.get("margin", math.nan))
-            passed = verdict == "stable" and math.isfinite(margin) and margin >= self.p.delta
+            threshold = float(rep.get("threshold", self.p.delta))
+            passed = verdict == "stable" and math.isfinite(margin) and margin >= threshold
             margins[name] = {**dict(rep), "passed": passed}
             ok = ok and passed
             m = margin if math.isfinite(margin) else -math.inf
             if verdict != "stable":
                 m = min(m, 0.0)
-            worst = min(worst, m)
-        return ok, margins, worst
+            shortfall += max(0.0, (threshold - m) / threshold)
+        return ok, margins, shortfall
 
     def _metrics_subset(self, metrics: Mapping[str, Any]) -> dict:
         keys = self.p.metric_keys
@@ -224,14 +256,14 @@ class _Engine:
             if key in new_keys or (limit is not None and len(new_keys) >= limit):
                 continue
             new_keys.add(key)
-            ok, margins, worst = self._stability(cand)
+            ok, margins, shortfall = self._stability(cand)
             if ok or role == "reference":
-                pending.append((dict(cand), margins, key, worst))
+                pending.append((dict(cand), margins, key, shortfall))
                 continue
             self._store({
                 "key": key, "role": role, "generation": generation,
                 "params": dict(cand), "status": "rejected",
-                "cost": rejected_cost(worst, self.p.delta), "objective": None,
+                "cost": rejected_cost(shortfall), "objective": None,
                 "margins": margins, "metrics": None, "violations": None,
                 "reason": _rejection_reason(margins, self.p.delta),
             })
@@ -241,11 +273,11 @@ class _Engine:
                 raise FracctlError(
                     f"the evaluator returned {len(results)} results for {len(pending)} candidates"
                 )
-            for (cand, margins, key, worst), res in zip(pending, results, strict=True):
+            for (cand, margins, key, shortfall), res in zip(pending, results, strict=True):
                 rec = self._score(key, cand, margins, res, generation, role)
                 if not all(m["passed"] for m in margins.values()):
                     rec["status"] = "rejected"
-                    rec["cost"] = rejected_cost(worst, self.p.delta)
+                    rec["cost"] = rejected_cost(shortfall)
                     rec["reason"] = _rejection_reason(margins, self.p.delta)
                 self._store(rec, simulated=True)
         for i, key in enumerate(keys):
@@ -304,10 +336,11 @@ class _Engine:
 
 def _rejection_reason(margins: Mapping[str, Mapping[str, Any]], delta: float) -> str:
     bad = [
-        f"{name}: {m.get('verdict')} with margin {float(m.get('margin', math.nan)):.4g}"
+        f"{name}: {m.get('verdict')} with margin {float(m.get('margin', math.nan)):.4g} < "
+        f"{float(m.get('threshold', delta)):g}"
         for name, m in margins.items() if not m.get("passed")
     ]
-    return f"stability margin below delta = {delta:g} ({'; '.join(bad)})"
+    return f"stability margin too small ({'; '.join(bad)})"
 
 
 def run_search(
@@ -321,6 +354,7 @@ def run_search(
     on_record: Callable[[dict], None] | None = None,
     max_restarts: int = 20,
     outcome: SearchOutcome | None = None,
+    initial: int | None = None,
 ) -> SearchOutcome:
     """Run the seeded CMA-ES search described in the module docstring.
 
@@ -345,6 +379,9 @@ def run_search(
     outcome : SearchOutcome, optional
         Filled in place as the search goes (so that a caller still holds the partial result
         when the search is interrupted).
+    initial : int, optional
+        Size of the initial design (scrambled Sobol' points, seeded; default ``2 * popsize``)
+        evaluated before CMA-ES, which starts from the best record found so far.
 
     Returns
     -------
@@ -368,6 +405,7 @@ def run_search(
     n = space.dim
     lam = check_popsize(popsize, n)
     sigma0 = check_sigma0(sigma0)
+    check_initial(initial, lam)
 
     ref = {name: float(problem.reference[name]) for name in space.names}
     ref_rec = engine.evaluate([ref], generation=-1, limit=None, role="reference")[0]
@@ -376,13 +414,30 @@ def run_search(
     if math.isfinite(j_ref) and j_ref > 0:
         engine.scale = j_ref
 
-    # keep x0 off the faces of the cube so that the first population is not half clipped
-    x0 = np.clip(space.encode(ref), 0.05, 0.95)
-
     generation = 0
+    started = time.perf_counter()
+    # initial design: a scrambled Sobol' set (seeded) around which nothing is assumed; CMA-ES
+    # then starts from the best record so far (the reference included), not blindly from the
+    # reference, which may well be infeasible (the paper's gains fail delta on the true loop)
+    n_init = min(check_initial(initial, lam), budget)
+    if n_init:
+        from scipy.stats import qmc
+
+        sobol = qmc.Sobol(d=n, scramble=True, seed=_derived_seed(seed, 10_000))
+        pts = sobol.random_base2(max(0, math.ceil(math.log2(n_init))))[:n_init]
+        engine.evaluate([space.decode(u) for u in pts], generation,
+                        limit=budget - outcome.n_evaluated, role="search")
+        generation += 1
+        outcome.generations = generation
+    x0 = space.encode(ref)
+    start_rec = _best_start(outcome)
+    if start_rec is not None:
+        x0 = space.encode(start_rec["params"])
+    # keep x0 off the faces of the cube so that the first population is not half clipped
+    x0 = np.clip(x0, 0.05, 0.95)
+
     restart = 0
     stale_total = 0
-    started = time.perf_counter()
     while outcome.n_evaluated < budget:
         rng = _RandomState(_derived_seed(seed, restart))
         opts = {
@@ -430,7 +485,7 @@ def run_search(
             break
         restart += 1
         outcome.restarts = restart
-        base = outcome.best or min(outcome.records, key=lambda r: r["cost"], default=None)
+        base = _best_start(outcome)
         if base is not None:
             x0 = np.clip(space.encode(base["params"]), 0.05, 0.95)
     if outcome.status == "running":

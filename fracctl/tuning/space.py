@@ -8,14 +8,16 @@ the values written to ``tuned.toml``).
 
 Default bounds (:data:`DEFAULT_PARAMETERS`), chosen around the paper's gains of Simulations 1
 and 2 (``K_d = 70 | 90``, ``K_p = 1400 | 1000``, ``K_I = 2000``, ``gamma = 0.8 | 0.6``,
-``c_1 = 50 | 10``, ``epsilon = 0.2``; ``rho = 2 V`` from notes section 3):
+``c_1 = 50 | 10``, ``epsilon = 0.2``; ``rho = 2 V`` from notes section 3), about two decades
+either side of the paper's outer gains; what really bounds the gains is the stability tests
+(the true loop caps K_I, the full loop with the inner SMC loop caps K_d and gamma):
 
 ========= ============== ======= ============================================================
 name      bounds         scale   role
 ========= ============== ======= ============================================================
 kd        [5, 2000]      log     K_d of the outer FO-PID^gamma law, eqs (21)/(50)
-kp        [50, 2e4]      log     K_p, eqs (21)/(50)
-ki        [50, 5e4]      log     K_I, eqs (21)/(50)
+kp        [5, 2e4]       log     K_p, eqs (21)/(50)
+ki        [50, 2e5]      log     K_I, eqs (21)/(50)
 gamma     [0.1, 0.9]     grid    gamma (step 0.05; 0 < gamma < 1 for the D^gamma operator)
 c1        [1, 200]       log     c_1 of the sliding surface (13)
 rho       [0.5, 3]       linear  rho [V] of the SMC law (20); above ~3 V it chatters (notes 5)
@@ -199,8 +201,8 @@ DOMAINS: dict[str, tuple[float, float]] = {
 #: Default parameters (see the module docstring for the reasons behind each bound).
 DEFAULT_PARAMETERS: dict[str, Parameter] = {
     "kd": Parameter("kd", 5.0, 2000.0, "log"),
-    "kp": Parameter("kp", 50.0, 2.0e4, "log"),
-    "ki": Parameter("ki", 50.0, 5.0e4, "log"),
+    "kp": Parameter("kp", 5.0, 2.0e4, "log"),
+    "ki": Parameter("ki", 50.0, 2.0e5, "log"),
     "gamma": Parameter("gamma", 0.1, 0.9, "linear", step=0.05, domain=(0.0, 1.0)),
     "c1": Parameter("c1", 1.0, 200.0, "log"),
     "rho": Parameter("rho", 0.5, 3.0, "linear", digits=3),

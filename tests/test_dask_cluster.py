@@ -15,11 +15,18 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 distributed = pytest.importorskip("distributed")
 
-from fracctl.robustness import DaskExecutor, LocalExecutor, robust  # noqa: E402
+from fracctl.robustness import (  # noqa: E402
+    DaskExecutor,
+    FunctionModel,
+    LocalExecutor,
+    Uncertainty,
+    robust,
+)
 from fracctl.robustness.scenario_model import ScenarioModel  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
@@ -46,7 +53,9 @@ def _wait_for(predicate, timeout: float, what: str) -> None:
 def cluster(tmp_path):
     """Scheduler + two single-threaded workers (no nanny: a killed worker stays dead)."""
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(REPO), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env["PYTHONPATH"] = os.pathsep.join(
+        [str(REPO), str(REPO / "tests"), env.get("PYTHONPATH", "")]
+    ).rstrip(os.pathsep)
     env["FRACCTL_CACHE"] = env.get("FRACCTL_CACHE", str(Path.home() / ".cache" / "fracctl"))
     sched_file = tmp_path / "scheduler.json"
     procs: list[subprocess.Popen] = []
@@ -147,3 +156,46 @@ def test_study_survives_a_killed_worker_and_matches_local(cluster, tmp_path):
     # identical samples and identical simulation results on both executors
     assert res.records == local.records
     assert res.summary == local.summary
+
+
+def slow_closed_form(p):
+    """A closed form of the sampled parameters that takes 50 ms (to lose workers mid-study)."""
+    import numpy as np
+
+    time.sleep(0.05)
+    return {"err": float(np.sum((np.asarray(p["R"]) / 1.6 - 1) ** 2))}
+
+
+def test_losing_every_worker_reports_the_rest_failed_and_resume_completes(cluster, tmp_path):
+    nominal = {"R": [1.6, 1.6]}
+    model = FunctionModel("slow", nominal, slow_closed_form)
+    unc = Uncertainty.uniform(10, ("R",))
+    out = tmp_path / "lost"
+
+    def kill_all():
+        log = out / "samples.jsonl"
+        t_end = time.monotonic() + 60
+        while time.monotonic() < t_end:
+            if log.exists() and log.stat().st_size > 0:
+                for w in cluster["workers"]:
+                    os.kill(w.pid, signal.SIGKILL)
+                return
+            time.sleep(0.01)
+
+    killer = threading.Thread(target=kill_all, daemon=True)
+    killer.start()
+    ex = DaskExecutor(cluster["address"], connect_timeout=10, no_worker_timeout=2)
+    res = robust(model, unc, samples=40, seed=3, executor=ex, batch_size=2, out=out,
+                 figures=False)
+    killer.join(timeout=5)
+    counts = res.summary["counts"]
+    assert counts["failed"] > 0 and counts["ok"] > 0 and counts["ok"] + counts["failed"] == 40
+    assert all("no Dask worker connected for 2 s" in f["error"] for f in res.failed)
+    # resume on the local executor: the failed samples are re-run, the result is complete
+    done = robust(model, unc, samples=40, seed=3, executor="serial", out=out, resume=True,
+                  figures=False)
+    assert done.timings["simulated"] == counts["failed"]
+    assert done.summary["counts"]["ok"] == 40
+    for rec in done.records:
+        r = np.asarray(rec["parameters"]["R"]) / 1.6
+        assert rec["metrics"]["err"] == float(np.sum((r - 1) ** 2))

@@ -29,6 +29,7 @@ from __future__ import annotations
 import logging
 import os
 import re
+import time
 import uuid
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -73,8 +74,11 @@ def _check_attempts(max_attempts: object) -> int:
     return int(max_attempts)
 
 
-def _lost(batch: Batch, attempts: int, why: str) -> list[dict[str, Any]]:
-    msg = f"worker lost beyond retries ({attempts} attempts): {why}"
+def _lost(batch: Batch, attempts: int, why: str, *, retried: bool = True) -> list[dict[str, Any]]:
+    if retried:
+        msg = f"worker lost beyond retries ({attempts} attempts): {why}"
+    else:
+        msg = f"not simulated: {why} (--resume re-runs it)"
     return [{"index": int(i), **outcome_failed(msg)} for i in batch.indices]
 
 
@@ -144,8 +148,6 @@ def _init_worker(spec: EvaluatorSpec) -> None:
 
 def _warm(delay: float) -> int:
     """A no-op task that holds its process briefly (so the pool starts every process)."""
-    import time
-
     time.sleep(delay)
     return os.getpid()
 
@@ -205,8 +207,6 @@ class LocalExecutor(Executor):
 
     def open(self, spec: EvaluatorSpec) -> LocalExecutor:
         """Start every worker process and build the evaluator in each (the pool initializer)."""
-        import time
-
         self._spec = spec
         self._start_pool()
         pids: set[int] = set()
@@ -322,6 +322,9 @@ class DaskExecutor(Executor):
         Dask retries of a task that raised (``client.submit(..., retries=...)``).
     max_attempts : int
         Submissions of a batch whose worker was lost before it is reported failed.
+    no_worker_timeout : float
+        Seconds without any connected worker after which the unfinished batches are reported
+        failed (``--resume`` re-runs them) instead of waiting forever.
     """
 
     name = "dask"
@@ -334,8 +337,10 @@ class DaskExecutor(Executor):
         connect_timeout: float = 5.0,
         retries: int = 2,
         max_attempts: int = 4,
+        no_worker_timeout: float = 60.0,
     ) -> None:
         self.address = check_address(address)
+        self.no_worker_timeout = v.positive("no_worker_timeout", no_worker_timeout)
         self._workers = _check_workers(workers)
         self.connect_timeout = v.positive("connect_timeout", connect_timeout)
         if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
@@ -346,6 +351,7 @@ class DaskExecutor(Executor):
         self.client: Any = None
         self._cluster: Any = None
         self._spec_future: Any = None
+        self._spec: EvaluatorSpec | None = None
         self.resubmitted = 0
 
     def connect(self) -> DaskExecutor:
@@ -373,13 +379,13 @@ class DaskExecutor(Executor):
                 f"cannot reach Dask scheduler at {self.address}: {exc}"
             ) from exc
         if self.address != "local":
-            workers = self.client.scheduler_info().get("workers", {})
-            self.slots = max(1, sum(w.get("nthreads", 1) for w in workers.values()))
+            self.slots = max(1, sum(self.client.nthreads().values()))
         return self
 
     def open(self, spec: EvaluatorSpec) -> DaskExecutor:
         """Connect, ship ``spec`` to every worker once and build it there."""
         self.connect()
+        self._spec = spec
         self._spec_future = self.client.scatter(spec, broadcast=True, hash=False)
         try:  # build the evaluator (load the simulator) on every worker now
             self.client.run(_warm_worker, spec)
@@ -409,36 +415,78 @@ class DaskExecutor(Executor):
                 retries=self.retries,
             )
 
-        futures = {}
+        futures: dict[Any, Batch] = {}
         for b in batches:
             futures[submit(b)] = b
         ac = distributed.as_completed(list(futures), loop=self.client.loop)
-        for fut in ac:
-            b = futures.pop(fut)
-            if fut.status == "finished":
-                try:
-                    records = fut.result()
-                except Exception as exc:  # noqa: BLE001 - data lost between done and fetch
-                    records = None
-                    why = f"{type(exc).__name__}: {exc}"
-                else:
-                    fut.release()
-                    yield records
-                    continue
-            else:
-                try:
-                    exc = fut.exception()
-                    why = f"{type(exc).__name__}: {exc}"
-                except Exception as err:  # noqa: BLE001 - cancelled futures raise here
-                    why = f"{type(err).__name__}: {err}"
-            fut.release()
-            if attempts[b.batch_id] >= self.max_attempts:
-                yield _lost(b, attempts[b.batch_id], why)
+        held: list[Batch] = []  # lost with their worker; resubmitted once a worker is there
+        workers = _WorkerWatch(self.client)
+        no_workers_since: float | None = None
+        while futures or held:
+            if held and workers.count(fresh=True) > 0 and self._ensure_spec():
+                for b in held:
+                    self.resubmitted += 1
+                    new = submit(b)
+                    futures[new] = b
+                    ac.add(new)
+                held = []
+            if ac.has_ready():
+                for fut in ac.next_batch(block=False):
+                    b = futures.pop(fut)
+                    records, why = self._outcome(fut)
+                    if records is not None:
+                        yield records
+                    elif attempts[b.batch_id] >= self.max_attempts:
+                        yield _lost(b, attempts[b.batch_id], why)
+                    else:
+                        held.append(b)
                 continue
-            self.resubmitted += 1
-            new = submit(b)
-            futures[new] = b
-            ac.add(new)
+            now = time.monotonic()
+            if workers.count() > 0:
+                no_workers_since = None
+            else:
+                no_workers_since = no_workers_since or now
+                if now - no_workers_since >= self.no_worker_timeout:
+                    why = f"no Dask worker connected for {self.no_worker_timeout:g} s"
+                    for fut, b in list(futures.items()):
+                        fut.cancel()
+                        yield _lost(b, attempts[b.batch_id], why, retried=False)
+                    for b in held:
+                        yield _lost(b, attempts[b.batch_id], why, retried=False)
+                    return
+            time.sleep(0.02)
+
+    def _ensure_spec(self) -> bool:
+        """Scatter the spec again if every replica was lost with its workers; False if that is
+        not possible yet."""
+        if self._spec_future is not None and self._spec_future.status == "finished":
+            return True
+        try:
+            self._spec_future = self.client.scatter(
+                self._spec, broadcast=True, hash=False, timeout=5
+            )
+        except Exception:  # noqa: BLE001 - no worker to take it yet: try again later
+            return False
+        return True
+
+    @staticmethod
+    def _outcome(fut: Any) -> tuple[list[dict[str, Any]] | None, str]:
+        """``(records, "")`` for a finished future, ``(None, why)`` for a lost or failed one."""
+        if fut.status == "finished":
+            try:
+                records = fut.result()
+            except Exception as exc:  # noqa: BLE001 - data lost between done and fetch
+                fut.release()
+                return None, f"{type(exc).__name__}: {exc}"
+            fut.release()
+            return records, ""
+        try:
+            exc = fut.exception(timeout=1)
+            why = f"{type(exc).__name__}: {exc}" if exc is not None else f"task {fut.status}"
+        except Exception as err:  # noqa: BLE001 - cancelled futures raise here
+            why = f"{type(err).__name__}: {err}" if str(err) else f"task {fut.status}"
+        fut.release()
+        return None, why
 
     def close(self) -> None:
         if self.client is not None:
@@ -461,6 +509,25 @@ class DaskExecutor(Executor):
             "slots": self.slots,
             "resubmitted": self.resubmitted,
         }
+
+
+class _WorkerWatch:
+    """Number of connected Dask workers, asked of the scheduler at most twice a second."""
+
+    def __init__(self, client: Any) -> None:
+        self.client = client
+        self._n = 1
+        self._t = 0.0
+
+    def count(self, *, fresh: bool = False) -> int:
+        now = time.monotonic()
+        if fresh or now - self._t >= 0.5:
+            self._t = now
+            try:
+                self._n = len(self.client.nthreads())
+            except Exception:  # noqa: BLE001 - an unreachable scheduler has no workers for us
+                self._n = 0
+        return self._n
 
 
 def make_executor(executor: object = None, *, workers: int | None = None) -> Executor:

@@ -159,6 +159,17 @@ def sensitivity_figure(result: RobustResult, metric: str) -> Any:
     return fig
 
 
+def _describe_uncertainty(result: RobustResult) -> list[str]:
+    lines = []
+    for p in result.uncertainty.parameters:
+        text = p.describe()
+        nom = np.asarray(result.nominal.get(p.name, []), dtype=float)
+        if p.distribution != "range" and nom.size and np.all(nom == 0):
+            text += " (nominal 0, so it stays 0; sample it with distribution = \"range\")"
+        lines.append(text)
+    return lines
+
+
 def summary_markdown(
     result: RobustResult, metric: str | None, figures: dict[str, str]
 ) -> str:
@@ -179,7 +190,7 @@ def summary_markdown(
         "",
         "## Uncertainty",
         "",
-        *[f"- {line}" for line in result.uncertainty.describe()],
+        *[f"- {line}" for line in _describe_uncertainty(result)],
         "",
         "## Outcomes",
         "",

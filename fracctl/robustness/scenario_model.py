@@ -215,7 +215,11 @@ class ScenarioModel:
         return {k: _get(self.scenario, k) for k in KNOWN_PARAMETERS}
 
     def uncertainty_table(self) -> dict[str, Any]:
-        """The scenario's ``[uncertainty]`` table in :class:`Uncertainty` form."""
+        """The scenario's ``[uncertainty]`` table in :class:`Uncertainty` form.
+
+        Each ``relative`` spread f becomes ``percent = 100 f`` with the table's distribution;
+        a ``normal`` spread is truncated at 3 standard deviations (so it needs f < 1/3).
+        """
         unc = self.scenario.uncertainty
         table: dict[str, Any] = {"parameters": [k for k, _ in unc.relative]}
         for key, frac in unc.relative:

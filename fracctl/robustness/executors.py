@@ -190,9 +190,9 @@ class LocalExecutor(Executor):
         from concurrent.futures import ProcessPoolExecutor
 
         # one BLAS/OpenMP thread per worker process, as Dask's nanny does (unless the user
-        # chose): the processes already fill the cores, and idle BLAS threads spinning on a
-        # loaded 2-core machine cost up to a third of the throughput.  The processes are
-        # spawned lazily, so the variables stay set for the pool's lifetime.
+        # chose): the processes already fill the cores, so threaded BLAS calls would only
+        # oversubscribe them.  The processes are spawned lazily, so the variables stay set
+        # for the pool's lifetime (and are removed again by close()).
         for var in _SINGLE_THREAD_ENV:
             if var not in os.environ:
                 os.environ[var] = "1"

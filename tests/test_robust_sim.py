@@ -83,7 +83,7 @@ def test_inner_loop_trap_r_below_r_hat_chatters(model, tmp_path):
     # the report: worst-case trajectories re-simulated, the page names the worst sample
     out = tmp_path / "trap"
     for name in ("worst_tracking.png", "worst_voltages.png", "metrics_box.png",
-                 "sensitivity.png"):
+                 "sensitivity.png", "worst_chatter_voltages.png"):
         assert (out / name).stat().st_size > 5000
     page = (out / "summary.md").read_text()
     assert f"## Worst case of `itae`: sample {worst['index']}" in page

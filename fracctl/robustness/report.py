@@ -12,6 +12,9 @@ Files written into the study directory (each atomically):
 ``worst_tracking.png``, ``worst_voltages.png``
     The worst sample of the primary metric re-simulated with full signals, against the nominal
     plant (models that can re-simulate only).
+``worst_chatter_voltages.png``
+    When some plants chatter: the voltages of the most chattering one (its tracking error is
+    usually small, so the worst-tracking plant does not show it).
 ``summary.md``
     The page tying them together.
 
@@ -34,7 +37,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["write_report", "summary_markdown", "primary_metric", "FIGURES"]
 
-FIGURES = ("metrics_hist", "metrics_box", "sensitivity", "worst_tracking", "worst_voltages")
+FIGURES = ("metrics_hist", "metrics_box", "sensitivity", "worst_tracking", "worst_voltages",
+           "worst_chatter_voltages")
 _PREFERRED = ("itae", "ts_error_max_ss_m", "js_error_max_ss_rad")
 _MAX_PANELS = 12
 
@@ -273,6 +277,22 @@ def write_report(
         figs = _worst_case_figures(model, result, worst["worst_parameters"], worst["worst_index"])
         for name, fig in figs.items():
             written[name] = save_figure(fig, out / f"{name}.png")
+        if figures and result.summary["chattering_indices"] and "chatter" in result.metrics:
+            # the worst tracking plant rarely is the chattering one: the error hides chatter
+            # (paper-notes section 5), so the voltages of the worst chatterer are drawn too
+            ch = result.metrics["chatter"]
+            worst_ch = model.resimulate(ch["worst_parameters"])
+            if worst_ch is not None:
+                from .. import plotting
+
+                fig = plotting.plot_voltages(
+                    {f"worst chatter (sample {ch['worst_index']}, {ch['worst']:.0f} "
+                     "reversals/s)": worst_ch},
+                    title=f"{result.scenario}: voltages of the most chattering plant",
+                )
+                written["worst_chatter_voltages"] = save_figure(
+                    fig, out / "worst_chatter_voltages.png"
+                )
     rel = {name: path.name for name, path in written.items()}
     written["summary"] = write_text(out / "summary.md", summary_markdown(result, metric, rel))
     return written

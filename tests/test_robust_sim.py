@@ -48,7 +48,10 @@ def test_sampling_changes_the_plant_never_the_controller(model):
 
 
 def test_zero_spread_reproduces_the_nominal_simulation(model):
-    res = robust(model, 0.0, samples=2, seed=1, executor="serial", figures=False)
+    import fracctl
+
+    res = fracctl.robust(model, 0.0, samples=2, seed=1, executor="serial", figures=False)
+    assert isinstance(res, fracctl.RobustResult)
     ref = simulate(model.scenario, signals=False, on_divergence="return").metrics
     for rec in res.records:
         assert rec["status"] == "ok"
@@ -88,3 +91,41 @@ def test_inner_loop_trap_r_below_r_hat_chatters(model, tmp_path):
     page = (out / "summary.md").read_text()
     assert f"## Worst case of `itae`: sample {worst['index']}" in page
     assert "motors.R: uniform +-25 %" in page
+
+
+def test_spec_ships_the_compiled_binary_to_a_fresh_worker(model, tmp_path):
+    """A worker with an empty cache installs the shipped binary instead of compiling, and
+    computes exactly what this process computes."""
+    import json
+    import os
+    import pickle
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from fracctl.robustness.evaluators import Batch, run_batch
+
+    spec = model.evaluator_spec()
+    assert spec.binary and spec.binary_name.endswith(".so")
+    params = {"motors.R": np.array([1.5, 1.7]), "links.mass": np.array([14.0, 6.5])}
+    here = run_batch(spec, Batch(0, (0,), (params,)))
+    (tmp_path / "spec.pkl").write_bytes(pickle.dumps((spec, params)))
+    cache = tmp_path / "empty-cache"
+    code = (
+        "import json, pickle\n"
+        "from fracctl.robustness.evaluators import Batch, run_batch\n"
+        f"spec, params = pickle.loads(open({str(tmp_path / 'spec.pkl')!r}, 'rb').read())\n"
+        "rec = run_batch(spec, Batch(0, (0,), (params,)))\n"
+        "from fracctl.simulate import CompiledSimulator\n"
+        "info = CompiledSimulator.for_scenario(spec.scenario).info\n"
+        "print(json.dumps({'rec': rec, 'compile_s': info['compile_s']}))\n"
+    )
+    env = dict(os.environ, FRACCTL_CACHE=str(cache),
+               PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    there = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert (cache / spec.binary_name).read_bytes() == spec.binary  # installed, not rebuilt
+    assert there["compile_s"] == 0.0
+    assert there["rec"] == json.loads(json.dumps(here))  # bitwise the same metrics

@@ -62,6 +62,11 @@ def test_uncertainty_table_defaults_and_overrides():
     only = Uncertainty.from_dict({"parameters": ["k_b"], "R": {"percent": 3}}, KNOWN)
     assert only.names == ("R", "k_b")  # a per-parameter table adds it to the list
     assert as_uncertainty(7.5, KNOWN) == Uncertainty.uniform(7.5, KNOWN)
+    # the scenario's form: a distribution and relative fractions per parameter
+    scen = Uncertainty.from_dict({"distribution": "normal", "relative": {"R": 0.1, "m": 0.05}},
+                                 KNOWN)
+    assert scen.names == ("R", "m")
+    assert (scen["R"].distribution, scen["R"].percent, scen["m"].percent) == ("normal", 10, 5)
 
 
 @pytest.mark.parametrize(
@@ -79,6 +84,8 @@ def test_uncertainty_table_defaults_and_overrides():
         ({"R": {"pct": 5}}, r"unknown key uncertainty.R.pct"),
         ({"R": 5}, r"uncertainty.R must be a table"),
         ({"saturation_threshold": 1.5}, r"saturation_threshold must be in \[0, 1\)"),
+        ({"relative": {"Rq": 0.1}}, r"unknown uncertain parameter 'Rq'"),
+        ({"relative": {"R": 1.2}}, r"uncertainty.R \(percent\) must be in \[0, 100\); got 120"),
     ],
 )
 def test_uncertainty_bad_input(table, match):
@@ -205,6 +212,8 @@ def test_study_statistics_match_an_independent_count(tmp_path):
     assert saved["summary"]["counts"] == s["counts"]
     assert (tmp_path / "s" / "summary.md").read_text().startswith("# Robustness study")
     assert (tmp_path / "s" / "metrics_hist.png").stat().st_size > 1000
+    fig = res.plot("hist")  # one panel per metric of the model
+    assert [ax.get_title() for ax in fig.axes] == ["err", "chatter", "saturated_fraction_ss"]
 
 
 def test_summary_counts_missing_samples():

@@ -78,8 +78,9 @@ PANEL_METRICS = (
 
 def _panels(result: RobustResult) -> list[str]:
     names = [m for m in result.metrics if result.values(m).size]
-    chosen = [m for m in PANEL_METRICS if m in names]
-    return (chosen or names)[:_MAX_PANELS]
+    if {"itae", "chatter", "u_peak_ss_V"} <= set(names):  # the closed loop's metric set
+        names = [m for m in PANEL_METRICS if m in names]
+    return names[:_MAX_PANELS]
 
 
 def _grid(k: int) -> tuple[int, int]:

@@ -156,6 +156,14 @@ class RobustResult:
              if r["status"] == "ok" and metric in r["metrics"]]
         )
 
+    def plot(self, kind: str = "box") -> Any:
+        """A figure of the metrics over the sampled plants: ``"box"`` or ``"hist"``."""
+        from .report import box_figure, hist_figure
+
+        if kind not in ("box", "hist"):
+            raise ConfigError(f"kind must be 'box' or 'hist'; got {kind!r}")
+        return box_figure(self) if kind == "box" else hist_figure(self)
+
     def to_dict(self) -> dict[str, Any]:
         return to_jsonable(
             {

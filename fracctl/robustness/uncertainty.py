@@ -34,6 +34,10 @@ In a scenario's TOML (``[uncertainty]`` table)::
     distribution = "range"
     low = 0.0
     high = 0.5
+
+The scenario's own form, ``distribution = "uniform"`` with ``relative = {"motors.R" = 0.1,
+...}`` (fractions), is read too: each entry becomes ``percent = 100 * fraction`` and, without a
+``parameters`` list, the entries are the uncertain parameters.
 """
 
 from __future__ import annotations
@@ -56,7 +60,14 @@ __all__ = [
 #: Supported distributions (see the module docstring).
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "normal", "range")
 
-_TOP_KEYS = ("percent", "distribution", "parameters", "saturation_threshold", "chatter_threshold")
+_TOP_KEYS = (
+    "percent",
+    "distribution",
+    "parameters",
+    "relative",
+    "saturation_threshold",
+    "chatter_threshold",
+)
 _PARAM_KEYS = ("distribution", "percent", "low", "high")
 
 
@@ -233,6 +244,21 @@ class Uncertainty:
         percent = _percent("uncertainty", data.get("percent", 10.0))
         distribution = data.get("distribution", "uniform")
         names = data.get("parameters")
+        relative = data.get("relative", {})
+        if not isinstance(relative, Mapping):
+            raise ConfigError(
+                f"uncertainty.relative must be a table of parameter = fraction; got {relative!r}"
+            )
+        for key, frac in relative.items():  # the scenario's form: fractions, not percent
+            if key not in known:
+                raise ConfigError(
+                    f"unknown uncertain parameter {key!r}; known parameters: {list(known)}"
+                )
+            spec = dict(data.get(key, {}))
+            spec.setdefault("percent", 100.0 * v.real(f"uncertainty.relative.{key}", frac))
+            data[key] = spec
+        if names is None and relative:
+            names = list(relative)
         if names is None:
             names = list(known if defaults is None else defaults)
         elif isinstance(names, str) or not isinstance(names, Sequence):

@@ -375,9 +375,14 @@ class DaskExecutor(Executor):
                 )
         except (OSError, TimeoutError) as exc:
             self.close()
+            if self.address == "local":
+                raise ExecutorError(f"could not start a Dask LocalCluster: {exc}") from exc
             raise ConfigError(
                 f"cannot reach Dask scheduler at {self.address}: {exc}"
             ) from exc
+        except Exception as exc:  # noqa: BLE001 - e.g. a version mismatch with the scheduler
+            self.close()
+            raise ExecutorError(f"Dask at {self.address}: {type(exc).__name__}: {exc}") from exc
         if self.address != "local":
             self.slots = max(1, sum(self.client.nthreads().values()))
         return self

@@ -85,6 +85,25 @@ def test_figure_check_rejects_untitled_and_unitless_figures(tmp_path):
     assert "figure 1" not in message.split("figure check failed")[-1]
 
 
+def test_figure_check_renders_figures_so_broken_mathtext_fails(tmp_path):
+    cells = [
+        nbformat.v4.new_markdown_cell(f"{nbtools.QUICK_ENV}"),
+        nbformat.v4.new_code_cell(
+            "import matplotlib.pyplot as plt\n"
+            "fig, ax = plt.subplots(); ax.plot([0, 1]); ax.set_title('t')\n"
+            "ax.set_xlabel(r'$\\frac{1}$ [s]'); ax.set_ylabel('u [V]')\n"
+        ),
+    ]
+    path = tmp_path / "mathtext.ipynb"
+    nbformat.write(nbformat.v4.new_notebook(cells=cells, metadata=nbtools.NOTEBOOK_METADATA), path)
+    from nbclient.exceptions import CellExecutionError
+
+    with pytest.raises(CellExecutionError) as err:
+        nbtools.execute(path, tmp_path, quick=True, timeout=60)
+    assert "ValueError" in str(err.value)
+    assert "frac" in str(err.value)
+
+
 @pytest.mark.parametrize("name", nbtools.NOTEBOOKS)
 def test_notebook_executes(name, tmp_path):
     _read(name)

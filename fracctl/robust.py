@@ -12,8 +12,10 @@ What a study of the paper's design shows (tests/test_robust_sim.py): the chatter
 paper-notes section 5 appears for every plant whose armature resistance falls below the
 controller's fixed estimate R_hat = 0.9 R_nominal; in the sampled loop (zero-order hold,
 h = 2e-4 s) the boundary sits slightly above the continuous-time one, near R = 1.04 R_hat, and a
-joint that chatters drags the other one with it.  With the paper's "10 %" spread (R in
-[0.9, 1.1] R_nominal) a large share of plants sits at or below that boundary.
+joint that chatters drags the other one with it.  With the paper's "10 %" spread (R uniform in
+[0.9, 1.1] R_nominal per joint) about a third of the plants fall below it: 45 of 120 sampled
+paper-sim2 plants chattered (seed 5, 1 s horizon), the same with R alone or every parameter
+uncertain, against 1 - (1 - 0.18)^2 = 0.33 expected from the boundary.
 
 The module itself is callable (``fracctl.robust(...)`` is :func:`robust` whether
 ``fracctl.robust`` resolved to this module or to the function), because ``fracctl`` exports

@@ -68,7 +68,7 @@ def test_best_is_feasible_stable_and_the_best_feasible_record(run_a):
     # margins recomputed from the polynomials written in tuning.json
     for test in ("paper", "true"):
         rep = check_stability(tuned["polynomials"][test])
-        assert rep.verdict == "stable" and rep.margin >= DELTA
+        assert rep.verdict == "stable" and rep.margin >= DELTA and rep.margin_s >= 0.2
     rep = check_stability(tuned["polynomials"]["full"])  # inner SMC loop included, s-plane
     assert rep.verdict == "stable" and rep.margin_s >= 0.03
     assert tuned["margins"]["true"] == pytest.approx(min(
@@ -109,6 +109,8 @@ def test_unstable_candidates_never_reach_the_simulator(run_a):
             "paper": DELTA, "true": DELTA, "full": 0.03}
         for t in found.values():
             assert t["verdict"] == "stable" and t["margin"] >= t["threshold"]
+            assert all(c["value"] >= c["threshold"] for c in t["criteria"])
+        assert found["true"]["margin_s"] >= 0.2  # the s-plane floor delta_s
     assert len(rec.seen) == 1 + res.counts["evaluated"] - res.counts["rejected"]
 
 

@@ -20,16 +20,18 @@ from ..errors import ConfigError
 HELP = "tune the gains under the stability constraint (paper gains vs tuned gains)"
 
 DESCRIPTION = """\
-Tune the controller gains of SCENARIO (default paper-sim2) with a seeded CMA-ES search.
+Tune the controller gains of SCENARIO (default paper-sim2): a seeded Sobol' design, then
+CMA-ES from its best point.
 
 Every candidate is checked first with the commensurate-order test |arg w| > pi/(2m) + delta
-on the paper's polynomial (eq 33) and on the true per-joint closed loop (notes section 4),
-and on the whole linearised joint loop with the inner SMC loop (s-plane margin >=
---delta-full: the ~92 Hz mode of notes section 5 that makes the voltage chatter); a
-candidate that fails is rejected without simulation.  The others are simulated and scored
-by the ITAE of the tracking error subject to |u| <= v_max and no saturation in steady state,
-no chatter and no divergence.  At the end a table compares the paper's gains with the tuned
-ones (ITAE, errors, voltage, saturation, chatter, both margins).
+(and an s-plane margin >= --delta-s) on the paper's polynomial (eq 33) and on the true
+per-joint closed loop (notes section 4), and on the whole linearised joint loop with the
+inner SMC loop (s-plane margin >= --delta-full: the ~92 Hz mode of notes section 5 that
+makes the voltage chatter); a candidate that fails is rejected without simulation.  The
+others are simulated and scored by the ITAE of the tracking error subject to |u| <= v_max
+and no saturation in steady state, no chatter and no divergence.  At the end a table
+compares the paper's gains with the tuned ones (ITAE, errors, voltage, saturation, chatter,
+the stability margins).
 
 Files in DIR (default ./fracctl-out/tune-<scenario name>, or -2, -3 ... when an earlier run
 is there; an explicit --out DIR holding a history is never overwritten: use --resume DIR):
@@ -77,6 +79,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delta", metavar="RAD", type=float, default=None,
                         help=f"stability margin required on both tests (default "
                              f"{DEFAULT_DELTA})")
+    parser.add_argument("--delta-s", metavar="RAD", type=float, default=None,
+                        help="s-plane margin also required of those two tests (default 0.2; "
+                             "0 switches it off)")
     parser.add_argument("--delta-full", metavar="RAD", type=float, default=None,
                         help="s-plane margin required of the full linearised loop, inner SMC "
                              "loop included (default 0.03)")
@@ -186,6 +191,7 @@ def run(args: argparse.Namespace) -> int:
         DEFAULT_BUDGET,
         DEFAULT_DELTA,
         DEFAULT_DELTA_FULL,
+        DEFAULT_DELTA_S,
         DEFAULT_SCENARIO,
         tune,
     )
@@ -198,7 +204,7 @@ def run(args: argparse.Namespace) -> int:
     objective = None
     seed, delta, popsize, margin = args.seed, args.delta, args.popsize, args.margin
     initial = None
-    delta_full = args.delta_full
+    delta_full, delta_s = args.delta_full, args.delta_s
     if args.resume is not None:
         header = _from_history(Path(args.resume))
         if args.scenario is None and not overrides:
@@ -216,6 +222,8 @@ def run(args: argparse.Namespace) -> int:
         margin = header.get("margin", "w") if margin is None else margin
         if delta_full is None and header.get("delta_full") is not None:
             delta_full = header["delta_full"]
+        if delta_s is None and header.get("delta_s") is not None:
+            delta_s = header["delta_s"]
         if args.objective is None and not extra and "objective" in header:
             objective = Objective.from_dict(header["objective"])
         out = None
@@ -237,6 +245,7 @@ def run(args: argparse.Namespace) -> int:
         budget=DEFAULT_BUDGET if args.budget is None else args.budget,
         seed=0 if seed is None else seed,
         delta=DEFAULT_DELTA if delta is None else delta,
+        delta_s=DEFAULT_DELTA_S if delta_s is None else delta_s,
         delta_full=DEFAULT_DELTA_FULL if delta_full is None else delta_full,
         out=out,
         resume=args.resume,

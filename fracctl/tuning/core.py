@@ -50,7 +50,14 @@ from .search import (
 )
 from .space import SearchSpace, as_space
 
-__all__ = ["tune", "DEFAULT_BUDGET", "DEFAULT_DELTA", "DEFAULT_DELTA_FULL", "DEFAULT_SCENARIO"]
+__all__ = [
+    "tune",
+    "DEFAULT_BUDGET",
+    "DEFAULT_DELTA",
+    "DEFAULT_DELTA_S",
+    "DEFAULT_DELTA_FULL",
+    "DEFAULT_SCENARIO",
+]
 
 #: Default number of candidates (stability-checked; about 40 % pass and are simulated).
 #: About 1 min on 2 cores from an empty compile cache, final simulations included.
@@ -60,6 +67,8 @@ DEFAULT_BUDGET = 480
 DEFAULT_DELTA = 0.05
 #: Default s-plane angle margin [rad] of the full-loop (and inner-loop) test.
 DEFAULT_DELTA_FULL = 0.03
+#: Default floor [rad] of the s-plane margin of the paper's and the true-loop tests.
+DEFAULT_DELTA_S = 0.2
 #: Scenario tuned when none is given.
 DEFAULT_SCENARIO = "paper-sim2"
 
@@ -91,6 +100,7 @@ def tune(
     seed: int = 0,
     *,
     delta: float = DEFAULT_DELTA,
+    delta_s: float = DEFAULT_DELTA_S,
     delta_full: float = DEFAULT_DELTA_FULL,
     full_loop: bool = True,
     out: str | os.PathLike | None = None,
@@ -133,6 +143,11 @@ def tune(
         Seed (>= 0): a seed fixes the whole run (history included), however many workers run.
     delta : float
         Required margin [rad] of the paper's and the true-loop tests (default 0.05).
+    delta_s : float
+        Also required of the paper's and the true-loop tests: s-plane angle margin >=
+        ``delta_s`` (default 0.2 rad; 0 switches it off).  The w-plane margin is the s-plane
+        one divided by m, so delta alone asks for less damping at a gamma with few sheets
+        (:class:`~fracctl.tuning.problem.StabilityTests`).
     delta_full : float
         Required s-plane angle margin [rad] of the full-loop test (and of the inner-loop test
         when c1, rho or epsilon are searched); default 0.03.
@@ -217,7 +232,8 @@ def tune(
     n_init = check_initial(initial, lam)
     from .space import INNER
 
-    tests = StabilityTests(scen, margin=margin, delta=delta, full=bool(full_loop),
+    tests = StabilityTests(scen, margin=margin, delta=delta, delta_s=delta_s,
+                           full=bool(full_loop),
                            inner=any(n in INNER for n in sp.names), delta_full=delta_full)
     batch = evaluator
     if batch is None:
@@ -232,6 +248,7 @@ def tune(
         "objective": obj.to_dict(),
         "delta": delta,
         "margin": margin,
+        "delta_s": delta_s,
         "delta_full": delta_full if full_loop else None,
         "seed": seed,
         "popsize": lam,
@@ -252,7 +269,8 @@ def tune(
     )
     settings = {
         "budget": budget, "seed": seed, "delta": delta, "margin": margin,
-        "delta_full": delta_full if full_loop else None, "space": sp.to_dict(),
+        "delta_s": delta_s, "delta_full": delta_full if full_loop else None,
+        "space": sp.to_dict(),
         "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0, "initial": n_init,
     }
     outcome = SearchOutcome()
@@ -364,8 +382,11 @@ def _finish(scen: Any, reference: dict, obj: Objective, delta: float, problem: P
 def _row(scen: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
          delta: float) -> dict:
     status, _, viol = obj.score(res.metrics, 1.0)
-    stable = all(m["verdict"] == "stable" and num(m["margin"]) >= num(m.get("threshold", delta))
-                 for m in margins.values())
+    stable = all(
+        m["verdict"] == "stable" and all(
+            num(c["value"]) >= num(c["threshold"]) for c in (m.get("criteria") or [
+                {"value": m["margin"], "threshold": m.get("threshold", delta)}]))
+        for m in margins.values())
     c = scen.controller
     return {
         "gains": {n: float(getattr(c, n)) for n in
@@ -482,6 +503,7 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
         f"Objective: minimise **{obj['metric']}** subject to {cons}; stability margins "
         f"(paper's eq (33) and the true per-joint loop, notes section 4) >= delta = "
         f"{s['delta']:g} rad"
+        + (f" and s-plane margins >= {s['delta_s']:g} rad" if s.get("delta_s") else "")
         + (f", and the full linearised loop with the inner SMC loop (notes section 5) >= "
            f"{s['delta_full']:g} rad in the s-plane" if s.get("delta_full") else "")
         + ", all checked before any simulation.",

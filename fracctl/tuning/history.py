@@ -21,8 +21,8 @@ __all__ = ["History", "HISTORY_NAME"]
 #: File name of the history inside a tuning directory.
 HISTORY_NAME = "history.jsonl"
 
-_HEADER_KEYS = ("scenario", "space", "objective", "delta", "margin", "delta_full", "seed",
-                "popsize", "sigma0", "initial")
+_HEADER_KEYS = ("scenario", "space", "objective", "delta", "margin", "delta_s", "delta_full",
+                "seed", "popsize", "sigma0", "initial")
 
 
 class History:

@@ -97,8 +97,10 @@ class StabilityTests:
     ==========  ==================================================  =========  ============
     test        polynomial                                          margin     threshold
     ==========  ==================================================  =========  ============
-    ``paper``   ``K_d s^(1+gamma) + K_p s + K_I`` (eq (33))         ``margin``  ``delta``
-    ``true``    ``d s^3 + K r kappa K_d s^(1+gamma)                 ``margin``  ``delta``
+    ``paper``   ``K_d s^(1+gamma) + K_p s + K_I`` (eq (33))         w and s    ``delta``,
+                                                                               ``delta_s``
+    ``true``    ``d s^3 + K r kappa K_d s^(1+gamma)                 w and s    ``delta``,
+                                                                               ``delta_s``
                 + K (1 + r kappa K_p) s + K r kappa K_I`` (notes 4)
     ``full``    inner SMC + motor + spring + link + outer law,      s-plane    ``delta_full``
                 :func:`fracctl.analysis.full_loop_polynomial`
@@ -125,6 +127,14 @@ class StabilityTests:
         s-plane angle ``min |arg s| - pi/2``, which does not depend on m.
     delta : float
         Threshold of ``paper`` and ``true`` [rad].
+    delta_s : float
+        A second criterion of ``paper`` and ``true``: their s-plane angle margin must also
+        reach ``delta_s`` (default 0.2 rad, damping ratio about 0.2: no less damped than the
+        paper's own true loop, 0.209).  The w-plane margin of the paper's rule is the s-plane
+        margin divided by m, so a fixed delta is a weaker damping requirement for a gamma with
+        few sheets (gamma = 0.5, m = 2: 0.05 rad in w is 0.1 rad in s) and a stricter one for
+        many (gamma = 0.55, m = 20: 1.0 rad); without this floor the search drifts to
+        gamma = 0.5 with a lightly damped true loop.  0 switches it off.
     full, inner : bool
         Include the ``full`` (default) and ``inner`` tests.
     delta_full : float
@@ -134,15 +144,18 @@ class StabilityTests:
     """
 
     def __init__(self, scenario: Any, margin: str = "w", *, delta: float = 0.05,
-                 full: bool = True, inner: bool = False, delta_full: float = 0.03,
-                 **options: Any) -> None:
+                 delta_s: float = 0.2, full: bool = True, inner: bool = False,
+                 delta_full: float = 0.03, **options: Any) -> None:
         from .. import analysis
-        from .._validate import positive
+        from .._validate import positive, real
 
         if margin not in MARGIN_KINDS:
             raise ConfigError(f"margin must be one of {MARGIN_KINDS}; got {margin!r}")
         self.margin = margin
         self.delta = positive("delta", delta)
+        self.delta_s = real("delta_s", delta_s)
+        if not 0 <= self.delta_s < math.pi / 2:
+            raise ConfigError(f"delta_s must be in [0, pi/2) radians; got {delta_s!r}")
         self.delta_full = positive("delta_full", delta_full)
         self.full = bool(full)
         self.inner = bool(inner)
@@ -225,6 +238,16 @@ class StabilityTests:
             verdict = "stable" if all(e["verdict"] == "stable" for e in entries) else next(
                 e["verdict"] for e in entries if e["verdict"] != "stable")
             out[name] = {**worst, "verdict": verdict, "kind": kind, "threshold": threshold}
+            # every criterion on the smallest value over the joints
+            lowest = {k: min((e[k] for e in entries),
+                             key=lambda v: v if math.isfinite(v) else -math.inf)
+                      for k in ("margin_w", "margin_s")}
+            crit = [{"name": f"margin_{kind}", "value": lowest[f"margin_{kind}"],
+                     "threshold": threshold}]
+            if name in ("paper", "true") and self.delta_s > 0:
+                crit.append({"name": "margin_s", "value": lowest["margin_s"],
+                             "threshold": self.delta_s})
+            out[name]["criteria"] = crit
             if len(entries) > 1:
                 out[name]["joints"] = [e["margin"] for e in entries]
         return out

@@ -128,6 +128,19 @@ def _fmt(value: Any, spec: str) -> str:
     return str(value)
 
 
+def _threshold(comparison: Mapping[str, Mapping[str, Any]], cols: list[str], test: str,
+               k: str, kind: str, settings: Mapping[str, Any]) -> float | None:
+    """The threshold a margin row is judged against (None: not judged)."""
+    if test in ("full", "inner"):
+        return next((comparison[c].get("thresholds", {}).get(test) for c in cols
+                     if comparison[c].get("thresholds", {}).get(test) is not None), None)
+    delta = settings.get("delta")
+    if k == "w":
+        return delta if kind == "w" else None
+    floor = settings.get("delta_s") or 0.0
+    return max(floor, delta if (kind == "s" and delta) else 0.0) or None
+
+
 def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
                      settings: Mapping[str, Any] | None = None) -> str:
     """Plain-text table of the paper and tuned rows of a comparison."""
@@ -154,10 +167,8 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
             if test in ("full", "inner") and k == "w":
                 continue  # judged in the s-plane (see fracctl.tuning.problem)
             lab = f"margin {desc}, {label} [rad]"
-            thr = next((comparison[c].get("thresholds", {}).get(test) for c in cols
-                        if comparison[c].get("thresholds", {}).get(test) is not None), None)
-            judged = k == ("s" if test in ("full", "inner") else kind)
-            if thr is not None and judged:
+            thr = _threshold(comparison, cols, test, k, kind, settings or {})
+            if thr:
                 lab += f" (>= {thr:g})"
             rows.append([lab, *[_fmt(v, ".4f") for v in vals]])
     rows.append(["meets every constraint",

@@ -213,24 +213,32 @@ class _Engine:
     def _stability(self, cand: Mapping[str, float]) -> tuple[bool, dict, float]:
         """(passed, per-test report, shortfall) of one candidate.
 
-        A test passes when its verdict is "stable" and its margin reaches its ``threshold``
-        (``delta`` when the test gives none).  The shortfall, the sum over the tests of
-        ``max(0, (threshold - margin) / threshold)``, is the smooth penalty of a rejection.
+        A test passes when its verdict is "stable" and each of its ``criteria`` (value,
+        threshold) holds -- by default one criterion, its ``margin`` against its ``threshold``
+        (``delta`` when the test gives none).  The shortfall, the sum over all criteria of
+        ``max(0, (threshold - value) / threshold)``, is the smooth penalty of a rejection.
         """
         margins: dict[str, dict] = {}
         shortfall = 0.0
         ok = True
         for name, rep in self.p.margins(cand).items():
             verdict = str(rep.get("verdict"))
-            margin = float(rep.get("margin", math.nan))
-            threshold = float(rep.get("threshold", self.p.delta))
-            passed = verdict == "stable" and math.isfinite(margin) and margin >= threshold
+            criteria = rep.get("criteria") or [
+                {"value": rep.get("margin", math.nan),
+                 "threshold": rep.get("threshold", self.p.delta)}]
+            passed = verdict == "stable"
+            for c in criteria:
+                value, threshold = num(c["value"]), num(c["threshold"])
+                passed = passed and math.isfinite(value) and value >= threshold
+                m = value if math.isfinite(value) else -math.inf
+                if verdict != "stable":
+                    m = min(m, 0.0)
+                if threshold > 0:
+                    shortfall += max(0.0, (threshold - m) / threshold)
+                elif m < 0:
+                    shortfall += 1.0
             margins[name] = {**dict(rep), "passed": passed}
             ok = ok and passed
-            m = margin if math.isfinite(margin) else -math.inf
-            if verdict != "stable":
-                m = min(m, 0.0)
-            shortfall += max(0.0, (threshold - m) / threshold)
         return ok, margins, shortfall
 
     def _metrics_subset(self, metrics: Mapping[str, Any]) -> dict:
@@ -335,12 +343,16 @@ class _Engine:
 
 
 def _rejection_reason(margins: Mapping[str, Mapping[str, Any]], delta: float) -> str:
-    bad = [
-        f"{name}: {m.get('verdict')} with margin {float(m.get('margin', math.nan)):.4g} < "
-        f"{float(m.get('threshold', delta)):g}"
-        for name, m in margins.items() if not m.get("passed")
-    ]
-    return f"stability margin too small ({'; '.join(bad)})"
+    bad = []
+    for name, m in margins.items():
+        if m.get("passed"):
+            continue
+        crit = m.get("criteria") or [{"name": "margin", "value": m.get("margin", math.nan),
+                                      "threshold": m.get("threshold", delta)}]
+        short = [f"{c.get('name', 'margin')} {num(c['value']):.4g} < {num(c['threshold']):g}"
+                 for c in crit if not num(c["value"]) >= num(c["threshold"])]
+        bad.append(f"{name}: {m.get('verdict')}" + (f", {', '.join(short)}" if short else ""))
+    return f"stability test failed ({'; '.join(bad)})"
 
 
 def run_search(

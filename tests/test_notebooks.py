@@ -104,6 +104,7 @@ def test_figure_check_renders_figures_so_broken_mathtext_fails(tmp_path):
     assert "frac" in str(err.value)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", nbtools.NOTEBOOKS)
 def test_notebook_executes(name, tmp_path):
     _read(name)

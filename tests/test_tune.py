@@ -154,3 +154,26 @@ def test_inner_loop_test_agrees_with_routh_hurwitz(rho, epsilon, r_hat):
     assert got["sheets"] == 1 and got["margin"] == got["margin_s"]
     if r_hat is not None:
         assert got["verdict"] != "stable"  # notes section 5
+
+
+def test_s_plane_floor_catches_what_the_w_rule_lets_through():
+    # gamma = 0.5 (m = 2): for the principal-sheet roots |arg s| = m |arg w|, so the s-plane
+    # margin is m times the w-plane one, and delta = 0.05 in w asks for only 0.1 rad in s
+    from fracctl.tuning.problem import StabilityTests
+
+    sc = fracctl.load_scenario("paper-sim2")
+    gains = {"kd": 603.1, "kp": 5483.0, "ki": 2.0e5, "gamma": 0.5}
+    true = StabilityTests(sc)(gains)["true"]
+    assert true["sheets"] == 2
+    assert true["margin_s"] == pytest.approx(2 * true["margin_w"], rel=1e-9)
+    assert 0.05 <= true["margin_w"] and true["margin_s"] < 0.2
+    crit = {c["name"]: c for c in true["criteria"]}
+    assert crit["margin_w"]["threshold"] == 0.05 and crit["margin_s"]["threshold"] == 0.2
+    assert crit["margin_w"]["value"] >= crit["margin_w"]["threshold"]  # the w rule passes
+    assert crit["margin_s"]["value"] < crit["margin_s"]["threshold"]  # rejected by the floor
+    off = StabilityTests(sc, delta_s=0.0)(gains)["true"]
+    assert [c["name"] for c in off["criteria"]] == ["margin_w"]
+    # the paper's own gains: m = 5, s-plane margin 5 x the w-plane one, above the floor
+    paper = StabilityTests(sc)()["true"]
+    assert paper["margin_s"] == pytest.approx(5 * paper["margin_w"], rel=1e-9) and \
+        paper["margin_s"] >= 0.2

@@ -37,7 +37,45 @@ __all__ = [
     "chatter",
     "high_frequency_fraction",
     "summarize",
+    "METRIC_DOCS",
+    "metric_label",
 ]
+
+
+#: metric key -> (meaning, unit): the one table the reports, figures and docs read
+METRIC_DOCS: dict[str, tuple[str, str]] = {
+    "ts_error_max_ss_m": ("max ||X_d - X||, steady state", "m"),
+    "ts_error_rms_ss_m": ("RMS ||X_d - X||, steady state", "m"),
+    "js_error_max_ss_rad": ("max ||q_d - q||, steady state", "rad"),
+    "js_error_rms_ss_rad": ("RMS ||q_d - q||, steady state", "rad"),
+    "itae": ("ITAE of the controlled space's error norm", "m s^2 or rad s^2"),
+    "u_peak_V": ("peak applied voltage |u|", "V"),
+    "u_peak_ss_V": ("peak applied voltage |u|, steady state", "V"),
+    "v_demand_peak_V": ("peak unclipped demand |v|", "V"),
+    "saturated_fraction": ("fraction of samples at the limit", "-"),
+    "saturated_fraction_ss": ("fraction of samples at the limit, steady state", "-"),
+    "chatter": ("voltage reversals per second (ss), max over joints", "1/s"),
+    "chatter_per_joint": ("voltage reversals per second (ss), per joint", "1/s"),
+    "ts_error_max_m": ("max ||X_d - X||, whole run", "m"),
+    "ts_error_rms_m": ("RMS ||X_d - X||, whole run", "m"),
+    "js_error_max_rad": ("max ||q_d - q||, whole run", "rad"),
+    "js_error_rms_rad": ("RMS ||q_d - q||, whole run", "rad"),
+    "itae_ts": ("ITAE of ||X_d - X||", "m s^2"),
+    "itae_js": ("ITAE of ||q_d - q||", "rad s^2"),
+    "u_peak_per_joint_V": ("peak applied voltage |u| per joint", "V"),
+    "v_demand_peak_ss_V": ("peak unclipped demand |v|, steady state", "V"),
+    "saturated_fraction_per_joint": ("fraction of samples at the limit, per joint", "-"),
+    "diverged": ("run diverged", "-"),
+    "diverged_at_s": ("time of divergence", "s"),
+    "v_max_V": ("limit of the voltage limiter (23)-(24)", "V"),
+}
+
+
+def metric_label(key: str) -> str:
+    """Axis label of a metric: ``"chatter [1/s]"``; a key not in :data:`METRIC_DOCS` (a metric of
+    a user's own model) is labelled ``"<key> [model units]"``."""
+    unit = METRIC_DOCS.get(key, ("", "model units"))[1]
+    return f"{key} [{unit}]"
 
 
 def _2d(name: str, a) -> np.ndarray:

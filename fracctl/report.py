@@ -40,6 +40,7 @@ import numpy as np
 from . import plotting
 from .errors import ConfigError
 from .io import to_jsonable, write_json, write_npz, write_text
+from .metrics import METRIC_DOCS
 
 __all__ = [
     "Claim",
@@ -85,33 +86,6 @@ _FIGURE_STATEMENTS: dict[str, str] = {
     "limiter (23)-(24) hides.",
 }
 
-_METRIC_DOC: dict[str, tuple[str, str]] = {
-    # key: (description, unit)
-    "ts_error_max_ss_m": ("max ||X_d - X||, steady state", "m"),
-    "ts_error_rms_ss_m": ("RMS ||X_d - X||, steady state", "m"),
-    "js_error_max_ss_rad": ("max ||q_d - q||, steady state", "rad"),
-    "js_error_rms_ss_rad": ("RMS ||q_d - q||, steady state", "rad"),
-    "itae": ("ITAE of the controlled space's error norm", "m s^2 or rad s^2"),
-    "u_peak_V": ("peak applied voltage |u|", "V"),
-    "u_peak_ss_V": ("peak applied voltage |u|, steady state", "V"),
-    "v_demand_peak_V": ("peak unclipped demand |v|", "V"),
-    "saturated_fraction": ("fraction of samples at the limit", "-"),
-    "saturated_fraction_ss": ("fraction of samples at the limit, steady state", "-"),
-    "chatter": ("voltage reversals per second (ss), max over joints", "1/s"),
-    "chatter_per_joint": ("voltage reversals per second (ss), per joint", "1/s"),
-    "ts_error_max_m": ("max ||X_d - X||, whole run", "m"),
-    "ts_error_rms_m": ("RMS ||X_d - X||, whole run", "m"),
-    "js_error_max_rad": ("max ||q_d - q||, whole run", "rad"),
-    "js_error_rms_rad": ("RMS ||q_d - q||, whole run", "rad"),
-    "itae_ts": ("ITAE of ||X_d - X||", "m s^2"),
-    "itae_js": ("ITAE of ||q_d - q||", "rad s^2"),
-    "u_peak_per_joint_V": ("peak applied voltage |u| per joint", "V"),
-    "v_demand_peak_ss_V": ("peak unclipped demand |v|, steady state", "V"),
-    "saturated_fraction_per_joint": ("fraction of samples at the limit, per joint", "-"),
-    "diverged": ("run diverged", "-"),
-    "diverged_at_s": ("time of divergence", "s"),
-    "v_max_V": ("limit of the voltage limiter (23)-(24)", "V"),
-}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -554,7 +528,7 @@ def summary_markdown(
     metrics = getattr(result, "metrics", None) or {}
     rows = []
     for key, value in metrics.items():
-        desc_, unit = _METRIC_DOC.get(key, ("", ""))
+        desc_, unit = METRIC_DOCS.get(key, ("", ""))
         rows.append((f"`{key}`", desc_, _fmt(value), unit))
     out += [_table(("metric", "meaning", "value", "unit"), rows), ""]
 

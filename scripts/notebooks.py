@@ -77,36 +77,11 @@ _fracctl_check_mfig.Figure.__init__ = _fracctl_check_record
 # Hidden last cell: render every recorded figure and check titles and labelled axes.
 FIGURE_CHECK = """\
 def _fracctl_check_run():
-    import io
     import json
-    import re
-    unit = re.compile(r"\\[[^\\]]+\\]")
+    from fracctl.plotting import figure_problems
     problems = []
     for n, fig in enumerate(_fracctl_check_figures, start=1):
-        if fig.stale:  # not drawn yet (inline display draws): render, so broken labels fail
-            fig.savefig(io.BytesIO(), format="png")
-        where = f"figure {n}"
-        sup = fig.get_suptitle().strip()
-        axes = [ax for ax in fig.axes if ax.get_visible() and ax.axison]
-        if not axes:
-            problems.append(f"{where}: no visible axes")
-        for k, ax in enumerate(axes, start=1):
-            name = f"{where} ({sup or ax.get_title() or 'untitled'}), axes {k}"
-            cbar = getattr(ax, "_colorbar", None)
-            if cbar is not None:
-                label = ax.get_ylabel() if cbar.orientation == "vertical" else ax.get_xlabel()
-                if not unit.search(label):
-                    problems.append(f"{name}: colorbar label {label!r} has no [unit]")
-                continue
-            titles = [ax.get_title(loc=loc).strip() for loc in ("center", "left", "right")]
-            if not (sup or any(titles)):
-                problems.append(f"{name}: no title (axes title or figure suptitle)")
-            for axis in ("x", "y"):
-                shared = getattr(ax, f"get_shared_{axis}_axes")().get_siblings(ax)
-                labels = [getattr(a, f"get_{axis}label")() for a in shared]
-                labels.append(getattr(fig, f"get_sup{axis}label")())
-                if not any(unit.search(lab) for lab in labels if lab):
-                    problems.append(f"{name}: {axis} label {labels[0]!r} missing or has no [unit]")
+        problems += [f"figure {n}: {p}" for p in figure_problems(fig)]
     report = {"figures": len(_fracctl_check_figures), "problems": problems}
     print("@MARKER@" + json.dumps(report))
     if problems:

@@ -79,9 +79,9 @@ def test_figure_check_rejects_untitled_and_unitless_figures(tmp_path):
     with pytest.raises(CellExecutionError) as err:
         nbtools.execute(path, tmp_path, quick=True, timeout=60)
     message = str(err.value)
-    assert "figure 2 (untitled), axes 1: no title" in message
-    assert "figure 2 (untitled), axes 1: x label 'time' missing or has no [unit]" in message
-    assert "figure 2 (untitled), axes 1: y label '' missing or has no [unit]" in message
+    assert "figure 2: axes 1 (untitled): no title" in message
+    assert "figure 2: axes 1 (untitled): x label 'time' missing or has no [unit]" in message
+    assert "figure 2: axes 1 (untitled): y label '' missing or has no [unit]" in message
     assert "figure 1" not in message.split("figure check failed")[-1]
 
 

@@ -251,3 +251,32 @@ def test_thin_minmax_keeps_extremes_and_ends():
     assert len(line.get_ydata()) <= plotting.MAX_POINTS
     expected = np.sqrt(2) * 1e-3 * np.abs(y[t >= 5]).max()
     assert f"{expected:.3g} m" in line.get_label()
+
+
+def test_figure_problems_names_what_is_missing():
+    from matplotlib.figure import Figure
+
+    good = Figure()
+    ax = good.subplots()
+    ax.plot([0, 1])
+    ax.set_title("t")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("u [V]")
+    assert plotting.figure_problems(good) == []
+    bad = Figure()
+    ax = bad.subplots(1, 2, sharey=True)
+    ax[0].set_ylabel("u [V]")  # shared y: the right panel needs no label of its own
+    ax[1].set_xlabel("time")
+    assert plotting.figure_problems(bad) == [
+        "axes 1 (untitled): no title (axes title or figure suptitle)",
+        "axes 1 (untitled): x label '' missing or has no [unit]",
+        "axes 2 (untitled): no title (axes title or figure suptitle)",
+        "axes 2 (untitled): x label 'time' missing or has no [unit]",
+    ]
+
+
+@pytest.mark.parametrize("space", ["joint", "task"])
+def test_every_paper_figure_passes_the_house_rule(sim1, sim2, space):
+    result = sim1 if space == "joint" else sim2
+    for name, fig in plotting.paper_figures(result).items():
+        assert plotting.figure_problems(fig) == [], name

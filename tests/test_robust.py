@@ -285,3 +285,13 @@ def test_existing_study_is_not_overwritten_and_resume_checks_it(tmp_path):
     with pytest.raises(ConfigError, match=r"no study.json there"):
         robust(model(), 10, samples=3, executor="serial", out=tmp_path / "x", resume=True)
     assert (out / "samples.jsonl").read_text() == before
+
+
+def test_report_figures_have_titles_and_units(tmp_path):
+    from fracctl.plotting import figure_problems
+    from fracctl.robustness.report import box_figure, hist_figure, sensitivity_figure
+
+    unc = Uncertainty.from_dict({"parameters": ["R", "k_b"], "percent": 10}, KNOWN)
+    res = robust(model(), unc, samples=12, seed=1, executor=SerialExecutor(), out=tmp_path / "s")
+    for fig in (hist_figure(res), box_figure(res), sensitivity_figure(res, "err")):
+        assert figure_problems(fig) == []

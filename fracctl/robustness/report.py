@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..io import write_text
+from ..metrics import metric_label
 
 if TYPE_CHECKING:  # pragma: no cover
     from .models import Model
@@ -107,6 +108,8 @@ def hist_figure(result: RobustResult) -> Any:
         ax.hist(vals, bins=max(5, min(40, int(np.sqrt(vals.size)) + 1)), color="C0")
         ax.axvline(result.metrics[name]["worst"], color="C3", linestyle="--", label="worst")
         ax.set_title(name, fontsize=9)
+        ax.set_xlabel(metric_label(name), fontsize=8)
+        ax.set_ylabel("plants [count]", fontsize=8)
         ax.tick_params(labelsize=7)
     fig.suptitle(f"{result.scenario}: metrics over {result.summary['counts']['ok']} plants")
     _adjust(fig, nrows)
@@ -123,6 +126,9 @@ def box_figure(result: RobustResult) -> Any:
         ax = fig.add_subplot(nrows, ncols, k + 1)
         ax.boxplot([result.values(name)], whis=(5, 95))
         ax.set_xticks([1], [name], fontsize=8)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel(f"{result.values(name).size} plants [-]", fontsize=8)
+        ax.set_ylabel(metric_label(name), fontsize=8)
         ax.tick_params(labelsize=7)
     fig.suptitle(f"{result.scenario}: box plots (whiskers 5-95 %)")
     _adjust(fig, nrows)
@@ -154,10 +160,12 @@ def sensitivity_figure(result: RobustResult, metric: str) -> Any:
                 ax.scatter(xs_a[~cs_a], ys_a[~cs_a], s=6, color=f"C{j}", label=f"joint {j + 1}")
                 if cs_a.any():
                     ax.scatter(xs_a[cs_a], ys_a[cs_a], s=14, marker="x", color=f"C{j}")
-        ax.set_xlabel(f"{name} deviation [%]" if np.all(nom != 0) else f"{name}", fontsize=8)
+        # parameters with a zero nominal value (the disturbance amplitude) are drawn absolute
+        ax.set_xlabel(f"{name} deviation [%]" if np.all(nom != 0) else f"{name} [SI]", fontsize=8)
+        ax.set_ylabel(metric_label(metric), fontsize=8)
+        ax.set_title(name, fontsize=9)
         ax.tick_params(labelsize=7)
         if k == 0:
-            ax.set_ylabel(metric, fontsize=8)
             ax.legend(fontsize=6)
     fig.suptitle(f"{result.scenario}: {metric} against the plant parameters (x: chattering)")
     _adjust(fig, nrows)

@@ -236,6 +236,7 @@ def tune(
                            full=bool(full_loop),
                            inner=any(n in INNER for n in sp.names), delta_full=delta_full)
     batch = evaluator
+    sim = None
     if batch is None:
         sim = make_evaluator(scen, workers=workers)
 
@@ -298,6 +299,9 @@ def tune(
         _write_partial(directory, "failed", scen, outcome, settings, t_start,
                        f"{type(exc).__name__}: {exc}")
         raise
+    finally:
+        if sim is not None:
+            sim.close()  # the worker processes
     bar.close()
     t_search = time.perf_counter() - t_start
 

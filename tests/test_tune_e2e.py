@@ -128,7 +128,7 @@ def test_outputs_and_exact_reproduction_from_tuned_toml(run_a):
     assert "paper gains" in (out / "summary.md").read_text()
 
 
-def test_same_seed_same_history_whatever_the_threads(run_a, short, tmp_path):
+def test_same_seed_same_history_whatever_the_workers(run_a, short, tmp_path):
     res, _, out = run_a
     rec = Recording(short, workers=2)
     res2 = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,

@@ -8,7 +8,7 @@ Modules, each with one job::
     search.py     Problem, run_search: seeded CMA-ES with the stability gate before simulation
     problem.py    the scenario's problem: tunable gains, StabilityTests (paper eq (33) and the
                   true per-joint loop of notes section 4)
-    evaluate.py   BatchEvaluator: candidates -> compiled simulator, batched, threaded
+    evaluate.py   BatchEvaluator: candidates -> compiled simulator, in worker processes
     result.py     TuningResult and the paper-vs-tuned table
     core.py       tune(): the whole run, its evidence and its files
 

@@ -130,9 +130,13 @@ def test_outputs_and_exact_reproduction_from_tuned_toml(run_a):
 
 def test_same_seed_same_history_whatever_the_workers(run_a, short, tmp_path):
     res, _, out = run_a
-    rec = Recording(short, workers=2)
-    res2 = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
-                        progress=False, evaluator=rec, figures=False)
+    rec = Recording(short, workers=2)  # two worker processes
+    try:
+        res2 = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
+                            progress=False, evaluator=rec, figures=False)
+        assert rec.inner._pool is not None  # the batches did run in the pool
+    finally:
+        rec.inner.close()
     assert (tmp_path / "history.jsonl").read_text() == (out / "history.jsonl").read_text()
     assert res2.params == res.params
     assert res2.comparison["tuned"]["metrics"] == res.comparison["tuned"]["metrics"]

@@ -88,7 +88,11 @@ def main(argv: list[str] | None = None) -> int:
     ev(sample)
     t_batch = time.perf_counter() - t2
 
-    margins_ok = all(v >= DEFAULT_DELTA for v in tuned["margins"].values())
+    # the two margins of the issue (paper's eq (33), true loop) >= delta, and every test's
+    # margin >= its own threshold (full loop: s-plane, delta_full)
+    margins_ok = (all(tuned["margins"][k] >= DEFAULT_DELTA for k in ("paper", "true"))
+                  and all(tuned["margins"][k] >= tuned["thresholds"][k] for k in tuned["margins"])
+                  and bool(tuned["stable_with_margin"]))
     report = {
         "budget": args.budget,
         "seed": args.seed,

@@ -14,7 +14,9 @@ Data flow (each arrow is one public function taking frozen objects or arrays)::
                                             -> plotting / report
 
 Public names are imported lazily, so ``import fracctl`` stays cheap and
-``fracctl.check_stability`` does not load CasADi.
+``fracctl.check_stability`` does not load CasADi.  The functions ``simulate``, ``tune`` and
+``robust`` live in the modules :mod:`fracctl.simulation`, :mod:`fracctl.tuning` and
+:mod:`fracctl.robustness` (module names that do not shadow the functions).
 """
 
 from __future__ import annotations
@@ -33,12 +35,12 @@ _EXPORTS: dict[str, str] = {
     "FOTransferFunction": "fotf",
     "Scenario": "scenario",
     "load_scenario": "scenario",
-    "simulate": "simulate",
-    "SimResult": "simulate",
-    "tune": "tune",
-    "TuningResult": "tune",
-    "robust": "robust",
-    "RobustResult": "robust",
+    "simulate": "simulation",
+    "SimResult": "simulation",
+    "tune": "tuning",
+    "TuningResult": "tuning",
+    "robust": "robustness",
+    "RobustResult": "robustness",
 }
 
 _SUBMODULES = (
@@ -47,16 +49,18 @@ _SUBMODULES = (
     "stability",
     "operators",
     "fotf",
+    "approx",
     "robots",
     "controllers",
     "trajectories",
     "scenario",
-    "simulate",
+    "simulation",
     "metrics",
     "analysis",
-    "tune",
-    "robust",
+    "tuning",
+    "robustness",
     "plotting",
+    "report",
     "io",
     "cli",
 )

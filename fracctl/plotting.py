@@ -2,7 +2,7 @@
 
 Every ``plot_*`` function takes one run or several and returns a :class:`matplotlib.figure.Figure`
 built without :mod:`matplotlib.pyplot` (no global state, safe on the Agg backend, nothing to
-close).  A *run* is anything with the signals of the :class:`~fracctl.simulate.SimResult`
+close).  A *run* is anything with the signals of the :class:`~fracctl.simulation.SimResult`
 contract:
 
 * a ``SimResult`` (attributes ``t``, ``signals``, optionally ``scenario`` and ``metrics``);

@@ -164,7 +164,7 @@ class SimSettings:
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """Parameter uncertainty of the true plant, for Monte-Carlo (:mod:`fracctl.robust`).
+    """Parameter uncertainty of the true plant, for Monte-Carlo (:mod:`fracctl.robustness`).
 
     Parameters
     ----------

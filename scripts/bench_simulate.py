@@ -5,7 +5,7 @@ Targets (paper-sim2: 20 s at h = 2e-4, 1e5 steps, one core):
 
 * compile (code generation + C compiler) under 2 s, then cached;
 * a metrics run under 100 ms, and at least 50x faster than a plain NumPy loop of the same model
-  with full-memory GL (:func:`fracctl.simulate.simulate_reference`), measured here;
+  with full-memory GL (:func:`fracctl.simulation.simulate_reference`), measured here;
 * the sum-of-exponentials operator changes every reported metric by < 1e-6 (relative) against
   full memory;
 * batch throughput (``run_batch``, GIL-free threads) for Monte-Carlo: >= 20 simulations/s on
@@ -43,7 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from fracctl import _compile as cp  # noqa: E402
 from fracctl.io import to_jsonable  # noqa: E402
 from fracctl.scenario import load_scenario  # noqa: E402
-from fracctl.simulate import CompiledSimulator, simulate_reference  # noqa: E402
+from fracctl.simulation import CompiledSimulator, simulate_reference  # noqa: E402
 
 
 def _median_time(fn, repeat: int) -> float:

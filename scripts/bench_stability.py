@@ -14,10 +14,13 @@ import argparse
 import json
 import sys
 import timeit
+from pathlib import Path
 
 import numpy as np
 
-from fracctl.stability import check_stability
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
+
+from fracctl.stability import check_stability  # noqa: E402
 
 CASES = [
     ("eq (55), m = 5", "70s^1.8+1400s+2000", 5),

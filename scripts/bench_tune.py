@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(out)
 
     from fracctl.scenario import load_scenario
-    from fracctl.simulate import simulate
+    from fracctl.simulation import simulate
     from fracctl.tuning.core import tune
     from fracctl.tuning.evaluate import BatchEvaluator, available_cores
     from fracctl.tuning.problem import apply_params

@@ -399,7 +399,7 @@ def test_simulation_chatters_exactly_where_the_analysis_says_unstable(name, over
     """fracctl.simulate (the compiled nonlinear two-link loop, sampled at h) against the
     per-joint linear analysis with the same sample period."""
     from fracctl.scenario import load_scenario
-    from fracctl.simulate import simulate
+    from fracctl.simulation import simulate
 
     sc = load_scenario(name).with_overrides({**overrides, "sim.duration": "3", "sim.t_ss": "1.5"})
     check = an.analyse(sc)

@@ -90,13 +90,13 @@ def test_parse_overrides_and_default_dir():
 
 
 def test_divergence_exits_3_naming_time_and_state(tmp_path, monkeypatch, capsys):
-    import fracctl.simulate
+    import fracctl.simulation
 
     def diverging(scenario, **kw):
         raise SimulationDiverged("state became non-finite", time=1.25,
                                  state={"q": [math.nan, 0.1]})
 
-    monkeypatch.setattr(fracctl.simulate, "simulate", diverging)
+    monkeypatch.setattr(fracctl.simulation, "simulate", diverging)
     out = tmp_path / "run"
     code, stdout, err = _run(["paper-sim2", "--out", str(out)], capsys)
     line = _one_line_error(err)
@@ -106,9 +106,9 @@ def test_divergence_exits_3_naming_time_and_state(tmp_path, monkeypatch, capsys)
 
 
 def test_diverged_metric_exits_3_without_writing(tmp_path, monkeypatch, capsys):
-    import fracctl.simulate
+    import fracctl.simulation
 
-    monkeypatch.setattr(fracctl.simulate, "simulate",
+    monkeypatch.setattr(fracctl.simulation, "simulate",
                         lambda scenario, **kw: make_result(n=201, diverged=True))
     out = tmp_path / "run"
     code, _, err = _run(["paper-sim1", "--out", str(out)], capsys)
@@ -117,7 +117,7 @@ def test_diverged_metric_exits_3_without_writing(tmp_path, monkeypatch, capsys):
 
 
 def test_json_output_equals_result_json_synthetic(tmp_path, monkeypatch, capsys):
-    import fracctl.simulate
+    import fracctl.simulation
 
     seen = {}
 
@@ -125,7 +125,7 @@ def test_json_output_equals_result_json_synthetic(tmp_path, monkeypatch, capsys)
         seen["scenario"] = scenario
         return make_result(n=201)
 
-    monkeypatch.setattr(fracctl.simulate, "simulate", fake)
+    monkeypatch.setattr(fracctl.simulation, "simulate", fake)
     out = tmp_path / "run"
     code, stdout, err = _run(["paper-sim1", "--out", str(out), "--json", "--no-figures",
                               "--set", "controller.kd=80"], capsys)

@@ -22,7 +22,7 @@ from fracctl.robustness.scenario_model import (
     ScenarioModel,
     apply_parameters,
 )
-from fracctl.simulate import simulate
+from fracctl.simulation import simulate
 
 # one structure (h, N) for every test here and in test_dask_cluster: one compiled binary
 SETTINGS = {"sim.duration": "1.0", "sim.t_ss": "0.5"}
@@ -116,7 +116,7 @@ def test_spec_ships_the_compiled_binary_to_a_fresh_worker(model, tmp_path):
         "from fracctl.robustness.evaluators import Batch, run_batch\n"
         f"spec, params = pickle.loads(open({str(tmp_path / 'spec.pkl')!r}, 'rb').read())\n"
         "rec = run_batch(spec, Batch(0, (0,), (params,)))\n"
-        "from fracctl.simulate import CompiledSimulator\n"
+        "from fracctl.simulation import CompiledSimulator\n"
         "info = CompiledSimulator.for_scenario(spec.scenario).info\n"
         "print(json.dumps({'rec': rec, 'compile_s': info['compile_s']}))\n"
     )

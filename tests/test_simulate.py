@@ -18,7 +18,7 @@ from fracctl import _compile as cp  # noqa: E402
 from fracctl.errors import ConfigError, SimulationDiverged  # noqa: E402
 from fracctl.metrics import summarize  # noqa: E402
 from fracctl.scenario import load_scenario  # noqa: E402
-from fracctl.simulate import (  # noqa: E402
+from fracctl.simulation import (  # noqa: E402
     CompiledSimulator,
     SimResult,
     initial_conditions,
@@ -235,6 +235,6 @@ def test_non_finite_state_is_divergence(short):
 def test_package_level_simulate_is_callable(short):
     import fracctl
 
-    # "from fracctl.simulate import ..." above made fracctl.simulate the module: still callable
+    # the module is fracctl.simulation, so fracctl.simulate stays the function
     r = fracctl.simulate(short, signals=False)
     assert r.metrics["itae"] == pytest.approx(simulate(short, signals=False).metrics["itae"])

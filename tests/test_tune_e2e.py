@@ -16,7 +16,7 @@ import pytest
 import fracctl
 from fracctl.io import read_jsonl
 from fracctl.scenario import load_scenario
-from fracctl.simulate import simulate
+from fracctl.simulation import simulate
 from fracctl.stability import check_stability
 from fracctl.tuning.evaluate import BatchEvaluator
 from fracctl.tuning.problem import StabilityTests

@@ -136,9 +136,8 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
 
-    # CasADi is loaded only for a valid request; import the module (fracctl.simulate the
-    # attribute is the function)
-    simulate_module = importlib.import_module("fracctl.simulate")
+    # CasADi is loaded only for a valid request
+    simulate_module = importlib.import_module("fracctl.simulation")
 
     progress = False if args.no_progress else None  # None: a bar when stderr is a TTY
     try:

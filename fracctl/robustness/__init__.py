@@ -1,4 +1,20 @@
-"""Monte-Carlo robustness studies over plant-parameter uncertainty (issue 6).
+"""Monte-Carlo robustness studies over plant-parameter uncertainty: :func:`fracctl.robust`.
+
+Usage::
+
+    import fracctl
+    res = fracctl.robust("paper-sim2", uncertainty=10, samples=200, seed=1)
+    res.fractions            # {"diverged": ..., "saturated": ..., "chattering": ..., "failed": ...}
+    res.metrics["itae"]      # mean, quantiles, worst case and the parameters that produced it
+
+What a study of the paper's design shows (tests/test_robust_sim.py): the chatter of
+paper-notes section 5 appears for every plant whose armature resistance falls below the
+controller's fixed estimate R_hat = 0.9 R_nominal; in the sampled loop (zero-order hold,
+h = 2e-4 s) the boundary sits slightly above the continuous-time one, near R = 1.04 R_hat, and a
+joint that chatters drags the other one with it.  With the paper's "10 %" spread (R uniform in
+[0.9, 1.1] R_nominal per joint) about a third of the plants fall below it: 45 of 120 sampled
+paper-sim2 plants chattered (seed 5, 1 s horizon), the same with R alone or every parameter
+uncertain, against 1 - (1 - 0.18)^2 = 0.33 expected from the boundary.
 
 Modules, one job each::
 

@@ -102,7 +102,7 @@ def apply_parameters(scenario: Any, parameters: Mapping[str, Any]) -> Any:
 
 @dataclasses.dataclass(frozen=True)
 class SimulatorEvaluator:
-    """Evaluator spec of the compiled simulator (:class:`fracctl.simulate.CompiledSimulator`).
+    """Evaluator spec of the compiled simulator (:class:`fracctl.simulation.CompiledSimulator`).
 
     Shipped once per worker (pool initializer / Dask scatter with ``broadcast=True``).  It
     carries the compiled shared object's bytes, so a worker whose cache lacks the binary
@@ -138,7 +138,7 @@ class SimulatorEvaluator:
             write_bytes(target, self.binary)
 
     def build(self):
-        from ..simulate import CompiledSimulator
+        from ..simulation import CompiledSimulator
         from .evaluators import outcome_ok
 
         self._install_binary()
@@ -235,7 +235,7 @@ class ScenarioModel:
         if self._spec is None:
             from pathlib import Path
 
-            from ..simulate import CompiledSimulator
+            from ..simulation import CompiledSimulator
 
             sim = CompiledSimulator.for_scenario(self.scenario)
             path = sim.info.get("path") if sim.compiled else None
@@ -254,7 +254,7 @@ class ScenarioModel:
 
     def resimulate(self, parameters: Mapping[str, Any]) -> Any:
         """Full run with signals of one sample (never raises on divergence)."""
-        from ..simulate import simulate
+        from ..simulation import simulate
 
         return simulate(self.apply(parameters), progress=False, on_divergence="return")
 

@@ -328,7 +328,7 @@ def _finish(scen: Any, reference: dict, obj: Objective, delta: float, problem: P
     from .problem import apply_params
 
     t0 = time.perf_counter()
-    from ..simulate import simulate
+    from ..simulation import simulate
 
     pool = [r for r in outcome.records if r["status"] == "feasible"]
     if outcome.best is not None and outcome.best not in pool:  # the reference itself

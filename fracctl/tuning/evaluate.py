@@ -1,7 +1,7 @@
 """Batch evaluation of candidates with the compiled simulator (metrics only, in parallel).
 
 Candidates are grouped by the simulator structure they need (for the tuner: by ``gamma``, the
-only tunable that is baked into the binary; :mod:`fracctl.simulate`).  The main process
+only tunable that is baked into the binary; :mod:`fracctl.simulation`).  The main process
 builds (or loads from the disk cache) the binary of every group first, then each group is cut
 into ``workers`` contiguous chunks that run in a pool of worker *processes* (forked, so they
 start with the binaries already loaded; a binary first needed later is loaded once per worker
@@ -46,7 +46,7 @@ def _ignore_sigint() -> None:  # pragma: no cover - runs in the worker processes
 
 def _run_chunk(scenarios: list[Any]) -> list[dict]:  # pragma: no cover - worker processes
     """Metrics of scenarios of one structure (in a worker; the binary is cached per process)."""
-    from ..simulate import CompiledSimulator
+    from ..simulation import CompiledSimulator
 
     sim = CompiledSimulator.for_scenario(scenarios[0])
     return sim.run_batch(scenarios, threads=1)
@@ -133,7 +133,7 @@ class BatchEvaluator:
 
     # -- evaluation ----------------------------------------------------------------------
     def __call__(self, candidates: Sequence[Mapping[str, float]]) -> list[Any]:
-        from ..simulate import CompiledSimulator
+        from ..simulation import CompiledSimulator
 
         out: list[Any] = [None] * len(candidates)
         groups: dict[str, list[tuple[int, Any]]] = {}

@@ -405,7 +405,7 @@ def run_search(
         import cma
     except ImportError:  # pragma: no cover - cma is a dependency of the "tune" extra
         raise ConfigError(
-            "tuning needs the cma package (CMA-ES): pip install 'fracctl[tune]' or pip install cma"
+            "tuning needs the cma package (CMA-ES): pip install cma (a dependency of fracctl)"
         ) from None
 
     budget = check_budget(budget)

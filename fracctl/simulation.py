@@ -76,7 +76,6 @@ from __future__ import annotations
 import math
 import sys
 import time
-import types
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -693,15 +692,3 @@ def simulate_reference(
     timings = {"compile_s": 0.0, "load_s": 0.0, "run_s": run_s, "total_s": run_s,
                "compiled": False, "cached": False, "reference": operator}
     return SimResult(sc, tgrid, out, m, _stability(sc), timings)
-
-
-class _CallableModule(types.ModuleType):
-    """``import fracctl.simulate`` binds this module to ``fracctl.simulate`` (shadowing the
-    lazily exported function); calling the module simulates, so ``fracctl.simulate(sc)`` works
-    either way."""
-
-    def __call__(self, *args, **kwargs) -> SimResult:
-        return simulate(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule

@@ -1,0 +1,34 @@
+"""The public API: every exported name resolves, and functions are not shadowed by modules."""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import subprocess
+import sys
+
+import fracctl
+
+
+def test_every_exported_name_resolves():
+    for name in fracctl.__all__:
+        assert getattr(fracctl, name) is not None, name
+    for name in fracctl._SUBMODULES:
+        assert inspect.ismodule(importlib.import_module(f"fracctl.{name}")), name
+
+
+def test_functions_stay_functions_after_their_modules_are_imported():
+    importlib.import_module("fracctl.simulation")
+    importlib.import_module("fracctl.tuning")
+    importlib.import_module("fracctl.robustness")
+    for name in ("simulate", "tune", "robust", "check_stability"):
+        assert inspect.isfunction(getattr(fracctl, name)), name
+
+
+def test_stability_check_does_not_load_casadi():
+    code = (
+        "import sys, fracctl; r = fracctl.check_stability('70s^1.8+1400s+2000'); "
+        "print(r.verdict, 'casadi' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.split() == ["stable", "False"], out.stderr

@@ -38,6 +38,7 @@ import numpy as np
 from . import controllers as ctl
 from . import robots, trajectories
 from .errors import DimensionError
+from .integrators import rk4
 
 __all__ = [
     "SimStructure",
@@ -149,7 +150,7 @@ def _source_hash() -> str:
     global _SOURCE_HASH
     if _SOURCE_HASH is None:
         here = Path(__file__).parent
-        names = ("_compile.py", "robots.py", "controllers.py", "trajectories.py")
+        names = ("_compile.py", "integrators.py", "robots.py", "controllers.py", "trajectories.py")
         files = [here / f for f in names]
         files += sorted((here / "operators").glob("*.py"))
         h = hashlib.sha256()
@@ -442,15 +443,7 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
     def f(tt, xx):
         return robots.state_derivative(P.robot, xx, u, phi(tt))
 
-    hs = h / st.substeps
-    xn = x
-    for j in range(st.substeps):
-        t0 = t + j * hs
-        k1 = f(t0, xn)
-        k2 = f(t0 + hs / 2, xn + hs / 2 * k1)
-        k3 = f(t0 + hs / 2, xn + hs / 2 * k2)
-        k4 = f(t0 + hs, xn + hs * k3)
-        xn = xn + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    xn = rk4(f, t, x, h, st.substeps)
 
     # ---- divergence (non-finite or runaway), checked on the new state; NaN fails every test
     r = vec(P.robot.motors.r)

@@ -86,6 +86,7 @@ from . import _compile as cp
 from . import controllers as ctl
 from . import robots
 from .errors import ConfigError, DimensionError, FracctlError, SimulationDiverged
+from .integrators import rk4
 from .metrics import summarize
 from .scenario import Scenario, load_scenario
 
@@ -650,15 +651,7 @@ def simulate_reference(
             def f(tt, xx, u=u):
                 return robots.state_derivative_np(sc.robot, xx, u, phi(tt))
 
-            hs = h / st.substeps
-            xn = x
-            for j in range(st.substeps):
-                t0 = t + j * hs
-                k1 = f(t0, xn)
-                k2 = f(t0 + hs / 2, xn + hs / 2 * k1)
-                k3 = f(t0 + hs / 2, xn + hs / 2 * k2)
-                k4 = f(t0 + hs, xn + hs * k3)
-                xn = xn + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            xn = rk4(f, t, x, h, st.substeps)
             nb = np.split(xn, 5)
             ok = (
                 np.all(np.abs(nb[0]) <= sim_s.q_bound)

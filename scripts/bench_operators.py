@@ -4,7 +4,9 @@ Whole signal: D^0.8 of t^2 on [0, 1] with N = 1e3, 1e4, 1e5 samples (t = linspac
 timed (median of repeats, one thread) with the max error against the closed form
 Gamma(3) / Gamma(2.2) t^1.2 over all samples, for
 
-* fracctl ``fracdiff`` (Lubich CQ-BDF2, the default ``kind="rl"``) and the GL scheme,
+* fracctl ``fracdiff`` (Lubich CQ-BDF2, the default ``kind="rl"``) and the GL scheme; fracdiff
+  caches the weights' spectrum per (alpha, N, h), so repeated calls cost two FFTs; the row
+  "(cold)" empties that cache before every call and times a first call on a new grid,
 * the in-house baseline: the direct O(N^2) GL sum (``np.convolve``),
 * pycaputo's ``GrunwaldLetnikov`` and differint's ``GL`` (the optional ``bench`` extra; a peer
   that is not installed is reported as missing and the rest still runs).
@@ -47,6 +49,7 @@ from tqdm import tqdm  # noqa: E402
 
 from fracctl.io import write_json  # noqa: E402
 from fracctl.operators import SumOfExponentialsGL, fracdiff, gl_weights  # noqa: E402
+from fracctl.operators.whole import _kernel  # noqa: E402
 
 ALPHA = 0.8
 TARGETS = {
@@ -127,6 +130,11 @@ def bench_whole(sizes, budget_s, progress) -> tuple[list[dict], dict]:
     a method stops repeating when its budget or its repeat count is used up."""
     methods = {
         "fracctl fracdiff bdf2": lambda x, h: fracdiff(x, ALPHA, h, kind="rl", scheme="bdf2"),
+        # the same with the kernel cache emptied before every call: a first call on a new grid
+        "fracctl fracdiff bdf2 (cold)": lambda x, h: (
+            _kernel.cache_clear(),
+            fracdiff(x, ALPHA, h, kind="rl", scheme="bdf2"),
+        )[1],
         "fracctl fracdiff gl": lambda x, h: fracdiff(x, ALPHA, h, kind="gl", scheme="gl"),
         "baseline direct GL O(N^2)": direct_gl,
     }

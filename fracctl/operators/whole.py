@@ -39,6 +39,7 @@ is returned.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from numbers import Integral
 
 import numpy as np
@@ -59,11 +60,27 @@ SCHEMES = ("gl", "bdf2")
 _MIN_SAMPLES = {"gl": 1, "bdf2": 2}
 
 
-def _causal_convolve(w: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """First N terms of the linear convolution ``w * x`` along the last axis (zero-padded FFT)."""
-    n = x.shape[-1]
+@lru_cache(maxsize=8)
+def _kernel(scheme: str, a: float, n: int, scale: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """The scheme's weights (times ``scale`` = h^-alpha), their spectrum zero-padded to the FFT
+    length ``m >= 2N - 1``, and ``m``.
+
+    Cached: the same order, length and step are common (a signal bank, a parameter sweep, a
+    benchmark); a call with a new (alpha, N, h) computes both, which costs about one FFT more.
+    The arrays are read-only.
+    """
+    w = gl_weights(a, n) * scale if scheme == "gl" else _bdf2_scaled(a, n, scale)
     m = sfft.next_fast_len(2 * n - 1, real=True)
     fw = sfft.rfft(w, m)
+    w.setflags(write=False)
+    fw.setflags(write=False)
+    return w, fw, m
+
+
+def _causal_convolve(fw: np.ndarray, m: int, x: np.ndarray) -> np.ndarray:
+    """First N terms of the linear convolution ``w * x`` along the last axis, given the
+    spectrum ``fw`` of ``w`` zero-padded to ``m >= 2N - 1`` (never the N-point circular one)."""
+    n = x.shape[-1]
     fx = sfft.rfft(x, m, axis=-1)
     fx *= fw
     return sfft.irfft(fx, m, axis=-1, overwrite_x=True)[..., :n]
@@ -162,9 +179,10 @@ def fracdiff(
             z = z - _taylor_slope(arr, h)[..., None] * (h * j)
 
     if scheme == "gl":
-        return np.moveaxis(scale * _causal_convolve(gl_weights(a, n), z), -1, axis)
+        _, fw, m = _kernel("gl", a, n, scale)
+        return np.moveaxis(_causal_convolve(fw, m, z), -1, axis)
 
-    w = _bdf2_scaled(a, n, scale)  # h^-alpha folded into the weights
+    w, fw, m = _kernel("bdf2", a, n, scale)  # h^-alpha folded into the weights
     c = _interpolant(z, d)  # coefficients of P(j) = sum_k c_k j^k through z_0 .. z_d
     resid = z
     if c:  # z - P(j), Horner
@@ -175,7 +193,7 @@ def fracdiff(
         resid = z - c[0][..., None]
         if poly is not None:
             resid -= poly
-    y = _causal_convolve(w, resid)
+    y = _causal_convolve(fw, m, resid)
     if c:
         # exact: D^alpha (t/h)^k = h^-alpha k! / Gamma(k + 1 - alpha) n^(k - alpha), i.e.
         # h^-alpha n^-alpha sum_k k! c_k n^k / Gamma(k + 1 - alpha), summed by Horner

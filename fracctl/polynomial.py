@@ -306,6 +306,16 @@ class FOPolynomial:
 
     # ----------------------------------------------------------------- text
     def __str__(self) -> str:
+        return self._text(_fmt)
+
+    def __format__(self, spec: str) -> str:
+        """``f"{p:.4g}"`` formats the coefficients with ``spec`` (orders stay exact), for
+        display; ``str(p)`` (an empty spec) is exact and reads back through :meth:`parse`."""
+        if not spec:
+            return str(self)
+        return self._text(lambda c: _fmt(float(format(c, spec))))
+
+    def _text(self, coef: Any) -> str:
         if not self.terms:
             return "0"
         parts = []
@@ -313,10 +323,10 @@ class FOPolynomial:
             sign = "-" if c < 0 else "+"
             mag = abs(c)
             if a == 0:
-                body = _fmt(mag)
+                body = coef(mag)
             else:
                 power = "s" if a == 1 else f"s^{_fmt(a)}"
-                body = power if mag == 1 else f"{_fmt(mag)}{power}"
+                body = power if mag == 1 else f"{coef(mag)}{power}"
             if i == 0:
                 parts.append(("-" if sign == "-" else "") + body)
             else:

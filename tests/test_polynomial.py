@@ -207,3 +207,9 @@ def test_hashable_and_frozen():
     with pytest.raises(AttributeError):
         p.terms = ()
     assert p.to_dict() == {"text": str(p), "terms": [list(t) for t in EQ55]}
+
+
+def test_format_spec_rounds_coefficients_for_display_only():
+    p = FOPolynomial.parse("9024.444444444443s^1.5 + 4313.333333333332s + 2137777.7777777775")
+    assert f"{p:.6g}" == "9024.44s^1.5 + 4313.33s + 2137780"
+    assert f"{p}" == str(p) and FOPolynomial.parse(str(p)) == p

@@ -34,6 +34,7 @@ import numpy as np
 from .._validate import positive
 from ..errors import ConfigError, TuningError
 from ..io import to_jsonable, write_json, write_text
+from ..polynomial import FOPolynomial
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
 from .result import TuningResult, comparison_table
@@ -530,7 +531,8 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
         "",
     ]
     for test, poly in result.comparison["tuned"]["polynomials"].items():
-        lines.append(f"- {test}: `{poly}` (m = {result.comparison['tuned']['sheets'][test]}"
+        shown = format(FOPolynomial.parse(poly), ".6g") if isinstance(poly, str) else poly
+        lines.append(f"- {test}: `{shown}` (m = {result.comparison['tuned']['sheets'][test]}"
                      + ("; the worst joint" if test != "paper" else "") + ")")
     paper = result.comparison["paper"]
     if not paper["feasible"]:

@@ -16,11 +16,26 @@ TOML layout (every section and key optional except where a built-in is not used)
     [disturbance]   amplitude, frequency, phase, bias
     [sim]           h, duration, t_ss, chunk, substeps, initial, chatter_threshold,
                     q_bound, qdot_bound, current_bound
-    [uncertainty]   distribution, relative = {"motors.R" = 0.1, ...}
+    [uncertainty]   percent, distribution, parameters, saturation_threshold,
+                    chatter_threshold
+    [uncertainty."motors.R"]   distribution, percent, low, high  (one table per parameter)
+
+The ``[uncertainty]`` table is the plant-parameter uncertainty of Monte-Carlo studies
+(:class:`fracctl.uncertainty.Uncertainty`; its module docstring lists the parameter names,
+distributions and defaults: every default parameter uniform +-10 %, the zero disturbance
+amplitude staying zero unless given a ``range``).  It is validated when the scenario is loaded
+(an unknown parameter or a bad value is a ConfigError naming the key), written back in full by
+:meth:`Scenario.to_toml`, and sampled by ``fracctl robust`` unless ``--percent`` or
+``--uncertainty FILE`` replaces it.  With ``base = ...`` a file's ``[uncertainty]`` table
+replaces the base's as a whole (its ``percent`` and ``distribution`` apply to every listed
+parameter), where the other sections are merged key by key.
 
 Overrides: ``"controller.kd=90"``; a per-joint field takes a list ``"[1.6, 1.6]"``, a
-comma list ``"1.6,1.6"`` or one number for every joint (``"robot.motors.R=1.6"``);
-``"uncertainty.relative.motors.R=0.2"`` sets one relative spread.
+comma list ``"1.6,1.6"`` or one number for every joint (``"robot.motors.R=1.6"``).
+Uncertainty keys: ``"uncertainty.motors.R.percent=20"`` (also ``.distribution``, ``.low``,
+``.high``; the parameter is added to the list), ``"uncertainty.percent=5"`` and
+``"uncertainty.distribution=normal"`` (every listed parameter that is not a ``range``),
+``"uncertainty.parameters=motors.R,motors.k_b"``, ``"uncertainty.chatter_threshold=10"``.
 """
 
 from __future__ import annotations
@@ -40,11 +55,11 @@ from .controllers import ControllerConfig
 from .errors import ConfigError, DimensionError
 from .robots import LinkParams, MotorParams, RobotParams, _tuple, two_link_params
 from .trajectories import Circle
+from .uncertainty import PLANT_PARAMETERS, Uncertainty, plant_uncertainty
 
 __all__ = [
     "Disturbance",
     "SimSettings",
-    "Uncertainty",
     "Scenario",
     "load_scenario",
     "builtin_scenarios",
@@ -163,61 +178,6 @@ class SimSettings:
 
 
 @dataclass(frozen=True)
-class Uncertainty:
-    """Parameter uncertainty of the true plant, for Monte-Carlo (:mod:`fracctl.robustness`).
-
-    Parameters
-    ----------
-    distribution : {"uniform", "normal"}
-        ``uniform``: each parameter is nominal * (1 + U(-f, f)); ``normal``: nominal *
-        (1 + N(0, f)), with f the relative spread.
-    relative : tuple of (key, fraction)
-        Relative spreads keyed by robot parameter (``"motors.R"``, ``"links.mass"``, ...).
-        Default: 10% on every motor parameter and on link masses and inertias (the paper's
-        "10% uncertainty in motor and link parameters").
-    """
-
-    distribution: str = "uniform"
-    relative: tuple[tuple[str, float], ...] = (
-        ("motors.R", 0.1),
-        ("motors.k_m", 0.1),
-        ("motors.k_b", 0.1),
-        ("motors.L", 0.1),
-        ("motors.J_m", 0.1),
-        ("motors.B_m", 0.1),
-        ("links.mass", 0.1),
-        ("links.inertia", 0.1),
-    )
-
-    def __post_init__(self) -> None:
-        if self.distribution not in ("uniform", "normal"):
-            raise ConfigError(
-                f"uncertainty.distribution must be 'uniform' or 'normal'; got {self.distribution!r}"
-            )
-        items = self.relative.items() if isinstance(self.relative, Mapping) else self.relative
-        out = []
-        valid = _robot_keys()
-        for key, frac in items:
-            if key not in valid:
-                raise ConfigError(
-                    f"uncertainty.relative: unknown robot parameter {key!r}; expected one of "
-                    f"{sorted(valid)}"
-                )
-            out.append((key, in_range(f"uncertainty.relative.{key}", frac, 0, 1, lo_closed=True)))
-        object.__setattr__(self, "relative", tuple(out))
-
-    def as_dict(self) -> dict[str, float]:
-        """The spreads as a plain dict."""
-        return dict(self.relative)
-
-
-def _robot_keys() -> set[str]:
-    return {f"links.{f.name}" for f in dataclasses.fields(LinkParams)} | {
-        f"motors.{f.name}" for f in dataclasses.fields(MotorParams)
-    }
-
-
-@dataclass(frozen=True)
 class Scenario:
     """A complete simulation description (frozen; change with :meth:`with_overrides` or
     ``dataclasses.replace``).
@@ -233,6 +193,9 @@ class Scenario:
     disturbance : Disturbance
     sim : SimSettings
     uncertainty : Uncertainty
+        Plant-parameter uncertainty for Monte-Carlo studies over
+        :data:`fracctl.uncertainty.PLANT_PARAMETERS` (default
+        :func:`fracctl.uncertainty.plant_uncertainty`: the default parameters uniform +-10 %).
     description : str
     """
 
@@ -242,10 +205,16 @@ class Scenario:
     trajectory: Circle = field(default_factory=Circle)
     disturbance: Disturbance = field(default_factory=Disturbance)
     sim: SimSettings = field(default_factory=SimSettings)
-    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    uncertainty: Uncertainty = field(default_factory=plant_uncertainty)
     description: str = ""
 
     def __post_init__(self) -> None:
+        if not isinstance(self.uncertainty, Uncertainty):
+            raise ConfigError(
+                "scenario uncertainty must be a fracctl.uncertainty.Uncertainty; got "
+                f"{type(self.uncertainty).__name__} (read a table with plant_uncertainty)"
+            )
+        self.uncertainty.check_names(PLANT_PARAMETERS)
         n = self.robot.n
         if self.controller.n != n:
             raise DimensionError(
@@ -270,7 +239,7 @@ class Scenario:
             return obj
 
         d = conv(self)
-        d["uncertainty"]["relative"] = dict(self.uncertainty.relative)
+        d["uncertainty"] = self.uncertainty.to_dict()  # the explicit per-parameter tables
         return d
 
     @classmethod
@@ -296,9 +265,6 @@ class Scenario:
                 links=_build(LinkParams, robot.get("links", {}), "robot.links."),
                 motors=_build(MotorParams, robot.get("motors", {}), "robot.motors."),
             )
-            unc = dict(d.get("uncertainty", {}))
-            if "relative" in unc and isinstance(unc["relative"], Mapping):
-                unc["relative"] = tuple(unc["relative"].items())
             return cls(
                 name=str(d["name"]),
                 description=str(d.get("description", "")),
@@ -307,7 +273,7 @@ class Scenario:
                 trajectory=_build(Circle, d.get("trajectory", {}), "trajectory."),
                 disturbance=_build(Disturbance, d.get("disturbance", {}), "disturbance."),
                 sim=_build(SimSettings, d.get("sim", {}), "sim."),
-                uncertainty=_build(Uncertainty, unc, "uncertainty."),
+                uncertainty=plant_uncertainty(d.get("uncertainty")),
             )
         except TypeError as exc:  # a missing required field of a section
             raise ConfigError(f"incomplete scenario: {exc}") from exc
@@ -356,10 +322,13 @@ class Scenario:
 
         def walk(node, prefix):
             for k, v in node.items():
-                if isinstance(v, dict) and k != "relative":
+                if prefix == "" and k == "uncertainty":
+                    out.extend(f"uncertainty.{u}" for u in _UNC_TOP)
+                    out.extend(
+                        f"uncertainty.{p}.{sub}" for p in PLANT_PARAMETERS for sub in _UNC_SUB
+                    )
+                elif isinstance(v, dict):
                     walk(v, f"{prefix}{k}.")
-                elif k == "relative":
-                    out.extend(f"{prefix}relative.{r}" for r in sorted(_robot_keys()))
                 else:
                     out.append(f"{prefix}{k}")
 
@@ -388,7 +357,9 @@ def _build(cls, d: Mapping, prefix: str):
 def _merge(base: dict, new: Mapping, prefix: str) -> dict:
     out = dict(base)
     for k, v in new.items():
-        if isinstance(v, Mapping) and isinstance(out.get(k), dict) and k != "relative":
+        if prefix == "" and k == "uncertainty":  # one description: replaced, never merged
+            out[k] = v
+        elif isinstance(v, Mapping) and isinstance(out.get(k), dict):
             out[k] = _merge(out[k], v, f"{prefix}{k}.")
         else:
             out[k] = v
@@ -426,18 +397,78 @@ def _parse_value(key: str, text: str, current: Any, n: int) -> Any:
         ) from None
 
 
+_UNC_TOP = ("percent", "distribution", "parameters", "saturation_threshold", "chatter_threshold")
+_UNC_SUB = ("distribution", "percent", "low", "high")
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, str):
+        try:
+            value = float(value.strip())
+        except ValueError:
+            raise ConfigError(f"{key}: cannot read {value!r} as a number") from None
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{key} must be a number; got {value!r}")
+    if not math.isfinite(value):
+        raise ConfigError(f"{key} must be finite; got {value!r}")
+    return float(value)
+
+
+def _set_uncertainty(table: dict, key: str, value: Any) -> None:
+    """Apply one ``uncertainty.*`` override to the explicit table of ``Uncertainty.to_dict``;
+    the values are validated when the scenario is rebuilt."""
+    rest = key[len("uncertainty."):]
+    listed = [k for k in table if k in PLANT_PARAMETERS]
+    if rest in ("saturation_threshold", "chatter_threshold"):
+        table[rest] = _number(key, value)
+    elif rest in ("percent", "distribution"):
+        if rest == "percent":
+            value = _number(key, value)
+        elif str(value).strip() == "range":
+            raise ConfigError(
+                f"{key}=range: a range needs low and high per parameter; set "
+                "uncertainty.<parameter>.distribution, .low and .high"
+            )
+        else:
+            value = str(value).strip()
+        for name in listed:
+            if table[name].get("distribution") != "range":
+                table[name][rest] = value
+    elif rest == "parameters":
+        if isinstance(value, str):
+            body = value.strip().removeprefix("[").removesuffix("]")
+            value = [p.strip().strip("'\"") for p in body.split(",") if p.strip()]
+        if not isinstance(value, list | tuple):
+            raise ConfigError(f"{key} must be a list of parameter names; got {value!r}")
+        names = [str(n) for n in value]
+        table["parameters"] = names
+        for name in listed:
+            if name not in names:
+                del table[name]
+    else:
+        name, _, sub = rest.rpartition(".")
+        if name not in PLANT_PARAMETERS or sub not in _UNC_SUB:
+            raise ConfigError(
+                f"unknown scenario key {key!r}; uncertainty keys are uncertainty.<key> with "
+                f"<key> in {list(_UNC_TOP)} and uncertainty.<parameter>.<key> with <key> in "
+                f"{list(_UNC_SUB)} and <parameter> in {list(PLANT_PARAMETERS)}"
+            )
+        spec = table.setdefault(name, {})
+        if name not in table.get("parameters", []):
+            table["parameters"] = [*table.get("parameters", []), name]
+        if sub == "distribution":
+            spec["distribution"] = str(value).strip()
+            if spec["distribution"] != "range":
+                spec.pop("low", None)
+                spec.pop("high", None)
+        else:
+            spec[sub] = _number(key, value)
+
+
 def _set_dotted(d: dict, key: str, value: Any, n: int) -> None:
     parts = key.split(".")
-    if parts[0] == "uncertainty" and len(parts) > 2 and parts[1] == "relative":
-        sub = ".".join(parts[2:])
-        if sub not in _robot_keys():
-            raise ConfigError(
-                f"unknown scenario key {key!r}: {sub!r} is not a robot parameter; expected one "
-                f"of {sorted(_robot_keys())}"
-            )
-        if isinstance(value, str):
-            value = _parse_value(key, value, 0.0, n)
-        d["uncertainty"]["relative"][sub] = value
+    if parts[0] == "uncertainty" and len(parts) > 1:
+        _set_uncertainty(d["uncertainty"], key, value)
         return
     node = d
     for i, p in enumerate(parts[:-1]):

@@ -7,6 +7,7 @@ import json
 import socket
 import sys
 
+import numpy as np
 import pytest
 
 from fracctl.cli import main
@@ -115,3 +116,35 @@ def test_missing_dask_is_a_config_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
     with pytest.raises(ConfigError, match=r"needs dask.distributed.*pip install 'fracctl\[dask\]'"):
         DaskExecutor("local").connect()
+
+
+def test_scenario_uncertainty_table_is_the_default(tmp_path, capsys):
+    """A scenario TOML whose [uncertainty] varies only motors.R on a range: the study samples
+    R in that range, nothing else, and each sample is the nominal plant with that R."""
+    from fracctl.scenario import load_scenario
+    from fracctl.simulation import simulate
+
+    path = tmp_path / "r-only.toml"
+    path.write_text(
+        'base = "paper-sim2"\nname = "r-only"\n[sim]\nduration = 1.0\nt_ss = 0.5\n'
+        '[uncertainty]\nparameters = ["motors.R"]\n'
+        '[uncertainty."motors.R"]\ndistribution = "range"\nlow = 1.5\nhigh = 1.7\n'
+    )
+    out = tmp_path / "mc"
+    rc = main(["robust", str(path), "--samples", "4", "--seed", "2", "--workers", "1",
+               "--out", str(out), "--json", "--no-progress", "--no-figures"])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["uncertainty"]["parameters"] == ["motors.R"]
+    assert data["uncertainty"]["motors.R"] == {"distribution": "range", "low": 1.5, "high": 1.7}
+    assert list(data["nominal"]) == ["motors.R"]
+    recs = [json.loads(x) for x in (out / "samples.jsonl").read_text().splitlines()]
+    assert len(recs) == 4
+    values = np.array([r["parameters"]["motors.R"] for r in recs])
+    assert np.all((values >= 1.5) & (values <= 1.7)) and len(np.unique(values)) == 8
+    assert all(set(r["parameters"]) == {"motors.R"} for r in recs)
+    # every other parameter is nominal: sample 0 is the scenario with only R replaced
+    scenario = load_scenario(str(path))
+    direct = simulate(scenario.with_overrides({"robot.motors.R": list(values[0])}),
+                      signals=False, on_divergence="return").metrics
+    assert recs[0]["metrics"]["itae"] == pytest.approx(direct["itae"], rel=1e-12)

@@ -62,11 +62,12 @@ def test_uncertainty_table_defaults_and_overrides():
     only = Uncertainty.from_dict({"parameters": ["k_b"], "R": {"percent": 3}}, KNOWN)
     assert only.names == ("R", "k_b")  # a per-parameter table adds it to the list
     assert as_uncertainty(7.5, KNOWN) == Uncertainty.uniform(7.5, KNOWN)
-    # the scenario's form: a distribution and relative fractions per parameter
-    scen = Uncertainty.from_dict({"distribution": "normal", "relative": {"R": 0.1, "m": 0.05}},
-                                 KNOWN)
+    # the table's distribution and percent are the defaults of every listed parameter
+    scen = Uncertainty.from_dict({"distribution": "normal", "parameters": ["R", "m"],
+                                  "m": {"percent": 5}}, KNOWN)
     assert scen.names == ("R", "m")
     assert (scen["R"].distribution, scen["R"].percent, scen["m"].percent) == ("normal", 10, 5)
+    assert scen["m"].distribution == "normal"
 
 
 @pytest.mark.parametrize(
@@ -78,14 +79,16 @@ def test_uncertainty_table_defaults_and_overrides():
         ({"Rr": {"percent": 5}}, r"unknown uncertain parameter 'Rr'"),
         ({"parameters": ["R", "mass"]}, r"unknown uncertain parameter 'mass'"),
         ({"R": {"distribution": "cauchy"}}, r"uncertainty.R.distribution must be one of"),
+        ({"distribution": "cauchy"}, r"uncertainty.distribution must be one of"),
         ({"R": {"distribution": "normal", "percent": 40}}, r"3 \* percent < 100"),
         ({"phi": {"distribution": "range", "low": 1}}, r"needs both low and high"),
         ({"phi": {"distribution": "range", "low": 1, "high": 0}}, r"low must be <= high"),
         ({"R": {"pct": 5}}, r"unknown key uncertainty.R.pct"),
         ({"R": 5}, r"uncertainty.R must be a table"),
         ({"saturation_threshold": 1.5}, r"saturation_threshold must be in \[0, 1\)"),
-        ({"relative": {"Rq": 0.1}}, r"unknown uncertain parameter 'Rq'"),
-        ({"relative": {"R": 1.2}}, r"uncertainty.R \(percent\) must be in \[0, 100\); got 120"),
+        ({"relative": {"R": 0.1}}, r"uncertainty.relative \(fractions per parameter\) is not"),
+        ({"phi": {"low": 0, "high": 1}}, r"uncertainty.phi: low / high are the bounds of"),
+        (5, r"uncertainty must be a table; got 5"),
     ],
 )
 def test_uncertainty_bad_input(table, match):

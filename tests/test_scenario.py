@@ -44,12 +44,79 @@ def test_toml_with_base_and_overrides(tmp_path):
     path.write_text(
         'base = "paper-sim2"\nname = "mine"\n[controller]\nkd = 55.0\n'
         '[robot.motors]\nR = [1.7, 1.5]\n[sim]\nduration = 2.0\nt_ss = 1.0\n'
-        '[uncertainty.relative]\n"motors.R" = 0.3\n'
+        '[uncertainty]\npercent = 5\nparameters = ["motors.R", "motors.k_b"]\n'
+        '[uncertainty."motors.R"]\npercent = 30\n'
     )
     s = load_scenario(str(path))
     assert s.name == "mine" and s.controller.kd == 55.0 and s.controller.kp == 1000.0
     assert s.robot.motors.R == (1.7, 1.5) and s.sim.duration == 2.0
-    assert s.uncertainty.as_dict() == {"motors.R": 0.3}
+    # the file's [uncertainty] table replaces the base's whole: its percent applies to its list
+    assert s.uncertainty.names == ("motors.R", "motors.k_b")
+    assert s.uncertainty["motors.R"].percent == 30 and s.uncertainty["motors.k_b"].percent == 5
+
+
+def test_default_uncertainty_is_the_issue_list():
+    unc = load_scenario("paper-sim1").uncertainty
+    assert unc.names == (
+        "links.mass", "links.inertia", "links.length", "motors.K", "motors.J_m", "motors.B_m",
+        "motors.k_m", "motors.L", "motors.R", "motors.k_b", "disturbance.amplitude")
+    assert all(p.distribution == "uniform" and p.percent == 10 for p in unc.parameters)
+
+
+def test_per_parameter_uncertainty_toml_round_trip(tmp_path):
+    path = tmp_path / "unc.toml"
+    path.write_text(
+        'base = "paper-sim2"\n[uncertainty]\npercent = 10\ndistribution = "uniform"\n'
+        'parameters = ["links.mass", "motors.R", "disturbance.amplitude"]\n'
+        'chatter_threshold = 15\n'
+        '[uncertainty."motors.R"]\ndistribution = "normal"\npercent = 5\n'
+        '[uncertainty."disturbance.amplitude"]\ndistribution = "range"\nlow = 0\nhigh = 0.5\n'
+    )
+    s = load_scenario(str(path))
+    unc = s.uncertainty
+    assert unc.names == ("links.mass", "motors.R", "disturbance.amplitude")
+    assert (unc["links.mass"].distribution, unc["links.mass"].percent) == ("uniform", 10.0)
+    assert (unc["motors.R"].distribution, unc["motors.R"].percent) == ("normal", 5.0)
+    amp = unc["disturbance.amplitude"]
+    assert (amp.distribution, amp.low, amp.high) == ("range", 0.0, 0.5)
+    assert unc.chatter_threshold == 15.0
+    saved = s.to_toml(tmp_path / "saved.toml")
+    again = load_scenario(str(saved))
+    assert again == s and again.uncertainty == unc
+    text = saved.read_text()
+    assert '[uncertainty."motors.R"]' in text and 'distribution = "normal"' in text
+    assert Scenario.from_dict(s.to_dict()) == s
+
+
+@pytest.mark.parametrize(
+    ("table", "match"),
+    [
+        ('[uncertainty."motors.Rx"]\npercent = 5\n', "unknown uncertain parameter 'motors.Rx'"),
+        ('[uncertainty]\nparameters = ["links.masses"]\n',
+         "unknown uncertain parameter 'links.masses'"),
+        ('[uncertainty."motors.R"]\npercent = 150\n',
+         r"uncertainty.motors.R \(percent\) must be in \[0, 100\); got 150"),
+        ('[uncertainty."motors.R"]\npct = 5\n', "unknown key uncertainty.motors.R.pct"),
+        ('[uncertainty."disturbance.amplitude"]\nlow = 0\nhigh = 0.5\n',
+         "uncertainty.disturbance.amplitude: low / high are the bounds of distribution 'range'"),
+        ('[uncertainty.relative]\n"motors.R" = 0.1\n', "uncertainty.relative .* is not read"),
+    ],
+)
+def test_bad_uncertainty_table_is_a_config_error_naming_the_key(tmp_path, table, match):
+    path = tmp_path / "bad.toml"
+    path.write_text('base = "paper-sim1"\n' + table)
+    with pytest.raises(ConfigError, match=match):
+        load_scenario(str(path))
+
+
+def test_scenario_rejects_an_uncertainty_over_other_parameters():
+    from fracctl.uncertainty import Uncertainty
+
+    s = load_scenario("paper-sim1")
+    with pytest.raises(ConfigError, match="unknown uncertain parameter 'R'"):
+        dataclasses.replace(s, uncertainty=Uncertainty.uniform(10, ("R",)))
+    with pytest.raises(ConfigError, match="must be a fracctl.uncertainty.Uncertainty; got dict"):
+        dataclasses.replace(s, uncertainty={"percent": 10})
 
 
 def test_with_overrides_parses_strings_and_typed_values():
@@ -57,24 +124,41 @@ def test_with_overrides_parses_strings_and_typed_values():
     o = s.with_overrides({
         "controller.kd": "90", "robot.motors.R": "1.5", "controller.R_hat": "[1.6, 1.4]",
         "sim.chunk": "50", "controller.space": "task", "trajectory.center": "0.3,0.4",
-        "uncertainty.relative.links.mass": "0.05",
+        "uncertainty.links.mass.percent": "5", "uncertainty.chatter_threshold": "12",
     })
     assert o.controller.kd == 90.0 and o.robot.motors.R == (1.5, 1.5)
     assert o.controller.R_hat == (1.6, 1.4) and o.sim.chunk == 50
     assert o.controller.space == "task" and o.trajectory.center == (0.3, 0.4)
-    assert o.uncertainty.as_dict()["links.mass"] == 0.05
+    assert o.uncertainty["links.mass"].percent == 5.0 and o.uncertainty["motors.R"].percent == 10
+    assert o.uncertainty.chatter_threshold == 12.0
+    u = s.with_overrides({"uncertainty.parameters": "motors.R, motors.k_b",
+                          "uncertainty.percent": "20",
+                          "uncertainty.disturbance.amplitude.distribution": "range",
+                          "uncertainty.disturbance.amplitude.low": "0",
+                          "uncertainty.disturbance.amplitude.high": 0.3}).uncertainty
+    assert u.names == ("motors.R", "motors.k_b", "disturbance.amplitude")
+    assert (u["motors.R"].percent, u["motors.k_b"].percent) == (20.0, 20.0)
+    assert (u["disturbance.amplitude"].low, u["disturbance.amplitude"].high) == (0.0, 0.3)
+    n = s.with_overrides({"uncertainty.distribution": "normal"}).uncertainty
+    assert {p.distribution for p in n.parameters} == {"normal"}
     short = s.with_overrides({"sim.duration": 2, "sim.t_ss": 1, "controller.kp": 10})
     assert short.sim.duration == 2.0 and short.sim.t_ss == 1.0 and short.controller.kp == 10.0
     assert s.with_overrides(**{}) == s
     # every listed key accepts its own value back
     d = s.to_dict()
+    unc = d["uncertainty"]
     for key in s.keys():
-        if key.startswith("uncertainty.relative."):
-            continue
-        node = d
-        for part in key.split("."):
-            node = node[part]
+        if key.startswith("uncertainty."):
+            name, _, sub = key[len("uncertainty."):].rpartition(".")
+            node = unc.get(name, {}).get(sub) if name else unc.get(sub)
+            if node is None:  # e.g. uncertainty.percent, low / high of a uniform parameter
+                continue
+        else:
+            node = d
+            for part in key.split("."):
+                node = node[part]
         assert s.with_overrides({key: node}) == s, key
+    assert "uncertainty.motors.R.percent" in s.keys()
 
 
 @pytest.mark.parametrize(
@@ -92,8 +176,13 @@ def test_with_overrides_parses_strings_and_typed_values():
         ("robot.links.mass", "-1", r"robot.links.mass\[0\] must be > 0"),
         ("trajectory.period", "0", "trajectory.period must be > 0"),
         ("disturbance.frequency", "-1", "disturbance.frequency must be >= 0"),
-        ("uncertainty.relative.motors.X", "0.1", "'motors.X' is not a robot parameter"),
-        ("uncertainty.relative.motors.R", "2", r"relative.motors.R must be in \[0, 1\)"),
+        ("uncertainty.motors.X.percent", "1",
+         "unknown scenario key 'uncertainty.motors.X.percent'"),
+        ("uncertainty.motors.R.percent", "200",
+         r"uncertainty.motors.R \(percent\) must be in \[0, 100\); got 200"),
+        ("uncertainty.motors.R.percent", "ten", "uncertainty.motors.R.percent: cannot read 'ten'"),
+        ("uncertainty.motors.R.distribution", "cauchy", "uncertainty.motors.R.distribution must"),
+        ("uncertainty.distribution", "range", "a range needs low and high per parameter"),
         ("controller.kd", float("inf"), "controller.kd must be finite"),
     ],
 )

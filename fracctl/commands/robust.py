@@ -32,9 +32,11 @@ simulator, and report per metric the mean, quantiles and the worst case with the
 that produced it, and the fractions of plants that diverge, saturate or chatter.  The
 controller (gains, estimates R_hat, k_b_hat, link lengths) stays the scenario's.
 
-Uncertainty: the scenario's [uncertainty] table by default (see fracctl.scenario);
---percent X makes every listed parameter uniform +-X %; --uncertainty FILE reads a table with
-per-parameter distributions (see fracctl.robustness.uncertainty).
+Uncertainty: the scenario's own [uncertainty] table by default (per-parameter distributions
+uniform / normal / range; default: every parameter above uniform +-10 %, where the zero
+disturbance amplitude stays zero unless given a range; see fracctl.uncertainty);
+--percent X makes every default parameter uniform +-X %; --uncertainty FILE reads an
+[uncertainty] table of the same form instead.  Both replace the scenario's table.
 
 Executors: local processes over the cores (default); --scheduler local starts a Dask
 LocalCluster; --scheduler tcp://HOST:PORT uses a running Dask scheduler (its workers need
@@ -136,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     from ..robustness import study
     from ..robustness.executors import DaskExecutor, LocalExecutor, check_address
     from ..robustness.scenario_model import ScenarioModel
-    from ..robustness.uncertainty import Uncertainty
+    from ..uncertainty import Uncertainty
 
     overrides = parse_overrides(args.overrides)
     if args.percent is not None and args.uncertainty is not None:
@@ -179,7 +181,8 @@ def run(args: argparse.Namespace) -> int:
         if args.percent is not None:
             unc = model.uniform_uncertainty(args.percent)
         elif args.uncertainty is not None:
-            unc = Uncertainty.from_dict(_read_uncertainty_file(args.uncertainty), model.known)
+            unc = Uncertainty.from_dict(_read_uncertainty_file(args.uncertainty), model.known,
+                                        model.default_parameters)
         else:
             unc = None
         seed = args.seed if args.seed is not None else 0

@@ -18,7 +18,8 @@ uncertain, against 1 - (1 - 0.18)^2 = 0.33 expected from the boundary.
 
 Modules, one job each::
 
-    uncertainty.py    Uncertainty / ParameterUncertainty: which parameters vary and how (TOML)
+    uncertainty.py    re-exports fracctl.uncertainty (Uncertainty / ParameterUncertainty: which
+                      parameters vary and how; also a scenario's [uncertainty] table)
     sampling.py       sample i's parameters from (seed, i) alone: executor-independent
     evaluators.py     Batch, run_batch: the task every executor runs; per-process build cache
     models.py         Model protocol; FunctionModel (any picklable function of the parameters)
@@ -37,13 +38,13 @@ Data flow::
 
 from __future__ import annotations
 
+from ..uncertainty import ParameterUncertainty, Uncertainty
 from .aggregate import summarize
 from .evaluators import Batch, CallableEvaluator, run_batch
 from .executors import DaskExecutor, Executor, LocalExecutor, SerialExecutor, make_executor
 from .models import FunctionModel
 from .sampling import sample_parameters
 from .study import RobustResult, robust
-from .uncertainty import ParameterUncertainty, Uncertainty
 
 __all__ = [
     "robust",

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .uncertainty import Uncertainty
+from ..uncertainty import Uncertainty
 
 __all__ = ["QUANTILES", "latest_records", "flags", "summarize", "relative_deviation"]
 

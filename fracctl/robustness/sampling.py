@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import _validate as v
 from ..errors import ConfigError
-from .uncertainty import ParameterUncertainty, Uncertainty
+from ..uncertainty import ParameterUncertainty, Uncertainty
 
 __all__ = ["check_seed", "draw", "sample_parameters", "sample_many"]
 

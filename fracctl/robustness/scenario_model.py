@@ -1,33 +1,15 @@
 """The paper's closed loop as a Monte-Carlo model: a scenario simulated by the compiled simulator.
 
 Uncertain parameters are those of the **true plant** (``scenario.robot``) and the disturbance
-amplitude of eq (8), named by their scenario keys without the ``robot.`` prefix (as in the
-scenario's ``[uncertainty]`` table):
-
-==========================  ==========================================  =========
-name                        meaning                                      default
-==========================  ==========================================  =========
-``links.mass``              link masses m_i (eq 52)                      yes
-``links.inertia``           link inertias I_i (eq 52)                    yes
-``links.length``            link lengths l_i (eqs 52-54)                 yes
-``links.com``               centre-of-mass distances l_ci (eq 52)        no
-``motors.K``                joint stiffness K (eqs 6-7)                  yes
-``motors.r``                gear ratio r (eqs 6-7)                       no
-``motors.J_m``              rotor inertia (eq 7)                         yes
-``motors.B_m``              rotor damping (eq 7)                         yes
-``motors.k_m``              torque constant (eq 7)                       yes
-``motors.L``                armature inductance (eq 8)                   yes
-``motors.R``                armature resistance (eq 8)                   yes
-``motors.k_b``              back-emf constant (eq 8)                     yes
-``disturbance.amplitude``   amplitude of phi(t) in eq (8) [V]            yes
-==========================  ==========================================  =========
-
-"default" marks the parameters ``--percent X`` makes uncertain.  With no ``--percent`` and no
-table, the scenario's own ``[uncertainty]`` table is used (the paper's "10 % uncertainty in
-motor and link parameters"); its single distribution applies to each listed parameter with its
-own relative spread.  A relative spread of a zero nominal value (the paper's disturbance is
-zero) stays zero: give ``distribution = "range"`` with ``low``/``high`` to sample an absolute
-amplitude.  The controller (gains, R_hat, k_b_hat, link-length estimates) never changes.
+amplitude of eq (8), named by their scenario keys without the ``robot.`` prefix:
+:data:`fracctl.uncertainty.PLANT_PARAMETERS` (the table, distributions and defaults are in
+:mod:`fracctl.uncertainty`).  With no ``--percent`` and no ``--uncertainty FILE`` a study
+samples the scenario's own ``[uncertainty]`` table (``Scenario.uncertainty``; by default every
+parameter of :data:`~fracctl.uncertainty.DEFAULT_PLANT_PARAMETERS` uniform +-10 %, the paper's
+"10 % uncertainty in motor and link parameters").  A relative spread of a zero nominal value
+(the paper's disturbance is zero) stays zero: give ``distribution = "range"`` with
+``low``/``high`` to sample an absolute amplitude.  The controller (gains, R_hat, k_b_hat,
+link-length estimates) never changes.
 """
 
 from __future__ import annotations
@@ -39,28 +21,13 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from .uncertainty import Uncertainty
+from ..uncertainty import DEFAULT_PLANT_PARAMETERS, PLANT_PARAMETERS, Uncertainty
 
 __all__ = ["KNOWN_PARAMETERS", "DEFAULT_PARAMETERS", "ScenarioModel"]
 
-KNOWN_PARAMETERS: tuple[str, ...] = (
-    "links.mass",
-    "links.inertia",
-    "links.length",
-    "links.com",
-    "motors.K",
-    "motors.r",
-    "motors.J_m",
-    "motors.B_m",
-    "motors.k_m",
-    "motors.L",
-    "motors.R",
-    "motors.k_b",
-    "disturbance.amplitude",
-)
-DEFAULT_PARAMETERS: tuple[str, ...] = tuple(
-    k for k in KNOWN_PARAMETERS if k not in ("links.com", "motors.r")
-)
+#: The plant's uncertain parameters and the default list (:mod:`fracctl.uncertainty`).
+KNOWN_PARAMETERS: tuple[str, ...] = PLANT_PARAMETERS
+DEFAULT_PARAMETERS: tuple[str, ...] = DEFAULT_PLANT_PARAMETERS
 
 
 def _get(scenario: Any, name: str) -> np.ndarray:
@@ -214,17 +181,9 @@ class ScenarioModel:
     def nominal(self) -> dict[str, np.ndarray]:
         return {k: _get(self.scenario, k) for k in KNOWN_PARAMETERS}
 
-    def uncertainty_table(self) -> dict[str, Any]:
-        """The scenario's ``[uncertainty]`` table in :class:`Uncertainty` form.
-
-        Each ``relative`` spread f becomes ``percent = 100 f`` with the table's distribution;
-        a ``normal`` spread is truncated at 3 standard deviations (so it needs f < 1/3).
-        """
-        unc = self.scenario.uncertainty
-        table: dict[str, Any] = {"parameters": [k for k, _ in unc.relative]}
-        for key, frac in unc.relative:
-            table[key] = {"distribution": unc.distribution, "percent": 100.0 * float(frac)}
-        return table
+    def scenario_uncertainty(self) -> Uncertainty:
+        """The scenario's own uncertainty (its ``[uncertainty]`` table), the default of a study."""
+        return self.scenario.uncertainty
 
     def uniform_uncertainty(self, percent: float) -> Uncertainty:
         """Every default parameter (the table above) uniform +-``percent`` %."""

@@ -43,12 +43,12 @@ import numpy as np
 from .. import __version__
 from ..errors import ConfigError
 from ..io import append_jsonl, read_jsonl, to_jsonable, write_json
+from ..uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
 from .evaluators import Batch
 from .executors import Executor, make_executor
 from .models import Model
 from .sampling import check_seed, sample_parameters
-from .uncertainty import Uncertainty, as_uncertainty
 
 __all__ = ["RobustResult", "robust", "check_samples", "make_batches", "default_batch_size"]
 
@@ -245,9 +245,10 @@ def robust(
         A scenario (or its name / TOML path: the paper's closed loop, simulated by the compiled
         simulator) or any :class:`~fracctl.robustness.models.Model`.
     uncertainty : Uncertainty, mapping, float or None
-        Which plant parameters vary and how (:mod:`fracctl.robustness.uncertainty`); a number
-        means every parameter uniform +-that percent; ``None`` takes the scenario's
-        ``uncertainty`` table, or uniform +-10 % on every parameter.
+        Which plant parameters vary and how (:mod:`fracctl.uncertainty`); a number means every
+        default parameter uniform +-that percent; ``None`` takes the scenario's own
+        ``[uncertainty]`` table (``Scenario.uncertainty``), or for another model every default
+        parameter uniform +-10 %.
     samples : int
         Number of sampled plants (> 0).
     seed : int
@@ -414,8 +415,8 @@ def _as_model(scenario: Any) -> Model:
 
 
 def _scenario_uncertainty(model: Model) -> Any:
-    table = getattr(model, "uncertainty_table", None)
-    return table() if callable(table) else None
+    own = getattr(model, "scenario_uncertainty", None)
+    return own() if callable(own) else None
 
 
 def load_records(out: str | os.PathLike) -> list[dict[str, Any]]:

@@ -54,6 +54,7 @@ _SUBMODULES = (
     "controllers",
     "trajectories",
     "scenario",
+    "uncertainty",
     "simulation",
     "metrics",
     "analysis",

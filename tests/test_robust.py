@@ -22,7 +22,7 @@ from fracctl.robustness import (
 )
 from fracctl.robustness.evaluators import Batch, CallableEvaluator, run_batch
 from fracctl.robustness.study import default_batch_size, make_batches
-from fracctl.robustness.uncertainty import as_uncertainty
+from fracctl.uncertainty import as_uncertainty
 
 NOMINAL = {"R": [1.6, 1.6], "k_b": [0.26, 0.26], "m": [15.0, 6.0], "phi": [0.0]}
 KNOWN = tuple(NOMINAL)

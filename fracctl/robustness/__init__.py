@@ -16,10 +16,9 @@ joint that chatters drags the other one with it.  With the paper's "10 %" spread
 paper-sim2 plants chattered (seed 5, 1 s horizon), the same with R alone or every parameter
 uncertain, against 1 - (1 - 0.18)^2 = 0.33 expected from the boundary.
 
-Modules, one job each::
+Which parameters vary and how is :class:`fracctl.uncertainty.Uncertainty` (also what a
+scenario's ``[uncertainty]`` table holds).  Modules, one job each::
 
-    uncertainty.py    re-exports fracctl.uncertainty (Uncertainty / ParameterUncertainty: which
-                      parameters vary and how; also a scenario's [uncertainty] table)
     sampling.py       sample i's parameters from (seed, i) alone: executor-independent
     evaluators.py     Batch, run_batch: the task every executor runs; per-process build cache
     models.py         Model protocol; FunctionModel (any picklable function of the parameters)

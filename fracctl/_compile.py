@@ -166,6 +166,16 @@ def _source_hash() -> str:
 # ----------------------------------------------------------------------------------------------
 
 
+def _contiguous(blocks: list[tuple[str, int]]) -> tuple[dict[str, slice], int]:
+    """Slices of consecutive named blocks of the given sizes in one flat vector, and its size."""
+    slices: dict[str, slice] = {}
+    i = 0
+    for name, size in blocks:
+        slices[name] = slice(i, i + size)
+        i += size
+    return slices, i
+
+
 class ParamLayout:
     """Order and sizes of the numeric parameter vector ``p`` for ``n`` joints.
 
@@ -185,12 +195,7 @@ class ParamLayout:
         ent += [(f"disturbance.{f}", n) for f in DIST_FIELDS]
         ent += [(f"sim.{f}", 1) for f in SIM_SCALARS]
         self.entries = ent
-        self.slices: dict[str, slice] = {}
-        i = 0
-        for name, size in ent:
-            self.slices[name] = slice(i, i + size)
-            i += size
-        self.size = i
+        self.slices, self.size = _contiguous(ent)
 
     def pack(self, sc) -> np.ndarray:
         """The parameter vector of a scenario."""
@@ -284,12 +289,7 @@ class StateLayout:
         blocks += [(f"op{i}", op_size) for i in range(n)]
         blocks += [(a, 1) for a in self.SCALAR_ACC]
         blocks += [(a, n) for a in self.VECTOR_ACC]
-        self.slices: dict[str, slice] = {}
-        i = 0
-        for name, size in blocks:
-            self.slices[name] = slice(i, i + size)
-            i += size
-        self.size = i
+        self.slices, self.size = _contiguous(blocks)
         self.acc_start = self.slices["k"].start
 
     def get(self, xs, name):

@@ -41,9 +41,9 @@ import numpy as np
 from scipy.signal import fftconvolve, lfilter
 
 from .._validate import finite_array
-from ..errors import DimensionError
+from ..errors import ConfigError, DimensionError
 from ._checks import check_count, check_order, check_step, check_tol
-from ._soe import soe_modes
+from ._soe import SOEModes, soe_modes
 from .weights import gl_weights
 
 __all__ = ["FullMemoryGL", "ShortMemoryGL", "SumOfExponentialsGL"]
@@ -187,6 +187,9 @@ class SumOfExponentialsGL:
         Horizon (samples) over which ``tol`` is guaranteed (default 1e6).
     recent : int
         Number ``L`` of exact recent taps, >= 2 (default 16).
+    modes : SOEModes, optional
+        Precomputed, verified modes of order ``alpha`` (from
+        :meth:`fracctl.operators.SOEFamily.modes`); default: built for this order.
 
     Notes
     -----
@@ -201,6 +204,7 @@ class SumOfExponentialsGL:
     tol: float = 1e-10
     n_steps: int = 1_000_000
     recent: int = 16
+    modes: SOEModes | None = field(default=None, repr=False, compare=False)
     _taps: np.ndarray = field(init=False, repr=False, compare=False)
     _lam: np.ndarray = field(init=False, repr=False, compare=False)
     _coef: np.ndarray = field(init=False, repr=False, compare=False)
@@ -216,7 +220,12 @@ class SumOfExponentialsGL:
         object.__setattr__(self, "tol", check_tol(self.tol))
         object.__setattr__(self, "n_steps", check_count("n_steps", self.n_steps, 1))
         object.__setattr__(self, "recent", check_count("recent (exact taps)", self.recent, 2))
-        modes = soe_modes(a, self.recent, self.n_steps, self.tol)
+        modes = self.modes or soe_modes(a, self.recent, self.n_steps, self.tol)
+        if modes.base_order - modes.n_sums != a or modes.taps.size != self.recent + 1:
+            raise ConfigError(
+                f"modes must be those of alpha = {a!r} with recent = {self.recent}; got order "
+                f"{modes.base_order - modes.n_sums!r} with {modes.taps.size - 1} taps"
+            )
         scale = h ** (-modes.base_order)
         taps = modes.taps * scale
         coef = modes.coef * scale

@@ -31,7 +31,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -43,6 +42,7 @@ import numpy as np
 from .. import __version__
 from ..errors import ConfigError
 from ..io import append_jsonl, read_jsonl, to_jsonable, write_json
+from ..progress import ProgressReporter
 from ..uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
 from .evaluators import Batch
@@ -179,16 +179,6 @@ class RobustResult:
         )
 
 
-def _progress_bar(total: int, initial: int, progress: bool | None) -> Any:
-    from tqdm import tqdm
-
-    disable = (not sys.stderr.isatty()) if progress is None else not progress
-    return tqdm(
-        total=total, initial=initial, disable=disable, file=sys.stderr, unit="sim",
-        desc="robust", dynamic_ncols=True,
-    )
-
-
 def _manifest(model: Model, unc: Uncertainty, seed: int, samples: int) -> dict[str, Any]:
     return to_jsonable(
         {
@@ -265,7 +255,8 @@ def robust(
     workers : int, optional
         Processes of the local executor / a Dask LocalCluster (default: the usable cores).
     progress : bool, optional
-        Progress bar on stderr (default: when stderr is a terminal).
+        Progress on stderr (:class:`fracctl.progress.ProgressReporter`): a bar on a terminal,
+        else a plain line every few seconds (default); False: silent.
     figures : bool
         Draw the figures into ``out`` (``summary.md`` is always written when ``out`` is given).
 
@@ -332,7 +323,8 @@ def robust(
         if todo:
             size = batch_size or default_batch_size(len(todo), ex.slots)
             by_index = dict(zip(todo, params, strict=True))
-            bar = _progress_bar(samples, samples - len(todo), progress)
+            bar = ProgressReporter(samples, "robust", unit="sim", initial=samples - len(todo),
+                                  enabled=progress)
             try:
                 for recs in ex.run(make_batches(todo, params, size)):
                     for r in sorted(recs, key=lambda r: r["index"]):

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -35,6 +34,7 @@ from .._validate import positive
 from ..errors import ConfigError, TuningError
 from ..io import to_jsonable, write_json, write_text
 from ..polynomial import FOPolynomial
+from ..progress import ProgressReporter
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
 from .result import TuningResult, comparison_table
@@ -83,14 +83,6 @@ def _load(scenario: Any) -> Any:
         return load_scenario(scenario)
     raise ConfigError(f"scenario must be a Scenario, a built-in name or a TOML path; "
                       f"got {scenario!r}")
-
-
-def _progress_bar(total: int, progress: bool | None, desc: str):
-    from tqdm import tqdm
-
-    disable = (not sys.stderr.isatty()) if progress is None else not progress
-    return tqdm(total=total, desc=desc, unit="cand", disable=disable, file=sys.stderr,
-                dynamic_ncols=True, leave=True)
 
 
 def tune(
@@ -159,7 +151,8 @@ def tune(
     resume : path, optional
         Continue the run in this directory (its history answers without re-simulating).
     progress : bool, optional
-        Progress bar on stderr (default: when stderr is a terminal).
+        Progress on stderr (:class:`fracctl.progress.ProgressReporter`): a bar on a terminal,
+        else a plain line every few seconds (default); False: silent.
     popsize, sigma0 : optional
         CMA-ES population and initial step in the unit cube.
     initial : int, optional
@@ -276,16 +269,15 @@ def tune(
         "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0, "initial": n_init,
     }
     outcome = SearchOutcome()
-    bar = _progress_bar(budget, progress, f"tune {scen.name}")
+    bar = ProgressReporter(budget, f"tune {scen.name}", unit="cand", enabled=progress)
 
     def on_record(rec: dict) -> None:
-        bar.update(1)
         best = outcome.best
-        post = {f"best {obj.metric}": f"{best['objective']:.4g}" if best else "-"}
+        text = f"{best['objective']:.4g}" if best else "-"
         if outcome.reference and outcome.reference.get("objective") is not None:
-            post[f"paper {obj.metric}"] = f"{num(outcome.reference['objective']):.4g}"
-        post["rejected"] = outcome.n_rejected
-        bar.set_postfix(post, refresh=False)
+            text += f" (paper {num(outcome.reference['objective']):.4g})"
+        bar.set_best(f"{text}, {outcome.n_rejected} rejected", label=f"best {obj.metric}")
+        bar.update(1)
 
     try:
         run_search(problem, budget=budget, seed=seed, history=history, popsize=lam,

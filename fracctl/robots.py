@@ -36,6 +36,7 @@ import numpy as np
 
 from ._validate import positive, real
 from .errors import ConfigError, DimensionError
+from .urdf import URDFArm, from_urdf
 
 __all__ = [
     "LinkParams",
@@ -58,6 +59,8 @@ __all__ = [
     "jacobian_np",
     "inverse_kinematics_np",
     "casadi_model",
+    "URDFArm",
+    "from_urdf",
 ]
 
 GRAVITY = 9.81
@@ -177,7 +180,8 @@ class RobotParams:
 
     Parameters
     ----------
-    links : LinkParams
+    links : LinkParams or URDFArm
+        A planar arm (eq 52) or the rigid arm of a URDF (:func:`from_urdf`).
     motors : MotorParams
         Must describe the same number of joints as ``links``.
     """
@@ -299,9 +303,11 @@ def rigid_terms(links, q, qd, *, closed_form: bool = True):
         For n = 2 use the closed forms of eq (52) (default); otherwise (or for n != 2) the
         generic Lagrangian of a planar serial arm.
     """
-    n = len(links.mass)
+    n = links.n if isinstance(links, URDFArm) else len(links.mass)
     _check_len("q", q, n)
     _check_len("q_dot", qd, n)
+    if isinstance(links, URDFArm):
+        return links.rigid_terms(q, qd)
     if closed_form and n == 2:
         return _two_link(links, q, qd)
     return _lagrangian_terms(links, q, qd)
@@ -386,7 +392,7 @@ def state_derivative(robot, x, u, phi=None, *, closed_form: bool = True):
         Voltage disturbance of eq (8) [V]; zero when omitted.
     """
     links, mot = robot.links, robot.motors
-    n = len(links.mass)
+    n = robot.links.n if isinstance(links, URDFArm) else len(links.mass)
     _check_len("x", x, 5 * n)
     _check_len("u", u, n)
     q, qd, th, thd, cur = (x[i * n : (i + 1) * n] for i in range(5))
@@ -417,17 +423,20 @@ def energy(robot, x):
     the back-emf constant in V s/rad) this is conserved by eqs (6)-(8).
     """
     links, mot = robot.links, robot.motors
-    n = len(links.mass)
+    n = robot.n
     q, qd, th, thd, cur = (x[i * n : (i + 1) * n] for i in range(5))
     D, _, _ = rigid_terms(links, q, qd)
     kin = 0.5 * ca.dot(qd, ca.mtimes(D, qd))
-    pot = 0
-    phi = 0
-    y = 0
-    for i in range(n):
-        phi = phi + q[i]
-        pot = pot + links.mass[i] * links.gravity * (y + links.com[i] * ca.sin(phi))
-        y = y + links.length[i] * ca.sin(phi)
+    if isinstance(links, URDFArm):
+        pot = links.potential_energy(q)
+    else:
+        pot = 0
+        phi = 0
+        y = 0
+        for i in range(n):
+            phi = phi + q[i]
+            pot = pot + links.mass[i] * links.gravity * (y + links.com[i] * ca.sin(phi))
+            y = y + links.length[i] * ca.sin(phi)
     el = 0
     for i in range(n):
         dz = mot.r[i] * th[i] - q[i]
@@ -452,7 +461,10 @@ def equilibrium_state(robot: RobotParams, q, q_dot=None) -> np.ndarray:
     qd = np.zeros(n) if q_dot is None else np.asarray(q_dot, dtype=float).reshape(-1)
     if qd.shape != (n,):
         raise DimensionError(f"q_dot must have shape ({n},); got {qd.shape}")
-    _, _, g = rigid_terms_np(robot.links, q, np.zeros(n))
+    if isinstance(robot.links, URDFArm):
+        g = np.array(robot.links.rigid_terms(ca.DM(q), ca.DM.zeros(n))[2]).ravel()
+    else:
+        _, _, g = rigid_terms_np(robot.links, q, np.zeros(n))
     m = robot.motors
     K, r = np.array(m.K), np.array(m.r)
     th = (q + g / K) / r

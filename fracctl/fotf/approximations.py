@@ -83,6 +83,11 @@ class ApproximationReport:
         Frequency (rad/s) of the largest phase error.
     grid : int
         Number of log-spaced frequencies of the dense grid before refinement.
+    step_error : float
+        max |y_model - y_exact| / max |y_exact| of the model's simulated step response
+        against the exact one over [0, step_horizon] (``nan`` when not measured).
+    step_horizon : float
+        The horizon of that comparison [s].
     """
 
     method: str
@@ -93,6 +98,8 @@ class ApproximationReport:
     omega_magnitude: float
     omega_phase: float
     grid: int
+    step_error: float = math.nan
+    step_horizon: float = math.nan
 
     def to_dict(self) -> dict:
         """Return a JSON-ready dict."""
@@ -105,6 +112,8 @@ class ApproximationReport:
             "omega_magnitude": self.omega_magnitude,
             "omega_phase": self.omega_phase,
             "grid": self.grid,
+            "step_error": self.step_error,
+            "step_horizon_s": self.step_horizon,
         }
 
     def __str__(self) -> str:
@@ -115,6 +124,8 @@ class ApproximationReport:
             f"(at {self.omega_magnitude:.4g} rad/s), "
             f"max |phase error| {self.max_phase_error_deg:.3g} deg "
             f"(at {self.omega_phase:.4g} rad/s)"
+            + (f", step error {100 * self.step_error:.3g} % over [0, {self.step_horizon:g}] s"
+               if math.isfinite(self.step_horizon) else "")
         )
 
 

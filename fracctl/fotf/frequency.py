@@ -42,7 +42,9 @@ def to_frd(response: Any, omega: np.ndarray, name: str = "") -> Any:
     import control
 
     w = omega_grid(omega)
-    return control.frd(np.asarray(response(w), dtype=complex), w, name=name or None)
+    # python-control's system names may not contain '.': decimals get a middle dot
+    return control.frd(np.asarray(response(w), dtype=complex), w,
+                       name=name.replace(".", "\u00b7") or None)
 
 
 

@@ -463,15 +463,18 @@ class FOTransferFunction:
         band: tuple[float, float] = (1e-3, 1e3),
         order: int = 5,
     ) -> Any:
-        """A ``control.TransferFunction`` approximating this one (exact if integer order).
+        """An integer-order python-control model of this transfer function.
 
-        The returned object carries the error report as ``tf.approximation``
-        (:class:`~fracctl.fotf.approximations.ApproximationReport`); see :meth:`approximate`,
-        and :meth:`to_statespace` for the well-conditioned realisation to simulate.
+        A real modal ``control.StateSpace`` (block-diagonal A, well conditioned at any order)
+        for an FO transfer function, the exact ``control.TransferFunction`` for an
+        integer-order one. It carries the error report as ``sys.approximation``
+        (:class:`~fracctl.fotf.approximations.ApproximationReport`: band errors and the step
+        error against the exact response, with a warning when that is above 1 %); see
+        :meth:`approximate`.
         """
         result = self.approximate(method, band, order)
-        result.tf.approximation = result.report
-        return result.tf
+        result.model.approximation = result.report
+        return result.model
 
     # ------------------------------------------------------------------ text
     def __str__(self) -> str:

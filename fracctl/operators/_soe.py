@@ -23,7 +23,6 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
-from scipy.linalg import eigh_tridiagonal
 
 from ..errors import ConfigError
 from ._checks import is_integer
@@ -127,7 +126,8 @@ def _gauss_discrete(x: np.ndarray, w: np.ndarray, m: int) -> tuple[np.ndarray, n
             m = k + 1
             break
         q_prev, q = q, v / b
-    nodes, vecs = eigh_tridiagonal(diag[:m], off[: m - 1])
+    jacobi = np.diag(diag[:m]) + np.diag(off[: m - 1], 1) + np.diag(off[: m - 1], -1)
+    nodes, vecs = np.linalg.eigh(jacobi)  # m <= 15: dense is as fast, and spares scipy.linalg
     return np.clip(nodes, x.min(), x.max()), mass * vecs[0] ** 2
 
 

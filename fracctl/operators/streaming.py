@@ -38,7 +38,6 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from scipy.signal import fftconvolve, lfilter
 
 from .._validate import finite_array
 from ..errors import ConfigError, DimensionError
@@ -101,6 +100,8 @@ class _TruncatedGL:
 
     def run(self, x: object) -> np.ndarray:
         """Stream ``x`` from the zero state; returns ``y`` like ``x`` (zero-padded FFT)."""
+        from scipy.signal import fftconvolve  # lazy: scipy.signal costs 0.5 s of start-up
+
         arr = _signal(x)
         return fftconvolve(arr, self._w)[: arr.size]
 
@@ -365,6 +366,8 @@ class SumOfExponentialsGL:
         y = np.convolve(arr, self._taps)[:n]
         if self._lam.size and n > L + 1:
             # m_i(k) = lambda_i m_i(k-1) + x_{k-L-1}, m_i(k) = 0 for k <= L
+            from scipy.signal import lfilter
+
             drive = arr[: n - L - 1]
             tail = np.zeros(n - L - 1)
             for lam_i, c_i in zip(self._lam, self._coef, strict=True):

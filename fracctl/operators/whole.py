@@ -43,8 +43,6 @@ from functools import lru_cache
 from numbers import Integral
 
 import numpy as np
-import scipy.fft as sfft
-from scipy.special import rgamma
 
 from .._validate import finite_array
 from ..errors import ConfigError, DimensionError
@@ -69,6 +67,8 @@ def _kernel(scheme: str, a: float, n: int, scale: float) -> tuple[np.ndarray, np
     benchmark); a call with a new (alpha, N, h) computes both, which costs about one FFT more.
     The arrays are read-only.
     """
+    import scipy.fft as sfft  # lazy here and below: scipy.fft costs 0.2 s of start-up
+
     w = gl_weights(a, n) * scale if scheme == "gl" else _bdf2_scaled(a, n, scale)
     m = sfft.next_fast_len(2 * n - 1, real=True)
     fw = sfft.rfft(w, m)
@@ -80,6 +80,8 @@ def _kernel(scheme: str, a: float, n: int, scale: float) -> tuple[np.ndarray, np
 def _causal_convolve(fw: np.ndarray, m: int, x: np.ndarray) -> np.ndarray:
     """First N terms of the linear convolution ``w * x`` along the last axis, given the
     spectrum ``fw`` of ``w`` zero-padded to ``m >= 2N - 1`` (never the N-point circular one)."""
+    import scipy.fft as sfft
+
     n = x.shape[-1]
     fx = sfft.rfft(x, m, axis=-1)
     fx *= fw
@@ -197,6 +199,8 @@ def fracdiff(
     if c:
         # exact: D^alpha (t/h)^k = h^-alpha k! / Gamma(k + 1 - alpha) n^(k - alpha), i.e.
         # h^-alpha n^-alpha sum_k k! c_k n^k / Gamma(k + 1 - alpha), summed by Horner
+        from scipy.special import rgamma
+
         tn = j[1:]
         coef = [(scale * math.factorial(k) * rgamma(k + 1.0 - a)) * ck for k, ck in enumerate(c)]
         if len(coef) == 1:

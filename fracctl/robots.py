@@ -249,6 +249,7 @@ def _two_link(links, q, qd):
     lc1, lc2 = links.com[0], links.com[1]
     i1, i2 = links.inertia[0], links.inertia[1]
     g0 = links.gravity
+    (c1, _), (c12, _) = _cumulative_angles(q, 2)
     c2, s2 = ca.cos(q[1]), ca.sin(q[1])
     d11 = m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + m1 * lc1**2 + i1 + i2
     d12 = m2 * lc2**2 + m2 * l1 * lc2 * c2 + i2
@@ -256,7 +257,6 @@ def _two_link(links, q, qd):
     D = ca.vertcat(ca.horzcat(d11, d12), ca.horzcat(d12, d22))
     hh = m2 * l1 * lc2 * s2
     Cqd = ca.vertcat(-2 * hh * (qd[0] * qd[1] + 0.5 * qd[1] ** 2), hh * qd[0] ** 2)
-    c1, c12 = ca.cos(q[0]), ca.cos(q[0] + q[1])
     g = ca.vertcat((m1 * lc1 + m2 * l1) * g0 * c1 + m2 * lc2 * g0 * c12, m2 * lc2 * g0 * c12)
     return D, Cqd, g
 
@@ -328,17 +328,31 @@ def gravity_vector(links, q):
     return rigid_terms(links, q, q * 0)[2]
 
 
+def _cumulative_angles(q, n: int) -> list[tuple]:
+    """``(cos, sin)`` of the absolute link angles q_1 + ... + q_i by the angle-addition
+    formulas from ``cos q_i, sin q_i``: one sin/cos pair per joint, shared by the kinematics
+    and the dynamics of a step (the compiled loop's costliest calls)."""
+    out = []
+    c_acc = s_acc = None
+    for i in range(n):
+        ci, si = ca.cos(q[i]), ca.sin(q[i])
+        if c_acc is None:
+            c_acc, s_acc = ci, si
+        else:
+            c_acc, s_acc = c_acc * ci - s_acc * si, s_acc * ci + c_acc * si
+        out.append((c_acc, s_acc))
+    return out
+
+
 def forward_kinematics(lengths: Sequence, q):
     """End-effector position X = h(q) of eq (53), generalised to n links (CasADi)."""
     n = len(lengths)
     _check_len("q", q, n)
-    phi = 0
     x = 0
     y = 0
-    for i in range(n):
-        phi = phi + q[i]
-        x = x + lengths[i] * ca.cos(phi)
-        y = y + lengths[i] * ca.sin(phi)
+    for i, (c, s) in enumerate(_cumulative_angles(q, n)):
+        x = x + lengths[i] * c
+        y = y + lengths[i] * s
     return ca.vertcat(x, y)
 
 
@@ -347,17 +361,13 @@ def jacobian(lengths: Sequence, q):
     n = len(lengths)
     _check_len("q", q, n)
     cols = []
-    phis = []
-    phi = 0
-    for i in range(n):
-        phi = phi + q[i]
-        phis.append(phi)
+    angles = _cumulative_angles(q, n)
     for i in range(n):
         sx = 0
         sy = 0
         for j in range(i, n):
-            sx = sx - lengths[j] * ca.sin(phis[j])
-            sy = sy + lengths[j] * ca.cos(phis[j])
+            sx = sx - lengths[j] * angles[j][1]
+            sy = sy + lengths[j] * angles[j][0]
         cols.append(ca.vertcat(sx, sy))
     return ca.horzcat(*cols)
 
@@ -374,7 +384,8 @@ def inverse_kinematics(lengths: Sequence, X):
     l1, l2 = lengths[0], lengths[1]
     c2 = (X[0] ** 2 + X[1] ** 2 - l1**2 - l2**2) / (2 * l1 * l2)
     q2 = ca.acos(c2)
-    q1 = ca.atan2(X[1], X[0]) - ca.atan2(l2 * ca.sin(q2), l1 + l2 * ca.cos(q2))
+    s2 = ca.sqrt(1 - c2 * c2)  # sin(acos c2) on the branch q2 in (0, pi)
+    q1 = ca.atan2(X[1], X[0]) - ca.atan2(l2 * s2, l1 + l2 * c2)
     return ca.vertcat(q1, q2)
 
 

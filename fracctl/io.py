@@ -113,10 +113,10 @@ def write_json(path: str | os.PathLike, data: Any, *, indent: int = 2) -> Path:
     return write_text(path, text)
 
 
-def write_npz(path: str | os.PathLike, **arrays: np.ndarray) -> Path:
-    """Write arrays to a compressed ``.npz`` atomically."""
+def write_npz(path: str | os.PathLike, *, compress: bool = True, **arrays: np.ndarray) -> Path:
+    """Write arrays to an ``.npz`` atomically (zlib-compressed unless ``compress=False``)."""
     with atomic_writer(path, "wb") as fh:
-        np.savez_compressed(fh, **arrays)
+        (np.savez_compressed if compress else np.savez)(fh, **arrays)
     return Path(path)
 
 

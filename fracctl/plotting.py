@@ -739,11 +739,52 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path
 
 def save_figures(
     figures: Mapping[str, Figure], out_dir: str | os.PathLike, *, fmt: str = "png",
-    dpi: int = 110,
+    dpi: int = 110, workers: int | None = None,
 ) -> dict[str, Path]:
-    """Save ``{name: Figure}`` as ``out_dir/name.fmt``; return ``{name: path}``."""
+    """Save ``{name: Figure}`` as ``out_dir/name.fmt``; return ``{name: path}``.
+
+    Rendering costs about 0.2-0.5 s a figure, so with ``workers`` > 1 (default: two when two
+    cores are usable and ``os.fork`` exists) forked copies of this process render a share of
+    the figures each, beside this one.  A share whose process fails is rendered again here, so
+    an error surfaces as it would without the copies.
+    """
     out = Path(out_dir)
-    return {name: save_figure(fig, out / f"{name}.{fmt}", dpi=dpi) for name, fig in figures.items()}
+    names = list(figures)
+    paths = {name: out / f"{name}.{fmt}" for name in names}
+    k = _figure_workers(workers, len(names))
+    shares = [names[i::k] for i in range(k)]
+    children = []
+    for share in shares[1:]:
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the forked copy (its coverage is not collected)
+            code = 0
+            try:
+                for name in share:
+                    save_figure(figures[name], paths[name], dpi=dpi)
+            except BaseException:  # noqa: BLE001 - reported by the exit code
+                code = 1
+            os._exit(code)
+        children.append((pid, share))
+    for name in shares[0]:
+        save_figure(figures[name], paths[name], dpi=dpi)
+    for pid, share in children:
+        _, status = os.waitpid(pid, 0)
+        if os.waitstatus_to_exitcode(status) != 0 or not all(paths[n].exists() for n in share):
+            for name in share:
+                save_figure(figures[name], paths[name], dpi=dpi)
+    return paths
+
+
+def _figure_workers(workers: int | None, n_figures: int) -> int:
+    if workers is None:
+        try:
+            cores = len(os.sched_getaffinity(0))
+        except AttributeError:  # pragma: no cover - not Linux
+            cores = os.cpu_count() or 1
+        workers = 2 if cores >= 2 and hasattr(os, "fork") else 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers must be a positive integer; got {workers!r}")
+    return max(1, min(workers, n_figures))
 
 
 _UNIT = re.compile(r"\[[^\]]+\]")

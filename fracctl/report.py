@@ -619,11 +619,12 @@ def write_run(
         t0 = time.perf_counter()
         fig_paths: dict[str, str] = {}
         if figures:
-            for name, fig in plotting.paper_figures(result).items():
-                path = plotting.save_figure(fig, staging / f"{name}.{fmt}", dpi=dpi)
-                fig_paths[name] = path.name
+            drawn = plotting.save_figures(plotting.paper_figures(result), staging, fmt=fmt,
+                                          dpi=dpi)
+            fig_paths = {name: path.name for name, path in drawn.items()}
         arrays = {k: np.asarray(v) for k, v in result.signals.items()}
-        write_npz(staging / "signals.npz", t=np.asarray(result.t), **arrays)
+        # uncompressed: zlib saves about 20 % of these float signals at 30x the time
+        write_npz(staging / "signals.npz", compress=False, t=np.asarray(result.t), **arrays)
         extra = {"report_s": time.perf_counter() - t0}
         write_text(
             staging / "summary.md",

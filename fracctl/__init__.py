@@ -2,16 +2,18 @@
 
 Check the stability of FO characteristic equations, build plants and controllers in CasADi
 with a discretised fractional operator, simulate closed loops fast, tune gains under a
-stability constraint and measure robustness under parameter uncertainty.  The first plant is
-the n-link flexible-joint electrically driven robot (FJEDR) of the paper in ``shared/paper``.
+stability constraint and measure robustness under parameter uncertainty. The first plant is
+the flexible-joint electrically driven robot (FJEDR) of the paper "Robust Fractional Order
+Control of Under-actuated Electromechanical System" (``docs/paper-notes.md``).
 
 Data flow (each arrow is one public function taking frozen objects or arrays)::
 
     "70s^1.8+1400s+2000" -> FOPolynomial -> check_stability -> StabilityReport
     Scenario (TOML | built-in) -> robots + controllers + operators -> compiled CasADi step
-        -> simulate -> SimResult -> metrics -> tune   (gains s.t. stability margin >= delta)
-                                            -> robust (many SimResults over sampled plants)
-                                            -> plotting / report
+        -> simulate -> SimResult -> metrics -> plotting / report
+    Plant (fracctl.plants: parameters, gates, evaluator, uncertainty; FJEDRPlant(scenario))
+        -> tune   (search under the gates; evaluations on fracctl.execution) -> TuningResult
+        -> robust (metrics over plants sampled from the uncertainty)         -> RobustResult
 
 Public names are imported lazily, so ``import fracctl`` stays cheap and
 ``fracctl.check_stability`` does not load CasADi.  The functions ``simulate``, ``tune`` and
@@ -57,7 +59,9 @@ _SUBMODULES = (
     "uncertainty",
     "simulation",
     "metrics",
-    "analysis",
+    "design",
+    "plants",
+    "execution",
     "tuning",
     "robustness",
     "plotting",

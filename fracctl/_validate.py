@@ -7,13 +7,24 @@ default) with a message that names the value and the rule.
 from __future__ import annotations
 
 import math
-from numbers import Real
+from collections.abc import Iterable
+from numbers import Integral, Real
 
 import numpy as np
 
 from .errors import ConfigError, DimensionError, FracctlError
 
-__all__ = ["real", "positive", "in_range", "finite_array", "shape"]
+__all__ = [
+    "real",
+    "positive",
+    "in_range",
+    "integer",
+    "seed",
+    "flag",
+    "choice",
+    "finite_array",
+    "shape",
+]
 
 
 def real(name: str, value: object, error: type[FracctlError] = ConfigError) -> float:
@@ -77,3 +88,48 @@ def shape(name: str, arr: np.ndarray, expected: tuple[int, ...]) -> np.ndarray:
     if tuple(arr.shape) != tuple(expected):
         raise DimensionError(f"{name} must have shape {tuple(expected)}; got {tuple(arr.shape)}")
     return arr
+
+
+def integer(
+    name: str,
+    value: object,
+    minimum: int | None = None,
+    maximum: int | None = None,
+    error: type[FracctlError] = ConfigError,
+) -> int:
+    """Return ``value`` as an int in ``[minimum, maximum]`` (bools and floats refused)."""
+    bounds = ""
+    if minimum is not None and maximum is not None:
+        bounds = f" in [{minimum}, {maximum}]"
+    elif minimum is not None:
+        bounds = f" >= {minimum}"
+    elif maximum is not None:
+        bounds = f" <= {maximum}"
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        raise error(f"{name} must be an integer{bounds}; got {value!r}")
+    out = int(value)
+    if (minimum is not None and out < minimum) or (maximum is not None and out > maximum):
+        raise error(f"{name} must be an integer{bounds}; got {out!r}")
+    return out
+
+
+def seed(value: object, name: str = "seed") -> int:
+    """Return a random seed: an integer >= 0."""
+    return integer(name, value, 0)
+
+
+def flag(name: str, value: object, error: type[FracctlError] = ConfigError) -> bool:
+    """Return ``value`` if it is a bool (numpy bools included), or raise naming ``name``."""
+    if not isinstance(value, bool | np.bool_):
+        raise error(f"{name} must be true or false; got {value!r}")
+    return bool(value)
+
+
+def choice(name: str, value: object, options: Iterable[object],
+           error: type[FracctlError] = ConfigError) -> object:
+    """Return ``value`` if it is one of ``options``, or raise listing them."""
+    opts = tuple(options)
+    if value not in opts:
+        shown = ", ".join(repr(o) for o in opts)
+        raise error(f"{name} must be one of {shown}; got {value!r}")
+    return value

@@ -62,6 +62,7 @@ __all__ = [
     "SimSettings",
     "Scenario",
     "load_scenario",
+    "as_scenario",
     "builtin_scenarios",
     "paper_sim1",
     "paper_sim2",
@@ -583,3 +584,24 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
     if "name" not in data:
         data["name"] = path.stem
     return Scenario.from_dict(data)
+
+
+def as_scenario(scenario: Scenario | str | os.PathLike) -> Scenario:
+    """A scenario from a :class:`Scenario` (returned as is), a built-in name or a TOML path.
+
+    Every entry point (``simulate``, ``tune``, ``robust``, ``check`` and the commands) takes
+    its scenario through this function.
+
+    Raises
+    ------
+    ConfigError
+        Anything else, or what :func:`load_scenario` rejects.
+    """
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, str | os.PathLike):
+        return load_scenario(scenario)
+    raise ConfigError(
+        f"scenario must be a Scenario, a built-in name ({', '.join(_BUILTINS)}) or a .toml "
+        f"path; got {type(scenario).__name__}"
+    )

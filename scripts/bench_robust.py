@@ -34,13 +34,13 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from fracctl.execution import default_workers  # noqa: E402
 from fracctl.robustness import (  # noqa: E402
     DaskExecutor,
     LocalExecutor,
     SerialExecutor,
     robust,
 )
-from fracctl.robustness.executors import default_workers  # noqa: E402
 from fracctl.robustness.scenario_model import ScenarioModel  # noqa: E402
 
 LOCAL_TARGET = 20.0

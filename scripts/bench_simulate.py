@@ -5,7 +5,7 @@ Targets (paper-sim2: 20 s at h = 2e-4, 1e5 steps, one core):
 
 * compile (code generation + C compiler) under 2 s, then cached;
 * a metrics run under 100 ms, and at least 50x faster than a plain NumPy loop of the same model
-  with full-memory GL (:func:`fracctl.simulation.simulate_reference`), measured here;
+  with full-memory GL (:func:`fracctl.simulation.reference.simulate_reference`), measured here;
 * the sum-of-exponentials operator changes every reported metric by < 1e-6 (relative) against
   full memory;
 * batch throughput (``run_batch``, GIL-free threads) for Monte-Carlo: >= 20 simulations/s on
@@ -40,10 +40,10 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from fracctl import _compile as cp  # noqa: E402
 from fracctl.io import to_jsonable  # noqa: E402
 from fracctl.scenario import load_scenario  # noqa: E402
-from fracctl.simulation import CompiledSimulator, simulate_reference  # noqa: E402
+from fracctl.simulation import CompiledSimulator, SimStructure  # noqa: E402
+from fracctl.simulation.reference import simulate_reference  # noqa: E402
 
 
 def _median_time(fn, repeat: int) -> float:
@@ -89,7 +89,7 @@ def main(argv=None) -> int:
     # -- compile from an empty cache, then load from the cache
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["FRACCTL_CACHE"] = tmp
-        st = cp.SimStructure.from_scenario(sc2)
+        st = SimStructure.from_scenario(sc2)
         st.operator()  # import the operator module outside the timing
         t0 = time.perf_counter()
         sim = CompiledSimulator(st)
@@ -111,7 +111,7 @@ def main(argv=None) -> int:
             f"signal {res['run_signals_s'] * 1e3:.1f} ms")
         m_fast = sim.run_metrics(x0, p)
 
-        sim1 = CompiledSimulator(cp.SimStructure.from_scenario(sc1))
+        sim1 = CompiledSimulator(SimStructure.from_scenario(sc1))
         x1, p1 = sim1.inputs(sc1)
         res["run_metrics_sim1_s"] = _median_time(lambda: sim1.run_metrics(x1, p1), args.repeat)
         m1 = sim1.run_metrics(x1, p1)

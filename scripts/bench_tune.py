@@ -56,11 +56,12 @@ def main(argv: list[str] | None = None) -> int:
     if out.exists():
         shutil.rmtree(out)
 
+    from fracctl.execution import default_workers as available_cores
+    from fracctl.plants.fjedr_params import with_values as apply_params
     from fracctl.scenario import load_scenario
     from fracctl.simulation import simulate
     from fracctl.tuning.core import tune
-    from fracctl.tuning.evaluate import BatchEvaluator, available_cores
-    from fracctl.tuning.problem import apply_params
+    from fracctl.tuning.evaluate import BatchEvaluator
 
     t0 = time.perf_counter()
     res = tune("paper-sim2", budget=args.budget, seed=args.seed, out=out, progress=False)

@@ -111,7 +111,7 @@ def test_failed_samples_are_reported_exit_3(tmp_path, capsys):
 
 
 def test_missing_dask_is_a_config_error(monkeypatch):
-    from fracctl.robustness.executors import DaskExecutor
+    from fracctl.execution import DaskExecutor
 
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
     with pytest.raises(ConfigError, match=r"needs dask.distributed.*pip install 'fracctl\[dask\]'"):

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from fracctl.errors import ConfigError
+from fracctl.execution import Batch, CallableEvaluator, run_batch
 from fracctl.io import read_jsonl
 from fracctl.robustness import (
     FunctionModel,
@@ -20,7 +21,6 @@ from fracctl.robustness import (
     sample_parameters,
     summarize,
 )
-from fracctl.robustness.evaluators import Batch, CallableEvaluator, run_batch
 from fracctl.robustness.study import default_batch_size, make_batches
 from fracctl.uncertainty import as_uncertainty
 

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from fracctl.errors import ConfigError
+from fracctl.execution import DaskExecutor, check_address
 from fracctl.robustness import (
     FunctionModel,
     LocalExecutor,
@@ -18,7 +19,6 @@ from fracctl.robustness import (
     robust,
     sample_parameters,
 )
-from fracctl.robustness.executors import DaskExecutor, check_address
 
 NOMINAL = {"R": [1.6, 1.6], "k_b": [0.26, 0.26]}
 UNC = Uncertainty.uniform(10, tuple(NOMINAL))

@@ -103,7 +103,7 @@ def test_spec_ships_the_compiled_binary_to_a_fresh_worker(model, tmp_path):
     import sys
     from pathlib import Path
 
-    from fracctl.robustness.evaluators import Batch, run_batch
+    from fracctl.execution import Batch, run_batch
 
     spec = model.evaluator_spec()
     assert spec.binary and spec.binary_name.endswith(".so")
@@ -113,7 +113,7 @@ def test_spec_ships_the_compiled_binary_to_a_fresh_worker(model, tmp_path):
     cache = tmp_path / "empty-cache"
     code = (
         "import json, pickle\n"
-        "from fracctl.robustness.evaluators import Batch, run_batch\n"
+        "from fracctl.execution import Batch, run_batch\n"
         f"spec, params = pickle.loads(open({str(tmp_path / 'spec.pkl')!r}, 'rb').read())\n"
         "rec = run_batch(spec, Batch(0, (0,), (params,)))\n"
         "from fracctl.simulation import CompiledSimulator\n"

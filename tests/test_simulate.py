@@ -14,17 +14,20 @@ os.environ.setdefault(
     "FRACCTL_CACHE", os.path.join(tempfile.gettempdir(), f"fracctl-test-cache-{os.getuid()}")
 )
 
-from fracctl import _compile as cp  # noqa: E402
 from fracctl.errors import ConfigError, SimulationDiverged  # noqa: E402
 from fracctl.metrics import summarize  # noqa: E402
 from fracctl.scenario import load_scenario  # noqa: E402
 from fracctl.simulation import (  # noqa: E402
     CompiledSimulator,
     SimResult,
+    codegen,  # noqa: E402
     initial_conditions,
     simulate,
-    simulate_reference,
 )
+from fracctl.simulation.layout import signal_layout  # noqa: E402
+from fracctl.simulation.reference import simulate_reference  # noqa: E402
+from fracctl.simulation.step import build_step  # noqa: E402
+from fracctl.simulation.structure import SimStructure  # noqa: E402
 
 SHORT = {"sim.duration": 0.1, "sim.t_ss": 0.05}  # 500 steps
 
@@ -45,8 +48,8 @@ def _rel(a, b):
 
 def test_compiled_agrees_with_interpreted_step(short, short_result):
     """The generated C and the CasADi virtual machine evaluate the same step."""
-    st = cp.SimStructure.from_scenario(short)
-    step, _, sl = cp.build_step(st)
+    st = SimStructure.from_scenario(short)
+    step, _, sl = build_step(st)
     sim = CompiledSimulator.for_scenario(short)
     assert sim.compiled
     xs, p = sim.inputs(short)
@@ -56,7 +59,7 @@ def test_compiled_agrees_with_interpreted_step(short, short_result):
         sigs.append(np.array(sig).ravel())
         xs = xs_next
     sig = np.array(sigs)
-    layout = cp.signal_layout(st.n)
+    layout = signal_layout(st.n)
     for name, rows in layout.items():
         ref = sig[:, rows]
         got = short_result.signals[name]
@@ -141,9 +144,9 @@ def test_pickle_and_cache(short):
     sim = CompiledSimulator.for_scenario(short)
     assert pickle.loads(pickle.dumps(sim)) is sim  # re-created from the structure (registry)
     st = sim.structure
-    so = cp.cache_dir() / f"fracctl_{st.key()}.so"
+    so = codegen.cache_dir() / f"fracctl_{st.key()}.so"
     assert so.exists()
-    funcs, info = cp.compile_functions(st)
+    funcs, info = codegen.compile_functions(st)
     assert info["cached"] and info["compile_s"] == 0.0
     x0, p = sim.inputs(short)
     a = np.array(funcs["run_metrics"](x0, p)[1])
@@ -162,8 +165,8 @@ def test_progress_path_equals_single_call(short, short_result):
 def test_virtual_machine_fallback(monkeypatch, tmp_path, capfd):
     sc = load_scenario("paper-sim2").with_overrides({"sim.duration": 0.02, "sim.t_ss": 0.01})
     monkeypatch.setenv("FRACCTL_CACHE", str(tmp_path))
-    monkeypatch.setattr(cp, "c_compiler", lambda: None)
-    vm = CompiledSimulator(cp.SimStructure.from_scenario(sc))
+    monkeypatch.setattr(codegen, "c_compiler", lambda: None)
+    vm = CompiledSimulator(SimStructure.from_scenario(sc))
     assert not vm.compiled
     assert "no C compiler found" in capfd.readouterr().err
     monkeypatch.undo()

@@ -14,12 +14,13 @@ import numpy as np
 import pytest
 
 import fracctl
+from fracctl.execution import LocalExecutor
 from fracctl.io import read_jsonl
+from fracctl.plants.fjedr_gates import StabilityTests
 from fracctl.scenario import load_scenario
 from fracctl.simulation import simulate
 from fracctl.stability import check_stability
 from fracctl.tuning.evaluate import BatchEvaluator
-from fracctl.tuning.problem import StabilityTests
 from fracctl.tuning.space import candidate_key
 
 SHORT = {"sim.duration": 2.0, "sim.t_ss": 1.0}
@@ -134,7 +135,7 @@ def test_same_seed_same_history_whatever_the_workers(run_a, short, tmp_path):
     try:
         res2 = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
                             progress=False, evaluator=rec, figures=False)
-        assert rec.inner._pool is not None  # the batches did run in the pool
+        assert isinstance(rec.inner._executor, LocalExecutor)  # the batches ran in the pool
     finally:
         rec.inner.close()
     assert (tmp_path / "history.jsonl").read_text() == (out / "history.jsonl").read_text()

@@ -1,6 +1,6 @@
 """``fracctl check SCENARIO [--json] [--out DIR] [--set KEY=VALUE ...]``.
 
-The design check of :func:`fracctl.analysis.analyse`: per joint, the linearised inner
+The design check of :func:`fracctl.design.analyse`: per joint, the linearised inner
 sliding-mode loop (modes and damping), the paper's test (eq 33) and the true loops (rigid joint,
 flexible joint, full loop with the real inner loop), with warnings where the paper's test passes
 but a true loop or the inner loop is unstable or poorly damped.
@@ -8,7 +8,7 @@ but a true loop or the inner loop is unstable or poorly damped.
 Writes DIR/root_map.png (root/pole map) and DIR/check.json (the JSON of ``--json``), each
 atomically; DIR defaults to ./fracctl-out/<scenario name>/check.
 
-JSON (:meth:`fracctl.analysis.DesignCheck.to_dict`; complex numbers as ``{"re", "im"}``):
+JSON (:meth:`fracctl.design.DesignCheck.to_dict`; complex numbers as ``{"re", "im"}``):
 ``scenario``, ``configuration`` (q, X, link inertias d, kappa), ``thresholds``, ``h_s``;
 per joint ``inner_loop`` (modes, damping, natural frequencies, the electromechanical mode,
 stable), ``true_loop`` (the flexible-joint polynomial, its ``stability`` report, s-plane roots,
@@ -23,9 +23,17 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from ..errors import ConfigError
+from ._common import (
+    add_json,
+    add_out,
+    add_scenario,
+    add_set,
+    default_out_dir,
+    load_with_overrides,
+    out_dir,
+)
 
 HELP = "design check: inner-loop modes and the true joint loops the paper's test misses"
 
@@ -58,15 +66,10 @@ EPILOG = """examples:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``fracctl check``."""
-    parser.add_argument("scenario", metavar="SCENARIO",
-                        help="built-in scenario (paper-sim1, paper-sim2) or a .toml file")
-    parser.add_argument("--json", action="store_true",
-                        help="print the JSON (inner_loop, true_loop, ...) instead of the table")
-    parser.add_argument("--out", metavar="DIR", default=None,
-                        help="output directory (default: ./fracctl-out/<scenario name>/check)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY=VALUE",
-                        help="override a scenario setting, e.g. controller.rho=3 (repeatable)")
+    add_scenario(parser)
+    add_json(parser, "check.json (inner_loop, true_loop, ...)")
+    add_out(parser, "./fracctl-out/<scenario name>/check")
+    add_set(parser, "controller.rho=3")
     parser.add_argument("--min-damping", type=float, default=None, metavar="ZETA",
                         help="least damping of a true-loop root (default 0.4)")
     parser.add_argument("--inner-min-damping", type=float, default=None, metavar="ZETA",
@@ -90,18 +93,11 @@ def _parse_q(text: str | None) -> list[float] | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl check``; return 0 (all pass) or 1 (a warning)."""
-    from .. import analysis
+    from .. import design
     from ..io import to_jsonable, write_json
-    from ..scenario import load_scenario
-    from .simulate import default_out_dir, parse_overrides
 
-    overrides = parse_overrides(args.overrides)
-    scenario = load_scenario(args.scenario)
-    if overrides:
-        scenario = scenario.with_overrides(overrides)
-    out = Path(args.out) if args.out else default_out_dir(scenario.name) / "check"
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
+    scenario = load_with_overrides(args.scenario, args.overrides)
+    out = out_dir(args.out, default_out_dir(scenario.name) / "check")
     kwargs = {}
     if args.min_damping is not None:
         kwargs["min_damping"] = args.min_damping
@@ -109,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         kwargs["inner_min_damping"] = args.inner_min_damping
     if args.continuous:
         kwargs["h"] = 0.0
-    result = analysis.analyse(scenario, q=_parse_q(args.q), **kwargs)
+    result = design.analyse(scenario, q=_parse_q(args.q), **kwargs)
     data = result.to_dict()
     write_json(out / "check.json", data)
     if not args.no_plot:

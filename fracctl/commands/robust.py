@@ -21,7 +21,15 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
-from .simulate import default_out_dir, parse_overrides
+from ._common import (
+    add_json,
+    add_out,
+    add_scenario,
+    add_set,
+    default_out_dir,
+    integer_arg,
+    parse_overrides,
+)
 
 HELP = "Monte-Carlo robustness over plant uncertainty (local processes or Dask)"
 
@@ -58,34 +66,28 @@ EPILOG = """examples:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``fracctl robust``."""
-    parser.add_argument("scenario", metavar="SCENARIO", nargs="?", default=None,
-                        help="built-in scenario (paper-sim1, paper-sim2) or a .toml file "
-                             "(optional with --resume)")
-    parser.add_argument("--samples", type=int, default=None, metavar="N",
+    add_scenario(parser, optional="optional with --resume")
+    parser.add_argument("--samples", type=integer_arg, default=None, metavar="N",
                         help="number of sampled plants (default 100; with --resume: the "
                              "study's, or more to extend it)")
-    parser.add_argument("--seed", type=int, default=None, help="study seed (default 0)")
+    parser.add_argument("--seed", type=integer_arg, default=None, help="study seed (default 0)")
     parser.add_argument("--percent", type=float, default=None, metavar="X",
                         help="every uncertain parameter uniform +-X %% (0 <= X < 100)")
     parser.add_argument("--uncertainty", metavar="FILE", default=None,
                         help="TOML file with an [uncertainty] table (per-parameter spreads)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY=VALUE",
-                        help="override a scenario setting, e.g. sim.duration=10 (repeatable)")
+    add_set(parser, "sim.duration=10")
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
                         help="Dask: 'local' (start a LocalCluster) or tcp://HOST:PORT")
     parser.add_argument("--connect-timeout", type=float, default=5.0, metavar="S",
                         help="seconds to wait for a Dask scheduler (default 5)")
-    parser.add_argument("--workers", type=int, default=None,
+    parser.add_argument("--workers", type=integer_arg, default=None,
                         help="processes of the local executor or LocalCluster (default: cores)")
-    parser.add_argument("--batch-size", type=int, default=None, metavar="B",
+    parser.add_argument("--batch-size", type=integer_arg, default=None, metavar="B",
                         help="simulations per task (default: about 4 tasks per worker, <= 64)")
-    parser.add_argument("--out", metavar="DIR", default=None,
-                        help="study directory (default: ./fracctl-out/<scenario>-robust)")
+    add_out(parser, "./fracctl-out/<scenario>-robust")
     parser.add_argument("--resume", metavar="DIR", default=None,
                         help="continue the study in DIR (runs the missing and failed samples)")
-    parser.add_argument("--json", action="store_true",
-                        help="print robust.json on stdout instead of the short summary")
+    add_json(parser, "robust.json")
     parser.add_argument("--no-figures", action="store_true",
                         help="write no figures (samples, robust.json and summary.md only)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -135,8 +137,8 @@ def _short_summary(res: Any) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl robust``; return the exit code."""
+    from ..execution import DaskExecutor, LocalExecutor, check_address
     from ..robustness import study
-    from ..robustness.executors import DaskExecutor, LocalExecutor, check_address
     from ..robustness.scenario_model import ScenarioModel
     from ..uncertainty import Uncertainty
 

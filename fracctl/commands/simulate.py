@@ -13,11 +13,20 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import re
 import sys
 from pathlib import Path
 
 from ..errors import ConfigError, SimulationDiverged
+from ._common import (
+    add_json,
+    add_out,
+    add_scenario,
+    add_set,
+    default_out_dir,
+    load_with_overrides,
+    out_dir,
+    parse_overrides,
+)
 
 HELP = "simulate a closed loop and write result.json, signals.npz, figures and summary.md"
 
@@ -42,50 +51,17 @@ EPILOG = """examples:
   fracctl simulate my-robot.toml --out runs/mine --no-figures
 """
 
-#: Default parent of the output directory (relative to the working directory).
-DEFAULT_OUT_PARENT = Path("fracctl-out")
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``fracctl simulate``."""
-    parser.add_argument("scenario", metavar="SCENARIO",
-                        help="built-in scenario (paper-sim1, paper-sim2) or a .toml file")
-    parser.add_argument("--out", metavar="DIR", default=None,
-                        help="output directory (default: ./fracctl-out/<scenario name>)")
-    parser.add_argument("--json", action="store_true",
-                        help="print result.json on stdout instead of the short summary")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY=VALUE",
-                        help="override a scenario setting, e.g. controller.kd=80 (repeatable)")
+    add_scenario(parser)
+    add_out(parser, "./fracctl-out/<scenario name>")
+    add_json(parser, "result.json")
+    add_set(parser)
     parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
     parser.add_argument("--format", dest="fmt", default="png", choices=("png", "svg", "pdf"),
                         help="figure format (default: png)")
     parser.add_argument("--dpi", type=int, default=110, help="figure resolution (default: 110)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-
-
-def parse_overrides(items: list[str]) -> dict[str, str]:
-    """``["controller.kd=80", ...]`` -> ``{"controller.kd": "80"}`` (the last one wins).
-
-    Raises
-    ------
-    ConfigError
-        For an item without ``=`` or with an empty key.
-    """
-    out: dict[str, str] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
-            raise ConfigError(f"--set expects KEY=VALUE (e.g. controller.kd=80); got {item!r}")
-        out[key] = value.strip()
-    return out
-
-
-def default_out_dir(name: str) -> Path:
-    """``./fracctl-out/<name>`` with characters other than letters, digits, ``.-_`` replaced."""
-    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "run"
-    return DEFAULT_OUT_PARENT / safe
 
 
 def _diverged_message(err: SimulationDiverged) -> str:
@@ -124,17 +100,12 @@ def _short_summary(result, out: Path) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl simulate``; return the exit code."""
     from .. import report
-    from ..scenario import load_scenario
 
     overrides = parse_overrides(args.overrides)
-    scenario = load_scenario(args.scenario)
-    if overrides:
-        scenario = scenario.with_overrides(overrides)
+    scenario = load_with_overrides(args.scenario, args.overrides)
     if args.dpi <= 0:
         raise ConfigError(f"--dpi must be > 0; got {args.dpi}")
-    out = Path(args.out) if args.out else default_out_dir(scenario.name)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
+    out = out_dir(args.out, default_out_dir(scenario.name))
 
     # CasADi is loaded only for a valid request
     simulate_module = importlib.import_module("fracctl.simulation")

@@ -16,6 +16,15 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
+from ._common import (
+    add_json,
+    add_out,
+    add_scenario,
+    add_set,
+    default_out_dir,
+    integer_arg,
+    parse_overrides,
+)
 
 HELP = "tune the gains under the stability constraint (paper gains vs tuned gains)"
 
@@ -55,27 +64,19 @@ EPILOG = """examples:
   fracctl tune --objective ts_error_rms_ss_m --constraint "u_peak_ss_V<=30"
 """
 
-#: Default parent of the output directory (relative to the working directory).
-DEFAULT_OUT_PARENT = Path("fracctl-out")
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``fracctl tune``."""
     from ..tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA
 
-    parser.add_argument("scenario", metavar="SCENARIO", nargs="?", default=None,
-                        help="built-in scenario or .toml file (default paper-sim2; with "
-                             "--resume: the history's)")
-    parser.add_argument("--out", metavar="DIR", default=None,
-                        help="output directory (default ./fracctl-out/tune-<scenario name>)")
-    parser.add_argument("--budget", metavar="N", type=_int, default=None,
+    add_scenario(parser, optional="default paper-sim2; with --resume: the history's")
+    add_out(parser, "./fracctl-out/tune-<scenario name>")
+    parser.add_argument("--budget", metavar="N", type=integer_arg, default=None,
                         help=f"candidates to evaluate (default {DEFAULT_BUDGET})")
-    parser.add_argument("--seed", metavar="S", type=_int, default=None,
+    parser.add_argument("--seed", metavar="S", type=integer_arg, default=None,
                         help="seed of the search (default 0; with --resume: the history's)")
     parser.add_argument("--resume", metavar="DIR", default=None,
                         help="continue the run in DIR from its history")
-    parser.add_argument("--json", action="store_true",
-                        help="print tuning.json on stdout instead of the table")
+    add_json(parser, "tuning.json")
     parser.add_argument("--delta", metavar="RAD", type=float, default=None,
                         help=f"stability margin required on both tests (default "
                              f"{DEFAULT_DELTA})")
@@ -99,22 +100,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="add or replace a constraint, e.g. 'u_peak_ss_V<=30' or "
                              "'chatter<=2' (repeatable; defaults: u_peak_ss_V<=v_max, "
                              "saturated_fraction_ss<=0, chatter<=5, diverged==false)")
-    parser.add_argument("--popsize", metavar="N", type=_int, default=None,
+    parser.add_argument("--popsize", metavar="N", type=integer_arg, default=None,
                         help="CMA-ES population (default 4 + 3 ln n)")
-    parser.add_argument("--workers", metavar="N", type=_int, default=None,
+    parser.add_argument("--workers", metavar="N", type=integer_arg, default=None,
                         help="parallel simulations (default: available cores)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        metavar="KEY=VALUE",
-                        help="override a scenario setting before tuning, e.g. sim.duration=10")
+    add_set(parser, "sim.duration=10")
     parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer; got {text!r}") from None
 
 
 def parse_space(text: str | None):
@@ -142,16 +134,6 @@ def parse_space(text: str | None):
                               f"got {bounds!r}") from None
     if not out:
         raise ConfigError(f"--space: no parameter given in {text!r}")
-    return out
-
-
-def _parse_overrides(items: list[str]) -> dict[str, str]:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"--set expects KEY=VALUE; got {item!r}")
-        out[key.strip()] = value
     return out
 
 
@@ -199,7 +181,7 @@ def run(args: argparse.Namespace) -> int:
     from ..tuning.space import as_space
 
     space = parse_space(args.space)
-    overrides = _parse_overrides(args.overrides)
+    overrides = parse_overrides(args.overrides)
     extra = tuple(parse_constraint(c) for c in args.constraints)
     objective = None
     seed, delta, popsize, margin = args.seed, args.delta, args.popsize, args.margin
@@ -233,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
     if overrides:
         scenario = scenario.with_overrides(overrides)
     if args.resume is None and out is None:
-        out = _fresh_default_dir(DEFAULT_OUT_PARENT / f"tune-{scenario.name}")
+        out = _fresh_default_dir(default_out_dir(f"tune-{scenario.name}"))
     if objective is None:
         objective = as_objective(args.objective, v_max=scenario.controller.v_max)
         if extra:

@@ -6,7 +6,7 @@ A model has
 * ``known``: the names of the parameters that may be uncertain, and ``nominal()``: their
   nominal values (arrays, one entry per joint);
 * ``evaluator_spec()``: the picklable spec every worker builds once
-  (:mod:`fracctl.robustness.evaluators`);
+  (:mod:`fracctl.execution`);
 * ``resimulate(parameters)``: a full run with signals for one sample (the worst-case
   trajectories of the report), or ``None`` where the model has no signals.
 
@@ -24,7 +24,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import ConfigError
-from .evaluators import CallableEvaluator, EvaluatorSpec
+from ..execution import CallableEvaluator, EvaluatorSpec
 
 __all__ = ["Model", "FunctionModel"]
 

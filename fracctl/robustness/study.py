@@ -41,12 +41,11 @@ import numpy as np
 
 from .. import __version__
 from ..errors import ConfigError
+from ..execution import Batch, Executor, make_executor
 from ..io import append_jsonl, read_jsonl, to_jsonable, write_json
 from ..progress import ProgressReporter
 from ..uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
-from .evaluators import Batch
-from .executors import Executor, make_executor
 from .models import Model
 from .sampling import check_seed, sample_parameters
 
@@ -399,10 +398,17 @@ def _read_log(path: Path) -> list[dict[str, Any]]:
 
 
 def _as_model(scenario: Any) -> Model:
+    """A Model as is; a Plant (other than the paper's robot) as a PlantModel; else a scenario."""
+    from ..plants import Plant
+    from ..plants.fjedr import FJEDRPlant
+    from .scenario_model import PlantModel, ScenarioModel
+
     if hasattr(scenario, "evaluator_spec") and hasattr(scenario, "nominal"):
         return scenario
-    from .scenario_model import ScenarioModel
-
+    if isinstance(scenario, FJEDRPlant):
+        return ScenarioModel(scenario.scenario, threads=scenario.threads)
+    if isinstance(scenario, Plant):
+        return PlantModel(scenario)
     return ScenarioModel.from_scenario(scenario)
 
 

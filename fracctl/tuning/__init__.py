@@ -1,22 +1,20 @@
-"""Gain tuning under the stability constraint: the engine behind :func:`fracctl.tune`.
+"""Parameter tuning under stability gates: the engine behind :func:`fracctl.tune`.
 
 Modules, each with one job::
 
     space.py      Parameter, SearchSpace: names, bounds, log/linear/grid scales, validation
     objective.py  Objective, Constraint: the metric to minimise, the constraints, tiered cost
     history.py    History: JSON lines written as the search goes; resume; torn-line recovery
-    search.py     Problem, run_search: seeded CMA-ES with the stability gate before simulation
-    problem.py    the scenario's problem: tunable gains, StabilityTests (paper eq (33) and the
-                  true per-joint loop of notes section 4)
-    evaluate.py   BatchEvaluator: candidates -> compiled simulator, in worker processes
+    search.py     Problem, run_search: seeded Sobol' design + CMA-ES, gates before evaluation
+    evaluate.py   BatchEvaluator: candidates -> the plant's evaluator on fracctl.execution
     result.py     TuningResult and the paper-vs-tuned table
     core.py       tune(): the whole run, its evidence and its files
 
-Data flow of one candidate::
+Data flow of one candidate (the plant is any :class:`fracctl.plants.Plant`)::
 
-    u in [0,1]^n --space--> rounded gains --StabilityTests--> margins >= delta ?
-        no  -> rejected (cost 1e5 + shortfall), never simulated
-        yes -> BatchEvaluator (compiled loop, metrics only) -> Objective.score -> cost
+    u in [0,1]^n --space--> rounded values --plant.gates()--> margins >= delta ?
+        no  -> rejected (cost 1e5 + shortfall), never evaluated
+        yes -> BatchEvaluator (plant.evaluator(), metrics only) -> Objective.score -> cost
     every record -> History (JSONL) ; costs -> CMA-ES tell ; best feasible -> TuningResult
 """
 

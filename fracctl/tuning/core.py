@@ -28,13 +28,13 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from .._validate import positive
 from ..errors import ConfigError, TuningError
 from ..io import to_jsonable, write_json, write_text
+from ..plants import as_plant
 from ..polynomial import FOPolynomial
 from ..progress import ProgressReporter
+from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
 from .result import TuningResult, comparison_table
@@ -49,7 +49,7 @@ from .search import (
     num,
     run_search,
 )
-from .space import SearchSpace, as_space
+from .space import as_space
 
 __all__ = [
     "tune",
@@ -74,15 +74,9 @@ DEFAULT_DELTA_S = 0.2
 DEFAULT_SCENARIO = "paper-sim2"
 
 
-def _load(scenario: Any) -> Any:
-    from ..scenario import Scenario, load_scenario
-
-    if isinstance(scenario, Scenario):
-        return scenario
-    if isinstance(scenario, str | os.PathLike):
-        return load_scenario(scenario)
-    raise ConfigError(f"scenario must be a Scenario, a built-in name or a TOML path; "
-                      f"got {scenario!r}")
+def _description(plant: Any) -> Any:
+    """What a TuningResult calls its scenario: the Scenario of the paper's robot, else the plant."""
+    return getattr(plant, "scenario", plant)
 
 
 def tune(
@@ -108,23 +102,25 @@ def tune(
     evaluator: Callable | None = None,
     margins: Callable | None = None,
 ) -> TuningResult:
-    """Tune the controller of ``scenario`` under the stability constraint.
+    """Tune the controller of a plant under its stability gates.
 
-    Every candidate is first checked with the commensurate-order test
+    Every candidate first passes the plant's gates (``plant.gates()``); for the paper's robot
+    (:class:`~fracctl.plants.fjedr_gates.StabilityTests`) the commensurate-order test
     ``|arg w| > pi/(2m) + delta`` on the paper's polynomial (eq (33)) and on the true
-    per-joint closed-loop polynomial (notes section 4), and on the whole linearised joint loop
-    with the inner SMC loop (s-plane margin >= ``delta_full``; notes section 5); one that
-    fails is rejected without simulation (:class:`~fracctl.tuning.problem.StabilityTests`).
-    The others are simulated and scored by ``objective`` (default: ITAE of the tracking error
-    of the controlled space subject to ``u_peak_ss_V <= v_max``, no saturation in steady
-    state, no chatter, no divergence; :mod:`fracctl.tuning.objective`).  The search is a
+    per-joint closed-loop polynomial (``docs/paper-notes.md §4``), and the whole linearised
+    joint loop with the inner SMC loop (s-plane margin >= ``delta_full``; §5). A candidate
+    that fails is rejected without simulation. The others are evaluated and scored by
+    ``objective`` (default ``plant.default_objective()``: for the robot, ITAE of the tracking
+    error of the controlled space subject to ``u_peak_ss_V <= v_max``, no saturation in
+    steady state, no chatter, no divergence; :mod:`fracctl.tuning.objective`). The search is a
     seeded CMA-ES (:mod:`fracctl.tuning.search`).
 
     Parameters
     ----------
-    scenario : Scenario or str
-        A scenario, a built-in name (default ``"paper-sim2"``) or a TOML path.  Its own gains
-        (the paper's, for the built-ins) are the reference and the starting point.
+    scenario : Plant, Scenario, str or path
+        A :class:`~fracctl.plants.Plant`, or a scenario, a built-in name (default
+        ``"paper-sim2"``) or a TOML path (the paper's robot). Its own parameters (the paper's
+        gains, for the built-ins) are the reference and the starting point.
     space : None, str, sequence or mapping, or SearchSpace
         Parameters and bounds (:func:`fracctl.tuning.space.as_space`); default the outer gains
         ``kd, kp, ki, gamma``; ``"all"`` adds ``c1, rho, epsilon``.
@@ -140,7 +136,7 @@ def tune(
         Also required of the paper's and the true-loop tests: s-plane angle margin >=
         ``delta_s`` (default 0.2 rad; 0 switches it off).  The w-plane margin is the s-plane
         one divided by m, so delta alone asks for less damping at a gamma with few sheets
-        (:class:`~fracctl.tuning.problem.StabilityTests`).
+        (:class:`~fracctl.plants.fjedr_gates.StabilityTests`).
     delta_full : float
         Required s-plane angle margin [rad] of the full-loop test (and of the inner-loop test
         when c1, rho or epsilon are searched); default 0.03.
@@ -185,71 +181,38 @@ def tune(
     t_start = time.perf_counter()
     budget = check_budget(budget)
     seed = check_seed(seed)
-    delta = positive("delta", delta)
-    if not math.isfinite(delta) or delta >= math.pi / 2:
-        raise ConfigError(f"delta must be in (0, pi/2) radians; got {delta!r}")
-    delta_full = positive("delta_full", delta_full)
-    if delta_full >= math.pi / 2:
-        raise ConfigError(f"delta_full must be in (0, pi/2) radians; got {delta_full!r}")
-    scen = _load(scenario)
-    sp: SearchSpace = as_space(space)
-    obj: Objective = as_objective(objective, v_max=scen.controller.v_max)
-
-    from .problem import (
-        METRIC_KEYS,
-        StabilityTests,
-        apply_params,
-        make_evaluator,
-        scenario_params,
-    )
-
-    reference = scenario_params(scen)
-    # validate the space against the controller's own rules (e.g. gamma in (0, 1))
-    for p in sp.parameters:
-        apply_params(scen, {p.name: p.lo})
-        apply_params(scen, {p.name: p.hi})
-
-    directory: Path | None = None
-    if resume is not None:
-        directory = Path(resume)
-        if out is not None and Path(out) != directory:
-            raise ConfigError("give either --out DIR or --resume DIR (the run continues in DIR)")
-        if not (directory / HISTORY_NAME).is_file():
-            raise ConfigError(f"cannot resume: no {HISTORY_NAME} in {os.fspath(directory)!r}")
-    elif out is not None:
-        directory = Path(out)
-        if directory.exists() and not directory.is_dir():
-            raise ConfigError(f"--out must be a directory; {os.fspath(directory)!r} is a file")
-
+    delta = _check_delta("delta", delta)
+    delta_full = _check_delta("delta_full", delta_full)
+    plant = as_plant(scenario)
+    sp = as_space(space, tuple(plant.parameters()), defaults=plant.search_parameters(),
+                  presets=plant.space_presets())
+    obj: Objective = as_objective(objective, None, base=plant.default_objective())
+    reference = plant.parameters()
+    for p in sp.parameters:  # the plant's own rules on the bounds (e.g. gamma in (0, 1))
+        plant.with_parameters({p.name: p.lo})
+        plant.with_parameters({p.name: p.hi})
+    directory = _run_directory(out, resume)
     lam = check_popsize(popsize, sp.dim)
     sigma0 = check_sigma0(sigma0)
     n_init = check_initial(initial, lam)
-    from .space import INNER
-
-    tests = StabilityTests(scen, margin=margin, delta=delta, delta_s=delta_s,
-                           full=bool(full_loop),
-                           inner=any(n in INNER for n in sp.names), delta_full=delta_full)
+    tests = plant.gates(margin=margin, delta=delta, delta_s=delta_s, full=bool(full_loop),
+                        delta_full=delta_full, searched=sp.names)
     batch = evaluator
     sim = None
     if batch is None:
-        sim = make_evaluator(scen, workers=workers)
+        sim = BatchEvaluator(plant, workers=workers)
 
         def batch(cands):
             return sim([{**reference, **c} for c in cands])
 
-    header = {
-        "scenario": scen.to_dict(),
+    settings = {
+        "budget": budget, "seed": seed, "delta": delta, "margin": margin,
+        "delta_s": delta_s, "delta_full": delta_full if full_loop else None,
         "space": sp.to_dict(),
-        "objective": obj.to_dict(),
-        "delta": delta,
-        "margin": margin,
-        "delta_s": delta_s,
-        "delta_full": delta_full if full_loop else None,
-        "seed": seed,
-        "popsize": lam,
-        "sigma0": sigma0,
-        "initial": n_init,
+        "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0, "initial": n_init,
     }
+    header = {"scenario": plant.to_dict(),
+              **{k: v for k, v in settings.items() if k != "budget"}}
     history = History(None if directory is None else directory / HISTORY_NAME, header,
                       resume=resume is not None)
 
@@ -260,16 +223,60 @@ def tune(
         space=sp, objective=obj, delta=delta,
         margins=margins if margins is not None else margins_of,
         evaluate=batch, reference={n: reference[n] for n in sp.names},
-        metric_keys=METRIC_KEYS,
+        metric_keys=getattr(plant, "record_metrics", None),
     )
-    settings = {
-        "budget": budget, "seed": seed, "delta": delta, "margin": margin,
-        "delta_s": delta_s, "delta_full": delta_full if full_loop else None,
-        "space": sp.to_dict(),
-        "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0, "initial": n_init,
-    }
     outcome = SearchOutcome()
-    bar = ProgressReporter(budget, f"tune {scen.name}", unit="cand", enabled=progress)
+    try:
+        _search(problem, plant, budget, seed, history, lam, sigma0, n_init, outcome, progress,
+                directory, settings, t_start)
+    finally:
+        if sim is not None:
+            sim.close()  # the worker processes
+    t_search = time.perf_counter() - t_start
+    if outcome.best is None:
+        reason = _infeasible_reason(outcome, delta, budget)
+        _write_partial(directory, "infeasible", plant, outcome, settings, t_start, reason)
+        raise TuningError(reason)
+    try:
+        return _finish(plant, reference, obj, delta, problem, outcome, settings, directory,
+                       figures, t_start, t_search)
+    except KeyboardInterrupt:
+        _write_partial(directory, "interrupted", plant, outcome, settings, t_start,
+                       "interrupted (Ctrl-C) during the final simulations; the search is "
+                       "complete in the history: resume with --resume DIR")
+        raise
+
+
+def _check_delta(name: str, value: object) -> float:
+    out = positive(name, value)
+    if not math.isfinite(out) or out >= math.pi / 2:
+        raise ConfigError(f"{name} must be in (0, pi/2) radians; got {value!r}")
+    return out
+
+
+def _run_directory(out: Any, resume: Any) -> Path | None:
+    """The run's directory: ``resume`` (which must hold a history) or ``out``, or None."""
+    if resume is not None:
+        directory = Path(resume)
+        if out is not None and Path(out) != directory:
+            raise ConfigError("give either --out DIR or --resume DIR (the run continues in DIR)")
+        if not (directory / HISTORY_NAME).is_file():
+            raise ConfigError(f"cannot resume: no {HISTORY_NAME} in {os.fspath(directory)!r}")
+        return directory
+    if out is None:
+        return None
+    directory = Path(out)
+    if directory.exists() and not directory.is_dir():
+        raise ConfigError(f"--out must be a directory; {os.fspath(directory)!r} is a file")
+    return directory
+
+
+def _search(problem: Problem, plant: Any, budget: int, seed: int, history: History, lam: int,
+            sigma0: float, n_init: int, outcome: SearchOutcome, progress: bool | None,
+            directory: Path | None, settings: dict, t_start: float) -> None:
+    """Run the search with a progress bar; write tuning.json when it is interrupted or fails."""
+    obj = problem.objective
+    bar = ProgressReporter(budget, f"tune {plant.name}", unit="cand", enabled=progress)
 
     def on_record(rec: dict) -> None:
         best = outcome.best
@@ -284,99 +291,70 @@ def tune(
                    sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init)
     except KeyboardInterrupt:
         bar.close()
-        _write_partial(directory, "interrupted", scen, outcome, settings, t_start,
+        _write_partial(directory, "interrupted", plant, outcome, settings, t_start,
                        "interrupted (Ctrl-C); resume with --resume DIR")
         raise
     except BaseException as exc:
         bar.close()
-        _write_partial(directory, "failed", scen, outcome, settings, t_start,
+        _write_partial(directory, "failed", plant, outcome, settings, t_start,
                        f"{type(exc).__name__}: {exc}")
         raise
-    finally:
-        if sim is not None:
-            sim.close()  # the worker processes
     bar.close()
-    t_search = time.perf_counter() - t_start
-
-    if outcome.best is None:
-        reason = _infeasible_reason(outcome, delta, budget)
-        _write_partial(directory, "infeasible", scen, outcome, settings, t_start, reason)
-        raise TuningError(reason)
-
-    try:
-        result = _finish(scen, reference, obj, delta, problem, outcome, settings, directory,
-                         figures, t_start, t_search)
-    except KeyboardInterrupt:
-        _write_partial(directory, "interrupted", scen, outcome, settings, t_start,
-                       "interrupted (Ctrl-C) during the final simulations; the search is "
-                       "complete in the history: resume with --resume DIR")
-        raise
-    return result
 
 
-def _finish(scen: Any, reference: dict, obj: Objective, delta: float, problem: Problem,
+def _finish(plant: Any, reference: dict, obj: Objective, delta: float, problem: Problem,
             outcome: SearchOutcome, settings: dict, directory: Path | None, figures: bool,
             t_start: float, t_search: float) -> TuningResult:
-    """Full simulations of the paper's and the tuned gains, the result and its files."""
-    from .problem import apply_params
-
+    """Full runs of the reference and the tuned parameters, the result and its files."""
     t0 = time.perf_counter()
-    from ..simulation import simulate
-
     pool = [r for r in outcome.records if r["status"] == "feasible"]
     if outcome.best is not None and outcome.best not in pool:  # the reference itself
         pool.append(outcome.best)
     feasible = sorted(pool, key=lambda r: r["cost"])
-    tuned_name = f"{scen.name}-tuned"
+    tuned_name = f"{plant.name}-tuned"
     chosen = None
     for rec in feasible[:3]:
-        cand = apply_params(scen, {**reference, **rec["params"]}, name=tuned_name)
-        if directory is not None:
-            cand.to_toml(directory / "tuned.toml")
-            from ..scenario import load_scenario
-
-            cand = load_scenario(directory / "tuned.toml")
-        res = simulate(cand, on_divergence="return")
-        status, _, viol = obj.score(res.metrics, 1.0)
+        cand = plant.with_parameters({**reference, **rec["params"]}, name=tuned_name)
+        if directory is not None:  # the reported metrics come from the very file written
+            cand = cand.write(directory / "tuned.toml")
+        res = cand.simulate()
+        status, _, _ = obj.score(res.metrics, 1.0)
         if status == "feasible":
-            chosen = (rec, cand, res, viol)
+            chosen = (rec, cand, res)
             break
     if chosen is None:
         reason = ("the best candidates of the search broke a constraint when simulated again "
                   "with full signals; no feasible gains to report")
-        _write_partial(directory, "infeasible", scen, outcome, settings, t_start, reason)
+        _write_partial(directory, "infeasible", plant, outcome, settings, t_start, reason)
         raise TuningError(reason)
-    rec, tuned_scen, tuned_res, tuned_viol = chosen
-    paper_res = simulate(scen, on_divergence="return")
+    rec, tuned, tuned_res = chosen
+    paper_res = plant.simulate()
     t_final = time.perf_counter() - t0
-
     comparison = {
-        "paper": _row(scen, paper_res, problem.margins(reference), obj, delta),
-        "tuned": _row(tuned_scen, tuned_res, problem.margins({**reference, **rec["params"]}),
+        "paper": _row(plant, paper_res, problem.margins(reference), obj, delta),
+        "tuned": _row(tuned, tuned_res, problem.margins({**reference, **rec["params"]}),
                       obj, delta),
     }
     j_paper = comparison["paper"]["metrics"].get(obj.metric)
     j_tuned = comparison["tuned"]["metrics"].get(obj.metric)
     ratio = (float(j_tuned) / float(j_paper)) if j_paper and j_tuned is not None \
         and float(j_paper) > 0 else math.nan
-    counts = _counts(outcome)
     timings = {"search_s": t_search, "final_s": t_final,
                "total_s": time.perf_counter() - t_start}
     result = TuningResult(
-        scenario=tuned_scen, reference_scenario=scen,
-        params=dict(rec["params"]),
-        gains={n: float(getattr(tuned_scen.controller, n)) for n in reference},
-        comparison=comparison, ratio=ratio, status=outcome.status, counts=counts,
+        scenario=_description(tuned), reference_scenario=_description(plant),
+        params=dict(rec["params"]), gains=tuned.parameters(),
+        comparison=comparison, ratio=ratio, status=outcome.status, counts=_counts(outcome),
         settings=settings, timings=timings,
         out=None if directory is None else os.fspath(directory),
         results={"paper": paper_res, "tuned": tuned_res},
     )
     if directory is not None:
-        _write_outputs(directory, result, figures)
+        _write_outputs(directory, result, tuned, figures)
     return result
 
 
-def _row(scen: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
+def _row(plant: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
          delta: float) -> dict:
     status, _, viol = obj.score(res.metrics, 1.0)
     stable = all(
@@ -384,10 +362,8 @@ def _row(scen: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
             num(c["value"]) >= num(c["threshold"]) for c in (m.get("criteria") or [
                 {"value": m["margin"], "threshold": m.get("threshold", delta)}]))
         for m in margins.values())
-    c = scen.controller
     return {
-        "gains": {n: float(getattr(c, n)) for n in
-                  ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")},
+        "gains": plant.parameters(),
         "metrics": {k: to_jsonable(v) for k, v in res.metrics.items()},
         "margins": {k: m["margin"] for k, m in margins.items()},
         "margins_w": {k: m.get("margin_w") for k, m in margins.items()},
@@ -441,7 +417,7 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int) -> str
             + "; raise --budget, widen the bounds or relax the constraints")
 
 
-def _write_partial(directory: Path | None, status: str, scen: Any, outcome: SearchOutcome,
+def _write_partial(directory: Path | None, status: str, plant: Any, outcome: SearchOutcome,
                    settings: dict, t_start: float, reason: str) -> None:
     if directory is None:
         return
@@ -449,7 +425,7 @@ def _write_partial(directory: Path | None, status: str, scen: Any, outcome: Sear
     data = {
         "status": status,
         "reason": reason,
-        "scenario": scen.name,
+        "scenario": plant.name,
         "best_so_far": best,
         "reference": outcome.reference,
         "counts": _counts(outcome),
@@ -463,26 +439,11 @@ def _write_partial(directory: Path | None, status: str, scen: Any, outcome: Sear
         pass
 
 
-def _write_outputs(directory: Path, result: TuningResult, figures: bool) -> None:
+def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: bool) -> None:
     fig_files: dict[str, str] = {}
     if figures:
-        from .. import plotting
-
         runs = {"paper gains": result.results["paper"], "tuned gains": result.results["tuned"]}
-        space = "task" if result.scenario.controller.space == "task" else "joint"
-        fig = plotting.plot_error_norms(runs, space=space, logy=True,
-                                        title=f"{space}-space error norm: paper vs tuned gains")
-        # the error starts at zero (matched initial state): show the decades that matter
-        t_ss = result.scenario.sim.t_ss
-        floor = min(float(np.min(plotting.error_norm(r, space)[np.asarray(r.t) >= t_ss]))
-                    for r in runs.values())
-        if floor > 0 and math.isfinite(floor):
-            fig.axes[0].set_ylim(bottom=0.2 * floor)
-        plotting.save_figure(fig, directory / "error_norm.png")
-        fig_files["error_norm"] = "error_norm.png"
-        fig = plotting.plot_voltages(runs, title="motor voltages: paper vs tuned gains")
-        plotting.save_figure(fig, directory / "voltages.png")
-        fig_files["voltages"] = "voltages.png"
+        fig_files = plant.write_figures(runs, directory)
     write_text(directory / "summary.md", summary_markdown(result, fig_files))
     write_json(directory / "tuning.json", result.to_dict())
 

@@ -250,14 +250,19 @@ def parse_constraint(text: str) -> Constraint:
                       f"got {text!r}")
 
 
-def as_objective(spec: object, v_max: float | None) -> Objective:
-    """Build an :class:`Objective` from ``None`` (default), a metric name or an Objective."""
+def as_objective(spec: object, v_max: float | None = None, *,
+                 base: Objective | None = None) -> Objective:
+    """Build an :class:`Objective` from ``None`` (default), a metric name or an Objective.
+
+    The default (and a bare metric name's constraints) is ``base`` (a plant's
+    ``default_objective()``) when given, else :func:`default_objective` of ``v_max``.
+    """
     if isinstance(spec, Objective):
         return spec
     if spec is None or isinstance(spec, str):
-        if v_max is None:
+        if base is None and v_max is None:
             base = Objective("itae", (Constraint("diverged", "==", False),))
-        else:
+        elif base is None:
             base = default_objective(v_max)
         return base if spec is None else Objective(spec, base.constraints)
     raise ConfigError(f"objective must be None, a metric name or an Objective; got {spec!r}")

@@ -165,7 +165,7 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
             if not any(v is not None for v in vals):
                 continue
             if test in ("full", "inner") and k == "w":
-                continue  # judged in the s-plane (see fracctl.tuning.problem)
+                continue  # judged in the s-plane (see fracctl.plants.fjedr_gates)
             lab = f"margin {desc}, {label} [rad]"
             thr = _threshold(comparison, cols, test, k, kind, settings or {})
             if thr:

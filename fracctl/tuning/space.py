@@ -46,6 +46,7 @@ __all__ = [
     "OUTER",
     "INNER",
     "DEFAULT_PARAMETERS",
+    "PRESETS",
     "default_space",
     "as_space",
     "candidate_key",
@@ -285,42 +286,55 @@ def default_space(inner: bool = False) -> SearchSpace:
     return SearchSpace(tuple(DEFAULT_PARAMETERS[n] for n in names))
 
 
-def as_space(spec: object = None, known: tuple[str, ...] | None = OUTER + INNER) -> SearchSpace:
+#: Named spaces of the paper's controller (``as_space("all")``); "default" when none is named.
+PRESETS: dict[str, tuple[str, ...]] = {
+    "default": OUTER, "outer": OUTER, "all": OUTER + INNER, "outer+inner": OUTER + INNER,
+}
+
+
+def as_space(spec: object = None, known: tuple[str, ...] | None = OUTER + INNER, *,
+             defaults: Mapping[str, Parameter] | None = None,
+             presets: Mapping[str, tuple[str, ...]] | None = None) -> SearchSpace:
     """Build a :class:`SearchSpace` from a user specification.
 
     Parameters
     ----------
     spec : None, str, SearchSpace, sequence of str, or mapping
-        ``None`` or ``"outer"``: the outer gains; ``"all"`` (or ``"outer+inner"``): outer and
-        inner; a sequence of names: those parameters with default bounds; a mapping
-        ``{name: (lo, hi)}``, ``{name: Parameter}`` or ``{name: {"lo": .., "hi": .., ...}}``:
-        the named parameters with the given bounds and the default scale and grid of the name.
+        ``None``: the ``"default"`` preset; a preset name (``"outer"``: the outer gains,
+        ``"all"`` or ``"outer+inner"``: outer and inner); a comma-separated string or a sequence
+        of names: those parameters with default bounds; a mapping ``{name: (lo, hi)}``,
+        ``{name: Parameter}`` or ``{name: {"lo": .., "hi": .., ...}}``: the named parameters with
+        the given bounds and the default scale and grid of the name.
     known : tuple of str or None
         Accepted names (``None``: any; custom names then need a full Parameter or dict).
+    defaults, presets : mapping, optional
+        Default parameters by name and named spaces (a plant's ``search_parameters()`` and
+        ``space_presets()``); default those of the paper's controller.
     """
+    defaults = DEFAULT_PARAMETERS if defaults is None else defaults
+    presets = PRESETS if presets is None else presets
     if isinstance(spec, SearchSpace):
         return SearchSpace(spec.parameters, known=known) if known is not None else spec
-    if spec is None or spec == "outer":
-        return SearchSpace(tuple(DEFAULT_PARAMETERS[n] for n in OUTER), known=known)
-    if spec in ("all", "outer+inner"):
-        return SearchSpace(tuple(DEFAULT_PARAMETERS[n] for n in OUTER + INNER), known=known)
+    if spec is None:
+        spec = "default"
+    if isinstance(spec, str) and spec in presets:
+        return SearchSpace(tuple(defaults[n] for n in presets[spec]), known=known)
     if isinstance(spec, str):
         spec = [s.strip() for s in spec.split(",") if s.strip()]
     if isinstance(spec, Mapping):
-        params = []
-        for name, value in spec.items():
-            params.append(_parameter_from(str(name), value, known))
+        params = [_parameter_from(str(name), value, known, defaults)
+                  for name, value in spec.items()]
         return SearchSpace(tuple(params), known=known)
     if isinstance(spec, Sequence):
         names = list(spec)
         _check_known(names, known)
-        missing = [n for n in names if n not in DEFAULT_PARAMETERS]
+        missing = [n for n in names if n not in defaults]
         if missing:
             raise ConfigError(f"no default bounds for {missing}; give bounds as a mapping")
-        return SearchSpace(tuple(DEFAULT_PARAMETERS[n] for n in names), known=known)
+        return SearchSpace(tuple(defaults[n] for n in names), known=known)
     raise ConfigError(
-        "space must be None, 'outer', 'all', a list of names, a mapping name -> (lo, hi) or a "
-        f"SearchSpace; got {spec!r}"
+        f"space must be None, a preset ({', '.join(sorted(presets))}), a list of names, a "
+        f"mapping name -> (lo, hi) or a SearchSpace; got {spec!r}"
     )
 
 
@@ -335,11 +349,12 @@ def _check_known(names: Sequence[str], known: tuple[str, ...] | None) -> None:
         )
 
 
-def _parameter_from(name: str, value: object, known: tuple[str, ...] | None) -> Parameter:
+def _parameter_from(name: str, value: object, known: tuple[str, ...] | None,
+                    defaults: Mapping[str, Parameter]) -> Parameter:
     _check_known([name], known)
     if isinstance(value, Parameter):
         return value if value.name == name else replace(value, name=name)
-    base = DEFAULT_PARAMETERS.get(name)
+    base = defaults.get(name)
     if isinstance(value, Mapping):
         opts = dict(value)
         if "lo" not in opts or "hi" not in opts:

@@ -1,97 +1,32 @@
-"""The tuning problem of a :class:`~fracctl.scenario.Scenario`: its gains, its stability tests
-and its simulations.
+"""The stability gates of the paper's controller: tests every tuning candidate must pass.
 
-* :func:`scenario_params` / :func:`apply_params`: read and write the tunable controller
-  parameters (``kd, kp, ki, gamma, c1, rho, epsilon``; :mod:`fracctl.controllers`).
-* :class:`StabilityTests` / :func:`stability_margins`: the tests every candidate must pass
-  before it is simulated, all with :func:`fracctl.stability.check_stability`
-  (commensurate-order test ``|arg w| > pi/(2m)``, eq (32)); the two of the issue:
-
-  ``paper``
-      the paper's characteristic polynomial ``K_d s^(1+gamma) + K_p s + K_I`` (eq (33)/(55)),
-      :func:`fracctl.analysis.paper_polynomial`;
-  ``true``
-      the true per-joint closed loop with an ideal inner loop and the joint's flexibility,
-      ``d s^3 + K r kappa K_d s^(1+gamma) + K (1 + r kappa K_p) s + K r kappa K_I`` (notes
-      section 4), :func:`fracctl.analysis.flexible_loop_polynomial`, for every joint (kappa =
-      l / l_hat for the task-space law (50), d = d_jj at the centre of the reference circle);
-      the reported margin is the smallest over the joints;
-
-  and ``full`` (the whole linearised joint loop, inner SMC loop included) and ``inner``
-  (when c1, rho or epsilon are searched), see :class:`StabilityTests`.
-
-* :func:`make_evaluator`: the batch evaluator -- the simulator's compiled batch API, metrics
-  accumulated inside the compiled loop, no signal arrays.
+:class:`StabilityTests` checks, with :func:`fracctl.stability.check_stability` (commensurate
+test ``|arg w| > pi/(2m)``, eq (32)), the paper's polynomial (eq (33)), the true per-joint loop
+with the joint's flexibility (``docs/paper-notes.md §4``), the full linearised joint loop with
+the inner sliding-mode loop (§5) and, when c1, rho or epsilon are searched, the inner loop
+alone; the polynomials come from :mod:`fracctl.design`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Mapping
 from typing import Any
 
 from ..errors import ConfigError, FracctlError
-from .space import INNER, OUTER
+from .fjedr_params import tunable_values
 
-__all__ = [
-    "TUNABLE",
-    "scenario_params",
-    "apply_params",
-    "StabilityTests",
-    "stability_margins",
-    "MARGIN_KINDS",
-    "make_evaluator",
-    "METRIC_KEYS",
-]
-
-#: Controller fields the tuner may change (names of :class:`fracctl.controllers.ControllerConfig`).
-TUNABLE: tuple[str, ...] = OUTER + INNER
+__all__ = ["StabilityTests", "stability_margins", "MARGIN_KINDS"]
 
 #: Margins the tuner can compare with delta (see :class:`StabilityTests`).
 MARGIN_KINDS: tuple[str, ...] = ("w", "s")
-
-#: Metrics kept in every history record.
-METRIC_KEYS: tuple[str, ...] = (
-    "itae",
-    "ts_error_max_ss_m",
-    "ts_error_rms_ss_m",
-    "js_error_max_ss_rad",
-    "js_error_rms_ss_rad",
-    "u_peak_V",
-    "u_peak_ss_V",
-    "v_demand_peak_V",
-    "saturated_fraction",
-    "saturated_fraction_ss",
-    "chatter",
-    "diverged",
-)
-
-
-def scenario_params(scenario: Any) -> dict[str, float]:
-    """The tunable parameters of a scenario's controller, ``{name: value}``."""
-    c = scenario.controller
-    return {name: float(getattr(c, name)) for name in TUNABLE}
-
-
-def apply_params(scenario: Any, params: Mapping[str, float], *, name: str | None = None) -> Any:
-    """A copy of ``scenario`` with the controller parameters ``params`` (validated)."""
-    unknown = [k for k in params if k not in TUNABLE]
-    if unknown:
-        raise ConfigError(f"unknown controller parameter(s) {unknown}; tunable: {list(TUNABLE)}")
-    controller = dataclasses.replace(scenario.controller,
-                                     **{k: float(v) for k, v in params.items()})
-    changes: dict[str, Any] = {"controller": controller}
-    if name is not None:
-        changes["name"] = name
-    return dataclasses.replace(scenario, **changes)
 
 
 class StabilityTests:
     """The stability tests of a scenario's controller, for any gains (module docstring).
 
     The per-joint plants, link inertias ``d`` and the task-space gain ``kappa`` come from
-    :func:`fracctl.analysis.joint_models` once; each call only builds the candidate's
+    :func:`fracctl.design.joint_models` once; each call only builds the candidate's
     polynomials and checks them with :func:`fracctl.stability.check_stability`.
 
     ==========  ==================================================  =========  ============
@@ -103,9 +38,9 @@ class StabilityTests:
                                                                                ``delta_s``
                 + K (1 + r kappa K_p) s + K r kappa K_I`` (notes 4)
     ``full``    inner SMC + motor + spring + link + outer law,      s-plane    ``delta_full``
-                :func:`fracctl.analysis.full_loop_polynomial`
+                :func:`fracctl.design.full_loop_polynomial`
     ``inner``   the inner SMC loop alone (integer quartic, m = 1),  s-plane    ``delta_full``
-                :func:`fracctl.analysis.inner_loop_polynomial`
+                :func:`fracctl.design.inner_loop_polynomial`
     ==========  ==================================================  =========  ============
 
     ``paper`` and ``true`` are the two tests of the issue: the commensurate-order rule
@@ -146,7 +81,7 @@ class StabilityTests:
     def __init__(self, scenario: Any, margin: str = "w", *, delta: float = 0.05,
                  delta_s: float = 0.2, full: bool = True, inner: bool = False,
                  delta_full: float = 0.03, **options: Any) -> None:
-        from .. import analysis
+        from .. import design
         from .._validate import positive, real
 
         if margin not in MARGIN_KINDS:
@@ -160,11 +95,11 @@ class StabilityTests:
         self.full = bool(full)
         self.inner = bool(inner)
         self.options = options
-        models, self.configuration = analysis.joint_models(scenario)
+        models, self.configuration = design.joint_models(scenario)
         self.plants = [plant for plant, _, _ in models]
         self.kappas = [outer.kappa for _, _, outer in models]
         self.estimates = [(g.R_hat, g.k_b_hat) for _, g, _ in models]
-        self.reference = scenario_params(scenario)
+        self.reference = tunable_values(scenario)
 
     def kinds(self) -> dict[str, tuple[str, float]]:
         """``{test: (margin kind, threshold)}`` of the tests switched on."""
@@ -178,31 +113,31 @@ class StabilityTests:
     def polynomials(self, params: Mapping[str, float] | None = None) -> dict[str, Any]:
         """``{"paper": FOPolynomial, "true": [per joint], "full": [...], "inner": [...]}``
         (the tests switched on) for the gains."""
-        from .. import analysis
+        from .. import design
 
         g = {**self.reference, **dict(params or {})}
-        outer = [analysis.OuterGains(kd=g["kd"], kp=g["kp"], ki=g["ki"], gamma=g["gamma"],
+        outer = [design.OuterGains(kd=g["kd"], kp=g["kp"], ki=g["ki"], gamma=g["gamma"],
                                      kappa=k) for k in self.kappas]
         polys: dict[str, Any] = {
-            "paper": analysis.paper_polynomial(analysis.OuterGains(
+            "paper": design.paper_polynomial(design.OuterGains(
                 kd=g["kd"], kp=g["kp"], ki=g["ki"], gamma=g["gamma"])),
-            "true": [analysis.flexible_loop_polynomial(p, o)
+            "true": [design.flexible_loop_polynomial(p, o)
                      for p, o in zip(self.plants, outer, strict=True)],
         }
         if not (self.full or self.inner):
             return polys
-        inner = [analysis.InnerGains(c1=g["c1"], rho=g["rho"], epsilon=g["epsilon"],
+        inner = [design.InnerGains(c1=g["c1"], rho=g["rho"], epsilon=g["epsilon"],
                                      R_hat=r_hat, k_b_hat=kb_hat)
                  for r_hat, kb_hat in self.estimates]
         if self.full:
-            polys["full"] = [analysis.full_loop_polynomial(p, i, o)
+            polys["full"] = [design.full_loop_polynomial(p, i, o)
                              for p, i, o in zip(self.plants, inner, outer, strict=True)]
         if self.inner:
             from ..polynomial import FOPolynomial
 
             polys["inner"] = []
             for plant, gains in zip(self.plants, inner, strict=True):
-                coef = analysis.inner_loop_polynomial(plant, gains)
+                coef = design.inner_loop_polynomial(plant, gains)
                 deg = len(coef) - 1
                 polys["inner"].append(FOPolynomial.from_terms(
                     [(float(c), float(deg - i)) for i, c in enumerate(coef)]))
@@ -258,14 +193,3 @@ def stability_margins(scenario: Any, params: Mapping[str, float] | None = None,
     """The stability tests of ``scenario`` with the gains ``params`` (:class:`StabilityTests`;
     ``options`` go to its constructor)."""
     return StabilityTests(scenario, margin=margin, **options)(params)
-
-
-def make_evaluator(scenario: Any, *, workers: int | None = None):
-    """A batch evaluator ``candidates -> [metrics dict | exception]`` for ``scenario``.
-
-    Candidates are dicts of tunable parameters; every one is simulated with the scenario's
-    compiled simulator (one binary per gamma, compiled once and reused), metrics only.
-    """
-    from .evaluate import BatchEvaluator
-
-    return BatchEvaluator(scenario, workers=workers)

@@ -1,4 +1,4 @@
-"""fracctl.analysis: inner-loop modes, true joint loops, design check (notes sections 4, 5)."""
+"""fracctl.design: inner-loop modes, true joint loops, design check (notes sections 4, 5)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 from scipy.signal import find_peaks
 
-from fracctl import analysis as an
+from fracctl import design as an
 from fracctl.errors import ConfigError, FracctlError
 from fracctl.fotf import as_fotf, s
 from fracctl.polynomial import FOPolynomial

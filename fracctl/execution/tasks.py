@@ -1,17 +1,13 @@
-"""What a worker does with a batch of sampled plants.
+"""The task every executor runs: a batch of evaluations through a spec built once per process.
 
 An *evaluator spec* is a small picklable object with a ``key`` (identifying what it builds) and
 ``build()``, which returns a callable ``evaluate(parameters: list[dict]) -> list[dict]`` mapping
-each sample's parameters to an outcome ``{"status", "metrics", "error"}``.  Workers build each
-spec once and keep it in a per-process cache keyed by ``spec.key``, so an expensive build (the
-compiled simulator) happens once per worker process however many batches it runs.
-
-:func:`run_batch` is the task every executor runs; it never lets one bad sample take down the
-batch: when the batch call raises, the samples are re-evaluated one by one and a sample whose
-evaluation raises is recorded as ``"failed"`` with the error message.
-
-Statuses: ``"ok"``; ``"diverged"`` (the closed loop ran away: a robustness finding, not an
-error); ``"failed"`` (the evaluation raised, or the worker was lost beyond its retries).
+each entry (a sampled plant, a tuning candidate) to an outcome ``{"status", "metrics",
+"error"}``. Workers keep built specs in a per-process cache keyed by ``spec.key``, so an
+expensive build (the compiled simulator) happens once per process. :func:`run_batch` never lets
+one bad entry take down the batch: when the batch call raises, the entries are re-evaluated one
+by one. Statuses: ``"ok"``; ``"diverged"`` (the closed loop ran away: a finding, not an error);
+``"failed"`` (the evaluation raised, or the worker was lost beyond its retries).
 """
 
 from __future__ import annotations

@@ -1,0 +1,106 @@
+"""What every sub-command shares: the SCENARIO/--set/--out/--json options, override parsing,
+integer arguments, the default output directory and loading a scenario with its overrides."""
+
+from __future__ import annotations
+
+import argparse
+import re
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError
+
+__all__ = [
+    "DEFAULT_OUT_PARENT",
+    "add_scenario",
+    "add_set",
+    "add_out",
+    "add_json",
+    "integer_arg",
+    "parse_overrides",
+    "default_out_dir",
+    "out_dir",
+    "load_with_overrides",
+]
+
+#: Default parent of the output directories (relative to the working directory).
+DEFAULT_OUT_PARENT = Path("fracctl-out")
+
+_SCENARIO_HELP = "built-in scenario (paper-sim1, paper-sim2) or a .toml file"
+
+
+def add_scenario(parser: argparse.ArgumentParser, *, optional: str | None = None) -> None:
+    """The positional SCENARIO (``optional``: the help's note on when it may be left out)."""
+    if optional is None:
+        parser.add_argument("scenario", metavar="SCENARIO", help=_SCENARIO_HELP)
+    else:
+        parser.add_argument("scenario", metavar="SCENARIO", nargs="?", default=None,
+                            help=f"{_SCENARIO_HELP} ({optional})")
+
+
+def add_set(parser: argparse.ArgumentParser, example: str = "controller.kd=80") -> None:
+    """``--set KEY=VALUE`` (repeatable), parsed by :func:`parse_overrides`."""
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        metavar="KEY=VALUE",
+                        help=f"override a scenario setting, e.g. {example} (repeatable)")
+
+
+def add_out(parser: argparse.ArgumentParser, default: str) -> None:
+    """``--out DIR`` with the default described by ``default``."""
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help=f"output directory (default: {default})")
+
+
+def add_json(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--json``: print ``what`` on stdout instead of the short summary."""
+    parser.add_argument("--json", action="store_true",
+                        help=f"print {what} on stdout instead of the short summary")
+
+
+def integer_arg(text: str) -> int:
+    """argparse type: an integer (a usage error, exit 2, otherwise)."""
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer; got {text!r}") from None
+
+
+def parse_overrides(items: list[str]) -> dict[str, str]:
+    """``["controller.kd=80", ...]`` -> ``{"controller.kd": "80"}`` (stripped; the last wins).
+
+    Raises
+    ------
+    ConfigError
+        For an item without ``=`` or with an empty key.
+    """
+    out: dict[str, str] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ConfigError(f"--set expects KEY=VALUE (e.g. controller.kd=80); got {item!r}")
+        out[key] = value.strip()
+    return out
+
+
+def default_out_dir(name: str) -> Path:
+    """``./fracctl-out/<name>`` with characters other than letters, digits, ``.-_`` replaced."""
+    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._") or "run"
+    return DEFAULT_OUT_PARENT / safe
+
+
+def out_dir(given: str | None, default: Path) -> Path:
+    """The output directory: ``given`` or ``default``; ConfigError if it is a file."""
+    out = Path(given) if given else default
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
+    return out
+
+
+def load_with_overrides(scenario: Any, items: list[str]) -> Any:
+    """The scenario (:func:`fracctl.scenario.as_scenario`) with the ``--set`` items applied."""
+    from ..scenario import as_scenario
+
+    overrides = parse_overrides(items)
+    sc = as_scenario(scenario)
+    return sc.with_overrides(overrides) if overrides else sc

@@ -1,0 +1,110 @@
+"""What the tuner and the Monte-Carlo need from a plant: one small protocol, :class:`Plant`.
+
+Data flow (each arrow one call on a plant; a plant is an immutable description)::
+
+    plant.parameters()          tunable values by name  ->  SearchSpace (search_parameters,
+                                                             space_presets), default_objective()
+    candidate -> plant.gates()(candidate)   stability tests before anything is simulated
+    plant.evaluator()           picklable spec, built once per worker: [values] -> [metrics]
+                                (fracctl.execution runs it for ``tune`` and ``robust``)
+    plant.with_parameters(v)    the plant with tuned or sampled values (dotted keys, or the
+                                names of parameters() and nominal())
+    plant.nominal(), .uncertainty   the uncertain parameters and their spread (robust)
+    plant.simulate(), plant.write(path), plant.write_figures(runs, dir)   final evidence
+
+Implementations: :class:`~fracctl.plants.fjedr.FJEDRPlant` (the paper's robot under its
+two-loop controller, from a :class:`~fracctl.scenario.Scenario`). :func:`as_plant` turns a
+scenario, a built-in name or a TOML path into a plant.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ["Plant", "as_plant"]
+
+
+@runtime_checkable
+class Plant(Protocol):
+    """The protocol every plant implements (module docstring).
+
+    Attributes
+    ----------
+    name : str
+        Shown in reports and used in default output directory names.
+    record_metrics : tuple of str or None
+        Metrics kept in each tuning-history record (None: all of them).
+    uncertainty : fracctl.uncertainty.Uncertainty
+        The plant's own uncertainty set (what ``robust`` samples by default).
+    """
+
+    name: str
+    record_metrics: tuple[str, ...] | None
+
+    @property
+    def uncertainty(self) -> Any: ...
+
+    def parameters(self) -> dict[str, float]:
+        """Tunable parameters and their current values, by the names a search space uses."""
+        ...
+
+    def search_parameters(self) -> Mapping[str, Any]:
+        """Default :class:`~fracctl.tuning.space.Parameter` (bounds, scale, grid) per name."""
+        ...
+
+    def space_presets(self) -> dict[str, tuple[str, ...]]:
+        """Named search spaces (names of :meth:`parameters`); ``"default"`` is always there."""
+        ...
+
+    def default_objective(self) -> Any:
+        """The :class:`~fracctl.tuning.objective.Objective` tuned when none is given."""
+        ...
+
+    def with_parameters(self, values: Mapping[str, Any], *, name: str | None = None) -> Plant:
+        """A copy with ``values`` set (tunable or uncertain names, or full dotted keys)."""
+        ...
+
+    def gates(self, **options: Any) -> Callable[[Mapping[str, float]], dict[str, dict]]:
+        """The stability tests of a candidate: ``{test: {"verdict", "margin", "threshold",
+        "criteria", ...}}``; a candidate that fails one is never evaluated."""
+        ...
+
+    def evaluator(self) -> Any:
+        """A picklable :class:`~fracctl.execution.EvaluatorSpec`: ``build()`` returns
+        ``evaluate([values, ...]) -> [outcome, ...]`` (values as for :meth:`with_parameters`)."""
+        ...
+
+    def nominal(self) -> dict[str, np.ndarray]:
+        """Nominal values of the parameters that may be uncertain."""
+        ...
+
+    def simulate(self) -> Any:
+        """One full run of this plant (an object with ``metrics``; signals where it has them)."""
+        ...
+
+    def write(self, path: str | os.PathLike) -> Plant:
+        """Write the plant to a file fracctl loads back; return the plant read back from it."""
+        ...
+
+    def write_figures(self, runs: Mapping[str, Any], directory: Path) -> dict[str, str]:
+        """Figures comparing labelled runs of :meth:`simulate`; ``{figure: file name}``."""
+        ...
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description (enough to rebuild the plant)."""
+        ...
+
+
+def as_plant(target: Any) -> Plant:
+    """A plant from a :class:`Plant` (returned as is), a Scenario, a built-in name or a path."""
+    if isinstance(target, Plant):
+        return target
+    from ..scenario import as_scenario
+    from .fjedr import FJEDRPlant
+
+    return FJEDRPlant(as_scenario(target))

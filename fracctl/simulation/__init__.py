@@ -1,0 +1,42 @@
+"""Fast closed-loop simulation of the FJEDR under the paper's controllers: ``simulate(scenario)``.
+
+Quick use::
+
+    from fracctl import simulate
+    res = simulate("paper-sim1")               # a Scenario, a built-in name or a TOML path
+    res.metrics["ts_error_max_ss_m"], res.signals["u"], res.t
+
+Modules, one job each::
+
+    structure.py  SimStructure (what is baked into a binary) and cache_key(scenario)
+    layout.py     ParamLayout (from the scenario's dataclass fields), StateLayout, signal rows
+    step.py       the sample step in named stages (reference, outer law, inner law, metrics,
+                  plant, divergence)
+    codegen.py    loops over the step, C code generation, compilation, the binary cache
+    simulator.py  CompiledSimulator: inputs, metrics-only and batch runs, signals
+    run.py        simulate() -> SimResult (result.py)
+    reference.py  an independent NumPy loop of the same algorithm (tests and benchmarks only)
+"""
+
+from __future__ import annotations
+
+from .codegen import binary_path, c_compiler, cache_dir
+from .layout import ParamLayout, StateLayout
+from .result import SimResult
+from .run import simulate
+from .simulator import CompiledSimulator, initial_conditions
+from .structure import SimStructure, cache_key
+
+__all__ = [
+    "SimResult",
+    "CompiledSimulator",
+    "simulate",
+    "initial_conditions",
+    "SimStructure",
+    "ParamLayout",
+    "StateLayout",
+    "cache_key",
+    "cache_dir",
+    "binary_path",
+    "c_compiler",
+]

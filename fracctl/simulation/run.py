@@ -1,0 +1,96 @@
+"""``simulate(scenario)``: one closed-loop run with the compiled simulator."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, FracctlError, SimulationDiverged
+from ..scenario import Scenario, as_scenario
+from .result import SimResult
+from .simulator import _SIMULATORS, CompiledSimulator, get_simulator
+from .structure import SimStructure
+
+__all__ = ["simulate"]
+
+
+def _stability(sc: Scenario) -> dict[str, Any]:
+    from ..stability import check_stability
+
+    try:
+        rep = check_stability(sc.controller.polynomial_terms())
+        return {"paper": rep.to_dict()}
+    except FracctlError as exc:  # e.g. all gains zero: nothing to test
+        return {"paper": {"verdict": "inconclusive", "stable": False, "reason": str(exc)}}
+
+
+def _raise_diverged(sc: Scenario, m: dict) -> None:
+    t = m["diverged_at_s"]
+    state = m.get("diverged_state", {})
+    shown = ", ".join(f"{k} = {np.round(v, 4).tolist()}" for k, v in state.items())
+    raise SimulationDiverged(
+        f"scenario {sc.name!r} diverged at t = {t:.4f} s (state non-finite or beyond the runaway "
+        f"bounds sim.q_bound/qdot_bound/current_bound); last good state: {shown}",
+        time=t,
+        state=state,
+    )
+
+
+def simulate(
+    scenario: Scenario | str,
+    *,
+    signals: bool = True,
+    progress: bool | None = None,
+    on_divergence: str = "raise",
+    simulator: CompiledSimulator | None = None,
+) -> SimResult:
+    """Simulate a scenario with the compiled closed loop.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        A scenario, a built-in name or a TOML path.
+    signals : bool
+        Return every sample's signals (default); False runs the metrics-only path.
+    progress : bool, optional
+        Progress bar on stderr; default: only for slow (virtual-machine) runs on a terminal.
+    on_divergence : {"raise", "return"}
+        Raise :class:`~fracctl.errors.SimulationDiverged`, or return with
+        ``metrics["diverged"] = True``.
+    simulator : CompiledSimulator, optional
+        Reuse this binary (must accept the scenario).
+
+    Returns
+    -------
+    SimResult
+    """
+    if on_divergence not in ("raise", "return"):
+        raise ConfigError(f"on_divergence must be 'raise' or 'return'; got {on_divergence!r}")
+    sc = as_scenario(scenario)
+    t0 = time.perf_counter()
+    structure = SimStructure.from_scenario(sc)
+    fresh = simulator is None and structure.key() not in _SIMULATORS
+    sim = simulator or get_simulator(structure)
+    t1 = time.perf_counter()
+    if signals:
+        t, sig, m = sim.run_signals(sc, progress=progress)
+    else:
+        x0, p = sim.inputs(sc)
+        m = sim.run_metrics(x0, p, progress=progress)
+        t, sig = np.arange(sim.structure.n_steps + 1) * sim.structure.h, {}
+    t2 = time.perf_counter()
+    if m["diverged"] and on_divergence == "raise":
+        _raise_diverged(sc, m)
+    timings = {
+        # graph construction + C compilation in this call (0 when cached or already loaded)
+        "compile_s": sim.info["build_s"] + sim.info["compile_s"] if fresh else 0.0,
+        "load_s": t1 - t0,
+        "run_s": t2 - t1,
+        "total_s": time.perf_counter() - t0,
+        "compiled": sim.compiled,
+        "cached": bool(sim.info["cached"]) or not fresh,
+    }
+    return SimResult(sc, t, sig, m, _stability(sc), timings)
+

@@ -1,0 +1,134 @@
+"""What is baked into a compiled simulator, and the cache key that names its binary.
+
+:class:`SimStructure` holds only what changes the shape of the computation (n, controller
+space, measurement, gamma and the operator's tolerance/taps, h, the number of steps, the chunk
+size, the RK4 sub-steps, whether a sinusoidal disturbance is built in); everything else is a
+numeric input (:mod:`fracctl.simulation.layout`). :func:`cache_key` is the public name of a
+scenario's binary: a hash of the structure, the CasADi version and the sources that build the
+step.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+
+__all__ = ["SimStructure", "cache_key", "BUILD_VERSION"]
+
+#: Bumped when the generated code changes in a way the source hash cannot see.
+BUILD_VERSION = "2"
+
+_PACKAGE = Path(__file__).resolve().parent.parent
+#: Sources whose text names the binary (anything that shapes the generated code).
+_SOURCES = ("integrators.py", "robots.py", "controllers.py", "trajectories.py")
+_SOURCE_HASH: str | None = None
+
+
+def _source_hash() -> str:
+    global _SOURCE_HASH
+    if _SOURCE_HASH is None:
+        files = [_PACKAGE / f for f in _SOURCES]
+        files += sorted((_PACKAGE / "simulation").glob("*.py"))
+        files += sorted((_PACKAGE / "operators").glob("*.py"))
+        h = hashlib.sha256()
+        for f in files:
+            if f.exists():
+                h.update(f.read_bytes())
+        _SOURCE_HASH = h.hexdigest()[:16]
+    return _SOURCE_HASH
+
+
+@dataclass(frozen=True)
+class SimStructure:
+    """Everything that is baked into a compiled simulator (what names the cached binary).
+
+    Parameters
+    ----------
+    n : int
+        Joints.
+    space : {"joint", "task"}
+    measurement : {"external", "model"}
+    gamma : float
+        Order of D^gamma (fixes the operator's modes).
+    op_tol : float
+        Weight tolerance of the sum-of-exponentials operator.
+    op_recent : int
+        Exact recent taps of the operator.
+    h : float
+        Step [s].
+    n_steps : int
+        Steps N per run (the operator is accurate over this horizon).
+    chunk : int
+        Steps per inner mapaccum.
+    substeps : int
+        RK4 sub-steps per sample.
+    disturbance : bool
+        Whether the sinusoidal part of phi(t) is built in (any nonzero amplitude); a binary with
+        it also runs scenarios without (amplitude 0), not the other way round.
+    """
+
+    n: int
+    space: str
+    measurement: str
+    gamma: float
+    op_tol: float
+    op_recent: int
+    h: float
+    n_steps: int
+    chunk: int
+    substeps: int
+    disturbance: bool = False
+
+    @classmethod
+    def from_scenario(cls, sc: Any) -> SimStructure:
+        """The structure of a scenario's closed loop."""
+        c, s = sc.controller, sc.sim
+        return cls(
+            n=sc.robot.n,
+            space=c.space,
+            measurement=c.measurement,
+            gamma=float(c.gamma),
+            op_tol=float(c.operator_tol),
+            op_recent=int(c.operator_recent),
+            h=float(s.h),
+            n_steps=int(s.n_steps),
+            chunk=int(min(s.chunk, s.n_steps)),
+            substeps=int(s.substeps),
+            disturbance=any(a != 0 for a in sc.disturbance.amplitude),
+        )
+
+    def runs(self, other: SimStructure) -> bool:
+        """True if a binary of this structure can run scenarios of structure ``other``."""
+        if self == other:
+            return True
+        return self.disturbance and not other.disturbance and (
+            replace(other, disturbance=True) == self
+        )
+
+    def key(self) -> str:
+        """Hash naming the cached binary (structure + CasADi version + builder sources)."""
+        text = repr(sorted(asdict(self).items())) + ca.__version__ + BUILD_VERSION + _source_hash()
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+    def operator(self) -> Any:
+        """The streaming D^gamma operator used by this structure."""
+        from ..operators import SumOfExponentialsGL
+
+        return SumOfExponentialsGL(
+            self.gamma, self.h, tol=self.op_tol, n_steps=self.n_steps + 1, recent=self.op_recent
+        )
+
+
+def cache_key(scenario: Any) -> str:
+    """The name (hash) of the compiled binary that runs ``scenario``.
+
+    Two scenarios with the same key run on the same binary; the key also changes with the
+    CasADi version and the sources that generate the code.
+    """
+    if isinstance(scenario, SimStructure):
+        return scenario.key()
+    return SimStructure.from_scenario(scenario).key()

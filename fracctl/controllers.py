@@ -72,7 +72,7 @@ class ControllerConfig:
         Outer-loop gains K_d, K_p, K_I (>= 0; in joint space they produce a motor angle
         [rad motor / rad link ...]; the gear ratio makes them act as r*K on the link side).
     gamma : float
-        Fractional order of D^gamma, in (0, 1).  Structural: it selects the compiled binary.
+        Fractional order of D^gamma, in (0, 1); a runtime input of the compiled simulator.
     epsilon : float
         Boundary-layer width of sat(S/epsilon) in (20) [rad s], > 0.  Default 0.2.
     rho : float

@@ -149,9 +149,8 @@ def test_pickle_and_cache(short):
     funcs, info = codegen.compile_functions(st)
     assert info["cached"] and info["compile_s"] == 0.0
     x0, p = sim.inputs(short)
-    a = np.array(funcs["run_metrics"](x0, p)[1])
-    b = np.array(sim._fns["run_metrics"](x0, p)[1])
-    np.testing.assert_array_equal(a, b)
+    n = st.n_steps
+    np.testing.assert_array_equal(funcs["native"].run(x0, p, n)[1], sim._native.run(x0, p, n)[1])
 
 
 def test_progress_path_equals_single_call(short, short_result):
@@ -208,11 +207,26 @@ def test_divergence_of_an_unstable_current_loop():
     assert ref.metrics["diverged_at_s"] == pytest.approx(t_div)
 
 
+@pytest.mark.parametrize("gamma", [0.23, 0.6137, 0.95])
+def test_one_binary_serves_every_gamma(gamma):
+    """gamma is a runtime parameter: one binary, and each order's metrics match the NumPy loop
+    with full-memory GL of that order."""
+    base = load_scenario("paper-sim2").with_overrides(SHORT)
+    sim = CompiledSimulator.for_scenario(base)
+    sc = base.with_overrides({"controller.gamma": gamma})
+    assert CompiledSimulator.for_scenario(sc) is sim and sim.accepts(sc)
+    m = sim.metrics(sc)
+    ref = simulate_reference(sc, operator="full").metrics
+    for key in ("itae", "ts_error_max_m", "js_error_rms_rad", "u_peak_V", "v_demand_peak_V"):
+        assert m[key] == pytest.approx(ref[key], rel=1e-6), key
+    assert m["itae"] != pytest.approx(sim.metrics(base)["itae"], rel=1e-3)
+
+
 def test_bad_inputs():
     s1 = load_scenario("paper-sim1").with_overrides(SHORT)
     sim = CompiledSimulator.for_scenario(s1)
     with pytest.raises(ConfigError, match="structural settings differ"):
-        sim.inputs(s1.with_overrides({"controller.gamma": 0.7}))
+        sim.inputs(s1.with_overrides({"sim.h": 1e-4}))
     with pytest.raises(ConfigError, match="on_divergence must be"):
         simulate(s1, on_divergence="ignore")
     with pytest.raises(ConfigError, match="outside the workspace"):
@@ -241,3 +255,22 @@ def test_package_level_simulate_is_callable(short):
     # the module is fracctl.simulation, so fracctl.simulate stays the function
     r = fracctl.simulate(short, signals=False)
     assert r.metrics["itae"] == pytest.approx(simulate(short, signals=False).metrics["itae"])
+
+
+def test_in_loop_reversal_counter_equals_reversal_count():
+    """The compiled loop's hysteresis counter against fracctl.metrics.reversal_count on random
+    walks with many reversals (two channels, threshold 1)."""
+    from fracctl.metrics import reversal_count
+    from fracctl.simulation.step import _hysteresis
+
+    u = ca.SX.sym("u", 2)
+    lo, hi, dr, rev = (ca.SX.sym(k, 2) for k in ("lo", "hi", "dr", "rev"))
+    f = ca.Function("h", [u, lo, hi, dr, rev], list(_hysteresis(u, lo, hi, dr, rev, 1.0)))
+    rng = np.random.default_rng(5)
+    x = np.cumsum(rng.normal(0, 0.7, (3000, 2)), axis=0)
+    state = [np.zeros(2), np.zeros(2), np.full(2, 2.0), np.zeros(2)]
+    for row in x:
+        state = [np.asarray(v).ravel() for v in f(row, *state)]
+    expected = reversal_count(x, 1.0)
+    assert expected.min() > 100
+    np.testing.assert_array_equal(state[3], expected)

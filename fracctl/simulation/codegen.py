@@ -1,20 +1,19 @@
-"""Loops over the step, C code generation, compilation and the on-disk cache of binaries.
+"""C code generation, compilation and the on-disk cache of binaries; the loops of the VM path.
 
-``run_metrics`` is a mapaccum over chunks of a mapaccum of ``chunk`` steps that returns only
-its last state, plus the remainder steps, plus one final evaluation of the sample at t_N (so
-metrics cover the N + 1 samples t_0 .. t_N); ``run_signals`` also returns every sample's
-signals. Both are generated as C, compiled with ``cc -O3`` and loaded with
-``casadi.external``; the shared object lives under :func:`cache_dir` as
-``fracctl_<cache_key>.so`` (:func:`fracctl.simulation.structure.cache_key`), written
-atomically (temp file + rename) so that parallel processes never see half a file. Without a C
-compiler the CasADi virtual machine runs the same functions.
+The compiled path is the native loop (:mod:`fracctl.simulation.native`): the step's C code and
+a C driver that runs it N times and evaluates the sample at t_N once more (so metrics cover the
+N + 1 samples t_0 .. t_N), one shared object under :func:`cache_dir` named
+``fracctl_<cache_key>.so`` (:func:`fracctl.simulation.structure.cache_key`), written atomically
+(temp file + rename) so that parallel processes never see half a file.  Without a C compiler
+the CasADi virtual machine runs :func:`build_loops`: ``run_metrics``, a mapaccum over chunks of
+a mapaccum of ``chunk`` steps that returns only its last state, plus the remainder steps, plus
+the final sample; ``run_signals`` also returns every sample's signals.
 """
 
 from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -22,6 +21,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from .layout import ParamLayout, StateLayout, signal_layout
+from .native import CFLAGS, NativeLoop, compile_library, write_source
 from .step import build_step
 from .structure import SimStructure
 
@@ -33,6 +34,7 @@ __all__ = [
     "c_compiler",
     "CFLAGS",
     "FUNCTION_NAMES",
+    "loop_sizes",
 ]
 
 def _last_col(F: ca.Function, name: str, with_sig: bool) -> ca.Function:
@@ -115,71 +117,77 @@ def c_compiler() -> str | None:
     return None
 
 
-#: -fno-math-errno lets gcc inline sqrt and fuse sin/cos pairs (about 2x here); no -ffast-math:
-#: NaN must propagate so that divergence is detected.
-CFLAGS = ("-O3", "-fno-math-errno", "-shared", "-fPIC")
-
 FUNCTION_NAMES = ("run_metrics", "run_signals", "chunk_metrics", "chunk_signals", "step")
 
 
-def compile_functions(st: SimStructure, funcs: dict[str, ca.Function] | None = None):
-    """Return ``(functions, info)``: compiled externals (from the cache if present) or, without a
-    C compiler, the CasADi virtual-machine functions.
+def loop_sizes(st: SimStructure) -> tuple[int, int, int, int]:
+    """``(n_state, n_param, n_sig, n_acc)`` of a structure's loop (without building it)."""
+    fam = st.family()
+    sl = StateLayout(st.n, fam.state_size)
+    n_sig = sum(s.stop - s.start for s in signal_layout(st.n).values())
+    return sl.size, ParamLayout(st.n, fam).size, n_sig, sl.size - sl.acc_start
+
+
+def compile_functions(st: SimStructure):
+    """Return ``(functions, info)``: ``{"native": NativeLoop}`` (from the cache if present) or,
+    without a working C compiler, the CasADi virtual-machine functions of :func:`build_loops`.
 
     ``info`` has ``compiled`` (bool), ``cached`` (bool), ``path``, ``build_s``, ``compile_s``.
     """
     key = st.key()
     so = binary_path(st)
+    sizes = loop_sizes(st)
     info = {"compiled": True, "cached": so.exists(), "path": str(so), "build_s": 0.0,
             "compile_s": 0.0, "key": key}
     if so.exists():
         try:
-            return _load(so), info
+            return {"native": NativeLoop(so, sizes)}, info
         except RuntimeError:  # a corrupt or foreign file: rebuild
             info["cached"] = False
-    t0 = time.perf_counter()
-    if funcs is None:
-        funcs, _, _ = build_loops(st)
-    info["build_s"] = time.perf_counter() - t0
     cc = c_compiler()
     if cc is None:
         print("fracctl: no C compiler found; simulating with the CasADi virtual machine "
               "(slower)", file=sys.stderr)
-        info["compiled"] = False
-        info["path"] = None
-        return {k: funcs[k] for k in FUNCTION_NAMES}, info
+        return _vm_functions(st, info)
+    t0 = time.perf_counter()
+    step, _, _ = build_step(st)
+    info["build_s"] = time.perf_counter() - t0
+    so = _writable(so)
+    info["path"] = str(so)
     t1 = time.perf_counter()
+    with tempfile.TemporaryDirectory(dir=so.parent, prefix=".build_") as tmp:
+        src = Path(tmp) / f"fracctl_{key}.c"
+        write_source(step, src)
+        out = Path(tmp) / so.name
+        proc = compile_library(cc, src, out)
+        if proc.returncode != 0:
+            print(f"fracctl: C compilation failed ({proc.stderr.strip()[:200]}); simulating with "
+                  "the CasADi virtual machine", file=sys.stderr)
+            return _vm_functions(st, info)
+        os.replace(out, so)  # atomic: parallel builders race harmlessly
+    info["compile_s"] = time.perf_counter() - t1
+    return {"native": NativeLoop(so, sizes)}, info
+
+
+def _vm_functions(st: SimStructure, info: dict):
+    t0 = time.perf_counter()
+    funcs, _, _ = build_loops(st)
+    info.update(compiled=False, cached=False, path=None,
+                build_s=info["build_s"] + time.perf_counter() - t0)
+    return {k: funcs[k] for k in FUNCTION_NAMES}, info
+
+
+def _writable(so: Path) -> Path:
+    """``so``, or the same name in a per-user temporary directory when the cache is read-only."""
     try:
         so.parent.mkdir(parents=True, exist_ok=True)
         if not os.access(so.parent, os.W_OK):
             raise PermissionError(so.parent)
+        return so
     except OSError:
         uid = os.getuid() if hasattr(os, "getuid") else "user"
         fallback = Path(tempfile.gettempdir()) / f"fracctl-cache-{uid}"
         print(f"fracctl: cache directory {so.parent} is not writable; using {fallback} "
               "(set FRACCTL_CACHE)", file=sys.stderr)
         fallback.mkdir(parents=True, exist_ok=True)
-        so = fallback / so.name
-        info["path"] = str(so)
-    with tempfile.TemporaryDirectory(dir=so.parent, prefix=".build_") as tmp:
-        cname = f"fracctl_{key}.c"
-        gen = ca.CodeGenerator(cname, {"with_header": False})
-        for name in FUNCTION_NAMES:
-            gen.add(funcs[name])
-        gen.generate(tmp + os.sep)
-        out = Path(tmp) / f"fracctl_{key}.so"
-        cmd = [cc, *CFLAGS, "-o", str(out), str(Path(tmp) / cname), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0:
-            print(f"fracctl: C compilation failed ({proc.stderr.strip()[:200]}); simulating with "
-                  "the CasADi virtual machine", file=sys.stderr)
-            info["compiled"] = False
-            info["path"] = None
-            return {k: funcs[k] for k in FUNCTION_NAMES}, info
-        os.replace(out, so)  # atomic: parallel builders race harmlessly
-    info["compile_s"] = time.perf_counter() - t1
-    return _load(so), info
-
-
-def _load(so: Path) -> dict[str, ca.Function]:
-    return {k: ca.external(f"fracctl_{k}", str(so)) for k in FUNCTION_NAMES}
+        return fallback / so.name

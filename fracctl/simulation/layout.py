@@ -4,9 +4,10 @@
 ``tuple[float, ...]`` field of ``robot.links``, ``robot.motors``, ``controller``,
 ``disturbance`` and ``sim`` that is not structural (:data:`STRUCTURAL_KEYS`) is one block of
 the parameter vector ``p``, named by its dotted scenario key; the reference circle enters as
-``trajectory.vector`` (centre, radius, angular rate, phase). :class:`StateLayout` is the loop
-state ``xs`` = [plant | controller | metric accumulators]; :func:`signal_layout` the rows of
-the per-sample signal output.
+``trajectory.vector`` (centre, radius, angular rate, phase), and the runtime parameters of
+D^gamma (taps, decay factors and coefficients for the scenario's gamma) as
+``operator.gamma``. :class:`StateLayout` is the loop state ``xs`` = [plant | controller |
+metric accumulators]; :func:`signal_layout` the rows of the per-sample signal output.
 """
 
 from __future__ import annotations
@@ -33,9 +34,10 @@ __all__ = [
 ]
 
 #: Scenario keys baked into the compiled binary (they change the shape of the computation);
-#: every other numeric field is an input of the binary.
+#: every other numeric field is an input of the binary, ``controller.gamma`` included: a
+#: search may move it continuously without a new compile.
 STRUCTURAL_KEYS: frozenset[str] = frozenset({
-    "controller.gamma", "controller.operator_tol", "controller.operator_recent",
+    "controller.operator_tol", "controller.operator_recent",
     "sim.h", "sim.duration", "sim.chunk", "sim.substeps",
 })
 
@@ -87,16 +89,21 @@ class ParamLayout:
     """Order and sizes of the numeric parameter vector ``p`` for ``n`` joints.
 
     ``entries`` lists ``(dotted key, size)``; ``slices[key]`` is where the key sits in ``p``.
+    ``family`` (:class:`fracctl.operators.SOEFamily`) adds the block ``operator.gamma``, the
+    operator's parameters of the scenario's gamma.
     """
 
-    def __init__(self, n: int):
+    def __init__(self, n: int, family: Any = None):
         self.n = n
+        self.family = family
         fields: list[tuple[str, int, bool]] = []
         for prefix, cls in _SECTIONS:
             if prefix == "trajectory":
                 fields.append(("trajectory.vector", 5, True))
             else:
                 fields += _numeric_fields(prefix, cls, n)
+        if family is not None:
+            fields.append(("operator.gamma", family.n_params, True))
         self._fields = fields
         self.entries = [(key, size) for key, size, _ in fields]
         self.slices, self.size = _contiguous(self.entries)
@@ -105,7 +112,12 @@ class ParamLayout:
         """The parameter vector of a scenario."""
         p = np.empty(self.size)
         for key, _, _ in self._fields:
-            value = sc.trajectory.vector() if key == "trajectory.vector" else _lookup(sc, key)
+            if key == "trajectory.vector":
+                value = sc.trajectory.vector()
+            elif key == "operator.gamma":
+                value = self.family.params(sc.controller.gamma)
+            else:
+                value = _lookup(sc, key)
             p[self.slices[key]] = value
         return p
 

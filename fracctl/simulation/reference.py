@@ -17,11 +17,12 @@ from .. import robots
 from ..errors import ConfigError
 from ..integrators import rk4
 from ..metrics import summarize
+from ..progress import ProgressReporter
 from ..scenario import Scenario, as_scenario
 from .layout import PLANT_SIGNALS, SIGNALS
 from .result import SimResult
 from .run import _raise_diverged, _stability
-from .simulator import _bar, _want_progress, initial_conditions
+from .simulator import _want_progress, initial_conditions
 from .structure import SimStructure
 
 __all__ = ["simulate_reference"]
@@ -51,9 +52,9 @@ def simulate_reference(
     st = SimStructure.from_scenario(sc)
     n, h, N = sc.robot.n, st.h, st.n_steps
     c = sc.controller
-    ops = [st.operator() if operator == "soe" else FullMemoryGL(c.gamma, h, N + 1)
-           for _ in range(n)]
-    ic = initial_conditions(sc, st.operator())
+    soe = st.family().operator(c.gamma)
+    ops = [soe if operator == "soe" else FullMemoryGL(c.gamma, h, N + 1) for _ in range(n)]
+    ic = initial_conditions(sc, soe)
     x = ic["plant"].copy()
     zeta = ic["zeta"].copy()
     W = np.zeros(n)
@@ -70,7 +71,9 @@ def simulate_reference(
     cx, cy, rad, w, ph0 = traj
     names = PLANT_SIGNALS + SIGNALS
     out = {k: np.zeros((N + 1, 2 if k in ("X", "X_d") else n)) for k in names}
-    bar = _bar(N + 1, _want_progress(progress, False, N) if progress is None else progress)
+    bar = ProgressReporter(N + 1, "simulate_reference", unit="step",
+                           enabled=_want_progress(progress, False, N) if progress is None
+                           else progress)
     diverged_at = None
     sim_s = sc.sim
     r = np.array(sc.robot.motors.r)

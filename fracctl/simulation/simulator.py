@@ -10,7 +10,6 @@ are shared per structure in this process and pickle by their structure.
 from __future__ import annotations
 
 import math
-import sys
 import time
 from typing import Any
 
@@ -19,6 +18,7 @@ import numpy as np
 
 from .. import robots
 from ..errors import ConfigError, DimensionError
+from ..progress import ProgressReporter
 from ..scenario import Scenario
 from . import codegen
 from .layout import PLANT_SIGNALS, ParamLayout, StateLayout, check_dims, signal_layout
@@ -72,7 +72,7 @@ def initial_conditions(sc: Scenario, operator=None) -> dict[str, np.ndarray]:
     if c.space == "joint":
         E0 = robots.inverse_kinematics_np(c.link_lengths, Xd0) - q0
         if operator is None:
-            operator = SimStructure.from_scenario(sc).operator()
+            operator = SimStructure.from_scenario(sc).family().operator(c.gamma)
         y0 = np.array([operator.step(operator.initial_state(), float(e))[1] for e in E0])
         zeta = th0 - c.kd * y0 - c.kp * E0
     else:
@@ -111,10 +111,11 @@ class CompiledSimulator:
         self.structure = structure
         t0 = time.perf_counter()
         so_cached = codegen.binary_path(structure).exists()
-        self.operator = structure.operator()
-        self.param_layout = ParamLayout(structure.n)
-        self.state_layout = StateLayout(structure.n, self.operator.state_size)
+        self.family = structure.family()
+        self.param_layout = ParamLayout(structure.n, self.family)
+        self.state_layout = StateLayout(structure.n, self.family.state_size)
         self._fns, info = codegen.compile_functions(structure)
+        self._native = self._fns.get("native")
         self.info = dict(info)
         self.info["setup_s"] = time.perf_counter() - t0
         self.info["cached"] = so_cached and info["compiled"]
@@ -159,7 +160,7 @@ class CompiledSimulator:
                 f"scenario {scenario.name!r} needs another compiled simulator: structural "
                 f"settings differ (this, given): {diff}"
             )
-        ic = initial_conditions(scenario, self.operator)
+        ic = initial_conditions(scenario, self.family.operator(scenario.controller.gamma))
         sl = self.state_layout
         x0 = np.zeros(sl.size)
         x0[sl.slices["plant"]] = ic["plant"]
@@ -182,8 +183,10 @@ class CompiledSimulator:
         x0 = check_dims("x0", x0, self.n_state)
         p = check_dims("p", p, self.n_param)
         use_bar = _want_progress(progress, self.compiled, self.structure.n_steps)
-        if self.compiled and not use_bar:
-            xs, acc = self._fns["run_metrics"](x0, p)
+        if self._native is not None and not use_bar:
+            xs, acc, _ = self._native.run(x0, p, self.structure.n_steps)
+        elif self._native is not None:
+            xs, acc, _ = self._native_pieces(x0, p, signals=False)
         else:
             xs, acc, _ = self._python_loop(x0, p, signals=False, progress=use_bar)
         return self.metrics_from_acc(np.asarray(acc).ravel(), np.asarray(xs).ravel(), p)
@@ -192,15 +195,17 @@ class CompiledSimulator:
         """``(t, signals, metrics)`` with every sample (t_0 .. t_N)."""
         x0, p = self.inputs(scenario)
         use_bar = _want_progress(progress, self.compiled, self.structure.n_steps)
-        if self.compiled and not use_bar:
-            xs, acc, sig = self._fns["run_signals"](x0, p)
-            sig = np.asarray(sig)
+        if self._native is not None and not use_bar:
+            xs, acc, sig = self._native.run(x0, p, self.structure.n_steps, every=1)
+        elif self._native is not None:
+            xs, acc, sig = self._native_pieces(x0, p, signals=True)
         else:
             xs, acc, sig = self._python_loop(x0, p, signals=True, progress=use_bar)
+            sig = np.asarray(sig).T
         xs, acc = np.asarray(xs).ravel(), np.asarray(acc).ravel()
         N = self.structure.n_steps
         t = np.arange(N + 1) * self.structure.h
-        signals = {name: sig[sl, :].T.copy() for name, sl in self._sig.items()}
+        signals = {name: sig[:, sl] for name, sl in self._sig.items()}  # views, no copy
         return t, signals, self.metrics_from_acc(acc, xs, p)
 
     def run_batch_arrays(self, X0: np.ndarray, P: np.ndarray, *, threads: int = 1) -> list[dict]:
@@ -213,6 +218,9 @@ class CompiledSimulator:
                                  f"{P.shape[1]}")
         B = X0.shape[1]
         threads = max(1, int(threads))
+        if self._native is not None:  # several plants per call; threads share the columns
+            XS, ACC = self._native.run_batch(X0.T, P.T, self.structure.n_steps, threads=threads)
+            return [self.metrics_from_acc(ACC[j], XS[j], P[:, j]) for j in range(B)]
         key = (B, threads)
         if key not in self._maps:
             f = self._fns["run_metrics"]
@@ -232,6 +240,20 @@ class CompiledSimulator:
         return self.run_batch_arrays(X0, P, threads=threads)
 
     # -- internals -----------------------------------------------------------------------------
+    def _native_pieces(self, x0, p, *, signals: bool, pieces: int = 50):
+        """The native loop in ``pieces`` runs with a progress report (the same numbers: each
+        run continues from the state the previous one ended in)."""
+        N = self.structure.n_steps
+        bounds = np.linspace(0, N, min(pieces, N) + 1).astype(int)
+        xs, parts, acc = np.asarray(x0, dtype=float).ravel(), [], None
+        with ProgressReporter(N, "simulate", unit="step", enabled=True) as bar:
+            for lo, hi in zip(bounds[:-1], bounds[1:], strict=True):
+                xs, acc, sig = self._native.run(xs, p, int(hi - lo), every=1 if signals else 0)
+                if signals:
+                    parts.append(sig if hi == N else sig[:-1])
+                bar.update(int(hi - lo))
+        return xs, acc, (np.concatenate(parts) if signals else None)
+
     def _python_loop(self, x0, p, *, signals: bool, progress: bool):
         """Chunk by chunk from Python (VM fallback, or a progress bar)."""
         st = self.structure
@@ -241,7 +263,7 @@ class CompiledSimulator:
         chunk = self._fns["chunk_signals" if signals else "chunk_metrics"]
         xs = ca.DM(x0)
         parts = []
-        bar = _bar(n_chunks + rem, progress)
+        bar = ProgressReporter(n_chunks + rem, "simulate", unit="chunk", enabled=progress)
         div = self.state_layout.slices["diverged"].start
         try:
             for _ in range(n_chunks):
@@ -324,12 +346,7 @@ class CompiledSimulator:
 def _want_progress(progress: bool | None, compiled: bool, n_steps: int) -> bool:
     if progress is not None:
         return bool(progress)
-    # the compiled loop runs 1e5 steps in about 0.1 s: a bar only for the slow VM path
-    return (not compiled) and n_steps >= 20_000 and sys.stderr.isatty()
-
-
-def _bar(total: int, enabled: bool):
-    from tqdm import tqdm
-
-    return tqdm(total=total, disable=not enabled, file=sys.stderr, unit="chunk", leave=False)
+    # the compiled loop runs 1e5 steps in well under 0.1 s: a report only for the slow VM
+    # path (a bar on a terminal, plain lines otherwise: fracctl.progress)
+    return (not compiled) and n_steps >= 20_000
 

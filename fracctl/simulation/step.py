@@ -53,8 +53,9 @@ def _outer_stage(st: SimStructure, P: SimpleNamespace, g: Any, op_f: Any, ref: d
     n, h, c = st.n, st.h, P.controller
     err, err_dot = ref["err"], ref["err_dot"]
     ys, op_next = [], []
+    theta = ca.vertcat(*P.operator.gamma)  # the runtime parameters of D^gamma
     for i in range(n):
-        s_next, y_i = op_f(g(f"op{i}"), err[i])
+        s_next, y_i = op_f(g(f"op{i}"), err[i], theta)
         ys.append(y_i)
         op_next.append(s_next)
     y = ca.vertcat(*ys)
@@ -162,10 +163,10 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
     divergence check of the step to k + 1): used for the final sample t_N.
     """
     n, h = st.n, st.h
-    op = st.operator()
-    op_f = op.casadi_function("fo_step")
-    pl = ParamLayout(n)
-    sl = StateLayout(n, op.state_size)
+    fam = st.family()
+    op_f = fam.casadi_function("fo_step")
+    pl = ParamLayout(n, fam)
+    sl = StateLayout(n, fam.state_size)
     xs = ca.SX.sym("xs", sl.size)
     p = ca.SX.sym("p", pl.size)
     P = pl.unpack(p)
@@ -204,36 +205,22 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
 
 
 def _hysteresis(u: Any, lo: Any, hi: Any, dr: Any, rev: Any, delta: Any) -> tuple:
-    """Voltage-reversal counter with hysteresis ``delta`` (same rule as
+    """Voltage-reversal counter with hysteresis ``delta`` (same count as
     :func:`fracctl.metrics.reversal_count`).
 
-    dir = 2: not started; 0: started, direction unknown; +1 rising; -1 falling.
+    dir = 2: not started; 0: started, direction unknown; +1 rising; -1 falling.  Both running
+    extremes are updated in every state: the one a state does not test is reset when that
+    state is left (a fall sets lo = u, a rise hi = u), so its value in between never matters.
     """
     start = dr == 2
     hi_up = ca.fmax(hi, u)
     lo_dn = ca.fmin(lo, u)
-    # dir 0
-    fall0 = u < hi_up - delta
-    rise0 = ca.logic_and(ca.logic_not(fall0), u > lo_dn + delta)
-    d0_dir = ca.if_else(fall0, -1, ca.if_else(rise0, 1, 0))
-    d0_lo = ca.if_else(fall0, u, lo_dn)
-    d0_hi = ca.if_else(rise0, u, hi_up)
-    # dir +1
-    fall1 = u < hi_up - delta
-    p_dir = ca.if_else(fall1, -1, 1)
-    p_lo = ca.if_else(fall1, u, lo)
-    p_rev = rev + ca.if_else(fall1, 1, 0)
-    # dir -1
-    rise1 = u > lo_dn + delta
-    m_dir = ca.if_else(rise1, 1, -1)
-    m_hi = ca.if_else(rise1, u, hi)
-    m_rev = rev + ca.if_else(rise1, 1, 0)
-
-    def pick(a_start: Any, a0: Any, ap: Any, am: Any) -> Any:
-        return ca.if_else(start, a_start, ca.if_else(dr == 0, a0, ca.if_else(dr > 0, ap, am)))
-
-    new_lo = pick(u, d0_lo, p_lo, lo_dn)
-    new_hi = pick(u, d0_hi, hi_up, m_hi)
-    new_dir = pick(ca.DM.zeros(u.shape[0]), d0_dir, p_dir, m_dir)
-    new_rev = pick(rev, rev, p_rev, m_rev)
+    fall = ca.logic_and(dr >= 0, u < hi_up - delta)  # states 0 and +1 test a fall (0: first)
+    rise = ca.logic_and(ca.logic_and(dr <= 0, ca.logic_not(fall)), u > lo_dn + delta)
+    new_dir = ca.if_else(fall, -1, ca.if_else(rise, 1, dr))
+    new_rev = rev + ca.logic_and(fall, dr > 0) + ca.logic_and(rise, dr < 0)
+    new_lo = ca.if_else(start, u, ca.if_else(fall, u, lo_dn))
+    new_hi = ca.if_else(start, u, ca.if_else(rise, u, hi_up))
+    new_dir = ca.if_else(start, ca.DM.zeros(u.shape[0]), new_dir)
+    new_rev = ca.if_else(start, rev, new_rev)
     return new_lo, new_hi, new_dir, new_rev

@@ -1,11 +1,12 @@
 """What is baked into a compiled simulator, and the cache key that names its binary.
 
 :class:`SimStructure` holds only what changes the shape of the computation (n, controller
-space, measurement, gamma and the operator's tolerance/taps, h, the number of steps, the chunk
-size, the RK4 sub-steps, whether a sinusoidal disturbance is built in); everything else is a
-numeric input (:mod:`fracctl.simulation.layout`). :func:`cache_key` is the public name of a
-scenario's binary: a hash of the structure, the CasADi version and the sources that build the
-step.
+space, measurement, the operator's tolerance/taps, h, the number of steps, the chunk size, the
+RK4 sub-steps, whether a sinusoidal disturbance is built in); everything else is a numeric
+input (:mod:`fracctl.simulation.layout`), the order gamma included: the operator's shape serves
+every gamma in (0, 1) (:class:`fracctl.operators.SOEFamily`), so one binary runs them all.
+:func:`cache_key` is the public name of a scenario's binary: a hash of the structure, the
+CasADi version and the sources that build the step.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import casadi as ca
 __all__ = ["SimStructure", "cache_key", "BUILD_VERSION"]
 
 #: Bumped when the generated code changes in a way the source hash cannot see.
-BUILD_VERSION = "2"
+BUILD_VERSION = "3"
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 #: Sources whose text names the binary (anything that shapes the generated code).
@@ -52,10 +53,9 @@ class SimStructure:
         Joints.
     space : {"joint", "task"}
     measurement : {"external", "model"}
-    gamma : float
-        Order of D^gamma (fixes the operator's modes).
     op_tol : float
-        Weight tolerance of the sum-of-exponentials operator.
+        Weight tolerance of the sum-of-exponentials operator (with ``op_recent`` and
+        ``n_steps`` it fixes the operator's shape; gamma is a runtime input).
     op_recent : int
         Exact recent taps of the operator.
     h : float
@@ -74,7 +74,6 @@ class SimStructure:
     n: int
     space: str
     measurement: str
-    gamma: float
     op_tol: float
     op_recent: int
     h: float
@@ -91,7 +90,6 @@ class SimStructure:
             n=sc.robot.n,
             space=c.space,
             measurement=c.measurement,
-            gamma=float(c.gamma),
             op_tol=float(c.operator_tol),
             op_recent=int(c.operator_recent),
             h=float(s.h),
@@ -114,13 +112,12 @@ class SimStructure:
         text = repr(sorted(asdict(self).items())) + ca.__version__ + BUILD_VERSION + _source_hash()
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
-    def operator(self) -> Any:
-        """The streaming D^gamma operator used by this structure."""
-        from ..operators import SumOfExponentialsGL
+    def family(self) -> Any:
+        """The fixed-shape D^gamma operator of this structure (every gamma in (0, 1))."""
+        from ..operators import SOEFamily
 
-        return SumOfExponentialsGL(
-            self.gamma, self.h, tol=self.op_tol, n_steps=self.n_steps + 1, recent=self.op_recent
-        )
+        return SOEFamily(self.h, tol=self.op_tol, n_steps=self.n_steps + 1,
+                         recent=self.op_recent)
 
 
 def cache_key(scenario: Any) -> str:

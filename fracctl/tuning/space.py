@@ -25,7 +25,10 @@ epsilon   [0.02, 1]      log     boundary layer epsilon of (20)
 ========= ============== ======= ============================================================
 
 ``gamma`` lives on a grid of step 0.05 so that the commensurate order of the characteristic
-pseudo-polynomials stays small (m <= 20; notes section 1) and the stability test exact.
+pseudo-polynomials stays small (m <= 20; notes section 1) and the stability test exact.  The
+grid is for the stability test only: the compiled simulator takes gamma at run time (it is not
+in :data:`fracctl.simulation.layout.STRUCTURAL_KEYS`), so ``step=None`` searches gamma
+continuously at no compile cost.
 """
 
 from __future__ import annotations

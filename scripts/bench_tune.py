@@ -1,19 +1,16 @@
-"""Benchmark of ``fracctl tune`` (issue 5): the default run, its acceptance targets, and the
-batched evaluator against a one-by-one baseline measured in the same run.
+"""Benchmark of ``fracctl tune``: the robust default against ``--nominal``, side by side.
 
-1. ``fracctl.tune("paper-sim2")`` with the default budget, seed and delta, into ``--out``
-   (optionally with an empty compile cache, ``--fresh-cache``, so that every gamma's binary is
-   compiled inside the timed run as on a first install).  Wall time includes the evaluation of
-   the paper's gains and the two full simulations for the figures.
-2. The acceptance targets: wall time < 300 s, tuned ITAE <= 0.5 x the paper's ITAE measured in
-   the same run, every constraint met, both stability margins >= delta, and
-   ``simulate(DIR/tuned.toml)`` reproducing the reported metrics bit for bit.
-3. Throughput: the first ``--sample`` simulated candidates of the history evaluated again, once
-   one by one with ``simulate(scenario, signals=False)`` (the baseline) and once as one batch of
-   the tuner's :class:`~fracctl.tuning.evaluate.BatchEvaluator` (threads = cores); ratio =
-   baseline time / batched time.
+Both runs tune paper-sim2 with their default budgets and the same seed, and both are certified
+on the same fresh Monte-Carlo (200 samples of the scenario's +-10 % uncertainty, a seed the
+searches never saw) through the machinery of ``fracctl robust``.  Reported per run: wall time
+(optionally from an empty compile cache, ``--fresh-cache``, as on a first install), candidates
+and simulations run (the robust run simulates every accepted candidate on its plant set),
+the certified fractions diverged / chattering / saturated, q95 ITAE, and the ratios tuned/paper
+(nominal ITAE and certified q95 ITAE); then the robust run against the nominal one (wall-time
+ratio, simulation ratio).  Acceptance of the robust default: wall < 180 s, no diverged,
+chattering or saturated certification plant, q95 ITAE <= 0.5 x the paper's gains'.
 
-    python scripts/bench_tune.py [--json] [--budget N] [--seed S] [--out DIR] [--fresh-cache]
+    python scripts/bench_tune.py [--json] [--seed S] [--budget N] [--certify N] [--fresh-cache]
 """
 
 from __future__ import annotations
@@ -32,114 +29,103 @@ try:
 except ImportError:  # run from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-TARGETS = {"wall_s": 300.0, "itae_ratio": 0.5}
+TARGETS = {"wall_s": 180.0, "itae_q95_ratio": 0.5}
+
+
+def _run(mode: str, args: argparse.Namespace, root: Path) -> dict:
+    from fracctl.tuning.core import tune
+
+    if args.fresh_cache:
+        os.environ["FRACCTL_CACHE"] = str(root / f"cache-{mode}")
+    out = root / mode
+    t0 = time.perf_counter()
+    res = tune("paper-sim2", budget=args.budget, seed=args.seed, out=out, progress=False,
+               nominal=mode == "nominal", certify=args.certify, figures=False)
+    wall = time.perf_counter() - t0
+    cert = res.certification
+    c = res.counts
+    sims = c.get("plant_simulations", c["simulated"])
+    return {
+        "wall_s": wall,
+        "budget": c["evaluated"],
+        "rejected_before_simulation": c["rejected"],
+        "simulations": sims,
+        "certification_simulations": c.get("certification_simulations", 0),
+        "params": res.params,
+        "itae_ratio_nominal_plant": res.ratio,
+        "certified": cert["certified"],
+        "fractions": {d: cert[d]["fractions"] for d in ("paper", "tuned")},
+        "itae_q95": {d: cert[d]["metrics"]["itae"]["q95"] for d in ("paper", "tuned")},
+        "itae_q95_ratio": cert["ratios"]["itae_q95"],
+        "binding": res.binding.get("name"),
+        "warnings": res.warnings,
+        "timings": res.timings,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
-    from fracctl.io import read_jsonl, to_jsonable, write_json
-    from fracctl.tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA
+    from fracctl.io import to_jsonable, write_json
+    from fracctl.execution import default_workers
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--budget", type=int, default=DEFAULT_BUDGET)
+    ap.add_argument("--budget", type=int, default=None, help="both runs (default: each one's)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", default=None, help="tuning directory (default: a temporary one)")
+    ap.add_argument("--certify", type=int, default=200)
     ap.add_argument("--fresh-cache", action="store_true",
-                    help="compile every binary inside the timed run (empty FRACCTL_CACHE)")
-    ap.add_argument("--sample", type=int, default=32, help="candidates for the throughput test")
+                    help="compile every binary inside each timed run (empty FRACCTL_CACHE)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    if args.certify < 1:
+        ap.error("--certify must be >= 1 (the comparison is the certification)")
 
-    tmp = Path(tempfile.mkdtemp(prefix="bench_tune_"))
-    if args.fresh_cache:
-        os.environ["FRACCTL_CACHE"] = str(tmp / "cache")
-    out = Path(args.out) if args.out else tmp / "tune"
-    if out.exists():
-        shutil.rmtree(out)
-
-    from fracctl.execution import default_workers as available_cores
-    from fracctl.plants.fjedr_params import with_values as apply_params
-    from fracctl.scenario import load_scenario
-    from fracctl.simulation import simulate
-    from fracctl.tuning.core import tune
-    from fracctl.tuning.evaluate import BatchEvaluator
-
-    t0 = time.perf_counter()
-    res = tune("paper-sim2", budget=args.budget, seed=args.seed, out=out, progress=False)
-    wall = time.perf_counter() - t0
-
-    tuned, paper = res.comparison["tuned"], res.comparison["paper"]
-    again = simulate(load_scenario(out / "tuned.toml"))
-    reproduced = all(again.metrics[k] == v for k, v in tuned["metrics"].items()
-                     if isinstance(v, float))
-
-    # throughput: the same candidates one by one (baseline) and as one batch
-    scen = load_scenario("paper-sim2")
-    recs = [r for r in read_jsonl(out / "history.jsonl")[1:] if r.get("metrics") is not None]
-    sample = [r["params"] for r in recs[: args.sample]]
-    scenarios = [apply_params(scen, p) for p in sample]
-    ev = BatchEvaluator(scen)
-    ev(sample)  # every binary loaded (compiled by the run above)
-    for sc in scenarios:
-        simulate(sc, signals=False, on_divergence="return")
-    t1 = time.perf_counter()
-    for sc in scenarios:
-        simulate(sc, signals=False, on_divergence="return")
-    t_serial = time.perf_counter() - t1
-    t2 = time.perf_counter()
-    ev(sample)
-    t_batch = time.perf_counter() - t2
-
-    # the two margins of the issue (paper's eq (33), true loop) >= delta, and every test's
-    # margin >= its own threshold (full loop: s-plane, delta_full)
-    margins_ok = (all(tuned["margins"][k] >= DEFAULT_DELTA for k in ("paper", "true"))
-                  and all(tuned["margins"][k] >= tuned["thresholds"][k] for k in tuned["margins"])
-                  and bool(tuned["stable_with_margin"]))
+    root = Path(tempfile.mkdtemp(prefix="bench_tune_"))
+    load = os.getloadavg()
+    runs = {mode: _run(mode, args, root) for mode in ("robust", "nominal")}
+    rob, nom = runs["robust"], runs["nominal"]
+    fr = rob["fractions"]["tuned"]
     report = {
-        "budget": args.budget,
-        "seed": args.seed,
-        "cores": available_cores(),
-        "fresh_cache": args.fresh_cache,
-        "wall_s": wall,
-        "timings": res.timings,
-        "counts": res.counts,
-        "paper": {"gains": paper["gains"], "itae": paper["metrics"]["itae"],
-                  "margins": paper["margins"], "feasible": paper["feasible"]},
-        "tuned": {"gains": tuned["gains"], "itae": tuned["metrics"]["itae"],
-                  "margins": tuned["margins"], "feasible": tuned["feasible"],
-                  "ts_error_max_ss_m": tuned["metrics"]["ts_error_max_ss_m"],
-                  "u_peak_ss_V": tuned["metrics"]["u_peak_ss_V"],
-                  "saturated_fraction_ss": tuned["metrics"]["saturated_fraction_ss"],
-                  "chatter": tuned["metrics"]["chatter"]},
-        "itae_ratio": res.ratio,
-        "reproduced_exactly": reproduced,
-        "throughput": {"candidates": len(sample), "serial_s": t_serial, "batched_s": t_batch,
-                       "ratio_serial_over_batched": t_serial / t_batch if t_batch else None},
+        "seed": args.seed, "cores": default_workers(), "fresh_cache": args.fresh_cache,
+        "load_average_at_start": load, "load_average_at_end": os.getloadavg(),
+        "runs": runs,
+        "robust_over_nominal": {"wall_s": rob["wall_s"] / nom["wall_s"],
+                                "simulations": rob["simulations"] / max(nom["simulations"], 1)},
         "targets": TARGETS,
         "met": {
-            "wall_s": wall < TARGETS["wall_s"],
-            "itae_ratio": res.ratio <= TARGETS["itae_ratio"],
-            "feasible": bool(tuned["feasible"]),
-            "margins_ge_delta": margins_ok,
-            "reproduced_exactly": reproduced,
+            "wall_s": rob["wall_s"] < TARGETS["wall_s"],
+            "no_diverged_chattering_saturated": all(fr[k] == 0 for k in
+                                                    ("diverged", "chattering", "saturated")),
+            "itae_q95_ratio": rob["itae_q95_ratio"] <= TARGETS["itae_q95_ratio"],
         },
     }
     if args.json:
         print(json.dumps(to_jsonable(report), indent=2))
     else:
-        print(res.table())
-        print()
-        print(f"wall time {wall:.1f} s (target < {TARGETS['wall_s']:.0f} s) on "
-              f"{report['cores']} cores; {res.counts['evaluated']} candidates, "
-              f"{res.counts['rejected']} rejected before simulation")
-        print(f"ITAE tuned / paper = {res.ratio:.4f} (target <= {TARGETS['itae_ratio']})")
-        print(f"simulate(tuned.toml) reproduces the metrics exactly: {reproduced}")
-        tp = report["throughput"]
-        print(f"{tp['candidates']} candidates: one by one {tp['serial_s']:.2f} s, batched "
-              f"{tp['batched_s']:.2f} s, ratio {tp['ratio_serial_over_batched']:.2f}")
-        print("targets met:", ", ".join(f"{k}={v}" for k, v in report["met"].items()))
-    write_json(tmp / "bench_tune.json", report)
-    if not args.out:
-        shutil.rmtree(tmp, ignore_errors=True)
+        rows = [
+            ("wall time [s]", "wall_s", ".1f"), ("candidates", "budget", "d"),
+            ("rejected before simulation", "rejected_before_simulation", "d"),
+            ("simulations in the search", "simulations", "d"),
+            ("certification simulations", "certification_simulations", "d"),
+            ("ITAE tuned/paper, nominal plant", "itae_ratio_nominal_plant", ".3g"),
+            ("q95 ITAE tuned/paper, certified", "itae_q95_ratio", ".3g"),
+        ]
+        print(f"fracctl tune paper-sim2, seed {args.seed}, {report['cores']} cores, load "
+              f"{load[0]:.1f} at start, {report['load_average_at_end'][0]:.1f} at end")
+        print(f"{'':<36}{'robust':>12}{'--nominal':>12}")
+        for label, key, spec in rows:
+            print(f"{label:<36}{format(rob[key], spec):>12}{format(nom[key], spec):>12}")
+        for k in ("diverged", "chattering", "saturated"):
+            print(f"{'certified fraction ' + k + ' (tuned)':<36}"
+                  f"{rob['fractions']['tuned'][k]:>12.3f}{nom['fractions']['tuned'][k]:>12.3f}")
+        print(f"{'certified fraction chattering (paper)':<36}"
+              f"{rob['fractions']['paper']['chattering']:>12.3f}"
+              f"{nom['fractions']['paper']['chattering']:>12.3f}")
+        print(f"{'binding constraint':<36}{rob['binding']!s:>12.12}{nom['binding']!s:>12.12}")
+        r = report["robust_over_nominal"]
+        print(f"robust / nominal: wall time {r['wall_s']:.2f}x, simulations "
+              f"{r['simulations']:.2f}x")
+        print("targets met (robust):", ", ".join(f"{k}={v}" for k, v in report["met"].items()))
+    write_json(root / "bench_tune.json", report)
+    shutil.rmtree(root, ignore_errors=True)
     return 0 if all(report["met"].values()) else 1
 
 

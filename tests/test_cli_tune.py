@@ -37,7 +37,8 @@ SPACE = ["--space", "kd=30:600,kp=300:5000,ki=500:5e4"]
     ],
 )
 def test_bad_input_exits_2_with_one_line(argv, message, capsys, tmp_path):
-    code = main(["tune", "--out", str(tmp_path / "o"), "--no-progress", *argv])
+    code = main(["tune", "--nominal", "--certify", "0",
+                 "--out", str(tmp_path / "o"), "--no-progress", *argv])
     err = capsys.readouterr().err
     assert code == 2
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
@@ -45,7 +46,8 @@ def test_bad_input_exits_2_with_one_line(argv, message, capsys, tmp_path):
 
 def test_no_stable_candidate_exits_1_with_the_reason(capsys, tmp_path):
     out = tmp_path / "o"
-    code = main(["tune", "--budget", "5", "--delta", "1.5", "--out", str(out), "--no-progress",
+    code = main(["tune", "--nominal", "--certify", "0",
+                 "--budget", "5", "--delta", "1.5", "--out", str(out), "--no-progress",
                  "--no-figures", *SHORT, *SPACE])
     err = capsys.readouterr().err
     assert code == 1 and "no stable candidate" in err
@@ -54,7 +56,8 @@ def test_no_stable_candidate_exits_1_with_the_reason(capsys, tmp_path):
 
 def test_tune_json_resume_and_simulate_reproduces(capsys, tmp_path):
     out = tmp_path / "run"
-    code = main(["tune", "paper-sim2", "--budget", "16", "--seed", "4", "--out", str(out),
+    code = main(["tune", "--nominal", "--certify", "0",
+                 "paper-sim2", "--budget", "16", "--seed", "4", "--out", str(out),
                  "--json", "--no-progress", "--no-figures", *SHORT, *SPACE])
     assert code == 0
     data = json.loads(capsys.readouterr().out)
@@ -78,7 +81,8 @@ def test_tune_json_resume_and_simulate_reproduces(capsys, tmp_path):
     assert sim["metrics"] == reported  # every metric, bit for bit
 
     # --resume with a larger budget: the 16 candidates come from the history
-    code = main(["tune", "--resume", str(out), "--budget", "24", "--no-progress",
+    code = main(["tune", "--nominal", "--certify", "0",
+                 "--resume", str(out), "--budget", "24", "--no-progress",
                  "--no-figures"])
     text = capsys.readouterr().out
     assert code == 0 and "16 from the history" in text and "tuned gains" in text
@@ -101,7 +105,8 @@ def test_ctrl_c_exits_130_and_keeps_the_history(monkeypatch, capsys, tmp_path):
 
     monkeypatch.setattr(evaluate.BatchEvaluator, "__call__", interrupted)
     out = tmp_path / "run"
-    code = main(["tune", "--budget", "40", "--out", str(out), "--no-progress", "--no-figures",
+    code = main(["tune", "--nominal", "--certify", "0",
+                 "--budget", "40", "--out", str(out), "--no-progress", "--no-figures",
                  *SHORT, *SPACE])
     assert code == 130 and "interrupted" in capsys.readouterr().err
     data = json.loads((out / "tuning.json").read_text())
@@ -112,7 +117,8 @@ def test_ctrl_c_exits_130_and_keeps_the_history(monkeypatch, capsys, tmp_path):
 
 def test_a_constraint_nobody_meets_exits_1_naming_it(capsys, tmp_path):
     # holding the arm against gravity needs about 13 V (notes section 3): 10 V is impossible
-    code = main(["tune", "--budget", "6", "--out", str(tmp_path / "o"), "--no-progress",
+    code = main(["tune", "--nominal", "--certify", "0",
+                 "--budget", "6", "--out", str(tmp_path / "o"), "--no-progress",
                  "--no-figures", "--constraint", "u_peak_ss_V<=10", *SHORT, *SPACE])
     err = capsys.readouterr().err
     assert code == 1 and "no feasible candidate" in err and "u_peak_ss_V <= 10" in err

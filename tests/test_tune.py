@@ -17,6 +17,13 @@ from fracctl.io import read_jsonl
 from fracctl.plants.fjedr_gates import stability_margins
 
 
+def tune_nominal(*args, **kwargs):
+    """The nominal tuner (these tests pin its behaviour; tests/test_tune_robust.py has the
+    robust default)."""
+    kwargs.setdefault("certify", 0)
+    return fracctl.tune(*args, nominal=True, **kwargs)
+
+
 class Counting:
     """Stand-in batch simulator: metrics of a smooth bowl; raises after ``stop_after`` calls."""
 
@@ -59,15 +66,15 @@ def test_bad_input_is_a_clear_error_before_any_simulation(kwargs, match):
     sim = Counting()
     kw = {"budget": 5, "progress": False, "evaluator": sim, **kwargs}
     with pytest.raises(ConfigError, match=match):
-        fracctl.tune(kw.pop("scenario", "paper-sim2"), **kw)
+        tune_nominal(kw.pop("scenario", "paper-sim2"), **kw)
     assert sim.seen == []
 
 
 def test_bad_options_leave_no_history_behind(tmp_path):
     with pytest.raises(ConfigError, match="workers"):
-        fracctl.tune("paper-sim2", budget=3, out=tmp_path, workers=0, progress=False)
+        tune_nominal("paper-sim2", budget=3, out=tmp_path, workers=0, progress=False)
     with pytest.raises(ConfigError, match="popsize"):
-        fracctl.tune("paper-sim2", budget=3, out=tmp_path, popsize=0, progress=False)
+        tune_nominal("paper-sim2", budget=3, out=tmp_path, popsize=0, progress=False)
     assert not (tmp_path / "history.jsonl").exists()
 
 
@@ -76,9 +83,9 @@ def test_out_and_resume_paths_are_checked(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
     with pytest.raises(ConfigError, match="is a file"):
-        fracctl.tune("paper-sim2", budget=3, out=f, evaluator=sim, progress=False)
+        tune_nominal("paper-sim2", budget=3, out=f, evaluator=sim, progress=False)
     with pytest.raises(ConfigError, match="no history.jsonl"):
-        fracctl.tune("paper-sim2", budget=3, resume=tmp_path, evaluator=sim, progress=False)
+        tune_nominal("paper-sim2", budget=3, resume=tmp_path, evaluator=sim, progress=False)
     assert sim.seen == []
 
 
@@ -97,7 +104,7 @@ def test_true_loop_margin_of_the_paper_gains():
 def test_no_stable_candidate_is_tuning_error_with_the_reason(tmp_path):
     sim = Counting()
     with pytest.raises(TuningError, match="no stable candidate") as info:
-        fracctl.tune("paper-sim2", budget=12, seed=0, delta=1.5, out=tmp_path, evaluator=sim,
+        tune_nominal("paper-sim2", budget=12, seed=0, delta=1.5, out=tmp_path, evaluator=sim,
                      progress=False)
     assert info.value.exit_code == 1
     assert len(sim.seen) == 1  # only the reference (the paper's gains) was simulated
@@ -112,7 +119,7 @@ def test_no_stable_candidate_is_tuning_error_with_the_reason(tmp_path):
 def test_ctrl_c_keeps_history_and_writes_partial_result(tmp_path):
     sim = Counting(stop_after=6)
     with pytest.raises(KeyboardInterrupt):
-        fracctl.tune("paper-sim2", budget=60, seed=2, out=tmp_path, evaluator=sim,
+        tune_nominal("paper-sim2", budget=60, seed=2, out=tmp_path, evaluator=sim,
                      progress=False)
     data = json.loads((tmp_path / "tuning.json").read_text())
     assert data["status"] == "interrupted" and "resume" in data["reason"]
@@ -122,7 +129,7 @@ def test_ctrl_c_keeps_history_and_writes_partial_result(tmp_path):
     assert len(simulated) == len(sim.seen)  # every finished simulation is in the history
     # a second run into the same directory must not overwrite it
     with pytest.raises(ConfigError, match="--resume"):
-        fracctl.tune("paper-sim2", budget=60, seed=2, out=tmp_path, evaluator=Counting(),
+        tune_nominal("paper-sim2", budget=60, seed=2, out=tmp_path, evaluator=Counting(),
                      progress=False)
 
 

@@ -23,6 +23,13 @@ from fracctl.stability import check_stability
 from fracctl.tuning.evaluate import BatchEvaluator
 from fracctl.tuning.space import candidate_key
 
+
+def tune_nominal(*args, **kwargs):
+    """The nominal tuner (these tests pin its behaviour; tests/test_tune_robust.py has the
+    robust default)."""
+    kwargs.setdefault("certify", 0)
+    return fracctl.tune(*args, nominal=True, **kwargs)
+
 SHORT = {"sim.duration": 2.0, "sim.t_ss": 1.0}
 SPACE = {"kd": (30.0, 600.0), "kp": (300.0, 5000.0), "ki": (500.0, 5.0e4)}
 DELTA = 0.05
@@ -54,7 +61,7 @@ class Recording:
 def run_a(short, tmp_path_factory):
     out = tmp_path_factory.mktemp("tune_a")
     rec = Recording(short)
-    res = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=out,
+    res = tune_nominal(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=out,
                        progress=False, evaluator=rec)
     return res, rec, out
 
@@ -133,7 +140,7 @@ def test_same_seed_same_history_whatever_the_workers(run_a, short, tmp_path):
     res, _, out = run_a
     rec = Recording(short, workers=2)  # two worker processes
     try:
-        res2 = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
+        res2 = tune_nominal(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
                             progress=False, evaluator=rec, figures=False)
         assert isinstance(rec.inner._executor, LocalExecutor)  # the batches ran in the pool
     finally:
@@ -147,12 +154,12 @@ def test_interrupted_run_resumes_to_the_same_result(run_a, short, tmp_path):
     res, _, out = run_a
     first = Recording(short, stop_after_calls=2)
     with pytest.raises(KeyboardInterrupt):
-        fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
+        tune_nominal(short, space=SPACE, budget=24, seed=11, delta=DELTA, out=tmp_path,
                      progress=False, evaluator=first, figures=False)
     assert json.loads((tmp_path / "tuning.json").read_text())["status"] == "interrupted"
     done = {r["key"] for r in read_jsonl(tmp_path / "history.jsonl")[1:]}
     second = Recording(short)
-    res2 = fracctl.tune(short, space=SPACE, budget=24, seed=11, delta=DELTA, resume=tmp_path,
+    res2 = tune_nominal(short, space=SPACE, budget=24, seed=11, delta=DELTA, resume=tmp_path,
                         progress=False, evaluator=second, figures=False)
     assert not {candidate_key(c) for c in second.seen} & done
     assert res2.counts["from_history"] == len(done) - 1  # the reference is not counted
@@ -164,7 +171,7 @@ def test_gamma_in_the_space(short, tmp_path):
     # gamma on its 0.05 grid: every simulated gamma is a grid value, each gets its binary
     space = {**SPACE, "gamma": (0.55, 0.65)}
     rec = Recording(short)
-    res = fracctl.tune(short, space=space, budget=10, seed=0, delta=DELTA, progress=False,
+    res = tune_nominal(short, space=space, budget=10, seed=0, delta=DELTA, progress=False,
                        evaluator=rec)
     gammas = {c["gamma"] for c in rec.seen}
     assert gammas <= {0.55, 0.6, 0.65}
@@ -178,7 +185,7 @@ def test_inner_loop_parameters_reach_the_simulator(short):
     # (epsilon < ~0.05 at rho = 2) makes the ~92 Hz mode unstable (notes section 5)
     space = {"kd": (30.0, 600.0), "c1": (5.0, 50.0), "rho": (1.0, 4.0), "epsilon": (0.02, 0.5)}
     rec = Recording(short)
-    res = fracctl.tune(short, space=space, budget=16, seed=3, delta=DELTA, progress=False,
+    res = tune_nominal(short, space=space, budget=16, seed=3, delta=DELTA, progress=False,
                        evaluator=rec)
     assert rec.seen[0] == {"kd": 90.0, "c1": 10.0, "rho": 2.0, "epsilon": 0.2}  # the paper's
     tests = StabilityTests(short, inner=True)

@@ -29,14 +29,28 @@ from ._common import (
 HELP = "tune the gains under the stability constraint (paper gains vs tuned gains)"
 
 DESCRIPTION = """\
-Tune the controller gains of SCENARIO (default paper-sim2): a seeded Sobol' design, then
-CMA-ES from its best point.
+Tune the controller of SCENARIO (default paper-sim2) for every plant of its [uncertainty]
+table: a seeded Sobol' design, then CMA-ES from its best point, over kd, kp, ki, gamma (0.1
+grid) and the estimates R_hat, k_b_hat (R_hat_frac, kb_hat_frac: fractions of the nominal
+motor).
 
-Every candidate is checked first with the commensurate-order test |arg w| > pi/(2m) + delta
-(and an s-plane margin >= --delta-s) on the paper's polynomial (eq 33) and on the true
-per-joint closed loop (notes section 4), and on the whole linearised joint loop with the
-inner SMC loop (s-plane margin >= --delta-full: the ~92 Hz mode of notes section 5 that
-makes the voltage chatter); a candidate that fails is rejected without simulation.  The
+Robust design (the default): every candidate must pass the design check of `fracctl check`
+(the same linearised loops with the sampled hold: slow-root damping >= 0.4, inner-loop
+damping >= 0.1) on the nominal plant and on the worst plants of the uncertainty box, found
+without simulation (sensitivities, the predicted worst vertex, a local search); a candidate
+that fails any of them is rejected before any simulation.  The others are simulated on the
+nominal plant, two worst plants and four sampled plants (--plant-set, --plant-samples); the
+objective is the q95 ITAE over them (--risk), every constraint must hold on every one.  At
+the end a fresh Monte-Carlo (--certify 200 samples, another seed) compares the tuned gains
+with the paper's through the machinery of `fracctl robust` (tuning.json "certification",
+certification.png).  An uncertainty no design can hold exits 1 naming the range.
+
+With --nominal (the nominal design, for comparison) every candidate is checked first with
+the commensurate-order test |arg w| > pi/(2m) + delta (and an s-plane margin >= --delta-s)
+on the paper's polynomial (eq 33) and on the true per-joint closed loop
+(docs/paper-notes.md §4), and on the whole linearised joint loop with the inner SMC loop
+(s-plane margin >= --delta-full: the ~92 Hz mode of docs/paper-notes.md §5 that makes the
+voltage chatter); a candidate that fails is rejected without simulation.  The
 others are simulated and scored by the ITAE of the tracking error subject to |u| <= v_max
 and no saturation in steady state, no chatter and no divergence.  At the end a table
 compares the paper's gains with the tuned ones (ITAE, errors, voltage, saturation, chatter,
@@ -49,6 +63,7 @@ is there; an explicit --out DIR holding a history is never overwritten: use --re
   tuning.json    paper vs tuned gains, metrics, margins, counts, settings, timings
   tuned.toml     the tuned scenario: `fracctl simulate DIR/tuned.toml` reproduces its metrics
   error_norm.png, voltages.png   paper vs tuned
+  certification.png, certification/   the certification's distributions and studies
   summary.md     the one-page summary
 
 Ctrl-C keeps the history (and a partial tuning.json); --resume DIR continues from it without
@@ -62,16 +77,19 @@ EPILOG = """examples:
   fracctl tune paper-sim1 --space all --delta 0.03 --json
   fracctl tune paper-sim2 --space kd=20:400,kp=200:5000,ki=200:2e4,gamma=0.3:0.9
   fracctl tune --objective ts_error_rms_ss_m --constraint "u_peak_ss_V<=30"
+  fracctl tune --nominal --certify 0
+  fracctl tune --scheduler tcp://127.0.0.1:8786 --risk max
 """
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``fracctl tune``."""
-    from ..tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA
+    from ..tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA, DEFAULT_ROBUST_BUDGET
 
     add_scenario(parser, optional="default paper-sim2; with --resume: the history's")
     add_out(parser, "./fracctl-out/tune-<scenario name>")
     parser.add_argument("--budget", metavar="N", type=integer_arg, default=None,
-                        help=f"candidates to evaluate (default {DEFAULT_BUDGET})")
+                        help=f"candidates to evaluate (default {DEFAULT_ROBUST_BUDGET}; "
+                             f"{DEFAULT_BUDGET} with --nominal)")
     parser.add_argument("--seed", metavar="S", type=integer_arg, default=None,
                         help="seed of the search (default 0; with --resume: the history's)")
     parser.add_argument("--resume", metavar="DIR", default=None,
@@ -90,8 +108,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="margin compared with delta: w = the paper's |arg w| - pi/(2m) "
                              "(default), s = the s-plane angle |arg s| - pi/2 (independent of m)")
     parser.add_argument("--space", metavar="SPEC", default=None,
-                        help="'outer' (kd,kp,ki,gamma; default), 'all' (+ c1,rho,epsilon), "
-                             "names 'kd,kp', or bounds 'kd=5:500,gamma=0.3:0.9'")
+                        help="default: kd,kp,ki,gamma (0.1 grid),R_hat_frac,kb_hat_frac "
+                             "(robust) or 'outer' (--nominal); 'all' (+ c1,rho,epsilon), "
+                             "'estimates', names 'kd,kp', or bounds 'kd=5:500,gamma=0.3:0.9'")
     parser.add_argument("--objective", metavar="METRIC", default=None,
                         help="simulation metric to minimise (default itae; e.g. "
                              "ts_error_rms_ss_m)")
@@ -104,6 +123,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="CMA-ES population (default 4 + 3 ln n)")
     parser.add_argument("--workers", metavar="N", type=integer_arg, default=None,
                         help="parallel simulations (default: available cores)")
+    parser.add_argument("--nominal", action="store_true",
+                        help="design for the nominal plant only (the gates above; the tuner "
+                             "before robust design) instead of the scenario's uncertainty")
+    parser.add_argument("--risk", metavar="MEASURE", default=None,
+                        help="risk measure of the objective over the plant set: q95 "
+                             "(default), q90, max, mean")
+    parser.add_argument("--plant-set", metavar="KIND", default=None,
+                        help="plants simulated per candidate: adversarial (default: nominal + "
+                             "the linear analysis' worst plants + sampled), sampled")
+    parser.add_argument("--plant-samples", metavar="N", type=integer_arg, default=None,
+                        help="sampled plants per candidate (default 4)")
+    parser.add_argument("--scheduler", metavar="ADDR", default=None,
+                        help="where candidate x plant simulations run: local (default) or "
+                             "tcp://HOST:PORT (a Dask scheduler), as fracctl robust")
+    parser.add_argument("--certify", metavar="N", type=integer_arg, default=None,
+                        help="fresh Monte-Carlo samples certifying tuned vs paper gains at "
+                             "the end (default 200; 0: none)")
+    parser.add_argument("--certify-seed", metavar="S", type=integer_arg, default=None,
+                        help="seed of the certification (default: seed + 1000003)")
     add_set(parser, "sim.duration=10")
     parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -114,7 +152,7 @@ def parse_space(text: str | None):
     if text is None:
         return None
     text = text.strip()
-    if text in ("outer", "all", "outer+inner"):
+    if text in ("outer", "all", "outer+inner", "estimates", "all+estimates"):
         return text
     if "=" not in text:
         return [t.strip() for t in text.split(",") if t.strip()]
@@ -170,7 +208,6 @@ def run(args: argparse.Namespace) -> int:
     from ..io import to_jsonable
     from ..scenario import Scenario, load_scenario
     from ..tuning.core import (
-        DEFAULT_BUDGET,
         DEFAULT_DELTA,
         DEFAULT_DELTA_FULL,
         DEFAULT_DELTA_S,
@@ -187,6 +224,8 @@ def run(args: argparse.Namespace) -> int:
     seed, delta, popsize, margin = args.seed, args.delta, args.popsize, args.margin
     initial = None
     delta_full, delta_s = args.delta_full, args.delta_s
+    nominal, risk, plant_set = args.nominal, args.risk, args.plant_set
+    plant_samples = args.plant_samples
     if args.resume is not None:
         header = _from_history(Path(args.resume))
         if args.scenario is None and not overrides:
@@ -208,6 +247,13 @@ def run(args: argparse.Namespace) -> int:
             delta_s = header["delta_s"]
         if args.objective is None and not extra and "objective" in header:
             objective = Objective.from_dict(header["objective"])
+        robust = header.get("robust")
+        nominal = nominal or robust is None
+        if robust:
+            risk = robust.get("risk") if risk is None else risk
+            plant_set = robust.get("plant_set") if plant_set is None else plant_set
+            if plant_samples is None:
+                plant_samples = robust.get("plant_samples")
         out = None
     else:
         scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
@@ -224,7 +270,7 @@ def run(args: argparse.Namespace) -> int:
         scenario,
         space=space,
         objective=objective,
-        budget=DEFAULT_BUDGET if args.budget is None else args.budget,
+        budget=args.budget,
         seed=0 if seed is None else seed,
         delta=DEFAULT_DELTA if delta is None else delta,
         delta_s=DEFAULT_DELTA_S if delta_s is None else delta_s,
@@ -237,6 +283,13 @@ def run(args: argparse.Namespace) -> int:
         workers=args.workers,
         margin="w" if margin is None else margin,
         figures=not args.no_figures,
+        nominal=True if nominal else None,
+        risk="q95" if risk is None else risk,
+        plant_set="adversarial" if plant_set is None else plant_set,
+        plant_samples=plant_samples,
+        scheduler=args.scheduler,
+        certify=200 if args.certify is None else args.certify,
+        certify_seed=args.certify_seed,
     )
     if args.json:
         print(json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False))

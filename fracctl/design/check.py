@@ -67,6 +67,7 @@ def check_joint(
     min_damping: float = DEFAULT_MIN_DAMPING,
     inner_min_damping: float = DEFAULT_INNER_MIN_DAMPING,
     h: float = 0.0,
+    margins: bool = True,
     **options: Any,
 ) -> JointCheck:
     """Run the whole design check of one joint (module docstring (d)).
@@ -77,14 +78,15 @@ def check_joint(
     loop, roots at or above half the electromechanical frequency are inner-loop modes and are
     judged by ``inner_min_damping``). Each warning says whether the paper's test passes (the
     case the paper cannot see). ``h`` is the controller's sample period [s] for the inner and
-    full loops (0: continuous; see :func:`inner_loop`).
+    full loops (0: continuous; see :func:`inner_loop`). ``margins=False`` skips the loops'
+    gain/phase margins (no warning depends on them; the robust tuner checks many plants).
     """
     zmin = in_range("min_damping", min_damping, -1.0, 1.0, lo_closed=True, hi_closed=True)
     zin = in_range(
         "inner_min_damping", inner_min_damping, -1.0, 1.0, lo_closed=True, hi_closed=True
     )
     il = inner_loop(plant, inner, h=h)
-    loops = true_loop(plant, outer, inner, h=h, **options)
+    loops = true_loop(plant, outer, inner, h=h, margins=margins, **options)
     paper = loops["paper"]
     tag = "although the paper's test passes" if paper.stable else "and the paper's test fails"
     warns: list[str] = []

@@ -185,6 +185,29 @@ class FJEDRPlant:
                                         threads=self.threads)
         return self._spec
 
+    # -- robust design (fracctl.tuning.robust_setup) ----------------------------------------
+    def robust_space(self) -> Any:
+        """The robust tuner's default space (:data:`fracctl.tuning.space.ROBUST_PARAMETERS`)."""
+        from ..tuning.space import ROBUST_PARAMETERS, SearchSpace
+
+        return SearchSpace(ROBUST_PARAMETERS, known=tuple(self.parameters()))
+
+    def robust_gate(self, reference: Mapping[str, float]) -> Any:
+        """The design check over the uncertainty box for candidates completed by ``reference``
+        (:class:`~fracctl.plants.fjedr_plantset.LinearGate`)."""
+        from .fjedr_plantset import LinearGate, UncertaintyBox
+
+        base, ref = self.scenario, dict(reference)
+        return LinearGate(base, UncertaintyBox(base),
+                          lambda cand: with_values(base, {**ref, **cand}))
+
+    def check_uncertainty(self, space: Any, reference: Mapping[str, float]) -> dict:
+        """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold
+        (:func:`~fracctl.plants.fjedr_plantset.check_possible`)."""
+        from .fjedr_plantset import check_possible
+
+        return check_possible(self.scenario, space, reference)
+
     # -- Monte-Carlo -------------------------------------------------------------------------
     def nominal(self) -> dict[str, np.ndarray]:
         """Nominal values of :data:`~fracctl.plants.fjedr_params.UNCERTAIN`."""

@@ -2,10 +2,12 @@
 
 Tunable parameters are the controller fields :data:`TUNABLE` (``kd, kp, ki, gamma, c1, rho,
 epsilon``; the names a search space and ``tuning.json`` use, keys ``controller.<name>`` of the
-scenario). Uncertain parameters are the true plant's :data:`UNCERTAIN` (``links.mass``,
-``motors.R``, ..., ``disturbance.amplitude``: the scenario keys without ``robot.``,
-:mod:`fracctl.uncertainty`). :func:`full_key` maps every accepted name to its dotted scenario
-key; :func:`with_values` sets any mix of them.
+scenario) and the motor-model estimates :data:`ESTIMATES` as fractions of the nominal motor
+(``R_hat_frac``: ``controller.R_hat = R_hat_frac * robot.motors.R`` on every joint;
+``kb_hat_frac`` likewise with ``k_b``). Uncertain parameters are the true plant's
+:data:`UNCERTAIN` (``links.mass``, ``motors.R``, ..., ``disturbance.amplitude``: the scenario
+keys without ``robot.``, :mod:`fracctl.uncertainty`). :func:`full_key` maps every accepted
+name to its dotted scenario key; :func:`with_values` sets any mix of them.
 """
 
 from __future__ import annotations
@@ -17,10 +19,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..tuning.space import INNER, OUTER
+from ..tuning.space import ESTIMATES, INNER, OUTER
 from ..uncertainty import PLANT_PARAMETERS
 
-__all__ = ["TUNABLE", "UNCERTAIN", "full_key", "tunable_values", "uncertain_values",
+__all__ = ["TUNABLE", "ESTIMATES", "UNCERTAIN", "full_key", "tunable_values", "uncertain_values",
            "with_values"]
 
 #: Controller fields the tuner may change (names of :class:`fracctl.controllers.ControllerConfig`).
@@ -45,10 +47,35 @@ def full_key(name: str) -> str:
     )
 
 
+#: Estimate name -> (controller field, motor field) of the fraction.
+_ESTIMATE_FIELDS = {"R_hat_frac": ("R_hat", "R"), "kb_hat_frac": ("kb_hat", "k_b")}
+
+
 def tunable_values(scenario: Any) -> dict[str, float]:
-    """The tunable parameters of a scenario's controller, ``{name: value}``."""
+    """The tunable parameters of a scenario's controller, ``{name: value}``: the fields of
+    :data:`TUNABLE`, and each estimate of :data:`ESTIMATES` whose fraction of the nominal motor
+    is the same on every joint (a searchable fraction must reproduce the scenario)."""
     c = scenario.controller
-    return {name: float(getattr(c, name)) for name in TUNABLE}
+    out = {name: float(getattr(c, name)) for name in TUNABLE}
+    for name, (ctrl, motor) in _ESTIMATE_FIELDS.items():
+        ratios = [a / b for a, b in zip(getattr(c, ctrl), getattr(scenario.robot.motors, motor),
+                                        strict=True)]
+        if max(ratios) - min(ratios) <= 1e-12 * max(abs(r) for r in ratios):
+            out[name] = float(ratios[0])
+    return out
+
+
+def _estimate(scenario: Any, name: str, value: Any) -> tuple[str, tuple[float, ...]]:
+    """(controller field, per-joint values) of an estimate fraction; the scenario's own values
+    where they already have that fraction (no rounding drift)."""
+    ctrl, motor = _ESTIMATE_FIELDS[name]
+    frac = float(value)
+    old = getattr(scenario.controller, ctrl)
+    new = []
+    for cur, nom in zip(old, getattr(scenario.robot.motors, motor), strict=True):
+        target = frac * nom
+        new.append(cur if abs(cur - target) <= 1e-12 * abs(target) else target)
+    return ctrl, tuple(new)
 
 
 def uncertain_values(scenario: Any) -> dict[str, np.ndarray]:
@@ -71,6 +98,10 @@ def with_values(scenario: Any, values: Mapping[str, Any], *, name: str | None = 
     groups: dict[str, dict[str, Any]] = {"controller": {}, "links": {}, "motors": {},
                                          "disturbance": {}}
     for key, value in values.items():
+        if key in _ESTIMATE_FIELDS:  # fractions of the incoming scenario's (nominal) motor
+            field, vals = _estimate(scenario, key, value)
+            groups["controller"][field] = vals
+            continue
         full = full_key(key)
         section, field = full.split(".")[-2:]
         if section == "controller":

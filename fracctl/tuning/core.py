@@ -15,6 +15,9 @@ Files written to ``out`` (every one atomically, :mod:`fracctl.io`):
     reported metrics exactly (they come from simulating that very file).
 ``error_norm.png``, ``voltages.png``
     paper vs tuned: the error norm of the controlled space and the motor voltages.
+``certification/paper``, ``certification/tuned``, ``certification.png``
+    the two studies of the final certification (``fracctl robust`` directories) and the
+    ITAE distributions of both designs (:mod:`fracctl.tuning.certify`).
 ``summary.md``
     the one-page summary: settings, the comparison table, counts, timings and figures.
 """
@@ -37,7 +40,9 @@ from ..progress import ProgressReporter
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
+from .plant_eval import check_plant_set, check_risk
 from .result import TuningResult, comparison_table
+from .robust_setup import DEFAULT_PLANT_SAMPLES, DEFAULT_WORST, robust_problem
 from .search import (
     Problem,
     SearchOutcome,
@@ -54,15 +59,19 @@ from .space import as_space
 __all__ = [
     "tune",
     "DEFAULT_BUDGET",
+    "DEFAULT_ROBUST_BUDGET",
     "DEFAULT_DELTA",
     "DEFAULT_DELTA_S",
     "DEFAULT_DELTA_FULL",
     "DEFAULT_SCENARIO",
 ]
 
-#: Default number of candidates (stability-checked; about 40 % pass and are simulated).
-#: About 1 min on 2 cores from an empty compile cache, final simulations included.
+#: Default number of candidates of the nominal design (stability-checked; about 40 % pass
+#: and are simulated once each).
 DEFAULT_BUDGET = 480
+#: Default number of candidates of the robust design (each one that passes the robust gate is
+#: simulated on its plant set: seven plants by default).
+DEFAULT_ROBUST_BUDGET = 240
 #: Default stability margin delta [rad] of the paper's and the true-loop tests
 #: (|arg w| >= pi/(2m) + delta).
 DEFAULT_DELTA = 0.05
@@ -83,7 +92,7 @@ def tune(
     scenario: Any = DEFAULT_SCENARIO,
     space: Any = None,
     objective: Any = None,
-    budget: int = DEFAULT_BUDGET,
+    budget: int | None = None,
     seed: int = 0,
     *,
     delta: float = DEFAULT_DELTA,
@@ -101,6 +110,14 @@ def tune(
     figures: bool = True,
     evaluator: Callable | None = None,
     margins: Callable | None = None,
+    nominal: bool | None = None,
+    risk: str = "q95",
+    plant_set: str = "adversarial",
+    plant_samples: int | None = None,
+    worst_plants: int | None = None,
+    scheduler: Any = None,
+    certify: int = 200,
+    certify_seed: int | None = None,
 ) -> TuningResult:
     """Tune the controller of a plant under its stability gates.
 
@@ -126,8 +143,9 @@ def tune(
         ``kd, kp, ki, gamma``; ``"all"`` adds ``c1, rho, epsilon``.
     objective : None, str or Objective
         What to minimise and the constraints (:func:`fracctl.tuning.objective.as_objective`).
-    budget : int
-        Distinct candidates to evaluate (>= 1; default 480), the initial design included.
+    budget : int, optional
+        Distinct candidates to evaluate (>= 1), the initial design included; default 240
+        (robust design) or 480 (nominal design).
     seed : int
         Seed (>= 0): a seed fixes the whole run (history included), however many workers run.
     delta : float
@@ -166,6 +184,30 @@ def tune(
     evaluator, margins : callable, optional
         Replace the batch simulator or the stability tests (see
         :class:`fracctl.tuning.search.Problem`).
+    nominal : bool, optional
+        True: design for the nominal plant alone with the gates above (the tuner before robust
+        design). False: the robust design of :mod:`fracctl.tuning.robust_setup` -- every
+        candidate must pass the plant's robust gate (for the robot: the design check of
+        ``fracctl check``, sampled hold, on the nominal plant and on the worst plants of its
+        ``[uncertainty]`` box, found without simulation, :mod:`fracctl.plants.fjedr_plantset`)
+        and is then evaluated on its plant set; the objective is ``risk`` over the set and
+        every constraint holds on every plant. None (default): robust when the plant offers a
+        robust gate (the robot does), else nominal.
+    risk : {"q95", "q90", "max", "mean"}
+        Risk measure of the objective over the plant set (robust design).
+    plant_set : {"adversarial", "sampled"}
+        Plants evaluated per candidate: the nominal, ``worst_plants`` worst plants of the gate
+        (adversarial only) and ``plant_samples`` sampled plants (seeded by ``seed``).
+    plant_samples, worst_plants : int, optional
+        Defaults 4 and 2.
+    scheduler : str or Executor, optional
+        Where candidate x plant evaluations run: ``"local"`` (default, processes) or
+        ``"tcp://HOST:PORT"`` (a Dask scheduler), as ``fracctl robust --scheduler``.
+    certify : int
+        Fresh Monte-Carlo samples (:mod:`fracctl.tuning.certify`) of the tuned and the
+        starting design at the end (default 200; 0: none).
+    certify_seed : int, optional
+        Seed of the certification samples (default ``seed + 1000003``: never the search's).
 
     Returns
     -------
@@ -179,11 +221,18 @@ def tune(
         No candidate met every constraint (the message says why); exit code 1.
     """
     t_start = time.perf_counter()
-    budget = check_budget(budget)
+    check_risk(risk)
+    check_plant_set(plant_set)
     seed = check_seed(seed)
+    cert_opts = _certify_options(certify, certify_seed, seed, scheduler, workers, progress)
     delta = _check_delta("delta", delta)
     delta_full = _check_delta("delta_full", delta_full)
     plant = as_plant(scenario)
+    robust = _robust_mode(plant, nominal)
+    budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
+                          if budget is None else budget)
+    if space is None and robust:
+        space = plant.robust_space()
     sp = as_space(space, tuple(plant.parameters()), defaults=plant.search_parameters(),
                   presets=plant.space_presets())
     obj: Objective = as_objective(objective, None, base=plant.default_objective())
@@ -199,6 +248,16 @@ def tune(
                         delta_full=delta_full, searched=sp.names)
     batch = evaluator
     sim = None
+    rp = None
+    if robust:
+        plant.check_uncertainty(sp, reference)
+        rp = robust_problem(
+            plant, reference, seed=seed, metric=obj.metric, risk=risk, plant_set=plant_set,
+            plant_samples=DEFAULT_PLANT_SAMPLES if plant_samples is None else plant_samples,
+            worst=DEFAULT_WORST if worst_plants is None else worst_plants,
+            executor=scheduler, workers=workers, simulate=evaluator is None)
+        margins = rp.margins if margins is None else margins
+        batch = rp.evaluate if batch is None else batch
     if batch is None:
         sim = BatchEvaluator(plant, workers=workers)
 
@@ -210,9 +269,13 @@ def tune(
         "delta_s": delta_s, "delta_full": delta_full if full_loop else None,
         "space": sp.to_dict(),
         "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0, "initial": n_init,
+        "robust": None if rp is None else rp.settings,
+        "mode": "robust" if robust else "nominal", "certify": certify,
+        "scheduler": scheduler if isinstance(scheduler, str) else None,
     }
     header = {"scenario": plant.to_dict(),
-              **{k: v for k, v in settings.items() if k != "budget"}}
+              **{k: v for k, v in settings.items()
+                 if k not in ("budget", "mode", "certify", "scheduler")}}
     history = History(None if directory is None else directory / HISTORY_NAME, header,
                       resume=resume is not None)
 
@@ -223,7 +286,7 @@ def tune(
         space=sp, objective=obj, delta=delta,
         margins=margins if margins is not None else margins_of,
         evaluate=batch, reference={n: reference[n] for n in sp.names},
-        metric_keys=getattr(plant, "record_metrics", None),
+        metric_keys=_record_keys(plant, robust),
     )
     outcome = SearchOutcome()
     try:
@@ -232,6 +295,8 @@ def tune(
     finally:
         if sim is not None:
             sim.close()  # the worker processes
+        if rp is not None:
+            rp.close()
     t_search = time.perf_counter() - t_start
     if outcome.best is None:
         reason = _infeasible_reason(outcome, delta, budget)
@@ -239,12 +304,46 @@ def tune(
         raise TuningError(reason)
     try:
         return _finish(plant, reference, obj, delta, problem, outcome, settings, directory,
-                       figures, t_start, t_search)
+                       figures, t_start, t_search, certification=cert_opts,
+                       plant_sims=None if rp is None or rp.evaluate is None
+                       else rp.evaluate.simulations)
     except KeyboardInterrupt:
         _write_partial(directory, "interrupted", plant, outcome, settings, t_start,
                        "interrupted (Ctrl-C) during the final simulations; the search is "
                        "complete in the history: resume with --resume DIR")
         raise
+
+
+def _robust_mode(plant: Any, nominal: bool | None) -> bool:
+    """Whether the run is a robust design (see ``nominal`` of :func:`tune`)."""
+    able = all(hasattr(plant, m) for m in ("robust_gate", "robust_space", "check_uncertainty"))
+    if nominal is None:
+        return able
+    if not nominal and not able:
+        raise ConfigError(f"plant {plant.name!r} has no robust gate (an uncertainty model for "
+                          "the linearised design check); tune it with nominal=True")
+    return not nominal
+
+
+def _record_keys(plant: Any, robust: bool) -> tuple[str, ...] | None:
+    keys = getattr(plant, "record_metrics", None)
+    if keys is None or not robust:
+        return keys
+    return tuple(keys) + ("risk", "plants")
+
+
+def _certify_options(certify: Any, certify_seed: Any, seed: int, scheduler: Any,
+                     workers: int | None, progress: bool | None) -> dict | None:
+    """Validated options of the final certification (None: no certification)."""
+    from .._validate import integer
+    from .certify import certification_seed
+
+    if integer("certify", certify, 0) == 0:
+        return None
+    cs = certification_seed(seed) if certify_seed is None else check_seed(certify_seed)
+    return {"samples": int(certify), "seed": cs,
+            "executor": None if scheduler in (None, "local") else scheduler,
+            "workers": workers, "progress": progress}
 
 
 def _check_delta(name: str, value: object) -> float:
@@ -304,7 +403,8 @@ def _search(problem: Problem, plant: Any, budget: int, seed: int, history: Histo
 
 def _finish(plant: Any, reference: dict, obj: Objective, delta: float, problem: Problem,
             outcome: SearchOutcome, settings: dict, directory: Path | None, figures: bool,
-            t_start: float, t_search: float) -> TuningResult:
+            t_start: float, t_search: float, certification: dict | None = None,
+            plant_sims: int | None = None) -> TuningResult:
     """Full runs of the reference and the tuned parameters, the result and its files."""
     t0 = time.perf_counter()
     pool = [r for r in outcome.records if r["status"] == "feasible"]
@@ -339,19 +439,44 @@ def _finish(plant: Any, reference: dict, obj: Objective, delta: float, problem: 
     j_tuned = comparison["tuned"]["metrics"].get(obj.metric)
     ratio = (float(j_tuned) / float(j_paper)) if j_paper and j_tuned is not None \
         and float(j_paper) > 0 else math.nan
+    counts = _counts(outcome)
+    if plant_sims is not None:
+        counts["plant_simulations"] = plant_sims
+    extra = _evidence(problem, obj, rec, tuned, plant, certification, directory)
+    if "certification" in extra:
+        counts["certification_simulations"] = 2 * extra["certification"]["samples"]
     timings = {"search_s": t_search, "final_s": t_final,
+               "certify_s": extra.pop("certify_s", 0.0),
                "total_s": time.perf_counter() - t_start}
     result = TuningResult(
         scenario=_description(tuned), reference_scenario=_description(plant),
         params=dict(rec["params"]), gains=tuned.parameters(),
-        comparison=comparison, ratio=ratio, status=outcome.status, counts=_counts(outcome),
+        comparison=comparison, ratio=ratio, status=outcome.status, counts=counts,
         settings=settings, timings=timings,
         out=None if directory is None else os.fspath(directory),
         results={"paper": paper_res, "tuned": tuned_res},
+        certification=extra.get("certification"), warnings=extra["warnings"],
+        binding=extra["binding"],
     )
     if directory is not None:
         _write_outputs(directory, result, tuned, figures)
     return result
+
+
+def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: Any,
+              certification: dict | None, directory: Path | None) -> dict:
+    """Bound warnings, the binding constraint and (optionally) the certification."""
+    from .robust_setup import binding_constraint, bound_warnings
+
+    warns = bound_warnings(problem.space, rec["params"])
+    out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
+    if certification is not None:
+        from .certify import certify
+
+        t0 = time.perf_counter()
+        out["certification"] = certify(tuned, plant, out=directory, **certification)
+        out["certify_s"] = time.perf_counter() - t0
+    return out
 
 
 def _row(plant: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
@@ -370,7 +495,9 @@ def _row(plant: Any, res: Any, margins: Mapping[str, Any], obj: Objective,
         "margins_s": {k: m.get("margin_s") for k, m in margins.items()},
         "verdicts": {k: m["verdict"] for k, m in margins.items()},
         "thresholds": {k: m.get("threshold", delta) for k, m in margins.items()},
-        "polynomials": {k: m.get("polynomial") for k, m in margins.items()},
+        "polynomials": {k: m.get("polynomial") for k, m in margins.items()
+                        if m.get("polynomial") is not None},
+        "criteria": {k: m.get("criteria") for k, m in margins.items()},
         "sheets": {k: m.get("sheets") for k, m in margins.items()},
         "violations": viol,
         "stable_with_margin": stable,
@@ -399,9 +526,15 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int) -> str
 
         best = max(recs, key=worst)
         worst_margin = worst(best)
-        return (f"no stable candidate: all {n} candidates failed the stability test with "
-                f"margin >= delta = {delta:g} rad (largest margin found {worst_margin:.4g} at "
-                f"{best['params']}); widen the bounds or lower --delta")
+        failing = [k for k, m in best["margins"].items() if not m.get("passed", True)]
+        vertex = next((m["worst_vertex"] for m in best["margins"].values()
+                       if m.get("worst_vertex") and not m.get("passed", True)), None)
+        where = (f"; worst plant of the best: {', '.join(f'{k} {v}' for k, v in vertex.items())}"
+                 if vertex else "")
+        return (f"no stable candidate: all {n} candidates failed the stability test "
+                f"({', '.join(failing)}; largest margin found {worst_margin:.4g} at "
+                f"{best['params']}){where}; widen the bounds, lower --delta or narrow the "
+                "uncertainty")
     counts: dict[str, int] = {}
     for r in recs:
         if r["status"] == "infeasible":
@@ -444,8 +577,64 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
     if figures:
         runs = {"paper gains": result.results["paper"], "tuned gains": result.results["tuned"]}
         fig_files = plant.write_figures(runs, directory)
+        if result.certification is not None:
+            from .. import plotting
+            from .certify import certification_figure
+
+            plotting.save_figure(certification_figure(result.certification),
+                                 directory / "certification.png")
+            fig_files["certification"] = "certification.png"
     write_text(directory / "summary.md", summary_markdown(result, fig_files))
     write_json(directory / "tuning.json", result.to_dict())
+
+
+def _robust_markdown(result: TuningResult) -> list[str]:
+    """The summary's sections on the plant set, the warnings and the certification."""
+    from .certify import certification_table
+
+    lines: list[str] = []
+    rs = result.settings.get("robust")
+    if rs and rs.get("plant_set"):
+        lines += [
+            "## Robust design", "",
+            f"Every candidate passed the design check of `fracctl check` (sampled hold, h = "
+            f"{rs['h']:g} s: slow-root damping >= {rs['min_damping']:g}, inner-loop damping >= "
+            f"{rs['inner_min_damping']:g}) on the nominal plant and on the worst plants of the "
+            f"uncertainty box ({len(rs['box'])} coordinates), found by sensitivities, the "
+            "predicted worst vertex and a local search, before any simulation; then it was "
+            f"simulated on the nominal plant, {rs['worst_plants']} worst plants and "
+            f"{rs['plant_samples']} sampled plants (seed {rs['plant_seed']}); objective: "
+            f"{rs['risk']} of {result.settings['objective']['metric']} over those plants, "
+            "constraints on every one.", ""]
+    if result.binding:
+        b = result.binding
+        lines += [f"Binding constraint: **{b['name']}** ({b['value']:.4g} against "
+                  f"{b['limit']:g}).", ""]
+    for w in result.warnings:
+        lines += [f"- WARNING {w}"]
+    if result.warnings:
+        lines.append("")
+    if result.certification is not None:
+        lines += ["## Certification", "", "```", certification_table(result.certification),
+                  "```", ""]
+    return lines
+
+
+def _objective_line(s: Mapping[str, Any], obj: Mapping[str, Any], cons: str) -> str:
+    """The summary's objective sentence (robust or nominal design)."""
+    rs = s.get("robust")
+    if rs and rs.get("plant_set"):
+        return (f"Objective: minimise the **{rs['risk']} of {obj['metric']}** over each "
+                f"candidate's plant set subject to {cons} on every plant of the set, and the "
+                "design check on the nominal plant and on the worst plants of the uncertainty "
+                "box before any simulation (see Robust design below).")
+    return (f"Objective: minimise **{obj['metric']}** subject to {cons}; stability margins "
+            f"(paper's eq (33) and the true per-joint loop, docs/paper-notes.md §4) >= delta = "
+            f"{s['delta']:g} rad"
+            + (f" and s-plane margins >= {s['delta_s']:g} rad" if s.get("delta_s") else "")
+            + (f", and the full linearised loop with the inner SMC loop (docs/paper-notes.md "
+               f"§5) >= {s['delta_full']:g} rad in the s-plane" if s.get("delta_full") else "")
+            + ", all checked before any simulation.")
 
 
 def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
@@ -458,13 +647,7 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
     lines = [
         f"# fracctl tune: {ref.name}",
         "",
-        f"Objective: minimise **{obj['metric']}** subject to {cons}; stability margins "
-        f"(paper's eq (33) and the true per-joint loop, notes section 4) >= delta = "
-        f"{s['delta']:g} rad"
-        + (f" and s-plane margins >= {s['delta_s']:g} rad" if s.get("delta_s") else "")
-        + (f", and the full linearised loop with the inner SMC loop (notes section 5) >= "
-           f"{s['delta_full']:g} rad in the s-plane" if s.get("delta_full") else "")
-        + ", all checked before any simulation.",
+        _objective_line(s, obj, cons),
         "",
         f"Search: {s['initial']} seeded Sobol' points, then CMA-ES from the best; seed "
         f"{s['seed']}, population {s['popsize']}, budget {s['budget']} candidates; space: "
@@ -480,17 +663,20 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
         comparison_table(result.comparison, s),
         "```",
         "",
-        "Stability polynomials of the tuned gains:",
-        "",
     ]
-    for test, poly in result.comparison["tuned"]["polynomials"].items():
+    polys = result.comparison["tuned"].get("polynomials") or {}
+    if polys:
+        lines += ["Stability polynomials of the tuned gains:", ""]
+    for test, poly in polys.items():
         shown = format(FOPolynomial.parse(poly), ".6g") if isinstance(poly, str) else poly
         lines.append(f"- {test}: `{shown}` (m = {result.comparison['tuned']['sheets'][test]}"
                      + ("; the worst joint" if test != "paper" else "") + ")")
     paper = result.comparison["paper"]
     if not paper["feasible"]:
-        why = [f"{k} margin {num(v):.4g} < delta" for k, v in paper["margins"].items()
-               if not num(v) >= s["delta"]]
+        why = [f"{test}: {c.get('name', 'margin')} {num(c['value']):.4g} < "
+               f"{num(c['threshold']):g}"
+               for test, crit in (paper.get("criteria") or {}).items() for c in crit or []
+               if not num(c["value"]) >= num(c["threshold"])]
         why += [k for k, v in (paper.get("violations") or {}).items() if v > 0]
         lines += ["", "The paper's gains do not meet every requirement: " + "; ".join(why)
                   + "."]
@@ -508,6 +694,7 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
         "Reproduce: `fracctl simulate tuned.toml` gives the tuned column's metrics exactly.",
         "",
     ]
+    lines += _robust_markdown(result)
     if figures:
         lines += ["## Figures", ""]
         for name, path in figures.items():

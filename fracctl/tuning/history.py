@@ -22,7 +22,7 @@ __all__ = ["History", "HISTORY_NAME"]
 HISTORY_NAME = "history.jsonl"
 
 _HEADER_KEYS = ("scenario", "space", "objective", "delta", "margin", "delta_s", "delta_full",
-                "seed", "popsize", "sigma0", "initial")
+                "seed", "popsize", "sigma0", "initial", "robust")
 
 
 class History:

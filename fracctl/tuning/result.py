@@ -57,6 +57,12 @@ class TuningResult:
         Output directory.
     results : dict
         ``{"paper": SimResult, "tuned": SimResult}`` with full signals (not serialised).
+    certification : dict or None
+        The fresh Monte-Carlo of both designs (:func:`fracctl.tuning.certify.certify`).
+    warnings : list of str
+        Tuned values within 2 % of their (log) range of a bound.
+    binding : dict
+        The constraint with the least relative slack (``name``, ``value``, ``limit``).
     """
 
     scenario: Any
@@ -71,6 +77,9 @@ class TuningResult:
     timings: dict
     out: str | None = None
     results: dict = field(default_factory=dict, repr=False, compare=False)
+    certification: dict | None = None
+    warnings: list = field(default_factory=list)
+    binding: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """JSON-able summary (the content of ``DIR/tuning.json``)."""
@@ -86,11 +95,25 @@ class TuningResult:
             "timings": self.timings,
             "out": self.out,
             "tuned_scenario": self.scenario.to_dict() if self.scenario is not None else None,
+            "certification": _without_values(self.certification),
+            "warnings": list(self.warnings),
+            "binding": self.binding,
         }
 
     def table(self) -> str:
-        """The comparison table (paper gains against tuned gains)."""
-        return comparison_table(self.comparison, self.settings)
+        """The comparison table (paper gains against tuned gains), the warnings, the binding
+        constraint and the certification table."""
+        from .certify import certification_table
+
+        parts = [comparison_table(self.comparison, self.settings)]
+        parts += [f"WARNING {w}" for w in self.warnings]
+        if self.binding:
+            b = self.binding
+            parts.append(f"binding constraint: {b['name']} = {b['value']:.4g} (limit "
+                         f"{b['limit']:g})")
+        if self.certification is not None:
+            parts += ["", certification_table(self.certification)]
+        return "\n".join(parts)
 
     def __str__(self) -> str:
         return self.table()
@@ -107,6 +130,15 @@ class TuningResult:
         from ..errors import ConfigError
 
         raise ConfigError(f"kind must be 'error' or 'voltage'; got {kind!r}")
+
+
+def _without_values(cert: dict | None) -> dict | None:
+    """The certification entry without the per-plant ITAE lists (they live in the studies'
+    samples.jsonl)."""
+    if cert is None:
+        return None
+    return {k: ({kk: vv for kk, vv in v.items() if kk != "itae_values"}
+                if isinstance(v, dict) and "itae_values" in v else v) for k, v in cert.items()}
 
 
 def _space_of(scenario: Any) -> str:
@@ -147,7 +179,7 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
     cols = [c for c in ("paper", "tuned") if c in comparison]
     header = ["", *[f"{c} gains" for c in cols]]
     rows: list[list[str]] = []
-    names = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")
+    names = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon", "R_hat_frac", "kb_hat_frac")
     for n in names:
         vals = [comparison[c].get("gains", {}).get(n) for c in cols]
         if any(v is not None for v in vals):
@@ -171,6 +203,12 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
             if thr:
                 lab += f" (>= {thr:g})"
             rows.append([lab, *[_fmt(v, ".4f") for v in vals]])
+    for test in ("nominal", "plant set"):
+        crit = [comparison[c].get("criteria", {}).get(test) or [] for c in cols]
+        for k, cr in enumerate(crit[0] if crit else []):
+            vals = [cc[k]["value"] if len(cc) > k else None for cc in crit]
+            rows.append([f"design check, {test}: {cr['name']} (>= {cr['threshold']:g})",
+                         *[_fmt(v, ".4f") for v in vals]])
     rows.append(["meets every constraint",
                  *[_fmt(bool(comparison[c].get("feasible")), "") for c in cols]])
     widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header))]

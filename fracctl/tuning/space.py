@@ -12,17 +12,19 @@ and 2 (``K_d = 70 | 90``, ``K_p = 1400 | 1000``, ``K_I = 2000``, ``gamma = 0.8 |
 either side of the paper's outer gains; what really bounds the gains is the stability tests
 (the true loop caps K_I, the full loop with the inner SMC loop caps K_d and gamma):
 
-========= ============== ======= ============================================================
-name      bounds         scale   role
-========= ============== ======= ============================================================
-kd        [5, 2000]      log     K_d of the outer FO-PID^gamma law, eqs (21)/(50)
-kp        [5, 2e4]       log     K_p, eqs (21)/(50)
-ki        [50, 2e5]      log     K_I, eqs (21)/(50)
-gamma     [0.1, 0.9]     grid    gamma (step 0.05; 0 < gamma < 1 for the D^gamma operator)
-c1        [1, 200]       log     c_1 of the sliding surface (13)
-rho       [0.5, 3]       linear  rho [V] of the SMC law (20); above ~3 V it chatters (notes 5)
-epsilon   [0.02, 1]      log     boundary layer epsilon of (20)
-========= ============== ======= ============================================================
+=========== ============== ======= ============================================================
+name        bounds         scale   role
+=========== ============== ======= ============================================================
+kd          [5, 2000]      log     K_d of the outer FO-PID^gamma law, eqs (21)/(50)
+kp          [5, 2e4]       log     K_p, eqs (21)/(50)
+ki          [50, 2e5]      log     K_I, eqs (21)/(50)
+gamma       [0.1, 0.9]     grid    gamma (step 0.05, robust space 0.1; 0 < gamma < 1)
+c1          [1, 200]       log     c_1 of the sliding surface (13)
+rho         [0.5, 3]       linear  rho [V] of the SMC law (20); above ~3 V it chatters (§5)
+epsilon     [0.02, 1]      log     boundary layer epsilon of (20)
+R_hat_frac  [0.3, 1]       linear  R_hat / R of the nominal motor (20); R_hat >= R chatters
+kb_hat_frac [0.5, 1.5]     linear  k_b_hat / k_b of the nominal motor (20)
+=========== ============== ======= ============================================================
 
 ``gamma`` lives on a grid of step 0.05 so that the commensurate order of the characteristic
 pseudo-polynomials stays small (m <= 20; notes section 1) and the stability test exact.  The
@@ -48,7 +50,9 @@ __all__ = [
     "SearchSpace",
     "OUTER",
     "INNER",
+    "ESTIMATES",
     "DEFAULT_PARAMETERS",
+    "ROBUST_PARAMETERS",
     "PRESETS",
     "default_space",
     "as_space",
@@ -59,6 +63,8 @@ __all__ = [
 OUTER: tuple[str, ...] = ("kd", "kp", "ki", "gamma")
 #: Inner-loop (SMC) parameters, eqs (13), (20).
 INNER: tuple[str, ...] = ("c1", "rho", "epsilon")
+#: The controller's motor-model estimates as fractions of the nominal motor (eq (20)).
+ESTIMATES: tuple[str, ...] = ("R_hat_frac", "kb_hat_frac")
 
 _SCALES = ("log", "linear")
 
@@ -200,6 +206,8 @@ DOMAINS: dict[str, tuple[float, float]] = {
     "c1": (0.0, math.inf),
     "rho": (0.0, math.inf),
     "epsilon": (0.0, math.inf),
+    "R_hat_frac": (0.0, math.inf),
+    "kb_hat_frac": (0.0, math.inf),
 }
 
 #: Default parameters (see the module docstring for the reasons behind each bound).
@@ -211,7 +219,17 @@ DEFAULT_PARAMETERS: dict[str, Parameter] = {
     "c1": Parameter("c1", 1.0, 200.0, "log"),
     "rho": Parameter("rho", 0.5, 3.0, "linear", digits=3),
     "epsilon": Parameter("epsilon", 0.02, 1.0, "log", digits=3),
+    "R_hat_frac": Parameter("R_hat_frac", 0.3, 1.0, "linear", digits=3),
+    "kb_hat_frac": Parameter("kb_hat_frac", 0.5, 1.5, "linear", digits=3),
 }
+
+#: The robust tuner's default space: the outer gains with gamma on a 0.1 grid (one compiled
+#: simulator per distinct gamma, m <= 10 sheets) and the motor-model estimates of eq (20).
+ROBUST_PARAMETERS: tuple[Parameter, ...] = (
+    DEFAULT_PARAMETERS["kd"], DEFAULT_PARAMETERS["kp"], DEFAULT_PARAMETERS["ki"],
+    Parameter("gamma", 0.1, 0.9, "linear", step=0.1, domain=(0.0, 1.0)),
+    DEFAULT_PARAMETERS["R_hat_frac"], DEFAULT_PARAMETERS["kb_hat_frac"],
+)
 
 
 @dataclass(frozen=True)
@@ -227,7 +245,7 @@ class SearchSpace:
     """
 
     parameters: tuple[Parameter, ...]
-    known: tuple[str, ...] | None = field(default=OUTER + INNER)
+    known: tuple[str, ...] | None = field(default=OUTER + INNER + ESTIMATES)
 
     def __post_init__(self) -> None:
         params = tuple(self.parameters)
@@ -292,10 +310,12 @@ def default_space(inner: bool = False) -> SearchSpace:
 #: Named spaces of the paper's controller (``as_space("all")``); "default" when none is named.
 PRESETS: dict[str, tuple[str, ...]] = {
     "default": OUTER, "outer": OUTER, "all": OUTER + INNER, "outer+inner": OUTER + INNER,
+    "estimates": OUTER + ESTIMATES, "all+estimates": OUTER + INNER + ESTIMATES,
 }
 
 
-def as_space(spec: object = None, known: tuple[str, ...] | None = OUTER + INNER, *,
+def as_space(spec: object = None,
+             known: tuple[str, ...] | None = OUTER + INNER + ESTIMATES, *,
              defaults: Mapping[str, Parameter] | None = None,
              presets: Mapping[str, tuple[str, ...]] | None = None) -> SearchSpace:
     """Build a :class:`SearchSpace` from a user specification.

@@ -1,0 +1,153 @@
+"""The robust tuning problem: the plant's robust gate, the plant set and honest output.
+
+:func:`robust_problem` assembles, for :func:`fracctl.tune` without ``nominal``, the margins
+function (the plant's robust gate, e.g. :class:`~fracctl.plants.fjedr_plantset.LinearGate`:
+the design check on the nominal plant and the worst plants of the uncertainty box, no
+simulation) and the batch evaluator (:class:`~fracctl.tuning.plant_eval.PlantEvaluator`:
+nominal + worst + sampled plants on an executor of ``fracctl robust``).
+:func:`bound_warnings` and :func:`binding_constraint` describe the result honestly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from .plant_eval import PlantEvaluator, check_plant_set, check_risk
+from .space import SearchSpace, candidate_key
+
+__all__ = ["RobustProblem", "robust_problem", "bound_warnings", "binding_constraint",
+           "make_tuning_executor", "DEFAULT_PLANT_SAMPLES", "DEFAULT_WORST", "BOUND_FRACTION"]
+
+#: Sampled plants simulated per candidate (besides the nominal and the worst plants).
+DEFAULT_PLANT_SAMPLES = 4
+#: Worst plants of the gate simulated per candidate.
+DEFAULT_WORST = 2
+#: A tuned value within this fraction of its (log) range of a bound is reported.
+BOUND_FRACTION = 0.02
+
+
+@dataclass
+class RobustProblem:
+    """What :func:`robust_problem` returns: ``margins(candidate)``, ``evaluate(candidates)``
+    (None when an injected evaluator replaces it), the gate and the sampled plants."""
+
+    margins: Any
+    evaluate: PlantEvaluator | None
+    gate: Any
+    samples: list[dict]
+    settings: dict
+
+    def close(self) -> None:
+        """Close the executor."""
+        if self.evaluate is not None:
+            self.evaluate.close()
+
+
+def make_tuning_executor(scheduler: Any, workers: int | None) -> Any:
+    """The executor of candidate x plant runs: ``None``/``"local"`` forked local processes
+    (as the nominal tuner's), otherwise :func:`fracctl.execution.make_executor`
+    (``"serial"``, ``"dask"``, ``"tcp://HOST:PORT"`` or an Executor)."""
+    from ..execution import LocalExecutor, make_executor
+
+    if scheduler is None or scheduler == "local":
+        return LocalExecutor(workers, start_method="fork")
+    return make_executor(scheduler, workers=workers)
+
+
+def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, metric: str,
+                   risk: str = "q95", plant_set: str = "adversarial",
+                   plant_samples: int = DEFAULT_PLANT_SAMPLES, worst: int = DEFAULT_WORST,
+                   executor: Any = None, workers: int | None = None,
+                   simulate: bool = True) -> RobustProblem:
+    """The gate and the evaluator of a robust run (module docstring).
+
+    ``plant.robust_gate(reference)`` gives the gate; ``seed`` seeds the sampled plants
+    (sample ``i`` of :func:`fracctl.robustness.sample_parameters` with this seed, from the
+    plant's uncertainty); ``executor`` as in :func:`make_tuning_executor`; ``simulate=False``
+    builds the gate alone (an injected evaluator does the simulations).
+    """
+    from .._validate import integer
+    from ..robustness.sampling import sample_parameters
+
+    check_risk(risk)
+    check_plant_set(plant_set)
+    plant_samples = integer("plant_samples", plant_samples, 0)
+    worst = integer("worst_plants", worst, 0)
+    gate = plant.robust_gate(reference)
+    nominal_values = plant.nominal()
+    samples = [sample_parameters(plant.uncertainty, nominal_values, seed, i)
+               for i in range(plant_samples)]
+    nominal = gate.nominal_plant()
+    n_worst = worst if plant_set == "adversarial" else 0
+
+    def margins(cand: Mapping[str, float]) -> dict:
+        return gate(candidate_key(cand), cand)
+
+    def plants(cand: Mapping[str, float]) -> list[tuple[str, dict]]:
+        key = candidate_key(cand)
+        if key not in gate.worst:
+            gate(key, cand)
+        out = [("nominal", nominal)]
+        out += [("worst", p) for p in gate.worst[key][:n_worst]]
+        out += [("sampled", p) for p in samples]
+        return out
+
+    evaluator = None
+    if simulate:
+        ex = make_tuning_executor(executor, workers)
+        evaluator = PlantEvaluator(plant.evaluator(), reference, plants, ex, metric=metric,
+                                   measure=risk)
+    settings = {"risk": risk, "plant_set": plant_set, "plant_samples": plant_samples,
+                "worst_plants": n_worst, "plant_seed": seed, **gate.settings()}
+    return RobustProblem(margins, evaluator, gate, samples, settings)
+
+
+def bound_warnings(space: SearchSpace, params: Mapping[str, float],
+                   fraction: float = BOUND_FRACTION) -> list[str]:
+    """Warnings for tuned values within ``fraction`` of their (log) range of a bound."""
+    out = []
+    for p in space.parameters:
+        if p.name not in params:
+            continue
+        u = p.encode(params[p.name])
+        scale = "log" if p.scale == "log" else "linear"
+        if u <= fraction:
+            out.append(f"{p.name} = {params[p.name]:.4g} is within {fraction:.0%} of its "
+                       f"{scale} range of the lower bound {p.lo:g}")
+        elif u >= 1 - fraction:
+            out.append(f"{p.name} = {params[p.name]:.4g} is within {fraction:.0%} of its "
+                       f"{scale} range of the upper bound {p.hi:g}")
+    return out
+
+
+def binding_constraint(record: Mapping[str, Any], objective: Any,
+                       warnings: Sequence[str] = ()) -> dict:
+    """The constraint of the result with the least relative slack: a stability criterion
+    (on the nominal plant or the plant set) or a simulated constraint (at its worst plant);
+    ``bounds`` lists the bound warnings."""
+    best: dict[str, Any] | None = None
+    for test, rep in (record.get("margins") or {}).items():
+        for c in rep.get("criteria") or []:
+            thr, val = float(c["threshold"]), float(c["value"])
+            slack = (val - thr) / abs(thr) if thr else val
+            if best is None or slack < best["slack"]:
+                best = {"kind": "stability", "name": f"{test}: {c.get('name', 'margin')}",
+                        "value": val, "limit": thr, "slack": slack}
+    metrics = record.get("metrics") or {}
+    for con in objective.constraints:
+        if isinstance(con.limit, bool) or con.metric not in metrics or con.limit == 0:
+            continue  # "no saturation" or "not diverged" holds or not: no slack to compare
+        lim, val = float(con.limit), float(metrics[con.metric])
+        if not math.isfinite(val):
+            continue
+        slack = ((lim - val) if con.op == "<=" else (val - lim)) / abs(lim)
+        if best is None or slack < best["slack"]:
+            best = {"kind": "simulation", "name": str(con), "value": val, "limit": lim,
+                    "slack": slack}
+    if best is None:
+        return {}
+    best["bounds"] = list(warnings)
+    return best

@@ -1,0 +1,273 @@
+"""Robust tuning (the default of fracctl.tune): the design-check gate over the uncertainty box,
+candidate x plant simulations on the robust executors, certification, honest output.
+
+Tiny budgets and a 2 s horizon; gamma is kept out of the space (one compiled simulator).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import fracctl
+from fracctl import design
+from fracctl.cli import main
+from fracctl.errors import ConfigError
+from fracctl.io import read_jsonl
+from fracctl.plants.fjedr_params import tunable_values, with_values
+from fracctl.plants.fjedr_plantset import LinearGate, UncertaintyBox
+from fracctl.scenario import load_scenario
+from fracctl.simulation import simulate
+from fracctl.tuning.plant_eval import RISK_MEASURES, aggregate, risk
+from fracctl.tuning.robust_setup import binding_constraint, bound_warnings
+from fracctl.tuning.space import SearchSpace, as_space
+
+try:  # the real cluster of tests/test_dask_cluster.py: a dask scheduler + two dask workers
+    from test_dask_cluster import cluster  # noqa: F401
+except pytest.skip.Exception:  # distributed is not installed
+    pass
+
+SHORT = {"sim.duration": "2", "sim.t_ss": "1"}
+#: outer gains that pass the design check on the nominal plant (a robust run of paper-sim2)
+GAINS = {"controller.kd": "157.1", "controller.kp": "768.2", "controller.ki": "17420",
+         "controller.gamma": "0.7"}
+SPACE = {"kd": (60.0, 400.0), "kp": (200.0, 3000.0), "ki": (2000.0, 5e4),
+         "R_hat_frac": (0.4, 0.8)}
+
+
+def _scenario(**extra):
+    return load_scenario("paper-sim2").with_overrides({**SHORT, **GAINS, **extra})
+
+
+def _gate(sc):
+    ref = tunable_values(sc)
+    return LinearGate(sc, UncertaintyBox(sc), lambda c: with_values(sc, {**ref, **c}))
+
+
+class Counting:
+    """Stand-in evaluator: records what it is asked to simulate."""
+
+    def __init__(self):
+        self.seen = []
+
+    def __call__(self, cands):
+        self.seen += [dict(c) for c in cands]
+        return [{"itae": 1.0, "u_peak_ss_V": 20.0, "saturated_fraction_ss": 0.0,
+                 "chatter": 0.0, "diverged": False} for _ in cands]
+
+
+# ------------------------------------------------------------------------------- the gate
+def test_design_margins_say_pass_exactly_when_check_joint_has_no_warning():
+    sc = _scenario()
+    gate = _gate(sc)
+    rng = np.random.default_rng(3)
+    verdicts = []
+    for k in range(16):
+        cand = {"kd": float(rng.uniform(40, 600)), "kp": float(rng.uniform(100, 3000)),
+                "ki": float(rng.uniform(500, 4e4)), "R_hat_frac": float(rng.uniform(0.5, 0.95))}
+        scen = gate.apply(cand)
+        u = rng.uniform(-1, 1, gate.box.dim) if k % 2 else np.zeros(gate.box.dim)
+        for jc, m in gate.exact(scen, u):
+            ok = m["stable"] and m["outer"] >= gate.zmin and m["inner"] >= gate.zin
+            assert ok == jc.passed, (cand, jc.warnings, m)
+            verdicts.append(ok)
+    assert any(verdicts) and not all(verdicts)  # both outcomes were exercised
+
+
+def test_the_gate_finds_plants_worse_than_random_sampling():
+    sc = _scenario()
+    gate = _gate(sc)
+    cand = {"R_hat_frac": 0.6}
+    rep = gate("k", cand)
+    least = min(c["value"] - c["threshold"] for c in rep["plant set"]["criteria"])
+    scen = gate.apply(cand)
+    rng = np.random.default_rng(0)
+    sampled = []
+    for _ in range(24):
+        checks = gate.exact(scen, rng.uniform(-1, 1, gate.box.dim))
+        sampled.append(min(min(m["outer"] - gate.zmin, m["inner"] - gate.zin)
+                           for _, m in checks))
+    assert least <= min(sampled) + 1e-12
+    assert least < min(c["value"] - c["threshold"] for c in rep["nominal"]["criteria"])
+
+
+def test_a_vertex_unstable_candidate_is_rejected_before_any_simulation(tmp_path):
+    # R +-20 %: with R_hat = 0.8 R_nom the nominal inner loop is damped (0.18) but the plant
+    # R = 0.8 R_nom has R_hat/R = 1 (an unstable electromechanical mode)
+    sc = _scenario(**{"uncertainty.parameters": '["motors.R"]', "uncertainty.percent": "20"})
+    sim = Counting()
+    fracctl.tune(sc, space={"R_hat_frac": (0.6, 0.86)}, budget=8, seed=0, evaluator=sim,
+                 progress=False, certify=0, out=tmp_path, figures=False)
+    recs = [r for r in read_jsonl(tmp_path / "history.jsonl")[1:] if r["role"] == "search"]
+    simulated = {json.dumps(s, sort_keys=True) for s in sim.seen}
+    caught = 0
+    for r in recs:
+        nominal, full = r["margins"]["nominal"], r["margins"]["plant set"]
+        nominal_ok = nominal["verdict"] == "stable" and all(
+            c["value"] >= c["threshold"] for c in nominal["criteria"])
+        if nominal_ok and full["verdict"] == "unstable":
+            caught += 1
+            assert r["status"] == "rejected" and r["metrics"] is None
+            assert json.dumps(r["params"], sort_keys=True) not in simulated
+            assert full["worst_vertex"]["motors.R[0]"] == "lo" or \
+                full["worst_vertex"]["motors.R[1]"] == "lo"
+    assert caught >= 1 and len(sim.seen) >= 2  # some candidates did pass and were simulated
+    # the adversarial plant is real: simulated, it chatters between +-v_max
+    gate = _gate(sc)
+    gate("k", {"R_hat_frac": 0.8})
+    worst = gate.worst["k"][0]
+    res = simulate(with_values(gate.apply({"R_hat_frac": 0.8}), worst), on_divergence="return")
+    assert res.metrics["chatter"] > 20 or res.metrics["saturated_fraction_ss"] > 0.01
+
+
+# ------------------------------------------------------------------------ the real loop
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("robust")
+    res = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=1, out=out, progress=False,
+                       plant_samples=1, worst_plants=1, certify=6, workers=2)
+    return res, out
+
+
+def test_the_tuned_design_passes_fracctl_check(run, capsys):
+    res, out = run
+    check = design.analyse(load_scenario(out / "tuned.toml"))
+    assert check.passed, check.warnings
+    assert main(["check", str(out / "tuned.toml")]) == 0
+    capsys.readouterr()
+    # the gate's nominal criteria are those of the check's table
+    crit = res.comparison["tuned"]["criteria"]["nominal"]
+    outer = min(min(m.damping for lc in ("rigid", "flexible") for m in jc.loops[lc].roots
+                    if m.value.imag != 0) for jc in check.joints)
+    assert crit[0]["value"] <= outer + 1e-9
+
+
+def test_records_hold_every_plant_and_the_risk_of_the_objective(run):
+    res, out = run
+    recs = [r for r in read_jsonl(out / "history.jsonl")[1:] if r["status"] == "feasible"]
+    assert recs
+    for r in recs:
+        plants = r["metrics"]["plants"]
+        assert [p["kind"] for p in plants] == ["nominal", "worst", "sampled"]
+        vals = [p["itae"] for p in plants]
+        assert r["metrics"]["itae"] == pytest.approx(float(np.quantile(vals, 0.95)))
+        assert r["metrics"]["chatter"] == max(p["chatter"] for p in plants)
+
+
+def test_certification_is_a_fresh_monte_carlo_in_json_summary_and_figure(run):
+    res, out = run
+    data = json.loads((out / "tuning.json").read_text())
+    cert = data["certification"]
+    assert cert["samples"] == 6 and cert["seed"] == 1 + 1_000_003
+    study = json.loads((out / "certification" / "tuned" / "study.json").read_text())
+    assert study["seed"] == cert["seed"] and study["samples"] == 6
+    samples = read_jsonl(out / "certification" / "tuned" / "samples.jsonl")
+    itae = sorted(float(s["metrics"]["itae"]) for s in samples)
+    assert cert["tuned"]["metrics"]["itae"]["q95"] == pytest.approx(np.quantile(itae, 0.95))
+    assert cert["ratios"]["itae_q95"] == pytest.approx(
+        cert["tuned"]["metrics"]["itae"]["q95"] / cert["paper"]["metrics"]["itae"]["q95"])
+    assert (out / "certification.png").is_file()
+    summary = (out / "summary.md").read_text()
+    assert "## Certification" in summary and "certification.png" in summary
+    assert data["binding"]["name"] and isinstance(data["warnings"], list)
+
+
+def test_fixed_seed_gives_identical_results_and_resume_reevaluates_nothing(run, tmp_path):
+    res, out = run
+    again = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=1, out=tmp_path,
+                         progress=False, plant_samples=1, worst_plants=1, certify=0, workers=1)
+    a = [(r["key"], r["status"], r["cost"]) for r in read_jsonl(out / "history.jsonl")[1:]]
+    b = [(r["key"], r["status"], r["cost"]) for r in read_jsonl(tmp_path / "history.jsonl")[1:]]
+    assert a == b and again.params == res.params
+    resumed = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=1, resume=tmp_path,
+                           progress=False, plant_samples=1, worst_plants=1, certify=0)
+    assert resumed.counts["simulated"] == 0 and resumed.counts["from_history"] == 10
+    assert resumed.params == res.params
+
+
+# ------------------------------------------------------------------------ bad input, output
+def test_unknown_risk_measure_or_plant_set_exit_2_naming_the_accepted_values(capsys):
+    assert main(["tune", "--risk", "q99", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "q99" in err and all(m in err for m in RISK_MEASURES) and len(err.splitlines()) == 1
+    assert main(["tune", "--plant-set", "vertices", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "vertices" in err and "adversarial" in err and "sampled" in err
+
+
+def test_an_impossible_uncertainty_exits_1_naming_the_range(capsys, tmp_path):
+    code = main(["tune", "--set", "uncertainty.percent=60", "--out", str(tmp_path / "o"),
+                 "--no-progress", "--certify", "0"])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "+-60 %" in err and "motors.R" in err and "R_hat_frac in [0.3, 1]" in err
+
+
+def test_bound_warnings_follow_the_log_range():
+    sp = as_space({"kd": (5.0, 2000.0), "R_hat_frac": (0.3, 1.0)})
+    # u = ln(kd/5)/ln(400): 1800 -> 0.9824 (warn), 1700 -> 0.9729 (not); linear 0.31 -> 0.0143
+    w = bound_warnings(sp, {"kd": 1800.0, "R_hat_frac": 0.31})
+    assert len(w) == 2 and "upper bound 2000" in w[0] and "lower bound 0.3" in w[1]
+    assert bound_warnings(sp, {"kd": 1700.0, "R_hat_frac": 0.33}) == []
+
+
+def test_binding_constraint_is_the_least_relative_slack():
+    from fracctl.tuning.objective import default_objective
+
+    rec = {"margins": {"plant set": {"criteria": [
+        {"name": "outer damping", "value": 0.42, "threshold": 0.4},
+        {"name": "inner damping", "value": 0.2, "threshold": 0.1}]}},
+        "metrics": {"u_peak_ss_V": 39.0, "chatter": 0.2, "saturated_fraction_ss": 0.0,
+                    "diverged": False}}
+    b = binding_constraint(rec, default_objective(40.0))
+    assert b["name"] == "u_peak_ss_V <= 40" and b["slack"] == pytest.approx(1 / 40)
+    rec["metrics"]["u_peak_ss_V"] = 20.0
+    assert binding_constraint(rec, default_objective(40.0))["name"] == "plant set: outer damping"
+
+
+def test_risk_measures_and_aggregation():
+    x = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]
+    assert risk(x, "q95") == pytest.approx(6.7)  # 0.95 * 6 = 5.7: 6 + 0.7 (7 - 6)
+    assert risk(x, "max") == 7.0 and risk(x, "mean") == 4.0
+    assert math.isnan(risk([1.0, math.inf], "q95"))
+    with pytest.raises(ConfigError, match="q95, q90, max, mean"):
+        risk(x, "cvar")
+    outs = [{"status": "ok", "metrics": {"itae": v, "chatter": c}}
+            for v, c in ((1.0, 0.1), (3.0, 9.0))]
+    agg = aggregate(outs, ["nominal", "sampled"], "itae", "max")
+    assert agg["itae"] == 3.0 and agg["chatter"] == 9.0 and agg["diverged"] is False
+    outs[1]["status"] = "failed"
+    assert isinstance(aggregate(outs, ["nominal", "sampled"], "itae", "max"), Exception)
+
+
+def test_estimates_as_fractions_of_the_nominal_motor():
+    sc = load_scenario("paper-sim2")
+    ref = tunable_values(sc)
+    assert ref["R_hat_frac"] == pytest.approx(0.9) and ref["kb_hat_frac"] == pytest.approx(0.9)
+    assert with_values(sc, ref) == sc  # the reference fractions reproduce the scenario exactly
+    out = with_values(sc, {"R_hat_frac": 0.5, "kb_hat_frac": 1.2, "motors.R": [2.0, 2.0]})
+    # fractions of the incoming (nominal) motor, not of the sampled one
+    assert out.controller.R_hat == pytest.approx(tuple(0.5 * r for r in sc.robot.motors.R))
+    assert out.controller.kb_hat == pytest.approx(tuple(1.2 * k for k in sc.robot.motors.k_b))
+    assert out.robot.motors.R == (2.0, 2.0)
+    assert SearchSpace(as_space(["R_hat_frac"]).parameters).names == ("R_hat_frac",)
+    uneven = sc.with_overrides({"controller.R_hat": "[1.0, 1.44]"})
+    assert "R_hat_frac" not in tunable_values(uneven)  # no single fraction reproduces it
+
+
+# ------------------------------------------------------------------------ scale-out
+def test_a_real_dask_cluster_gives_the_local_results(run, tmp_path, cluster):  # noqa: F811
+    address = cluster["address"]
+    res, out = run
+    dask = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=1, out=tmp_path,
+                        progress=False, plant_samples=1, worst_plants=1, certify=0,
+                        scheduler=address)
+    local = read_jsonl(out / "history.jsonl")[1:]
+    remote = read_jsonl(tmp_path / "history.jsonl")[1:]
+    assert [(r["key"], r["status"], r["cost"], r["metrics"]) for r in remote] == \
+        [(r["key"], r["status"], r["cost"], r["metrics"]) for r in local]
+    assert dask.params == res.params
+    assert dask.settings["scheduler"] == address

@@ -64,8 +64,8 @@ def _run(mode: str, args: argparse.Namespace, root: Path) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from fracctl.io import to_jsonable, write_json
     from fracctl.execution import default_workers
+    from fracctl.io import to_jsonable, write_json
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--budget", type=int, default=None, help="both runs (default: each one's)")

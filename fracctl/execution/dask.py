@@ -1,7 +1,8 @@
 """Dask distributed: :class:`DaskExecutor` on a LocalCluster or an existing scheduler.
 
-``address="local"`` starts a LocalCluster of ``workers`` single-threaded worker processes,
-``"tcp://HOST:PORT"`` connects to an existing scheduler (failing within ``connect_timeout``
+``address="local"`` starts a LocalCluster in this process: one worker with ``workers`` threads
+(ready in milliseconds; the compiled simulator releases the GIL, so the threads fill the
+cores), ``"tcp://HOST:PORT"`` connects to an existing scheduler (failing within ``connect_timeout``
 seconds with a ConfigError when it cannot). The spec is scattered to every worker once
 (``broadcast=True``); tasks carry ``retries`` for errors raised inside a task, and tasks lost
 with a worker (``KilledWorker``, cancelled) are resubmitted. Dask is imported only when this
@@ -65,7 +66,8 @@ class DaskExecutor(Executor):
     address : str
         ``"local"`` (start a LocalCluster) or ``"tcp://HOST:PORT"`` of a running scheduler.
     workers : int, optional
-        Size of the LocalCluster (default: the usable cores); ignored for an existing cluster.
+        Threads of the LocalCluster's worker (default: the usable cores); ignored for an
+        existing cluster.
     connect_timeout : float
         Seconds to wait for the scheduler before a ConfigError.
     retries : int
@@ -110,9 +112,9 @@ class DaskExecutor(Executor):
         try:
             if self.address == "local":
                 self._cluster = distributed.LocalCluster(
-                    n_workers=self._workers,
-                    threads_per_worker=1,
-                    processes=True,
+                    n_workers=1,
+                    threads_per_worker=self._workers,
+                    processes=False,
                     dashboard_address=None,
                     silence_logs=logging.ERROR,
                 )

@@ -5,15 +5,18 @@ The pool's processes ignore SIGINT (Ctrl-C reaches the driver, which stops, keep
 wrote and shuts the pool down), run one BLAS/OpenMP thread each, and get the evaluator spec
 once from the pool initializer, which builds it. A worker that dies breaks the pool: the pool
 is restarted and unfinished batches are resubmitted up to ``max_attempts`` times, then
-reported as failed, never dropped. ``start_method="spawn"`` (default) starts clean processes
-(a script must guard its top level with ``if __name__ == "__main__":``); ``"fork"`` starts
-faster and needs no guard, but only where the caller runs no threads.
+reported as failed, never dropped. ``start_method="auto"`` (default) forks when the caller runs
+no other Python thread (the workers start in milliseconds with the simulator already loaded)
+and spawns otherwise; ``"spawn"`` starts clean processes (a script must guard its top level
+with ``if __name__ == "__main__":``); ``"fork"`` needs no guard, but only where the caller runs
+no threads.
 """
 
 from __future__ import annotations
 
 import os
 import signal
+import threading
 import time
 from collections.abc import Iterator, Sequence
 from typing import Any
@@ -28,7 +31,7 @@ __all__ = ["SerialExecutor", "LocalExecutor", "START_METHODS"]
 #: thread-count variables set to 1 for the local worker processes
 _SINGLE_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 #: how worker processes may be started
-START_METHODS = ("spawn", "fork")
+START_METHODS = ("auto", "spawn", "fork")
 
 
 class SerialExecutor(Executor):
@@ -88,7 +91,7 @@ class LocalExecutor(Executor):
         Number of processes (default: the usable cores).
     max_attempts : int
         Times a batch is tried when its worker process dies before it is reported failed.
-    start_method : {"spawn", "fork"}
+    start_method : {"auto", "spawn", "fork"}
         How the processes start (module docstring); ``"fork"`` falls back to ``"spawn"`` where
         the platform has no fork.
     """
@@ -96,7 +99,7 @@ class LocalExecutor(Executor):
     name = "local"
 
     def __init__(self, workers: int | None = None, *, max_attempts: int = 3,
-                 start_method: str = "spawn") -> None:
+                 start_method: str = "auto") -> None:
         self.slots = check_workers(workers)
         self.start_method = v.choice("start_method", start_method, START_METHODS)
         self.max_attempts = v.integer("max_attempts", max_attempts, 1)
@@ -119,6 +122,8 @@ class LocalExecutor(Executor):
                 self._env_set.append(var)
 
         method = self.start_method
+        if method == "auto":  # fork is safe (and about 20x faster to start) without threads
+            method = "fork" if threading.active_count() == 1 else "spawn"
         if method not in mp.get_all_start_methods():  # pragma: no cover - no fork on Windows
             method = "spawn"
         self._pool = ProcessPoolExecutor(

@@ -269,24 +269,19 @@ def write_report(
 ) -> dict[str, Path]:
     """Write the figures (unless ``figures`` is False) and ``summary.md`` into ``out``; return
     ``{name: path}``."""
-    from ..plotting import save_figure
+    from ..plotting import save_figures
 
-    written: dict[str, Path] = {}
+    figs: dict[str, Any] = {}
     metric = primary_metric(result, model)
-    if not figures:
-        pass
-    elif _panels(result):
-        written["metrics_hist"] = save_figure(hist_figure(result), out / "metrics_hist.png")
-        written["metrics_box"] = save_figure(box_figure(result), out / "metrics_box.png")
+    if figures and _panels(result):
+        figs["metrics_hist"] = hist_figure(result)
+        figs["metrics_box"] = box_figure(result)
     if figures and metric is not None:
-        written["sensitivity"] = save_figure(
-            sensitivity_figure(result, metric), out / "sensitivity.png"
-        )
+        figs["sensitivity"] = sensitivity_figure(result, metric)
         worst = result.metrics[metric]
-        figs = _worst_case_figures(model, result, worst["worst_parameters"], worst["worst_index"])
-        for name, fig in figs.items():
-            written[name] = save_figure(fig, out / f"{name}.png")
-        if figures and result.summary["chattering_indices"] and "chatter" in result.metrics:
+        figs.update(_worst_case_figures(model, result, worst["worst_parameters"],
+                                        worst["worst_index"]))
+        if result.summary["chattering_indices"] and "chatter" in result.metrics:
             # the worst tracking plant rarely is the chattering one: the error hides chatter
             # (paper-notes section 5), so the voltages of the worst chatterer are drawn too
             ch = result.metrics["chatter"]
@@ -294,14 +289,12 @@ def write_report(
             if worst_ch is not None:
                 from .. import plotting
 
-                fig = plotting.plot_voltages(
+                figs["worst_chatter_voltages"] = plotting.plot_voltages(
                     {f"worst chatter (sample {ch['worst_index']}, {ch['worst']:.0f} "
                      "reversals/s)": worst_ch},
                     title=f"{result.scenario}: voltages of the most chattering plant",
                 )
-                written["worst_chatter_voltages"] = save_figure(
-                    fig, out / "worst_chatter_voltages.png"
-                )
+    written: dict[str, Path] = dict(save_figures(figs, out)) if figs else {}
     rel = {name: path.name for name, path in written.items()}
     written["summary"] = write_text(out / "summary.md", summary_markdown(result, metric, rel))
     return written

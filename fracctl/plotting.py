@@ -120,11 +120,20 @@ def thin_minmax(t: np.ndarray, y: np.ndarray, max_points: int | None = None):
     Returns ``(t_sub, y_sub)``; the first and last samples and the global extremes are kept.
     Series no longer than ``max_points`` are returned unchanged.
     """
-    max_points = MAX_POINTS if max_points is None else int(max_points)
     t, y = np.asarray(t), np.asarray(y)
+    idx = minmax_indices(y, max_points)
+    return t[idx], y[idx]
+
+
+def minmax_indices(y: np.ndarray, max_points: int | None = None) -> np.ndarray:
+    """Sorted indices of at most ``max_points`` samples of ``y``: the first, the last, and the
+    minimum and maximum of each of ``(max_points - 2) // 2`` equal buckets (all indices when
+    ``y`` is no longer than ``max_points``)."""
+    max_points = MAX_POINTS if max_points is None else int(max_points)
+    y = np.asarray(y)
     n = y.shape[0]
     if n <= max_points or max_points < 4:
-        return t, y
+        return np.arange(n)
     buckets = (max_points - 2) // 2
     size = -(-n // buckets)
     pad = buckets * size - n
@@ -133,16 +142,17 @@ def thin_minmax(t: np.ndarray, y: np.ndarray, max_points: int | None = None):
     base = np.arange(buckets) * size
     idx = np.concatenate([[0, n - 1], base + np.argmin(blocks, axis=1),
                           base + np.argmax(blocks, axis=1)])
-    idx = np.unique(np.minimum(idx, n - 1))
-    return t[idx], y[idx]
+    return np.unique(np.minimum(idx, n - 1))
 
 
-def _stride(n: int, max_points: int | None = None) -> np.ndarray:
-    """Indices of an evenly strided subsample of ``range(n)`` (last index included)."""
+def _path_indices(P: np.ndarray, max_points: int | None = None) -> np.ndarray:
+    """Indices thinning a planar path ``P`` (N, 2): the min/max envelope of x and of y, each
+    with half the points, so every extreme of either coordinate is drawn."""
     max_points = MAX_POINTS if max_points is None else int(max_points)
-    if n <= max_points:
-        return np.arange(n)
-    return np.unique(np.append(np.linspace(0, n - 1, max_points).astype(int), n - 1))
+    if P.shape[0] <= max_points:
+        return np.arange(P.shape[0])
+    half = max_points // 2
+    return np.union1d(minmax_indices(P[:, 0], half), minmax_indices(P[:, 1], half))
 
 
 def _line(ax: Axes, t: np.ndarray, y: np.ndarray, **kw):
@@ -429,11 +439,11 @@ def plot_task_tracking(
 
 def _draw_path(ax: Axes, runs: list[Run]) -> None:
     Xd = runs[0].signal("X_d")
-    xd_idx = _stride(Xd.shape[0])
+    xd_idx = _path_indices(Xd)
     ax.plot(Xd[xd_idx, 0], Xd[xd_idx, 1], label="desired $X_d$", **_REF_STYLE)
     for run, c in zip(runs, _colors(len(runs)), strict=True):
         X = run.signal("X")
-        idx = _stride(X.shape[0])
+        idx = _path_indices(X)
         ax.plot(X[idx, 0], X[idx, 1], color=c, lw=1.2, label=run.label)
         ax.plot(X[0, 0], X[0, 1], "o", color=c, ms=4)
     ax.set_aspect("equal", adjustable="datalim")

@@ -30,12 +30,14 @@ from _baseline import DEFAULT_REV, ROOT, checkout, load_average, time_command  #
 TARGETS = {"simulate": 1.5, "robust": 5.0, "help": None}
 
 
-def commands(out: Path) -> dict[str, list[str]]:
+def command(name: str, out: Path) -> list[str]:
+    """The command line of ``name`` writing into ``out`` (a fresh directory per run: a robust
+    study directory cannot be reused)."""
     return {
-        "simulate": ["simulate", "paper-sim2", "--out", str(out / "sim")],
-        "robust": ["robust", "paper-sim2", "--samples", "40", "--out", str(out / "robust")],
+        "simulate": ["simulate", "paper-sim2", "--out", str(out)],
+        "robust": ["robust", "paper-sim2", "--samples", "40", "--out", str(out)],
         "help": ["--help"],
-    }
+    }[name]
 
 
 def main(argv=None) -> int:
@@ -52,16 +54,21 @@ def main(argv=None) -> int:
     res: dict = {"baseline_rev": args.baseline, "load_average_start": load_average(), "rows": {}}
     say(f"baseline {args.baseline} from {base_tree}; load average {res['load_average_start']}")
     with tempfile.TemporaryDirectory() as tmp:
-        for name, cmd in commands(Path(tmp)).items():
+        runs = iter(range(10**6))
+
+        def fresh(name: str) -> list[str]:
+            return command(name, Path(tmp) / f"{name}-{next(runs)}")
+
+        for name in TARGETS:
             if args.only and name not in args.only:
                 continue
-            row: dict = {"command": "fracctl " + " ".join(cmd[:4]).replace(str(tmp), "TMP")}
+            row: dict = {"command": "fracctl " + " ".join(command(name, Path("DIR")))}
             for tree in trees.values():  # warm the compile cache of each tree
-                time_command(tree, cmd, repeat=1)
+                time_command(tree, fresh(name), repeat=1)
             times: dict[str, list[float]] = {k: [] for k in trees}
             for _ in range(args.repeat):  # alternate: both see the same load
                 for key, tree in trees.items():
-                    times[key] += time_command(tree, cmd, repeat=1)["all_s"]
+                    times[key] += time_command(tree, fresh(name), repeat=1)["all_s"]
             for key in trees:
                 row[f"{key}_s"] = sorted(times[key])[len(times[key]) // 2]
                 row[f"{key}_all_s"] = times[key]

@@ -280,3 +280,21 @@ def test_every_paper_figure_passes_the_house_rule(sim1, sim2, space):
     result = sim1 if space == "joint" else sim2
     for name, fig in plotting.paper_figures(result).items():
         assert plotting.figure_problems(fig) == [], name
+
+
+def test_thinned_path_keeps_every_extreme_of_both_coordinates():
+    """The x-y path is thinned by the min/max envelope of each coordinate: a one-sample
+    excursion in x or in y (a glitch a stride would skip) survives."""
+    from fracctl.plotting import MAX_POINTS, _path_indices
+
+    n = 100_001
+    a = np.linspace(0, 4 * np.pi, n)
+    P = np.column_stack([np.cos(a), np.sin(a)])
+    P[12_345, 0] = 3.0
+    P[67_891, 1] = -2.5
+    idx = _path_indices(P)
+    assert idx.size <= MAX_POINTS + 2
+    assert {12_345, 67_891} <= set(idx.tolist())
+    for j in range(2):  # the extremes of each coordinate
+        assert P[idx, j].max() == P[:, j].max() and P[idx, j].min() == P[:, j].min()
+    assert np.array_equal(_path_indices(P[:3000]), np.arange(3000))  # short paths: every point

@@ -148,7 +148,8 @@ def test_arithmetic_agrees_with_evaluation(p, q, s, k):
     assert _close((k * p)(s), k * p(s), scale)
     assert _close((p + k)(s), p(s) + k, scale)
     assert _close((k - p)(s), k - p(s), scale)
-    assert _close((p**2)(s), p(s) ** 2, scale)
+    # p^2 rounds relative to |p(s)|^2, which the scale above misses when q = 0
+    assert _close((p**2)(s), p(s) ** 2, (1 + abs(p(s))) ** 2 * max(1.0, abs(s)) ** 8)
     assert (p - p).is_zero
     assert p * 1 == p and p + 0 == p and (p.__neg__()).__neg__() == p
 

@@ -1,0 +1,115 @@
+"""The unity-feedback loop of an FO plant under an FO-PID: stability gate and metrics.
+
+``L = C G`` (G may carry a delay), ``T = L / (1 + L)`` from the reference r to the output y,
+``C / (1 + L)`` from r to the control effort u. The gate (:func:`loop_gate`) decides stability
+before anything is computed in time: without delay ``check_stability`` on the characteristic
+pseudo-polynomial ``D_C D_G + N_C N_G`` (its s-plane angle margin ``min |arg s| - pi/2`` against
+the threshold), with a delay the argument principle on ``D_C D_G + N_C N_G exp(-L s)``
+(:func:`fracctl.fotf.loop.rhp_zero_count`). :func:`loop_metrics` scores a stable loop from the
+exact unit-step responses (convolution quadrature, :mod:`fracctl.fotf.timeresp`) and the exact
+frequency response: ``itae = int t |e| dt``, ``iae``, ``ise``, ``itse`` (e = r - y on the
+horizon, trapezoidal rule), ``overshoot`` [%] and ``settling_time`` [s] (2 % band) against the
+final value T(0), ``ss_error`` = |1 - T(0)|, ``u_peak`` = max |u| (``inf`` for an ideal
+derivative, whose effort is unbounded at t = 0+), ``pm`` [deg], ``gm`` [dB], ``ms`` = max |S|.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import FracctlError
+
+__all__ = ["METRICS", "loop_gate", "loop_metrics", "loop_responses", "UNITS"]
+
+#: Metric keys of a loop evaluation, with their units.
+UNITS: dict[str, str] = {
+    "itae": "s^2", "iae": "s", "ise": "s", "itse": "s^2", "overshoot": "%",
+    "settling_time": "s", "ss_error": "-", "u_peak": "u", "pm": "deg", "gm": "dB",
+    "ms": "-", "diverged": "-",
+}
+METRICS: tuple[str, ...] = tuple(UNITS)
+
+
+def loop_gate(G: Any, C: Any, threshold: float) -> dict[str, Any]:
+    """Stability report of the loop ``C G`` with unity negative feedback (module docstring).
+
+    Returns ``{"verdict", "margin", "threshold", "criteria", "polynomial", ...}`` in the form the
+    tuner's gates use; ``margin`` is the s-plane angle margin [rad] without delay and the
+    relative distance ``min |chi(j w)| / (|A| + |B|)`` with one.
+    """
+    from ..fotf.loop import rhp_zero_count
+    from ..stability import check_stability
+
+    L = C * G.undelayed()
+    a, b = C.den * G.den, C.num * G.num
+    if G.delay:
+        if not L.is_strictly_proper:
+            return _gate("improper", -math.inf, threshold, str(a),
+                         reason="a delayed loop needs a strictly proper C G")
+        rep = rhp_zero_count(a, b, G.delay)
+        verdict = "stable" if rep.stable else "unstable"
+        return _gate(verdict, rep.distance if rep.stable else -float(rep.unstable_zeros),
+                     threshold, f"{a} + ({b}) exp(-{G.delay:g}s)",
+                     unstable_zeros=rep.unstable_zeros)
+    if not L.is_proper:
+        return _gate("improper", -math.inf, threshold, str(a + b),
+                     reason="C G is improper (mu above the plant's relative degree)")
+    chi = a + b
+    try:
+        rep = check_stability(chi)
+    except FracctlError as exc:
+        return _gate("inconclusive", -math.inf, threshold, str(chi), reason=str(exc))
+    margin = float(getattr(rep, "margin_s", rep.margin))
+    return _gate(rep.verdict, margin, threshold, str(chi), sheets=rep.sheets,
+                 margin_w=float(rep.margin), margin_s=margin, method=rep.method)
+
+
+def _gate(verdict: str, margin: float, threshold: float, polynomial: str, **extra: Any) -> dict:
+    return {"verdict": verdict, "margin": margin, "threshold": threshold,
+            "criteria": [{"name": "margin", "value": margin, "threshold": threshold}],
+            "polynomial": polynomial, **extra}
+
+
+def loop_responses(G: Any, C: Any, t: np.ndarray, order: int = 4) -> dict[str, np.ndarray]:
+    """Exact unit-step responses ``y`` (output) and ``u`` (control effort) on the grid ``t``."""
+    from ..fotf import step_response
+
+    y = np.asarray(step_response((C * G).feedback(), t, order=order).outputs, dtype=float)
+    if C.is_proper:
+        u = np.asarray(step_response(C.feedback(G), t, order=order).outputs, dtype=float)
+    else:  # an ideal derivative: D^mu of the error's jump at t = 0 is unbounded at 0+
+        u = np.full_like(t, np.nan)
+    return {"t": t, "y": y, "u": u}
+
+
+def loop_metrics(G: Any, C: Any, t: np.ndarray, order: int = 4,
+                 margins_grid: int = 1500) -> dict[str, Any]:
+    """The metrics of the module docstring for the stable loop ``C G``."""
+    r = loop_responses(G, C, t, order)
+    y, u = r["y"], r["u"]
+    L = C * G
+    final = float(L.feedback().dcgain())
+    e = 1.0 - y
+    ae = np.abs(e)
+    out: dict[str, Any] = {
+        "itae": float(np.trapezoid(t * ae, t)),
+        "iae": float(np.trapezoid(ae, t)),
+        "ise": float(np.trapezoid(e * e, t)),
+        "itse": float(np.trapezoid(t * e * e, t)),
+    }
+    scale = abs(final) if final else 1.0
+    out["overshoot"] = float(max(0.0, (np.max(y) - final) / scale) * 100.0)
+    outside = np.nonzero(np.abs(y - final) > 0.02 * scale)[0]
+    out["settling_time"] = (0.0 if outside.size == 0 else
+                            math.inf if outside[-1] == t.size - 1 else float(t[outside[-1] + 1]))
+    out["ss_error"] = abs(1.0 - final)
+    out["u_peak"] = float(np.max(np.abs(u))) if np.all(np.isfinite(u)) else math.inf
+    m = L.margins(n=margins_grid)
+    out["pm"] = float(m.phase_margin_deg)
+    out["gm"] = float(m.gain_margin_db)
+    out["ms"] = 1.0 / m.stability_margin if m.stability_margin > 0 else math.inf
+    out["diverged"] = bool(not np.all(np.isfinite(y)) or np.max(np.abs(y)) > 1e6)
+    return out

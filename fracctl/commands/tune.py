@@ -79,6 +79,9 @@ EPILOG = """examples:
   fracctl tune --objective ts_error_rms_ss_m --constraint "u_peak_ss_V<=30"
   fracctl tune --nominal --certify 0
   fracctl tune --scheduler tcp://127.0.0.1:8786 --risk max
+  fracctl tune --plant "1/(0.8s^2.2+0.5s^0.9+1)" --constraint "pm>=45"
+  fracctl tune --plant "exp(-0.2s)/(s+1)^2" --controller pid --objective iae --saturation 10 \
+      --filter 50
 """
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -145,6 +148,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_set(parser, "sim.duration=10")
     parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from .tune_plant import add_plant_arguments
+
+    add_plant_arguments(parser)
 
 
 def parse_space(text: str | None):
@@ -216,6 +222,10 @@ def run(args: argparse.Namespace) -> int:
     )
     from ..tuning.objective import Objective, as_objective, parse_constraint
     from ..tuning.space import as_space
+    from .tune_plant import is_plant_run, run_plant
+
+    if is_plant_run(args):  # FO-PID tuning of a transfer function (commands/tune_plant.py)
+        return run_plant(args)
 
     space = parse_space(args.space)
     overrides = parse_overrides(args.overrides)

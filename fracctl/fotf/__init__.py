@@ -6,6 +6,7 @@ Modules, each with one job::
     loop.py            FeedbackLoop: a closed loop with a delay (not a ratio of polynomials)
     frequency.py       exact Bode / Nyquist data, margins, control.FrequencyResponseData
     timeresp.py        exact time responses by convolution quadrature of G itself
+    parse.py           text such as "1/(0.8s^2.2+0.5s^0.9+1) exp(-0.1s)" -> FOTransferFunction
     approximations.py  Oustaloup and Matsuda filters for s^alpha, their error reports
     interop.py         integer-order models for python-control, with their errors
 
@@ -18,6 +19,7 @@ from __future__ import annotations
 from .frequency import FrequencyResponse, Margins, NyquistData
 from .interop import Approximation
 from .loop import FeedbackLoop
+from .parse import parse_tf
 from .tf import FOTransferFunction, as_fotf, exp, feedback, from_control, s
 from .timeresp import forced_response, impulse_response, step_response
 
@@ -33,6 +35,7 @@ __all__ = [
     "feedback",
     "from_control",
     "FeedbackLoop",
+    "parse_tf",
     "step_response",
     "impulse_response",
     "forced_response",

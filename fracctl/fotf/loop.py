@@ -178,13 +178,13 @@ class FeedbackLoop:
 
     def time_response(self, kind: str, n: int, h: float, order: int) -> np.ndarray:
         """Step (``kind="step"``) or impulse response at ``k h``, k < n (module docstring)."""
-        from .timeresp import _shift, _undelayed_weights
+        from .timeresp import _shift, _undelayed_response
 
         if not self.is_proper:
             raise ConfigError(f"a time response needs a strictly proper loop gain; got {self}")
         hi, m, ni = self._grid(n, h)
         f = self.forward
-        a = _undelayed_weights(f, kind, ni, hi, order) / hi
+        a = _undelayed_response(f, kind, ni, hi, order, exact_start=False)
         a = _shift(a, hi, f.delay)
         y = self._step_loop(a, hi, m, order)
         return _resample(y, hi, n, h)

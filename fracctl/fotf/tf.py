@@ -482,7 +482,12 @@ class FOTransferFunction:
         if self.den == _ONE:
             return f"({self.num}){delay}" if delay and len(self.num.terms) > 1 else \
                 f"{self.num}{delay}"
-        top = delay.strip() if delay and self.num == _ONE else f"({self.num}){delay}"
+        if delay and self.num == _ONE:
+            top = delay.strip()
+        elif len(self.num.terms) == 1 and (self.num.terms[0][0] > 0 or not delay):
+            top = f"{self.num}{delay}"
+        else:
+            top = f"({self.num}){delay}"
         return f"{top} / ({self.den})"
 
     def __repr__(self) -> str:

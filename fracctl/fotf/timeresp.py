@@ -193,10 +193,31 @@ def _as_system(sysdata: Any) -> Any:
     return G
 
 
+def _undelayed_response(G: Any, kind: str, n: int, h: float, order: int,
+                        exact_start: bool = True) -> np.ndarray:
+    """Impulse (without its Dirac part), step or ramp response of G0 at k h, k < n.
+
+    The feedthrough D = G0(inf) is exact (D for the step, D t for the ramp); the quadrature
+    only sees the strictly proper G0 - D, whose step and ramp responses are 0 at t = 0
+    (the initial-value theorem), which sets the first sample exactly. ``exact_start=False``
+    keeps the quadrature's own first sample: a feedback loop stepped on these samples is then
+    the quadrature of the closed loop itself (the rules compose), which is more accurate.
+    """
+    d = G.undelayed().high_frequency_gain()
+    y = _undelayed_weights(G, kind, n, h, order) / h
+    if exact_start and kind in ("step", "ramp"):
+        y[0] = 0.0  # initial-value theorem: the strictly proper part starts at 0
+    if kind == "step":
+        y += d
+    elif kind == "ramp":
+        y += d * h * np.arange(n)
+    return y
+
+
 def _undelayed_weights(G: Any, kind: str, n: int, h: float, order: int) -> np.ndarray:
-    """CQ weights of G0(s) s^-k (k = 0 impulse, 1 step, 2 ramp) without the delay."""
+    """CQ weights of (G0(s) - G0(inf)) s^-k (k = 0 impulse, 1 step, 2 ramp), no delay."""
     g0 = G.undelayed()
-    d = g0.high_frequency_gain() if kind == "impulse" else 0.0
+    d = g0.high_frequency_gain()
     k = {"impulse": 0, "step": 1, "ramp": 2}[kind]
 
     def lap(s: np.ndarray, dvals: np.ndarray) -> np.ndarray:
@@ -222,7 +243,7 @@ def _loop_or_tf(G: Any, kind: str, t: np.ndarray, order: int) -> np.ndarray:
     n = t.size
     if getattr(G, "is_delayed_loop", False):
         return G.time_response(kind, n, h, order)
-    y0 = _undelayed_weights(G, kind, n, h, order) / h
+    y0 = _undelayed_response(G, kind, n, h, order)
     return _shift(y0, h, G.delay) if G.delay else y0
 
 
@@ -296,9 +317,9 @@ def forced_response(sysdata: Any, timepts: Any, inputs: Any = 0.0, *,
         y = G.forced(u, h, p)
     else:
         n = t.size
-        y0 = u0 * _undelayed_weights(G, "step", n, h, p) / h
+        y0 = u0 * _undelayed_response(G, "step", n, h, p)
         if u1 != 0:
-            y0 = y0 + u1 * _undelayed_weights(G, "ramp", n, h, p) / h
+            y0 = y0 + u1 * _undelayed_response(G, "ramp", n, h, p)
         if np.any(r != 0):
             y0 = y0 + _convolve(_undelayed_weights(G, "impulse", n, h, p), r)
             y0 = y0 + G.undelayed().high_frequency_gain() * r

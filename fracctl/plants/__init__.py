@@ -13,8 +13,10 @@ Data flow (each arrow one call on a plant; a plant is an immutable description):
     plant.simulate(), plant.write(path), plant.write_figures(runs, dir)   final evidence
 
 Implementations: :class:`~fracctl.plants.fjedr.FJEDRPlant` (the paper's robot under its
-two-loop controller, from a :class:`~fracctl.scenario.Scenario`). :func:`as_plant` turns a
-scenario, a built-in name or a TOML path into a plant.
+two-loop controller, from a :class:`~fracctl.scenario.Scenario`) and
+:class:`~fracctl.plants.lti.LTIPlant` (an FO transfer function under an FO-PID). :func:`as_plant`
+turns a scenario, a built-in name or a TOML path (a plant file with a ``[plant]`` table: an
+LTIPlant) into a plant.
 """
 
 from __future__ import annotations
@@ -107,4 +109,20 @@ def as_plant(target: Any) -> Plant:
     from ..scenario import as_scenario
     from .fjedr import FJEDRPlant
 
+    if isinstance(target, str | os.PathLike) and _is_lti_file(Path(target)):
+        from .lti import load_lti
+
+        return load_lti(target)
     return FJEDRPlant(as_scenario(target))
+
+
+def _is_lti_file(path: Path) -> bool:
+    """A TOML file whose first table is ``[plant]`` (what LTIPlant.write writes)."""
+    if path.suffix != ".toml" or not path.is_file():
+        return False
+    import tomllib
+
+    try:
+        return "plant" in tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError):
+        return False

@@ -58,8 +58,8 @@ def loop_gate(G: Any, C: Any, threshold: float) -> dict[str, Any]:
         return _gate("improper", -math.inf, threshold, str(a + b),
                      reason="C G is improper (mu above the plant's relative degree)")
     chi = a + b
-    try:
-        rep = check_stability(chi)
+    try:  # beyond degree 100 in w, zero tracking is ~100x cheaper than rooting (same verdict)
+        rep = check_stability(chi, max_degree=100)
     except FracctlError as exc:
         return _gate("inconclusive", -math.inf, threshold, str(chi), reason=str(exc))
     margin = float(getattr(rep, "margin_s", rep.margin))
@@ -85,12 +85,32 @@ def loop_responses(G: Any, C: Any, t: np.ndarray, order: int = 4) -> dict[str, n
     return {"t": t, "y": y, "u": u}
 
 
+#: Largest omega_gc h accepted before the grid is refined (BDF4 error ~ (omega h)^4).
+RESOLUTION = 0.05
+#: Largest refinement of the grid (beyond it the loop is too fast for the horizon: "diverged").
+MAX_REFINE = 16
+
+
 def loop_metrics(G: Any, C: Any, t: np.ndarray, order: int = 4,
                  margins_grid: int = 1500) -> dict[str, Any]:
-    """The metrics of the module docstring for the stable loop ``C G``."""
+    """The metrics of the module docstring for the stable loop ``C G``.
+
+    The grid is refined (up to :data:`MAX_REFINE` times the samples) until the gain crossover
+    omega_gc satisfies omega_gc h <= :data:`RESOLUTION`, so that a fast loop is never scored on
+    an under-resolved response; a loop faster than that is marked ``diverged``.
+    """
+    L = C * G
+    m = L.margins(n=margins_grid)
+    h = float(t[1] - t[0])
+    wgc = max((w for w in m.gain_crossovers if math.isfinite(w)), default=0.0)
+    refine = max(1, math.ceil(wgc * h / RESOLUTION))
+    if refine > MAX_REFINE:
+        return {**{k: math.nan for k in METRICS}, "pm": float(m.phase_margin_deg),
+                "gm": float(m.gain_margin_db), "diverged": True}
+    if refine > 1:
+        t = np.linspace(t[0], t[-1], (t.size - 1) * refine + 1)
     r = loop_responses(G, C, t, order)
     y, u = r["y"], r["u"]
-    L = C * G
     final = float(L.feedback().dcgain())
     e = 1.0 - y
     ae = np.abs(e)
@@ -107,7 +127,6 @@ def loop_metrics(G: Any, C: Any, t: np.ndarray, order: int = 4,
                             math.inf if outside[-1] == t.size - 1 else float(t[outside[-1] + 1]))
     out["ss_error"] = abs(1.0 - final)
     out["u_peak"] = float(np.max(np.abs(u))) if np.all(np.isfinite(u)) else math.inf
-    m = L.margins(n=margins_grid)
     out["pm"] = float(m.phase_margin_deg)
     out["gm"] = float(m.gain_margin_db)
     out["ms"] = 1.0 / m.stability_margin if m.stability_margin > 0 else math.inf

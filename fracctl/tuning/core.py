@@ -118,6 +118,8 @@ def tune(
     scheduler: Any = None,
     certify: int = 200,
     certify_seed: int | None = None,
+    plant: Any = None,
+    controller: str = "fopid",
 ) -> TuningResult:
     """Tune the controller of a plant under its stability gates.
 
@@ -208,6 +210,11 @@ def tune(
         starting design at the end (default 200; 0: none).
     certify_seed : int, optional
         Seed of the certification samples (default ``seed + 1000003``: never the search's).
+    plant : FOTransferFunction, str or LTIPlant, optional
+        Tune an FO-PID for this transfer function instead of a scenario
+        (:class:`fracctl.plants.lti.LTIPlant`; e.g. ``"1/(0.8s^2.2+0.5s^0.9+1)"``).
+    controller : {"fopid", "pid", "pi-lambda", "pd-mu"}
+        The controller form for ``plant`` (ignored for an LTIPlant, which has its own).
 
     Returns
     -------
@@ -227,7 +234,13 @@ def tune(
     cert_opts = _certify_options(certify, certify_seed, seed, scheduler, workers, progress)
     delta = _check_delta("delta", delta)
     delta_full = _check_delta("delta_full", delta_full)
-    plant = as_plant(scenario)
+    if plant is not None:
+        from ..plants.lti import LTIPlant
+
+        plant = plant if isinstance(plant, LTIPlant) else LTIPlant(plant, controller)
+        delta = plant.threshold  # the gate's own threshold, for the messages and the table
+    else:
+        plant = as_plant(scenario)
     robust = _robust_mode(plant, nominal)
     budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
                           if budget is None else budget)
@@ -236,6 +249,8 @@ def tune(
     sp = as_space(space, tuple(plant.parameters()), defaults=plant.search_parameters(),
                   presets=plant.space_presets())
     obj: Objective = as_objective(objective, None, base=plant.default_objective())
+    if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
+        plant.check_objective(obj)
     reference = plant.parameters()
     for p in sp.parameters:  # the plant's own rules on the bounds (e.g. gamma in (0, 1))
         plant.with_parameters({p.name: p.lo})
@@ -584,8 +599,12 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
             plotting.save_figure(certification_figure(result.certification),
                                  directory / "certification.png")
             fig_files["certification"] = "certification.png"
-    write_text(directory / "summary.md", summary_markdown(result, fig_files))
-    write_json(directory / "tuning.json", result.to_dict())
+    # a plant may write its own summary and add tuning.json entries (fracctl.plants.lti)
+    summary = getattr(plant, "summary_markdown", None)
+    write_text(directory / "summary.md", summary(result, fig_files) if summary else
+               summary_markdown(result, fig_files))
+    extra = getattr(plant, "tuning_entries", None)
+    write_json(directory / "tuning.json", {**result.to_dict(), **(extra(result) if extra else {})})
 
 
 def _robust_markdown(result: TuningResult) -> list[str]:

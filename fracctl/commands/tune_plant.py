@@ -1,0 +1,145 @@
+"""``fracctl tune --plant TF [--controller FORM] ...``: FO-PID tuning of an FO transfer function.
+
+The plant is text (``"1/(0.8s^2.2+0.5s^0.9+1)"``, ``"exp(-0.1s)/(s+1)"``) or a plant file
+written by a run (``DIR/tuned.toml``, read back with its controller as the starting one). The
+search is the robot tuner's (:func:`fracctl.tune` with ``plant=``); the files are tuning.json,
+tuned.toml, history.jsonl, step.png, control_effort.png, bode.png, nyquist.png and summary.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import ConfigError
+
+#: Candidates evaluated by default for a plant (about 15 s on two busy cores for G2).
+PLANT_BUDGET = 200
+
+
+def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the plant options of ``fracctl tune``."""
+    g = parser.add_argument_group("FO-PID tuning of a transfer function (--plant)")
+    g.add_argument("--plant", metavar="TF", default=None,
+                   help="tune an FO-PID for this plant: a transfer function such as "
+                        "'1/(0.8s^2.2+0.5s^0.9+1)' or 'exp(-0.1s)/(s+1)', or a plant file "
+                        "(DIR/tuned.toml of an earlier run)")
+    g.add_argument("--controller", metavar="FORM", default=None,
+                   help="fopid (kp, ki, lambda, kd, mu; default), pid, pi-lambda or pd-mu")
+    g.add_argument("--horizon", metavar="S", type=float, default=None,
+                   help="horizon of the step responses the metrics integrate (default 20 s)")
+    g.add_argument("--samples", metavar="N", type=int, default=None,
+                   help="samples of each step response (default 2000)")
+    g.add_argument("--saturation", metavar="U", type=float, default=None,
+                   help="actuator saturation level: adds the constraint u_peak <= U")
+    g.add_argument("--filter", metavar="W", type=float, default=None,
+                   help="band-limit the derivative at W rad/s (makes peak |u| finite)")
+
+
+def is_plant_run(args: argparse.Namespace) -> bool:
+    """True for ``--plant``, or ``--resume DIR`` of a plant run."""
+    if getattr(args, "plant", None) is not None:
+        return True
+    if args.resume is None:
+        return False
+    header = _header(Path(args.resume))
+    return isinstance(header.get("scenario"), dict) and "plant" in header["scenario"]
+
+
+def _header(directory: Path) -> dict:
+    from ..io import read_jsonl
+    from ..tuning.history import HISTORY_NAME
+
+    path = directory / HISTORY_NAME
+    if not path.is_file():
+        raise ConfigError(f"cannot resume: no {HISTORY_NAME} in {str(directory)!r}")
+    try:
+        lines = read_jsonl(path)
+    except ValueError as exc:
+        raise ConfigError(f"cannot resume: {exc}") from exc
+    if not lines or lines[0].get("type") != "header":
+        raise ConfigError(f"cannot resume: {path} has no header line")
+    return lines[0]
+
+
+def _plant(args: argparse.Namespace, header: dict | None) -> Any:
+    from ..plants.fopid import check_form
+    from ..plants.lti import LTIPlant, load_lti
+
+    if args.plant is None:  # resume: the history's plant
+        d = header["scenario"]
+        base = LTIPlant(d["plant"]["transfer_function"], d["controller"],
+                        name=d["plant"].get("name", "plant"), **d.get("evaluation", {}))
+    elif args.plant.endswith(".toml") and Path(args.plant).is_file():
+        base = load_lti(args.plant)
+    else:
+        base = LTIPlant(args.plant, "fopid")
+    ctrl = base.controller.to_dict()
+    if args.controller is not None:
+        ctrl = {**ctrl, "form": check_form(args.controller)}
+    if args.filter is not None:
+        ctrl["omega_f"] = args.filter
+    return LTIPlant(base.G, ctrl, name=base.name,
+                    horizon=base.horizon if args.horizon is None else args.horizon,
+                    samples=base.samples if args.samples is None else args.samples,
+                    margin=base.margin if args.delta_s is None else args.delta_s)
+
+
+def _space_from(header: dict | None) -> Any:
+    if not header or "space" not in header:
+        return None
+    return {p["name"]: {k: v for k, v in p.items() if k != "name"}
+            for p in header["space"]["parameters"]}
+
+
+def run_plant(args: argparse.Namespace) -> int:
+    """Run ``fracctl tune --plant``; return the exit code."""
+    from ..io import to_jsonable
+    from ..tuning.core import tune
+    from ..tuning.objective import Constraint, Objective, as_objective, parse_constraint
+    from ._common import default_out_dir
+    from .tune import _fresh_default_dir, parse_space
+
+    header = _header(Path(args.resume)) if args.resume is not None else None
+    plant = _plant(args, header)
+    extra = tuple(parse_constraint(c) for c in args.constraints)
+    if args.saturation is not None:
+        extra += (Constraint("u_peak", "<=", float(args.saturation)),)
+    if header is not None and args.objective is None and not extra:
+        objective = Objective.from_dict(header["objective"])
+    else:
+        objective = as_objective(args.objective, base=plant.default_objective())
+        objective = objective.with_constraints(extra) if extra else objective
+    plant.check_objective(objective)
+    out = args.out
+    if args.resume is None and out is None:
+        out = _fresh_default_dir(default_out_dir("tune-plant"))
+    result = tune(
+        plant=plant,
+        space=parse_space(args.space) if args.space else _space_from(header),
+        objective=objective,
+        budget=PLANT_BUDGET if args.budget is None else args.budget,
+        seed=(header.get("seed", 0) if header else 0) if args.seed is None else args.seed,
+        out=out, resume=args.resume,
+        progress=False if args.no_progress else None,
+        popsize=args.popsize if args.popsize is not None or not header else header.get("popsize"),
+        initial=header.get("initial") if header else None,
+        workers=args.workers, figures=not args.no_figures,
+    )
+    if args.json:
+        data = {**result.to_dict(), **plant.tuning_entries(result)}
+        print(json.dumps(to_jsonable(data), indent=2, allow_nan=False))
+    else:
+        c = result.counts
+        metric = result.settings["objective"]["metric"]
+        print(plant.table(result))
+        print()
+        print(f"tuned/starting {metric} = {result.ratio:.3g}; {c['evaluated']} candidates "
+              f"({c['rejected']} rejected by the stability gate before any time response, "
+              f"{c['from_history']} from the history), {result.timings['total_s']:.1f} s")
+        print(f"wrote {result.out}/tuning.json, tuned.toml, history.jsonl, summary.md, figures")
+    sys.stdout.flush()
+    return 0

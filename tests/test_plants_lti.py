@@ -1,0 +1,175 @@
+"""FO-PID tuning of an FO transfer function: parser, controller forms, gate, metrics, tuner, CLI.
+
+References: closed forms (first-order loops), python-control margins and step on integer-order
+loops, Podlubny's controller on G2, the critical gain of a delayed loop.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import control
+import numpy as np
+import pytest
+
+import fracctl
+from fracctl.errors import ConfigError, FracctlError, ParseError, TuningError
+from fracctl.fotf import exp, s
+from fracctl.fotf.parse import parse_tf
+from fracctl.plants import Plant
+from fracctl.plants.fopid import FOPID
+from fracctl.plants.lti import LTIPlant, load_lti
+from fracctl.plants.lti_loop import loop_gate, loop_metrics
+from fracctl.tuning.objective import Constraint, Objective
+
+G2 = "1/(0.8s^2.2+0.5s^0.9+1)"
+
+
+@pytest.mark.parametrize("text, expected", [
+    (G2, 1 / (0.8 * s**2.2 + 0.5 * s**0.9 + 1)),
+    ("(-2s^0.63+4)/(2s^3.501+1.5)", (-2 * s**0.63 + 4) / (2 * s**3.501 + 1.5)),
+    ("2 exp(-0.1s)/(3s+1)^2", 2 * exp(-0.1 * s) / (3 * s + 1) ** 2),
+    ("s**-0.5 + 1/(s^(9/5)+1)", s**-0.5 + 1 / (s**1.8 + 1)),
+])
+def test_parser_builds_the_same_transfer_function(text, expected):
+    G = parse_tf(text)
+    pts = np.array([0.3 + 0.7j, 2.0j, 5.0])
+    np.testing.assert_allclose(G(pts), expected(pts), rtol=1e-13)
+    assert parse_tf(str(G)) == G  # str reads back
+
+
+@pytest.mark.parametrize("text, pos", [("1/(s+", 5), ("1/(0.8s^2.2+)", 12), ("1/(s q)", 5),
+                                       ("exp(0.1s)", 4), ("1/0", 3)])
+def test_parser_errors_give_the_position(text, pos):
+    with pytest.raises(ParseError) as info:
+        parse_tf(text)
+    assert info.value.position == pos and f"position {pos}" in str(info.value)
+
+
+def test_controller_forms_fix_their_values():
+    assert FOPID("pid", kp=2, ki=3, lam=0.5, kd=1, mu=0.7).values == {
+        "kp": 2.0, "ki": 3.0, "lambda": 1.0, "kd": 1.0, "mu": 1.0}
+    assert FOPID("pd-mu", kp=2, ki=3, kd=1, mu=0.7).params == {"kp": 2.0, "kd": 1.0, "mu": 0.7}
+    C = FOPID("fopid", 2, 3, 0.5, 4, 0.7).transfer_function()
+    z = 1.3 + 0.4j
+    assert abs(C(z) - (2 + 3 * z**-0.5 + 4 * z**0.7)) < 1e-12
+    with pytest.raises(ConfigError, match="pidd"):
+        FOPID("pidd")
+    with pytest.raises(ConfigError, match="mu must be in"):
+        FOPID("fopid", mu=2.5)
+
+
+def test_first_order_loop_metrics_match_closed_forms():
+    # G = 1/(s+1), C = kp + ki/s with ki = kp: L = kp/s, T = kp/(s+kp): y = 1 - exp(-kp t)
+    k = 2.0
+    t = np.linspace(0, 10, 4001)
+    m = loop_metrics(1 / (s + 1), k + k / s, t)
+    assert m["itae"] == pytest.approx(1 / k**2, rel=1e-5)  # int t e^{-kt} dt
+    assert m["iae"] == pytest.approx(1 / k, rel=1e-5)
+    assert m["ise"] == pytest.approx(1 / (2 * k), rel=5e-5)  # trapezoid and first samples: h^2
+    assert m["overshoot"] == pytest.approx(0.0, abs=1e-7)
+    assert m["settling_time"] == pytest.approx(math.log(50) / k, abs=2 * t[1])
+    assert m["pm"] == pytest.approx(90.0, abs=1e-6) and m["gm"] == math.inf
+    assert m["ms"] == pytest.approx(1.0, abs=1e-5)  # sup |s/(s+k)| = 1 at omega -> inf
+    assert m["u_peak"] == pytest.approx(k, rel=1e-6)  # u = k (proper C: peak at t = 0)
+
+
+def test_integer_loop_margins_and_step_agree_with_python_control():
+    G = 1 / (s**3 + 3 * s**2 + 3 * s + 1)
+    C = 1.5 + 0.4 / s + 0.8 * s
+    t = np.linspace(0, 30, 6001)
+    m = loop_metrics(G, C, t)
+    L = control.tf([0.8, 1.5, 0.4], [1, 3, 3, 1, 0])
+    gm, pm, _, _, _, _ = control.stability_margins(L)
+    assert m["pm"] == pytest.approx(pm, abs=1e-6)
+    assert m["gm"] == pytest.approx(20 * math.log10(gm), abs=1e-6)
+    y = control.step_response(control.feedback(L), t).outputs
+    e = np.abs(1 - y)
+    assert m["itae"] == pytest.approx(np.trapezoid(t * e, t), rel=1e-6)
+
+
+def test_podlubny_controller_on_g2():
+    C = 20.5 + 3.7343 * s**1.15
+    G = parse_tf(G2)
+    gate = loop_gate(G, C, 0.1)
+    assert gate["verdict"] == "stable" and gate["margin"] > 0.1
+    m = loop_metrics(G, C, np.linspace(0, 20, 2001))
+    assert m["ss_error"] == pytest.approx(1 / 21.5, rel=1e-9)  # PD: T(0) = 20.5/21.5
+    assert 44 < m["pm"] < 45  # Podlubny's design sits just below 45 deg with the exact G2
+
+
+def test_delayed_loop_gate_uses_the_critical_gain():
+    G = exp(-1.0 * s) / (s + 1)
+    assert loop_gate(G, 2.2 + 0 * s, 1e-3)["verdict"] == "stable"
+    assert loop_gate(G, 2.3 + 0 * s, 1e-3)["verdict"] == "unstable"
+
+
+def test_plant_protocol_and_file_round_trip(tmp_path):
+    p = LTIPlant(G2, "pd-mu", horizon=10, samples=1000)
+    assert isinstance(p, Plant)
+    assert p.parameters() == {"kp": 1.0, "kd": 0.5, "mu": 0.5}
+    q = p.with_parameters({"kp": 20.5, "kd": 3.7343, "mu": 1.15}).write(tmp_path / "c.toml")
+    back = load_lti(tmp_path / "c.toml")
+    assert back.parameters() == {"kp": 20.5, "kd": 3.7343, "mu": 1.15}
+    assert back.G == p.G and back.horizon == 10
+    assert back.metrics() == q.metrics()
+    out = p.evaluator().build()([{"kp": 20.5, "kd": 3.7343, "mu": 1.15}])[0]
+    assert out["status"] == "ok" and out["metrics"]["itae"] == pytest.approx(q.metrics()["itae"])
+
+
+def test_tune_g2_meets_the_constraint_and_beats_podlubny(tmp_path):
+    obj = Objective("itae", (Constraint("pm", ">=", 45.0), Constraint("diverged", "==", False)))
+    res = fracctl.tune(plant=G2, objective=obj, budget=40, out=tmp_path, progress=False,
+                       workers=1)
+    tuned = res.comparison["tuned"]["metrics"]
+    assert tuned["pm"] >= 45.0
+    podlubny = loop_metrics(parse_tf(G2), 20.5 + 3.7343 * s**1.15, np.linspace(0, 20, 2000))
+    assert tuned["itae"] < podlubny["itae"]
+    data = json.loads((tmp_path / "tuning.json").read_text())
+    assert set(data["params"]) == {"kp", "ki", "lambda", "kd", "mu"}
+    assert data["itae"]["tuned"] == pytest.approx(tuned["itae"])
+    assert data["itae"]["start"] == pytest.approx(res.comparison["paper"]["metrics"]["itae"])
+    assert load_lti(tmp_path / "tuned.toml").metrics()["itae"] == pytest.approx(tuned["itae"])
+    for name in ("step", "control_effort", "bode", "nyquist"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+    assert "open-loop stable" in (tmp_path / "summary.md").read_text()
+
+
+def test_no_stabilising_controller_is_a_tuning_error():
+    space = {"kp": (0.01, 0.5), "ki": (0.01, 1.0), "lambda": (0.5, 1.5)}
+    with pytest.raises(TuningError, match="no stable candidate"):
+        fracctl.tune(plant="1/(s-1)", controller="pi-lambda", space=space, budget=12,
+                     progress=False, workers=1)
+
+
+def test_open_loop_unstable_plant_is_tuned_and_said_so(tmp_path):
+    res = fracctl.tune(plant="1/(s^1.5-1)", controller="fopid", budget=30, out=tmp_path,
+                       progress=False, workers=1)
+    assert res.comparison["tuned"]["verdicts"]["closed loop"] == "stable"
+    data = json.loads((tmp_path / "tuning.json").read_text())
+    assert data["open_loop"]["stable"] is False and "unstable" in data["open_loop"]["note"]
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--plant", "1/(s+"], ["position 5"]),
+    (["--plant", "s^2/(s+1)"], ["proper"]),
+    (["--plant", "exp(0.1s)/(s+1)"], ["non-causal"]),
+    (["--plant", "1/0"], ["divide", "0"]),
+    (["--plant", "1/(s+1)", "--controller", "pidd"], ["fopid", "pidd"]),
+    (["--plant", "1/(s+1)", "--constraint", "foo>=3"], ["unknown quantity", "foo"]),
+])
+def test_cli_bad_input_is_one_line_and_exit_2(args, words, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "fracctl", "tune", *args, "--out",
+                        str(tmp_path / "x"), "--no-progress"], capture_output=True, text=True)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and all(w in lines[0] for w in words), r.stderr
+
+
+def test_fracctl_error_for_bad_plants():
+    for bad in ("s/(s^0.5+1)", "0*s"):
+        with pytest.raises(FracctlError):
+            LTIPlant(bad)

@@ -17,7 +17,7 @@ Task-space outer loop, eq (50), with the estimated Jacobian J_hat::
     E_x = X_d - X,  theta_d = int J_hat(q)^-1 (K_d D^(1+gamma) E_x + K_p E_x_dot + K_I E_x)
 
 The controller sees only its estimates (R_hat, kb_hat, link lengths); the plant uses the true
-parameters.  Choices the paper leaves open (notes section 3) are explicit fields of
+parameters.  Choices the paper leaves open (docs/paper-notes.md §3) are explicit fields of
 :class:`ControllerConfig` or of the scenario's ``sim`` section:
 
 * D^gamma is the streaming GL operator (sum of exponentials) of the sampled error; D^(1+gamma)
@@ -77,12 +77,12 @@ class ControllerConfig:
         Boundary-layer width of sat(S/epsilon) in (20) [rad s], > 0.  Default 0.2.
     rho : float
         Switching gain of (20) [V], >= 0.  Default 2 V (must exceed the motor-model mismatch,
-        about 1.7 V; 3 V and more makes the voltage chatter, notes section 5).
+        about 1.7 V; 3 V and more makes the voltage chatter, docs/paper-notes.md §5).
     v_max : float
         Voltage limit of (23)-(24) [V], > 0.  Default 40 V.
     R_hat : tuple of float
         Estimated armature resistance per joint [Ohm] (default 0.9 R).  R_hat >= R makes the
-        electromechanical mode at about 92 Hz unstable (notes section 5).
+        electromechanical mode at about 92 Hz unstable (docs/paper-notes.md §5).
     kb_hat : tuple of float
         Estimated back-emf constant per joint [V s/rad] (default 0.9 k_b).
     link_lengths : tuple of float
@@ -95,8 +95,9 @@ class ControllerConfig:
     operator_recent : int
         Exact recent taps of that operator (default 16).
     integrator_preset : bool
-        Start the outer integrator so that theta_d(0) = theta(0) (default True, notes section
-        3); False starts it at zero (K_I int E = 0 in (21), theta_d(0) = 0 in (50)).
+        Start the outer integrator so that theta_d(0) = theta(0) (default True,
+        docs/paper-notes.md §3); False starts it at zero (K_I int E = 0 in (21),
+        theta_d(0) = 0 in (50)).
     """
 
     space: str

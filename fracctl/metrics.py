@@ -14,8 +14,8 @@ Rules (samples t_0 .. t_N, uniform step):
 * chatter: voltage reversals per second in the steady state, counted with a hysteresis of
   ``threshold`` volts (a reversal is a change of direction after the signal has moved back by more
   than ``threshold`` from its last extreme), the largest over the joints.  A smooth tracking
-  voltage on the 10 s circle gives well under 1 reversal/s; the 85 Hz chatter of notes section 5
-  gives about 170/s.
+  voltage on the 10 s circle gives well under 1 reversal/s; the 85 Hz chatter of
+  docs/paper-notes.md §5 gives about 170/s.
 """
 
 from __future__ import annotations

@@ -56,7 +56,7 @@ __all__ = [
 
 #: Voltage reversals per second (the ``chatter`` metric, steady state, max over the joints) above
 #: which the voltage is reported as chattering.  The paper's 10 s circle needs well under 1/s;
-#: the 85 Hz inner-loop chatter of paper notes section 5 gives about 170/s.
+#: the 85 Hz inner-loop chatter of docs/paper-notes.md §5 gives about 170/s.
 CHATTER_LIMIT_PER_S = 10.0
 
 #: Files every run writes besides its figures.
@@ -383,7 +383,7 @@ def _notes(result: Any) -> list[str]:
         notes.append(
             f"The limiter (23)-(24) never engages: the unclipped demand peaks at "
             f"{float(demand):.4g} V < v_max = {float(v_max):g} V (a start on the path with "
-            "matched velocities and preset integrators, paper notes section 3, has no "
+            "matched velocities and preset integrators, docs/paper-notes.md §3, has no "
             "start-up spike; from rest, D^(1+gamma) drives the demand to kilovolts, notes "
             "section 6)."
         )

@@ -10,7 +10,7 @@ State (eq. 9): ``x = [q, q_dot, theta, theta_dot, I]`` (five blocks of n), with
 
     L \\dot I + R I + k_b \\dot\\theta + \\phi(t) = u                          \\quad (8)
 
-Misprints of the paper corrected here (notes section 2): eq (7) is written with
+Misprints of the paper corrected here (docs/paper-notes.md §2): eq (7) is written with
 ``J_m theta-dot``; it is ``J_m theta-ddot``.  In eq (10) the input matrix has five blocks,
 ``B = [0 0 0 0 L^-1]^T`` (printed with four).
 
@@ -462,7 +462,7 @@ def equilibrium_state(robot: RobotParams, q, q_dot=None) -> np.ndarray:
     From eq (6) with q-ddot = 0 and q-dot = 0: K (r theta - q) = g(q), so
     ``theta = (q + K^-1 g(q)) / r``; the motor moves with ``theta_dot = q_dot / r``; eq (7) with
     theta-ddot = 0 gives ``I = (B_m theta_dot + r K (r theta - q)) / k_m
-    = (B_m theta_dot + r g(q)) / k_m`` (notes section 3).  With q_dot = 0 this is an exact
+    = (B_m theta_dot + r g(q)) / k_m`` (docs/paper-notes.md §3).  With q_dot = 0 this is an exact
     equilibrium with u = R I (eq 8).
     """
     n = robot.n

@@ -109,7 +109,7 @@ class Disturbance:
 
 @dataclass(frozen=True)
 class SimSettings:
-    """Simulation settings (notes section 3 defaults).
+    """Simulation settings (docs/paper-notes.md §3 defaults).
 
     Parameters
     ----------
@@ -519,7 +519,7 @@ def paper_sim1() -> Scenario:
     """Simulation 1 of the paper: joint-space controller (21), (23)-(25).
 
     c1 = 50, K_d = 70, K_p = 1400, gamma = 0.8, K_I = 2000, epsilon = 0.2; R_hat = 0.9 R,
-    kb_hat = 0.9 k_b, link lengths estimated at 0.9x; notes section 3 for the rest.
+    kb_hat = 0.9 k_b, link lengths estimated at 0.9x; docs/paper-notes.md §3 for the rest.
     """
     robot = two_link_params()
     return Scenario(

@@ -1,8 +1,8 @@
 """Task-space references X_d(t) for the simulations of section 7.
 
 The paper's reference is a circle of radius 0.15 m centred at (0.35, 0.35) m; its period and
-direction are not given.  The default (notes section 3) is counter-clockwise from (0.50, 0.35)
-with a period of 10 s.  A radius of 0 gives a fixed set point.
+direction are not given.  The default (docs/paper-notes.md §3) is counter-clockwise from
+(0.50, 0.35) with a period of 10 s.  A radius of 0 gives a fixed set point.
 """
 
 from __future__ import annotations

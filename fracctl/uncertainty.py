@@ -110,7 +110,7 @@ PLANT_PARAMETERS: tuple[str, ...] = (
     "motors.k_b",
     "disturbance.amplitude",
 )
-#: The default list: issue 6's parameters (every plant parameter but l_ci and the gear ratio).
+#: The default list: every plant parameter but l_ci and the gear ratio.
 DEFAULT_PLANT_PARAMETERS: tuple[str, ...] = tuple(
     k for k in PLANT_PARAMETERS if k not in ("links.com", "motors.r")
 )
@@ -220,7 +220,7 @@ class Uncertainty:
         A sample counts as chattering when its ``chatter`` metric exceeds this value: voltage
         reversals per second in the steady state (:mod:`fracctl.metrics`).  Default 20: a
         smooth tracking voltage gives well under 1/s, the 85 Hz chatter of the R_hat >= R trap
-        (paper-notes section 5) about 170/s.
+        (docs/paper-notes.md §5) about 170/s.
     """
 
     parameters: tuple[ParameterUncertainty, ...] = ()

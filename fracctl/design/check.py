@@ -102,7 +102,7 @@ def check_joint(
                 f"{j}: inner loop UNSTABLE: mode {_c(mode.value)} rad/s "
                 f"(damping {mode.damping:.3f}, {mode.frequency_hz:.1f} Hz) with R_hat/R = "
                 f"{ratio:.3g}, rho = {inner.rho:g} V, epsilon = {inner.epsilon:g}, c1 = "
-                f"{inner.c1:g}, {tag}; expect voltage chatter (notes section 5)"
+                f"{inner.c1:g}, {tag}; expect voltage chatter (docs/paper-notes.md §5)"
             )
         elif mode.value.imag != 0 and mode.damping < zin:
             warns.append(

@@ -30,7 +30,10 @@ def paper_polynomial(outer: OuterGains):
 
 
 def rigid_loop_polynomial(plant: JointPlant, outer: OuterGains):
-    """r kappa (K_d s^(1+gamma) + K_p s + K_I) + s: ideal inner loop, rigid joint (notes 4)."""
+    """r kappa (K_d s^(1+gamma) + K_p s + K_I) + s: ideal inner loop, rigid joint.
+
+    ``docs/paper-notes.md §4``.
+    """
     from ..polynomial import FOPolynomial
 
     o, g = outer, plant.r * outer.kappa
@@ -40,7 +43,10 @@ def rigid_loop_polynomial(plant: JointPlant, outer: OuterGains):
 
 
 def flexible_loop_polynomial(plant: JointPlant, outer: OuterGains):
-    """d s^3 + K r kappa K_d s^(1+gamma) + K (1 + r kappa K_p) s + K r kappa K_I (notes 4)."""
+    """d s^3 + K r kappa K_d s^(1+gamma) + K (1 + r kappa K_p) s + K r kappa K_I.
+
+    The flexible joint with an ideal inner loop (``docs/paper-notes.md §4``).
+    """
     from ..polynomial import FOPolynomial
 
     o, p = outer, plant
@@ -201,7 +207,7 @@ class LoopCheck:
     Attributes
     ----------
     model : str
-        ``"paper"`` (eq 33), ``"rigid"``, ``"flexible"`` (notes 4) or ``"full"``.
+        ``"paper"`` (eq 33), ``"rigid"``, ``"flexible"`` (docs/paper-notes.md §4) or ``"full"``.
     polynomial : FOPolynomial
     report : StabilityReport
         :func:`fracctl.stability.check_stability` of the polynomial.

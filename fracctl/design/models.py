@@ -81,7 +81,7 @@ class JointPlant:
 
     @property
     def electromechanical_frequency(self) -> float:
-        """sqrt(k_m k_b / (L J_m)) [rad/s] (notes section 5)."""
+        """sqrt(k_m k_b / (L J_m)) [rad/s] (docs/paper-notes.md §5)."""
         return electromechanical_frequency(self)
 
 

@@ -36,7 +36,7 @@ class StabilityTests:
                                                                                ``delta_s``
     ``true``    ``d s^3 + K r kappa K_d s^(1+gamma)                 w and s    ``delta``,
                                                                                ``delta_s``
-                + K (1 + r kappa K_p) s + K r kappa K_I`` (notes 4)
+                + K (1 + r kappa K_p) s + K r kappa K_I`` (docs/paper-notes.md §4)
     ``full``    inner SMC + motor + spring + link + outer law,      s-plane    ``delta_full``
                 :func:`fracctl.design.full_loop_polynomial`
     ``inner``   the inner SMC loop alone (integer quartic, m = 1),  s-plane    ``delta_full``
@@ -45,7 +45,7 @@ class StabilityTests:
 
     ``paper`` and ``true`` are the two tests of the issue: the commensurate-order rule
     ``|arg w| > pi/(2m) + delta``.  ``full`` is what makes the search robust: raising K_d
-    (or gamma) feeds the ~92 Hz electromechanical mode of the inner loop (notes section 5),
+    (or gamma) feeds the ~92 Hz electromechanical mode of the inner loop (docs/paper-notes.md §5),
     and the simulated voltage starts to chatter between +-v_max when that mode's s-plane
     angle margin falls below about 0.02 rad (paper-sim2: K_d = 440 -> 0.022, smooth; 460 ->
     0.017, 155 reversals/s); its w-plane margin cannot be held to ``delta`` (the inner loop's

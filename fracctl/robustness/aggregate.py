@@ -10,7 +10,7 @@ A record is ``{"index", "status", "parameters", "metrics", "error"}`` with statu
 * A sample *saturates* when its steady-state saturated fraction (share of steps at which the
   limiter of eqs (23)-(24) clips the demand) exceeds ``uncertainty.saturation_threshold``; it
   *chatters* when its ``chatter`` metric exceeds ``uncertainty.chatter_threshold`` (the
-  inner-loop trap of paper-notes section 5 shows up here).  Diverged samples count as both when
+  inner-loop trap of docs/paper-notes.md §5 shows up here).  Diverged samples count as both when
   their metrics say so.
 * Per scalar metric, over the ``ok`` samples: count, mean, standard deviation, min, the 5, 25,
   50, 75 and 95 % quantiles (numpy's default linear interpolation), max, and the worst case (the

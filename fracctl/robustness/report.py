@@ -219,7 +219,7 @@ def summary_markdown(
         "",
         "Fractions of diverged, saturated and chattering samples are shares of the completed "
         "samples. Chatter at about 85 Hz between +-v_max is the inner-loop trap of R_hat >= R "
-        "(paper-notes section 5): a plant whose true resistance falls below the controller's "
+        "(docs/paper-notes.md §5): a plant whose true resistance falls below the controller's "
         "estimate loses the damping of its electromechanical mode.",
         "",
         "## Metrics (over the samples that did not diverge)",
@@ -283,7 +283,7 @@ def write_report(
                                         worst["worst_index"]))
         if result.summary["chattering_indices"] and "chatter" in result.metrics:
             # the worst tracking plant rarely is the chattering one: the error hides chatter
-            # (paper-notes section 5), so the voltages of the worst chatterer are drawn too
+            # (docs/paper-notes.md §5), so the voltages of the worst chatterer are drawn too
             ch = result.metrics["chatter"]
             worst_ch = model.resimulate(ch["worst_parameters"])
             if worst_ch is not None:

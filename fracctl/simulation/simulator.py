@@ -42,7 +42,7 @@ def _check_workspace(sc: Scenario) -> None:
 
 
 def initial_conditions(sc: Scenario, operator=None) -> dict[str, np.ndarray]:
-    """Initial plant state and controller presets (notes section 3).
+    """Initial plant state and controller presets (docs/paper-notes.md §3).
 
     The robot starts on the path, X(0) = X_d(0), with matched velocity (``sim.initial`` picks
     the lengths of the inverse kinematics), at the quasi-static state of

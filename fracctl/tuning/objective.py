@@ -9,7 +9,8 @@ time times the absolute tracking error, task space for a task-space scenario) an
   so the first constraint alone could not fail; this one makes ``|v| <= v_max`` hold);
 * ``chatter <= 5``: voltage reversals per second in steady state (:func:`fracctl.metrics.chatter`,
   1 V hysteresis): a smooth tracking voltage on the 10 s circle gives well under 1/s, the 85 Hz
-  chatter of the electromechanical mode (notes section 5, visible only in the voltage) ~170/s;
+  chatter of the electromechanical mode (docs/paper-notes.md §5, visible only in the
+  voltage) ~170/s;
 * ``diverged == False``.
 
 Candidates are ranked by a *tiered* cost, so that CMA-ES (rank based, invariant to monotone

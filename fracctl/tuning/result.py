@@ -189,8 +189,8 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
         if any(v is not None for v in vals):
             rows.append([label, *[_fmt(v, spec) for v in vals]])
     kind = (settings or {}).get("margin", "w")
-    for test, label in (("paper", "paper's eq (33)"), ("true", "true loop (notes 4)"),
-                        ("full", "full loop (notes 4-5)"), ("inner", "inner SMC loop")):
+    for test, label in (("paper", "paper's eq (33)"), ("true", "true loop"),
+                        ("full", "full loop"), ("inner", "inner SMC loop")):
         for k, key, desc in (("w", "margins_w", "|arg w|-pi/2m"), ("s", "margins_s",
                                                                     "|arg s|-pi/2")):
             vals = [comparison[c].get(key, {}).get(test) for c in cols]

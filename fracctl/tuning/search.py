@@ -18,7 +18,7 @@ batch evaluator, both injectable) and
    * the history (a candidate evaluated before, in this run or in the run being resumed);
    * the stability tests: every test the margins function returns must be "stable" with a
      margin >= its threshold (``delta`` by default): the paper's eq (33) and the true
-     per-joint loop of notes section 4 with ``|arg w| > pi/(2m) + delta``, the full
+     per-joint loop of docs/paper-notes.md §4 with ``|arg w| > pi/(2m) + delta``, the full
      loop with the inner SMC loop in the s-plane; a candidate that fails is *rejected
      without simulation*;
    * one call of the batch evaluator on all the generation's survivors (parallel inside);

@@ -8,10 +8,11 @@ the values written to ``tuned.toml``).
 
 Default bounds (:data:`DEFAULT_PARAMETERS`), chosen around the paper's gains of Simulations 1
 and 2 (``K_d = 70 | 90``, ``K_p = 1400 | 1000``, ``K_I = 2000``, ``gamma = 0.8 | 0.6``,
-``c_1 = 50 | 10``, ``epsilon = 0.2``; ``rho = 2 V`` from notes section 3), about two decades
+``c_1 = 50 | 10``, ``epsilon = 0.2``; ``rho = 2 V`` from docs/paper-notes.md §3), about two decades
 either side of the paper's outer gains; what really bounds the gains is the stability tests
 (the true loop caps K_I, the full loop with the inner SMC loop caps K_d and gamma):
 
+<<<<<<< HEAD
 =========== ============== ======= ============================================================
 name        bounds         scale   role
 =========== ============== ======= ============================================================
@@ -25,9 +26,22 @@ epsilon     [0.02, 1]      log     boundary layer epsilon of (20)
 R_hat_frac  [0.3, 1]       linear  R_hat / R of the nominal motor (20); R_hat >= R chatters
 kb_hat_frac [0.5, 1.5]     linear  k_b_hat / k_b of the nominal motor (20)
 =========== ============== ======= ============================================================
+=======
+========= ============== ======= ============================================================
+name      bounds         scale   role
+========= ============== ======= ============================================================
+kd        [5, 2000]      log     K_d of the outer FO-PID^gamma law, eqs (21)/(50)
+kp        [5, 2e4]       log     K_p, eqs (21)/(50)
+ki        [50, 2e5]      log     K_I, eqs (21)/(50)
+gamma     [0.1, 0.9]     grid    gamma (step 0.05; 0 < gamma < 1 for the D^gamma operator)
+c1        [1, 200]       log     c_1 of the sliding surface (13)
+rho       [0.5, 3]       linear  rho [V] of the SMC law (20); above ~3 V it chatters (§5)
+epsilon   [0.02, 1]      log     boundary layer epsilon of (20)
+========= ============== ======= ============================================================
+>>>>>>> 1e57087 (Code cites docs/paper-notes.md §N (was 'notes section N', 36 places); no issue numbers in fracctl)
 
 ``gamma`` lives on a grid of step 0.05 so that the commensurate order of the characteristic
-pseudo-polynomials stays small (m <= 20; notes section 1) and the stability test exact.  The
+pseudo-polynomials stays small (m <= 20; docs/paper-notes.md §1) and the stability test exact.  The
 grid is for the stability test only: the compiled simulator takes gamma at run time (it is not
 in :data:`fracctl.simulation.layout.STRUCTURAL_KEYS`), so ``step=None`` searches gamma
 continuously at no compile cost.

@@ -1,24 +1,19 @@
-"""Closed-loop performance metrics: pure functions on arrays.
+"""Closed-loop performance metrics: the registry and pure functions on arrays.
 
-The compiled simulator accumulates the same quantities inside its loop (so that tuning and
-Monte-Carlo need no signal arrays); :func:`summarize` computes them from signals with exactly the
-same rules, and the tests check that both agree.
-
-Rules (samples t_0 .. t_N, uniform step):
-
-* error norms are Euclidean norms over the components at each sample; ``*_ss`` uses the samples
-  with ``t >= t_ss``;
-* ITAE = integral of t * ||e(t)|| dt by the trapezoidal rule;
-* saturated: ``|v| > v_max`` for the unclipped demand v of eq (25); the fraction counts samples at
-  which *any* joint saturates (``saturated_fraction_per_joint`` per joint);
-* chatter: voltage reversals per second in the steady state, counted with a hysteresis of
-  ``threshold`` volts (a reversal is a change of direction after the signal has moved back by more
-  than ``threshold`` from its last extreme), the largest over the joints.  A smooth tracking
-  voltage on the 10 s circle gives well under 1 reversal/s; the 85 Hz chatter of
-  docs/paper-notes.md §5 gives about 170/s.
+:data:`METRICS` is the one table of what a simulation reports (key, unit, meaning, direction);
+:data:`CHATTER_LIMIT` with :func:`is_chattering` is the one chatter definition used by
+``simulate``'s report, the tuner's default constraint and ``robust``'s statistics. The
+compiled simulator accumulates the same quantities inside its loop; :func:`summarize` computes
+them from signals with the same rules (``docs/methods-simulation.md``): error norms are
+Euclidean norms per sample, ``*_ss`` uses the samples with ``t >= t_ss``, ITAE is the
+trapezoidal integral of t ||e||, saturated means ``|v| > v_max`` for the unclipped demand of
+eq (25), and chatter counts voltage reversals per second in steady state with a hysteresis
+(``sim.chatter_threshold`` volts), the largest over the joints.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -37,44 +32,92 @@ __all__ = [
     "chatter",
     "high_frequency_fraction",
     "summarize",
+    "Metric",
+    "METRICS",
     "METRIC_DOCS",
+    "CHATTER_LIMIT",
+    "is_chattering",
     "metric_label",
 ]
 
 
-#: metric key -> (meaning, unit): the one table the reports, figures and docs read
-METRIC_DOCS: dict[str, tuple[str, str]] = {
-    "ts_error_max_ss_m": ("max ||X_d - X||, steady state", "m"),
-    "ts_error_rms_ss_m": ("RMS ||X_d - X||, steady state", "m"),
-    "js_error_max_ss_rad": ("max ||q_d - q||, steady state", "rad"),
-    "js_error_rms_ss_rad": ("RMS ||q_d - q||, steady state", "rad"),
-    "itae": ("ITAE of the controlled space's error norm", "m s^2 or rad s^2"),
-    "u_peak_V": ("peak applied voltage |u|", "V"),
-    "u_peak_ss_V": ("peak applied voltage |u|, steady state", "V"),
-    "v_demand_peak_V": ("peak unclipped demand |v|", "V"),
-    "saturated_fraction": ("fraction of samples at the limit", "-"),
-    "saturated_fraction_ss": ("fraction of samples at the limit, steady state", "-"),
-    "chatter": ("voltage reversals per second (ss), max over joints", "1/s"),
-    "chatter_per_joint": ("voltage reversals per second (ss), per joint", "1/s"),
-    "ts_error_max_m": ("max ||X_d - X||, whole run", "m"),
-    "ts_error_rms_m": ("RMS ||X_d - X||, whole run", "m"),
-    "js_error_max_rad": ("max ||q_d - q||, whole run", "rad"),
-    "js_error_rms_rad": ("RMS ||q_d - q||, whole run", "rad"),
-    "itae_ts": ("ITAE of ||X_d - X||", "m s^2"),
-    "itae_js": ("ITAE of ||q_d - q||", "rad s^2"),
-    "u_peak_per_joint_V": ("peak applied voltage |u| per joint", "V"),
-    "v_demand_peak_ss_V": ("peak unclipped demand |v|, steady state", "V"),
-    "saturated_fraction_per_joint": ("fraction of samples at the limit, per joint", "-"),
-    "diverged": ("run diverged", "-"),
-    "diverged_at_s": ("time of divergence", "s"),
-    "v_max_V": ("limit of the voltage limiter (23)-(24)", "V"),
-}
+@dataclass(frozen=True)
+class Metric:
+    """One reported metric.
+
+    Attributes
+    ----------
+    key : str
+        The key in every metric dict and JSON file.
+    unit : str
+    meaning : str
+    direction : {"lower", "higher", "flag", "info"}
+        ``"lower"``: smaller is better; ``"flag"``: a bool that should be False; ``"info"``:
+        neither (a setting or a time).
+    """
+
+    key: str
+    unit: str
+    meaning: str
+    direction: str = "lower"
+
+
+def _m(key: str, meaning: str, unit: str, direction: str = "lower") -> tuple[str, Metric]:
+    return key, Metric(key, unit, meaning, direction)
+
+
+#: The registry: metric key -> :class:`Metric` (what reports, figures and the docs read).
+METRICS: dict[str, Metric] = dict([
+    _m("ts_error_max_ss_m", "max ||X_d - X||, steady state", "m"),
+    _m("ts_error_rms_ss_m", "RMS ||X_d - X||, steady state", "m"),
+    _m("js_error_max_ss_rad", "max ||q_d - q||, steady state", "rad"),
+    _m("js_error_rms_ss_rad", "RMS ||q_d - q||, steady state", "rad"),
+    _m("itae", "ITAE of the controlled space's error norm", "m s^2 or rad s^2"),
+    _m("u_peak_V", "peak applied voltage |u|", "V"),
+    _m("u_peak_ss_V", "peak applied voltage |u|, steady state", "V"),
+    _m("v_demand_peak_V", "peak unclipped demand |v|", "V"),
+    _m("saturated_fraction", "fraction of samples at the limit", "-"),
+    _m("saturated_fraction_ss", "fraction of samples at the limit, steady state", "-"),
+    _m("chatter", "voltage reversals per second (ss), max over joints", "1/s"),
+    _m("chatter_per_joint", "voltage reversals per second (ss), per joint", "1/s"),
+    _m("ts_error_max_m", "max ||X_d - X||, whole run", "m"),
+    _m("ts_error_rms_m", "RMS ||X_d - X||, whole run", "m"),
+    _m("js_error_max_rad", "max ||q_d - q||, whole run", "rad"),
+    _m("js_error_rms_rad", "RMS ||q_d - q||, whole run", "rad"),
+    _m("itae_ts", "ITAE of ||X_d - X||", "m s^2"),
+    _m("itae_js", "ITAE of ||q_d - q||", "rad s^2"),
+    _m("u_peak_per_joint_V", "peak applied voltage |u| per joint", "V"),
+    _m("v_demand_peak_ss_V", "peak unclipped demand |v|, steady state", "V"),
+    _m("saturated_fraction_per_joint", "fraction of samples at the limit, per joint", "-"),
+    _m("diverged", "run diverged", "-", "flag"),
+    _m("diverged_at_s", "time of divergence", "s", "info"),
+    _m("v_max_V", "limit of the voltage limiter (23)-(24)", "V", "info"),
+])
+
+#: metric key -> (meaning, unit), derived from :data:`METRICS` (the older name of the table).
+METRIC_DOCS: dict[str, tuple[str, str]] = {k: (m.meaning, m.unit) for k, m in METRICS.items()}
+
+#: The chatter limit [voltage reversals per second, steady state, largest over the joints]: a
+#: voltage chatters when its ``chatter`` metric exceeds it. A smooth tracking voltage on the
+#: paper's 10 s circle gives well under 1/s; the ~85 Hz chatter of the inner loop's
+#: electromechanical mode (``docs/paper-notes.md §5``) about 170/s.
+CHATTER_LIMIT = 5.0
+
+
+def is_chattering(value: object, limit: float = CHATTER_LIMIT) -> bool:
+    """Whether a ``chatter`` metric value exceeds the limit (None or NaN: False)."""
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return False
+    return x == x and x > limit
 
 
 def metric_label(key: str) -> str:
-    """Axis label of a metric: ``"chatter [1/s]"``; a key not in :data:`METRIC_DOCS` (a metric of
+    """Axis label of a metric: ``"chatter [1/s]"``; a key not in :data:`METRICS` (a metric of
     a user's own model) is labelled ``"<key> [model units]"``."""
-    unit = METRIC_DOCS.get(key, ("", "model units"))[1]
+    m = METRICS.get(key)
+    unit = m.unit if m is not None else "model units"
     return f"{key} [{unit}]"
 
 

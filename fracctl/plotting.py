@@ -775,10 +775,12 @@ def save_figures(
                 code = 1
             os._exit(code)
         children.append((pid, share))
-    for name in shares[0]:
-        save_figure(figures[name], paths[name], dpi=dpi)
-    for pid, share in children:
-        _, status = os.waitpid(pid, 0)
+    try:
+        for name in shares[0]:
+            save_figure(figures[name], paths[name], dpi=dpi)
+    finally:  # never leave a copy writing into out_dir after an error here
+        statuses = [(os.waitpid(pid, 0)[1], share) for pid, share in children]
+    for status, share in statuses:
         if os.waitstatus_to_exitcode(status) != 0 or not all(paths[n].exists() for n in share):
             for name in share:
                 save_figure(figures[name], paths[name], dpi=dpi)

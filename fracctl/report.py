@@ -40,7 +40,7 @@ import numpy as np
 from . import plotting
 from .errors import ConfigError
 from .io import to_jsonable, write_json, write_npz, write_text
-from .metrics import METRIC_DOCS
+from .metrics import CHATTER_LIMIT, METRIC_DOCS, is_chattering
 
 __all__ = [
     "Claim",
@@ -54,10 +54,8 @@ __all__ = [
     "chatter_detected",
 ]
 
-#: Voltage reversals per second (the ``chatter`` metric, steady state, max over the joints) above
-#: which the voltage is reported as chattering.  The paper's 10 s circle needs well under 1/s;
-#: the 85 Hz inner-loop chatter of docs/paper-notes.md §5 gives about 170/s.
-CHATTER_LIMIT_PER_S = 10.0
+#: The chatter limit of the reports (:data:`fracctl.metrics.CHATTER_LIMIT`, the one limit).
+CHATTER_LIMIT_PER_S = CHATTER_LIMIT
 
 #: Files every run writes besides its figures.
 OUTPUT_FILES: tuple[str, ...] = ("result.json", "signals.npz", "summary.md")
@@ -141,14 +139,12 @@ def flag_set(value: Any) -> bool:
 def chatter_detected(value: Any) -> bool:
     """Whether the ``chatter`` metric signals chatter.
 
-    A number is a reversal rate (1/s), compared with :data:`CHATTER_LIMIT_PER_S`; a bool is
-    taken as it is.
+    A number is a reversal rate (1/s), judged by :func:`fracctl.metrics.is_chattering`; a bool
+    is taken as it is.
     """
-    if value is None:
-        return False
     if isinstance(value, bool | np.bool_):
         return bool(value)
-    return float(value) > CHATTER_LIMIT_PER_S
+    return is_chattering(value)
 
 
 def _scenario_name(result: Any) -> str:

@@ -59,7 +59,7 @@ In a scenario's TOML, or the file of ``fracctl robust --uncertainty FILE``::
     distribution = "uniform"      # default distribution of every listed parameter
     parameters = ["motors.R", "motors.k_b"]   # optional (default: DEFAULT_PLANT_PARAMETERS)
     saturation_threshold = 0.01   # a sample "saturates" if saturated_fraction_ss exceeds it
-    chatter_threshold = 20        # a sample "chatters" above 20 voltage reversals/s
+    chatter_threshold = 5         # a sample "chatters" above 5 voltage reversals/s
 
     [uncertainty."motors.R"]      # optional per-parameter tables (add the parameter to the list)
     distribution = "normal"
@@ -83,6 +83,7 @@ from typing import Any
 
 from . import _validate as v
 from .errors import ConfigError
+from .metrics import CHATTER_LIMIT
 
 __all__ = [
     "DISTRIBUTIONS",
@@ -217,15 +218,15 @@ class Uncertainty:
         A sample counts as saturating when its steady-state saturated fraction (share of
         steps with |v| > v_max, eqs (23)-(24)) exceeds this value, in [0, 1).
     chatter_threshold : float
-        A sample counts as chattering when its ``chatter`` metric exceeds this value: voltage
-        reversals per second in the steady state (:mod:`fracctl.metrics`).  Default 20: a
-        smooth tracking voltage gives well under 1/s, the 85 Hz chatter of the R_hat >= R trap
-        (docs/paper-notes.md §5) about 170/s.
+        A sample counts as chattering when its ``chatter`` metric exceeds this value (voltage
+        reversals per second in the steady state). Default: the one chatter limit of
+        simulate, tune and robust, :data:`fracctl.metrics.CHATTER_LIMIT`; a study may set its
+        own.
     """
 
     parameters: tuple[ParameterUncertainty, ...] = ()
     saturation_threshold: float = 0.01
-    chatter_threshold: float = 20.0
+    chatter_threshold: float = CHATTER_LIMIT
     names: tuple[str, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:

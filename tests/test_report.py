@@ -44,7 +44,9 @@ def test_sim1_claims_pass_and_fail_at_the_paper_thresholds():
     assert unstable[3].passed is False and unstable[3].ours.startswith("unstable")
     chat = report.paper_claims(make_result(n=N, chatter=170.0))
     assert chat[4].passed is False and chat[4].ours == "170 reversals/s"
-    assert report.paper_claims(make_result(n=N, chatter=9.9))[4].passed is True
+    limit = report.CHATTER_LIMIT_PER_S  # the one chatter limit (fracctl.metrics)
+    assert report.paper_claims(make_result(n=N, chatter=limit - 0.1))[4].passed is True
+    assert report.paper_claims(make_result(n=N, chatter=limit + 0.1))[4].passed is False
 
 
 def test_missing_metric_is_not_a_pass():

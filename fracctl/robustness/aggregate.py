@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..metrics import is_chattering
 from ..uncertainty import Uncertainty
 
 __all__ = ["QUANTILES", "latest_records", "flags", "summarize", "relative_deviation"]
@@ -67,7 +68,7 @@ def flags(record: Mapping[str, Any], uncertainty: Uncertainty) -> dict[str, bool
     return {
         "diverged": record.get("status") == "diverged",
         "saturated": sat is not None and sat > uncertainty.saturation_threshold,
-        "chattering": chat is not None and chat > uncertainty.chatter_threshold,
+        "chattering": is_chattering(chat, uncertainty.chatter_threshold),
     }
 
 

@@ -39,6 +39,7 @@ from typing import Any
 
 from .._validate import real
 from ..errors import ConfigError
+from ..metrics import CHATTER_LIMIT
 
 __all__ = [
     "Constraint",
@@ -57,8 +58,8 @@ TIER_FAILED = 1.0e4
 TIER_REJECTED = 1.0e5
 _CAP = 1.0e3
 
-#: Default upper bound of the chatter metric [voltage reversals per second, steady state].
-DEFAULT_CHATTER_MAX = 5.0
+#: Default upper bound of the chatter metric: :data:`fracctl.metrics.CHATTER_LIMIT`.
+DEFAULT_CHATTER_MAX = CHATTER_LIMIT
 
 _OPS = ("<=", ">=", "==")
 

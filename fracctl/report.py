@@ -152,11 +152,12 @@ def _scenario_name(result: Any) -> str:
 
 
 def _paper_stability(result: Any) -> Mapping[str, Any] | None:
-    stability = getattr(result, "stability", None) or {}
-    entry = stability.get("paper") if isinstance(stability, Mapping) else None
-    if entry is not None and not isinstance(entry, Mapping):
-        entry = to_jsonable(entry)
-    return entry
+    """The run's StabilityReport (``result.stability``) as JSON, or why there is none."""
+    rep = getattr(result, "stability", None)
+    if rep is not None:
+        return to_jsonable(rep.to_dict())
+    note = getattr(result, "stability_note", "")
+    return {"verdict": "inconclusive", "stable": False, "reason": note} if note else None
 
 
 # ----------------------------------------------------------------------------------------------
@@ -404,29 +405,20 @@ def _notes(result: Any) -> list[str]:
     if entry is not None and entry.get("verdict") == "stable":
         notes.append(
             "The paper's test of K_d s^(1+gamma) + K_p s + K_I cannot fail for positive gains "
-            "and 0 < gamma < 1 (paper notes, section 1); it does not cover the joint "
-            "flexibility, the gear ratio or the inner loop (notes, section 4)."
+            "and 0 < gamma < 1 (docs/paper-notes.md §1); it does not cover the joint "
+            "flexibility, the gear ratio or the inner loop (docs/paper-notes.md §4)."
         )
     return notes
 
 
 def _stability_section(result: Any) -> str:
-    stability = getattr(result, "stability", None) or {}
-    if not isinstance(stability, Mapping) or not stability:
+    entry = _paper_stability(result)
+    if entry is None:
         return "No stability analysis was reported for this run."
-    parts = []
-    for name, entry in stability.items():
-        entry = to_jsonable(entry)
-        if not isinstance(entry, Mapping):
-            parts.append(f"- **{name}**: {_fmt(entry)}")
-            continue
-        rows = []
-        for key in ("polynomial", "verdict", "stable", "sheets", "margin", "method", "reason"):
-            if key in entry:
-                rows.append((key, entry[key]))
-        label = "the paper's polynomial (eqs (55)-(57))" if name == "paper" else name
-        parts.append(f"**{label}**\n\n" + _table(("field", "value"), rows))
-    return "\n\n".join(parts)
+    rows = [(key, entry[key]) for key in
+            ("polynomial", "verdict", "stable", "sheets", "margin", "method", "reason")
+            if key in entry]
+    return "**the paper's polynomial (eqs (55)-(57))**\n\n" + _table(("field", "value"), rows)
 
 
 def _figure_lines(figures: Mapping[str, str], result: Any) -> list[str]:

@@ -63,19 +63,35 @@ class Scenario:
 
 
 @dataclass(frozen=True)
+class PaperStability:
+    """Stands in for the StabilityReport of the paper's polynomial (the fields reports read)."""
+
+    verdict: str
+    stable: bool
+    sheets: int
+    margin: float
+    method: str
+    reason: str
+    roots: tuple[complex, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**asdict(self), "roots": list(self.roots)}
+
+
+@dataclass(frozen=True)
 class Result:
     scenario: Scenario
     t: np.ndarray
     signals: dict
     metrics: dict
-    stability: dict
+    stability: PaperStability
     timings: dict
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "scenario": self.scenario.to_dict(),
             "metrics": self.metrics,
-            "stability": self.stability,
+            "stability": {"paper": self.stability.to_dict()},
             "timings": self.timings,
         }
 
@@ -129,10 +145,9 @@ def make_result(
     }
     metrics = closed_form_metrics(kappa, t_ss, v_max, duration)
     metrics.update(metric_overrides)
-    stability = {"paper": {"verdict": verdict, "stable": verdict == "stable", "sheets": 5,
-                           "margin": 0.3051, "method": "commensurate (Matignon)",
-                           "reason": "all principal-sheet roots have |arg w| > pi/(2m)",
-                           "roots": [complex(0.8842, 0.6303), complex(0.8842, -0.6303)]}}
+    stability = PaperStability(verdict, verdict == "stable", 5, 0.3051, "commensurate (Matignon)",
+                               "all principal-sheet roots have |arg w| > pi/(2m)",
+                               (complex(0.8842, 0.6303), complex(0.8842, -0.6303)))
     scenario = Scenario(name=name, controller=Controller(space=space, v_max=v_max),
                         sim=Sim(h=duration / (n - 1), duration=duration, t_ss=t_ss))
     timings = {"compile_s": 0.5, "run_s": 0.25, "total_s": 0.75}

@@ -164,4 +164,5 @@ def simulate_reference(
     run_s = time.perf_counter() - t_start
     timings = {"compile_s": 0.0, "load_s": 0.0, "run_s": run_s, "total_s": run_s,
                "compiled": False, "cached": False, "reference": operator}
-    return SimResult(sc, tgrid, out, m, _stability(sc), timings)
+    report, note = _stability(sc)
+    return SimResult(sc, tgrid, out, m, report, timings, note)

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..scenario import Scenario
+from ..stability import StabilityReport
 
 __all__ = ["SimResult"]
 
@@ -26,26 +27,37 @@ class SimResult:
         lists them.
     metrics : dict
         See :mod:`fracctl.metrics` and :meth:`CompiledSimulator.metrics_from_acc`.
-    stability : dict
-        ``{"paper": check_stability(K_d s^(1+gamma) + K_p s + K_I).to_dict()}``.
+    stability : StabilityReport or None
+        :func:`fracctl.check_stability` of the paper's polynomial K_d s^(1+gamma) + K_p s + K_I
+        (eq 33); None when it could not be tested (``stability_note`` says why).
     timings : dict
         ``compile_s`` (build + C compile, 0 when cached), ``load_s``, ``run_s``, ``total_s``,
         ``compiled`` (bool), ``cached`` (bool).
+    stability_note : str
+        Why there is no stability report (e.g. every gain zero), else empty.
     """
 
     scenario: Scenario
     t: np.ndarray
     signals: dict[str, np.ndarray]
     metrics: dict[str, Any]
-    stability: dict[str, Any] = field(default_factory=dict)
+    stability: StabilityReport | None = None
     timings: dict[str, Any] = field(default_factory=dict)
+    stability_note: str = ""
+
+    def stability_dict(self) -> dict[str, Any]:
+        """``{"paper": report.to_dict()}`` (the ``stability`` entry of ``result.json``)."""
+        if self.stability is None:
+            return {"paper": {"verdict": "inconclusive", "stable": False,
+                              "reason": self.stability_note or "not computed"}}
+        return {"paper": self.stability.to_dict()}
 
     def to_dict(self) -> dict[str, Any]:
         """``{"scenario", "metrics", "stability", "timings"}`` (JSON-ready with fracctl.io)."""
         return {
             "scenario": self.scenario.to_dict(),
             "metrics": dict(self.metrics),
-            "stability": dict(self.stability),
+            "stability": self.stability_dict(),
             "timings": dict(self.timings),
         }
 

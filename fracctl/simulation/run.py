@@ -16,14 +16,14 @@ from .structure import SimStructure
 __all__ = ["simulate"]
 
 
-def _stability(sc: Scenario) -> dict[str, Any]:
+def _stability(sc: Scenario) -> tuple[Any, str]:
+    """The paper's stability report of the scenario's gains, or None and the reason."""
     from ..stability import check_stability
 
     try:
-        rep = check_stability(sc.controller.polynomial_terms())
-        return {"paper": rep.to_dict()}
+        return check_stability(sc.controller.polynomial_terms()), ""
     except FracctlError as exc:  # e.g. all gains zero: nothing to test
-        return {"paper": {"verdict": "inconclusive", "stable": False, "reason": str(exc)}}
+        return None, str(exc)
 
 
 def _raise_diverged(sc: Scenario, m: dict) -> None:
@@ -92,5 +92,6 @@ def simulate(
         "compiled": sim.compiled,
         "cached": bool(sim.info["cached"]) or not fresh,
     }
-    return SimResult(sc, t, sig, m, _stability(sc), timings)
+    report, note = _stability(sc)
+    return SimResult(sc, t, sig, m, report, timings, note)
 

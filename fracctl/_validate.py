@@ -97,19 +97,28 @@ def integer(
     maximum: int | None = None,
     error: type[FracctlError] = ConfigError,
 ) -> int:
-    """Return ``value`` as an int in ``[minimum, maximum]`` (bools and floats refused)."""
-    bounds = ""
+    """Return ``value`` as an int in ``[minimum, maximum]`` (bools and floats refused).
+
+    The message names the rule: "a positive integer" (minimum 1), "a non-negative integer"
+    (minimum 0), "an integer >= m", "an integer in [a, b]".
+    """
     if minimum is not None and maximum is not None:
-        bounds = f" in [{minimum}, {maximum}]"
+        rule = f"an integer in [{minimum}, {maximum}]"
+    elif minimum == 1:
+        rule = "a positive integer"
+    elif minimum == 0:
+        rule = "a non-negative integer"
     elif minimum is not None:
-        bounds = f" >= {minimum}"
+        rule = f"an integer >= {minimum}"
     elif maximum is not None:
-        bounds = f" <= {maximum}"
+        rule = f"an integer <= {maximum}"
+    else:
+        rule = "an integer"
     if isinstance(value, bool) or not isinstance(value, Integral):
-        raise error(f"{name} must be an integer{bounds}; got {value!r}")
+        raise error(f"{name} must be {rule}; got {value!r}")
     out = int(value)
     if (minimum is not None and out < minimum) or (maximum is not None and out > maximum):
-        raise error(f"{name} must be an integer{bounds}; got {out!r}")
+        raise error(f"{name} must be {rule}; got {out!r}")
     return out
 
 

@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._validate import integer
 from .errors import ConfigError, DimensionError
 from .io import write_bytes
 
@@ -794,9 +795,7 @@ def _figure_workers(workers: int | None, n_figures: int) -> int:
         except AttributeError:  # pragma: no cover - not Linux
             cores = os.cpu_count() or 1
         workers = 2 if cores >= 2 and hasattr(os, "fork") else 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ConfigError(f"workers must be a positive integer; got {workers!r}")
-    return max(1, min(workers, n_figures))
+    return max(1, min(integer("workers", workers, 1), n_figures))
 
 
 _UNIT = re.compile(r"\[[^\]]+\]")

@@ -50,7 +50,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ._validate import in_range, positive, real
+from ._validate import in_range, integer, positive, real
 from .controllers import ControllerConfig
 from .errors import ConfigError, DimensionError
 from .robots import LinkParams, MotorParams, RobotParams, _tuple, two_link_params
@@ -160,10 +160,8 @@ class SimSettings:
                 f"shortening sim.duration, set sim.t_ss too)"
             )
         object.__setattr__(self, "t_ss", t_ss)
-        for name, lo in (("chunk", 1), ("substeps", 1)):
-            val = getattr(self, name)
-            if isinstance(val, bool) or not isinstance(val, int) or val < lo:
-                raise ConfigError(f"sim.{name} must be an integer >= {lo}; got {val!r}")
+        for name in ("chunk", "substeps"):
+            object.__setattr__(self, name, integer(f"sim.{name}", getattr(self, name), 1))
         if self.initial not in INITIAL_MODES:
             raise ConfigError(f"sim.initial must be one of {INITIAL_MODES}; got {self.initial!r}")
         for name in ("chatter_threshold", "q_bound", "qdot_bound", "current_bound"):

@@ -19,18 +19,9 @@ from .. import _validate as v
 from ..errors import ConfigError
 from ..uncertainty import ParameterUncertainty, Uncertainty
 
-__all__ = ["check_seed", "draw", "sample_parameters", "sample_many"]
+__all__ = ["draw", "sample_parameters", "sample_many"]
 
 _MAX_TRUNCATION_DRAWS = 1000
-
-
-def check_seed(seed: object) -> int:
-    """Return ``seed`` as a non-negative int, or raise ConfigError naming it."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer):
-        raise ConfigError(f"seed must be a non-negative integer; got {seed!r}")
-    if int(seed) < 0:
-        raise ConfigError(f"seed must be a non-negative integer; got {int(seed)}")
-    return int(seed)
 
 
 def _rng(seed: int, index: int, name: str) -> np.random.Generator:
@@ -74,7 +65,7 @@ def sample_parameters(
     seed, index : int
         Study seed and sample index (both >= 0).
     """
-    seed = check_seed(seed)
+    seed = v.seed(seed)
     index = int(v.real("sample index", index))
     if index < 0:
         raise ConfigError(f"sample index must be >= 0; got {index}")

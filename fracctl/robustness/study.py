@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
+from .. import _validate as v
 from ..errors import ConfigError
 from ..execution import Batch, Executor, make_executor
 from ..io import append_jsonl, read_jsonl, to_jsonable, write_json
@@ -47,7 +48,7 @@ from ..progress import ProgressReporter
 from ..uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
 from .models import Model
-from .sampling import check_seed, sample_parameters
+from .sampling import sample_parameters
 
 __all__ = ["RobustResult", "robust", "check_samples", "make_batches", "default_batch_size"]
 
@@ -59,11 +60,7 @@ MAX_BATCH = 64
 
 def check_samples(samples: object) -> int:
     """Return ``samples`` as a positive int, or raise ConfigError naming it."""
-    if isinstance(samples, bool) or not isinstance(samples, int | np.integer):
-        raise ConfigError(f"samples must be a positive integer; got {samples!r}")
-    if int(samples) < 1:
-        raise ConfigError(f"samples must be a positive integer; got {int(samples)}")
-    return int(samples)
+    return v.integer("samples", samples, 1)
 
 
 def default_batch_size(n: int, slots: int) -> int:
@@ -271,11 +268,9 @@ def robust(
     """
     t0 = time.perf_counter()
     samples = check_samples(samples)
-    seed = check_seed(seed)
-    if batch_size is not None and (
-        isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1
-    ):
-        raise ConfigError(f"batch_size must be a positive integer; got {batch_size!r}")
+    seed = v.seed(seed)
+    if batch_size is not None:
+        batch_size = v.integer("batch_size", batch_size, 1)
     model = _as_model(scenario)
     if uncertainty is None:
         uncertainty = _scenario_uncertainty(model)

@@ -31,6 +31,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from .. import _validate as v
 from .._validate import positive
 from ..errors import ConfigError, TuningError
 from ..io import to_jsonable, write_json, write_text
@@ -49,7 +50,6 @@ from .search import (
     check_budget,
     check_initial,
     check_popsize,
-    check_seed,
     check_sigma0,
     num,
     run_search,
@@ -230,7 +230,7 @@ def tune(
     t_start = time.perf_counter()
     check_risk(risk)
     check_plant_set(plant_set)
-    seed = check_seed(seed)
+    seed = v.seed(seed)
     cert_opts = _certify_options(certify, certify_seed, seed, scheduler, workers, progress)
     delta = _check_delta("delta", delta)
     delta_full = _check_delta("delta_full", delta_full)
@@ -355,7 +355,7 @@ def _certify_options(certify: Any, certify_seed: Any, seed: int, scheduler: Any,
 
     if integer("certify", certify, 0) == 0:
         return None
-    cs = certification_seed(seed) if certify_seed is None else check_seed(certify_seed)
+    cs = certification_seed(seed) if certify_seed is None else v.seed(certify_seed, "certify_seed")
     return {"samples": int(certify), "seed": cs,
             "executor": None if scheduler in (None, "local") else scheduler,
             "workers": workers, "progress": progress}
@@ -553,8 +553,8 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int) -> str
     counts: dict[str, int] = {}
     for r in recs:
         if r["status"] == "infeasible":
-            for k, v in (r.get("violations") or {}).items():
-                if v > 0:
+            for k, val in (r.get("violations") or {}).items():
+                if val > 0:
                     counts[k] = counts.get(k, 0) + 1
     by = ", ".join(f"{k} ({v}x)" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
     n_div = sum(r["status"] in ("diverged", "failed") for r in recs)

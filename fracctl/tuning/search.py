@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _validate as v
 from ..errors import ConfigError, FracctlError, SimulationDiverged
 from .history import History
 from .objective import TIER_FAILED, Objective, rejected_cost
@@ -55,7 +56,6 @@ __all__ = [
     "SearchOutcome",
     "run_search",
     "check_budget",
-    "check_seed",
     "check_popsize",
     "check_sigma0",
     "check_initial",
@@ -125,28 +125,18 @@ class SearchOutcome:
 
 
 def check_budget(budget: object) -> int:
-    """Validate a budget: an integer >= 1."""
-    if isinstance(budget, bool) or not isinstance(budget, int | np.integer):
-        raise ConfigError(f"budget must be an integer >= 1; got {budget!r}")
-    if budget < 1:
+    """Validate a budget: an integer >= 1 (the number of candidates to evaluate)."""
+    v.integer("budget", budget)
+    if int(budget) < 1:  # type: ignore[call-overload]
         raise ConfigError(f"budget must be >= 1 (the number of candidates to evaluate); "
-                          f"got {int(budget)}")
-    return int(budget)
-
-
-def check_seed(seed: object) -> int:
-    """Validate a seed: an integer >= 0."""
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ConfigError(f"seed must be an integer >= 0; got {seed!r}")
-    return int(seed)
+                          f"got {int(budget)}")  # type: ignore[call-overload]
+    return int(budget)  # type: ignore[call-overload]
 
 
 def check_popsize(popsize: object, dim: int) -> int:
     """Validate a CMA-ES population (integer >= 2); None gives ``4 + floor(3 ln dim)``."""
     lam = 4 + int(3 * math.log(dim)) if popsize is None else popsize
-    if isinstance(lam, bool) or not isinstance(lam, int | np.integer) or lam < 2:
-        raise ConfigError(f"popsize must be an integer >= 2; got {popsize!r}")
-    return int(lam)
+    return v.integer("popsize", lam, 2)
 
 
 def check_sigma0(sigma0: object) -> float:
@@ -158,10 +148,7 @@ def check_sigma0(sigma0: object) -> float:
 
 def check_initial(initial: object, popsize: int) -> int:
     """Size of the initial design: an integer >= 0; None gives ``2 * popsize``."""
-    k = 2 * popsize if initial is None else initial
-    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 0:
-        raise ConfigError(f"initial must be an integer >= 0; got {initial!r}")
-    return int(k)
+    return v.integer("initial", 2 * popsize if initial is None else initial, 0)
 
 
 def _best_start(outcome: SearchOutcome) -> dict | None:
@@ -409,7 +396,7 @@ def run_search(
         ) from None
 
     budget = check_budget(budget)
-    seed = check_seed(seed)
+    seed = v.seed(seed)
     space: SearchSpace = problem.space
     outcome = SearchOutcome() if outcome is None else outcome
     engine = _Engine(problem, history, outcome, on_record)

@@ -315,6 +315,19 @@ class Scenario:
             _set_dotted(d, str(key), value, self.robot.n)
         return Scenario.from_dict(d)
 
+    def get(self, key: str) -> Any:
+        """The value of a dotted scenario key (``"robot.motors.R"``, ``"controller.kd"``): the
+        one accessor of the parameter names that overrides, tuning, uncertainty and the
+        simulator's parameter layout use."""
+        obj: Any = self
+        for part in key.split("."):
+            if not dataclasses.is_dataclass(obj) or part not in {
+                    f.name for f in dataclasses.fields(obj)}:
+                raise ConfigError(f"unknown scenario key {key!r} (at {part!r}); see "
+                                  "Scenario.keys()")
+            obj = getattr(obj, part)
+        return obj
+
     def keys(self) -> list[str]:
         """Every overridable dotted key."""
         out: list[str] = []

@@ -9,7 +9,7 @@ constants R, L, k_m, k_b, J_m, B_m, and the disturbance amplitude phi of eq (8))
 model-agnostic: :meth:`Uncertainty.from_dict` takes the parameter names of the model it
 describes (``known``), so a :class:`~fracctl.robustness.models.FunctionModel` uses it too.
 
-The controller's estimates (R_hat, k_b_hat, the 0.9x link lengths of Simulation 1) never
+The controller's estimates (R_hat, kb_hat, the 0.9x link lengths of Simulation 1) never
 change: a Monte-Carlo study asks how one fixed design copes with many plants.  Because the
 estimates stay fixed, sampling R below R_hat reaches the inner-loop trap of paper-notes
 section 5 (an unstable electromechanical mode that makes the voltage chatter between

@@ -20,7 +20,7 @@ from fracctl.polynomial import FOPolynomial
 # The paper's motor (section 7) and joint 1 at the centre of the reference circle
 PLANT = an.JointPlant(R=1.6, L=1e-3, k_m=0.26, k_b=0.26, J_m=2e-4, B_m=1e-3, K=500.0, r=0.02,
                       d=12.985)
-SIM2 = an.InnerGains(c1=10.0, rho=2.0, epsilon=0.2, R_hat=0.9 * 1.6, k_b_hat=0.9 * 0.26)
+SIM2 = an.InnerGains(c1=10.0, rho=2.0, epsilon=0.2, R_hat=0.9 * 1.6, kb_hat=0.9 * 0.26)
 SIM1 = replace(SIM2, c1=50.0)
 OUTER1 = an.OuterGains(kd=70.0, kp=1400.0, ki=2000.0, gamma=0.8)
 
@@ -32,7 +32,7 @@ def _quartic(p, g):
         p.L * p.J_m,
         p.L * p.B_m + dR * p.J_m,
         p.L * p.r**2 * p.K + dR * p.B_m + p.k_m * p.k_b,
-        dR * p.r**2 * p.K + p.k_m * (g.k_b_hat * g.c1 + a),
+        dR * p.r**2 * p.K + p.k_m * (g.kb_hat * g.c1 + a),
         p.k_m * a * g.c1,
     ])
 
@@ -70,7 +70,7 @@ def test_inner_loop_unstable_for_r_hat_at_or_above_r():
             for rho, eps in ((1.0, 0.2), (2.0, 0.2), (4.0, 0.1), (2.0, 0.5)):
                 for kb_hat in (0.9 * 0.26, 0.26):
                     g = an.InnerGains(c1=c1, rho=rho, epsilon=eps, R_hat=ratio * 1.6,
-                                      k_b_hat=kb_hat)
+                                      kb_hat=kb_hat)
                     em = an.inner_loop(PLANT, g).electromechanical
                     assert em.value.real > 0 and em.damping < 0, (ratio, c1, rho, eps, kb_hat)
 
@@ -109,7 +109,7 @@ def test_damping_sweeps_cross_zero_where_hurwitz_says():
 # --------------------------------------------------------------------------- simulation
 
 
-def _nonlinear_joint(R_hat, *, gravity, T, dI, k_b_hat=0.234, c1=10.0, rho=2.0, eps=0.2,
+def _nonlinear_joint(R_hat, *, gravity, T, dI, kb_hat=0.234, c1=10.0, rho=2.0, eps=0.2,
                      v_max=40.0, q0=0.3, n=20000):
     """Single joint from the paper's equations (6)-(8), (13), (20), (23), with sat and limiter.
 
@@ -129,7 +129,7 @@ def _nonlinear_joint(R_hat, *, gravity, T, dI, k_b_hat=0.234, c1=10.0, rho=2.0, 
         _, _, th, _, cur, z = x
         e = theta_d - th
         S = e + c1 * z
-        v = R_hat * cur + k_b_hat * c1 * e + rho * np.clip(S / eps, -1, 1)
+        v = R_hat * cur + kb_hat * c1 * e + rho * np.clip(S / eps, -1, 1)
         return np.clip(v, -v_max, v_max)
 
     def f(_t, x):
@@ -279,7 +279,7 @@ def test_full_loop_polynomial_against_the_state_space():
 
 def test_full_loop_reduces_to_the_flexible_loop_for_a_fast_inner_loop():
     """With a stiff, well-damped inner loop the full loop's outer roots approach the ideal ones."""
-    fast = an.InnerGains(c1=10.0, rho=400.0, epsilon=0.2, R_hat=0.0, k_b_hat=0.26)
+    fast = an.InnerGains(c1=10.0, rho=400.0, epsilon=0.2, R_hat=0.0, kb_hat=0.26)
     plant = replace(PLANT, L=1e-5)  # fast electrical pole
     loops = an.true_loop(plant, OUTER1, fast, models=("flexible", "full"), margins=False)
     assert loops["full"].stable
@@ -356,7 +356,7 @@ def _exact_zoh_mode(g, h):
 
     p = PLANT
     a = g.rho / g.epsilon
-    kc = g.k_b_hat * g.c1 + a
+    kc = g.kb_hat * g.c1 + a
     Ap = np.array([[-p.R / p.L, 0, -p.k_b / p.L], [0, 0, 1],
                    [p.k_m / p.J_m, -p.r**2 * p.K / p.J_m, -p.B_m / p.J_m]])
     M = np.zeros((4, 4))

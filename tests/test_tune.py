@@ -155,7 +155,7 @@ def test_inner_loop_test_agrees_with_routh_hurwitz(rho, epsilon, r_hat):
     expect = True
     for plant, (rh, kbh) in zip(tests.plants, tests.estimates, strict=True):
         coef = inner_loop_polynomial(plant, InnerGains(c1=10.0, rho=rho, epsilon=epsilon,
-                                                       R_hat=rh, k_b_hat=kbh))
+                                                       R_hat=rh, kb_hat=kbh))
         expect = expect and _hurwitz_quartic(coef)
     assert (got["verdict"] == "stable") == expect
     assert got["sheets"] == 1 and got["margin"] == got["margin_s"]

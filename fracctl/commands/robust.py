@@ -38,7 +38,7 @@ Sample the true plant's parameters (link masses, inertias, lengths, joint stiffn
 R, L, k_m, k_b, J_m, B_m, disturbance amplitude), simulate every closed loop with one compiled
 simulator, and report per metric the mean, quantiles and the worst case with the parameters
 that produced it, and the fractions of plants that diverge, saturate or chatter.  The
-controller (gains, estimates R_hat, k_b_hat, link lengths) stays the scenario's.
+controller (gains, estimates R_hat, kb_hat, link lengths) stays the scenario's.
 
 Uncertainty: the scenario's own [uncertainty] table by default (per-parameter distributions
 uniform / normal / range; default: every parameter above uniform +-10 %, where the zero

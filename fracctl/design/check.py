@@ -376,7 +376,7 @@ def joint_models(
         )
         gains = InnerGains(
             c1=ctrl.c1, rho=ctrl.rho, epsilon=ctrl.epsilon, R_hat=ctrl.R_hat[j],
-            k_b_hat=ctrl.kb_hat[j],
+            kb_hat=ctrl.kb_hat[j],
         )
         outer = OuterGains(
             kd=ctrl.kd, kp=ctrl.kp, ki=ctrl.ki, gamma=ctrl.gamma, kappa=float(kappa[j])

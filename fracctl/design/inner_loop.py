@@ -45,21 +45,21 @@ def _electrical(plant: JointPlant, gains: InnerGains, h: float = 0.0):
 
         E       = s (1 + tau s)(L s + R) - (1 - tau s) R_hat s
         N_theta = (1 - tau s)(k_c s + a c1) + (1 + tau s) k_b s^2
-        N_d     = (1 - tau s)(k_b_hat s^2 + k_c s + a c1)
+        N_d     = (1 - tau s)(kb_hat s^2 + k_c s + a c1)
 
-    with a = rho/epsilon and k_c = k_b_hat c1 + a. For h = 0 (a continuous controller):
+    with a = rho/epsilon and k_c = kb_hat c1 + a. For h = 0 (a continuous controller):
     E = s (L s + R - R_hat).
     """
     p, g = plant, gains
     a = g.rho / g.epsilon
-    kc = g.k_b_hat * g.c1 + a
+    kc = g.kb_hat * g.c1 + a
     tau = _sample_period(h) / 4.0
     pn, pd = np.array([-tau, 1.0]), np.array([tau, 1.0])
     e_poly = np.polysub(
         np.polymul(np.polymul([1.0, 0.0], pd), [p.L, p.R]), np.polymul(pn, [g.R_hat, 0.0])
     )
     n_theta = np.polyadd(np.polymul(pn, [kc, a * g.c1]), np.polymul(pd, [p.k_b, 0.0, 0.0]))
-    n_d = np.polymul(pn, [g.k_b_hat, kc, a * g.c1])
+    n_d = np.polymul(pn, [g.kb_hat, kc, a * g.c1])
     return (np.trim_zeros(e_poly, "f"), np.trim_zeros(n_theta, "f"),
             np.trim_zeros(n_d, "f"))
 
@@ -76,7 +76,7 @@ def inner_loop_matrices(
     """
     p, g = plant, gains
     a = g.rho / g.epsilon  # the boundary-layer gain rho/epsilon [V/rad]
-    kc = g.k_b_hat * g.c1 + a
+    kc = g.kb_hat * g.c1 + a
     coupled = _link(link) == "coupled"
     hh = _sample_period(h)
     names: list[str] = ["I", "theta", "theta_dot", "z"] + (["q", "q_dot"] if coupled else [])
@@ -101,7 +101,7 @@ def inner_loop_matrices(
     cu = np.zeros(nx)
     cu[0], cu[1], cu[3] = g.R_hat, -kc, a * g.c1
     du = np.zeros(nw)
-    du[0], du[1] = kc, g.k_b_hat
+    du[0], du[1] = kc, g.kb_hat
     if hh == 0.0:
         Acl = A + np.outer(bu, cu)
         Bcl = Bw + np.outer(bu, du)
@@ -130,7 +130,7 @@ def inner_loop_polynomial(plant: JointPlant, gains: InnerGains, h: float = 0.0) 
     """Coefficients (highest power first) of the inner loop's characteristic polynomial, q frozen.
 
     ``E(s) (J_m s^2 + B_m s + r^2 K) + k_m N_theta(s)`` (:func:`_electrical`); for h = 0 the
-    quartic ``(L s + R - R_hat)(J_m s^2 + B_m s + r^2 K) s + k_m (k_b s^2 + (k_b_hat c1 +
+    quartic ``(L s + R - R_hat)(J_m s^2 + B_m s + r^2 K) s + k_m (k_b s^2 + (kb_hat c1 +
     rho/eps) s + rho c1/eps)`` of the module docstring (a), a quintic with the delay.
     """
     p = plant
@@ -246,7 +246,7 @@ def inner_loop_tf(plant: JointPlant, gains: InnerGains, h: float = 0.0) -> Any:
 
 
 #: Parameters :func:`inner_loop_sweep` can vary.
-SWEEP_PARAMETERS = ("R_hat_ratio", "rho", "epsilon", "c1", "k_b_hat_ratio")
+SWEEP_PARAMETERS = ("R_hat_ratio", "rho", "epsilon", "c1", "kb_hat_ratio")
 
 
 @dataclass(frozen=True, eq=False)
@@ -256,7 +256,7 @@ class InnerSweep:
     Attributes
     ----------
     parameter : str
-        One of ``R_hat_ratio`` (R_hat/R), ``rho``, ``epsilon``, ``c1``, ``k_b_hat_ratio``.
+        One of ``R_hat_ratio`` (R_hat/R), ``rho``, ``epsilon``, ``c1``, ``kb_hat_ratio``.
     values : ndarray (n,)
     electromechanical : ndarray of complex (n,)
         The electromechanical mode (Im >= 0) at each value.
@@ -321,8 +321,8 @@ def inner_loop_sweep(
     for v in vals:
         if parameter == "R_hat_ratio":
             gv = replace(gains, R_hat=v * plant.R)
-        elif parameter == "k_b_hat_ratio":
-            gv = replace(gains, k_b_hat=v * plant.k_b)
+        elif parameter == "kb_hat_ratio":
+            gv = replace(gains, kb_hat=v * plant.k_b)
         else:
             gv = replace(gains, **{parameter: v})
         loop = inner_loop(plant, gv, h=h)

@@ -99,7 +99,7 @@ class InnerGains:
         Boundary layer [rad] (20).
     R_hat : float
         The controller's armature resistance [Ohm] (>= 0).
-    k_b_hat : float
+    kb_hat : float
         The controller's back-emf constant [V s/rad] (>= 0).
     """
 
@@ -107,10 +107,10 @@ class InnerGains:
     rho: float = 2.0
     epsilon: float = 0.2
     R_hat: float = 1.44
-    k_b_hat: float = 0.234
+    kb_hat: float = 0.234
 
     def __post_init__(self) -> None:
-        _check_fields(self, "inner", nonneg=("rho", "R_hat", "k_b_hat"))
+        _check_fields(self, "inner", nonneg=("rho", "R_hat", "kb_hat"))
 
 
 @dataclass(frozen=True)

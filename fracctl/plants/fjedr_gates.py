@@ -98,7 +98,7 @@ class StabilityTests:
         models, self.configuration = design.joint_models(scenario)
         self.plants = [plant for plant, _, _ in models]
         self.kappas = [outer.kappa for _, _, outer in models]
-        self.estimates = [(g.R_hat, g.k_b_hat) for _, g, _ in models]
+        self.estimates = [(g.R_hat, g.kb_hat) for _, g, _ in models]
         self.reference = tunable_values(scenario)
 
     def kinds(self) -> dict[str, tuple[str, float]]:
@@ -127,7 +127,7 @@ class StabilityTests:
         if not (self.full or self.inner):
             return polys
         inner = [design.InnerGains(c1=g["c1"], rho=g["rho"], epsilon=g["epsilon"],
-                                     R_hat=r_hat, k_b_hat=kb_hat)
+                                     R_hat=r_hat, kb_hat=kb_hat)
                  for r_hat, kb_hat in self.estimates]
         if self.full:
             polys["full"] = [design.full_loop_polynomial(p, i, o)

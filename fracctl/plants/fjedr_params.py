@@ -56,7 +56,7 @@ def tunable_values(scenario: Any) -> dict[str, float]:
     :data:`TUNABLE`, and each estimate of :data:`ESTIMATES` whose fraction of the nominal motor
     is the same on every joint (a searchable fraction must reproduce the scenario)."""
     c = scenario.controller
-    out = {name: float(getattr(c, name)) for name in TUNABLE}
+    out = {name: float(scenario.get(full_key(name))) for name in TUNABLE}
     for name, (ctrl, motor) in _ESTIMATE_FIELDS.items():
         ratios = [a / b for a, b in zip(getattr(c, ctrl), getattr(scenario.robot.motors, motor),
                                         strict=True)]
@@ -80,13 +80,7 @@ def _estimate(scenario: Any, name: str, value: Any) -> tuple[str, tuple[float, .
 
 def uncertain_values(scenario: Any) -> dict[str, np.ndarray]:
     """The nominal values of the uncertain parameters (arrays, one entry per joint)."""
-    out = {}
-    for name in UNCERTAIN:
-        section, field = name.split(".")
-        obj = scenario.disturbance if section == "disturbance" else getattr(scenario.robot,
-                                                                             section)
-        out[name] = np.asarray(getattr(obj, field), dtype=float)
-    return out
+    return {name: np.asarray(scenario.get(full_key(name)), dtype=float) for name in UNCERTAIN}
 
 
 def with_values(scenario: Any, values: Mapping[str, Any], *, name: str | None = None) -> Any:

@@ -199,7 +199,7 @@ def summary_markdown(
         "sims/s.",
         "",
         "The sampled parameters are those of the **true plant**; the controller (gains and its "
-        "estimates R_hat, k_b_hat, link lengths) is the scenario's and never changes.",
+        "estimates R_hat, kb_hat, link lengths) is the scenario's and never changes.",
         "",
         "## Uncertainty",
         "",

@@ -79,12 +79,6 @@ def _numeric_fields(prefix: str, cls: type, n: int) -> list[tuple[str, int, bool
     return out
 
 
-def _lookup(obj: Any, path: str) -> Any:
-    for part in path.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
 class ParamLayout:
     """Order and sizes of the numeric parameter vector ``p`` for ``n`` joints.
 
@@ -117,7 +111,7 @@ class ParamLayout:
             elif key == "operator.gamma":
                 value = self.family.params(sc.controller.gamma)
             else:
-                value = _lookup(sc, key)
+                value = sc.get(key)
             p[self.slices[key]] = value
         return p
 

@@ -31,7 +31,7 @@ HELP = "tune the gains under the stability constraint (paper gains vs tuned gain
 DESCRIPTION = """\
 Tune the controller of SCENARIO (default paper-sim2) for every plant of its [uncertainty]
 table: a seeded Sobol' design, then CMA-ES from its best point, over kd, kp, ki, gamma (0.1
-grid) and the estimates R_hat, k_b_hat (R_hat_frac, kb_hat_frac: fractions of the nominal
+grid) and the estimates R_hat, kb_hat (R_hat_frac, kb_hat_frac: fractions of the nominal
 motor).
 
 Robust design (the default): every candidate must pass the design check of `fracctl check`

@@ -235,7 +235,7 @@ class LinearGate:
 
         c = scen.controller
         inner = [design.InnerGains(c1=c.c1, rho=c.rho, epsilon=c.epsilon, R_hat=c.R_hat[j],
-                                     k_b_hat=c.kb_hat[j]) for j in range(len(kappas))]
+                                     kb_hat=c.kb_hat[j]) for j in range(len(kappas))]
         outer = [design.OuterGains(kd=c.kd, kp=c.kp, ki=c.ki, gamma=c.gamma, kappa=k)
                  for k in kappas]
         return inner, outer
@@ -385,9 +385,9 @@ _MOTOR = ("motors.R", "motors.L", "motors.k_m", "motors.k_b", "motors.J_m", "mot
 def _inner_damping(box: UncertaintyBox, gate: LinearGate, scen: Any,
                    fractions: Sequence[tuple[float, float]]) -> np.ndarray:
     """Least inner-loop damping (q frozen, eq (20)) over the vertices of every joint's motor
-    coordinates, per (R_hat, k_b_hat) fraction pair.
+    coordinates, per (R_hat, kb_hat) fraction pair.
 
-    The characteristic polynomial is affine in (R_hat, k_b_hat) (:func:`fracctl.design.
+    The characteristic polynomial is affine in (R_hat, kb_hat) (:func:`fracctl.design.
     inner_loop_polynomial`), so three evaluations give it for every pair, and the roots of all
     pairs come from one batched companion-matrix eigenvalue call.
     """
@@ -405,7 +405,7 @@ def _inner_damping(box: UncertaintyBox, gate: LinearGate, scen: Any,
 
         def coef(plant, r_hat, kb_hat):
             gains = design.InnerGains(c1=ctrl.c1, rho=ctrl.rho, epsilon=ctrl.epsilon,
-                                        R_hat=r_hat, k_b_hat=kb_hat)
+                                        R_hat=r_hat, kb_hat=kb_hat)
             return design.inner_loop_polynomial(plant, gains, gate.h)
 
         for signs in itertools.product((-1.0, 1.0), repeat=len(coords)):

@@ -666,17 +666,7 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
     lines = [
         f"# fracctl tune: {ref.name}",
         "",
-<<<<<<< HEAD
         _objective_line(s, obj, cons),
-=======
-        f"Objective: minimise **{obj['metric']}** subject to {cons}; stability margins "
-        f"(paper's eq (33) and the true per-joint loop, docs/paper-notes.md §4) >= delta = "
-        f"{s['delta']:g} rad"
-        + (f" and s-plane margins >= {s['delta_s']:g} rad" if s.get("delta_s") else "")
-        + (f", and the full linearised loop with the inner SMC loop (docs/paper-notes.md §5) >= "
-           f"{s['delta_full']:g} rad in the s-plane" if s.get("delta_full") else "")
-        + ", all checked before any simulation.",
->>>>>>> 1e57087 (Code cites docs/paper-notes.md §N (was 'notes section N', 36 places); no issue numbers in fracctl)
         "",
         f"Search: {s['initial']} seeded Sobol' points, then CMA-ES from the best; seed "
         f"{s['seed']}, population {s['popsize']}, budget {s['budget']} candidates; space: "

@@ -12,34 +12,7 @@ and 2 (``K_d = 70 | 90``, ``K_p = 1400 | 1000``, ``K_I = 2000``, ``gamma = 0.8 |
 either side of the paper's outer gains; what really bounds the gains is the stability tests
 (the true loop caps K_I, the full loop with the inner SMC loop caps K_d and gamma):
 
-<<<<<<< HEAD
-=========== ============== ======= ============================================================
-name        bounds         scale   role
-=========== ============== ======= ============================================================
-kd          [5, 2000]      log     K_d of the outer FO-PID^gamma law, eqs (21)/(50)
-kp          [5, 2e4]       log     K_p, eqs (21)/(50)
-ki          [50, 2e5]      log     K_I, eqs (21)/(50)
-gamma       [0.1, 0.9]     grid    gamma (step 0.05, robust space 0.1; 0 < gamma < 1)
-c1          [1, 200]       log     c_1 of the sliding surface (13)
-rho         [0.5, 3]       linear  rho [V] of the SMC law (20); above ~3 V it chatters (§5)
-epsilon     [0.02, 1]      log     boundary layer epsilon of (20)
-R_hat_frac  [0.3, 1]       linear  R_hat / R of the nominal motor (20); R_hat >= R chatters
-kb_hat_frac [0.5, 1.5]     linear  k_b_hat / k_b of the nominal motor (20)
-=========== ============== ======= ============================================================
-=======
-========= ============== ======= ============================================================
-name      bounds         scale   role
-========= ============== ======= ============================================================
-kd        [5, 2000]      log     K_d of the outer FO-PID^gamma law, eqs (21)/(50)
-kp        [5, 2e4]       log     K_p, eqs (21)/(50)
-ki        [50, 2e5]      log     K_I, eqs (21)/(50)
-gamma     [0.1, 0.9]     grid    gamma (step 0.05; 0 < gamma < 1 for the D^gamma operator)
-c1        [1, 200]       log     c_1 of the sliding surface (13)
-rho       [0.5, 3]       linear  rho [V] of the SMC law (20); above ~3 V it chatters (§5)
-epsilon   [0.02, 1]      log     boundary layer epsilon of (20)
-========= ============== ======= ============================================================
->>>>>>> 1e57087 (Code cites docs/paper-notes.md §N (was 'notes section N', 36 places); no issue numbers in fracctl)
-
+=========== ============== ======= =====================================================
 ``gamma`` lives on a grid of step 0.05 so that the commensurate order of the characteristic
 pseudo-polynomials stays small (m <= 20; docs/paper-notes.md §1) and the stability test exact.  The
 grid is for the stability test only: the compiled simulator takes gamma at run time (it is not

@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from ._validate import in_range, positive, real
-from .errors import ConfigError, DimensionError
+from .errors import ConfigError
 from .robots import _tuple
 
 __all__ = [
@@ -86,8 +86,9 @@ class ControllerConfig:
     kb_hat : tuple of float
         Estimated back-emf constant per joint [V s/rad] (default 0.9 k_b).
     link_lengths : tuple of float
-        Estimated link lengths used by the inverse kinematics (joint space) and J_hat (task
-        space) [m] (default 0.9x the true lengths).
+        Estimated link lengths of a planar arm, used by the inverse kinematics (joint space)
+        and J_hat (task space) [m] (default 0.9x the true lengths).  Empty for a URDF arm,
+        whose controller uses the URDF's kinematics.
     measurement : {"external", "model"}
         How X and X_dot are measured in task space (see the module docstring).
     operator_tol : float
@@ -98,6 +99,14 @@ class ControllerConfig:
         Start the outer integrator so that theta_d(0) = theta(0) (default True,
         docs/paper-notes.md §3); False starts it at zero (K_I int E = 0 in (21),
         theta_d(0) = 0 in (50)).
+    damping : float
+        Damping lambda [m] of the damped least-squares joint rate of a URDF arm
+        (:mod:`fracctl.redundancy`; default 0: J^-1 for a square Jacobian), >= 0.
+    k_posture : float
+        Gain k_0 [1/s] of the null-space posture term of a redundant URDF arm (default 1), >= 0.
+    k_ik : float
+        Gain [1/s] of the closed-loop inverse kinematics that gives a URDF arm's joint-space
+        law its q_d (default 100), > 0.
     """
 
     space: str
@@ -116,6 +125,9 @@ class ControllerConfig:
     operator_tol: float = 1e-10
     operator_recent: int = 16
     integrator_preset: bool = True
+    damping: float = 0.0
+    k_posture: float = 1.0
+    k_ik: float = 100.0
 
     def __post_init__(self) -> None:
         if self.space not in SPACES:
@@ -125,7 +137,8 @@ class ControllerConfig:
                 f"controller.measurement must be one of {MEASUREMENTS}; got {self.measurement!r}"
             )
         object.__setattr__(self, "c1", positive("controller.c1", self.c1))
-        for name in ("kd", "kp", "ki", "rho"):
+        object.__setattr__(self, "k_ik", positive("controller.k_ik", self.k_ik))
+        for name in ("kd", "kp", "ki", "rho", "damping", "k_posture"):
             val = real(f"controller.{name}", getattr(self, name))
             if val < 0:
                 raise ConfigError(f"controller.{name} must be >= 0; got {val!r}")
@@ -139,9 +152,11 @@ class ControllerConfig:
         if any(v < 0 for v in r_hat):
             raise ConfigError(f"controller.R_hat must be >= 0; got {list(r_hat)}")
         object.__setattr__(self, "R_hat", r_hat)
-        object.__setattr__(
-            self, "link_lengths", _tuple("controller.link_lengths", self.link_lengths, n)
-        )
+        if isinstance(self.link_lengths, tuple | list) and len(self.link_lengths) == 0:
+            object.__setattr__(self, "link_lengths", ())
+        else:
+            lengths = _tuple("controller.link_lengths", self.link_lengths, n)
+            object.__setattr__(self, "link_lengths", lengths)
         object.__setattr__(
             self, "operator_tol", in_range("controller.operator_tol", self.operator_tol, 0, 1)
         )
@@ -153,11 +168,6 @@ class ControllerConfig:
             raise ConfigError(
                 "controller.integrator_preset must be true or false; got "
                 f"{self.integrator_preset!r}"
-            )
-        if self.space == "task" and n != 2:
-            raise DimensionError(
-                f"the task-space controller (50) needs a square Jacobian: 2 joints for a planar "
-                f"arm; got {n}"
             )
 
     @property

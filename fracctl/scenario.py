@@ -56,6 +56,14 @@ from .errors import ConfigError, DimensionError
 from .robots import LinkParams, MotorParams, RobotParams, _tuple, two_link_params
 from .trajectories import Circle
 from .uncertainty import PLANT_PARAMETERS, Uncertainty, plant_uncertainty
+from .urdf import URDFArm
+from .urdf_scenarios import (
+    URDF_PLANT_PARAMETERS,
+    arm_from_dict,
+    check_arm,
+    check_per_joint,
+    default_uncertainty,
+)
 
 __all__ = [
     "Disturbance",
@@ -213,7 +221,8 @@ class Scenario:
                 "scenario uncertainty must be a fracctl.uncertainty.Uncertainty; got "
                 f"{type(self.uncertainty).__name__} (read a table with plant_uncertainty)"
             )
-        self.uncertainty.check_names(PLANT_PARAMETERS)
+        urdf_arm = isinstance(self.robot.links, URDFArm)
+        self.uncertainty.check_names(URDF_PLANT_PARAMETERS if urdf_arm else PLANT_PARAMETERS)
         n = self.robot.n
         if self.controller.n != n:
             raise DimensionError(
@@ -221,10 +230,7 @@ class Scenario:
             )
         if self.disturbance.n != n:
             raise DimensionError(f"disturbance is for {self.disturbance.n} joints; robot has {n}")
-        if n != 2:
-            raise DimensionError(
-                f"the simulator's inverse kinematics and task space need a 2-link arm; got n = {n}"
-            )
+        check_arm(self)
 
     # -- dict / TOML -----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -239,6 +245,8 @@ class Scenario:
 
         d = conv(self)
         d["uncertainty"] = self.uncertainty.to_dict()  # the explicit per-parameter tables
+        if isinstance(self.robot.links, URDFArm):
+            d["robot"] = {"urdf": self.robot.links.to_dict(), "motors": d["robot"]["motors"]}
         return d
 
     @classmethod
@@ -248,21 +256,33 @@ class Scenario:
             raise ConfigError(f"a scenario must be a table/dict; got {type(d).__name__}")
         d = dict(d)
         base = d.pop("base", None)
+        inherited: dict[str, str] = {}
         if base is not None:
-            merged = _merge(load_scenario(str(base)).to_dict(), d, "")
+            base_dict = load_scenario(str(base)).to_dict()
+            robot_new = d.get("robot", {})
+            base_kind = "urdf" in base_dict["robot"]
+            if isinstance(robot_new, Mapping) and ("urdf" in robot_new or "links" in robot_new):
+                base_dict["robot"].pop("links", None)  # the file's arm replaces the base's
+                base_dict["robot"].pop("urdf", None)
+            merged = _merge(base_dict, d, "")
             merged["name"] = d.get("name", merged["name"])
-            return cls.from_dict(merged)
+            if base_kind != ("urdf" in merged["robot"]) and "uncertainty" not in d:
+                merged["uncertainty"] = None  # another kind of arm: its default uncertainty
+            inherited = {key: f"base {str(base)!r}" for key in _leaves(base_dict)
+                         if key not in _leaves(d)}
+            d = merged
         top = {f.name for f in dataclasses.fields(cls)}
         _unknown(d, top, "")
         for req in ("name", "robot", "controller"):
             if req not in d:
                 raise ConfigError(f"scenario key {req!r} is missing (or give base = 'paper-sim1')")
         robot = d["robot"]
-        _unknown(robot, {"links", "motors"}, "robot.")
+        _unknown(robot, {"links", "motors", "urdf"}, "robot.")
         try:
+            arm = arm_from_dict(robot, _build, LinkParams)
+            check_per_joint(d, inherited, arm)
             rp = RobotParams(
-                links=_build(LinkParams, robot.get("links", {}), "robot.links."),
-                motors=_build(MotorParams, robot.get("motors", {}), "robot.motors."),
+                links=arm, motors=_build(MotorParams, robot.get("motors", {}), "robot.motors.")
             )
             return cls(
                 name=str(d["name"]),
@@ -272,7 +292,7 @@ class Scenario:
                 trajectory=_build(Circle, d.get("trajectory", {}), "trajectory."),
                 disturbance=_build(Disturbance, d.get("disturbance", {}), "disturbance."),
                 sim=_build(SimSettings, d.get("sim", {}), "sim."),
-                uncertainty=plant_uncertainty(d.get("uncertainty")),
+                uncertainty=default_uncertainty(robot, d.get("uncertainty")),
             )
         except TypeError as exc:  # a missing required field of a section
             raise ConfigError(f"incomplete scenario: {exc}") from exc
@@ -348,6 +368,17 @@ class Scenario:
         return out
 
 
+def _leaves(d: Mapping, prefix: str = "") -> set[str]:
+    """Dotted keys of every non-table value of a nested dict."""
+    out: set[str] = set()
+    for k, v in d.items():
+        if isinstance(v, Mapping) and not (prefix == "" and k == "uncertainty"):
+            out |= _leaves(v, f"{prefix}{k}.")
+        else:
+            out.add(f"{prefix}{k}")
+    return out
+
+
 def _unknown(d: Mapping, valid: set[str], prefix: str) -> None:
     for k in d:
         if k not in valid:
@@ -397,6 +428,8 @@ def _parse_value(key: str, text: str, current: Any, n: int) -> Any:
         if isinstance(current, list):
             body = s[1:-1] if s.startswith("[") and s.endswith("]") else s
             parts = [p for p in body.replace(";", ",").split(",") if p.strip()]
+            if current and all(isinstance(v, str) for v in current):  # names (robot.urdf)
+                return [p.strip().strip("'\"") for p in parts]
             vals = [float(p) for p in parts]
             if len(vals) == 1 and len(current) > 1:
                 vals = vals * len(current)
@@ -559,7 +592,18 @@ def paper_sim2() -> Scenario:
     )
 
 
-_BUILTINS = {"paper-sim1": paper_sim1, "paper-sim2": paper_sim2}
+def _ur5(space: str) -> Scenario:
+    from .urdf_scenarios import ur5_scenario
+
+    return ur5_scenario(space)
+
+
+_BUILTINS = {
+    "paper-sim1": paper_sim1,
+    "paper-sim2": paper_sim2,
+    "ur5-js": lambda: _ur5("joint"),
+    "ur5-ts": lambda: _ur5("task"),
+}
 
 
 def builtin_scenarios() -> tuple[str, ...]:

@@ -37,18 +37,31 @@ class Circle:
         Angle of the starting point [rad]; default 0, i.e. start at (0.50, 0.35).
     direction : int
         +1 counter-clockwise (default), -1 clockwise.
+    plane : str
+        For a 3-D centre (the tip of a URDF arm), the two coordinates the circle turns in,
+        from the first towards the second: ``"xy"`` (default, a horizontal circle), ``"xz"``
+        or ``"yz"``; the third coordinate stays at the centre's.  A 2-D centre needs "xy".
     """
 
-    center: tuple[float, float] = (0.35, 0.35)
+    center: tuple[float, ...] = (0.35, 0.35)
     radius: float = 0.15
     period: float = 10.0
     phase: float = 0.0
     direction: int = 1
+    plane: str = "xy"
 
     def __post_init__(self) -> None:
         c = tuple(self.center)
-        if len(c) != 2:
-            raise ConfigError(f"trajectory.center must have 2 values (x, y); got {list(c)}")
+        if len(c) not in (2, 3):
+            raise ConfigError(
+                f"trajectory.center must have 2 values (x, y) or 3 (x, y, z); got {list(c)}"
+            )
+        planes = ("xy",) if len(c) == 2 else ("xy", "xz", "yz")
+        if self.plane not in planes:
+            raise ConfigError(
+                f"trajectory.plane must be one of {planes} for a {len(c)}-D centre; got "
+                f"{self.plane!r}"
+            )
         object.__setattr__(
             self, "center", tuple(real(f"trajectory.center[{i}]", v) for i, v in enumerate(c))
         )
@@ -67,17 +80,32 @@ class Circle:
         return self.direction * 2 * math.pi / self.period
 
     def vector(self) -> np.ndarray:
-        """Numeric parameters ``[cx, cy, radius, omega, phase]`` (the compiled simulator's)."""
-        return np.array([*self.center, self.radius, self.omega, self.phase])
+        """Numeric parameters (the compiled simulator's): ``[cx, cy, radius, omega, phase]``
+        for a 2-D centre; ``[c (3), u (3), v (3), radius, omega, phase]`` for a 3-D one, with
+        u, v the unit vectors of ``plane`` (``X_d = c + rho (u cos w + v sin w)``)."""
+        tail = [self.radius, self.omega, self.phase]
+        if len(self.center) == 2:
+            return np.array([*self.center, *tail])
+        eye = np.eye(3)
+        u, v = ("xyz".index(k) for k in self.plane)
+        return np.array([*self.center, *eye[u], *eye[v], *tail])
 
     def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(X_d, X_d_dot, X_d_ddot)`` at times ``t`` (arrays (..., 2))."""
+        """Return ``(X_d, X_d_dot, X_d_ddot)`` at times ``t`` (arrays (..., m), m = 2 or 3)."""
         return evaluate_np(self.vector(), t)
 
 
 def evaluate_np(p: np.ndarray, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """NumPy circle from the parameter vector ``[cx, cy, radius, omega, phase]``."""
+    """NumPy circle from the parameter vector of :meth:`Circle.vector`."""
     t = np.asarray(t, dtype=float)
+    p = np.asarray(p, dtype=float)
+    if p.size == 12:
+        c0, u, v = p[:3], p[3:6], p[6:9]
+        rad, w, ph = (float(x) for x in p[9:])
+        a = (ph + w * t)[..., None]
+        co, si = np.cos(a), np.sin(a)
+        X = c0 + rad * (u * co + v * si)
+        return X, rad * w * (v * co - u * si), -rad * w * w * (u * co + v * si)
     cx, cy, rad, w, ph = (float(v) for v in p)
     a = ph + w * t
     c, s = np.cos(a), np.sin(a)
@@ -88,7 +116,13 @@ def evaluate_np(p: np.ndarray, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def evaluate_casadi(p, t):
-    """CasADi circle: ``p = [cx, cy, radius, omega, phase]`` (symbols), ``t`` a scalar."""
+    """CasADi circle from the parameter vector of :meth:`Circle.vector` (symbols)."""
+    size = p.shape[0] if hasattr(p, "shape") else len(p)
+    if size == 12:
+        c0, u, v = (ca.vertcat(*[p[i] for i in range(k, k + 3)]) for k in (0, 3, 6))
+        a = p[11] + p[10] * t
+        co, si = ca.cos(a), ca.sin(a)
+        return c0 + p[9] * (u * co + v * si), p[9] * p[10] * (v * co - u * si)
     a = p[4] + p[3] * t
     c, s = ca.cos(a), ca.sin(a)
     X = ca.vertcat(p[0] + p[2] * c, p[1] + p[2] * s)

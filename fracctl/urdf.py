@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from . import rigid_body as rb
@@ -219,6 +220,9 @@ class URDFArm:
         (``"xyz"`` for a 3-D tip; ``"xz"`` for an arm moving in the vertical x-z plane).
     chain : fracctl.rigid_body.Chain
         The tree of moving bodies (inertias merged, base frame, gravity).
+    home : tuple of float
+        The home configuration [rad]: where the inverse kinematics of a path starts (it picks
+        the branch) and the posture the null-space term of a redundant arm returns to.
     """
 
     source: str
@@ -226,6 +230,19 @@ class URDFArm:
     tip: str
     task: str
     chain: rb.Chain
+    home: tuple[float, ...]
+
+    def to_dict(self) -> dict:
+        """The scenario's ``[robot.urdf]`` table: the arguments of :func:`from_urdf`."""
+        return {"path": self.source, "joints": list(self.joints), "tip": self.tip,
+                "task": self.task, "gravity": list(self.gravity), "home": list(self.home)}
+
+    def numeric(self) -> _Numeric:
+        """NumPy-callable ``fk``, ``jacobian`` and ``rigid_terms`` (compiled once per arm)."""
+        num = _NUMERIC.get(self)
+        if num is None:
+            num = _NUMERIC[self] = _Numeric(self)
+        return num
 
     @property
     def n(self) -> int:
@@ -259,6 +276,32 @@ class URDFArm:
     def potential_energy(self, q):
         """Gravitational potential energy of the links [J], CasADi."""
         return rb.potential_energy(self.chain, q)
+
+
+class _Numeric:
+    """NumPy evaluation of a :class:`URDFArm`'s task kinematics and rigid-body terms."""
+
+    def __init__(self, arm: URDFArm):
+        q, qd = ca.SX.sym("q", arm.n), ca.SX.sym("qd", arm.n)
+        self._fk = ca.Function("fk", [q], [arm.forward_kinematics(q)])
+        self._jac = ca.Function("J", [q], [arm.jacobian(q)])
+        self._rigid = ca.Function("rigid", [q, qd], list(arm.rigid_terms(q, qd)))
+
+    def fk(self, q) -> np.ndarray:
+        """Task coordinates X = h(q), (m,)."""
+        return np.array(self._fk(np.asarray(q, dtype=float))).ravel()
+
+    def jacobian(self, q) -> np.ndarray:
+        """J(q), (m, n)."""
+        return np.array(self._jac(np.asarray(q, dtype=float)))
+
+    def rigid_terms(self, q, qd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(D, C q_dot, g)`` as arrays."""
+        D, c, g = self._rigid(np.asarray(q, dtype=float), np.asarray(qd, dtype=float))
+        return np.array(D), np.array(c).ravel(), np.array(g).ravel()
+
+
+_NUMERIC: dict[URDFArm, _Numeric] = {}
 
 
 def _check_gravity(gravity) -> tuple[float, float, float]:
@@ -324,6 +367,10 @@ def _select(joints, path, chosen, tip, source) -> list:
     return names
 
 
+def _t(a) -> tuple[float, ...]:
+    return tuple(float(v) for v in np.ravel(a))
+
+
 def _bodies(links, joints, root, selected):
     """Moving bodies (merged inertias) and, per link, (body, R, p) of its frame in the body."""
     frames = {root: (-1, np.eye(3), np.zeros(3))}
@@ -358,8 +405,8 @@ def _bodies(links, joints, root, selected):
             inertia[b] += R @ Ic @ R.T + m * (d @ d * np.eye(3) - np.outer(d, d))
     bodies = tuple(
         rb.Body(
-            parent=par, rotation=tuple(Rj.ravel()), position=tuple(pj), axis=tuple(ax),
-            mass=float(mass[i]), com=tuple(com[i]), inertia=tuple(inertia[i].ravel()),
+            parent=par, rotation=_t(Rj), position=_t(pj), axis=_t(ax), mass=float(mass[i]),
+            com=_t(com[i]), inertia=_t(inertia[i]),
         )
         for i, (_, par, Rj, pj, ax) in enumerate(raw)
     )
@@ -373,6 +420,7 @@ def from_urdf(
     *,
     task: str = "xyz",
     gravity: Sequence[float] = (0.0, 0.0, -9.81),
+    home: Sequence[float] | None = None,
 ) -> URDFArm:
     """Build the rigid arm of eq (6) from a URDF.
 
@@ -390,6 +438,8 @@ def from_urdf(
         The tip coordinates of the task space, a subset of ``"xyz"`` in order.
     gravity : 3 floats
         Gravitational acceleration in the root link's frame [m/s^2] (URDF: z up).
+    home : sequence of float, optional
+        The home configuration, one angle per joint [rad] (default zeros; :class:`URDFArm`).
 
     Raises
     ------
@@ -416,5 +466,21 @@ def from_urdf(
     names = _select(all_joints, path_joints, joints, tip, source)
     bodies, frames = _bodies(links, all_joints, root, names)
     b, R, p = frames[tip]
-    chain = rb.Chain(bodies, b, tuple(R.ravel()), tuple(p), g)
-    return URDFArm(source=source, joints=tuple(names), tip=tip, task=task, chain=chain)
+    chain = rb.Chain(bodies, b, _t(R), _t(p), g)
+    home_q = _home(home, len(names))
+    return URDFArm(source=source, joints=tuple(names), tip=tip, task=task, chain=chain,
+                   home=home_q)
+
+
+def _home(home, n: int) -> tuple[float, ...]:
+    if home is None:
+        return (0.0,) * n
+    try:
+        vals = tuple(float(v) for v in home)
+    except (TypeError, ValueError):
+        vals = ()
+    if len(vals) != n or not all(np.isfinite(vals)):
+        raise ConfigError(
+            f"robot.urdf.home must have {n} finite angles (one per joint); got {home!r}"
+        )
+    return vals

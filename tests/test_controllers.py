@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from fracctl import controllers as ctl
+from fracctl import robots
 from fracctl.errors import ConfigError, DimensionError
 
 x = ca.SX.sym("x")
@@ -99,6 +102,16 @@ def test_controller_config_errors(kw, error, match):
         _cfg(**kw)
 
 
-def test_task_space_needs_two_joints():
-    with pytest.raises(DimensionError, match="square Jacobian"):
-        _cfg(space="task", R_hat=(1.0,) * 3, kb_hat=(0.2,) * 3, link_lengths=(1.0,) * 3)
+def test_planar_arm_needs_two_links():
+    from fracctl.scenario import paper_sim2
+
+    sc = paper_sim2()
+    three = robots.LinkParams(mass=(1.0,) * 3, length=(1.0,) * 3, com=(0.5,) * 3,
+                              inertia=(0.1,) * 3)
+    motors = robots.MotorParams(**{k: (v[0],) * 3 for k, v in vars(sc.robot.motors).items()})
+    cfg = _cfg(space="task", R_hat=(1.0,) * 3, kb_hat=(0.2,) * 3, link_lengths=(1.0,) * 3)
+    dist = type(sc.disturbance)(amplitude=(0.0,) * 3, frequency=(1.0,) * 3, phase=(0.0,) * 3,
+                                bias=(0.0,) * 3)
+    with pytest.raises(DimensionError, match=r"planar arm \(robot.links\) must have 2 links"):
+        dataclasses.replace(sc, robot=robots.RobotParams(three, motors), controller=cfg,
+                            disturbance=dist)

@@ -11,7 +11,7 @@ from fracctl.scenario import Scenario, builtin_scenarios, load_scenario
 
 
 def test_builtin_paper_gains():
-    assert set(builtin_scenarios()) == {"paper-sim1", "paper-sim2"}
+    assert set(builtin_scenarios()) == {"paper-sim1", "paper-sim2", "ur5-js", "ur5-ts"}
     c1 = load_scenario("paper-sim1").controller
     assert (c1.space, c1.c1, c1.kd, c1.kp, c1.gamma, c1.ki, c1.epsilon) == (
         "joint", 50.0, 70.0, 1400.0, 0.8, 2000.0, 0.2)

@@ -225,12 +225,13 @@ def outer_joint(cfg_sym, y, y_prev, h, E, E_dot, zeta):
     return theta_d, theta_d_dot, zeta + h * cfg_sym.ki * E
 
 
-def outer_task(cfg_sym, y, y_prev, h, E_x, E_x_dot, J_hat, Theta):
+def outer_task(cfg_sym, y, y_prev, h, E_x, E_x_dot, J_hat, Theta, resolve=None):
     """Task-space outer loop (50).  ``Theta`` is the integral (theta_d); returns like
-    :func:`outer_joint`."""
+    :func:`outer_joint`.  ``resolve(w)`` replaces ``J_hat^-1 w`` (a URDF arm: damped least
+    squares with a null-space posture term, :func:`fracctl.redundancy.resolved_rate`)."""
     d1 = (y - y_prev) / h
     w = cfg_sym.kd * d1 + cfg_sym.kp * E_x_dot + cfg_sym.ki * E_x
-    theta_d_dot = ca.mtimes(inv2(J_hat), w)
+    theta_d_dot = ca.mtimes(inv2(J_hat), w) if resolve is None else resolve(w)
     return Theta, theta_d_dot, Theta + h * theta_d_dot
 
 

@@ -408,49 +408,56 @@ def plot_task_tracking(
     colors = _colors(len(runs))
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(10.0, 4.8) if kind == "both" else _FIGSIZE, layout="constrained")
-    if kind == "both":
-        grid = fig.add_gridspec(2, 2, width_ratios=(1.0, 1.3))
-        ax_path = fig.add_subplot(grid[:, 0])
-        ax_x = fig.add_subplot(grid[0, 1])
-        ax_y = fig.add_subplot(grid[1, 1], sharex=ax_x)
-    elif kind == "path":
-        ax_path, ax_x, ax_y = fig.add_subplot(1, 1, 1), None, None
-    else:
-        ax_path = None
-        ax_x = fig.add_subplot(2, 1, 1)
-        ax_y = fig.add_subplot(2, 1, 2, sharex=ax_x)
     ref = runs[0]
     Xd = ref.signal("X_d")
+    m = Xd.shape[1]  # 2 for the planar arm, 3 for the tip of a URDF arm
+    size = (10.0, 4.8 if m == 2 else 6.4) if kind == "both" else _FIGSIZE
+    fig = Figure(figsize=size, layout="constrained")
+    comps = "xyz"[:m]
+    axes: list = []
+    if kind == "both":
+        grid = fig.add_gridspec(m, 2, width_ratios=(1.0, 1.3))
+        ax_path = fig.add_subplot(grid[:, 0])
+        for k in range(m):
+            axes.append(fig.add_subplot(grid[k, 1], sharex=axes[0] if axes else None))
+    elif kind == "path":
+        ax_path = fig.add_subplot(1, 1, 1)
+    else:
+        ax_path = None
+        for k in range(m):
+            axes.append(fig.add_subplot(m, 1, k + 1, sharex=axes[0] if axes else None))
     if ax_path is not None:
         _draw_path(ax_path, runs)
-    if ax_x is not None:
-        for k, (ax, comp) in enumerate(((ax_x, "x"), (ax_y, "y"))):
+    if axes:
+        for k, (ax, comp) in enumerate(zip(axes, comps, strict=True)):
             _line(ax, ref.t, Xd[:, k], label=f"desired ${comp}_d$", **_REF_STYLE)
             for run, c in zip(runs, colors, strict=True):
                 _line(ax, run.t, run.signal("X")[:, k], color=c, lw=1.0, label=run.label)
             ax.set_ylabel(f"{comp} [m]")
             ax.grid(True, alpha=0.3)
-        ax_x.legend(fontsize="small", loc="upper right")
-        ax_x.tick_params(labelbottom=False)
-        ax_y.set_xlabel("time [s]")
+            if k < m - 1:
+                ax.tick_params(labelbottom=False)
+        axes[0].legend(fontsize="small", loc="upper right")
+        axes[-1].set_xlabel("time [s]")
     _title(fig, title, "Tracking performance in task space")
     return fig
 
 
 def _draw_path(ax: Axes, runs: list[Run]) -> None:
+    """The path in the plane of the two coordinates X_d spans most (x-y for the planar arm)."""
     Xd = runs[0].signal("X_d")
-    xd_idx = _path_indices(Xd)
-    ax.plot(Xd[xd_idx, 0], Xd[xd_idx, 1], label="desired $X_d$", **_REF_STYLE)
+    a, b = sorted(np.argsort(np.ptp(Xd, axis=0))[::-1][:2]) if Xd.shape[1] > 2 else (0, 1)
+    xd_idx = _path_indices(Xd[:, [a, b]])
+    ax.plot(Xd[xd_idx, a], Xd[xd_idx, b], label="desired $X_d$", **_REF_STYLE)
     for run, c in zip(runs, _colors(len(runs)), strict=True):
         X = run.signal("X")
-        idx = _path_indices(X)
-        ax.plot(X[idx, 0], X[idx, 1], color=c, lw=1.2, label=run.label)
-        ax.plot(X[0, 0], X[0, 1], "o", color=c, ms=4)
+        idx = _path_indices(X[:, [a, b]])
+        ax.plot(X[idx, a], X[idx, b], color=c, lw=1.2, label=run.label)
+        ax.plot(X[0, a], X[0, b], "o", color=c, ms=4)
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_title("path in the x-y plane (o: start)", fontsize="medium")
+    ax.set_xlabel(f"{'xyz'[a]} [m]")
+    ax.set_ylabel(f"{'xyz'[b]} [m]")
+    ax.set_title(f"path in the {'xyz'[a]}-{'xyz'[b]} plane (o: start)", fontsize="medium")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small", loc="best")
 
@@ -696,8 +703,12 @@ def paper_figures(result: Any, *, label: str | None = None) -> dict[str, Figure]
         raise ConfigError(f"controller.space must be 'joint' or 'task'; got {space!r}")
     name = scenario_setting(run, "name") or run.label
 
+    n_joints = run.signal("u").shape[1]
+
     def cap(num: int | None, text: str) -> str:
         prefix = f"Fig. {num}: " if num is not None else ""
+        if n_joints != 2:
+            text = text.replace("for both joints", f"for the {n_joints} joints")
         return f"{prefix}{text} ({name})"
 
     if space == "joint":

@@ -160,7 +160,9 @@ def ur5_scenario(space: str) -> Any:
     rounded to 10 N m/rad, with d_i the link inertia (diagonal of D(q)) at the circle's
     centre, so that every joint's flexible mode sqrt(K_i / d_i) is that of the paper's joint
     2 (about 12 rad/s).  Controller: the paper's gains of Simulation 1 (joint) or 2 (task),
-    R_hat = 0.9 R, kb_hat = 0.9 k_b, the URDF's kinematics.
+    kb_hat = 0.9 k_b, the URDF's kinematics and R_hat = 0.8 R: with the paper's 0.9 R the
+    joint-space loop chatters between +-v_max (about 156 reversals/s), the inner loop's
+    requirement of docs/paper-notes.md §5.
     """
     from .controllers import ControllerConfig
     from .redundancy import solve_ik
@@ -178,7 +180,7 @@ def ur5_scenario(space: str) -> Any:
                          k_m=(0.26,) * n, L=(1e-3,) * n, R=(1.6,) * n, k_b=(0.26,) * n)
     gains = (dict(c1=50.0, kd=70.0, kp=1400.0, ki=2000.0, gamma=0.8) if space == "joint"
              else dict(c1=10.0, kd=90.0, kp=1000.0, ki=2000.0, gamma=0.6))
-    ctrl = ControllerConfig(space=space, R_hat=(0.9 * 1.6,) * n, kb_hat=(0.9 * 0.26,) * n,
+    ctrl = ControllerConfig(space=space, R_hat=(0.8 * 1.6,) * n, kb_hat=(0.9 * 0.26,) * n,
                             link_lengths=(), **gains)
     name = "ur5-js" if space == "joint" else "ur5-ts"
     law = "joint-space law (21)" if space == "joint" else "task-space law (50)"

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from .layout import ParamLayout, StateLayout, signal_layout
+from .layout import layouts, signal_layout
 from .native import CFLAGS, NativeLoop, compile_library, write_source
 from .step import build_step
 from .structure import SimStructure
@@ -122,10 +122,9 @@ FUNCTION_NAMES = ("run_metrics", "run_signals", "chunk_metrics", "chunk_signals"
 
 def loop_sizes(st: SimStructure) -> tuple[int, int, int, int]:
     """``(n_state, n_param, n_sig, n_acc)`` of a structure's loop (without building it)."""
-    fam = st.family()
-    sl = StateLayout(st.n, fam.state_size)
-    n_sig = sum(s.stop - s.start for s in signal_layout(st.n).values())
-    return sl.size, ParamLayout(st.n, fam).size, n_sig, sl.size - sl.acc_start
+    pl, sl = layouts(st, st.family())
+    n_sig = sum(s.stop - s.start for s in signal_layout(st.n, st.m).values())
+    return sl.size, pl.size, n_sig, sl.size - sl.acc_start
 
 
 def compile_functions(st: SimStructure):

@@ -31,6 +31,7 @@ __all__ = [
     "PLANT_SIGNALS",
     "signal_layout",
     "check_dims",
+    "layouts",
 ]
 
 #: Scenario keys baked into the compiled binary (they change the shape of the computation);
@@ -84,18 +85,25 @@ class ParamLayout:
 
     ``entries`` lists ``(dotted key, size)``; ``slices[key]`` is where the key sits in ``p``.
     ``family`` (:class:`fracctl.operators.SOEFamily`) adds the block ``operator.gamma``, the
-    operator's parameters of the scenario's gamma.
+    operator's parameters of the scenario's gamma.  With ``urdf_task`` (the task coordinates
+    of a URDF arm, e.g. ``"xyz"``) the link parameters and ``controller.link_lengths`` are not
+    inputs (the URDF's numbers are baked in) and a 3-D circle takes 12 numbers
+    (:meth:`fracctl.trajectories.Circle.vector`).
     """
 
-    def __init__(self, n: int, family: Any = None):
+    def __init__(self, n: int, family: Any = None, urdf_task: str | None = None):
         self.n = n
         self.family = family
         fields: list[tuple[str, int, bool]] = []
         for prefix, cls in _SECTIONS:
             if prefix == "trajectory":
-                fields.append(("trajectory.vector", 5, True))
+                three = urdf_task is not None and len(urdf_task) == 3
+                fields.append(("trajectory.vector", 12 if three else 5, True))
+            elif urdf_task is not None and prefix == "robot.links":
+                continue
             else:
-                fields += _numeric_fields(prefix, cls, n)
+                fields += [f for f in _numeric_fields(prefix, cls, n)
+                           if urdf_task is None or f[0] != "controller.link_lengths"]
         if family is not None:
             fields.append(("operator.gamma", family.n_params, True))
         self._fields = fields
@@ -145,11 +153,15 @@ class StateLayout:
         "hyst_dir", "reversals",
     )
 
-    def __init__(self, n: int, op_size: int):
+    def __init__(self, n: int, op_size: int, n_err: int | None = None, urdf: bool = False):
         self.n = n
         self.op_size = op_size
-        blocks: list[tuple[str, int]] = [("plant", 5 * n), ("zeta", n), ("W", n), ("y_prev", n)]
-        blocks += [(f"op{i}", op_size) for i in range(n)]
+        self.n_err = n if n_err is None else n_err
+        blocks: list[tuple[str, int]] = [("plant", 5 * n), ("zeta", n), ("W", n),
+                                         ("y_prev", self.n_err)]
+        blocks += [(f"op{i}", op_size) for i in range(self.n_err)]
+        if urdf:  # the closed-loop inverse kinematics q_d of a URDF arm
+            blocks.append(("q_ref", n))
         blocks += [(a, 1) for a in self.SCALAR_ACC]
         blocks += [(a, n) for a in self.VECTOR_ACC]
         self.slices, self.size = _contiguous(blocks)
@@ -164,10 +176,11 @@ SIGNALS = ("q_d", "theta_d", "u", "v", "S", "X", "X_d")
 PLANT_SIGNALS = ("q", "q_dot", "theta", "theta_dot", "current")
 
 
-def signal_layout(n: int) -> dict[str, slice]:
-    """Rows of the per-sample signal output: the plant state, then :data:`SIGNALS`."""
+def signal_layout(n: int, m: int = 2) -> dict[str, slice]:
+    """Rows of the per-sample signal output: the plant state, then :data:`SIGNALS` (X and
+    X_d with the m task coordinates)."""
     blocks = [(name, n) for name in PLANT_SIGNALS]
-    blocks += [(name, 2 if name in ("X", "X_d") else n) for name in SIGNALS]
+    blocks += [(name, m if name in ("X", "X_d") else n) for name in SIGNALS]
     return _contiguous(blocks)[0]
 
 
@@ -179,3 +192,11 @@ def check_dims(name: str, arr: np.ndarray, size: int) -> np.ndarray:
     if arr.shape[0] != size:
         raise DimensionError(f"{name} must have {size} rows; got {arr.shape[0]}")
     return arr
+
+
+def layouts(st: Any, family: Any) -> tuple[ParamLayout, StateLayout]:
+    """The parameter and loop-state layouts of a :class:`~.structure.SimStructure` whose
+    D^gamma operator is ``family``."""
+    task = None if st.arm is None else st.arm.task
+    return (ParamLayout(st.n, family, task),
+            StateLayout(st.n, family.state_size, st.n_err, st.arm is not None))

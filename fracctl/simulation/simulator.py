@@ -19,12 +19,14 @@ import numpy as np
 from .. import robots
 from ..errors import ConfigError, DimensionError
 from ..progress import ProgressReporter
+from ..redundancy import solve_ik
 from ..scenario import Scenario
+from ..urdf import URDFArm
 from . import codegen
-from .layout import PLANT_SIGNALS, ParamLayout, StateLayout, check_dims, signal_layout
+from .layout import PLANT_SIGNALS, check_dims, layouts, signal_layout
 from .structure import SimStructure
 
-__all__ = ["CompiledSimulator", "initial_conditions", "get_simulator"]
+__all__ = ["CompiledSimulator", "initial_conditions", "get_simulator", "urdf_path"]
 
 
 def _check_workspace(sc: Scenario) -> None:
@@ -58,6 +60,8 @@ def initial_conditions(sc: Scenario, operator=None) -> dict[str, np.ndarray]:
         error at t = 0), ``q0``.
     """
     c = sc.controller
+    if isinstance(sc.robot.links, URDFArm):
+        return _urdf_initial_conditions(sc)
     _check_workspace(sc)
     mode = sc.sim.initial
     if mode == "auto":
@@ -81,6 +85,42 @@ def initial_conditions(sc: Scenario, operator=None) -> dict[str, np.ndarray]:
         zeta = th0.copy()
     if not c.integrator_preset:
         zeta = np.zeros(n)
+    return {"plant": plant, "zeta": zeta, "E0": E0, "q0": q0}
+
+
+def urdf_path(sc: Scenario, points: int = 721) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, q)``: the joint angles of a URDF arm along the reference path (one lap or the
+    whole run if shorter), by inverse kinematics from the arm's home configuration.
+
+    Raises
+    ------
+    ConfigError
+        Naming the first time at which the path leaves the reachable workspace.
+    """
+    arm = sc.robot.links
+    num = arm.numeric()
+    tt = np.linspace(0.0, min(sc.trajectory.period, sc.sim.duration), points)
+    Xd, _, _ = sc.trajectory.evaluate(tt)
+    try:
+        q = solve_ik(num.fk, num.jacobian, Xd, np.array(arm.home), times=tt)
+    except ConfigError as exc:
+        raise ConfigError(f"{sc.name}: {exc}") from None
+    return tt, q
+
+
+def _urdf_initial_conditions(sc: Scenario) -> dict[str, np.ndarray]:
+    """Initial conditions of a URDF arm: on the path (IK from home), matched velocity (DLS),
+    at the quasi-static state; e(0) = 0 (the integrator preset as for the planar arm)."""
+    arm, c = sc.robot.links, sc.controller
+    _, q_path = urdf_path(sc)
+    q0 = q_path[0]
+    Xd0, Xd_dot0, _ = sc.trajectory.evaluate(0.0)
+    J = arm.numeric().jacobian(q0)
+    qd0 = J.T @ np.linalg.solve(J @ J.T + c.damping**2 * np.eye(J.shape[0]), Xd_dot0)
+    plant = robots.equilibrium_state(sc.robot, q0, qd0)
+    n = sc.robot.n
+    zeta = plant[2 * n : 3 * n].copy() if c.integrator_preset else np.zeros(n)
+    E0 = np.zeros(n) if c.space == "joint" else Xd0 - arm.numeric().fk(q0)
     return {"plant": plant, "zeta": zeta, "E0": E0, "q0": q0}
 
 
@@ -112,8 +152,7 @@ class CompiledSimulator:
         t0 = time.perf_counter()
         so_cached = codegen.binary_path(structure).exists()
         self.family = structure.family()
-        self.param_layout = ParamLayout(structure.n, self.family)
-        self.state_layout = StateLayout(structure.n, self.family.state_size)
+        self.param_layout, self.state_layout = layouts(structure, self.family)
         self._fns, info = codegen.compile_functions(structure)
         self._native = self._fns.get("native")
         self.info = dict(info)
@@ -121,7 +160,7 @@ class CompiledSimulator:
         self.info["cached"] = so_cached and info["compiled"]
         self.compiled = bool(info["compiled"])
         self._maps: dict[tuple[int, int], ca.Function] = {}
-        self._sig = signal_layout(structure.n)
+        self._sig = signal_layout(structure.n, structure.m)
 
     # -- construction / pickling ---------------------------------------------------------------
     @classmethod
@@ -165,6 +204,8 @@ class CompiledSimulator:
         x0 = np.zeros(sl.size)
         x0[sl.slices["plant"]] = ic["plant"]
         x0[sl.slices["zeta"]] = ic["zeta"]
+        if "q_ref" in sl.slices:
+            x0[sl.slices["q_ref"]] = ic["q0"]
         x0[sl.slices["hyst_dir"]] = 2.0
         x0[sl.slices["div_time"]] = -1.0
         return x0, self.param_layout.pack(scenario)

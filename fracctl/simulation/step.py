@@ -16,9 +16,9 @@ import casadi as ca
 import numpy as np
 
 from .. import controllers as ctl
-from .. import robots, trajectories
+from .. import redundancy, robots, trajectories
 from ..integrators import rk4
-from .layout import ParamLayout, StateLayout
+from .layout import ParamLayout, StateLayout, layouts
 from .structure import SimStructure
 
 __all__ = ["build_step"]
@@ -26,6 +26,26 @@ __all__ = ["build_step"]
 
 def _vec(lst: Any) -> Any:
     return ca.vertcat(*lst)
+
+
+def _urdf_reference_stage(st: SimStructure, P: SimpleNamespace, g: Any, q: Any, qd: Any,
+                          t: Any) -> dict:
+    """The reference stage of a URDF arm: q_d from the closed-loop inverse kinematics
+    (:mod:`fracctl.redundancy`), the tip measured with the URDF's kinematics."""
+    arm, c = st.arm, P.controller
+    Xd, Xd_dot = trajectories.evaluate_casadi(P.trajectory.vector, t)
+    X_true = arm.forward_kinematics(q)
+    q_ref = g("q_ref")
+    w_ik = Xd_dot + c.k_ik * (Xd - arm.forward_kinematics(q_ref))
+    home = ca.DM(arm.home)
+    qd_ref = redundancy.resolved_rate(arm.jacobian(q_ref), w_ik, q_ref, home, c.k_posture,
+                                      c.damping)
+    if st.space == "joint":
+        err, err_dot = q_ref - q, qd_ref - qd
+    else:
+        err, err_dot = Xd - X_true, Xd_dot - ca.mtimes(arm.jacobian(q), qd)
+    return {"Xd": Xd, "X_true": X_true, "q_d": q_ref, "err": err, "err_dot": err_dot,
+            "q_ref_next": q_ref + st.h * qd_ref}
 
 
 def _reference_stage(st: SimStructure, P: SimpleNamespace, q: Any, qd: Any, t: Any) -> dict:
@@ -50,11 +70,11 @@ def _reference_stage(st: SimStructure, P: SimpleNamespace, q: Any, qd: Any, t: A
 def _outer_stage(st: SimStructure, P: SimpleNamespace, g: Any, op_f: Any, ref: dict,
                  q: Any) -> dict:
     """D^gamma of each error component and the outer law: theta_d, its rate, the integrator."""
-    n, h, c = st.n, st.h, P.controller
+    h, c = st.h, P.controller
     err, err_dot = ref["err"], ref["err_dot"]
     ys, op_next = [], []
     theta = ca.vertcat(*P.operator.gamma)  # the runtime parameters of D^gamma
-    for i in range(n):
+    for i in range(st.n_err):
         s_next, y_i = op_f(g(f"op{i}"), err[i], theta)
         ys.append(y_i)
         op_next.append(s_next)
@@ -62,10 +82,20 @@ def _outer_stage(st: SimStructure, P: SimpleNamespace, g: Any, op_f: Any, ref: d
     if st.space == "joint":
         theta_d, theta_d_dot, zeta_next = ctl.outer_joint(c, y, g("y_prev"), h, err, err_dot,
                                                           g("zeta"))
-    else:
+    elif st.arm is None:
         J_hat = robots.jacobian(P.controller.link_lengths, q)
         theta_d, theta_d_dot, zeta_next = ctl.outer_task(c, y, g("y_prev"), h, err, err_dot,
                                                          J_hat, g("zeta"))
+    else:  # a URDF arm: J_hat from the URDF, DLS and the null-space posture term (motor side)
+        J_hat = st.arm.jacobian(q)
+        r = _vec(P.robot.motors.r)
+        home = ca.DM(st.arm.home)
+
+        def resolve(w: Any) -> Any:
+            return redundancy.resolved_rate(J_hat, w, q / r, home / r, c.k_posture, c.damping)
+
+        theta_d, theta_d_dot, zeta_next = ctl.outer_task(c, y, g("y_prev"), h, err, err_dot,
+                                                         J_hat, g("zeta"), resolve=resolve)
     return {"y": y, "op_next": op_next, "theta_d": theta_d, "theta_d_dot": theta_d_dot,
             "zeta_next": zeta_next}
 
@@ -131,8 +161,10 @@ def _plant_stage(st: SimStructure, P: SimpleNamespace, t: Any, x: Any, u: Any) -
             for i in range(n)
         ])
 
+    robot = P.robot if st.arm is None else SimpleNamespace(links=st.arm, motors=P.robot.motors)
+
     def f(tt: Any, xx: Any) -> Any:
-        return robots.state_derivative(P.robot, xx, u, phi(tt))
+        return robots.state_derivative(robot, xx, u, phi(tt))
 
     return rk4(f, t, x, st.h, st.substeps)
 
@@ -165,8 +197,7 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
     n, h = st.n, st.h
     fam = st.family()
     op_f = fam.casadi_function("fo_step")
-    pl = ParamLayout(n, fam)
-    sl = StateLayout(n, fam.state_size)
+    pl, sl = layouts(st, fam)
     xs = ca.SX.sym("xs", sl.size)
     p = ca.SX.sym("p", pl.size)
     P = pl.unpack(p)
@@ -178,7 +209,10 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
     q, qd, th, thd, cur = (x[i * n : (i + 1) * n] for i in range(5))
     k = g("k")
     t = k * h
-    ref = _reference_stage(st, P, q, qd, t)
+    if st.arm is None:
+        ref = _reference_stage(st, P, q, qd, t)
+    else:
+        ref = _urdf_reference_stage(st, P, g, q, qd, t)
     outer = _outer_stage(st, P, g, op_f, ref, q)
     inner = _inner_stage(st, P, g, outer, th, cur)
     acc = {name: g(name) for name in sl.SCALAR_ACC + sl.VECTOR_ACC}
@@ -192,7 +226,8 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
     new["k"] = k + 1
     # after divergence only the plant is frozen (at its last good value, reported to the user);
     # the controller keeps running on it, and the metrics are flagged by "diverged"
-    ctrl_next = ca.vertcat(outer["zeta_next"], inner["W_next"], outer["y"], *outer["op_next"])
+    ctrl_next = ca.vertcat(outer["zeta_next"], inner["W_next"], outer["y"], *outer["op_next"],
+                           *([ref["q_ref_next"]] if st.arm is not None else []))
     keep_plant = ca.if_else(bad, x, xn)
     names = sl.SCALAR_ACC + sl.VECTOR_ACC
     xs_next = ca.vertcat(keep_plant, ctrl_next, ca.vertcat(*[new[a] for a in names]))

@@ -18,6 +18,8 @@ from typing import Any
 
 import casadi as ca
 
+from ..urdf import URDFArm
+
 __all__ = ["SimStructure", "cache_key", "BUILD_VERSION"]
 
 #: Bumped when the generated code changes in a way the source hash cannot see.
@@ -25,7 +27,8 @@ BUILD_VERSION = "3"
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 #: Sources whose text names the binary (anything that shapes the generated code).
-_SOURCES = ("integrators.py", "robots.py", "controllers.py", "trajectories.py")
+_SOURCES = ("integrators.py", "robots.py", "controllers.py", "trajectories.py",
+            "rigid_body.py", "redundancy.py")
 _SOURCE_HASH: str | None = None
 
 
@@ -69,6 +72,9 @@ class SimStructure:
     disturbance : bool
         Whether the sinusoidal part of phi(t) is built in (any nonzero amplitude); a binary with
         it also runs scenarios without (amplitude 0), not the other way round.
+    arm : fracctl.urdf.URDFArm or None
+        A URDF arm, whose rigid-body numbers are baked into the binary; None for the planar
+        arm of eq (52), whose link parameters are inputs.
     """
 
     n: int
@@ -81,6 +87,17 @@ class SimStructure:
     chunk: int
     substeps: int
     disturbance: bool = False
+    arm: Any = None
+
+    @property
+    def m(self) -> int:
+        """Task coordinates (2 for the planar arm)."""
+        return 2 if self.arm is None else len(self.arm.task)
+
+    @property
+    def n_err(self) -> int:
+        """Components of the outer loop's error: n joints, or m task coordinates."""
+        return self.n if self.space == "joint" else self.m
 
     @classmethod
     def from_scenario(cls, sc: Any) -> SimStructure:
@@ -97,6 +114,7 @@ class SimStructure:
             chunk=int(min(s.chunk, s.n_steps)),
             substeps=int(s.substeps),
             disturbance=any(a != 0 for a in sc.disturbance.amplitude),
+            arm=sc.robot.links if isinstance(sc.robot.links, URDFArm) else None,
         )
 
     def runs(self, other: SimStructure) -> bool:

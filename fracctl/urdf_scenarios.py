@@ -26,6 +26,7 @@ from .urdf import URDFArm, from_urdf
 
 __all__ = [
     "URDF_PLANT_PARAMETERS",
+    "URDF_DEFAULT_PARAMETERS",
     "arm_from_dict",
     "check_per_joint",
     "check_arm",
@@ -36,7 +37,8 @@ __all__ = [
 
 #: Uncertain parameters of a URDF arm's scenario (its links are those of the URDF).
 URDF_PLANT_PARAMETERS = tuple(p for p in PLANT_PARAMETERS if not p.startswith("links."))
-_URDF_DEFAULTS = tuple(p for p in DEFAULT_PLANT_PARAMETERS if not p.startswith("links."))
+#: Those varied by default (the links.* entries of the planar arm's defaults left out).
+URDF_DEFAULT_PARAMETERS = tuple(p for p in DEFAULT_PLANT_PARAMETERS if not p.startswith("links."))
 _URDF_KEYS = ("path", "joints", "tip", "task", "gravity", "home")
 _PER_JOINT = (
     *(f"robot.motors.{k}" for k in ("K", "r", "J_m", "B_m", "k_m", "L", "R", "k_b")),
@@ -138,7 +140,7 @@ def check_arm(sc: Any) -> None:
 def default_uncertainty(robot: Mapping[str, Any], table: Any) -> Uncertainty:
     """The scenario's uncertainty over the parameters its kind of arm has."""
     if "urdf" in robot:
-        return Uncertainty.from_dict(table, URDF_PLANT_PARAMETERS, _URDF_DEFAULTS)
+        return Uncertainty.from_dict(table, URDF_PLANT_PARAMETERS, URDF_DEFAULT_PARAMETERS)
     return Uncertainty.from_dict(table, PLANT_PARAMETERS, DEFAULT_PLANT_PARAMETERS)
 
 
@@ -192,5 +194,5 @@ def ur5_scenario(space: str) -> Any:
         trajectory=Circle(center=_UR5_CENTER, radius=0.1, period=10.0, plane="xy"),
         disturbance=Disturbance(amplitude=(0.0,) * n, frequency=(1.0,) * n,
                                 phase=(0.0,) * n, bias=(0.0,) * n),
-        uncertainty=Uncertainty.from_dict({}, URDF_PLANT_PARAMETERS, _URDF_DEFAULTS),
+        uncertainty=Uncertainty.from_dict({}, URDF_PLANT_PARAMETERS, URDF_DEFAULT_PARAMETERS),
     )

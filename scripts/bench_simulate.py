@@ -72,6 +72,31 @@ def _perturbed(sc, k: int, seed: int = 0):
     return out
 
 
+def _ur5(res: dict, over: dict, repeat: int, say) -> None:
+    """ur5-ts (a URDF arm, 3 joints, 3-D tip) beside paper-sim2: compile, cached load, run.
+
+    Targets: compile under 60 s and cached; a 20 s run (1e5 steps) under 1 s once compiled.
+    """
+    sc = load_scenario("ur5-ts").with_overrides(over)
+    st = SimStructure.from_scenario(sc)
+    t0 = time.perf_counter()
+    sim = CompiledSimulator(st)
+    res["ur5_setup_fresh_s"] = time.perf_counter() - t0
+    res["ur5_build_s"], res["ur5_compile_s"] = sim.info["build_s"], sim.info["compile_s"]
+    t0 = time.perf_counter()
+    CompiledSimulator(st)
+    res["ur5_setup_cached_s"] = time.perf_counter() - t0
+    x0, p = sim.inputs(sc)
+    sim.run_metrics(x0, p)
+    res["ur5_run_metrics_s"] = _median_time(lambda: sim.run_metrics(x0, p), repeat)
+    res["ur5_vs_paper_sim2_run"] = res["ur5_run_metrics_s"] / res["run_metrics_s"]
+    say(f"ur5-ts (URDF, 3 joints), {sc.sim.n_steps} steps: CasADi graph {res['ur5_build_s']:.2f}"
+        f" s, C compile {res['ur5_compile_s']:.2f} s (target < 60 s), cached load "
+        f"{res['ur5_setup_cached_s'] * 1e3:.0f} ms; metrics run "
+        f"{res['ur5_run_metrics_s'] * 1e3:.1f} ms (target < 1 s), "
+        f"{res['ur5_vs_paper_sim2_run']:.1f}x paper-sim2's")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="2 s horizon instead of 20 s")
@@ -116,6 +141,8 @@ def main(argv=None) -> int:
         res["run_metrics_sim1_s"] = _median_time(lambda: sim1.run_metrics(x1, p1), args.repeat)
         m1 = sim1.run_metrics(x1, p1)
         say(f"paper-sim1 metrics run {res['run_metrics_sim1_s'] * 1e3:.1f} ms")
+
+        _ur5(res, over, args.repeat, say)
 
         # -- batch throughput for Monte-Carlo
         batch = _perturbed(sc2, args.batch)

@@ -328,6 +328,35 @@ def joint_models(
         ``q``, ``X``, link inertias ``d`` (the diagonal of D(q), eq 52), ``kappa`` and, in task
         space, the matrix ``J_hat^-1 J`` whose diagonal gives kappa, and a description.
     """
+    from ..urdf import URDFArm
+
+    robot, ctrl = scenario.robot, scenario.controller
+    n = robot.n
+    if isinstance(robot.links, URDFArm):
+        config = _urdf_configuration(scenario, q)
+    else:
+        config = _planar_configuration(scenario, q)
+    d, kappa = config["link_inertia_d"], config["kappa"]
+    m = robot.motors
+    out = []
+    for j in range(n):
+        plant = JointPlant(
+            R=m.R[j], L=m.L[j], k_m=m.k_m[j], k_b=m.k_b[j], J_m=m.J_m[j], B_m=m.B_m[j],
+            K=m.K[j], r=m.r[j], d=float(d[j]),
+        )
+        gains = InnerGains(
+            c1=ctrl.c1, rho=ctrl.rho, epsilon=ctrl.epsilon, R_hat=ctrl.R_hat[j],
+            kb_hat=ctrl.kb_hat[j],
+        )
+        outer = OuterGains(
+            kd=ctrl.kd, kp=ctrl.kp, ki=ctrl.ki, gamma=ctrl.gamma, kappa=float(kappa[j])
+        )
+        out.append((plant, gains, outer))
+    return tuple(out), config
+
+
+def _planar_configuration(scenario: Any, q: Sequence[float] | None) -> dict:
+    """The representative configuration of the planar arm (eq 52): q, X, d, kappa."""
     from ..robots import forward_kinematics_np, inverse_kinematics_np, jacobian_np, rigid_terms_np
 
     robot, ctrl = scenario.robot, scenario.controller
@@ -367,22 +396,31 @@ def joint_models(
     else:
         kappa = np.ones(n)
     config["kappa"] = kappa
-    m = robot.motors
-    out = []
-    for j in range(n):
-        plant = JointPlant(
-            R=m.R[j], L=m.L[j], k_m=m.k_m[j], k_b=m.k_b[j], J_m=m.J_m[j], B_m=m.B_m[j],
-            K=m.K[j], r=m.r[j], d=float(d[j]),
-        )
-        gains = InnerGains(
-            c1=ctrl.c1, rho=ctrl.rho, epsilon=ctrl.epsilon, R_hat=ctrl.R_hat[j],
-            kb_hat=ctrl.kb_hat[j],
-        )
-        outer = OuterGains(
-            kd=ctrl.kd, kp=ctrl.kp, ki=ctrl.ki, gamma=ctrl.gamma, kappa=float(kappa[j])
-        )
-        out.append((plant, gains, outer))
-    return tuple(out), config
+    return config
+
+
+def _urdf_configuration(scenario: Any, q: Sequence[float] | None) -> dict:
+    """The representative configuration of a URDF arm: by default the inverse kinematics of
+    the reference circle's centre from the arm's home; the controller's J_hat is the URDF's,
+    so kappa = 1 for every joint."""
+    from ..redundancy import solve_ik
+
+    arm = scenario.robot.links
+    num = arm.numeric()
+    n = arm.n
+    if q is None:
+        centre = np.asarray(scenario.trajectory.center, dtype=float)
+        qv = solve_ik(num.fk, num.jacobian, centre[None, :], np.array(arm.home))[0]
+        desc = (f"the reference centre X = ({', '.join(f'{v:g}' for v in centre)}) m, q = "
+                f"({', '.join(f'{v:.4f}' for v in qv)}) rad (inverse kinematics from home)")
+    else:
+        qv = np.asarray([real(f"q[{i}]", v) for i, v in enumerate(q)], dtype=float)
+        if qv.size != n:
+            raise ConfigError(f"q must have {n} values (one per joint); got {qv.size}")
+        desc = f"q = ({', '.join(f'{v:.4f}' for v in qv)}) rad"
+    D, _, _ = num.rigid_terms(qv, np.zeros(n))
+    return {"description": desc, "q_rad": qv, "X_m": num.fk(qv),
+            "link_inertia_d": np.diag(D).copy(), "kappa": np.ones(n)}
 
 
 def analyse(

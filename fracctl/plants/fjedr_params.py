@@ -80,7 +80,12 @@ def _estimate(scenario: Any, name: str, value: Any) -> tuple[str, tuple[float, .
 
 def uncertain_values(scenario: Any) -> dict[str, np.ndarray]:
     """The nominal values of the uncertain parameters (arrays, one entry per joint)."""
-    return {name: np.asarray(scenario.get(full_key(name)), dtype=float) for name in UNCERTAIN}
+    from ..urdf import URDFArm
+    from ..urdf_scenarios import URDF_PLANT_PARAMETERS
+
+    urdf = isinstance(scenario.robot.links, URDFArm)  # its links are the URDF's
+    names = URDF_PLANT_PARAMETERS if urdf else UNCERTAIN
+    return {name: np.asarray(scenario.get(full_key(name)), dtype=float) for name in names}
 
 
 def with_values(scenario: Any, values: Mapping[str, Any], *, name: str | None = None) -> Any:

@@ -21,6 +21,8 @@ from ..plants import Plant, as_plant
 from ..plants.fjedr import FJEDRPlant
 from ..plants.fjedr_params import UNCERTAIN, with_values
 from ..uncertainty import DEFAULT_PLANT_PARAMETERS, Uncertainty
+from ..urdf import URDFArm
+from ..urdf_scenarios import URDF_DEFAULT_PARAMETERS
 
 __all__ = ["KNOWN_PARAMETERS", "DEFAULT_PARAMETERS", "PlantModel", "ScenarioModel",
            "apply_parameters"]
@@ -103,6 +105,8 @@ class ScenarioModel(PlantModel):
     def __init__(self, scenario: Any, *, threads: int = 1) -> None:
         super().__init__(FJEDRPlant(scenario, threads=threads))
         self.scenario = self.plant.scenario
+        if isinstance(self.scenario.robot.links, URDFArm):  # its links are the URDF's
+            self.default_parameters = URDF_DEFAULT_PARAMETERS
         self.threads = self.plant.threads
 
     @classmethod

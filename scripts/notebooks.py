@@ -55,6 +55,7 @@ NOTEBOOKS = (
     "04_task_space_sim2.ipynb",
     "05_tuning.ipynb",
     "06_robustness.ipynb",
+    "08_your_robot.ipynb",
 )
 QUICK_ENV = "FRACCTL_NOTEBOOK_QUICK"
 NOTEBOOK_METADATA = {

@@ -149,7 +149,8 @@ def test_cli_check_ur5_per_joint(tmp_path, capsys):
 def test_ur5_tune_and_robust(tmp_path):
     """The tuner and the Monte-Carlo take a URDF scenario (its uncertainty: motors only)."""
     sc = load_scenario("ur5-ts").with_overrides({"sim.duration": 3.0, "sim.t_ss": 1.0})
-    res = fracctl.tune(sc, budget=4, out=tmp_path / "tune", progress=False)
+    res = fracctl.tune(sc, budget=4, nominal=True, certify=3, out=tmp_path / "tune",
+                       progress=False)
     assert res.ratio <= 1.0 and res.comparison["tuned"]["feasible"]
     assert res.scenario.robot.links == sc.robot.links
     study = fracctl.robust(sc, samples=3, workers=1, out=tmp_path / "robust", progress=False,

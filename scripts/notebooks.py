@@ -4,7 +4,7 @@ The notebooks are committed *stripped*: no outputs, no execution counts, no cell
 fixed notebook metadata block.  This script strips them, checks them, and executes them (in
 quick or full mode) with the figure check the test suite applies::
 
-    python scripts/notebooks.py strip [NOTEBOOK ...]      # strip in place (default: all six)
+    python scripts/notebooks.py strip [NOTEBOOK ...]      # strip in place (default: all)
     python scripts/notebooks.py check [NOTEBOOK ...]      # exit 1 on outputs or static problems
     python scripts/notebooks.py run [--quick] [--out DIR] [--timeout S] [NOTEBOOK ...]
 
@@ -55,6 +55,7 @@ NOTEBOOKS = (
     "04_task_space_sim2.ipynb",
     "05_tuning.ipynb",
     "06_robustness.ipynb",
+    "07_fopid_design.ipynb",
     "08_your_robot.ipynb",
 )
 QUICK_ENV = "FRACCTL_NOTEBOOK_QUICK"

@@ -24,7 +24,7 @@ nbtools = importlib.util.module_from_spec(_spec)
 sys.modules[_spec.name] = nbtools
 _spec.loader.exec_module(nbtools)
 
-#: Per-cell timeout [s] in quick mode; the six notebooks together should take < ~4 min.
+#: Per-cell timeout [s] in quick mode; the notebooks together should take < ~4 min.
 CELL_TIMEOUT = 240
 
 

@@ -194,23 +194,31 @@ def _margins(resp: Any, wb: float, wh: float, n: int) -> Margins:
     g = resp(np.exp(lw))
     ok = np.isfinite(g) & (g != 0)
 
-    def crossings(f_grid: np.ndarray, f: Any) -> list[float]:
-        out = []
-        for i in range(n - 1):
-            if not (ok[i] and ok[i + 1]):
-                continue
-            a, b = f_grid[i], f_grid[i + 1]
-            if a == 0:
-                out.append(lw[i])
-            elif a * b < 0:
-                out.append(brentq(f, lw[i], lw[i + 1], xtol=1e-14, rtol=1e-14))
-        return out
-
     with np.errstate(all="ignore"):
         logmag = np.log(np.abs(g))
         sin_arg = g.imag / np.abs(g)
-    wc = crossings(logmag, lambda t: math.log(abs(at(t))))
-    w180 = [t for t in crossings(sin_arg, lambda t: at(t).imag / abs(at(t))) if at(t).real < 0]
+
+    def crossings(f_grid: np.ndarray, f: Any, keep: np.ndarray) -> list[float]:
+        """Sign changes of f on the grid where ``keep``; the (at most) 8 with the largest
+        |L| are refined by Brent's method, the others interpolated (a delay's phase
+        crosses -180 deg without end where |L| is tiny and no margin is decided)."""
+        idx = np.nonzero(ok[:-1] & ok[1:] & keep[:-1] & (f_grid[:-1] * f_grid[1:] <= 0)
+                         & (f_grid[1:] != 0))[0]
+        order = idx[np.argsort(-logmag[idx])]
+        out = []
+        for rank, i in enumerate(order):
+            a, b = f_grid[i], f_grid[i + 1]
+            if a == 0:
+                out.append(lw[i])
+            elif rank < 8:
+                out.append(brentq(f, lw[i], lw[i + 1], xtol=1e-14, rtol=1e-14))
+            else:
+                out.append(lw[i] + (lw[i + 1] - lw[i]) * a / (a - b))
+        return sorted(out)
+
+    wc = crossings(logmag, lambda t: math.log(abs(at(t))), np.ones(n, bool))
+    w180 = [t for t in crossings(sin_arg, lambda t: at(t).imag / abs(at(t)), g.real < 0)
+            if at(t).real < 0]
     gms = [1.0 / abs(at(t)) for t in w180]
     pms = [(math.degrees(np.angle(at(t))) % 360.0) - 180.0 for t in wc]
     if gms:

@@ -58,8 +58,11 @@ class DelayStability:
 def rhp_zero_count(a: FOPolynomial, b: FOPolynomial, delay: float) -> DelayStability:
     """Right-half-plane zeros of ``a(s) + b(s) exp(-delay s)`` (deg b < deg a).
 
-    Z = deg(a)/2 - Delta_{omega: 0 -> R} arg chi(j omega) / pi, with R where |b/a| < 1e-3 and a
-    grid fine enough to follow the rotation of exp(-j omega L) (spacing <= pi / (16 L)).
+    Z = deg(a)/2 - Delta_{omega: 0 -> inf} arg chi(j omega) / pi. Up to R, beyond which
+    |b/a| < 1/2 at every probe (R, 3R, ..., 1e4 R), chi is followed on a grid fine enough for
+    the rotation of exp(-j omega L) (spacing <= pi / (16 L)); beyond R the factor
+    1 + (b/a) exp(-j omega L) cannot wind around 0 and tends to 1, so the rest of the change is
+    that of arg a (a log grid, no delay) minus arg(1 + (b/a) exp(-j R L)) at R.
     """
     if not b.is_zero and b.degree >= a.degree:
         raise ConfigError(
@@ -67,21 +70,24 @@ def rhp_zero_count(a: FOPolynomial, b: FOPolynomial, delay: float) -> DelayStabi
             f"{a.degree:g}): its stability is not decided here; use a strictly proper loop gain"
         )
     d = a.degree
-    r = 10.0
+    r = 1e-2
+    probes = np.geomspace(1.0, 1e4, 9)
     while r < 1e12 and not b.is_zero:
-        w = np.array([r, 3 * r])
-        if np.all(np.abs(b(1j * w)) < 1e-3 * np.abs(a(1j * w))):
+        w = r * probes
+        if np.all(np.abs(b(1j * w)) < 0.5 * np.abs(a(1j * w))):
             break
-        r *= 3
+        r *= 2
     grid = [np.geomspace(1e-9, r, 4000)]
     if delay > 0 and not b.is_zero:
         step = math.pi / (16 * delay)
-        n = min(int(r / step) + 2, 400_000)
-        grid.append(np.linspace(0.0, r, n)[1:])
+        grid.append(np.linspace(0.0, r, min(int(r / step) + 2, 400_000))[1:])
     w = np.unique(np.concatenate(grid))
     aw, bw = a(1j * w), b(1j * w) * np.exp(-1j * w * delay)
     chi = aw + bw
     delta = float(np.unwrap(np.angle(chi))[-1] - np.angle(chi[0]))
+    tail = np.geomspace(r, r * 1e8, 2000)
+    delta += float(np.unwrap(np.angle(a(1j * tail)))[-1] - np.angle(a(1j * r)))
+    delta -= float(np.angle(chi[-1] / aw[-1]))
     z = int(round(d / 2 - delta / math.pi))
     dist = float(np.min(np.abs(chi) / (np.abs(aw) + np.abs(bw))))
     return DelayStability(max(z, 0), dist)

@@ -88,7 +88,7 @@ def loop_responses(G: Any, C: Any, t: np.ndarray, order: int = 4) -> dict[str, n
 #: Largest omega_gc h accepted before the grid is refined (BDF4 error ~ (omega h)^4).
 RESOLUTION = 0.05
 #: Largest refinement of the grid (beyond it the loop is too fast for the horizon: "diverged").
-MAX_REFINE = 16
+MAX_REFINE = 64
 
 
 def loop_metrics(G: Any, C: Any, t: np.ndarray, order: int = 4,

@@ -485,7 +485,7 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
 
     warns = bound_warnings(problem.space, rec["params"])
     out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
-    if certification is not None:
+    if certification is not None and getattr(plant, "uncertainty", None) is not None:
         from .certify import certify
 
         t0 = time.perf_counter()

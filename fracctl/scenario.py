@@ -63,6 +63,7 @@ from .urdf_scenarios import (
     check_arm,
     check_per_joint,
     default_uncertainty,
+    resolve_urdf_path,
 )
 
 __all__ = [
@@ -638,6 +639,7 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
         raise ConfigError(f"scenario file {key!r} is not valid TOML: {exc}") from exc
     if "name" not in data:
         data["name"] = path.stem
+    resolve_urdf_path(data, path.parent)
     return Scenario.from_dict(data)
 
 

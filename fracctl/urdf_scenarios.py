@@ -16,6 +16,7 @@ horizontal circle; their motors are the paper's with the joint stiffness scaled 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,6 +32,7 @@ __all__ = [
     "check_per_joint",
     "check_arm",
     "default_uncertainty",
+    "resolve_urdf_path",
     "ur5_scenario",
     "UR5_JOINTS",
 ]
@@ -78,6 +80,16 @@ def _get(d: Mapping, key: str) -> Any:
             return None
         node = node[part]
     return node
+
+
+def resolve_urdf_path(data: Any, directory: Path) -> None:
+    """Make a relative ``robot.urdf.path`` of a scenario file relative to the file's directory
+    (``package:name`` sources and absolute paths stay as they are)."""
+    robot = data.get("robot") if isinstance(data, Mapping) else None
+    table = robot.get("urdf") if isinstance(robot, Mapping) else None
+    path = table.get("path") if isinstance(table, dict) else None
+    if isinstance(path, str) and ":" not in path and not Path(path).is_absolute():
+        table["path"] = str(directory / path)
 
 
 def check_per_joint(d: Mapping, inherited: Mapping[str, str], arm: Any) -> None:
@@ -130,10 +142,11 @@ def check_arm(sc: Any) -> None:
             f"trajectory.center must have {m} values, one per task coordinate "
             f"(robot.urdf.task = {arm.task!r}); got {list(sc.trajectory.center)}"
         )
-    if c.space == "task" and m > n:
+    if m > n:
         raise DimensionError(
-            f"the task-space law (50) needs at least as many joints as task coordinates: "
-            f"task {arm.task!r} has {m}, the arm {n} joints"
+            f"a URDF arm needs at least as many joints as task coordinates (the task-space law "
+            f"(50) and the inverse kinematics of q_d): task {arm.task!r} has {m}, the arm {n} "
+            "joints; choose fewer coordinates with robot.urdf.task"
         )
 
 

@@ -73,6 +73,7 @@ def test_a_file_value_of_the_wrong_length_names_the_file(tmp_path):
         ({"robot.urdf.tip": "nowhere"}, "tip link 'nowhere' is not in URDF"),
         ({"robot.urdf.task": "xz"}, "trajectory.center must have 2 values"),
         ({"uncertainty.links.mass.percent": 5}, "links.mass"),
+
     ],
 )
 def test_urdf_scenario_errors(overrides, match):
@@ -91,3 +92,29 @@ def test_planar_arms_other_than_two_links_point_to_urdf(tmp_path, n):
         text += f"[{sec}]\n" + "".join(f"{k} = [{vals}]\n" for k in keys.split())
     with pytest.raises(ConfigError, match="planar arm .* must have 2 links.*as a URDF"):
         load_scenario(_toml(tmp_path, text))
+
+
+def test_relative_urdf_path_is_relative_to_the_toml(tmp_path, monkeypatch):
+    from fracctl.urdf import resolve_urdf
+
+    sub = tmp_path / "robots"
+    sub.mkdir()
+    (sub / "arm.urdf").write_text(resolve_urdf("fracctl:ur5")[1])
+    (sub / "s.toml").write_text('base = "ur5-ts"\n[robot.urdf]\npath = "arm.urdf"\n'
+                                f'joints = {list(UR5_JOINTS)}\ntip = "tool0"\n'
+                                'home = [0.0, -1.2, 1.8]\n')
+    monkeypatch.chdir(tmp_path)  # elsewhere than the file
+    sc = load_scenario("robots/s.toml")
+    assert sc.robot.links.chain == load_scenario("ur5-ts").robot.links.chain
+
+
+def test_more_task_coordinates_than_joints():
+    d = load_scenario("ur5-ts").to_dict()
+    d["robot"]["urdf"].update(joints=list(UR5_JOINTS[1:]), home=[-1.2, 1.8])
+    for table in (d["robot"]["motors"], d["disturbance"]):
+        for key, v in table.items():
+            table[key] = v[:2]
+    for key in ("R_hat", "kb_hat"):
+        d["controller"][key] = d["controller"][key][:2]
+    with pytest.raises(ConfigError, match="at least as many joints as task coordinates"):
+        Scenario.from_dict(d)

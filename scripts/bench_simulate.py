@@ -115,7 +115,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         os.environ["FRACCTL_CACHE"] = tmp
         st = SimStructure.from_scenario(sc2)
-        st.operator()  # import the operator module outside the timing
+        st.family()  # import the operator module outside the timing
         t0 = time.perf_counter()
         sim = CompiledSimulator(st)
         res["setup_fresh_s"] = time.perf_counter() - t0

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ._validate import in_range, positive, real
+from ._validate import flag, in_range, integer, positive, real
 from .errors import ConfigError
 from .robots import _tuple
 
@@ -146,12 +146,13 @@ class ControllerConfig:
         object.__setattr__(self, "gamma", in_range("controller.gamma", self.gamma, 0.0, 1.0))
         object.__setattr__(self, "epsilon", positive("controller.epsilon", self.epsilon))
         object.__setattr__(self, "v_max", positive("controller.v_max", self.v_max))
-        n = len(_tuple("controller.kb_hat", self.kb_hat))
-        object.__setattr__(self, "kb_hat", _tuple("controller.kb_hat", self.kb_hat, n))
-        r_hat = _tuple("controller.R_hat", self.R_hat, n, pos=False)
+        # the joint count comes from R_hat; every other per-joint vector is checked against it
+        r_hat = _tuple("controller.R_hat", self.R_hat, pos=False)
+        n = len(r_hat)
         if any(v < 0 for v in r_hat):
             raise ConfigError(f"controller.R_hat must be >= 0; got {list(r_hat)}")
         object.__setattr__(self, "R_hat", r_hat)
+        object.__setattr__(self, "kb_hat", _tuple("controller.kb_hat", self.kb_hat, n))
         if isinstance(self.link_lengths, tuple | list) and len(self.link_lengths) == 0:
             object.__setattr__(self, "link_lengths", ())
         else:
@@ -160,15 +161,10 @@ class ControllerConfig:
         object.__setattr__(
             self, "operator_tol", in_range("controller.operator_tol", self.operator_tol, 0, 1)
         )
-        if not isinstance(self.operator_recent, int) or self.operator_recent < 2:
-            raise ConfigError(
-                f"controller.operator_recent must be an integer >= 2; got {self.operator_recent!r}"
-            )
-        if not isinstance(self.integrator_preset, bool):
-            raise ConfigError(
-                "controller.integrator_preset must be true or false; got "
-                f"{self.integrator_preset!r}"
-            )
+        object.__setattr__(self, "operator_recent",
+                           integer("controller.operator_recent", self.operator_recent, 2))
+        object.__setattr__(self, "integrator_preset",
+                           flag("controller.integrator_preset", self.integrator_preset))
 
     @property
     def n(self) -> int:

@@ -23,8 +23,16 @@ def test_paper_parameters():
     assert m.R == (1.6, 1.6) and m.k_m == m.k_b == (0.26, 0.26) and m.L == (1e-3, 1e-3)
     assert m.J_m == (2e-4, 2e-4) and m.B_m == (1e-3, 1e-3) and m.K == (500.0, 500.0)
     assert m.r == (0.02, 0.02)
-    # notes section 5: the electromechanical mode sqrt(k_m k_b / (L J_m)) is about 581 rad/s
-    assert np.sqrt(0.26 * 0.26 / (1e-3 * 2e-4)) == pytest.approx(581.4, abs=0.1)
+    # docs/paper-notes.md §5: the electromechanical mode sqrt(k_m k_b / (L J_m)) of the preset's
+    # motor is about 581 rad/s, and the inner-loop analysis finds that mode there
+    from fracctl import design
+
+    em = [np.sqrt(m.k_m[j] * m.k_b[j] / (m.L[j] * m.J_m[j])) for j in range(2)]
+    assert em == pytest.approx([581.4, 581.4], abs=0.1)
+    plant = design.JointPlant(R=m.R[0], L=m.L[0], k_m=m.k_m[0], k_b=m.k_b[0], J_m=m.J_m[0],
+                              B_m=m.B_m[0], K=m.K[0], r=m.r[0])
+    mode = design.inner_loop(plant, design.InnerGains()).electromechanical
+    assert mode.natural_frequency == pytest.approx(em[0], rel=0.05)
 
 
 @pytest.mark.parametrize("seed", range(4))

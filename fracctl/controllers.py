@@ -1,36 +1,10 @@
 """The paper's two-loop voltage controller: inner sliding-mode law and FO-PID^gamma outer loops.
 
-Inner loop (motor angle), eqs (13), (20)/(25), limiter (23)-(24)::
+:class:`ControllerConfig` holds the gains and estimates; :func:`inner_voltage` is eq (25),
+:func:`voltage_limiter` eqs (23)-(24), :func:`outer_joint` eq (21) and :func:`outer_task`
+eq (50) (CasADi), with NumPy versions for the reference loop.
 
-    e = theta_d - theta,   S = e + c1 int_0^t e,
-    v = R_hat I + kb_hat theta_d_dot + kb_hat c1 e + rho sat(S / epsilon)          (25)
-    u = v if |v| <= v_max else v_max sign(v)                                        (23)-(24)
-
-Joint-space outer loop, eq (21), with q_d from the inverse kinematics of X_d using the
-*estimated* link lengths (this is why Simulation 1 has about 7 cm of task-space error)::
-
-    E = q_d - q,   theta_d = K_d D^gamma E + K_p E + K_I int E,
-    theta_d_dot = K_d D^(1+gamma) E + K_p E_dot + K_I E                               (31)
-
-Task-space outer loop, eq (50), with the estimated Jacobian J_hat::
-
-    E_x = X_d - X,  theta_d = int J_hat(q)^-1 (K_d D^(1+gamma) E_x + K_p E_x_dot + K_I E_x)
-
-The controller sees only its estimates (R_hat, kb_hat, link lengths); the plant uses the true
-parameters.  Choices the paper leaves open (docs/paper-notes.md §3) are explicit fields of
-:class:`ControllerConfig` or of the scenario's ``sim`` section:
-
-* D^gamma is the streaming GL operator (sum of exponentials) of the sampled error; D^(1+gamma)
-  is its first difference divided by h (zero history before t = 0);
-* integrals are forward (explicit) Euler sums over the controller samples;
-* the integrator preset: the joint-space integrator ``K_I int E`` starts at the value making
-  theta_d(0) = theta(0) in (21); the task-space integral (50) starts at theta(0); so e(0) = 0;
-* measurement (task space): ``"external"`` measures X = h(q) and X_dot = J(q) q_dot with the
-  *true* link lengths (default, an external end-effector measurement); ``"model"`` uses the
-  estimated lengths.
-
-Sampling: the controller runs at the simulation step h and its voltage is held (zero-order
-hold) over the step.
+Details: ``docs/reference-scenario.md``.
 """
 
 from __future__ import annotations

@@ -18,6 +18,7 @@ __all__ = [
     "OrderError",
     "CommensurateOrderError",
     "ConfigError",
+    "UnknownOptionError",
     "DimensionError",
     "SimulationDiverged",
     "TuningError",
@@ -69,6 +70,11 @@ class CommensurateOrderError(OrderError):
 
 class ConfigError(FracctlError, ValueError):
     """A bad scenario, option or parameter value (unknown key, value out of range ...)."""
+
+
+class UnknownOptionError(ConfigError, TypeError):
+    """A keyword argument a function does not take (also a ``TypeError``, as Python raises for
+    an unknown keyword, and a ConfigError: exit 2 on the command line)."""
 
 
 class DimensionError(FracctlError, ValueError):

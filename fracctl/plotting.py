@@ -3,34 +3,9 @@
 Every ``plot_*`` function takes one run or several and returns a :class:`matplotlib.figure.Figure`
 built without :mod:`matplotlib.pyplot` (no global state, safe on the Agg backend, nothing to
 close).  A *run* is anything with the signals of the :class:`~fracctl.simulation.SimResult`
-contract:
+contract.
 
-* a ``SimResult`` (attributes ``t``, ``signals``, optionally ``scenario`` and ``metrics``);
-* a mapping with a ``"t"`` entry and signal entries, e.g. ``numpy.load("signals.npz")``.
-
-Several runs are given as a sequence (labels from ``labels=`` or the scenario names) or as a
-mapping ``{label: run}``, e.g. ``plot_error_norms({"paper gains": r0, "tuned": r1})``.
-
-Signals used (arrays of ``N + 1`` rows, ``n`` joint columns unless stated):
-``q``, ``q_d`` (link angles, desired link angles, rad), ``X``, ``X_d`` (end effector and its
-reference, ``(N + 1, 2)``, m), ``u`` (applied voltage after the limiter, eqs (23)-(24), V) and
-``v`` (the unclipped demand, V).
-
-Figures of the paper (section 7) and the function drawing each:
-
-====== ===================================== =============================================
-Fig.   paper caption                         function
-====== ===================================== =============================================
-2, 7   Tracking performance in TS            :func:`plot_task_tracking`
-3, 8   Norm of tracking error in TS          :func:`plot_error_norms` (``space="task"``)
-4      Norm of tracking error in JS          :func:`plot_error_norms` (``space="joint"``)
-5      Tracking performance in JS            :func:`plot_joint_tracking`
-6, 9   The control efforts for both joints   :func:`plot_voltages`
-====== ===================================== =============================================
-
-:func:`paper_figures` draws the whole set for one run (Figs 2-6 for a joint-space controller,
-Figs 7-9 for a task-space one, plus the figures the paper leaves out), :func:`save_figure`
-writes one atomically.
+Details: ``docs/methods-outputs.md``.
 """
 
 from __future__ import annotations

@@ -5,22 +5,7 @@ it only when every file is complete, so a failure (an exception while drawing, a
 leaves the target directory as it was.  Every file is written atomically with
 :mod:`fracctl.io`.
 
-Files (in ``out_dir``):
-
-``result.json``
-    ``SimResult.to_dict()`` (``scenario``, ``metrics``, ``stability``, ``timings``) with the
-    report's own timings added to ``timings`` (``report_s``: figures and signals), plus
-    ``claims``: the paper-claims table (empty for scenarios other than the paper's).
-``signals.npz``
-    ``t`` and every signal of the run (see :mod:`fracctl.plotting`).
-``<figure>.png``
-    :func:`fracctl.plotting.paper_figures`: Figs 2-6 (joint-space controller) or Figs 7-9
-    (task-space controller) and the figures the paper leaves out.
-``summary.md``
-    One page: scenario and key settings, the paper's claims against ours (pass/fail), the
-    metrics, the stability verdict of the paper's polynomial (eqs (55)-(57)), timings, notes
-    (the limiter hiding the start-up demand, chatter), and the figures with the paper's
-    statements about each.
+Details: ``docs/methods-outputs.md``.
 """
 
 from __future__ import annotations

@@ -28,7 +28,6 @@ __all__ = [
     "tip_position",
     "tip_jacobian",
     "potential_energy",
-    "kinetic_energy",
 ]
 
 

@@ -1,28 +1,10 @@
 """The n-link flexible-joint electrically driven robot (FJEDR), eqs (6)-(10) of the paper.
 
-State (eq. 9): ``x = [q, q_dot, theta, theta_dot, I]`` (five blocks of n), with
+State (eq. 9): ``x = [q, q_dot, theta, theta_dot, I]`` (five blocks of n); the rigid terms
+D(q), C(q, q_dot), g(q) (eq 52) in closed form for two links, by a generic Lagrangian otherwise,
+or from a URDF; CasADi and NumPy versions of every function.
 
-.. math::
-
-    D(q)\\ddot q + C(q, \\dot q)\\dot q + g(q) = K (r\\theta - q)              \\quad (6)
-
-    J_m \\ddot\\theta + B_m \\dot\\theta + r K (r\\theta - q) = k_m I          \\quad (7)
-
-    L \\dot I + R I + k_b \\dot\\theta + \\phi(t) = u                          \\quad (8)
-
-Misprints of the paper corrected here (docs/paper-notes.md §2): eq (7) is written with
-``J_m theta-dot``; it is ``J_m theta-ddot``.  In eq (10) the input matrix has five blocks,
-``B = [0 0 0 0 L^-1]^T`` (printed with four).
-
-The rigid arm is a planar serial chain of revolute joints moving in a vertical plane, angles
-relative to the previous link, gravity along -y.  For ``n = 2`` the closed forms of eq (52) are
-used (and the generic Lagrangian form is checked against them in the tests); the forward
-kinematics is eq (53) and the Jacobian eq (54), generalised to n links.
-
-Every model function is *backend agnostic*: it takes link/motor parameters whose entries are
-floats or CasADi symbols (so that the compiled simulator can take all parameters as inputs) and
-the state as a CasADi or NumPy vector.  NumPy versions (``*_np``) are independent, plain
-NumPy code used by the reference simulator and the tests.
+Details: ``docs/reference-scenario.md``.
 """
 
 from __future__ import annotations
@@ -45,7 +27,6 @@ __all__ = [
     "two_link_params",
     "inertia_matrix",
     "coriolis_vector",
-    "gravity_vector",
     "rigid_terms",
     "forward_kinematics",
     "jacobian",
@@ -321,11 +302,6 @@ def inertia_matrix(links, q):
 def coriolis_vector(links, q, qd):
     """C(q, q_dot) q_dot of eq (52), CasADi."""
     return rigid_terms(links, q, qd)[1]
-
-
-def gravity_vector(links, q):
-    """Gravity torques g(q) of eq (52), CasADi."""
-    return rigid_terms(links, q, q * 0)[2]
 
 
 def _cumulative_angles(q, n: int) -> list[tuple]:

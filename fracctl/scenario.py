@@ -4,38 +4,7 @@ A :class:`Scenario` is a frozen description; :func:`load_scenario` reads a built
 (``"paper-sim1"``, ``"paper-sim2"``) or a TOML file; :meth:`Scenario.with_overrides` applies
 dotted ``key=value`` overrides (the CLI's ``--set``).  Every default is documented on its field.
 
-TOML layout (every section and key optional except where a built-in is not used)::
-
-    name = "my-run"
-    base = "paper-sim2"          # start from a built-in, then override what follows
-    [robot.links]   mass, length, com, inertia, gravity
-    [robot.motors]  K, r, J_m, B_m, k_m, L, R, k_b
-    [controller]    space, c1, kd, kp, ki, gamma, epsilon, rho, v_max, R_hat, kb_hat,
-                    link_lengths, measurement, operator_tol, operator_recent
-    [trajectory]    center, radius, period, phase, direction
-    [disturbance]   amplitude, frequency, phase, bias
-    [sim]           h, duration, t_ss, chunk, substeps, initial, chatter_threshold,
-                    q_bound, qdot_bound, current_bound
-    [uncertainty]   percent, distribution, parameters, saturation_threshold,
-                    chatter_threshold
-    [uncertainty."motors.R"]   distribution, percent, low, high  (one table per parameter)
-
-The ``[uncertainty]`` table is the plant-parameter uncertainty of Monte-Carlo studies
-(:class:`fracctl.uncertainty.Uncertainty`; its module docstring lists the parameter names,
-distributions and defaults: every default parameter uniform +-10 %, the zero disturbance
-amplitude staying zero unless given a ``range``).  It is validated when the scenario is loaded
-(an unknown parameter or a bad value is a ConfigError naming the key), written back in full by
-:meth:`Scenario.to_toml`, and sampled by ``fracctl robust`` unless ``--percent`` or
-``--uncertainty FILE`` replaces it.  With ``base = ...`` a file's ``[uncertainty]`` table
-replaces the base's as a whole (its ``percent`` and ``distribution`` apply to every listed
-parameter), where the other sections are merged key by key.
-
-Overrides: ``"controller.kd=90"``; a per-joint field takes a list ``"[1.6, 1.6]"``, a
-comma list ``"1.6,1.6"`` or one number for every joint (``"robot.motors.R=1.6"``).
-Uncertainty keys: ``"uncertainty.motors.R.percent=20"`` (also ``.distribution``, ``.low``,
-``.high``; the parameter is added to the list), ``"uncertainty.percent=5"`` and
-``"uncertainty.distribution=normal"`` (every listed parameter that is not a ``range``),
-``"uncertainty.parameters=motors.R,motors.k_b"``, ``"uncertainty.chatter_threshold=10"``.
+Details: ``docs/reference-scenario.md``.
 """
 
 from __future__ import annotations

@@ -73,7 +73,7 @@ from typing import Any
 import numpy as np
 
 from ._validate import positive
-from .errors import CommensurateOrderError, ConfigError, OrderError
+from .errors import CommensurateOrderError, ConfigError, OrderError, UnknownOptionError
 from .io import to_jsonable
 from .polynomial import FOPolynomial, as_polynomial
 
@@ -622,7 +622,7 @@ def _winding(coef, alpha, theta, boundary_tol) -> _Winding:
 def _validated_options(options: dict) -> dict:
     unknown = set(options) - set(DEFAULTS) - {"sheets", "method"}
     if unknown:
-        raise ConfigError(
+        raise UnknownOptionError(
             f"unknown option(s) of check_stability: {', '.join(sorted(unknown))}; "
             f"expected {', '.join(sorted(set(DEFAULTS) | {'sheets', 'method'}))}"
         )

@@ -9,6 +9,7 @@ import warnings
 
 import numpy as np
 import pytest
+from _standins import eoc
 from scipy.integrate import IntegrationWarning, quad
 from scipy.special import binom, rgamma
 
@@ -51,12 +52,6 @@ def mittag_leffler_neg(a: float, t: np.ndarray) -> np.ndarray:
 def mittag_leffler_series(a: float, z: np.ndarray, terms: int = 150) -> np.ndarray:
     k = np.arange(terms)
     return np.array([np.sum(zi**k * rgamma(a * k + 1.0)) for zi in np.atleast_1d(z)])
-
-
-def eoc(errors: list[float]) -> float:
-    """Least-squares order of errors on grids refined by 2."""
-    e = np.log2(np.asarray(errors))
-    return float(-np.polyfit(np.arange(e.size), e, 1)[0])
 
 
 def grid(n: int) -> tuple[np.ndarray, float]:

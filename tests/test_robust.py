@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 import pytest
+from _standins import STUDY_NOMINAL, study_closed_form
 
 from fracctl.errors import ConfigError
 from fracctl.execution import Batch, CallableEvaluator, run_batch
@@ -24,23 +25,9 @@ from fracctl.robustness import (
 from fracctl.robustness.study import default_batch_size, make_batches
 from fracctl.uncertainty import as_uncertainty
 
-NOMINAL = {"R": [1.6, 1.6], "k_b": [0.26, 0.26], "m": [15.0, 6.0], "phi": [0.0]}
+NOMINAL = STUDY_NOMINAL
 KNOWN = tuple(NOMINAL)
-
-
-def closed_form(p):
-    """A closed-form 'closed loop': failures, divergence, chatter decided by the parameters."""
-    r = np.asarray(p["R"]) / 1.6
-    kb = np.asarray(p["k_b"]) / 0.26
-    if r[0] > 1.08:
-        raise ValueError(f"R[0] = {p['R'][0]:.4f} out of the model's range")
-    diverged = bool(r[1] < 0.92)
-    return {
-        "err": math.inf if diverged else float(np.sum((r - 1) ** 2) + np.sum(kb)),
-        "chatter": float(np.max(1.0 - r)),  # > 0.05 when a resistance is 5 % low
-        "saturated_fraction_ss": float(max(0.0, kb[0] - 1.0)),
-        "diverged": diverged,
-    }
+closed_form = study_closed_form
 
 
 def model():
@@ -298,3 +285,7 @@ def test_report_figures_have_titles_and_units(tmp_path):
     res = robust(model(), unc, samples=12, seed=1, executor=SerialExecutor(), out=tmp_path / "s")
     for fig in (hist_figure(res), box_figure(res), sensitivity_figure(res, "err")):
         assert figure_problems(fig) == []
+    from fracctl.robustness.report import FIGURES
+
+    drawn = {f.stem for f in (tmp_path / "s").glob("*.png")}
+    assert drawn and drawn <= set(FIGURES)  # every figure written is one of the listed names

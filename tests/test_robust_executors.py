@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _standins import KILL_MARKER, NOMINAL, metrics_of, slow_metrics
 
 from fracctl.errors import ConfigError
 from fracctl.execution import DaskExecutor, check_address
@@ -20,20 +21,7 @@ from fracctl.robustness import (
     sample_parameters,
 )
 
-NOMINAL = {"R": [1.6, 1.6], "k_b": [0.26, 0.26]}
 UNC = Uncertainty.uniform(10, tuple(NOMINAL))
-KILL_MARKER = "FRACCTL_TEST_KILL_MARKER"
-
-
-def metrics_of(p):
-    """Closed form of the sampled parameters, plus which process evaluated it."""
-    r = np.asarray(p["R"]) / 1.6
-    kb = np.asarray(p["k_b"]) / 0.26
-    marker = os.environ.get(KILL_MARKER)
-    if marker and not Path(marker).exists():
-        Path(marker).write_text(str(os.getpid()))
-        os._exit(17)  # this worker process dies in the middle of its batch
-    return {"err": float(np.sum(np.log(r) ** 2) + np.prod(kb)), "chatter": float(1 - r.min())}
 
 
 def model():
@@ -85,20 +73,11 @@ def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
-def slow_metrics(p):
-    """metrics_of, slowly enough to interrupt a study in the middle."""
-    import time
-
-    time.sleep(0.05)
-    r = np.asarray(p["R"]) / 1.6
-    return {"err": float(np.sum(np.log(r) ** 2)), "chatter": float(1 - r.min())}
-
-
 STUDY_SCRIPT = """
 import sys
 sys.path[:0] = {paths!r}
 from fracctl.robustness import FunctionModel, LocalExecutor, Uncertainty, robust
-from test_robust_executors import NOMINAL, slow_metrics
+from _standins import NOMINAL, slow_metrics
 
 if __name__ == "__main__":
     model = FunctionModel("slow", NOMINAL, slow_metrics)

@@ -5,18 +5,7 @@ sliding-mode loop (modes and damping), the paper's test (eq 33) and the true loo
 flexible joint, full loop with the real inner loop), with warnings where the paper's test passes
 but a true loop or the inner loop is unstable or poorly damped.
 
-Writes DIR/root_map.png (root/pole map) and DIR/check.json (the JSON of ``--json``), each
-atomically; DIR defaults to ./fracctl-out/<scenario name>/check.
-
-JSON (:meth:`fracctl.design.DesignCheck.to_dict`; complex numbers as ``{"re", "im"}``):
-``scenario``, ``configuration`` (q, X, link inertias d, kappa), ``thresholds``, ``h_s``;
-per joint ``inner_loop`` (modes, damping, natural frequencies, the electromechanical mode,
-stable), ``true_loop`` (the flexible-joint polynomial, its ``stability`` report, s-plane roots,
-damping, margins), ``paper_test``, ``rigid_loop`` and ``full_loop`` (the same fields);
-``warnings``, ``passed``.
-
-Exit codes: 0 every check passed; 1 at least one warning (unstable or poorly damped);
-2 bad input.
+Details: ``docs/methods-outputs.md``.
 """
 
 from __future__ import annotations

@@ -28,7 +28,22 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Plant", "as_plant"]
+__all__ = ["Plant", "as_plant", "GATE_OPTIONS", "check_gate_options"]
+
+#: The settings ``tune`` passes to ``plant.gates(**options)``; a plant uses those it needs.
+GATE_OPTIONS: frozenset[str] = frozenset(
+    {"margin", "delta", "delta_s", "full", "inner", "delta_full", "searched"})
+
+
+def check_gate_options(options: Mapping[str, Any], extra: frozenset[str] = frozenset()) -> None:
+    """Raise :class:`~fracctl.errors.UnknownOptionError` (a TypeError) for a keyword of
+    ``plant.gates()`` that is neither in :data:`GATE_OPTIONS` nor in ``extra``."""
+    from ..errors import UnknownOptionError
+
+    unknown = sorted(set(options) - GATE_OPTIONS - extra)
+    if unknown:
+        raise UnknownOptionError(f"gates() got unknown keyword(s) {unknown}; it takes "
+                                 f"{sorted(GATE_OPTIONS | extra)}")
 
 
 @runtime_checkable

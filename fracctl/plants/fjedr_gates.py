@@ -94,6 +94,15 @@ class StabilityTests:
         self.delta_full = positive("delta_full", delta_full)
         self.full = bool(full)
         self.inner = bool(inner)
+        from ..errors import UnknownOptionError
+        from ..stability import DEFAULTS
+
+        unknown = sorted(set(options) - set(DEFAULTS) - {"sheets", "method"})
+        if unknown:  # refused here, not at the first candidate
+            raise UnknownOptionError(
+                f"StabilityTests got unknown keyword(s) {unknown}; it takes margin, delta, "
+                f"delta_s, full, inner, delta_full and the options of check_stability "
+                f"({', '.join(sorted(DEFAULTS))}, sheets, method)")
         self.options = options
         models, self.configuration = design.joint_models(scenario)
         self.plants = [plant for plant, _, _ in models]

@@ -228,8 +228,12 @@ class LTIPlant:
         """``gate(candidate) -> {"closed loop": report}`` (:func:`loop_gate`).
 
         The threshold is :attr:`threshold` (this plant's ``margin``; ``fracctl tune --plant
-        --delta-s RAD`` sets it); the options of the robot's gates are accepted and unused.
+        --delta-s RAD`` sets it); the tuner's settings (:data:`fracctl.plants.GATE_OPTIONS`)
+        are accepted and unused, any other keyword is a TypeError.
         """
+        from . import check_gate_options
+
+        check_gate_options(options)
         threshold = self.threshold
 
         def gate(candidate: Mapping[str, float]) -> dict[str, dict]:

@@ -3,19 +3,7 @@
 A record is ``{"index", "status", "parameters", "metrics", "error"}`` with status ``"ok"``,
 ``"diverged"`` or ``"failed"``.
 
-* ``completed`` samples are the ``ok`` and ``diverged`` ones; the fractions of samples that
-  diverge, saturate or chatter are shares of the completed samples.  Failed samples (the
-  evaluation raised, or the worker was lost beyond retries) are listed with their errors and
-  counted separately, never dropped silently.
-* A sample *saturates* when its steady-state saturated fraction (share of steps at which the
-  limiter of eqs (23)-(24) clips the demand) exceeds ``uncertainty.saturation_threshold``; it
-  *chatters* when its ``chatter`` metric exceeds ``uncertainty.chatter_threshold`` (the
-  inner-loop trap of docs/paper-notes.md §5 shows up here).  Diverged samples count as both when
-  their metrics say so.
-* Per scalar metric, over the ``ok`` samples: count, mean, standard deviation, min, the 5, 25,
-  50, 75 and 95 % quantiles (numpy's default linear interpolation), max, and the worst case (the
-  largest value: every reported metric is an error, a voltage, a fraction or a chatter index,
-  for which larger is worse) with the sample index and the parameters that produced it.
+Details: ``docs/methods-robustness.md``.
 """
 
 from __future__ import annotations

@@ -1,24 +1,9 @@
 """Figures and the one-page summary of a Monte-Carlo study.
 
-Files written into the study directory (each atomically):
+Files written into the study directory (each atomically): histograms, box plots, the
+sensitivity figure, worst-case trajectories and ``summary.md``.
 
-``metrics_hist.png``
-    A histogram per metric over the ``ok`` samples, the worst case marked.
-``metrics_box.png``
-    Box plots (5-95 % whiskers) of the same metrics.
-``sensitivity.png``
-    The primary metric against each parameter's relative deviation from nominal, joint by
-    joint, chattering and diverged samples marked: which plants lose the design.
-``worst_tracking.png``, ``worst_voltages.png``
-    The worst sample of the primary metric re-simulated with full signals, against the nominal
-    plant (models that can re-simulate only).
-``worst_chatter_voltages.png``
-    When some plants chatter: the voltages of the most chattering one (its tracking error is
-    usually small, so the worst-tracking plant does not show it).
-``summary.md``
-    The page tying them together.
-
-Figures are built with :class:`matplotlib.figure.Figure` directly (no pyplot state).
+Details: ``docs/methods-robustness.md``.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ unchanged, which makes studies comparable parameter by parameter.
 from __future__ import annotations
 
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from .. import _validate as v
 from ..errors import ConfigError
 from ..uncertainty import ParameterUncertainty, Uncertainty
 
-__all__ = ["draw", "sample_parameters", "sample_many"]
+__all__ = ["draw", "sample_parameters"]
 
 _MAX_TRUNCATION_DRAWS = 1000
 
@@ -77,13 +77,3 @@ def sample_parameters(
             )
         out[spec.name] = draw(spec, nominal[spec.name], _rng(seed, index, spec.name))
     return out
-
-
-def sample_many(
-    uncertainty: Uncertainty,
-    nominal: Mapping[str, np.ndarray],
-    seed: int,
-    indices: Sequence[int],
-) -> list[dict[str, np.ndarray]]:
-    """:func:`sample_parameters` for each index in ``indices`` (in that order)."""
-    return [sample_parameters(uncertainty, nominal, seed, i) for i in indices]

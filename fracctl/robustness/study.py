@@ -7,23 +7,7 @@ indices (:mod:`.sampling`: parameters depend on (seed, index) alone), cut them i
 append each finished sample to ``samples.jsonl`` as its batch arrives, and at the end write
 ``robust.json`` (the summary of :mod:`.aggregate`) atomically, the figures and ``summary.md``.
 
-Files in ``out``:
-
-``study.json``
-    What was asked: model (scenario), uncertainty, seed, sample count, fracctl version.
-``samples.jsonl``
-    One line per finished sample: ``index``, ``status`` (ok | diverged | failed),
-    ``parameters`` (the true plant's sampled values), ``metrics``, ``error``.
-``robust.json``
-    ``RobustResult.to_dict()``: the summary statistics, fractions, worst cases, failures,
-    executor and timings.
-``summary.md`` and figures
-    Written by :mod:`.report`.
-
-Resume: ``robust(..., out=DIR, resume=True)`` (or ``fracctl robust --resume DIR``) reads
-``study.json`` and ``samples.jsonl`` and runs only the indices without a record, plus those
-whose last record failed.  The sample count may be raised on resume (sampling by index makes
-the first samples identical); everything else must match ``study.json``.
+Details: ``docs/methods-robustness.md``.
 """
 
 from __future__ import annotations

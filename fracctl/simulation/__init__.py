@@ -1,18 +1,13 @@
 """Fast closed-loop simulation of the FJEDR under the paper's controllers: ``simulate(scenario)``.
 
-Quick use::
-
-    from fracctl import simulate
-    res = simulate("paper-sim1")               # a Scenario, a built-in name or a TOML path
-    res.metrics["ts_error_max_ss_m"], res.signals["u"], res.t
-
-Modules, one job each::
+``simulate("paper-sim1")`` takes a Scenario, a built-in name or a TOML path. Modules::
 
     structure.py  SimStructure (what is baked into a binary) and cache_key(scenario)
     layout.py     ParamLayout (from the scenario's dataclass fields), StateLayout, signal rows
     step.py       the sample step in named stages (reference, outer law, inner law, metrics,
                   plant, divergence)
     codegen.py    loops over the step, C code generation, compilation, the binary cache
+    native.py     the C driver that runs the compiled step in native loops (ctypes)
     simulator.py  CompiledSimulator: inputs, metrics-only and batch runs, signals
     run.py        simulate() -> SimResult (result.py)
     reference.py  an independent NumPy loop of the same algorithm (tests and benchmarks only)

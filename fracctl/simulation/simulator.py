@@ -132,6 +132,7 @@ _SIMULATORS: dict[str, CompiledSimulator] = {}
 
 
 def get_simulator(structure: SimStructure) -> CompiledSimulator:
+    """The compiled simulator of ``structure``, built once per process and reused."""
     key = structure.key()
     sim = _SIMULATORS.get(key)
     if sim is None:

@@ -1,18 +1,6 @@
 """Parameter tuning under stability gates: the engine behind :func:`fracctl.tune`.
 
-Modules, each with one job::
-
-    space.py      Parameter, SearchSpace: names, bounds, log/linear/grid scales, validation
-    objective.py  Objective, Constraint: the metric to minimise, the constraints, tiered cost
-    history.py    History: JSON lines written as the search goes; resume; torn-line recovery
-    search.py     Problem, run_search: seeded Sobol' design + CMA-ES, gates before evaluation
-    evaluate.py   BatchEvaluator: candidates -> the plant's evaluator on fracctl.execution
-    plant_eval.py PlantEvaluator: candidate x plant evaluations (robust design); risk measures
-    robust_setup.py  the robust problem (gate + plant set), bound warnings, binding constraint
-    certify.py    certify(): a fresh Monte-Carlo of tuned vs starting design (fracctl robust)
-    result.py     TuningResult and the paper-vs-tuned table
-    core.py       tune(): the whole run, its evidence and its files
-
+The modules and what each does: ``docs/methods-tuning.md``.
 Data flow of one candidate (the plant is any :class:`fracctl.plants.Plant`; a plant with a
 robust gate, such as the paper's robot, gets the robust design unless ``nominal=True``)::
 

@@ -1,25 +1,9 @@
 """``tune(scenario, ...)``: the search, the final evidence and the files of a tuning run.
 
-Files written to ``out`` (every one atomically, :mod:`fracctl.io`):
+Files written to ``out`` (every one atomically, :mod:`fracctl.io`): ``history.jsonl``,
+``tuning.json``, ``tuned.toml``, figures and ``summary.md``.
 
-``history.jsonl``
-    a header line, then one line per evaluated candidate, written as the search goes
-    (:mod:`fracctl.tuning.history`); ``resume=DIR`` continues from it.
-``tuning.json``
-    :meth:`TuningResult.to_dict`: paper gains against tuned gains with their metrics and both
-    stability margins, counts, settings and timings.  Written also when the run is interrupted
-    (``"status": "interrupted"``), fails, or finds nothing feasible (``"status":
-    "infeasible"``), with the best record so far.
-``tuned.toml``
-    the input scenario with the tuned gains: ``fracctl simulate DIR/tuned.toml`` reproduces the
-    reported metrics exactly (they come from simulating that very file).
-``error_norm.png``, ``voltages.png``
-    paper vs tuned: the error norm of the controlled space and the motor voltages.
-``certification/paper``, ``certification/tuned``, ``certification.png``
-    the two studies of the final certification (``fracctl robust`` directories) and the
-    ITAE distributions of both designs (:mod:`fracctl.tuning.certify`).
-``summary.md``
-    the one-page summary: settings, the comparison table, counts, timings and figures.
+Details: ``docs/methods-tuning.md``.
 """
 
 from __future__ import annotations

@@ -2,32 +2,10 @@
 
 An :class:`Objective` names one metric of a simulation (default ``"itae"``: the integral of
 time times the absolute tracking error, task space for a task-space scenario) and a tuple of
-:class:`Constraint` on other metrics.  The default constraints (:func:`default_objective`):
+:class:`Constraint` on other metrics (:func:`default_objective`: voltage, saturation,
+chatter and divergence); candidates are ranked by a tiered cost.
 
-* ``u_peak_ss_V <= v_max``: peak applied voltage in steady state (eqs (23)-(24));
-* ``saturated_fraction_ss <= 0``: the limiter is never active in steady state (``u`` is clipped,
-  so the first constraint alone could not fail; this one makes ``|v| <= v_max`` hold);
-* ``chatter <= 5``: voltage reversals per second in steady state (:func:`fracctl.metrics.chatter`,
-  1 V hysteresis): a smooth tracking voltage on the 10 s circle gives well under 1/s, the 85 Hz
-  chatter of the electromechanical mode (docs/paper-notes.md §5, visible only in the
-  voltage) ~170/s;
-* ``diverged == False``.
-
-Candidates are ranked by a *tiered* cost, so that CMA-ES (rank based, invariant to monotone
-transformations) prefers any feasible candidate to any infeasible one, and inside each tier is
-pulled towards feasibility:
-
-============================ ===================================================
-tier                         cost
-============================ ===================================================
-feasible                     ``J / (J + J0)`` in [0, 1) (J0: scale, the paper's J)
-simulated, constraint broken ``1 + min(sum of relative violations, 1e3)``
-diverged or failed           ``1e4``
-rejected by stability test   ``1e5 + min(sum of (threshold - margin) / threshold, 1e3)``
-============================ ===================================================
-
-The stability margin thus enters the search as a smooth (piecewise linear) penalty; a rejected
-candidate is never simulated.
+Details: ``docs/methods-tuning.md``.
 """
 
 from __future__ import annotations

@@ -1,37 +1,12 @@
 """The search engine: seeded CMA-ES with the stability test in front of every simulation.
 
 :func:`run_search` takes a :class:`Problem` (space, objective, delta, a margins function and a
-batch evaluator, both injectable) and
+batch evaluator, both injectable), evaluates the reference candidate, a seeded Sobol' design,
+then CMA-ES generations from the best record (restarting until the budget is spent); each
+candidate is answered by the history, else by the gates (rejected without simulation), else by
+one batch call of the evaluator per generation. A seed fixes the whole run.
 
-1. evaluates the reference candidate (the scenario's own gains: the paper's) -- always
-   simulated, whatever its margins, because it is the baseline of the comparison;
-2. evaluates an initial design: ``initial`` scrambled Sobol' points of the unit cube (seeded;
-   default ``2 * popsize``).  The paper's gains of Simulation 2 fail delta on the true loop,
-   and a CMA-ES started there spends its first generations on rejected candidates, whose
-   penalty pulls towards *low* gains (more stable, much slower): starting from the best
-   record of a space-filling design made the result far less dependent on the seed
-   (paper-sim2, budget 240, four seeds: tuned/paper ITAE 0.03-0.08 instead of 0.02-0.9);
-3. runs CMA-ES (:mod:`cma`, Hansen) in the unit cube of the space from the best record so far
-   (feasible first) with step ``sigma0``; each generation's population is decoded to rounded
-   candidates, and each candidate is answered, in this order, by
-
-   * the history (a candidate evaluated before, in this run or in the run being resumed);
-   * the stability tests: every test the margins function returns must be "stable" with a
-     margin >= its threshold (``delta`` by default): the paper's eq (33) and the true
-     per-joint loop of docs/paper-notes.md §4 with ``|arg w| > pi/(2m) + delta``, the full
-     loop with the inner SMC loop in the s-plane; a candidate that fails is *rejected
-     without simulation*;
-   * one call of the batch evaluator on all the generation's survivors (parallel inside);
-
-4. restarts CMA-ES (from the best record, with a fresh derived seed) when it stops or
-   proposes nothing new, until ``budget`` distinct candidates have been evaluated.
-
-Reproducibility: the global NumPy random state that :mod:`cma` uses is swapped in and out
-around every ``ask``/``tell`` (:class:`_RandomState`), so a seed fixes the whole sequence of
-candidates whatever else runs in the process, and the history is written in population order
-after each batch, so parallelism cannot reorder it.  Resuming replays the same asks; answers
-come from the history, so nothing in it is simulated again and the result is the same as an
-uninterrupted run's.
+Details: ``docs/methods-tuning.md``.
 """
 
 from __future__ import annotations

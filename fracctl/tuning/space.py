@@ -6,18 +6,7 @@ and rounds it (a grid step, or a number of significant digits), so that every ca
 tuner evaluates is a short, exactly reproducible set of numbers (the key of the history and
 the values written to ``tuned.toml``).
 
-Default bounds (:data:`DEFAULT_PARAMETERS`), chosen around the paper's gains of Simulations 1
-and 2 (``K_d = 70 | 90``, ``K_p = 1400 | 1000``, ``K_I = 2000``, ``gamma = 0.8 | 0.6``,
-``c_1 = 50 | 10``, ``epsilon = 0.2``; ``rho = 2 V`` from docs/paper-notes.md §3), about two decades
-either side of the paper's outer gains; what really bounds the gains is the stability tests
-(the true loop caps K_I, the full loop with the inner SMC loop caps K_d and gamma):
-
-=========== ============== ======= =====================================================
-``gamma`` lives on a grid of step 0.05 so that the commensurate order of the characteristic
-pseudo-polynomials stays small (m <= 20; docs/paper-notes.md §1) and the stability test exact.  The
-grid is for the stability test only: the compiled simulator takes gamma at run time (it is not
-in :data:`fracctl.simulation.layout.STRUCTURAL_KEYS`), so ``step=None`` searches gamma
-continuously at no compile cost.
+Details: ``docs/methods-tuning.md``.
 """
 
 from __future__ import annotations

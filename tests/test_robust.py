@@ -289,3 +289,18 @@ def test_report_figures_have_titles_and_units(tmp_path):
 
     drawn = {f.stem for f in (tmp_path / "s").glob("*.png")}
     assert drawn and drawn <= set(FIGURES)  # every figure written is one of the listed names
+
+
+def test_resume_takes_the_directory_like_tune(tmp_path):
+    unc = Uncertainty.from_dict({"parameters": ["R", "k_b"], "percent": 10}, KNOWN)
+    first = robust(model(), unc, samples=6, seed=3, executor=SerialExecutor(), out=tmp_path,
+                   figures=False)
+    more = robust(model(), unc, samples=8, seed=3, executor=SerialExecutor(), resume=tmp_path,
+                  figures=False)
+    failed = [r["index"] for r in first.records if r["status"] == "failed"]
+    assert more.timings["simulated"] == 2 + len(failed)  # the new and the failed samples
+    assert [r for r in more.records[:6] if r["index"] not in failed] == [
+        r for r in first.records if r["index"] not in failed]
+    with pytest.raises(ConfigError, match="either out=DIR or resume=DIR"):
+        robust(model(), unc, samples=8, seed=3, executor="serial", out=tmp_path / "x",
+               resume=tmp_path)

@@ -198,7 +198,7 @@ def run(args: argparse.Namespace) -> int:
         executor = LocalExecutor(args.workers)
     res = study.robust(
         model, unc, samples=samples, seed=seed, executor=executor, out=out,
-        resume=args.resume is not None, batch_size=args.batch_size,
+        resume=args.resume if args.resume is not None else False, batch_size=args.batch_size,
         progress=False if args.no_progress else None, figures=not args.no_figures,
     )
     if args.json:

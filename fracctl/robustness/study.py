@@ -201,7 +201,7 @@ def robust(
     executor: Any = None,
     *,
     out: str | os.PathLike | None = None,
-    resume: bool = False,
+    resume: bool | str | os.PathLike = False,
     batch_size: int | None = None,
     workers: int | None = None,
     progress: bool | None = None,
@@ -228,8 +228,9 @@ def robust(
         LocalCluster), ``"tcp://HOST:PORT"`` (an existing Dask scheduler) or an Executor.
     out : path, optional
         Study directory (created once the executor is up; must not hold another study).
-    resume : bool
-        Continue the study in ``out``.
+    resume : path or bool
+        ``resume=DIR`` continues the study in DIR (the signature of :func:`fracctl.tune`);
+        ``resume=True`` continues the study in ``out``.
     batch_size : int, optional
         Simulations per task (default: about four tasks per worker, at most 64).
     workers : int, optional
@@ -263,6 +264,10 @@ def robust(
         raise ConfigError("uncertainty lists no parameters; nothing to sample")
     nominal = model.nominal()
     manifest = _manifest(model, unc, seed, samples)
+    if resume is not None and not isinstance(resume, bool):  # resume=DIR, as tune takes it
+        if out is not None and Path(out) != Path(resume):
+            raise ConfigError("give either out=DIR or resume=DIR (the study continues in DIR)")
+        out, resume = resume, True
     out_path = Path(out) if out is not None else None
     previous: list[dict[str, Any]] = []
     if resume:

@@ -56,10 +56,13 @@ def env_for(tree: Path, extra: dict[str, str] | None = None) -> dict[str, str]:
     return env
 
 
-def run_code(tree: Path, code: str, *, timeout: float = 900) -> dict:
-    """Run ``code`` with ``tree`` on PYTHONPATH; it must print one JSON object last."""
-    proc = subprocess.run([sys.executable, "-c", code], env=env_for(tree), capture_output=True,
-                          text=True, timeout=timeout, cwd=tempfile.gettempdir())
+def run_code(tree: Path, code: str, *, timeout: float = 900,
+             env: dict[str, str] | None = None) -> dict:
+    """Run ``code`` with ``tree`` on PYTHONPATH (and ``env`` set); it must print one JSON
+    object last."""
+    proc = subprocess.run([sys.executable, "-c", code], env=env_for(tree, env),
+                          capture_output=True, text=True, timeout=timeout,
+                          cwd=tempfile.gettempdir())
     if proc.returncode != 0:
         raise RuntimeError(f"baseline code failed in {tree}:\n{proc.stderr[-2000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])

@@ -1,24 +1,31 @@
 #!/usr/bin/env python
-"""Benchmark of the compiled closed-loop simulator (issue 4 targets), baseline in the same run.
+"""Benchmark of the compiled closed-loop simulator, against a baseline commit in the same run.
 
-Targets (paper-sim2: 20 s at h = 2e-4, 1e5 steps, one core):
+paper-sim2 (20 s at h = 2e-4: 1e5 steps, one core).  The same measuring code runs in a fresh
+process on this checkout and on ``--baseline`` (a commit extracted with ``git archive``;
+default: the last commit before the speed work), alternately, so both see the same load;
+each time is the fastest of ``--repeat`` runs (the least disturbed on a shared machine):
 
-* compile (code generation + C compiler) under 2 s, then cached;
-* a metrics run under 100 ms, and at least 50x faster than a plain NumPy loop of the same model
-  with full-memory GL (:func:`fracctl.simulation.reference.simulate_reference`), measured here;
-* the sum-of-exponentials operator changes every reported metric by < 1e-6 (relative) against
-  full memory;
-* batch throughput (``run_batch``, GIL-free threads) for Monte-Carlo: >= 20 simulations/s on
-  2 cores.
+==============================  ==========================================================
+compile                         code generation + C compiler, empty cache (< 2 s)
+cached load                     a fresh process: the first ``CompiledSimulator`` from the
+                                disk cache and the inputs of one scenario (< 0.1 s)
+metrics run                     1e5 steps, metrics only (<= 30 ms)
+signals run                     1e5 steps with every signal, as numpy arrays (<= 1.5x the
+                                metrics run)
+a new gamma                     from a scenario with another gamma to its metrics (no
+                                compile: one binary for every order)
+batch                           ``run_batch`` of 32 perturbed plants, 1 and 2 threads
+==============================  ==========================================================
+
+This checkout only: the sum-of-exponentials operator against full memory (every reported
+metric within 1e-6 relative, at the scenario's gamma and at gamma = 0.37), the plain NumPy
+loop with full-memory GL (>= 50x slower than the metrics run; ``--no-numpy`` skips it), and
+the URDF arm ur5-ts (compile < 60 s, a 1e5-step run < 1 s; ``--no-ur5`` skips it).
 
 Usage::
 
-    python scripts/bench_simulate.py            # full (the NumPy baseline takes a minute)
-    python scripts/bench_simulate.py --quick    # 2 s horizon for a smoke run
-    python scripts/bench_simulate.py --json
-
-BLAS is pinned to one thread before NumPy loads (one core; OpenBLAS's threaded dot products of
-the full-memory baseline thrash on a loaded machine).
+    python scripts/bench_simulate.py [--quick] [--baseline REV] [--no-numpy] [--json]
 """
 
 from __future__ import annotations
@@ -30,53 +37,134 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import json  # noqa: E402
-import statistics  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
-import numpy as np  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from _baseline import DEFAULT_REV, ROOT, checkout, load_average, run_code  # noqa: E402
 
-from fracctl.io import to_jsonable  # noqa: E402
-from fracctl.scenario import load_scenario  # noqa: E402
-from fracctl.simulation import CompiledSimulator, SimStructure  # noqa: E402
-from fracctl.simulation.reference import simulate_reference  # noqa: E402
+#: Runs in a fresh process on either tree (both APIs: fracctl.simulation package or _compile),
+#: with FRACCTL_CACHE set to an empty directory of this benchmark.
+MEASURE = r"""
+import json, os, time
+import numpy as np
+try:
+    from fracctl.simulation import SimStructure
+except ImportError:
+    from fracctl._compile import SimStructure
+from fracctl.simulation import CompiledSimulator
+from fracctl.scenario import load_scenario
+
+OVER, REPEAT, BATCH = {over!r}, {repeat}, {batch}
+
+def best(fn, r):
+    # fastest wall time of r runs (the least disturbed by the other users of the machine)
+    ts = []
+    for _ in range(r):
+        t0 = time.perf_counter(); fn(); ts.append(time.perf_counter() - t0)
+    return min(ts)
+
+sc = load_scenario("paper-sim2").with_overrides(OVER)
+st = SimStructure.from_scenario(sc)
+out = {{}}
+t0 = time.perf_counter()
+sim = CompiledSimulator(st)
+out["compile_s"] = time.perf_counter() - t0
+x0, p = sim.inputs(sc)
+sim.run_metrics(x0, p)
+out["metrics_run_s"] = best(lambda: sim.run_metrics(x0, p), REPEAT)
+sim.run_signals(sc)
+out["signals_run_s"] = best(lambda: sim.run_signals(sc), max(3, REPEAT // 2))
+sc_g = sc.with_overrides({{"controller.gamma": 0.6137}})
+t0 = time.perf_counter()
+sim_g = CompiledSimulator.for_scenario(sc_g)
+sim_g.metrics(sc_g)
+out["new_gamma_s"] = time.perf_counter() - t0
+out["new_gamma_recompiled"] = sim_g is not CompiledSimulator.for_scenario(sc)
+rng = np.random.default_rng(0)
+batch = [sc.with_overrides({{"robot.motors.R": (np.array(sc.robot.motors.R)
+                             * (1 + rng.uniform(-0.1, 0.1, 2))).tolist()}})
+         for _ in range(BATCH)]
+for th in (1, 2):
+    sim.run_batch(batch[:2], threads=th)
+    out[f"batch_{{th}}_threads_sims_per_s"] = BATCH / best(
+        lambda: sim.run_batch(batch, threads=th), 3)
+print(json.dumps(out))
+"""
+
+#: A fresh process loading the binary MEASURE compiled (the same cache): the first
+#: CompiledSimulator of a process and the inputs of one scenario, imports excluded.
+LOAD = r"""
+import json, time
+try:
+    from fracctl.simulation import SimStructure
+except ImportError:
+    from fracctl._compile import SimStructure
+from fracctl.simulation import CompiledSimulator
+from fracctl.scenario import load_scenario
+sc = load_scenario("paper-sim2").with_overrides({over!r})
+t0 = time.perf_counter()
+sim = CompiledSimulator(SimStructure.from_scenario(sc))
+sim.inputs(sc)
+print(json.dumps({{"cached_load_s": time.perf_counter() - t0, "cached": sim.info["cached"]}}))
+"""
+
+ROWS = (  # key, label, unit, target text, test on "now"
+    ("compile_s", "compile (empty cache)", "s", "< 2 s", lambda v, r: v < 2.0),
+    ("cached_load_s", "cached binary load", "s", "< 0.1 s", lambda v, r: v < 0.1),
+    ("metrics_run_s", "metrics run", "ms", "<= 30 ms (1e5 steps)", lambda v, r: v <= 0.030),
+    ("signals_run_s", "signals run", "ms", "<= 1.5x metrics run",
+     lambda v, r: v <= 1.5 * r["metrics_run_s"]),
+    ("new_gamma_s", "a new gamma: load + run", "s", "no compile", lambda v, r: not r[
+        "new_gamma_recompiled"]),
+    ("batch_1_threads_sims_per_s", "batch of 32, 1 thread", "1/s", "", None),
+    ("batch_2_threads_sims_per_s", "batch of 32, 2 threads", "1/s", "", None),
+)
 
 
-def _median_time(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
+def _fmt(value: float, unit: str) -> str:
+    return f"{value * 1e3:8.1f} ms" if unit == "ms" else f"{value:8.3f} {unit}"
+
+
+def _accuracy(over: dict, numpy_loop: bool, say) -> dict:
+    """SOE against full memory (this checkout), and the NumPy loop's time."""
+    from fracctl.scenario import load_scenario
+    from fracctl.simulation import CompiledSimulator
+    from fracctl.simulation.reference import simulate_reference
+
+    out: dict = {}
+    for gamma in (None, 0.37):
+        sc = load_scenario("paper-sim2").with_overrides(over)
+        if gamma is not None:
+            sc = sc.with_overrides({"controller.gamma": gamma})
+        m = CompiledSimulator.for_scenario(sc).metrics(sc)
         t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
-
-
-def _perturbed(sc, k: int, seed: int = 0):
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(k):
-        ov = {}
-        for key in ("robot.motors.R", "robot.motors.k_m", "robot.motors.k_b", "robot.motors.J_m",
-                    "robot.links.mass"):
-            section, field = key.rsplit(".", 1)
-            obj = sc
-            for part in section.split("."):
-                obj = getattr(obj, part)
-            nominal = np.array(getattr(obj, field))
-            ov[key] = (nominal * (1 + rng.uniform(-0.1, 0.1, nominal.size))).tolist()
-        out.append(sc.with_overrides(ov))
+        ref = simulate_reference(sc, operator="full", progress=False).metrics
+        numpy_s = time.perf_counter() - t0
+        dev = {k: abs(m[k] - v) / max(abs(v), 1e-12) for k, v in ref.items()
+               if isinstance(v, float) and isinstance(m.get(k), float)}
+        worst = max(dev, key=dev.get)
+        label = f"gamma = {sc.controller.gamma:g}"
+        out[label] = {"max_rel_dev": dev[worst], "metric": worst, "numpy_full_s": numpy_s}
+        say(f"  SOE vs full memory, {label}: largest relative metric deviation {dev[worst]:.2e} "
+            f"({worst}) (target < 1e-6: {'met' if dev[worst] < 1e-6 else 'NOT met'}); NumPy "
+            f"full-memory loop {numpy_s:.1f} s")
+        if not numpy_loop:
+            break
     return out
 
 
 def _ur5(res: dict, over: dict, repeat: int, say) -> None:
-    """ur5-ts (a URDF arm, 3 joints, 3-D tip) beside paper-sim2: compile, cached load, run.
+    """ur5-ts (a URDF arm, 3 joints, 3-D tip), this checkout only: compile, cached load, run.
 
     Targets: compile under 60 s and cached; a 20 s run (1e5 steps) under 1 s once compiled.
     """
+    from fracctl.scenario import load_scenario
+    from fracctl.simulation import CompiledSimulator, SimStructure
+
     sc = load_scenario("ur5-ts").with_overrides(over)
     st = SimStructure.from_scenario(sc)
     t0 = time.perf_counter()
@@ -88,98 +176,67 @@ def _ur5(res: dict, over: dict, repeat: int, say) -> None:
     res["ur5_setup_cached_s"] = time.perf_counter() - t0
     x0, p = sim.inputs(sc)
     sim.run_metrics(x0, p)
-    res["ur5_run_metrics_s"] = _median_time(lambda: sim.run_metrics(x0, p), repeat)
-    res["ur5_vs_paper_sim2_run"] = res["ur5_run_metrics_s"] / res["run_metrics_s"]
-    say(f"ur5-ts (URDF, 3 joints), {sc.sim.n_steps} steps: CasADi graph {res['ur5_build_s']:.2f}"
-        f" s, C compile {res['ur5_compile_s']:.2f} s (target < 60 s), cached load "
-        f"{res['ur5_setup_cached_s'] * 1e3:.0f} ms; metrics run "
-        f"{res['ur5_run_metrics_s'] * 1e3:.1f} ms (target < 1 s), "
-        f"{res['ur5_vs_paper_sim2_run']:.1f}x paper-sim2's")
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        sim.run_metrics(x0, p)
+        times.append(time.perf_counter() - t0)
+    res["ur5_run_metrics_s"] = min(times)
+    say(f"  ur5-ts (URDF, 3 joints), {sc.sim.n_steps} steps: CasADi graph "
+        f"{res['ur5_build_s']:.2f} s, C compile {res['ur5_compile_s']:.2f} s (target < 60 s), "
+        f"cached load {res['ur5_setup_cached_s'] * 1e3:.0f} ms; metrics run "
+        f"{res['ur5_run_metrics_s'] * 1e3:.1f} ms (target < 1 s)")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="2 s horizon instead of 20 s")
-    ap.add_argument("--json", action="store_true", help="print the results as JSON")
-    ap.add_argument("--repeat", type=int, default=7, help="timed repetitions (median)")
-    ap.add_argument("--batch", type=int, default=32, help="scenarios per batch call")
+    ap.add_argument("--repeat", type=int, default=9, help="timed repetitions (median)")
+    ap.add_argument("--rounds", type=int, default=2, help="alternating rounds per tree")
+    ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--baseline", default=DEFAULT_REV, help="baseline commit (default %(default)s)")
+    ap.add_argument("--no-numpy", action="store_true", help="skip the slow NumPy loop")
+    ap.add_argument("--no-ur5", action="store_true", help="skip the URDF arm ur5-ts")
+    ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
-
     over = {"sim.duration": 2.0, "sim.t_ss": 1.0} if args.quick else {}
-    sc2 = load_scenario("paper-sim2").with_overrides(over)
-    sc1 = load_scenario("paper-sim1").with_overrides(over)
-    res: dict = {"steps": sc2.sim.n_steps, "h": sc2.sim.h}
-
-    # -- compile from an empty cache, then load from the cache
-    with tempfile.TemporaryDirectory() as tmp:
-        os.environ["FRACCTL_CACHE"] = tmp
-        st = SimStructure.from_scenario(sc2)
-        st.family()  # import the operator module outside the timing
-        t0 = time.perf_counter()
-        sim = CompiledSimulator(st)
-        res["setup_fresh_s"] = time.perf_counter() - t0
-        res["build_s"] = sim.info["build_s"]
-        res["compile_s"] = sim.info["compile_s"]
-        t0 = time.perf_counter()
-        CompiledSimulator(st)
-        res["setup_cached_s"] = time.perf_counter() - t0
-        say(f"paper-sim2, {res['steps']} steps: CasADi graph {res['build_s']:.2f} s, "
-            f"C compile {res['compile_s']:.2f} s (target < 2 s), cached load "
-            f"{res['setup_cached_s'] * 1e3:.0f} ms")
-
-        x0, p = sim.inputs(sc2)
-        sim.run_metrics(x0, p)
-        res["run_metrics_s"] = _median_time(lambda: sim.run_metrics(x0, p), args.repeat)
-        res["run_signals_s"] = _median_time(lambda: sim.run_signals(sc2), max(3, args.repeat // 2))
-        say(f"metrics run {res['run_metrics_s'] * 1e3:.1f} ms (target < 100 ms), with every "
-            f"signal {res['run_signals_s'] * 1e3:.1f} ms")
-        m_fast = sim.run_metrics(x0, p)
-
-        sim1 = CompiledSimulator(SimStructure.from_scenario(sc1))
-        x1, p1 = sim1.inputs(sc1)
-        res["run_metrics_sim1_s"] = _median_time(lambda: sim1.run_metrics(x1, p1), args.repeat)
-        m1 = sim1.run_metrics(x1, p1)
-        say(f"paper-sim1 metrics run {res['run_metrics_sim1_s'] * 1e3:.1f} ms")
-
+    code = MEASURE.format(over=over, repeat=args.repeat, batch=args.batch)
+    load_code = LOAD.format(over=over)
+    trees = {"now": ROOT, "baseline": checkout(args.baseline)}
+    res: dict = {"baseline_rev": args.baseline, "load_average_start": load_average()}
+    say(f"paper-sim2{' (2 s)' if args.quick else ''}; baseline {args.baseline}; load average "
+        f"{res['load_average_start']}")
+    runs: dict[str, list[dict]] = {k: [] for k in trees}
+    for _ in range(args.rounds):
+        for key, tree in trees.items():
+            with tempfile.TemporaryDirectory() as cache:  # compile from an empty cache
+                env = {"FRACCTL_CACHE": cache}
+                r = run_code(tree, code, env=env)
+                r.update(run_code(tree, load_code, env=env))
+                runs[key].append(r)
+    best = {k: {f: (max if "per_s" in f else min)(r[f] for r in v) for f in v[0]}
+            for k, v in runs.items()}
+    res.update(best)
+    say(f"{'':34s}{'baseline':>12s}{'now':>12s}{'ratio':>8s}  target")
+    for key, label, unit, target, test in ROWS:
+        b, n = best["baseline"][key], best["now"][key]
+        ratio = (n / b) if "per_s" in key else (b / n)
+        ok = "" if test is None else ("met" if test(n, best["now"]) else "NOT met")
+        say(f"  {label:32s}{_fmt(b, unit)}{_fmt(n, unit)}{ratio:7.1f}x  {target} {ok}")
+    now, base = best["now"], best["baseline"]
+    say(f"  signals / metrics run: now {now['signals_run_s'] / now['metrics_run_s']:.2f}, "
+        f"baseline {base['signals_run_s'] / base['metrics_run_s']:.2f}")
+    res["accuracy"] = _accuracy(over, not args.no_numpy, say)
+    first = next(iter(res["accuracy"].values()))
+    res["numpy_speedup"] = first["numpy_full_s"] / best["now"]["metrics_run_s"]
+    say(f"  compiled metrics run vs NumPy full memory: {res['numpy_speedup']:.0f}x (target >= 50x)")
+    if not args.no_ur5:
         _ur5(res, over, args.repeat, say)
-
-        # -- batch throughput for Monte-Carlo
-        batch = _perturbed(sc2, args.batch)
-        for threads in (1, 2):
-            sim.run_batch(batch[:2], threads=threads)
-            t = _median_time(lambda th=threads: sim.run_batch(batch, threads=th), 3)
-            res[f"batch_{threads}_threads_sims_per_s"] = args.batch / t
-            say(f"batch of {args.batch}, {threads} thread(s): {args.batch / t:.1f} simulations/s")
-
-    # -- the plain NumPy baseline with full-memory GL
-    say("NumPy reference loop with full-memory GL (slow) ...")
-    t0 = time.perf_counter()
-    ref = simulate_reference(sc2, operator="full", progress=not args.json and sys.stderr.isatty())
-    res["numpy_full_s"] = time.perf_counter() - t0
-    res["speedup_vs_numpy"] = res["numpy_full_s"] / res["run_metrics_s"]
-    say(f"NumPy full memory {res['numpy_full_s']:.1f} s: compiled is "
-        f"{res['speedup_vs_numpy']:.0f}x faster (target >= 50x)")
-
-    dev = {}
-    for key, val in ref.metrics.items():
-        if isinstance(val, float) and isinstance(m_fast.get(key), float):
-            scale = max(abs(val), 1e-12)
-            dev[key] = abs(m_fast[key] - val) / scale
-    res["soe_vs_full_rel_dev"] = dev
-    worst = max(dev, key=dev.get)
-    res["soe_vs_full_max_rel_dev"] = dev[worst]
-    say(f"sum of exponentials vs full memory: largest relative metric deviation "
-        f"{dev[worst]:.2e} ({worst}) (target < 1e-6)")
-
-    keys = ("ts_error_max_ss_m", "js_error_max_ss_rad", "saturated_fraction_ss", "chatter",
-            "u_peak_ss_V")
-    res["paper_sim1"] = {k: m1[k] for k in keys}
-    res["paper_sim2"] = {k: m_fast[k] for k in keys}
-    say("paper-sim1:", {k: round(v, 6) for k, v in res["paper_sim1"].items()})
-    say("paper-sim2:", {k: round(v, 6) for k, v in res["paper_sim2"].items()})
+    res["load_average_end"] = load_average()
+    say(f"load average at the end {res['load_average_end']}")
     if args.json:
-        print(json.dumps(to_jsonable(res), indent=2))
+        print(json.dumps(res, indent=2, default=str))
     return 0
 
 

@@ -60,11 +60,11 @@ from fracctl.scenario import load_scenario
 
 OVER, REPEAT, BATCH = {over!r}, {repeat}, {batch}
 
-def best(fn, r):
-    # fastest wall time of r runs (the least disturbed by the other users of the machine)
+def best(fn, r, clock=time.perf_counter):
+    # fastest of r runs (the least disturbed by the other users of the machine)
     ts = []
     for _ in range(r):
-        t0 = time.perf_counter(); fn(); ts.append(time.perf_counter() - t0)
+        t0 = clock(); fn(); ts.append(clock() - t0)
     return min(ts)
 
 sc = load_scenario("paper-sim2").with_overrides(OVER)
@@ -78,6 +78,9 @@ sim.run_metrics(x0, p)
 out["metrics_run_s"] = best(lambda: sim.run_metrics(x0, p), REPEAT)
 sim.run_signals(sc)
 out["signals_run_s"] = best(lambda: sim.run_signals(sc), max(3, REPEAT // 2))
+# CPU time of this thread: what the run costs, whatever else the cores are doing
+out["metrics_cpu_s"] = best(lambda: sim.run_metrics(x0, p), REPEAT, time.thread_time)
+out["signals_cpu_s"] = best(lambda: sim.run_signals(sc), max(3, REPEAT // 2), time.thread_time)
 sc_g = sc.with_overrides({{"controller.gamma": 0.6137}})
 t0 = time.perf_counter()
 sim_g = CompiledSimulator.for_scenario(sc_g)
@@ -118,6 +121,10 @@ ROWS = (  # key, label, unit, target text, test on "now"
     ("metrics_run_s", "metrics run", "ms", "<= 30 ms (1e5 steps)", lambda v, r: v <= 0.030),
     ("signals_run_s", "signals run", "ms", "<= 1.5x metrics run",
      lambda v, r: v <= 1.5 * r["metrics_run_s"]),
+    ("metrics_cpu_s", "metrics run, CPU time", "ms", "<= 30 ms (1e5 steps)",
+     lambda v, r: v <= 0.030),
+    ("signals_cpu_s", "signals run, CPU time", "ms", "<= 1.5x metrics run",
+     lambda v, r: v <= 1.5 * r["metrics_cpu_s"]),
     ("new_gamma_s", "a new gamma: load + run", "s", "no compile", lambda v, r: not r[
         "new_gamma_recompiled"]),
     ("batch_1_threads_sims_per_s", "batch of 32, 1 thread", "1/s", "", None),

@@ -7,6 +7,8 @@ import inspect
 import subprocess
 import sys
 
+import pytest
+
 import fracctl
 
 
@@ -32,3 +34,20 @@ def test_stability_check_does_not_load_casadi():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.split() == ["stable", "False"], out.stderr
+
+
+def test_every_entry_point_takes_a_path(tmp_path):
+    """as_scenario: a Scenario, a built-in name, a str path and a PathLike are all accepted."""
+    from pathlib import Path
+
+    import fracctl
+    from fracctl.scenario import as_scenario, load_scenario
+
+    sc = load_scenario("paper-sim2").with_overrides({"sim.duration": 0.2, "sim.t_ss": 0.1})
+    path = Path(sc.to_toml(tmp_path / "short.toml"))
+    assert as_scenario(path) == as_scenario(str(path)) == load_scenario(path)
+    res = fracctl.simulate(path, signals=False)
+    assert res.scenario == load_scenario(path) and not res.metrics["diverged"]
+    assert fracctl.design.analyse(path).scenario == sc.name
+    with pytest.raises(fracctl.errors.ConfigError, match="got int"):
+        as_scenario(3)

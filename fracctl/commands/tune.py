@@ -209,6 +209,30 @@ def _from_history(directory: Path) -> dict:
     return lines[0]
 
 
+def _restore_settings(cfg: dict, header: dict, *, keep_objective: bool) -> None:
+    """Fill the settings not given on the command line from a history's header (--resume)."""
+    from ..tuning.core import DEFAULT_DELTA
+    from ..tuning.objective import Objective
+    from ..tuning.space import as_space
+
+    if cfg["space"] is None and "space" in header:
+        cfg["space"] = as_space({p["name"]: {k: v for k, v in p.items() if k != "name"}
+                                 for p in header["space"]["parameters"]})
+    for key, default in (("seed", 0), ("delta", DEFAULT_DELTA), ("popsize", None),
+                         ("margin", "w"), ("delta_full", None), ("delta_s", None)):
+        if cfg[key] is None:
+            cfg[key] = header.get(key, default)
+    cfg["initial"] = header.get("initial")
+    if not keep_objective and "objective" in header:
+        cfg["objective"] = Objective.from_dict(header["objective"])
+    robust = header.get("robust")
+    cfg["nominal"] = cfg["nominal"] or robust is None
+    if robust:
+        for key in ("risk", "plant_set", "plant_samples"):
+            if cfg[key] is None:
+                cfg[key] = robust.get(key)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl tune``; return the exit code."""
     from ..io import to_jsonable
@@ -220,50 +244,25 @@ def run(args: argparse.Namespace) -> int:
         DEFAULT_SCENARIO,
         tune,
     )
-    from ..tuning.objective import Objective, as_objective, parse_constraint
-    from ..tuning.space import as_space
+    from ..tuning.objective import as_objective, parse_constraint
     from .tune_plant import is_plant_run, run_plant
 
     if is_plant_run(args):  # FO-PID tuning of a transfer function (commands/tune_plant.py)
         return run_plant(args)
 
-    space = parse_space(args.space)
     overrides = parse_overrides(args.overrides)
     extra = tuple(parse_constraint(c) for c in args.constraints)
-    objective = None
-    seed, delta, popsize, margin = args.seed, args.delta, args.popsize, args.margin
-    initial = None
-    delta_full, delta_s = args.delta_full, args.delta_s
-    nominal, risk, plant_set = args.nominal, args.risk, args.plant_set
-    plant_samples = args.plant_samples
+    cfg = {"space": parse_space(args.space), "objective": None, "seed": args.seed,
+           "delta": args.delta, "popsize": args.popsize, "margin": args.margin, "initial": None,
+           "delta_full": args.delta_full, "delta_s": args.delta_s, "nominal": args.nominal,
+           "risk": args.risk, "plant_set": args.plant_set, "plant_samples": args.plant_samples}
     if args.resume is not None:
         header = _from_history(Path(args.resume))
         if args.scenario is None and not overrides:
             scenario = Scenario.from_dict(header["scenario"])
         else:
             scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
-        if space is None and "space" in header:
-            space = {p["name"]: {k: v for k, v in p.items() if k != "name"}
-                     for p in header["space"]["parameters"]}
-            space = as_space(space)
-        seed = header.get("seed", 0) if seed is None else seed
-        delta = header.get("delta", DEFAULT_DELTA) if delta is None else delta
-        popsize = header.get("popsize") if popsize is None else popsize
-        initial = header.get("initial")
-        margin = header.get("margin", "w") if margin is None else margin
-        if delta_full is None and header.get("delta_full") is not None:
-            delta_full = header["delta_full"]
-        if delta_s is None and header.get("delta_s") is not None:
-            delta_s = header["delta_s"]
-        if args.objective is None and not extra and "objective" in header:
-            objective = Objective.from_dict(header["objective"])
-        robust = header.get("robust")
-        nominal = nominal or robust is None
-        if robust:
-            risk = robust.get("risk") if risk is None else risk
-            plant_set = robust.get("plant_set") if plant_set is None else plant_set
-            if plant_samples is None:
-                plant_samples = robust.get("plant_samples")
+        _restore_settings(cfg, header, keep_objective=args.objective is not None or bool(extra))
         out = None
     else:
         scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
@@ -272,31 +271,32 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_overrides(overrides)
     if args.resume is None and out is None:
         out = _fresh_default_dir(default_out_dir(f"tune-{scenario.name}"))
+    objective = cfg["objective"]
     if objective is None:
         objective = as_objective(args.objective, v_max=scenario.controller.v_max)
         if extra:
             objective = objective.with_constraints(extra)
     result = tune(
         scenario,
-        space=space,
+        space=cfg["space"],
         objective=objective,
         budget=args.budget,
-        seed=0 if seed is None else seed,
-        delta=DEFAULT_DELTA if delta is None else delta,
-        delta_s=DEFAULT_DELTA_S if delta_s is None else delta_s,
-        delta_full=DEFAULT_DELTA_FULL if delta_full is None else delta_full,
+        seed=0 if cfg["seed"] is None else cfg["seed"],
+        delta=DEFAULT_DELTA if cfg["delta"] is None else cfg["delta"],
+        delta_s=DEFAULT_DELTA_S if cfg["delta_s"] is None else cfg["delta_s"],
+        delta_full=DEFAULT_DELTA_FULL if cfg["delta_full"] is None else cfg["delta_full"],
         out=out,
         resume=args.resume,
         progress=False if args.no_progress else None,
-        popsize=popsize,
-        initial=initial,
+        popsize=cfg["popsize"],
+        initial=cfg["initial"],
         workers=args.workers,
-        margin="w" if margin is None else margin,
+        margin="w" if cfg["margin"] is None else cfg["margin"],
         figures=not args.no_figures,
-        nominal=True if nominal else None,
-        risk="q95" if risk is None else risk,
-        plant_set="adversarial" if plant_set is None else plant_set,
-        plant_samples=plant_samples,
+        nominal=True if cfg["nominal"] else None,
+        risk="q95" if cfg["risk"] is None else cfg["risk"],
+        plant_set="adversarial" if cfg["plant_set"] is None else cfg["plant_set"],
+        plant_samples=cfg["plant_samples"],
         scheduler=args.scheduler,
         certify=200 if args.certify is None else args.certify,
         certify_seed=args.certify_seed,

@@ -448,10 +448,9 @@ def analyse(
     **options
         Passed to :func:`fracctl.stability.check_stability`.
     """
-    if isinstance(scenario, str):
-        from ..scenario import load_scenario
+    from ..scenario import as_scenario
 
-        scenario = load_scenario(scenario)
+    scenario = as_scenario(scenario)
     models, config = joint_models(scenario, q)
     hh = _sample_period(scenario.sim.h if h is None else h)
     joints = tuple(

@@ -449,7 +449,7 @@ def equilibrium_state(robot: RobotParams, q, q_dot=None) -> np.ndarray:
     if qd.shape != (n,):
         raise DimensionError(f"q_dot must have shape ({n},); got {qd.shape}")
     if isinstance(robot.links, URDFArm):
-        g = np.array(robot.links.rigid_terms(ca.DM(q), ca.DM.zeros(n))[2]).ravel()
+        g = robot.links.numeric().rigid_terms(q, np.zeros(n))[2]
     else:
         _, _, g = rigid_terms_np(robot.links, q, np.zeros(n))
     m = robot.motors

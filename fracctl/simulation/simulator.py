@@ -9,6 +9,7 @@ are shared per structure in this process and pickle by their structure.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from typing import Any
@@ -97,15 +98,22 @@ def urdf_path(sc: Scenario, points: int = 721) -> tuple[np.ndarray, np.ndarray]:
     ConfigError
         Naming the first time at which the path leaves the reachable workspace.
     """
-    arm = sc.robot.links
-    num = arm.numeric()
-    tt = np.linspace(0.0, min(sc.trajectory.period, sc.sim.duration), points)
-    Xd, _, _ = sc.trajectory.evaluate(tt)
     try:
-        q = solve_ik(num.fk, num.jacobian, Xd, np.array(arm.home), times=tt)
+        tt, q = _path(sc.robot.links, sc.trajectory, min(sc.trajectory.period, sc.sim.duration),
+                      int(points))
     except ConfigError as exc:
         raise ConfigError(f"{sc.name}: {exc}") from None
-    return tt, q
+    return tt.copy(), q.copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _path(arm: URDFArm, trajectory: Any, t_end: float, points: int) -> tuple:
+    """The path's inverse kinematics, once per (arm, circle, horizon): the samples of a
+    Monte-Carlo study or a tuning run vary motors and gains, never the kinematics."""
+    num = arm.numeric()
+    tt = np.linspace(0.0, t_end, points)
+    Xd, _, _ = trajectory.evaluate(tt)
+    return tt, solve_ik(num.fk, num.jacobian, Xd, np.array(arm.home), times=tt)
 
 
 def _urdf_initial_conditions(sc: Scenario) -> dict[str, np.ndarray]:

@@ -173,3 +173,29 @@ def test_fracctl_error_for_bad_plants():
     for bad in ("s/(s^0.5+1)", "0*s"):
         with pytest.raises(FracctlError):
             LTIPlant(bad)
+
+
+@pytest.mark.slow
+def test_robust_design_over_the_plant_box_is_certified(tmp_path):
+    from fracctl.plants.lti_robust import LTIRobustGate, box_ranges
+    from fracctl.plants.lti_uncertain import LTIUncertainty
+
+    unc = LTIUncertainty(coefficients=0.1, orders=0.02)
+    p = LTIPlant(G2, "pd-mu", uncertainty=unc)
+    box = box_ranges(p.G, unc)
+    assert box["den.c0"] == pytest.approx((0.72, 0.88)) and box["den.a0"] == pytest.approx(
+        (2.2 * 0.98, 2.2 * 1.02))
+    assert not hasattr(LTIPlant(G2), "robust_gate")  # no uncertainty: the tuner stays nominal
+    gate = LTIRobustGate(p, p.parameters())
+    rep = gate("k", {"kp": 20.5, "kd": 3.7343, "mu": 1.15})
+    worst = rep["worst plant"]
+    assert worst["margin"] <= rep["closed loop"]["margin"]  # the box holds a worse plant
+    again = p.with_parameters({"kp": 20.5, "kd": 3.7343, "mu": 1.15, **worst["plant"]})
+    assert loop_gate(again.G, again.controller.transfer_function(), p.threshold)["margin"] == \
+        pytest.approx(worst["margin"])
+    obj = Objective("itae", (Constraint("pm", ">=", 45.0), Constraint("diverged", "==", False)))
+    res = fracctl.tune(plant=p, objective=obj, budget=12, out=tmp_path, progress=False,
+                       certify=8, plant_samples=1, workers=1)
+    assert res.settings["mode"] == "robust" and res.certification["samples"] == 8
+    assert res.certification["tuned"]["fractions"]["diverged"] == 0.0
+    assert "## Certification" in (tmp_path / "summary.md").read_text()

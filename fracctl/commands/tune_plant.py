@@ -37,6 +37,9 @@ def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
                    help="actuator saturation level: adds the constraint u_peak <= U")
     g.add_argument("--filter", metavar="W", type=float, default=None,
                    help="band-limit the derivative at W rad/s (makes peak |u| finite)")
+    g.add_argument("--plant-uncertainty", metavar="SPEC", default=None,
+                   help="robust design over the plant's uncertainty, e.g. "
+                        "'coefficients=10,orders=2,delay=0.1:0.3' (percent; delay range in s)")
 
 
 def is_plant_run(args: argparse.Namespace) -> bool:
@@ -83,9 +86,34 @@ def _plant(args: argparse.Namespace, header: dict | None) -> Any:
     if args.filter is not None:
         ctrl["omega_f"] = args.filter
     return LTIPlant(base.G, ctrl, name=base.name,
+                    uncertainty=parse_uncertainty(args.plant_uncertainty),
                     horizon=base.horizon if args.horizon is None else args.horizon,
                     samples=base.samples if args.samples is None else args.samples,
                     margin=base.margin if args.delta_s is None else args.delta_s)
+
+
+def parse_uncertainty(text: str | None) -> Any:
+    """``coefficients=10,orders=2,delay=0.1:0.3`` -> LTIUncertainty (None for None)."""
+    from ..plants.lti_uncertain import LTIUncertainty
+
+    if text is None:
+        return None
+    kw: dict[str, Any] = {}
+    for part in filter(None, (p.strip() for p in text.split(","))):
+        name, sep, value = part.partition("=")
+        name = name.strip()
+        try:
+            if name in ("coefficients", "orders") and sep:
+                kw[name] = float(value) / 100.0
+            elif name == "delay" and sep and ":" in value:
+                lo, hi = value.split(":", 1)
+                kw["delay"] = (float(lo), float(hi))
+            else:
+                raise ValueError
+        except ValueError:
+            raise ConfigError(f"--plant-uncertainty: expected coefficients=PCT, orders=PCT or "
+                              f"delay=LO:HI; got {part!r}") from None
+    return LTIUncertainty(**kw)
 
 
 def _space_from(header: dict | None) -> Any:

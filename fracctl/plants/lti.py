@@ -128,7 +128,9 @@ class LTIPlant:
     name : str
         Shown in reports and directory names.
     uncertainty : LTIUncertainty, optional
-        Plant uncertainty for robust runs (:mod:`fracctl.plants.lti_uncertain`).
+        Plant uncertainty (:mod:`fracctl.plants.lti_uncertain`). With it, ``fracctl.tune``
+        designs robustly by default (:mod:`fracctl.plants.lti_robust`: the gate over the
+        box, the risk over a plant set, the certification), and ``fracctl.robust`` samples it.
     """
 
     record_metrics = METRICS
@@ -159,7 +161,11 @@ class LTIPlant:
         if not 0 <= self.margin < math.pi / 2:
             raise ConfigError(f"margin must be in [0, pi/2) radians; got {margin!r}")
         self.name = str(name)
-        self._uncertainty = uncertainty
+        from .lti_uncertain import LTIUncertainty
+
+        if uncertainty is not None and not isinstance(uncertainty, LTIUncertainty):
+            raise ConfigError(f"uncertainty must be an LTIUncertainty; got {uncertainty!r}")
+        self.lti_uncertainty = uncertainty
 
     def __repr__(self) -> str:
         return f"LTIPlant({str(self.G)!r}, {self.controller.form!r})"
@@ -254,8 +260,44 @@ class LTIPlant:
     # -- Monte-Carlo --------------------------------------------------------------------------
     @property
     def uncertainty(self) -> Any:
-        """The plant's uncertainty set (None when not given)."""
-        return self._uncertainty
+        """The uncertainty as ``fracctl robust`` samples it (None when not given)."""
+        if self.lti_uncertainty is None:
+            return None
+        from .lti_robust import uncertainty_table
+
+        return uncertainty_table(self.G, self.lti_uncertainty)
+
+    def _need_uncertainty(self, what: str) -> None:
+        if self.lti_uncertainty is None:  # hasattr() is False: the tuner stays nominal
+            raise AttributeError(f"{what}: this plant has no uncertainty "
+                                 "(LTIPlant(..., uncertainty=LTIUncertainty(...)))")
+
+    @property
+    def robust_gate(self) -> Any:
+        """``robust_gate(reference)`` -> :class:`~fracctl.plants.lti_robust.LTIRobustGate`."""
+        self._need_uncertainty("robust_gate")
+        from .lti_robust import LTIRobustGate
+
+        return lambda reference: LTIRobustGate(self, reference)
+
+    @property
+    def robust_space(self) -> Any:
+        """``robust_space()``: the default space of the form."""
+        self._need_uncertainty("robust_space")
+        from ..tuning.space import as_space
+
+        return lambda: as_space(None, tuple(self.parameters()),
+                                defaults=self.search_parameters(),
+                                presets=self.space_presets())
+
+    @property
+    def check_uncertainty(self) -> Any:
+        """``check_uncertainty(space, reference)``: every box is admissible here (a relative
+        spread below 100 % keeps each coefficient's sign); returns the box."""
+        self._need_uncertainty("check_uncertainty")
+        from .lti_robust import box_ranges
+
+        return lambda space, reference: {"box": box_ranges(self.G, self.lti_uncertainty)}
 
     def nominal(self) -> dict[str, np.ndarray]:
         """Nominal values of the uncertain plant parameters (coefficients, orders, delay)."""
@@ -277,6 +319,8 @@ class LTIPlant:
             "controller": self.controller.to_dict(),
             "evaluation": {"horizon": self.horizon, "samples": self.samples,
                            "margin": self.margin},
+            "uncertainty": None if self.lti_uncertainty is None
+            else self.lti_uncertainty.to_dict(),
         }
 
     def to_json(self) -> str:
@@ -301,7 +345,7 @@ class LTIPlant:
         lines += ["", "[evaluation]", f"horizon = {self.horizon!r}",
                   f"samples = {self.samples}", f"margin = {self.margin!r}", ""]
         write_text(path, "\n".join(lines))
-        return load_lti(path, uncertainty=self._uncertainty)
+        return load_lti(path, uncertainty=self.lti_uncertainty)
 
     def write_figures(self, runs: Mapping[str, Any], directory: Path) -> dict[str, str]:
         """Step, control effort, Bode and Nyquist figures of labelled runs."""

@@ -122,8 +122,30 @@ def summary_markdown(result: Any, figures: Mapping[str, str], plant: Any) -> str
         "controller back (as the starting one).",
         "",
     ]
+    lines += _robust_lines(result)
     if figures:
         lines += ["## Figures", ""]
         for name, path in figures.items():
             lines += [f"![{name}]({path})", ""]
     return "\n".join(lines)
+
+
+def _robust_lines(result: Any) -> list[str]:
+    """The plant set, the risk measure and the certification of a robust run."""
+    rs = result.settings.get("robust")
+    lines: list[str] = []
+    if rs:
+        box = ", ".join(f"{b['parameter']} in [{b['lo']:.4g}, {b['hi']:.4g}]" for b in rs["box"])
+        lines += ["## Robust design", "",
+                  f"Every candidate's closed loop passed the stability gate on the nominal plant "
+                  f"and on the worst plants of the box ({box}), found by moving each coordinate "
+                  "to both ends and then to the predicted worst vertex, before any time "
+                  f"response; it was then evaluated on the nominal plant, {rs['worst_plants']} "
+                  f"worst and {rs['plant_samples']} sampled plants (seed {rs['plant_seed']}); "
+                  f"objective: {rs['risk']} over those plants, constraints on every one.", ""]
+    if result.certification is not None:
+        from ..tuning.certify import certification_table
+
+        lines += ["## Certification", "", "```", certification_table(result.certification),
+                  "```", ""]
+    return lines

@@ -34,7 +34,11 @@ PLANT_SETS: tuple[str, ...] = ("adversarial", "sampled")
 #: Metrics where larger is worse (the worst over the plants is the largest).
 _WORST_MAX = ("ts_error_max_ss_m", "ts_error_rms_ss_m", "js_error_max_ss_rad",
               "js_error_rms_ss_rad", "u_peak_V", "u_peak_ss_V", "v_demand_peak_V",
-              "saturated_fraction", "saturated_fraction_ss", "chatter")
+              "saturated_fraction", "saturated_fraction_ss", "chatter",
+              # an FO plant's loop (fracctl.plants.lti_loop)
+              "iae", "ise", "itse", "overshoot", "settling_time", "ss_error", "u_peak", "ms")
+#: Metrics where smaller is worse (the worst over the plants is the smallest).
+_WORST_MIN = ("pm", "gm")
 
 
 def check_risk(measure: object) -> str:
@@ -78,10 +82,11 @@ def aggregate(outcomes: Sequence[Mapping[str, Any]], kinds: Sequence[str], metri
         return RuntimeError(f"a plant simulation failed: {failed[0].get('error')}")
     ms = [o.get("metrics") or {} for o in outcomes]
     out: dict[str, Any] = {}
-    for key in _WORST_MAX:
-        vals = [float(m[key]) for m in ms if key in m]
-        if vals:
-            out[key] = float(max(vals))
+    for keys, pick in ((_WORST_MAX, max), (_WORST_MIN, min)):
+        for key in keys:
+            vals = [float(m[key]) for m in ms if key in m]
+            if vals:
+                out[key] = float(pick(vals))
     out["diverged"] = any(o["status"] == "diverged" or bool(m.get("diverged")) for o, m in
                           zip(outcomes, ms, strict=True))
     j = [float(m.get(metric, float("nan"))) for m in ms]

@@ -132,11 +132,11 @@ def run(tmp_path_factory):
     return res, out
 
 
-def test_the_tuned_design_passes_fracctl_check(run, capsys):
+def test_the_tuned_design_passes_fracctl_check(run, capsys, tmp_path):
     res, out = run
     check = design.analyse(load_scenario(out / "tuned.toml"))
     assert check.passed, check.warnings
-    assert main(["check", str(out / "tuned.toml")]) == 0
+    assert main(["check", str(out / "tuned.toml"), "--out", str(tmp_path / "check")]) == 0
     capsys.readouterr()
     # the gate's nominal criteria are those of the check's table
     crit = res.comparison["tuned"]["criteria"]["nominal"]
@@ -271,3 +271,35 @@ def test_a_real_dask_cluster_gives_the_local_results(run, tmp_path, cluster):  #
         [(r["key"], r["status"], r["cost"], r["metrics"]) for r in local]
     assert dask.params == res.params
     assert dask.settings["scheduler"] == address
+
+
+def test_ctrl_c_keeps_the_history_and_resume_finishes_it(tmp_path, monkeypatch, capsys):
+    from fracctl.tuning import plant_eval
+
+    calls = {"n": 0}
+    real = plant_eval.PlantEvaluator.__call__
+
+    def interrupted(self, cands):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(self, cands)
+
+    monkeypatch.setattr(plant_eval.PlantEvaluator, "__call__", interrupted)
+    out = tmp_path / "run"
+    argv = ["tune", "--budget", "8", "--seed", "2", "--no-progress", "--no-figures",
+            "--certify", "0", "--plant-samples", "1", "--space",
+            "kd=60:400,kp=200:3000,ki=2000:5e4,R_hat_frac=0.4:0.8",
+            *[x for k, v in {**SHORT, **GAINS}.items() for x in ("--set", f"{k}={v}")]]
+    assert main([*argv, "--out", str(out)]) == 130
+    assert json.loads((out / "tuning.json").read_text())["status"] == "interrupted"
+    kept = sum(r.get("role") == "search" for r in read_jsonl(out / "history.jsonl")[1:])
+    assert kept >= 1
+    monkeypatch.setattr(plant_eval.PlantEvaluator, "__call__", real)
+    capsys.readouterr()
+    code = main(["tune", "--resume", str(out), "--budget", "8", "--no-progress",
+                 "--no-figures", "--certify", "0"])
+    text = capsys.readouterr().out
+    assert code in (0, 1)  # tuned, or nothing feasible in 8 candidates: either way, finished
+    assert f"{kept} from the history" in text or code == 1
+    assert sum(r.get("role") == "search" for r in read_jsonl(out / "history.jsonl")[1:]) == 8

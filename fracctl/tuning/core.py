@@ -600,7 +600,8 @@ def _robust_markdown(result: TuningResult) -> list[str]:
     if rs and rs.get("plant_set"):
         lines += [
             "## Robust design", "",
-            f"Every candidate passed the design check of `fracctl check` (sampled hold, h = "
+            f"Every simulated candidate passed the design check of `fracctl check` (sampled "
+            f"hold, h = "
             f"{rs['h']:g} s: slow-root damping >= {rs['min_damping']:g}, inner-loop damping >= "
             f"{rs['inner_min_damping']:g}) on the nominal plant and on the worst plants of the "
             f"uncertainty box ({len(rs['box'])} coordinates), found by sensitivities, the "
@@ -608,7 +609,10 @@ def _robust_markdown(result: TuningResult) -> list[str]:
             f"simulated on the nominal plant, {rs['worst_plants']} worst plants and "
             f"{rs['plant_samples']} sampled plants (seed {rs['plant_seed']}); objective: "
             f"{rs['risk']} of {result.settings['objective']['metric']} over those plants, "
-            "constraints on every one.", ""]
+            "constraints on every one.", "",
+            f"Candidate x plant simulations in this run: "
+            f"{result.counts.get('plant_simulations', '-')}; certification simulations: "
+            f"{result.counts.get('certification_simulations', 0)}.", ""]
     if result.binding:
         b = result.binding
         lines += [f"Binding constraint: **{b['name']}** ({b['value']:.4g} against "

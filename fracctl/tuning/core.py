@@ -44,6 +44,7 @@ __all__ = [
     "tune",
     "DEFAULT_BUDGET",
     "DEFAULT_ROBUST_BUDGET",
+    "DEFAULT_ROBUST_INITIAL",
     "DEFAULT_DELTA",
     "DEFAULT_DELTA_S",
     "DEFAULT_DELTA_FULL",
@@ -55,7 +56,10 @@ __all__ = [
 DEFAULT_BUDGET = 480
 #: Default number of candidates of the robust design (each one that passes the robust gate is
 #: simulated on its plant set: seven plants by default).
-DEFAULT_ROBUST_BUDGET = 240
+DEFAULT_ROBUST_BUDGET = 400
+#: Default size of the robust design's Sobol' initial design: the admissible region of the
+#: worst plants is small, and CMA-ES started from a poor admissible point stalls there.
+DEFAULT_ROBUST_INITIAL = 64
 #: Default stability margin delta [rad] of the paper's and the true-loop tests
 #: (|arg w| >= pi/(2m) + delta).
 DEFAULT_DELTA = 0.05
@@ -130,7 +134,7 @@ def tune(
     objective : None, str or Objective
         What to minimise and the constraints (:func:`fracctl.tuning.objective.as_objective`).
     budget : int, optional
-        Distinct candidates to evaluate (>= 1), the initial design included; default 240
+        Distinct candidates to evaluate (>= 1), the initial design included; default 400
         (robust design) or 480 (nominal design).
     seed : int
         Seed (>= 0): a seed fixes the whole run (history included), however many workers run.
@@ -156,8 +160,9 @@ def tune(
     popsize, sigma0 : optional
         CMA-ES population and initial step in the unit cube.
     initial : int, optional
-        Size of the seeded Sobol' initial design evaluated before CMA-ES (default
-        ``2 * popsize``); CMA-ES starts from the best record so far.
+        Size of the seeded Sobol' initial design evaluated before CMA-ES (default 64 for the
+        robust design, ``2 * popsize`` for the nominal one); CMA-ES starts from the best
+        record so far.
     workers : int, optional
         Parallel simulations (default: the available cores).
     margin : {"w", "s"}
@@ -242,7 +247,8 @@ def tune(
     directory = _run_directory(out, resume)
     lam = check_popsize(popsize, sp.dim)
     sigma0 = check_sigma0(sigma0)
-    n_init = check_initial(initial, lam)
+    n_init = check_initial(DEFAULT_ROBUST_INITIAL if initial is None and robust else initial,
+                           lam)
     tests = plant.gates(margin=margin, delta=delta, delta_s=delta_s, full=bool(full_loop),
                         delta_full=delta_full, searched=sp.names)
     batch = evaluator

@@ -223,27 +223,15 @@ def tune(
     cert_opts = _certify_options(certify, certify_seed, seed, scheduler, workers, progress)
     delta = _check_delta("delta", delta)
     delta_full = _check_delta("delta_full", delta_full)
-    if plant is not None:
-        from ..plants.lti import LTIPlant
-
-        plant = plant if isinstance(plant, LTIPlant) else LTIPlant(plant, controller)
-        delta = plant.threshold  # the gate's own threshold, for the messages and the table
-    else:
-        plant = as_plant(scenario)
+    plant, delta = _plant_of(scenario, plant, controller, delta)
     robust = _robust_mode(plant, nominal)
     budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
                           if budget is None else budget)
-    if space is None and robust:
-        space = plant.robust_space()
-    sp = as_space(space, tuple(plant.parameters()), defaults=plant.search_parameters(),
-                  presets=plant.space_presets())
+    sp = _space_of(plant, space, robust)
     obj: Objective = as_objective(objective, None, base=plant.default_objective())
     if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
         plant.check_objective(obj)
     reference = plant.parameters()
-    for p in sp.parameters:  # the plant's own rules on the bounds (e.g. gamma in (0, 1))
-        plant.with_parameters({p.name: p.lo})
-        plant.with_parameters({p.name: p.hi})
     directory = _run_directory(out, resume)
     lam = check_popsize(popsize, sp.dim)
     sigma0 = check_sigma0(sigma0)
@@ -255,12 +243,8 @@ def tune(
     sim = None
     rp = None
     if robust:
-        plant.check_uncertainty(sp, reference)
-        rp = robust_problem(
-            plant, reference, seed=seed, metric=obj.metric, risk=risk, plant_set=plant_set,
-            plant_samples=DEFAULT_PLANT_SAMPLES if plant_samples is None else plant_samples,
-            worst=DEFAULT_WORST if worst_plants is None else worst_plants,
-            executor=scheduler, workers=workers, simulate=evaluator is None)
+        rp = _robust(plant, sp, reference, obj.metric, seed, risk, plant_set, plant_samples,
+                     worst_plants, scheduler, workers, simulate=evaluator is None)
         margins = rp.margins if margins is None else margins
         batch = rp.evaluate if batch is None else batch
     if batch is None:
@@ -274,13 +258,10 @@ def tune(
         "delta_s": delta_s, "delta_full": delta_full if full_loop else None,
         "space": sp.to_dict(),
         "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0, "initial": n_init,
-        "robust": None if rp is None else rp.settings,
-        "mode": "robust" if robust else "nominal", "certify": certify,
-        "scheduler": scheduler if isinstance(scheduler, str) else None,
+        **_mode_settings(rp, robust, certify, scheduler),
     }
-    header = {"scenario": plant.to_dict(),
-              **{k: v for k, v in settings.items()
-                 if k not in ("budget", "mode", "certify", "scheduler")}}
+    header = {"scenario": plant.to_dict(), **{k: v for k, v in settings.items()
+                                                if k not in _RUN_ONLY}}
     history = History(None if directory is None else directory / HISTORY_NAME, header,
                       resume=resume is not None)
 
@@ -298,10 +279,9 @@ def tune(
         _search(problem, plant, budget, seed, history, lam, sigma0, n_init, outcome, progress,
                 directory, settings, t_start)
     finally:
-        if sim is not None:
-            sim.close()  # the worker processes
-        if rp is not None:
-            rp.close()
+        for pool in (sim, rp):  # the worker processes
+            if pool is not None:
+                pool.close()
     t_search = time.perf_counter() - t_start
     if outcome.best is None:
         reason = _infeasible_reason(outcome, delta, budget)
@@ -310,13 +290,60 @@ def tune(
     try:
         return _finish(plant, reference, obj, delta, problem, outcome, settings, directory,
                        figures, t_start, t_search, certification=cert_opts,
-                       plant_sims=None if rp is None or rp.evaluate is None
-                       else rp.evaluate.simulations)
+                       plant_sims=getattr(getattr(rp, "evaluate", None), "simulations", None))
     except KeyboardInterrupt:
         _write_partial(directory, "interrupted", plant, outcome, settings, t_start,
                        "interrupted (Ctrl-C) during the final simulations; the search is "
                        "complete in the history: resume with --resume DIR")
         raise
+
+
+def _plant_of(scenario: Any, plant: Any, controller: Any, delta: float) -> tuple[Any, float]:
+    """The plant tuned (an FO transfer function's when ``plant`` is given, else the
+    scenario's) and the threshold its messages and table quote."""
+    if plant is None:
+        return as_plant(scenario), delta
+    from ..plants.lti import LTIPlant
+
+    plant = plant if isinstance(plant, LTIPlant) else LTIPlant(plant, controller)
+    return plant, plant.threshold  # the gate's own threshold
+
+
+def _space_of(plant: Any, space: Any, robust: bool) -> Any:
+    """The search space (the plant's robust space by default in robust mode), its bounds
+    checked against the plant's own rules (e.g. gamma in (0, 1))."""
+    if space is None and robust:
+        space = plant.robust_space()
+    sp = as_space(space, tuple(plant.parameters()), defaults=plant.search_parameters(),
+                  presets=plant.space_presets())
+    for p in sp.parameters:
+        plant.with_parameters({p.name: p.lo})
+        plant.with_parameters({p.name: p.hi})
+    return sp
+
+
+#: Settings of one run that a resumed run may change (not in the history's header).
+_RUN_ONLY = ("budget", "mode", "certify", "scheduler")
+
+
+def _mode_settings(rp: Any, robust: bool, certify: int, scheduler: Any) -> dict:
+    """The settings of the design mode (``tuning.json`` and the history's header)."""
+    return {"robust": None if rp is None else rp.settings,
+            "mode": "robust" if robust else "nominal", "certify": certify,
+            "scheduler": scheduler if isinstance(scheduler, str) else None}
+
+
+def _robust(plant: Any, sp: Any, reference: dict, metric: str, seed: int, risk: str,
+            plant_set: str, plant_samples: int | None, worst_plants: int | None,
+            scheduler: Any, workers: int | None, *, simulate: bool) -> Any:
+    """The robust problem of a run (:func:`fracctl.tuning.robust_setup.robust_problem`),
+    after refusing an uncertainty no design in ``sp`` can hold."""
+    plant.check_uncertainty(sp, reference)
+    return robust_problem(
+        plant, reference, seed=seed, metric=metric, risk=risk, plant_set=plant_set,
+        plant_samples=DEFAULT_PLANT_SAMPLES if plant_samples is None else plant_samples,
+        worst=DEFAULT_WORST if worst_plants is None else worst_plants,
+        executor=scheduler, workers=workers, simulate=simulate)
 
 
 def _robust_mode(plant: Any, nominal: bool | None) -> bool:

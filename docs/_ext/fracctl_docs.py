@@ -1,0 +1,291 @@
+"""Sphinx extension of the fracctl docs: the generated parts of the site.
+
+At ``config-inited`` (before Sphinx looks for source files) it
+
+* copies the design notebooks of ``notebooks/`` to ``docs/_generated/notebooks/`` (myst-nb
+  executes them there, in quick mode);
+* writes the API reference index ``docs/api/index.rst`` from ``fracctl.__all__`` and the public
+  submodules (every module attribute of the package whose name has no leading underscore), so
+  that a new public name or module appears without editing the docs;
+* runs the commands shown in the user guide (:data:`EXAMPLES`) in
+  ``docs/_generated/examples/`` and keeps their standard output, so that the pages show what
+  the commands print and draw today.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import os
+import pkgutil
+import re
+import shutil
+import subprocess
+import sys
+import time
+import types
+from dataclasses import dataclass
+from pathlib import Path
+
+from sphinx.util import logging
+
+LOGGER = logging.getLogger(__name__)
+DOCS = Path(__file__).resolve().parents[1]
+ROOT = DOCS.parent
+GENERATED = DOCS / "_generated"
+API_DIR = DOCS / "api"
+
+
+@dataclass(frozen=True)
+class Example:
+    """One command of the user guide: ``fracctl ARGS`` run in ``_generated/examples``.
+
+    Attributes
+    ----------
+    name : str
+        Its standard output is kept in ``_generated/examples/<name>.txt``.
+    args : tuple of str
+        Arguments after ``fracctl``.
+    exit_codes : tuple of int
+        Exit codes that are the documented outcome (e.g. 1 for ``check``'s warnings).
+    """
+
+    name: str
+    args: tuple[str, ...]
+    exit_codes: tuple[int, ...] = (0,)
+
+
+#: The commands whose outputs and figures the pages show (default output directories).
+EXAMPLES: tuple[Example, ...] = (
+    Example("stability", ("stability", "70s^1.8+1400s+2000")),
+    Example("check", ("check", "paper-sim1"), (0, 1)),
+    Example("simulate-sim1", ("simulate", "paper-sim1", "--no-progress")),
+    Example("simulate-sim2", ("simulate", "paper-sim2", "--no-progress")),
+    Example("tune", ("tune",)),
+    Example("robust", ("robust", "paper-sim2", "--samples", "16", "--seed", "1")),
+    *(Example(f"{cmd}-help", (cmd, "--help"))
+      for cmd in ("stability", "check", "simulate", "tune", "robust")),
+)
+
+
+def public_submodules() -> list[str]:
+    """Names of fracctl's public submodules: every ``fracctl/<name>`` without a leading ``_``."""
+    import fracctl
+
+    return sorted(m.name for m in pkgutil.iter_modules(fracctl.__path__)
+                  if not m.name.startswith("_"))
+
+
+def public_names(module: types.ModuleType) -> list[str]:
+    """A module's public names: its ``__all__``, else the names it defines without ``_``."""
+    if hasattr(module, "__all__"):
+        return [n for n in module.__all__ if not n.startswith("__")]
+    return sorted(
+        n for n, v in vars(module).items()
+        if not n.startswith("_") and getattr(v, "__module__", None) == module.__name__
+        and (inspect.isfunction(v) or inspect.isclass(v))
+    )
+
+
+def canonical_names() -> dict[str, str]:
+    """``fracctl.__all__`` name -> the documented full name in a public submodule."""
+    import fracctl
+
+    modules = [importlib.import_module(f"fracctl.{m}") for m in public_submodules()]
+    out = {}
+    for name in fracctl.__all__:
+        if name.startswith("__"):
+            continue
+        obj = getattr(fracctl, name)
+        home = next(
+            (m.__name__ for m in modules
+             if name in public_names(m) and getattr(m, name, None) is obj),
+            None,
+        )
+        if home is None:
+            raise RuntimeError(
+                f"fracctl.{name} is in fracctl.__all__ but in no public submodule's __all__; "
+                "the API reference documents names where a public submodule exports them"
+            )
+        out[name] = f"{home}.{name}"
+    return out
+
+
+def data_doc(module: types.ModuleType, name: str) -> list[str] | None:
+    """The ``#:`` doc comment of ``module.name``, from whichever fracctl module assigns it."""
+    from sphinx.pycode import ModuleAnalyzer
+
+    obj = getattr(module, name)
+    homes = [module] + [m for n, m in sorted(sys.modules.items())
+                        if n.startswith("fracctl.") and m is not module
+                        and vars(m).get(name, _MISSING) is obj]
+    for home in homes:
+        try:
+            docs = ModuleAnalyzer.for_module(home.__name__).find_attr_docs()
+        except Exception:  # a module built at run time has no source
+            continue
+        if ("", name) in docs:
+            return [line for line in docs[("", name)] if line.strip()]
+    return None
+
+
+_MISSING = object()
+
+
+def _module_page(modname: str) -> str:
+    module = importlib.import_module(modname)
+    callables, data = [], []
+    for name in public_names(module):
+        value = getattr(module, name)
+        (callables if inspect.isclass(value) or callable(value) else data).append(name)
+    lines = [f"``{modname}``", "=" * (len(modname) + 4), "",
+             f".. automodule:: {modname}", "   :no-members:", ""]
+    if callables:
+        lines += [f".. currentmodule:: {modname}", "", ".. autosummary::", "   :toctree: generated",
+                  "   :nosignatures:", "", *(f"   {n}" for n in callables), ""]
+    for name in data:
+        doc = data_doc(module, name)
+        if doc is None:
+            LOGGER.warning("%s.%s is public data without a #: doc comment", modname, name)
+            doc = []
+        lines += [f".. py:data:: {modname}.{name}", "", *(f"   {d}" for d in doc), ""]
+    return "\n".join(lines)
+
+
+def _write(path: Path, text: str) -> None:
+    if not path.exists() or path.read_text() != text:
+        path.write_text(text)
+
+
+def write_api_index() -> Path:
+    """Write ``docs/api/``: the top-level names, then one page per public submodule."""
+    import fracctl
+
+    API_DIR.mkdir(exist_ok=True)
+    modules = [f"fracctl.{m}" for m in public_submodules()]
+    for modname in modules:
+        _write(API_DIR / f"{modname}.rst", _module_page(modname))
+    for stale in set(API_DIR.glob("fracctl.*.rst")) - {API_DIR / f"{m}.rst" for m in modules}:
+        stale.unlink()
+    top = canonical_names()
+    lines = [
+        "API reference",
+        "=============",
+        "",
+        "Generated from the docstrings. The package's top-level names (``fracctl.__all__``;",
+        f"``fracctl.__version__ = {fracctl.__version__!r}``) are imported lazily from the",
+        "public submodules, where they are documented:",
+        "",
+        ".. autosummary::",
+        "   :nosignatures:",
+        "",
+        *(f"   {top[name]}" for name in sorted(top)),
+        "",
+        ".. toctree::",
+        "   :maxdepth: 1",
+        "   :caption: Public submodules",
+        "",
+        *(f"   {m}" for m in modules),
+        "",
+    ]
+    path = API_DIR / "index.rst"
+    _write(path, "\n".join(lines))
+    return path
+
+
+def copy_notebooks() -> list[Path]:
+    """Copy ``notebooks/*.ipynb`` to ``docs/_generated/notebooks/`` (only when changed)."""
+    dest = GENERATED / "notebooks"
+    dest.mkdir(parents=True, exist_ok=True)
+    copied = []
+    for src in sorted((ROOT / "notebooks").glob("*.ipynb")):
+        target = dest / src.name
+        if not target.exists() or target.read_bytes() != src.read_bytes():
+            shutil.copyfile(src, target)
+        copied.append(target)
+    for stale in set(dest.glob("*.ipynb")) - set(copied):
+        stale.unlink()
+    return copied
+
+
+def run_examples(reuse: bool = False) -> None:
+    """Run :data:`EXAMPLES` in ``_generated/examples`` and keep each standard output."""
+    where = GENERATED / "examples"
+    if not reuse and where.exists():
+        shutil.rmtree(where)
+    where.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, MPLBACKEND="Agg", COLUMNS="100")
+    for ex in EXAMPLES:
+        out = where / f"{ex.name}.txt"
+        if reuse and out.exists():
+            continue
+        start = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-m", "fracctl", *ex.args], cwd=where, env=env,
+            capture_output=True, text=True, check=False,
+        )
+        if proc.returncode not in ex.exit_codes:
+            raise RuntimeError(
+                f"docs example {ex.name!r}: `fracctl {' '.join(ex.args)}` exited "
+                f"{proc.returncode} (expected {ex.exit_codes}):\n{proc.stderr[-2000:]}"
+            )
+        out.write_text(proc.stdout)
+        print(f"[fracctl docs] fracctl {' '.join(ex.args)}: {time.perf_counter() - start:.1f} s")
+
+
+_LITERAL_SPAN = re.compile(r"(`+)(?:.*?)\1")
+
+
+def _escape_bars(text: str) -> str:
+    """Escape ``|`` outside backtick spans: ``|arg w|`` is plain text, not a substitution."""
+    out, pos = [], 0
+    for m in _LITERAL_SPAN.finditer(text):
+        out.append(text[pos:m.start()].replace("|", "\\|"))
+        out.append(m.group(0))
+        pos = m.end()
+    out.append(text[pos:].replace("|", "\\|"))
+    return "".join(out)
+
+
+def escape_bars(lines: list[str]) -> list[str]:
+    """Docstring lines with ``|`` escaped in prose (not in literal blocks or doctests).
+
+    The docstrings write absolute values as ``|arg w|``; reStructuredText would read that as a
+    substitution reference and fail the build.
+    """
+    out, literal_indent, doctest = [], None, False
+    for line in lines:
+        stripped = line.lstrip()
+        indent = len(line) - len(stripped)
+        if literal_indent is not None:
+            if not stripped or indent > literal_indent:
+                out.append(line)
+                continue
+            literal_indent = None
+        if stripped.startswith(">>>"):
+            doctest = True
+        elif not stripped:
+            doctest = False
+        out.append(line if doctest else _escape_bars(line))
+        if stripped.endswith("::") and not doctest:
+            literal_indent = indent
+    return out
+
+
+def _process_docstring(app, what, name, obj, options, lines) -> None:
+    lines[:] = escape_bars(lines)
+
+
+def _config_inited(app, config) -> None:
+    if os.environ.get("FRACCTL_DOCS_GENERATE") == "off":  # a build of other sources (tests)
+        return
+    copy_notebooks()
+    write_api_index()
+    run_examples(reuse=os.environ.get("FRACCTL_DOCS_EXAMPLES") == "reuse")
+
+
+def setup(app):
+    """Register the generation step with Sphinx."""
+    app.connect("config-inited", _config_inited)
+    app.connect("autodoc-process-docstring", _process_docstring, priority=400)
+    return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -29,7 +29,6 @@ version = release
 
 extensions = [
     "sphinx.ext.autodoc",
-    "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
     "numpydoc",
     "myst_nb",
@@ -39,13 +38,9 @@ extensions = [
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
 root_doc = "index"
 exclude_patterns = ["_build", "_generated/examples/**/summary.md", "**/.ipynb_checkpoints"]
-templates_path = ["_templates"]
 nitpicky = False
 
-# --- API reference: autosummary pages from fracctl.__all__ and the public submodules --------
-autosummary_generate = True
-autosummary_ignore_module_all = False
-autosummary_imported_members = True
+# --- API reference: pages written by fracctl_docs from fracctl.__all__ and the submodules ----
 autodoc_default_options = {"members": True, "show-inheritance": False}
 autodoc_typehints = "none"
 autodoc_member_order = "bysource"

@@ -112,7 +112,8 @@ def broken_links(path: Path) -> list[str]:
         if "_generated/" in file:  # written by the build; the -W build checks those
             continue
         if not (path.parent / file).exists():
-            broken.append(f"{path.relative_to(ROOT) if path.is_relative_to(ROOT) else path}: {target}")
+            shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+            broken.append(f"{shown}: {target}")
     return broken
 
 

@@ -132,24 +132,59 @@ def data_doc(module: types.ModuleType, name: str) -> list[str] | None:
 _MISSING = object()
 
 
-def _module_page(modname: str) -> str:
+def summary(obj) -> str:
+    """First sentence of ``obj``'s docstring, as reStructuredText for a table cell."""
+    doc = inspect.getdoc(obj) or ""
+    para = " ".join(doc.split("\n\n", 1)[0].split())
+    for m in re.finditer(r"\.(\s|$)", para):
+        head = para[:m.start() + 1]
+        if head.count("`") % 2 == 0:
+            para = head
+            break
+    return _escape_bars(para)
+
+
+def _table(rows: list[tuple[str, str]]) -> list[str]:
+    lines = [".. list-table::", "   :widths: 35 65", ""]
+    for ref, text in rows:
+        lines += [f"   * - {ref}", f"     - {text or ' '}"]
+    return lines + [""]
+
+
+def _object_page(fullname: str, obj) -> str:
+    modname, name = fullname.rsplit(".", 1)
+    if inspect.isclass(obj):
+        kind = "autoexception" if issubclass(obj, BaseException) else "autoclass"
+        directive = [f".. {kind}:: {name}", "   :members:"]
+    else:
+        directive = [f".. autofunction:: {name}"]
+    return "\n".join([f"``{fullname}``", "=" * (len(fullname) + 4), "",
+                      f".. currentmodule:: {modname}", "", *directive, ""])
+
+
+def _module_page(modname: str) -> tuple[str, dict[str, str]]:
+    """reST of a module's page, and ``{fullname: page}`` of its classes and functions."""
     module = importlib.import_module(modname)
-    callables, data = [], []
-    for name in public_names(module):
-        value = getattr(module, name)
-        (callables if inspect.isclass(value) or callable(value) else data).append(name)
     lines = [f"``{modname}``", "=" * (len(modname) + 4), "",
              f".. automodule:: {modname}", "   :no-members:", ""]
-    if callables:
-        lines += [f".. currentmodule:: {modname}", "", ".. autosummary::", "   :toctree: generated",
-                  "   :nosignatures:", "", *(f"   {n}" for n in callables), ""]
+    pages, rows, data = {}, [], []
+    for name in public_names(module):
+        value = getattr(module, name)
+        if inspect.isclass(value) or callable(value):
+            pages[f"{modname}.{name}"] = _object_page(f"{modname}.{name}", value)
+            rows.append((f":py:obj:`{name} <{modname}.{name}>`", summary(value)))
+        else:
+            data.append(name)
+    if rows:
+        lines += _table(rows)
+        lines += [".. toctree::", "   :hidden:", "", *(f"   generated/{n}" for n in pages), ""]
     for name in data:
         doc = data_doc(module, name)
         if doc is None:
             LOGGER.warning("%s.%s is public data without a #: doc comment", modname, name)
             doc = []
-        lines += [f".. py:data:: {modname}.{name}", "", *(f"   {d}" for d in doc), ""]
-    return "\n".join(lines)
+        lines += [f".. py:data:: {modname}.{name}", "", *(f"   {d}" for d in escape_bars(doc)), ""]
+    return "\n".join(lines), pages
 
 
 def _write(path: Path, text: str) -> None:
@@ -157,40 +192,46 @@ def _write(path: Path, text: str) -> None:
         path.write_text(text)
 
 
+def _sync(directory: Path, pages: dict[str, str]) -> None:
+    """Make ``directory`` hold exactly ``{name}.rst`` for ``pages`` (unchanged files untouched)."""
+    directory.mkdir(parents=True, exist_ok=True)
+    for name, text in pages.items():
+        _write(directory / f"{name}.rst", text)
+    for stale in set(directory.glob("*.rst")) - {directory / f"{n}.rst" for n in pages}:
+        stale.unlink()
+
+
 def write_api_index() -> Path:
-    """Write ``docs/api/``: the top-level names, then one page per public submodule."""
+    """Write ``docs/api/``: the top-level names, a page per public submodule and per object."""
     import fracctl
 
-    API_DIR.mkdir(exist_ok=True)
     modules = [f"fracctl.{m}" for m in public_submodules()]
+    module_pages, object_pages = {}, {}
     for modname in modules:
-        _write(API_DIR / f"{modname}.rst", _module_page(modname))
-    for stale in set(API_DIR.glob("fracctl.*.rst")) - {API_DIR / f"{m}.rst" for m in modules}:
-        stale.unlink()
+        module_pages[modname], pages = _module_page(modname)
+        object_pages.update(pages)
     top = canonical_names()
-    lines = [
+    rows = [(f":py:obj:`fracctl.{n} <{top[n]}>`", summary(getattr(fracctl, n)))
+            for n in sorted(top)]
+    module_pages["index"] = "\n".join([
         "API reference",
         "=============",
         "",
         "Generated from the docstrings. The package's top-level names (``fracctl.__all__``;",
         f"``fracctl.__version__ = {fracctl.__version__!r}``) are imported lazily from the",
-        "public submodules, where they are documented:",
+        "public submodules, where they are documented.",
         "",
-        ".. autosummary::",
-        "   :nosignatures:",
-        "",
-        *(f"   {top[name]}" for name in sorted(top)),
-        "",
+        *_table(rows),
         ".. toctree::",
         "   :maxdepth: 1",
         "   :caption: Public submodules",
         "",
         *(f"   {m}" for m in modules),
         "",
-    ]
-    path = API_DIR / "index.rst"
-    _write(path, "\n".join(lines))
-    return path
+    ])
+    _sync(API_DIR / "generated", object_pages)
+    _sync(API_DIR, module_pages)
+    return API_DIR / "index.rst"
 
 
 def copy_notebooks() -> list[Path]:

@@ -22,7 +22,7 @@ __all__ = ["gl_weights", "bdf2_weights"]
 
 
 def gl_weights(alpha: float, n: int) -> np.ndarray:
-    """Grünwald-Letnikov weights ``w_j = (-1)^j binom(alpha, j)``, ``j = 0 .. n-1``.
+    """Grünwald-Letnikov weights ``w_j = (-1)^j binom(alpha, j)``, ``0 <= j < n``.
 
     They are the coefficients of ``(1 - z)^alpha`` and are computed by the exact recurrence
     ``w_0 = 1``, ``w_j = w_{j-1} (1 - (alpha + 1) / j)``, eq (2) of the paper (whose left side is

@@ -51,7 +51,9 @@ from .weights import _bdf2_scaled, gl_weights
 
 __all__ = ["fracdiff", "KINDS", "SCHEMES"]
 
+#: Operator kinds of :func:`fracdiff`: Grünwald-Letnikov, Riemann-Liouville, Caputo.
 KINDS = ("gl", "rl", "caputo")
+#: Discretisation schemes of :func:`fracdiff`: the Grünwald sum (order 1), Lubich's BDF2 (order 2).
 SCHEMES = ("gl", "bdf2")
 
 #: Minimum number of samples of each (scheme, needs x'(0)) combination.

@@ -173,6 +173,7 @@ class Claim:
     passed: bool | None
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict of the claim (as stored in result.json)."""
         return asdict(self)
 
 

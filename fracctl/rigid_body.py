@@ -85,10 +85,12 @@ class Body:
 
     @property
     def R(self) -> np.ndarray:  # noqa: N802 - the rotation matrix
+        """The rotation matrix, (3, 3)."""
         return np.array(self.rotation, dtype=float).reshape(3, 3)
 
     @property
     def I(self) -> np.ndarray:  # noqa: N802, E743 - the inertia matrix
+        """The inertia matrix about the centre of mass, (3, 3) [kg m^2]."""
         return np.array(self.inertia, dtype=float).reshape(3, 3)
 
 

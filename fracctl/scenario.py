@@ -82,6 +82,7 @@ class Disturbance:
 
     @property
     def n(self) -> int:
+        """Number of joints the disturbance is given for."""
         return len(self.amplitude)
 
 

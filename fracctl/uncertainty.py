@@ -119,6 +119,7 @@ class ParameterUncertainty:
             object.__setattr__(self, "high", hi)
 
     def to_dict(self) -> dict[str, Any]:
+        """The parameter's TOML/JSON table: distribution and percent, or low and high."""
         out: dict[str, Any] = {"distribution": self.distribution}
         if self.distribution == "range":
             out.update(low=self.low, high=self.high)
@@ -298,6 +299,7 @@ class Uncertainty:
         )
 
     def describe(self) -> list[str]:
+        """One line per uncertain parameter (:meth:`ParameterUncertainty.describe`)."""
         return [p.describe() for p in self.parameters]
 
 

@@ -49,15 +49,18 @@ class Executor:
         return self
 
     def open(self, spec: EvaluatorSpec) -> Executor:  # pragma: no cover - interface
+        """Build the evaluator described by ``spec`` where the work runs; return self."""
         raise NotImplementedError
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
+        """Evaluate ``batches``; yield each batch's outcomes as it finishes."""
         raise NotImplementedError  # pragma: no cover - interface
 
     def close(self) -> None:
         """Release workers; safe to call twice."""
 
     def describe(self) -> dict[str, Any]:
+        """JSON-ready description for reports: name, slots (and what the executor adds)."""
         return {"name": self.name, "slots": self.slots}
 
     def __enter__(self) -> Executor:

@@ -153,6 +153,7 @@ class DaskExecutor(Executor):
         return self
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
+        """Submit the batches to the Dask workers; yield outcomes as batches finish."""
         distributed = _import_distributed()
         if self.client is None:
             raise RuntimeError("open() the executor first")
@@ -258,6 +259,7 @@ class DaskExecutor(Executor):
             self._cluster = None
 
     def describe(self) -> dict[str, Any]:
+        """Name, scheduler address, worker slots and what the cluster reported."""
         return {
             "name": self.name,
             "address": self.address,

@@ -44,10 +44,12 @@ class SerialExecutor(Executor):
         self._spec: EvaluatorSpec | None = None
 
     def open(self, spec: EvaluatorSpec) -> SerialExecutor:
+        """Keep ``spec``; batches are built and run in this process."""
         self._spec = spec
         return self
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
+        """Evaluate the batches one after the other; yield each one's outcomes."""
         if self._spec is None:
             raise RuntimeError("open() the executor first")
         for b in batches:
@@ -151,6 +153,7 @@ class LocalExecutor(Executor):
         return self
 
     def run(self, batches: Sequence[Batch]) -> Iterator[list[dict[str, Any]]]:
+        """Evaluate the batches on the worker processes; yield outcomes as batches finish."""
         from concurrent.futures import FIRST_COMPLETED, wait
         from concurrent.futures.process import BrokenProcessPool
 
@@ -207,6 +210,7 @@ class LocalExecutor(Executor):
         self._env_set = []
 
     def describe(self) -> dict[str, Any]:
+        """Name, worker slots and the number of pool restarts after lost workers."""
         return {"name": self.name, "slots": self.slots, "restarts": self.restarts}
 
 

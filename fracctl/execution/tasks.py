@@ -52,7 +52,9 @@ class EvaluatorSpec(Protocol):
 
     key: str
 
-    def build(self) -> Evaluate: ...
+    def build(self) -> Evaluate:
+        """The evaluator itself, built where it runs (a worker process or this one)."""
+        ...
 
 
 def _clean(val: Any) -> Any:
@@ -105,6 +107,7 @@ class CallableEvaluator:
             object.__setattr__(self, "key", f"callable:{module}.{name}")
 
     def build(self) -> Evaluate:
+        """An evaluator that calls ``func`` once per parameter set and records its metrics."""
         func = self.func
 
         def evaluate(parameters: Sequence[Mapping[str, np.ndarray]]) -> list[Outcome]:

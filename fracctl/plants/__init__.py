@@ -64,7 +64,9 @@ class Plant(Protocol):
     record_metrics: tuple[str, ...] | None
 
     @property
-    def uncertainty(self) -> Any: ...
+    def uncertainty(self) -> Any:
+        """The plant-parameter uncertainty that ``robust`` samples by default."""
+        ...
 
     def parameters(self) -> dict[str, float]:
         """Tunable parameters and their current values, by the names a search space uses."""

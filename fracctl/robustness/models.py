@@ -33,15 +33,25 @@ class Model(Protocol):
     name: str
 
     @property
-    def known(self) -> tuple[str, ...]: ...
+    def known(self) -> tuple[str, ...]:
+        """Names of the parameters that may be uncertain."""
+        ...
 
-    def nominal(self) -> dict[str, np.ndarray]: ...
+    def nominal(self) -> dict[str, np.ndarray]:
+        """Nominal value of every known parameter."""
+        ...
 
-    def evaluator_spec(self) -> EvaluatorSpec: ...
+    def evaluator_spec(self) -> EvaluatorSpec:
+        """The picklable evaluator of sampled parameter sets (see fracctl.execution)."""
+        ...
 
-    def resimulate(self, parameters: Mapping[str, Any]) -> Any: ...
+    def resimulate(self, parameters: Mapping[str, Any]) -> Any:
+        """A full run with signals for one parameter set (worst cases), or None."""
+        ...
 
-    def to_dict(self) -> dict[str, Any]: ...
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description of the model (stored in study.json)."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -76,18 +86,23 @@ class FunctionModel:
 
     @property
     def known(self) -> tuple[str, ...]:
+        """Names of the nominal parameters given."""
         return tuple(self._nominal)
 
     def nominal(self) -> dict[str, np.ndarray]:
+        """Copies of the nominal parameter arrays."""
         return {k: v.copy() for k, v in self._nominal.items()}
 
     def evaluator_spec(self) -> EvaluatorSpec:
+        """A CallableEvaluator of the model's function."""
         return CallableEvaluator(self.func)
 
     def resimulate(self, parameters: Mapping[str, Any]) -> Any:
+        """None: a plain function has no signals to re-simulate."""
         return None
 
     def to_dict(self) -> dict[str, Any]:
+        """Kind, name and nominal values (JSON-ready)."""
         return {
             "kind": "function",
             "name": self.name,

@@ -145,6 +145,7 @@ class RobustResult:
         return box_figure(self) if kind == "box" else hist_figure(self)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready study: what was asked, the statistics and the records (robust.json)."""
         return to_jsonable(
             {
                 "scenario": self.scenario,

@@ -1,24 +1,85 @@
-"""The house rule every figure fracctl draws must pass: titles, and axis labels with units."""
+"""The house rule for figures: what a figure must have before fracctl writes it.
+
+:func:`figure_problems` lists what a reader would miss: a title, axis labels with a unit in
+square brackets, a labelled colorbar, and text that the figure's edge cuts off (a long title, a
+tick label or an axis label outside the canvas). Every figure a command writes passes it; the
+notebooks' test applies it to every figure a notebook draws.
+"""
 
 from __future__ import annotations
 
 import io as _io
 import re
-from typing import Any
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.figure import Figure
 
 __all__ = ["figure_problems"]
 
 _UNIT = re.compile(r"\[[^\]]+\]")
+#: Tolerance [px] of the cut-off test (antialiasing spills a pixel over the edge).
+_EDGE_PX = 1.5
 
 
-def figure_problems(fig: Any) -> list[str]:
-    """Return what a figure lacks for a reader: titles and axis labels with units.
+def _renderer(fig: Figure):
+    canvas = fig.canvas
+    if not hasattr(canvas, "get_renderer"):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        canvas = FigureCanvasAgg(fig)
+    return canvas.get_renderer()
+
+
+def _drawn_tick_labels(axis) -> list:
+    """Major tick labels inside the view interval (the locator also returns ticks beyond)."""
+    lo, hi = sorted(axis.get_view_interval())
+    eps = 1e-9 * max(abs(lo), abs(hi), 1e-300)
+    labels = []
+    for tick in axis.get_major_ticks():
+        if lo - eps <= tick.get_loc() <= hi + eps:
+            labels += [lab for lab in (tick.label1, tick.label2) if lab.get_visible()]
+    return labels
+
+
+def _texts(fig: Figure) -> list:
+    """The texts a reader needs: titles, axis labels, drawn tick labels, legend entries."""
+    texts = [fig._suptitle] if getattr(fig, "_suptitle", None) is not None else []
+    for ax in fig.axes:
+        if not (ax.get_visible() and ax.axison):
+            continue
+        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+        for axis in (ax.xaxis, ax.yaxis):
+            texts += _drawn_tick_labels(axis)
+        legend = ax.get_legend()
+        if legend is not None:
+            texts += legend.get_texts()
+    return [t for t in texts if t.get_visible() and t.get_text().strip()]
+
+
+def cut_off_texts(fig: Figure) -> list[str]:
+    """Texts of ``fig`` that reach beyond its edge (rendered with the Agg renderer)."""
+    renderer = _renderer(fig)
+    fig.draw(renderer)
+    width, height = fig.bbox.width, fig.bbox.height
+    out = []
+    for text in _texts(fig):
+        box = text.get_window_extent(renderer)
+        if (box.x0 < -_EDGE_PX or box.y0 < -_EDGE_PX or box.x1 > width + _EDGE_PX
+                or box.y1 > height + _EDGE_PX):
+            out.append(f"text {text.get_text()!r} is cut off by the figure's edge")
+    return out
+
+
+def figure_problems(fig: Figure) -> list[str]:
+    """Return what a figure lacks for a reader: titles, axis labels with units, room for text.
 
     The house rule for every figure fracctl draws (and the notebooks' test applies): each visible
     axes has a title, or the figure a suptitle; its x and y axes carry a label with a unit in
     square brackets (``"time [s]"``, ``"u [V]"``, ``"ratio [-]"``), on the axes itself, on an axes
     sharing that axis, or as the figure's supxlabel/supylabel; a colorbar has a labelled long
-    axis.  The figure is rendered first if it is stale, so broken mathtext raises here.
+    axis; no title, label, tick label or legend entry is cut off by the figure's edge.  The
+    figure is rendered first if it is stale, so broken mathtext raises here.
 
     Returns
     -------
@@ -49,4 +110,4 @@ def figure_problems(fig: Any) -> list[str]:
             labels.append(getattr(fig, f"get_sup{axis}label")())
             if not any(_UNIT.search(lab) for lab in labels if lab):
                 problems.append(f"{name}: {axis} label {labels[0]!r} missing or has no [unit]")
-    return problems
+    return problems + cut_off_texts(fig)

@@ -359,7 +359,7 @@ def _notes(result: Any) -> list[str]:
             text += f" ({100 * float(frac):.3g} % of the samples at the limit)"
         text += (
             ". Starting from rest, D^(1+gamma) of an error with a velocity jump behaves like "
-            "t^-gamma (paper notes, section 6); see voltage_demand.png."
+            "t^-gamma (docs/paper-notes.md §6); see voltage_demand.png."
         )
         notes.append(text)
     elif demand is not None and v_max is not None:
@@ -367,17 +367,17 @@ def _notes(result: Any) -> list[str]:
             f"The limiter (23)-(24) never engages: the unclipped demand peaks at "
             f"{float(demand):.4g} V < v_max = {float(v_max):g} V (a start on the path with "
             "matched velocities and preset integrators, docs/paper-notes.md §3, has no "
-            "start-up spike; from rest, D^(1+gamma) drives the demand to kilovolts, notes "
-            "section 6)."
+            "start-up spike; from rest, D^(1+gamma) drives the demand to kilovolts, §6)."
         )
     rate = _metric(result, "chatter")
     if chatter_detected(rate):
         what = "" if isinstance(rate, bool | np.bool_) else f" ({float(rate):.3g} reversals/s)"
         notes.append(
-            f"WARNING: the applied voltage chatters{what}. With R_hat >= R (exact or "
-            "over-estimated armature resistance) or a large SMC gain rho the electromechanical "
-            "mode at sqrt(k_m k_b / (L J_m)) (about 92 Hz) is undamped and the voltage switches "
-            "between +-v_max; the error plots hide it (paper notes, section 5)."
+            f"WARNING: the applied voltage chatters{what}. With R_hat >= R in the inner law "
+            "(20) (exact or over-estimated armature resistance) or a large SMC gain rho the "
+            "electromechanical mode at sqrt(k_m k_b / (L J_m)) (about 92 Hz) is undamped and the "
+            "voltage switches between +-v_max; the error plots hide it "
+            "(docs/paper-notes.md §5)."
         )
     if flag_set(_metric(result, "diverged")):
         notes.append("WARNING: the run diverged; its metrics are not meaningful.")
@@ -390,9 +390,10 @@ def _notes(result: Any) -> list[str]:
     entry = _paper_stability(result)
     if entry is not None and entry.get("verdict") == "stable":
         notes.append(
-            "The paper's test of K_d s^(1+gamma) + K_p s + K_I cannot fail for positive gains "
-            "and 0 < gamma < 1 (docs/paper-notes.md §1); it does not cover the joint "
-            "flexibility, the gear ratio or the inner loop (docs/paper-notes.md §4)."
+            "The paper's test of K_d s^(1+gamma) + K_p s + K_I (eq (33)) cannot fail for "
+            "positive gains and 0 < gamma < 1 (docs/paper-notes.md §1); it does not cover the "
+            "joint flexibility, the gear ratio or the inner loop (§4; `fracctl check` tests "
+            "them, docs/guide/check.md)."
         )
     return notes
 
@@ -475,7 +476,11 @@ def summary_markdown(
     if desc:
         out += [str(desc), ""]
     if space is not None:
-        out += [f"Controller space: **{space}**.", ""]
+        law = {"joint": "the joint-space outer law (21)", "task": "the task-space outer law (50)"}
+        out += [f"Controller space: **{space}**: the inner sliding-mode law (13), (20) with the "
+                f"limiter (23)-(24) under {law.get(space, 'its outer law')} of the paper. How to "
+                "read this page: docs/guide/simulate.md; the parameters the paper leaves out and "
+                "the defaults chosen: docs/paper-notes.md §3.", ""]
 
     key_rows, other_rows = _settings_rows(result)
     if key_rows or overrides:

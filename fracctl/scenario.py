@@ -203,6 +203,16 @@ class Scenario:
             raise DimensionError(f"disturbance is for {self.disturbance.n} joints; robot has {n}")
         check_arm(self)
 
+    def __repr__(self) -> str:
+        from ._display import scenario_repr
+
+        return scenario_repr(self)
+
+    def _repr_html_(self) -> str:
+        from ._display import scenario_html
+
+        return scenario_html(self)
+
     # -- dict / TOML -----------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """Nested plain-Python dict (lists for tuples), round-trips with :meth:`from_dict`."""
@@ -516,13 +526,23 @@ def _set_dotted(d: dict, key: str, value: Any, n: int) -> None:
 # ------------------------------------------------------------------------------------------------
 
 
+def _estimate(values: tuple[float, ...], factor: float = 0.9) -> tuple[float, ...]:
+    """The paper's estimates, ``factor`` times the true values, as the decimals they are.
+
+    ``0.9 * 1.6`` is ``1.4400000000000002`` in binary floating point; the estimate the paper
+    means is 1.44, and a written scenario (``tuned.toml``) should say so. 12 significant digits
+    keep every digit of the product of two short decimals.
+    """
+    return tuple(float(f"{factor * v:.12g}") for v in values)
+
+
 def _paper_controller(space: str, robot: RobotParams, **gains: float) -> ControllerConfig:
     m = robot.motors
     return ControllerConfig(
         space=space,
-        R_hat=tuple(0.9 * v for v in m.R),
-        kb_hat=tuple(0.9 * v for v in m.k_b),
-        link_lengths=tuple(0.9 * v for v in robot.links.length),
+        R_hat=_estimate(m.R),
+        kb_hat=_estimate(m.k_b),
+        link_lengths=_estimate(robot.links.length),
         epsilon=0.2,
         rho=2.0,
         v_max=40.0,

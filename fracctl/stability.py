@@ -230,6 +230,16 @@ class StabilityReport:
     def __str__(self) -> str:
         return _format_report(self)
 
+    def __repr__(self) -> str:
+        from ._display import stability_repr
+
+        return stability_repr(self)
+
+    def _repr_html_(self) -> str:
+        from ._display import stability_html
+
+        return stability_html(self)
+
 
 # --------------------------------------------------------------------------- numerics
 def _exp_sums(coef: np.ndarray, expo: np.ndarray, u: np.ndarray, nderiv: int):

@@ -138,7 +138,7 @@ def summary(obj) -> str:
     para = " ".join(doc.split("\n\n", 1)[0].split())
     for m in re.finditer(r"\.(\s|$)", para):
         head = para[:m.start() + 1]
-        if head.count("`") % 2 == 0:
+        if "`" not in _LITERAL_SPAN.sub("", head):  # no backtick span cut open
             para = head
             break
     return _escape_bars(para)
@@ -162,8 +162,9 @@ def _object_page(fullname: str, obj) -> str:
                       f".. currentmodule:: {modname}", "", *directive, ""])
 
 
-def _module_page(modname: str) -> tuple[str, dict[str, str]]:
-    """reST of a module's page, and ``{fullname: page}`` of its classes and functions."""
+def _module_page(modname: str, homes: dict[int, str]) -> tuple[str, dict[str, str]]:
+    """reST of a module's page, and ``{fullname: page}`` of the classes and functions it is
+    the home of (:func:`documented_homes`); the others link to their home page."""
     module = importlib.import_module(modname)
     lines = [f"``{modname}``", "=" * (len(modname) + 4), "",
              f".. automodule:: {modname}", "   :no-members:", ""]
@@ -171,8 +172,10 @@ def _module_page(modname: str) -> tuple[str, dict[str, str]]:
     for name in public_names(module):
         value = getattr(module, name)
         if inspect.isclass(value) or callable(value):
-            pages[f"{modname}.{name}"] = _object_page(f"{modname}.{name}", value)
-            rows.append((f":py:obj:`{name} <{modname}.{name}>`", summary(value)))
+            home = homes.get(id(value), f"{modname}.{name}")
+            if home == f"{modname}.{name}":
+                pages[home] = _object_page(home, value)
+            rows.append((f":py:obj:`{name} <{home}>`", summary(value)))
         else:
             data.append(name)
     if rows:
@@ -201,18 +204,42 @@ def _sync(directory: Path, pages: dict[str, str]) -> None:
         stale.unlink()
 
 
+def documented_homes(modules: list[str]) -> dict[int, str]:
+    """``id(obj)`` -> the one full name its page has, for objects exported by several modules.
+
+    A class that ``fracctl.robustness`` re-exports from ``fracctl.execution`` is documented
+    once, under the public module its ``__module__`` lies in (the deepest such), else under the
+    first module that exports it.
+    """
+    found: dict[int, list[tuple[str, str, str]]] = {}
+    for modname in modules:
+        module = importlib.import_module(modname)
+        for name in public_names(module):
+            obj = getattr(module, name)
+            if inspect.isclass(obj) or callable(obj):
+                own = getattr(obj, "__module__", "") or ""
+                found.setdefault(id(obj), []).append((modname, name, own))
+    homes = {}
+    for key, places in found.items():
+        inside = [p for p in places if p[2] == p[0] or p[2].startswith(p[0] + ".")]
+        modname, name, _ = max(inside, key=lambda p: len(p[0])) if inside else places[0]
+        homes[key] = f"{modname}.{name}"
+    return homes
+
+
 def write_api_index() -> Path:
     """Write ``docs/api/``: the top-level names, a page per public submodule and per object."""
     import fracctl
 
     modules = [f"fracctl.{m}" for m in public_submodules()]
+    homes = documented_homes(modules)
     module_pages, object_pages = {}, {}
     for modname in modules:
-        module_pages[modname], pages = _module_page(modname)
+        module_pages[modname], pages = _module_page(modname, homes)
         object_pages.update(pages)
     top = canonical_names()
-    rows = [(f":py:obj:`fracctl.{n} <{top[n]}>`", summary(getattr(fracctl, n)))
-            for n in sorted(top)]
+    rows = [(f":py:obj:`fracctl.{n} <{homes.get(id(getattr(fracctl, n)), top[n])}>`",
+             summary(getattr(fracctl, n))) for n in sorted(top)]
     module_pages["index"] = "\n".join([
         "API reference",
         "=============",
@@ -274,7 +301,7 @@ def run_examples(reuse: bool = False) -> None:
         print(f"[fracctl docs] fracctl {' '.join(ex.args)}: {time.perf_counter() - start:.1f} s")
 
 
-_LITERAL_SPAN = re.compile(r"(`+)(?:.*?)\1")
+_LITERAL_SPAN = re.compile(r"(?<!`)(`+)(?!`).*?(?<!`)\1(?!`)")
 
 
 def _escape_bars(text: str) -> str:

@@ -4,6 +4,7 @@ integer arguments, the default output directory and loading a scenario with its 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,8 @@ __all__ = [
     "default_out_dir",
     "out_dir",
     "load_with_overrides",
+    "snapshot",
+    "written_line",
 ]
 
 #: Default parent of the output directories (relative to the working directory).
@@ -95,6 +98,27 @@ def out_dir(given: str | None, default: Path) -> Path:
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
     return out
+
+
+def snapshot(directory: str | os.PathLike | None) -> dict[str, int]:
+    """``{relative path: mtime_ns}`` of the files under ``directory`` (empty if it is absent)."""
+    if directory is None or not Path(directory).is_dir():
+        return {}
+    root = Path(directory)
+    return {p.relative_to(root).as_posix(): p.stat().st_mtime_ns
+            for p in root.rglob("*") if p.is_file()}
+
+
+def written_line(directory: str | os.PathLike, before: dict[str, int] | None = None) -> str:
+    """The last line of a command: every file it wrote, ``"wrote DIR/: a.json, b.png"``.
+
+    ``before`` is the :func:`snapshot` taken when the command started: files that are new or
+    changed since are listed (sorted), so a file left by an earlier run is not.
+    """
+    now = snapshot(directory)
+    before = before or {}
+    new = sorted(k for k, v in now.items() if before.get(k) != v)
+    return f"wrote {Path(directory)}/: " + (", ".join(new) if new else "nothing")
 
 
 def load_with_overrides(scenario: Any, items: list[str]) -> Any:

@@ -22,6 +22,8 @@ from ._common import (
     default_out_dir,
     load_with_overrides,
     out_dir,
+    snapshot,
+    written_line,
 )
 
 HELP = "design check: inner-loop modes and the true joint loops the paper's test misses"
@@ -96,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         kwargs["h"] = 0.0
     result = design.analyse(scenario, q=_parse_q(args.q), **kwargs)
     data = result.to_dict()
+    before = snapshot(out)
     write_json(out / "check.json", data)
     if not args.no_plot:
         result.save_root_map(out / "root_map.png")
@@ -103,6 +106,5 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(to_jsonable(data), indent=2, allow_nan=False))
     else:
         print(result.table())
-        written = "check.json" + ("" if args.no_plot else ", root_map.png")
-        print(f"outputs in {out}/ ({written})")
+        print(written_line(out, before))
     return 0 if result.passed else 1

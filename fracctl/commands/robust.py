@@ -29,6 +29,8 @@ from ._common import (
     default_out_dir,
     integer_arg,
     parse_overrides,
+    snapshot,
+    written_line,
 )
 
 HELP = "Monte-Carlo robustness over plant uncertainty (local processes or Dask)"
@@ -130,8 +132,6 @@ def _short_summary(res: Any) -> str:
                 f"  {key}: mean {m['mean']:.4g}, median {m['q50']:.4g}, q95 {m['q95']:.4g}, "
                 f"worst {m['worst']:.4g} (sample {m['worst_index']})"
             )
-    if res.out is not None:
-        lines.append(f"outputs in {res.out}/ (summary.md, robust.json, samples.jsonl)")
     return "\n".join(lines)
 
 
@@ -196,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
                                      connect_timeout=args.connect_timeout)
     else:
         executor = LocalExecutor(args.workers)
+    before = snapshot(out)
     res = study.robust(
         model, unc, samples=samples, seed=seed, executor=executor, out=out,
         resume=args.resume if args.resume is not None else False, batch_size=args.batch_size,
@@ -205,6 +206,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(json.dumps(res.to_dict(), indent=2) + "\n")
     else:
         print(_short_summary(res))
+        if res.out is not None:
+            print(written_line(res.out, before))
     failed = res.summary["counts"]["failed"]
     if failed:
         print(

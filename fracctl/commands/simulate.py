@@ -26,6 +26,8 @@ from ._common import (
     load_with_overrides,
     out_dir,
     parse_overrides,
+    snapshot,
+    written_line,
 )
 
 HELP = "simulate a closed loop and write result.json, signals.npz, figures and summary.md"
@@ -93,7 +95,6 @@ def _short_summary(result, out: Path) -> str:
     for claim in report.paper_claims(result):
         verdict = {True: "pass", False: "FAIL", None: "n/a"}[claim.passed]
         lines.append(f"  [{verdict}] {claim.claim}: {claim.ours}")
-    lines.append(f"outputs in {out}/ (summary.md, result.json, signals.npz)")
     return "\n".join(lines)
 
 
@@ -120,10 +121,12 @@ def run(args: argparse.Namespace) -> int:
             f"scenario {scenario.name!r} diverged (metrics['diverged'] is set); nothing written"
         )
 
+    before = snapshot(out)
     report.write_run(result, out, figures=not args.no_figures, overrides=overrides,
                      fmt=args.fmt, dpi=args.dpi)
     if args.json:
         sys.stdout.write((out / "result.json").read_text(encoding="utf-8"))
     else:
         print(_short_summary(result, out))
+        print(written_line(out, before))
     return 0

@@ -24,9 +24,11 @@ from ._common import (
     default_out_dir,
     integer_arg,
     parse_overrides,
+    snapshot,
+    written_line,
 )
 
-HELP = "tune the gains under the stability constraint (paper gains vs tuned gains)"
+HELP = "tune the gains under the stability constraint (starting gains vs tuned gains)"
 
 DESCRIPTION = """\
 Tune the controller of SCENARIO (default paper-sim2) for every plant of its [uncertainty]
@@ -276,6 +278,8 @@ def run(args: argparse.Namespace) -> int:
         objective = as_objective(args.objective, v_max=scenario.controller.v_max)
         if extra:
             objective = objective.with_constraints(extra)
+    before_dir = args.resume or args.out
+    before = snapshot(before_dir)
     result = tune(
         scenario,
         space=cfg["space"],
@@ -307,10 +311,13 @@ def run(args: argparse.Namespace) -> int:
         c = result.counts
         print(result.table())
         print()
-        print(f"tuned/paper {result.settings['objective']['metric']} = {result.ratio:.3g}; "
+        print(f"tuned/starting {result.settings['objective']['metric']} = {result.ratio:.3g}; "
               f"{c['evaluated']} candidates ({c['rejected']} rejected by the stability test "
               f"before simulation, {c['from_history']} from the history), "
               f"{result.timings['total_s']:.1f} s")
-        print(f"wrote {result.out}/tuning.json, tuned.toml, history.jsonl, summary.md")
+        if result.out is not None:
+            same = before_dir is not None \
+                and Path(before_dir).resolve() == Path(result.out).resolve()
+            print(written_line(result.out, before if same else None))
     sys.stdout.flush()
     return 0

@@ -245,6 +245,7 @@ class DaskExecutor(Executor):
         return None, why
 
     def close(self) -> None:
+        """Close the client (and a LocalCluster this executor started); safe to call twice."""
         if self.client is not None:
             try:
                 self.client.close(timeout=10)

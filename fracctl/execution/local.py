@@ -202,6 +202,7 @@ class LocalExecutor(Executor):
                 self._start_pool()
 
     def close(self) -> None:
+        """Shut the worker processes down (waiting for them); safe to call twice."""
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None

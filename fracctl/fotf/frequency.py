@@ -90,21 +90,14 @@ class FrequencyResponse:
         }
 
     def plot(self, axes: Any = None, **kwargs: Any) -> Any:
-        """Bode plot (magnitude dB, phase deg vs omega rad/s); return the two axes."""
-        import matplotlib.pyplot as plt
+        """Bode plot (magnitude dB, phase deg vs ω rad/s); return the two axes.
 
-        if axes is None:
-            fig, axes = plt.subplots(2, 1, sharex=True, figsize=(6.4, 5.6))
-            fig.suptitle(f"Bode diagram{': ' + self.label if self.label else ''}", fontsize=9)
-        ax_m, ax_p = axes
-        ax_m.semilogx(self.omega, self.magnitude_db, **kwargs)
-        ax_p.semilogx(self.omega, self.phase_deg, **kwargs)
-        ax_m.set_ylabel("magnitude [dB]")
-        ax_p.set_ylabel("phase [deg]")
-        ax_p.set_xlabel("frequency omega [rad/s]")
-        for ax in axes:
-            ax.grid(True, which="both", alpha=0.3)
-        return axes
+        See :func:`fracctl.fotf.figures.bode_figure`.
+        """
+        from .figures import bode_figure
+
+        return bode_figure(self.omega, self.magnitude_db, self.phase_deg, self.label, axes,
+                           **kwargs)
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,20 +113,13 @@ class NyquistData:
         return {"omega_rad_s": self.omega, "response": self.response}
 
     def plot(self, ax: Any = None, **kwargs: Any) -> Any:
-        """Nyquist plot (omega > 0 solid, omega < 0 mirrored dashed, -1 marked); return axes."""
-        import matplotlib.pyplot as plt
+        """Nyquist plot (ω > 0 solid, ω < 0 dashed, -1 marked, a range that shows the curve).
 
-        if ax is None:
-            _, ax = plt.subplots(figsize=(5.6, 5.6))
-        g = self.response
-        (line,) = ax.plot(g.real, g.imag, **kwargs)
-        ax.plot(g.real, -g.imag, "--", color=line.get_color())
-        ax.plot([-1], [0], "r+", markersize=10)
-        ax.set_xlabel("Re G(j omega) [-]")
-        ax.set_ylabel("Im G(j omega) [-]")
-        ax.set_title(f"Nyquist diagram{': ' + self.label if self.label else ''}", fontsize=9)
-        ax.grid(True, alpha=0.3)
-        return ax
+        Returns the axes of the curve; see :func:`fracctl.fotf.figures.nyquist_figure`.
+        """
+        from .figures import nyquist_figure
+
+        return nyquist_figure(self.omega, self.response, self.label, ax, **kwargs)
 
 
 @dataclass(frozen=True)

@@ -243,7 +243,9 @@ class FJEDRPlant:
         if floor > 0 and math.isfinite(floor):
             fig.axes[0].set_ylim(bottom=0.2 * floor)
         plotting.save_figure(fig, Path(directory) / "error_norm.png")
-        fig = plotting.plot_voltages(dict(runs), title=f"motor voltages: {labels}")
+        from ..comparison import plot_voltage_comparison
+
+        fig = plot_voltage_comparison(dict(runs), title=f"motor voltages: {labels}")
         plotting.save_figure(fig, Path(directory) / "voltages.png")
         return {"error_norm": "error_norm.png", "voltages": "voltages.png"}
 

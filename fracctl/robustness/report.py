@@ -204,8 +204,9 @@ def summary_markdown(
         "",
         "Fractions of diverged, saturated and chattering samples are shares of the completed "
         "samples. Chatter at about 85 Hz between +-v_max is the inner-loop trap of R_hat >= R "
-        "(docs/paper-notes.md §5): a plant whose true resistance falls below the controller's "
-        "estimate loses the damping of its electromechanical mode.",
+        "in the inner law (20) (docs/paper-notes.md §5): a plant whose true resistance falls "
+        "below the controller's estimate loses the damping of its electromechanical mode. "
+        "How the study samples and what it reports: docs/guide/robust.md.",
         "",
         "## Metrics (over the samples that did not diverge)",
         "",
@@ -291,19 +292,19 @@ def _worst_case_figures(
     worst = model.resimulate(parameters)
     if worst is None:
         return {}
-    from .. import plotting
+    from ..comparison import plot_tracking_comparison, plot_voltage_comparison
 
     nominal = model.resimulate(result.nominal)
     runs = {"nominal plant": nominal, f"worst plant (sample {index})": worst}
     figs = {
-        "worst_voltages": plotting.plot_voltages(
+        "worst_voltages": plot_voltage_comparison(
             runs, title=f"{result.scenario}: voltages, nominal vs worst plant"
         ),
     }
     try:
-        figs["worst_tracking"] = plotting.plot_task_tracking(
+        figs["worst_tracking"] = plot_tracking_comparison(
             runs, title=f"{result.scenario}: tracking, nominal vs worst plant"
         )
     except Exception:  # noqa: BLE001 - a model without task-space signals
-        figs["worst_tracking"] = plotting.plot_error_norms(runs, space="joint")
+        figs["worst_tracking"] = plot_tracking_comparison(runs, space="joint")
     return figs

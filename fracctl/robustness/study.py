@@ -136,6 +136,16 @@ class RobustResult:
              if r["status"] == "ok" and metric in r["metrics"]]
         )
 
+    def __repr__(self) -> str:
+        from .._display import robust_repr
+
+        return robust_repr(self)
+
+    def _repr_html_(self) -> str:
+        from .._display import robust_html
+
+        return robust_html(self)
+
     def plot(self, kind: str = "box") -> Any:
         """A figure of the metrics over the sampled plants: ``"box"`` or ``"hist"``."""
         from .report import box_figure, hist_figure

@@ -61,6 +61,16 @@ class SimResult:
             "timings": dict(self.timings),
         }
 
+    def __repr__(self) -> str:
+        from .._display import simresult_repr
+
+        return simresult_repr(self)
+
+    def _repr_html_(self) -> str:
+        from .._display import simresult_html
+
+        return simresult_html(self)
+
     def plot(self, **kw):
         """Overview figure (path, error norms, voltages) via :mod:`fracctl.plotting`."""
         from ..plotting import plot_overview

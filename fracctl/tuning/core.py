@@ -413,7 +413,7 @@ def _search(problem: Problem, plant: Any, budget: int, seed: int, history: Histo
         best = outcome.best
         text = f"{best['objective']:.4g}" if best else "-"
         if outcome.reference and outcome.reference.get("objective") is not None:
-            text += f" (paper {num(outcome.reference['objective']):.4g})"
+            text += f" (start {num(outcome.reference['objective']):.4g})"
         bar.set_best(f"{text}, {outcome.n_rejected} rejected", label=f"best {obj.metric}")
         bar.update(1)
 
@@ -489,6 +489,7 @@ def _finish(plant: Any, reference: dict, obj: Objective, delta: float, problem: 
         results={"paper": paper_res, "tuned": tuned_res},
         certification=extra.get("certification"), warnings=extra["warnings"],
         binding=extra["binding"],
+        history=tuple(([outcome.reference] if outcome.reference else []) + outcome.records),
     )
     if directory is not None:
         _write_outputs(directory, result, tuned, figures)
@@ -607,7 +608,8 @@ def _write_partial(directory: Path | None, status: str, plant: Any, outcome: Sea
 def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: bool) -> None:
     fig_files: dict[str, str] = {}
     if figures:
-        runs = {"paper gains": result.results["paper"], "tuned gains": result.results["tuned"]}
+        start = result.starting_label
+        runs = {start: result.results["paper"], "tuned gains": result.results["tuned"]}
         fig_files = plant.write_figures(runs, directory)
         if result.certification is not None:
             from .. import plotting
@@ -616,6 +618,11 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
             plotting.save_figure(certification_figure(result.certification),
                                  directory / "certification.png")
             fig_files["certification"] = "certification.png"
+        from ..plotting import save_figure
+        from .figures import HISTORY_FIGURE
+
+        save_figure(result.plot("history"), directory / HISTORY_FIGURE)
+        fig_files["history"] = HISTORY_FIGURE
     # a plant may write its own summary and add tuning.json entries (fracctl.plants.lti)
     summary = getattr(plant, "summary_markdown", None)
     write_text(directory / "summary.md", summary(result, fig_files) if summary else
@@ -669,12 +676,14 @@ def _objective_line(s: Mapping[str, Any], obj: Mapping[str, Any], cons: str) -> 
                 "design check on the nominal plant and on the worst plants of the uncertainty "
                 "box before any simulation (see Robust design below).")
     return (f"Objective: minimise **{obj['metric']}** subject to {cons}; stability margins "
-            f"(paper's eq (33) and the true per-joint loop, docs/paper-notes.md §4) >= delta = "
+            f"(the Riemann-sheet test of the paper's eqs (32)-(34) on its polynomial, eq (33), "
+            f"and on the true per-joint loop, docs/paper-notes.md §4) >= delta = "
             f"{s['delta']:g} rad"
             + (f" and s-plane margins >= {s['delta_s']:g} rad" if s.get("delta_s") else "")
-            + (f", and the full linearised loop with the inner SMC loop (docs/paper-notes.md "
-               f"§5) >= {s['delta_full']:g} rad in the s-plane" if s.get("delta_full") else "")
-            + ", all checked before any simulation.")
+            + (f", and the full linearised loop with the inner SMC loop of eqs (13), (20) "
+               f"(docs/paper-notes.md §5) >= {s['delta_full']:g} rad in the s-plane"
+               if s.get("delta_full") else "")
+            + ", all checked before any simulation. How the search works: docs/guide/tune.md.")
 
 
 def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
@@ -695,12 +704,13 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
                     + (f", step {p['step']:g}" if p.get("step") else "") + ")"
                     for p in s["space"]["parameters"]),
         "",
-        f"Status: **{result.status}**. Tuned/paper {obj['metric']}: **{result.ratio:.3g}**.",
+        f"Status: **{result.status}**. Tuned/starting {obj['metric']}: "
+        f"**{result.ratio:.3g}**.",
         "",
-        "## Paper gains against tuned gains",
+        f"## {result.starting_label.capitalize()} against tuned gains",
         "",
         "```",
-        comparison_table(result.comparison, s),
+        comparison_table(result.comparison, s, starting=result.starting_label),
         "```",
         "",
     ]
@@ -718,8 +728,8 @@ def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
                for test, crit in (paper.get("criteria") or {}).items() for c in crit or []
                if not num(c["value"]) >= num(c["threshold"])]
         why += [k for k, v in (paper.get("violations") or {}).items() if v > 0]
-        lines += ["", "The paper's gains do not meet every requirement: " + "; ".join(why)
-                  + "."]
+        lines += ["", f"The {result.starting_label} do not meet every requirement: "
+                  + "; ".join(why) + "."]
     lines += [
         "",
         "## Counts and timings",

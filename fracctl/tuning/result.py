@@ -1,4 +1,9 @@
-"""The result of a tuning run: paper gains against tuned gains, with the evidence."""
+"""The result of a tuning run: the starting gains against the tuned gains, with the evidence.
+
+The starting gains are the scenario's own; they are called "paper gains" only when they are
+those of a built-in paper scenario (:func:`starting_label`). The JSON keys stay ``"paper"`` and
+``"tuned"``.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,11 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["TuningResult", "comparison_table", "TABLE_METRICS"]
+__all__ = ["TuningResult", "comparison_table", "starting_label", "TABLE_METRICS", "PLOT_KINDS"]
+
+#: What :meth:`TuningResult.plot` draws.
+PLOT_KINDS = ("error", "voltage", "history")
+_GAIN_NAMES = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")
 
 #: Rows of the comparison table: (key, label, format).
 TABLE_METRICS: tuple[tuple[str, str, str], ...] = (
@@ -63,6 +72,9 @@ class TuningResult:
         Tuned values within 2 % of their (log) range of a bound.
     binding : dict
         The constraint with the least relative slack (``name``, ``value``, ``limit``).
+    history : tuple of dict
+        The evaluation records in the order evaluated, the starting gains' first (as in
+        ``history.jsonl``; not serialised): what :meth:`plot` draws with ``"history"``.
     """
 
     scenario: Any
@@ -80,6 +92,13 @@ class TuningResult:
     certification: dict | None = None
     warnings: list = field(default_factory=list)
     binding: dict = field(default_factory=dict)
+    history: tuple = field(default_factory=tuple, repr=False, compare=False)
+
+    @property
+    def starting_label(self) -> str:
+        """``"paper gains"`` when the run started from a paper scenario's gains, else
+        ``"starting gains"``."""
+        return starting_label(self.reference_scenario)
 
     def to_dict(self) -> dict:
         """JSON-able summary (the content of ``DIR/tuning.json``)."""
@@ -101,11 +120,11 @@ class TuningResult:
         }
 
     def table(self) -> str:
-        """The comparison table (paper gains against tuned gains), the warnings, the binding
-        constraint and the certification table."""
+        """The comparison table (starting gains against tuned gains), the warnings, the
+        binding constraint and the certification table."""
         from .certify import certification_table
 
-        parts = [comparison_table(self.comparison, self.settings)]
+        parts = [comparison_table(self.comparison, self.settings, starting=self.starting_label)]
         parts += [f"WARNING {w}" for w in self.warnings]
         if self.binding:
             b = self.binding
@@ -118,18 +137,61 @@ class TuningResult:
     def __str__(self) -> str:
         return self.table()
 
-    def plot(self, kind: str = "error"):
-        """Figure of paper vs tuned: ``kind`` = ``"error"`` (task error norm) or ``"voltage"``."""
-        from .. import plotting
+    def __repr__(self) -> str:
+        from .._display import tuning_repr
 
-        runs = {"paper gains": self.results["paper"], "tuned gains": self.results["tuned"]}
-        if kind == "error":
-            return plotting.plot_error_norms(runs, space=_space_of(self.scenario))
-        if kind == "voltage":
-            return plotting.plot_voltages(runs)
+        return tuning_repr(self)
+
+    def _repr_html_(self) -> str:
+        from .._display import tuning_html
+
+        return tuning_html(self, {"paper": self.starting_label, "tuned": "tuned gains"})
+
+    def plot(self, kind: str = "error"):
+        """A figure of the run: ``kind`` is one of :data:`PLOT_KINDS`.
+
+        ``"error"``: the error norms of the starting and the tuned gains (log scale);
+        ``"voltage"``: their voltages, whole run, start-up and difference
+        (:func:`fracctl.comparison.plot_voltage_comparison`); ``"history"``: the convergence
+        figure (:func:`fracctl.tuning.figures.plot_history`), as ``history.png``.
+        """
         from ..errors import ConfigError
 
-        raise ConfigError(f"kind must be 'error' or 'voltage'; got {kind!r}")
+        if kind not in PLOT_KINDS:
+            raise ConfigError(f"kind must be one of {PLOT_KINDS}; got {kind!r}")
+        if kind == "history":
+            from .figures import plot_history
+
+            return plot_history(self.history, objective=self.settings["objective"]["metric"],
+                                starting_label=self.starting_label)
+        runs = {self.starting_label: self.results["paper"], "tuned gains": self.results["tuned"]}
+        if kind == "error":
+            from .. import plotting
+
+            return plotting.plot_error_norms(runs, space=_space_of(self.scenario), logy=True)
+        from ..comparison import plot_voltage_comparison
+
+        return plot_voltage_comparison(runs)
+
+
+def starting_label(reference: Any) -> str:
+    """What the starting point of a tuning run is called in tables and figures.
+
+    ``"paper gains"`` when ``reference`` is a built-in paper scenario (``paper-sim1``,
+    ``paper-sim2``) with the paper's gains; ``"starting gains"`` for anything else (a user's own
+    scenario or plant, or a paper scenario whose gains were changed).
+    """
+    name = getattr(reference, "name", None)
+    controller = getattr(reference, "controller", None)
+    if controller is None or not isinstance(name, str):
+        return "starting gains"
+    from ..scenario import builtin_scenarios, load_scenario
+
+    if name not in builtin_scenarios():
+        return "starting gains"
+    paper = load_scenario(name).controller
+    same = all(getattr(paper, g) == getattr(controller, g) for g in _GAIN_NAMES)
+    return "paper gains" if same else "starting gains"
 
 
 def _without_values(cert: dict | None) -> dict | None:
@@ -174,10 +236,11 @@ def _threshold(comparison: Mapping[str, Mapping[str, Any]], cols: list[str], tes
 
 
 def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
-                     settings: Mapping[str, Any] | None = None) -> str:
-    """Plain-text table of the paper and tuned rows of a comparison."""
+                     settings: Mapping[str, Any] | None = None, *,
+                     starting: str = "starting gains") -> str:
+    """Plain-text table of the starting (key ``"paper"``) and tuned rows of a comparison."""
     cols = [c for c in ("paper", "tuned") if c in comparison]
-    header = ["", *[f"{c} gains" for c in cols]]
+    header = ["", *[starting if c == "paper" else f"{c} gains" for c in cols]]
     rows: list[list[str]] = []
     names = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon", "R_hat_frac", "kb_hat_frac")
     for n in names:

@@ -13,7 +13,7 @@ from fracctl.tuning.figures import plot_history
 
 
 def _runs():
-    t = np.linspace(0.0, 4.0, 4001)
+    t = np.linspace(0.0, 8.0, 8001)
     base = np.column_stack([10 + np.sin(t), -2 + 0.1 * np.cos(t)])
     bump = np.where(t < 0.2, 3.0 * np.exp(-t / 0.02), 0.0)  # differs only at start-up
     chatter = 0.5 * np.sign(np.sin(2 * np.pi * 85 * t))  # a busy curve
@@ -91,3 +91,23 @@ def test_history_figure_shows_best_so_far_rejections_and_the_start():
 def test_history_figure_refuses_an_empty_history():
     with pytest.raises(ConfigError, match="no candidates"):
         plot_history([{"type": "header"}])
+
+
+def test_figures_of_a_tuning_run_pass_the_house_rule(tmp_path, monkeypatch):
+    from fracctl.plants import as_plant
+
+    checked = {}
+    save = plotting.save_figure
+
+    def checking_save(fig, path, **kw):
+        checked[path.name] = plotting.figure_problems(fig)
+        return save(fig, path, **kw)
+
+    monkeypatch.setattr(plotting, "save_figure", checking_save)
+    runs, _, _ = _runs()
+    plant = as_plant("paper-sim2")
+    pair = plotting.as_runs({"paper gains": runs["smooth"], "tuned gains": runs["busy"]})
+    files = plant.write_figures({r.label: r for r in pair}, tmp_path)
+    assert set(files.values()) == {"error_norm.png", "voltages.png"}
+    checking_save(plot_history(_records()), tmp_path / "history.png")
+    assert checked == {"error_norm.png": [], "voltages.png": [], "history.png": []}

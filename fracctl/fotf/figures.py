@@ -28,6 +28,9 @@ def readable_label(label: str, width: int = 70) -> str:
     m = _SINGLE.match(text)
     if m and " - " not in m.group(1):
         text = m.group(1) + text[m.end():]
+    m = re.search(r" / \(([^()+]*)\)$", text)  # a single-term denominator
+    if m and " - " not in m.group(1):
+        text = text[:m.start()] + " / " + m.group(1)
     return "\n".join(textwrap.wrap(text, width)) if len(text) > width else text
 
 
@@ -92,7 +95,7 @@ def _labels(ax: Any, title: str | None = None) -> None:
     ax.set_ylabel("Im G(jω) [-]")
     ax.grid(True, alpha=0.3)
     if title:
-        ax.set_title(title, fontsize="medium")
+        ax.set_title(title)
 
 
 def _limits(ax: Any, pts: np.ndarray, with_minus_one: bool) -> None:
@@ -124,13 +127,15 @@ def nyquist_figure(omega: np.ndarray, response: np.ndarray, label: str = "", ax:
         fig, axes = plt.subplots(1, 2, figsize=(11.0, 5.2), layout="constrained",
                                  width_ratios=(1.3, 1.0))
         ax = axes[0]
-    fig.suptitle(_title("Nyquist diagram", label, 55 if near else 95))
+    title = _title("Nyquist diagram", label, 55 if near else 95)
+    if not near:
+        fig.suptitle(title)
     for k, a in enumerate(axes):
         _draw_curve(a, g, **kwargs)
         _mark_minus_one(a)
         if k == 0:
             _limits(a, pts, near)
-            _labels(a, None if near else "the curve (ω > 0 solid, ω < 0 dashed)")
+            _labels(a, title if near else "the curve (ω > 0 solid, ω < 0 dashed)")
         else:
             _limits(a, pts, True)
             _labels(a, "overview with the critical point -1")

@@ -77,8 +77,9 @@ def _grid(k: int) -> tuple[int, int]:
 def _adjust(fig: Any, nrows: int) -> None:
     """Fixed margins (a layout engine costs seconds per figure on a loaded machine)."""
     top = 1.0 - 0.45 / fig.get_figheight()
-    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.6 / fig.get_figheight(), top=top,
-                        wspace=0.35, hspace=0.55)
+    left = min(0.25, 0.75 / fig.get_figwidth())  # room for the y label and its tick labels
+    fig.subplots_adjust(left=left, right=0.98, bottom=0.6 / fig.get_figheight(), top=top,
+                        wspace=0.45, hspace=0.55)
 
 
 def hist_figure(result: RobustResult) -> Any:

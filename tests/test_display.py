@@ -41,7 +41,7 @@ def _sim_result():
                "u_peak_V": 19.937, "chatter": 0.2, "diverged": False,
                "chatter_per_joint": [0.2, 0.0]}
     return SimResult(sc, t, {"u": np.zeros((5, 2))}, metrics,
-                     {"paper": {"verdict": "stable"}})
+                     fracctl.check_stability("70s^1.8+1400s+2000"))
 
 
 def test_simresult_repr_names_the_key_metrics():

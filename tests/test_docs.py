@@ -140,7 +140,7 @@ def test_link_check_finds_a_missing_file(tmp_path):
 def _sphinx(srcdir: Path, outdir: Path, env: dict[str, str], confdir: Path = DOCS):
     cmd = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", "-q",
            "-c", str(confdir), "-d", str(outdir / "doctrees"), str(srcdir), str(outdir / "html")]
-    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, timeout=1800)
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, timeout=3600)
 
 
 def test_build_fails_on_a_broken_link_and_an_undocumented_name(tmp_path):

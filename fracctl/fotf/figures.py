@@ -41,13 +41,16 @@ def _title(kind: str, label: str, width: int = 55) -> str:
 
 
 def bode_figure(omega: np.ndarray, magnitude_db: np.ndarray, phase_deg: np.ndarray,
-                label: str = "", axes: Any = None, **kwargs: Any) -> Any:
-    """Bode plot into ``axes`` (two axes) or a new pyplot figure; return the two axes."""
+                name: str = "", axes: Any = None, **kwargs: Any) -> Any:
+    """Bode plot into ``axes`` (two axes) or a new pyplot figure; return the two axes.
+
+    ``name`` is the transfer function's text (the title); ``kwargs`` go to the lines.
+    """
     if axes is None:
         import matplotlib.pyplot as plt
 
         fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7.0, 5.6), layout="constrained")
-        fig.suptitle(_title("Bode diagram", label, 60))
+        fig.suptitle(_title("Bode diagram", name, 60))
     ax_m, ax_p = axes
     ax_m.semilogx(omega, magnitude_db, **kwargs)
     ax_p.semilogx(omega, phase_deg, **kwargs)
@@ -107,9 +110,12 @@ def _limits(ax: Any, pts: np.ndarray, with_minus_one: bool) -> None:
     ax.set_ylim(y.min() - pad_y, y.max() + pad_y)
 
 
-def nyquist_figure(omega: np.ndarray, response: np.ndarray, label: str = "", ax: Any = None,
+def nyquist_figure(omega: np.ndarray, response: np.ndarray, name: str = "", ax: Any = None,
                    **kwargs: Any) -> Any:
-    """Nyquist plot into ``ax`` or a new pyplot figure; return the axes of the curve."""
+    """Nyquist plot into ``ax`` or a new pyplot figure; return the axes of the curve.
+
+    ``name`` is the transfer function's text (the title); ``kwargs`` go to the curve.
+    """
     g = np.asarray(response, dtype=complex)
     pts, near = _view(g)
     if ax is not None:
@@ -127,7 +133,7 @@ def nyquist_figure(omega: np.ndarray, response: np.ndarray, label: str = "", ax:
         fig, axes = plt.subplots(1, 2, figsize=(11.0, 5.2), layout="constrained",
                                  width_ratios=(1.3, 1.0))
         ax = axes[0]
-    title = _title("Nyquist diagram", label, 55 if near else 95)
+    title = _title("Nyquist diagram", name, 55 if near else 95)
     if not near:
         fig.suptitle(title)
     for k, a in enumerate(axes):

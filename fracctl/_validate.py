@@ -31,7 +31,10 @@ def real(name: str, value: object, error: type[FracctlError] = ConfigError) -> f
     """Return ``value`` as a finite float, or raise naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, Real | np.floating | np.integer):
         raise error(f"{name} must be a real number; got {value!r}")
-    out = float(value)
+    try:
+        out = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise error(f"{name} must be finite; got an integer of {len(str(value))} digits") from None
     if not math.isfinite(out):
         raise error(f"{name} must be finite; got {out!r}")
     return out
@@ -73,9 +76,16 @@ def finite_array(
 ) -> np.ndarray:
     """Return ``value`` as a float ndarray with only finite entries, or raise naming ``name``."""
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise error(f"{name} must be an array of real numbers; got {value!r}") from exc
+        raw = np.asarray(value)
+        if raw.dtype.kind == "c":
+            raise error(f"{name} must be an array of real numbers; got complex values (treat "
+                        "the real and imaginary parts separately)")
+        arr = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        if isinstance(exc, FracctlError):
+            raise
+        shown = " ".join(repr(value).split())[:80]
+        raise error(f"{name} must be an array of real numbers; got {shown}") from None
     bad = ~np.isfinite(arr)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
@@ -115,10 +125,11 @@ def integer(
     else:
         rule = "an integer"
     if isinstance(value, bool) or not isinstance(value, Integral):
-        raise error(f"{name} must be {rule}; got {value!r}")
+        raise error(f"{name} must be {rule}; got {value!r:.80}")
     out = int(value)
     if (minimum is not None and out < minimum) or (maximum is not None and out > maximum):
-        raise error(f"{name} must be {rule}; got {out!r}")
+        shown = f"{out!r}" if abs(out) < 10**30 else f"an integer of {len(str(abs(out)))} digits"
+        raise error(f"{name} must be {rule}; got {shown}")
     return out
 
 

@@ -70,18 +70,45 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args._run(args))
+        code = int(args._run(args))
+        sys.stdout.flush()
+        return code
     except FracctlError as err:
-        print(f"fracctl {args.command}: error: {err}", file=sys.stderr)
-        return err.exit_code
+        return _fail(args, str(err), err.exit_code)
     except KeyboardInterrupt:
-        print(f"fracctl {args.command}: interrupted", file=sys.stderr)
-        return 130
+        hint = getattr(args, "_resume_hint", None)
+        return _fail(args, "interrupted" + (f"; continue with: {hint}" if hint else ""), 130)
     except BrokenPipeError:
         # the reader went away (e.g. `fracctl stability ... | head`): not an error of ours
+        _silence_stdout()
+        return 0
+    except OSError as err:  # e.g. stdout on a full disk or /dev/full
+        _silence_stdout()
+        where = f" {err.filename}" if err.filename else " (output)"
+        return _fail(args, f"cannot write{where}: {err.strerror or err}", 2)
+    except MemoryError:
+        return _fail(args, "out of memory; reduce the size of the job (see fracctl.limits)", 3)
+
+
+def _fail(args: argparse.Namespace, message: str, code: int) -> int:
+    """Print ``fracctl CMD: error: message`` as one line on stderr; return ``code``."""
+    text = " ".join(message.split())
+    label = "" if code == 130 else "error: "
+    try:
+        print(f"fracctl {args.command}: {label}{text}", file=sys.stderr)
+    except OSError:
+        pass
+    return code
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's last flush cannot fail again."""
+    try:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
-        return 0
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - lives until exit
+    except (OSError, ValueError):  # stdout is not a file (captured in-process)
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

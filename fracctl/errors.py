@@ -23,6 +23,9 @@ __all__ = [
     "SimulationDiverged",
     "TuningError",
     "ExecutorError",
+    "ResourceLimitError",
+    "OutputError",
+    "CacheError",
 ]
 
 
@@ -110,3 +113,18 @@ class ExecutorError(FracctlError, RuntimeError):
     """A distributed run that failed beyond its retries (a worker lost, a task crashed)."""
 
     exit_code = 3
+
+
+class ResourceLimitError(ConfigError):
+    """Work too large to start (a run, a matrix, a file): the message gives the estimate and
+    the limit, and the run is refused before it begins (exit 2)."""
+
+
+class OutputError(ConfigError, OSError):
+    """An output that cannot be written (a read-only or full disk, a parent that is a file, too
+    long a name): one line naming the path and the cause (exit 2).  Also an ``OSError``."""
+
+
+class CacheError(ConfigError):
+    """A compiled-code cache that is unsafe to load from (owned by another user, writable by
+    others) or cannot be created: one line and exit 2."""

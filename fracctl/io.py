@@ -22,25 +22,38 @@ import numpy as np
 
 __all__ = [
     "atomic_writer",
+    "write_error",
+    "probe_dir",
     "write_text",
     "write_bytes",
     "write_json",
     "write_npz",
     "append_jsonl",
     "read_jsonl",
+    "read_text",
     "to_jsonable",
+    "MAX_INPUT_BYTES",
 ]
+
+#: The largest text input fracctl reads (scenario, uncertainty files): 16 MiB.
+MAX_INPUT_BYTES = 16 * 2**20
 
 
 @contextmanager
 def atomic_writer(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase]:
     """Open a temporary file beside ``path``; on success rename it to ``path``.
 
-    On an exception the temporary file is removed and ``path`` is left untouched.
+    On an exception the temporary file is removed and ``path`` is left untouched.  An
+    operating-system error (a read-only or full disk, a parent that is a file, too long a
+    name) becomes a :class:`~fracctl.errors.OutputError` naming the path and the cause.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name[:200]}.",
+                                   suffix=".tmp")
+    except OSError as exc:
+        raise write_error(target, exc) from None
     try:
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp creates 0600; give the usual permissions
         with os.fdopen(fd, mode) as fh:
@@ -48,12 +61,53 @@ def atomic_writer(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBas
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
-        except FileNotFoundError:
+        except OSError:
             pass
+        if isinstance(exc, OSError):
+            raise write_error(target, exc) from None
         raise
+
+
+def probe_dir(path: str | os.PathLike) -> Path:
+    """Check that files can be created in directory ``path`` (creating it if needed): a probe
+    file is made and removed, and directories this call created are removed again, so that
+    nothing is left behind.  Raises :class:`~fracctl.errors.OutputError` otherwise."""
+    target = Path(path)
+    missing = []
+    p = target
+    while not p.exists() and p != p.parent:
+        missing.append(p)
+        p = p.parent
+    created = []
+    try:
+        for d in reversed(missing):
+            os.mkdir(d)
+            created.append(d)
+        fd, tmp = tempfile.mkstemp(dir=target, prefix=".fracctl-probe-")
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise write_error(target, exc) from None
+    finally:
+        for d in reversed(created):
+            try:
+                os.rmdir(d)
+            except OSError:
+                pass
+    return target
+
+
+def write_error(path: str | os.PathLike, exc: OSError) -> Exception:
+    """A one-line :class:`~fracctl.errors.OutputError` for an OS error while writing ``path``."""
+    from .errors import OutputError
+
+    shown = os.fspath(path)
+    if len(shown) > 120:
+        shown = shown[:60] + "..." + shown[-40:]
+    return OutputError(f"cannot write {shown}: {exc.strerror or exc}")
 
 
 def _umask() -> int:
@@ -121,14 +175,62 @@ def write_npz(path: str | os.PathLike, *, compress: bool = True, **arrays: np.nd
 
 
 def append_jsonl(path: str | os.PathLike, record: Any) -> None:
-    """Append one JSON record as a line, flushed and fsync'ed before returning."""
+    """Append one JSON record as a line, flushed and fsync'ed before returning.
+
+    A file whose last line lacks its newline (written by another tool, or cut short) gets
+    one first, so that the new record starts a line of its own."""
     line = json.dumps(to_jsonable(record), allow_nan=False) + "\n"
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with open(target, "a", encoding="utf-8") as fh:
-        fh.write(line)
-        fh.flush()
-        os.fsync(fh.fileno())
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with open(target, "a+b") as fh:
+            if fh.tell() > 0:
+                fh.seek(-1, os.SEEK_END)
+                if fh.read(1) != b"\n":
+                    line = "\n" + line
+            fh.write(line.encode("utf-8"))
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as exc:
+        raise write_error(target, exc) from None
+
+
+def read_text(path: str | os.PathLike, what: str = "file",
+              limit: int = MAX_INPUT_BYTES) -> str:
+    """The UTF-8 text of ``path``, read without ever holding more than ``limit`` bytes.
+
+    Works on pipes and devices (``/dev/stdin``); a device that never ends is refused at the
+    limit.
+
+    Raises
+    ------
+    ResourceLimitError
+        More than ``limit`` bytes.
+    ConfigError
+        Unreadable (missing, a directory, no permission) or not UTF-8 text.
+    """
+    from .errors import ConfigError, ResourceLimitError
+
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read(limit + 1)
+    except ValueError as exc:  # an embedded NUL character
+        raise ConfigError(f"cannot read {what} {os.fspath(path)!r:.120}: {exc}") from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read {what} {os.fspath(path)!r}: "
+                          f"{exc.strerror or exc}") from None
+    if len(data) > limit:
+        raise ResourceLimitError(
+            f"{what} {os.fspath(path)!r} is larger than the limit of {limit} bytes "
+            f"({limit / 2**20:g} MiB, fracctl.io.MAX_INPUT_BYTES)"
+        )
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{what} {os.fspath(path)!r} is not UTF-8 text (byte {exc.start}: "
+            f"{data[exc.start:exc.start + 1]!r}); save it as UTF-8"
+        ) from None
 
 
 def read_jsonl(
@@ -141,7 +243,10 @@ def read_jsonl(
     target = Path(path)
     if not target.exists():
         return []
-    lines = target.read_text(encoding="utf-8").splitlines()
+    try:
+        lines = target.read_bytes().decode("utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{target}: byte {exc.start} is not UTF-8 text") from None
     out = []
     for i, line in enumerate(lines):
         if not line.strip():

@@ -36,11 +36,17 @@ from typing import Any
 import numpy as np
 
 from ._validate import real
-from .errors import ConfigError, OrderError, ParseError
+from .errors import ConfigError, OrderError, ParseError, ResourceLimitError
 
 __all__ = ["FOPolynomial", "as_polynomial"]
 
 _EPS = float(np.finfo(float).eps)
+
+#: The longest polynomial text :meth:`FOPolynomial.parse` reads (characters).
+MAX_TEXT = 100_000
+#: The most terms a product or power may produce (its cost is the product of the operands'
+#: term counts); beyond it the arithmetic is refused before it starts.
+MAX_TERMS = 100_000
 
 _NUMBER = re.compile(r"(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
 
@@ -178,11 +184,18 @@ class FOPolynomial:
         ParseError
             Empty or malformed text; the message gives the position of the offending character
             (and :meth:`~fracctl.errors.ParseError.caret` draws it).
+        ResourceLimitError
+            Text longer than :data:`MAX_TEXT` characters.
         OrderError
             A negative order, e.g. ``s^-1``.
         """
         if not isinstance(text, str):
             raise ParseError(f"a polynomial must be given as text, e.g. {_EXAMPLE}; got {text!r}")
+        if len(text) > MAX_TEXT:
+            raise ResourceLimitError(
+                f"polynomial text of {len(text)} characters; the limit is {MAX_TEXT} "
+                "(fracctl.polynomial.MAX_TEXT)"
+            )
         return cls(_Parser(text).parse())
 
     # ----------------------------------------------------------------- properties
@@ -251,6 +264,12 @@ class FOPolynomial:
         q = self._coerce(other)
         if q is None:
             return NotImplemented
+        pairs = len(self.terms) * len(q.terms)
+        if pairs > 10 * MAX_TERMS:
+            raise ResourceLimitError(
+                f"multiplying polynomials of {len(self.terms)} and {len(q.terms)} terms forms "
+                f"{pairs} products; the limit is {10 * MAX_TERMS}"
+            )
         return FOPolynomial(self.terms + q.terms)
 
     __radd__ = __add__
@@ -265,6 +284,12 @@ class FOPolynomial:
         q = self._coerce(other)
         if q is None:
             return NotImplemented
+        pairs = len(self.terms) * len(q.terms)
+        if pairs > 10 * MAX_TERMS:
+            raise ResourceLimitError(
+                f"multiplying polynomials of {len(self.terms)} and {len(q.terms)} terms forms "
+                f"{pairs} products; the limit is {10 * MAX_TERMS}"
+            )
         return FOPolynomial(self.terms + tuple((-c, a) for c, a in q.terms))
 
     def __rsub__(self, other: Any) -> FOPolynomial:
@@ -277,6 +302,12 @@ class FOPolynomial:
         q = self._coerce(other)
         if q is None:
             return NotImplemented
+        pairs = len(self.terms) * len(q.terms)
+        if pairs > 10 * MAX_TERMS:
+            raise ResourceLimitError(
+                f"multiplying polynomials of {len(self.terms)} and {len(q.terms)} terms forms "
+                f"{pairs} products; the limit is {10 * MAX_TERMS}"
+            )
         return FOPolynomial(
             tuple((c1 * c2, a1 + a2) for c1, a1 in self.terms for c2, a2 in q.terms)
         )
@@ -294,6 +325,16 @@ class FOPolynomial:
     def __pow__(self, n: Any) -> FOPolynomial:
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
             raise ConfigError(f"a polynomial can be raised to an integer power >= 0; got {n!r}")
+        k = len(self.terms)
+        if k > 1 and n > 1:
+            # the number of distinct sums of n orders out of k: at most C(n + k - 1, k - 1)
+            bound = math.comb(int(n) + k - 1, k - 1) if n < 10**6 else math.inf
+            if bound > MAX_TERMS:
+                shown = f"{float(bound):.3g}" if bound < 1e300 else "more than 1e300"
+                raise ResourceLimitError(
+                    f"({self})**{n} could have {shown} terms; the limit is {MAX_TERMS} "
+                    "(fracctl.polynomial.MAX_TERMS)"
+                )
         out = FOPolynomial(((1.0, 0.0),))
         base = self
         k = int(n)

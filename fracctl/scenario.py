@@ -22,6 +22,8 @@ from typing import Any
 from ._validate import in_range, integer, positive, real
 from .controllers import ControllerConfig
 from .errors import ConfigError, DimensionError
+from .io import read_text
+from .limits import MAX_STEPS, check_steps
 from .robots import LinkParams, MotorParams, RobotParams, _tuple, two_link_params
 from .trajectories import Circle
 from .uncertainty import PLANT_PARAMETERS, Uncertainty, plant_uncertainty
@@ -139,13 +141,13 @@ class SimSettings:
                 f"shortening sim.duration, set sim.t_ss too)"
             )
         object.__setattr__(self, "t_ss", t_ss)
-        for name in ("chunk", "substeps"):
-            object.__setattr__(self, name, integer(f"sim.{name}", getattr(self, name), 1))
+        for name, hi in (("chunk", 10**6), ("substeps", MAX_STEPS)):
+            object.__setattr__(self, name, integer(f"sim.{name}", getattr(self, name), 1, hi))
         if self.initial not in INITIAL_MODES:
             raise ConfigError(f"sim.initial must be one of {INITIAL_MODES}; got {self.initial!r}")
         for name in ("chatter_threshold", "q_bound", "qdot_bound", "current_bound"):
             object.__setattr__(self, name, positive(f"sim.{name}", getattr(self, name)))
-        n = self.n_steps
+        n = check_steps(self.duration, self.h, self.substeps)
         if n < 2:
             raise ConfigError(f"sim.duration / sim.h must give at least 2 steps; got {n}")
 
@@ -309,11 +311,18 @@ class Scenario:
             For an unknown key (naming it and the valid keys of its section) or a bad value
             (naming the key and the rule).
         """
+        if overrides is not None and not isinstance(overrides, Mapping):
+            hint = (f" (as a mapping: {{{overrides.partition('=')[0]!r}: "
+                    f"{overrides.partition('=')[2]!r}}})" if isinstance(overrides, str) else "")
+            raise ConfigError(f"overrides must be a mapping of dotted keys to values; got "
+                              f"{type(overrides).__name__} {overrides!r:.60}{hint}")
         items = dict(overrides or {})
         items.update(kw)
         d = self.to_dict()
         for key, value in items.items():
-            _set_dotted(d, str(key), value, self.robot.n)
+            if not isinstance(key, str):
+                raise ConfigError(f"override keys must be dotted names (text); got {key!r}")
+            _set_dotted(d, key, value, self.robot.n)
         return Scenario.from_dict(d)
 
     def get(self, key: str) -> Any:
@@ -434,10 +443,15 @@ def _number(key: str, value: Any) -> float:
         except ValueError:
             raise ConfigError(f"{key}: cannot read {value!r} as a number") from None
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ConfigError(f"{key} must be a number; got {value!r}")
-    if not math.isfinite(value):
+        raise ConfigError(f"{key} must be a number; got {value!r:.80}")
+    try:
+        out = float(value)
+    except OverflowError:  # an integer beyond the float range
+        raise ConfigError(f"{key} must be finite; got an integer of {len(str(value))} digits"
+                          ) from None
+    if not math.isfinite(out):
         raise ConfigError(f"{key} must be finite; got {value!r}")
-    return float(value)
+    return out
 
 
 def _set_uncertainty(table: dict, key: str, value: Any) -> None:
@@ -508,6 +522,9 @@ def _set_dotted(d: dict, key: str, value: Any, n: int) -> None:
         valid = ", ".join(sorted(node))
         raise ConfigError(f"unknown scenario key {key!r}; valid keys in {prefix!r}: {valid}")
     current = node[last]
+    if isinstance(current, dict):
+        raise ConfigError(f"{key!r} is a section, not a value; set one of its keys "
+                          f"({', '.join(f'{key}.{k}' for k in sorted(current)[:4])} ...)")
     if isinstance(value, str) and not (isinstance(current, str)):
         value = _parse_value(key, value, current, n)
     elif isinstance(current, list) and isinstance(value, int | float) and not isinstance(
@@ -518,6 +535,11 @@ def _set_dotted(d: dict, key: str, value: Any, n: int) -> None:
         value = float(value)
     if isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(f"{key} must be finite; got {value!r}")
+    if key.startswith(("robot.links.", "robot.motors.")) and isinstance(current, list) \
+            and isinstance(value, list | tuple) and len(current) == n \
+            and len(value) != n:  # a per-joint value: the count is the robot's, not this key's
+        raise ConfigError(f"{key} must have {n} values (one per joint); got {len(value)}: "
+                          f"{list(value)!r:.80}")
     node[last] = value
 
 
@@ -610,7 +632,14 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
     ConfigError
         Unknown name, unreadable file, bad TOML, unknown key or bad value.
     """
+    if isinstance(name_or_path, bytes) or not isinstance(name_or_path, str | os.PathLike):
+        raise ConfigError(
+            f"a scenario is a built-in name ({', '.join(_BUILTINS)}) or a .toml path; got "
+            f"{type(name_or_path).__name__} {name_or_path!r:.80}"
+        )
     key = os.fspath(name_or_path)
+    if not isinstance(key, str):
+        raise ConfigError(f"a scenario path must be text; got {key!r:.80}")
     if key in _BUILTINS:
         return _BUILTINS[key]()
     path = Path(key)
@@ -619,18 +648,41 @@ def load_scenario(name_or_path: str | os.PathLike) -> Scenario:
             f"unknown scenario {key!r}: expected a built-in ({', '.join(_BUILTINS)}) or a "
             f".toml file"
         )
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read scenario file {key!r}: {exc.strerror}") from exc
+    text = read_text(path, "scenario file")
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"scenario file {key!r} is not valid TOML: {exc}") from exc
+    except RecursionError:
+        raise ConfigError(f"scenario file {key!r} nests its values too deeply") from None
     if "name" not in data:
         data["name"] = path.stem
     resolve_urdf_path(data, path.parent)
-    return Scenario.from_dict(data)
+    ident = _identity(path)
+    if ident in _LOADING:
+        chain = " -> ".join([*_LOADING.values(), key])
+        raise ConfigError(f"scenario file {key!r} is its own base ({chain}); base must name "
+                          "another scenario")
+    if len(_LOADING) >= _MAX_BASE_DEPTH:
+        raise ConfigError(f"scenario {key!r}: more than {_MAX_BASE_DEPTH} levels of base")
+    _LOADING[ident] = key
+    try:
+        return Scenario.from_dict(data)
+    finally:
+        _LOADING.pop(ident, None)
+
+
+#: scenario files being loaded (their bases followed), to refuse a base that names itself
+_LOADING: dict[tuple[int, int] | str, str] = {}
+_MAX_BASE_DEPTH = 16
+
+
+def _identity(path: Path) -> tuple[int, int] | str:
+    try:
+        st = path.stat()
+        return (st.st_dev, st.st_ino)
+    except OSError:
+        return str(path.resolve())
 
 
 def as_scenario(scenario: Scenario | str | os.PathLike) -> Scenario:

@@ -91,7 +91,7 @@ def test_orders_outside_the_open_unit_interval_are_refused(bad):
 def test_bad_settings_and_foreign_modes_are_refused():
     with pytest.raises(ConfigError, match="recent .* >= 2; got 1"):
         SOEFamily(H, recent=1)
-    with pytest.raises(ConfigError, match="fixed-shape sum-of-exponentials rule"):
+    with pytest.raises(ConfigError, match="sum-of-exponentials memory does not reach tol"):
         SOEFamily(H, tol=1e-15, n_steps=500).modes(0.5)
     modes = SOEFamily(H, n_steps=1000).modes(0.5)
     with pytest.raises(ConfigError, match="modes must be those of alpha = 0.6"):

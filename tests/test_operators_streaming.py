@@ -252,7 +252,7 @@ def test_operators_are_frozen_descriptions():
         (
             lambda: SumOfExponentialsGL(0.5, H, tol=1e-30, n_steps=500),
             ConfigError,
-            "tol must be reachable",
+            "does not reach tol = 1e-30 over a horizon of 500 steps",
         ),
         (lambda: SumOfExponentialsGL(0.5, H, recent=1), ConfigError, "recent .* >= 2; got 1"),
         (lambda: SumOfExponentialsGL(0.5, H, n_steps=0), ConfigError, "n_steps .* >= 1; got 0"),

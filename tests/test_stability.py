@@ -327,9 +327,10 @@ def test_margin_is_continuous_through_the_sheet_boundary():
 
 def test_disagreeing_methods_give_inconclusive(monkeypatch):
     """If the argument principle counted differently, the verdict must not be stable."""
-    import fracctl.stability as stability
 
-    real = stability._winding
+    from fracctl.stability import argument
+
+    real = argument.winding
 
     def off_by_two(*args, **kwargs):
         out = real(*args, **kwargs)
@@ -337,7 +338,7 @@ def test_disagreeing_methods_give_inconclusive(monkeypatch):
             out.count += 2
         return out
 
-    monkeypatch.setattr(stability, "_winding", off_by_two)
+    monkeypatch.setattr(argument, "winding", off_by_two)
     r = check_stability("70s^1.8+1400s+2000")
     assert r.verdict == "inconclusive" and r.methods_agreed == ()
     assert "finds 0 zero(s) with Re s > 0 but the argument principle counts 2" in r.reason

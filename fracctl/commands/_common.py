@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
+from ..io import probe_dir, write_error
 
 __all__ = [
     "DEFAULT_OUT_PARENT",
@@ -21,6 +22,7 @@ __all__ = [
     "parse_overrides",
     "default_out_dir",
     "out_dir",
+    "interrupted_hint",
     "load_with_overrides",
     "snapshot",
     "written_line",
@@ -92,11 +94,18 @@ def default_out_dir(name: str) -> Path:
     return DEFAULT_OUT_PARENT / safe
 
 
-def out_dir(given: str | None, default: Path) -> Path:
-    """The output directory: ``given`` or ``default``; ConfigError if it is a file."""
-    out = Path(given) if given else default
-    if out.exists() and not out.is_dir():
+def out_dir(given: str | os.PathLike | None, default: Path) -> Path:
+    """The output directory: ``given`` or ``default``, checked before any work: ConfigError if
+    it is a file, OutputError if nothing can be written there (read-only, under a file, too
+    long a name ...).  Nothing is left behind by the check."""
+    out = Path(given) if given else Path(default)
+    try:
+        is_file = out.exists() and not out.is_dir()
+    except OSError as exc:  # e.g. a name longer than the file system allows
+        raise write_error(out, exc) from None
+    if is_file:
         raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
+    probe_dir(out)
     return out
 
 
@@ -119,6 +128,11 @@ def written_line(directory: str | os.PathLike, before: dict[str, int] | None = N
     before = before or {}
     new = sorted(k for k, v in now.items() if before.get(k) != v)
     return f"wrote {Path(directory)}/: " + (", ".join(new) if new else "nothing")
+
+
+def interrupted_hint(args: argparse.Namespace, directory: str | os.PathLike) -> None:
+    """Remember where a long run writes, so that Ctrl-C can say how to resume it."""
+    args._resume_hint = f"fracctl {args.command} --resume {os.fspath(directory)}"
 
 
 def load_with_overrides(scenario: Any, items: list[str]) -> Any:

@@ -76,6 +76,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _parse_q(text: str | None) -> list[float] | None:
     if text is None:
         return None
+    if not isinstance(text, str):  # argparse turns a lone "--" into []
+        raise ConfigError(f"--q must be comma-separated link angles in rad; got {text!r}")
     try:
         return [float(v) for v in text.replace("[", "").replace("]", "").split(",") if v.strip()]
     except ValueError:

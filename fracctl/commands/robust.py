@@ -28,6 +28,8 @@ from ._common import (
     add_set,
     default_out_dir,
     integer_arg,
+    interrupted_hint,
+    out_dir,
     parse_overrides,
     snapshot,
     written_line,
@@ -96,10 +98,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _read_uncertainty_file(path: str) -> dict[str, Any]:
+    from ..io import read_text
+
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"cannot read --uncertainty file {path!r}: {exc.strerror}") from exc
+        data = tomllib.loads(read_text(path, "--uncertainty file"))
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"--uncertainty file {path!r} is not valid TOML: {exc}") from exc
     table = data.get("uncertainty", data)
@@ -189,7 +191,8 @@ def run(args: argparse.Namespace) -> int:
             unc = None
         seed = args.seed if args.seed is not None else 0
         samples = args.samples if args.samples is not None else 100
-        out = Path(args.out) if args.out else default_out_dir(f"{model.name}-robust")
+        out = out_dir(args.out, default_out_dir(f"{model.name}-robust"))
+    interrupted_hint(args, out)
 
     if args.scheduler is not None:
         executor: Any = DaskExecutor(args.scheduler, workers=args.workers,

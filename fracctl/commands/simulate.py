@@ -30,6 +30,9 @@ from ._common import (
     written_line,
 )
 
+#: the finest figure resolution (dots per inch): the paper's figures at 2400 dpi are ~100 MB
+MAX_DPI = 2400
+
 HELP = "simulate a closed loop and write result.json, signals.npz, figures and summary.md"
 
 DESCRIPTION = """\
@@ -106,6 +109,9 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_with_overrides(args.scenario, args.overrides)
     if args.dpi <= 0:
         raise ConfigError(f"--dpi must be > 0; got {args.dpi}")
+    if args.dpi > MAX_DPI:
+        raise ConfigError(f"--dpi must be <= {MAX_DPI} (a figure of 100000 dpi needs "
+                          f"gigabytes); got {args.dpi}")
     out = out_dir(args.out, default_out_dir(scenario.name))
 
     # CasADi is loaded only for a valid request

@@ -23,6 +23,8 @@ from ._common import (
     add_set,
     default_out_dir,
     integer_arg,
+    interrupted_hint,
+    out_dir,
     parse_overrides,
     snapshot,
     written_line,
@@ -206,9 +208,13 @@ def _from_history(directory: Path) -> dict:
         lines = read_jsonl(path)
     except ValueError as exc:
         raise ConfigError(f"cannot resume: {exc}") from exc
-    if not lines or lines[0].get("type") != "header":
-        raise ConfigError(f"cannot resume: {path} has no header line")
-    return lines[0]
+    if not lines or not isinstance(lines[0], dict) or lines[0].get("type") != "header":
+        raise ConfigError(f"cannot resume: {path} does not start with a header line")
+    header = lines[0]
+    if not isinstance(header.get("scenario"), dict):
+        raise ConfigError(f"cannot resume: the header of {path} has no scenario table; "
+                          "the history is damaged")
+    return header
 
 
 def _restore_settings(cfg: dict, header: dict, *, keep_objective: bool) -> None:
@@ -260,11 +266,17 @@ def run(args: argparse.Namespace) -> int:
            "risk": args.risk, "plant_set": args.plant_set, "plant_samples": args.plant_samples}
     if args.resume is not None:
         header = _from_history(Path(args.resume))
-        if args.scenario is None and not overrides:
-            scenario = Scenario.from_dict(header["scenario"])
-        else:
-            scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
-        _restore_settings(cfg, header, keep_objective=args.objective is not None or bool(extra))
+        try:
+            if args.scenario is None and not overrides:
+                scenario = Scenario.from_dict(header["scenario"])
+            else:
+                scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
+            _restore_settings(cfg, header, keep_objective=args.objective is not None or bool(extra))
+        except (TypeError, KeyError, AttributeError, ValueError) as exc:
+            if isinstance(exc, ConfigError):
+                raise
+            raise ConfigError(f"cannot resume from {args.resume}: the header of its history "
+                              f"is damaged ({type(exc).__name__}: {exc})") from None
         out = None
     else:
         scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
@@ -273,6 +285,9 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_overrides(overrides)
     if args.resume is None and out is None:
         out = _fresh_default_dir(default_out_dir(f"tune-{scenario.name}"))
+    if out is not None:
+        out = out_dir(out, out)
+    interrupted_hint(args, args.resume if args.resume is not None else out)
     objective = cfg["objective"]
     if objective is None:
         objective = as_objective(args.objective, v_max=scenario.controller.v_max)

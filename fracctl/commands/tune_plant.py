@@ -63,7 +63,7 @@ def _header(directory: Path) -> dict:
         lines = read_jsonl(path)
     except ValueError as exc:
         raise ConfigError(f"cannot resume: {exc}") from exc
-    if not lines or lines[0].get("type") != "header":
+    if not lines or not isinstance(lines[0], dict) or lines[0].get("type") != "header":
         raise ConfigError(f"cannot resume: {path} has no header line")
     return lines[0]
 

@@ -390,6 +390,12 @@ def _planar_configuration(scenario: Any, q: Sequence[float] | None) -> dict:
     if ctrl.space == "task":
         J = np.asarray(jacobian_np(lengths, qv), dtype=float)
         J_hat = np.asarray(jacobian_np(ctrl.link_lengths, qv), dtype=float)
+        if not np.linalg.cond(J_hat) < 1e10:
+            raise ConfigError(
+                f"the task-space loop has no linearisation at q = {np.round(qv, 6).tolist()}: "
+                "the Jacobian is singular there (arm stretched or folded, q2 = 0 or pi); "
+                "choose another configuration (--q)"
+            )
         M = np.linalg.solve(J_hat, J)
         kappa = np.diag(M)
         config["J_hat_inv_J"] = M
@@ -453,13 +459,21 @@ def analyse(
     scenario = as_scenario(scenario)
     models, config = joint_models(scenario, q)
     hh = _sample_period(scenario.sim.h if h is None else h)
-    joints = tuple(
-        check_joint(
-            plant, inner, outer, joint=j + 1, min_damping=min_damping,
-            inner_min_damping=inner_min_damping, h=hh, **options,
+    try:
+        joints = tuple(
+            check_joint(
+                plant, inner, outer, joint=j + 1, min_damping=min_damping,
+                inner_min_damping=inner_min_damping, h=hh, **options,
+            )
+            for j, (plant, inner, outer) in enumerate(models)
         )
-        for j, (plant, inner, outer) in enumerate(models)
-    )
+    except (OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as exc:
+        c = scenario.controller
+        raise ConfigError(
+            f"the design check of {scenario.name!r} leaves the float range ({exc}): gains "
+            f"kd = {c.kd:g}, kp = {c.kp:g}, ki = {c.ki:g} or plant values out of a physical "
+            "range"
+        ) from None
     return DesignCheck(
         scenario.name, joints, config, float(min_damping), float(inner_min_damping), hh
     )

@@ -24,7 +24,9 @@ def check_workers(workers: object) -> int:
     """``workers`` as an integer >= 1; ``None`` gives :func:`default_workers`."""
     if workers is None:
         return default_workers()
-    return v.integer("workers", workers, 1)
+    from ..limits import MAX_WORKERS
+
+    return v.integer("workers", workers, 1, MAX_WORKERS)
 
 
 def lost_records(batch: Batch, attempts: int, why: str, *,

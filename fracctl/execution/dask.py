@@ -49,6 +49,12 @@ def check_address(address: object) -> str:
     """``"local"`` or ``"tcp://HOST:PORT"``; raise ConfigError naming the value otherwise."""
     if not isinstance(address, str):
         raise ConfigError(f"scheduler must be 'local' or tcp://HOST:PORT; got {address!r}")
+    if address.startswith("tls://"):
+        raise ConfigError(
+            f"scheduler {address!r}: tls:// needs certificates (a Dask security "
+            "configuration), which fracctl robust does not take; use tcp://HOST:PORT (for "
+            "example through an SSH tunnel)"
+        )
     if address == "local" or _ADDRESS.match(address):
         if address != "local":
             port = int(address.rsplit(":", 1)[1])

@@ -2,7 +2,8 @@
 :class:`LocalExecutor` (a pool of worker processes with retries).
 
 The pool's processes ignore SIGINT (Ctrl-C reaches the driver, which stops, keeps what it
-wrote and shuts the pool down), run one BLAS/OpenMP thread each, and get the evaluator spec
+wrote and shuts the pool down), exit when the driver is gone (even after a SIGKILL), run one
+BLAS/OpenMP thread each, and get the evaluator spec
 once from the pool initializer, which builds it. A worker that dies breaks the pool: the pool
 is restarted and unfinished batches are resubmitted up to ``max_attempts`` times, then
 reported as failed, never dropped. ``start_method="auto"`` (default) forks when the caller runs
@@ -60,16 +61,33 @@ class SerialExecutor(Executor):
 _WORKER_SPEC: EvaluatorSpec | None = None
 
 
-def _init_worker(spec: EvaluatorSpec) -> None:  # pragma: no cover - in the worker processes
-    """Pool initializer: ignore Ctrl-C (the driver handles it), keep the spec and build it once
-    (the compile or the load of the binary happens here)."""
+def _init_worker(spec: EvaluatorSpec, driver: int) -> None:  # pragma: no cover - in workers
+    """Pool initializer: ignore Ctrl-C (the driver handles it), die with the driver, keep the
+    spec and build it once (the compile or the load of the binary happens here)."""
     global _WORKER_SPEC
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with(driver)
     _WORKER_SPEC = spec
     try:
         build_cached(spec)
     except Exception:  # noqa: BLE001 - run_batch reports the failure per sample
         pass
+
+
+def _die_with(driver: int, period: float = 0.5) -> None:  # pragma: no cover - in workers
+    """Exit this worker as soon as ``driver`` (its parent) is gone, even when the driver was
+    killed with SIGKILL and could not shut the pool down: a daemon thread watches the parent
+    pid (an orphan is re-parented, so ``os.getppid()`` changes)."""
+    if os.getppid() != driver:
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(period)
+            if os.getppid() != driver:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="fracctl-driver-watch", daemon=True).start()
 
 
 def _warm(delay: float) -> int:
@@ -132,7 +150,7 @@ class LocalExecutor(Executor):
             max_workers=self.slots,
             mp_context=mp.get_context(method),
             initializer=_init_worker,
-            initargs=(self._spec,),
+            initargs=(self._spec, os.getpid()),
         )
 
     def open(self, spec: EvaluatorSpec) -> LocalExecutor:

@@ -18,8 +18,9 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from .._validate import finite_array
+from .._validate import finite_array, integer
 from ..errors import ConfigError
+from ..limits import check_length
 from .approximations import validate_band
 
 __all__ = ["FrequencyResponse", "NyquistData", "Margins", "margins", "to_frd", "omega_grid"]
@@ -245,4 +246,5 @@ def margins(response: Any, omega_range: tuple[float, float], n: int = 4000) -> M
         Points of the log grid (crossings closer than the grid spacing can be missed).
     """
     wb, wh = validate_band(omega_range)
-    return _margins(response, wb, wh, int(n))
+    n = check_length("n (frequency points)", integer("n (frequency points)", n, 16), 10**7)
+    return _margins(response, wb, wh, n)

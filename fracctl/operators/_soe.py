@@ -214,6 +214,7 @@ def soe_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEModes:
         best = rel
         du *= 0.85
     raise ConfigError(
-        f"tol must be reachable by the sum-of-exponentials rule (about 1e-14 or more); got "
-        f"{tol!r} (best relative weight error {rel:.2e} with {lam.size} modes)"
+        f"the sum-of-exponentials memory does not reach tol = {tol!r} over a horizon of "
+        f"{n_steps} steps (best relative weight error {rel:.2e} with {lam.size} modes); shorten "
+        "the horizon (duration / h) or loosen the tolerance"
     )

@@ -69,7 +69,8 @@ def family_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEMode
     Raises
     ------
     ConfigError
-        If the measured weight error exceeds ``tol`` (a tolerance below about 1e-13).
+        If the measured weight error exceeds ``tol`` (below about 1e-13, or a horizon of more
+        than about 2e6 steps at 1e-10).
     """
     u, fast, s_cut = _split(recent, n_steps, tol)
     du = float(u[1] - u[0])
@@ -96,8 +97,9 @@ def family_modes(alpha: float, recent: int, n_steps: int, tol: float) -> SOEMode
     rel = _max_rel_error(lam, c_all, taps, exact, recent, n_steps, 0) if n_steps > recent else 0.0
     if not rel <= tol:
         raise ConfigError(
-            f"tol must be reachable by the fixed-shape sum-of-exponentials rule (about 1e-13 or "
-            f"more); got {tol!r} (relative weight error {rel:.2e} at order {alpha!r})"
+            f"the fixed-shape sum-of-exponentials memory does not reach tol = {tol!r} over a "
+            f"horizon of {n_steps} steps (relative weight error {rel:.2e} at order {alpha!r}); "
+            "shorten the horizon (sim.duration / sim.h) or loosen the tolerance"
         )
     tail_l1 = float(np.sum(np.abs(exact[recent + 1 :])))
     for arr in (lam, c_all, taps):

@@ -16,6 +16,7 @@ import numpy as np
 
 from .._validate import real
 from ..errors import OrderError
+from ..limits import check_length
 from ._checks import check_count
 
 __all__ = ["gl_weights", "bdf2_weights"]
@@ -41,7 +42,7 @@ def gl_weights(alpha: float, n: int) -> np.ndarray:
         Shape ``(n,)``.
     """
     a = real("alpha", alpha, OrderError)
-    n = check_count("n (number of weights)", n, 1)
+    n = check_length("n (number of weights)", check_count("n (number of weights)", n, 1))
     w = np.empty(n)
     w[0] = 1.0
     if n > 1:

@@ -165,6 +165,9 @@ def fracdiff(
     arr = finite_array("x (the signal)", x)
     if arr.ndim == 0:
         raise DimensionError("x must have at least one dimension (the time axis); got a scalar")
+    if isinstance(axis, bool) or not isinstance(axis, Integral) or not -arr.ndim <= axis < arr.ndim:
+        raise DimensionError(f"axis must be an integer in [{-arr.ndim}, {arr.ndim - 1}] for x "
+                             f"of shape {arr.shape}; got {axis!r}")
     arr = np.moveaxis(arr, axis, -1)
     n = arr.shape[-1]
     caputo = kind == "caputo" and a > 0.0
@@ -174,7 +177,13 @@ def fracdiff(
             f"x must have at least {need} samples for kind {kind!r}, scheme {scheme!r}, "
             f"alpha = {a:g}" + (f" and correction {d}" if scheme == "bdf2" else "") + f"; got {n}"
         )
-    scale = h ** (-a)
+    try:
+        scale = h ** (-a)
+    except OverflowError:
+        scale = math.inf
+    if not math.isfinite(scale):
+        raise ConfigError(f"h^-alpha = {h:g}^{-a:g} is beyond the float range; use a larger h "
+                          "(or rescale time)")
     j = np.arange(n, dtype=float)
     z = arr
     if caputo:  # remove the Taylor polynomial of eq (5): x(0) and, for alpha > 1, x'(0) t

@@ -66,12 +66,9 @@ class FJEDREvaluator:
     def _install_binary(self) -> None:
         if not self.binary or not self.binary_name:
             return
-        from ..io import write_bytes
-        from ..simulation import cache_dir
+        from ..simulation.cache import install
 
-        target = cache_dir() / self.binary_name
-        if not target.exists():
-            write_bytes(target, self.binary)
+        install(self.binary_name, self.binary)
 
     def prepare(self, entries: Sequence[Mapping[str, Any]]) -> list[Exception | None]:
         """In the driver, before dispatch: validate each entry (the exception, or None) and
@@ -162,6 +159,18 @@ class FJEDRPlant:
                         name: str | None = None) -> FJEDRPlant:
         """The plant with tunable and/or uncertain values set."""
         return FJEDRPlant(with_values(self.scenario, values, name=name), threads=self.threads)
+
+    def check_objective(self, objective: Any) -> None:
+        """ConfigError when the objective or a constraint names no simulation metric (the
+        registry :data:`fracctl.metrics.METRICS`), before any candidate is simulated."""
+        from ..errors import ConfigError
+        from ..metrics import METRICS
+
+        names = [objective.metric, *(c.metric for c in objective.constraints)]
+        unknown = [n for n in names if n not in METRICS]
+        if unknown:
+            raise ConfigError(f"unknown metric {unknown[0]!r} in the objective or a constraint; "
+                              f"known: {', '.join(sorted(METRICS))}")
 
     def gates(self, *, searched: Sequence[str] = (), **options: Any) -> StabilityTests:
         """The stability tests of a candidate (:class:`StabilityTests`; ``options`` go to it).

@@ -27,7 +27,8 @@ from .. import __version__
 from .. import _validate as v
 from ..errors import ConfigError
 from ..execution import Batch, Executor, make_executor
-from ..io import append_jsonl, read_jsonl, to_jsonable, write_json
+from ..io import append_jsonl, read_jsonl, read_text, to_jsonable, write_json
+from ..limits import check_samples as check_samples_limit
 from ..progress import ProgressReporter
 from ..uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
@@ -182,14 +183,25 @@ def _manifest(model: Model, unc: Uncertainty, seed: int, samples: int) -> dict[s
     )
 
 
-def _check_resume(out: Path, manifest: dict[str, Any]) -> dict[str, Any]:
-    path = out / STUDY_FILE
+def _load_manifest(out: Path) -> dict[str, Any]:
+    """``study.json`` of ``out`` as a dict with an integer ``samples`` (ConfigError if not)."""
+    path = Path(out) / STUDY_FILE
     if not path.is_file():
         raise ConfigError(f"--resume {out}: no {STUDY_FILE} there; not a fracctl robust study")
     try:
-        old = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ConfigError(f"--resume {out}: cannot read {STUDY_FILE}: {exc}") from exc
+        old = json.loads(read_text(path, STUDY_FILE))
+    except ValueError as exc:
+        raise ConfigError(f"--resume {out}: {STUDY_FILE} is not valid JSON ({exc})") from None
+    samples = old.get("samples", 0) if isinstance(old, dict) else None
+    if not isinstance(old, dict) or isinstance(samples, bool) or not isinstance(samples, int) \
+            or samples < 0:
+        raise ConfigError(f"--resume {out}: {STUDY_FILE} is damaged (not a study manifest "
+                          f"with a number of samples)")
+    return old
+
+
+def _check_resume(out: Path, manifest: dict[str, Any]) -> dict[str, Any]:
+    old = _load_manifest(out)
     for key in ("model", "uncertainty", "seed"):
         if old.get(key) != manifest.get(key):
             raise ConfigError(
@@ -202,6 +214,20 @@ def _check_resume(out: Path, manifest: dict[str, Any]) -> dict[str, Any]:
             f"got {manifest['samples']}"
         )
     return old
+
+
+def _check_support(model: Model, unc: Uncertainty, nominal: Mapping[str, Any]) -> None:
+    """Refuse, before any sample runs, an uncertainty whose bounds give invalid plants (e.g. a
+    range of negative resistances): each parameter at each end of its range."""
+    for spec in unc.parameters:
+        if spec.distribution != "range" or spec.name not in nominal:
+            continue
+        for end in (spec.low, spec.high):
+            try:
+                model.apply({spec.name: np.full_like(np.asarray(nominal[spec.name], float), end)})
+            except ConfigError as exc:
+                raise ConfigError(f"uncertainty of {spec.name}: its range [{spec.low:g}, "
+                                  f"{spec.high:g}] reaches invalid plants ({exc})") from None
 
 
 def robust(
@@ -274,6 +300,9 @@ def robust(
     if not unc.parameters:
         raise ConfigError("uncertainty lists no parameters; nothing to sample")
     nominal = model.nominal()
+    check_samples_limit(samples, sum(int(np.size(nominal[p.name])) for p in unc.parameters
+                                     if p.name in nominal))
+    _check_support(model, unc, nominal)
     manifest = _manifest(model, unc, seed, samples)
     if resume is not None and not isinstance(resume, bool):  # resume=DIR, as tune takes it
         if out is not None and Path(out) != Path(resume):
@@ -285,7 +314,7 @@ def robust(
         if out_path is None:
             raise ConfigError("resume needs the study directory (out=DIR / --resume DIR)")
         _check_resume(out_path, manifest)
-        previous = _read_log(out_path / SAMPLES_FILE)
+        previous = _read_log(out_path / SAMPLES_FILE, samples)
     elif out_path is not None and (
         (out_path / STUDY_FILE).exists() or (out_path / SAMPLES_FILE).exists()
     ):
@@ -377,9 +406,10 @@ def robust(
     return result
 
 
-def _read_log(path: Path) -> list[dict[str, Any]]:
+def _read_log(path: Path, samples: int) -> list[dict[str, Any]]:
     """Records of ``samples.jsonl``; a torn last line (an interrupted write) is cut off so that
-    appending continues on a line boundary."""
+    appending continues on a line boundary; a line that is not a sample record of this study
+    (index in [0, samples)) is damage (ConfigError)."""
     if not path.exists():
         return []
     data = path.read_bytes()
@@ -387,9 +417,15 @@ def _read_log(path: Path) -> list[dict[str, Any]]:
         with open(path, "r+b") as fh:
             fh.truncate(data.rfind(b"\n") + 1)
     try:
-        return read_jsonl(path)
+        records = read_jsonl(path)
     except ValueError as exc:
         raise ConfigError(f"--resume: {exc}; the study log is damaged") from exc
+    for n, rec in enumerate(records, 1):
+        index = rec.get("index") if isinstance(rec, dict) else None
+        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < samples:
+            raise ConfigError(f"--resume: record {n} of {path} is not a sample of this study "
+                              f"(index in [0, {samples})); the study log is damaged")
+    return records
 
 
 def _as_model(scenario: Any) -> Model:
@@ -419,8 +455,5 @@ def load_records(out: str | os.PathLike) -> list[dict[str, Any]]:
 
 
 def read_study(out: str | os.PathLike) -> Mapping[str, Any]:
-    """``study.json`` of a study directory."""
-    path = Path(out) / STUDY_FILE
-    if not path.is_file():
-        raise ConfigError(f"{out}: no {STUDY_FILE}; not a fracctl robust study")
-    return json.loads(path.read_text(encoding="utf-8"))
+    """``study.json`` of a study directory (ConfigError when missing or damaged)."""
+    return _load_manifest(Path(out))

@@ -2,9 +2,10 @@
 
 The compiled path is the native loop (:mod:`fracctl.simulation.native`): the step's C code and
 a C driver that runs it N times and evaluates the sample at t_N once more (so metrics cover the
-N + 1 samples t_0 .. t_N), one shared object under :func:`cache_dir` named
-``fracctl_<cache_key>.so`` (:func:`fracctl.simulation.structure.cache_key`), written atomically
-(temp file + rename) so that parallel processes never see half a file.  Without a C compiler
+N + 1 samples t_0 .. t_N), one shared object in the private cache directory
+(:mod:`fracctl.simulation.cache`) named ``fracctl_<cache_key>.so``
+(:func:`fracctl.simulation.structure.cache_key`), written atomically with a record of its size
+and hash, and loaded only when both match.  Without a C compiler
 the CasADi virtual machine runs :func:`build_loops`: ``run_metrics``, a mapaccum over chunks of
 a mapaccum of ``chunk`` steps that returns only its last state, plus the remainder steps, plus
 the final sample; ``run_signals`` also returns every sample's signals.
@@ -14,13 +15,21 @@ from __future__ import annotations
 
 import os
 import shutil
-import sys
-import tempfile
 import time
 from pathlib import Path
 
 import casadi as ca
 
+from .cache import (
+    build_dir,
+    cache_dir,
+    clean_stale_builds,
+    notice,
+    private_cache_dir,
+    record,
+    remove_entry,
+    verified,
+)
 from .layout import layouts, signal_layout
 from .native import CFLAGS, NativeLoop, compile_library, write_source
 from .step import build_step
@@ -98,12 +107,6 @@ def build_loops(st: SimStructure):
     return funcs, pl, sl
 
 
-def cache_dir() -> Path:
-    """``$FRACCTL_CACHE`` or ``~/.cache/fracctl`` (created on demand)."""
-    env = os.environ.get("FRACCTL_CACHE")
-    return Path(env) if env else Path.home() / ".cache" / "fracctl"
-
-
 def binary_path(structure: SimStructure) -> Path:
     """Where the compiled binary of ``structure`` lives in the cache (it may not exist yet)."""
     return cache_dir() / f"fracctl_{structure.key()}.so"
@@ -134,36 +137,48 @@ def compile_functions(st: SimStructure):
     ``info`` has ``compiled`` (bool), ``cached`` (bool), ``path``, ``build_s``, ``compile_s``.
     """
     key = st.key()
-    so = binary_path(st)
+    directory = private_cache_dir()
+    clean_stale_builds(directory)
+    so = directory / f"fracctl_{key}.so"
     sizes = loop_sizes(st)
-    info = {"compiled": True, "cached": so.exists(), "path": str(so), "build_s": 0.0,
+    info = {"compiled": True, "cached": False, "path": str(so), "build_s": 0.0,
             "compile_s": 0.0, "key": key}
-    if so.exists():
+    why = verified(so, key)
+    if why is None:
         try:
+            info["cached"] = True
             return {"native": NativeLoop(so, sizes)}, info
-        except RuntimeError:  # a corrupt or foreign file: rebuild
-            info["cached"] = False
+        except RuntimeError as exc:  # verified but not loadable (another CasADi build)
+            why, info["cached"] = f"it does not load: {exc}", False
+    if why != "missing":
+        notice(f"cached simulator {so} not used ({why}); rebuilding it")
+        remove_entry(so)
     cc = c_compiler()
     if cc is None:
-        print("fracctl: no C compiler found; simulating with the CasADi virtual machine "
-              "(slower)", file=sys.stderr)
+        notice("no C compiler found; simulating with the CasADi virtual machine (slower)")
         return _vm_functions(st, info)
     t0 = time.perf_counter()
     step, _, _ = build_step(st)
     info["build_s"] = time.perf_counter() - t0
-    so = _writable(so)
-    info["path"] = str(so)
     t1 = time.perf_counter()
-    with tempfile.TemporaryDirectory(dir=so.parent, prefix=".build_") as tmp:
-        src = Path(tmp) / f"fracctl_{key}.c"
-        write_source(step, src)
-        out = Path(tmp) / so.name
-        proc = compile_library(cc, src, out)
-        if proc.returncode != 0:
-            print(f"fracctl: C compilation failed ({proc.stderr.strip()[:200]}); simulating with "
-                  "the CasADi virtual machine", file=sys.stderr)
-            return _vm_functions(st, info)
-        os.replace(out, so)  # atomic: parallel builders race harmlessly
+    try:
+        with build_dir(directory) as tmp:
+            src = Path(tmp) / f"fracctl_{key}.c"
+            write_source(step, src)
+            out = Path(tmp) / so.name
+            proc = compile_library(cc, src, out)
+            if proc.returncode != 0 or not out.is_file() or out.stat().st_size == 0:
+                why = (proc.stderr.strip()[:200] or f"exit {proc.returncode}" if proc.returncode
+                       else f"{cc} exited 0 but wrote no library")
+                notice(f"C compilation failed ({why}); simulating with the CasADi virtual "
+                       "machine")
+                return _vm_functions(st, info)
+            os.replace(out, so)  # atomic: parallel builders race harmlessly
+        record(so, key)
+    except OSError as exc:  # a full or read-only disk under the cache
+        notice(f"cannot build in {directory} ({exc.strerror or exc}); simulating with the "
+               "CasADi virtual machine")
+        return _vm_functions(st, info)
     info["compile_s"] = time.perf_counter() - t1
     return {"native": NativeLoop(so, sizes)}, info
 
@@ -174,19 +189,3 @@ def _vm_functions(st: SimStructure, info: dict):
     info.update(compiled=False, cached=False, path=None,
                 build_s=info["build_s"] + time.perf_counter() - t0)
     return {k: funcs[k] for k in FUNCTION_NAMES}, info
-
-
-def _writable(so: Path) -> Path:
-    """``so``, or the same name in a per-user temporary directory when the cache is read-only."""
-    try:
-        so.parent.mkdir(parents=True, exist_ok=True)
-        if not os.access(so.parent, os.W_OK):
-            raise PermissionError(so.parent)
-        return so
-    except OSError:
-        uid = os.getuid() if hasattr(os, "getuid") else "user"
-        fallback = Path(tempfile.gettempdir()) / f"fracctl-cache-{uid}"
-        print(f"fracctl: cache directory {so.parent} is not writable; using {fallback} "
-              "(set FRACCTL_CACHE)", file=sys.stderr)
-        fallback.mkdir(parents=True, exist_ok=True)
-        return fallback / so.name

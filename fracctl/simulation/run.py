@@ -8,7 +8,9 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, FracctlError, SimulationDiverged
+from ..limits import check_signals
 from ..scenario import Scenario, as_scenario
+from .codegen import loop_sizes
 from .result import SimResult
 from .simulator import _SIMULATORS, CompiledSimulator, get_simulator
 from .structure import SimStructure
@@ -71,6 +73,8 @@ def simulate(
     sc = as_scenario(scenario)
     t0 = time.perf_counter()
     structure = SimStructure.from_scenario(sc)
+    if signals:  # the signals of every step, plus t, held in memory at once
+        check_signals(structure.n_steps, loop_sizes(structure)[2] + 1)
     fresh = simulator is None and structure.key() not in _SIMULATORS
     sim = simulator or get_simulator(structure)
     t1 = time.perf_counter()

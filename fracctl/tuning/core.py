@@ -8,6 +8,7 @@ Details: ``docs/methods-tuning.md``.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import time
@@ -19,6 +20,7 @@ from .. import _validate as v
 from .._validate import positive
 from ..errors import ConfigError, TuningError
 from ..io import to_jsonable, write_json, write_text
+from ..limits import check_budget as budget_limit
 from ..plants import as_plant
 from ..polynomial import FOPolynomial
 from ..progress import ProgressReporter
@@ -227,6 +229,7 @@ def tune(
     robust = _robust_mode(plant, nominal)
     budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
                           if budget is None else budget)
+    budget_limit(budget)
     sp = _space_of(plant, space, robust)
     obj: Objective = as_objective(objective, None, base=plant.default_objective())
     if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
@@ -264,6 +267,7 @@ def tune(
                                                 if k not in _RUN_ONLY}}
     history = History(None if directory is None else directory / HISTORY_NAME, header,
                       resume=resume is not None)
+    _check_no_shrink(directory if resume is not None else None, budget)
 
     def margins_of(cand: Mapping[str, float]) -> Mapping[str, Any]:
         return tests({**reference, **cand})
@@ -376,6 +380,24 @@ def _certify_options(certify: Any, certify_seed: Any, seed: int, scheduler: Any,
     return {"samples": int(certify), "seed": cs,
             "executor": None if scheduler in (None, "local") else scheduler,
             "workers": workers, "progress": progress}
+
+
+def _check_no_shrink(directory: Path | None, budget: int) -> None:
+    """Refuse to resume a run with a smaller budget than the one it already finished with: its
+    result would be replaced by the best of fewer candidates."""
+    if directory is None or not (directory / "tuning.json").is_file():
+        return
+    try:
+        done = json.loads((directory / "tuning.json").read_text(encoding="utf-8"))
+        previous = done["settings"]["budget"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return  # no finished settings to protect (a partial or damaged file)
+    if isinstance(previous, int) and not isinstance(previous, bool) and budget < previous:
+        raise ConfigError(
+            f"--resume {os.fspath(directory)}: the run there finished with budget {previous}; "
+            f"a budget of {budget} would replace its result with the best of fewer candidates; "
+            f"give --budget >= {previous}"
+        )
 
 
 def _check_delta(name: str, value: object) -> float:

@@ -90,7 +90,7 @@ def _root_limit(p: FOPolynomial, degree: float, how: str) -> None:
     """Refuse to root a polynomial of ``degree`` above :data:`MAX_ROOT_DEGREE`."""
     if degree <= MAX_ROOT_DEGREE:
         return
-    n = float(degree)
+    n = float(min(degree, 10**300))  # an exact integer degree may exceed the float range
     capped = min(n, 1e30)  # the estimate only; no overflow
     seconds, gib = 8e-9 * capped**3, 32.0 * capped**2 / 2**30
     raise ResourceLimitError(

@@ -99,7 +99,7 @@ def test_docstring_check_finds_what_is_missing():
 
 
 #: Folders of docs/ that the Sphinx build writes (absent from a clean checkout).
-_BUILT_BY_SPHINX = ("_generated/", "api/")
+_BUILT_BY_SPHINX = {"_generated", "api"}
 
 _LINK = re.compile(r"!?\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
 
@@ -112,7 +112,7 @@ def broken_links(path: Path) -> list[str]:
         if re.match(r"^[a-z][a-z0-9+.-]*:", target) or target.startswith("#"):
             continue
         file = target.split("#", 1)[0]
-        if file.startswith(_BUILT_BY_SPHINX):  # written by the build; the -W build checks those
+        if _BUILT_BY_SPHINX & set(Path(file).parts):  # written by the build; the -W build checks those
             continue
         if not (path.parent / file).exists():
             shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path

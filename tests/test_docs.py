@@ -112,7 +112,7 @@ def broken_links(path: Path) -> list[str]:
         if re.match(r"^[a-z][a-z0-9+.-]*:", target) or target.startswith("#"):
             continue
         file = target.split("#", 1)[0]
-        if _BUILT_BY_SPHINX & set(Path(file).parts):  # written by the build; the -W build checks those
+        if _BUILT_BY_SPHINX & set(Path(file).parts):  # written by the build, checked by -W
             continue
         if not (path.parent / file).exists():
             shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path

@@ -21,6 +21,8 @@ KEYWORDS_ARE_DATA = {
     "FrequencyResponse.plot": "matplotlib keywords",
     "NyquistData.plot": "matplotlib keywords",
     "SimResult.plot": "matplotlib keywords",
+    "bode_figure": "matplotlib keywords of the lines",
+    "nyquist_figure": "matplotlib keywords of the curve",
 }
 
 

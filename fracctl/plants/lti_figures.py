@@ -23,7 +23,8 @@ def _label(name: str) -> str:
 def _fig(nrows: int = 1):
     import matplotlib.pyplot as plt
 
-    return plt.subplots(nrows, 1, figsize=(7.0, 3.2 * nrows + 0.6), sharex=True, squeeze=False)
+    return plt.subplots(nrows, 1, figsize=(7.0, 3.2 * nrows + 0.6), sharex=True, squeeze=False,
+                        layout="constrained")
 
 
 def plot_step(runs: Mapping[str, Any]) -> Any:
@@ -94,7 +95,7 @@ def plot_nyquist(runs: Mapping[str, Any]) -> Any:
     """Nyquist diagram of L = C G with the unit circle around -1 scaled by 1/Ms."""
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.0, 6.0))
+    fig, ax = plt.subplots(figsize=(6.0, 6.0), layout="constrained")
     w = _omega(runs)
     for name, run in runs.items():
         g = _loop(run).frequency_response(w)

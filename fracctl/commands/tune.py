@@ -198,19 +198,10 @@ def _fresh_default_dir(base: Path) -> Path:
 
 
 def _from_history(directory: Path) -> dict:
-    from ..io import read_jsonl
-    from ..tuning.history import HISTORY_NAME
+    from ..tuning.history import HISTORY_NAME, read_header
 
+    header = read_header(directory)
     path = directory / HISTORY_NAME
-    if not path.is_file():
-        raise ConfigError(f"cannot resume: no {HISTORY_NAME} in {str(directory)!r}")
-    try:
-        lines = read_jsonl(path)
-    except ValueError as exc:
-        raise ConfigError(f"cannot resume: {exc}") from exc
-    if not lines or not isinstance(lines[0], dict) or lines[0].get("type") != "header":
-        raise ConfigError(f"cannot resume: {path} does not start with a header line")
-    header = lines[0]
     if not isinstance(header.get("scenario"), dict):
         raise ConfigError(f"cannot resume: the header of {path} has no scenario table; "
                           "the history is damaged")

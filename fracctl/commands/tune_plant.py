@@ -53,19 +53,9 @@ def is_plant_run(args: argparse.Namespace) -> bool:
 
 
 def _header(directory: Path) -> dict:
-    from ..io import read_jsonl
-    from ..tuning.history import HISTORY_NAME
+    from ..tuning.history import read_header
 
-    path = directory / HISTORY_NAME
-    if not path.is_file():
-        raise ConfigError(f"cannot resume: no {HISTORY_NAME} in {str(directory)!r}")
-    try:
-        lines = read_jsonl(path)
-    except ValueError as exc:
-        raise ConfigError(f"cannot resume: {exc}") from exc
-    if not lines or not isinstance(lines[0], dict) or lines[0].get("type") != "header":
-        raise ConfigError(f"cannot resume: {path} has no header line")
-    return lines[0]
+    return read_header(directory)
 
 
 def _plant(args: argparse.Namespace, header: dict | None) -> Any:

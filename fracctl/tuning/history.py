@@ -16,7 +16,7 @@ from typing import Any
 from ..errors import ConfigError
 from ..io import append_jsonl, read_jsonl, to_jsonable
 
-__all__ = ["History", "HISTORY_NAME"]
+__all__ = ["History", "HISTORY_NAME", "read_header"]
 
 #: File name of the history inside a tuning directory.
 HISTORY_NAME = "history.jsonl"
@@ -118,3 +118,24 @@ class History:
         """Records in the order they were first added."""
         for key in self._order:
             yield self._records[key]
+
+
+def read_header(directory: str | os.PathLike) -> dict:
+    """The header line of ``directory``'s history (what ``--resume DIR`` restores).
+
+    Raises
+    ------
+    ConfigError
+        When the directory has no history, the file does not parse, or its first line is not
+        a header.
+    """
+    path = Path(directory) / HISTORY_NAME
+    if not path.is_file():
+        raise ConfigError(f"cannot resume: no {HISTORY_NAME} in {str(directory)!r}")
+    try:
+        lines = read_jsonl(path)
+    except ValueError as exc:
+        raise ConfigError(f"cannot resume: {exc}") from exc
+    if not lines or not isinstance(lines[0], dict) or lines[0].get("type") != "header":
+        raise ConfigError(f"cannot resume: {path} does not start with a header line")
+    return lines[0]

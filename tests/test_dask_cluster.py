@@ -192,7 +192,7 @@ def test_losing_every_worker_reports_the_rest_failed_and_resume_completes(cluste
     assert counts["failed"] > 0 and counts["ok"] > 0 and counts["ok"] + counts["failed"] == 40
     assert all("no Dask worker connected for 2 s" in f["error"] for f in res.failed)
     # resume on the local executor: the failed samples are re-run, the result is complete
-    done = robust(model, unc, samples=40, seed=3, executor="serial", out=out, resume=True,
+    done = robust(model, unc, samples=40, seed=3, executor="serial", resume=out,
                   figures=False)
     assert done.timings["simulated"] == counts["failed"]
     assert done.summary["counts"]["ok"] == 40

@@ -228,13 +228,13 @@ def test_resume_runs_only_missing_and_failed_samples(tmp_path):
     (out / "robust.json").unlink()
     kept = {json.loads(x)["index"] for x in lines[:15]}
     failed_kept = {json.loads(x)["index"] for x in lines[:15] if '"failed"' in x}
-    res = robust(model(), unc, samples=40, seed=5, executor="serial", out=out, resume=True,
+    res = robust(model(), unc, samples=40, seed=5, executor="serial", resume=out,
                  figures=False)
     assert res.timings["simulated"] == 40 - len(kept) + len(failed_kept)
     assert res.records == full.records
     assert res.summary == full.summary
     # raising the sample count on resume extends the study with identical first samples
-    more = robust(model(), unc, samples=50, seed=5, executor="serial", out=out, resume=True,
+    more = robust(model(), unc, samples=50, seed=5, executor="serial", resume=out,
                   figures=False)
     assert more.timings["simulated"] == 10 + len(full.failed)
     assert more.records[:40] == full.records
@@ -269,11 +269,11 @@ def test_existing_study_is_not_overwritten_and_resume_checks_it(tmp_path):
     with pytest.raises(ConfigError, match=r"already holds a robust study; use --resume"):
         robust(model(), 10, samples=3, seed=0, executor="serial", out=out)
     with pytest.raises(ConfigError, match=r"seed differs from the study's"):
-        robust(model(), 10, samples=3, seed=1, executor="serial", out=out, resume=True)
+        robust(model(), 10, samples=3, seed=1, executor="serial", resume=out)
     with pytest.raises(ConfigError, match=r"samples must be >= the study's 3; got 2"):
-        robust(model(), 10, samples=2, seed=0, executor="serial", out=out, resume=True)
+        robust(model(), 10, samples=2, seed=0, executor="serial", resume=out)
     with pytest.raises(ConfigError, match=r"no study.json there"):
-        robust(model(), 10, samples=3, executor="serial", out=tmp_path / "x", resume=True)
+        robust(model(), 10, samples=3, executor="serial", resume=tmp_path / "x")
     assert (out / "samples.jsonl").read_text() == before
 
 
@@ -304,3 +304,14 @@ def test_resume_takes_the_directory_like_tune(tmp_path):
     with pytest.raises(ConfigError, match="either out=DIR or resume=DIR"):
         robust(model(), unc, samples=8, seed=3, executor="serial", out=tmp_path / "x",
                resume=tmp_path)
+
+
+def test_resume_true_with_out_still_works_and_warns(tmp_path):
+    unc = Uncertainty.from_dict({"parameters": ["R", "k_b"], "percent": 10}, KNOWN)
+    first = robust(model(), unc, samples=5, seed=2, executor="serial", out=tmp_path,
+                   figures=False)
+    with pytest.warns(DeprecationWarning, match=r"resume=True, out=DIR\) is deprecated"):
+        again = robust(model(), unc, samples=5, seed=2, executor="serial", out=tmp_path,
+                       resume=True, figures=False)
+    assert again.timings["simulated"] == len(first.failed)  # only the failed ones re-run
+    assert again.summary == first.summary

@@ -117,7 +117,7 @@ def test_interrupted_study_resumes_to_the_uninterrupted_result(tmp_path):
     assert not (out / "robust.json").exists()  # the summary is written only at the end
     model = FunctionModel("slow", NOMINAL, slow_metrics)
     unc = Uncertainty.uniform(10, tuple(NOMINAL))
-    res = robust(model, unc, samples=40, seed=12, executor="serial", out=out, resume=True,
+    res = robust(model, unc, samples=40, seed=12, executor="serial", resume=out,
                  figures=False)
     assert res.timings["simulated"] == 40 - done
     for i, rec in enumerate(res.records):  # every sample: its own (seed, index) draw, once

@@ -137,14 +137,10 @@ def _short_summary(res: Any) -> str:
     return "\n".join(lines)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run ``fracctl robust``; return the exit code."""
-    from ..execution import DaskExecutor, LocalExecutor, check_address
-    from ..robustness import study
-    from ..robustness.scenario_model import ScenarioModel
-    from ..uncertainty import Uncertainty
+def _check_args(args: argparse.Namespace) -> None:
+    """Refuse bad option values before anything is read or built."""
+    from ..execution import check_address
 
-    overrides = parse_overrides(args.overrides)
     if args.percent is not None and args.uncertainty is not None:
         raise ConfigError("give either --percent or --uncertainty, not both")
     if args.percent is not None and not (0 <= args.percent < 100) or (
@@ -162,36 +158,60 @@ def run(args: argparse.Namespace) -> int:
     if not (args.connect_timeout > 0 and math.isfinite(args.connect_timeout)):
         raise ConfigError(f"--connect-timeout must be > 0; got {args.connect_timeout:g}")
 
-    if args.resume is not None:
-        if args.out is not None and Path(args.out) != Path(args.resume):
-            raise ConfigError("--resume DIR continues DIR; do not give a different --out")
-        manifest = study.read_study(args.resume)
-        model = ScenarioModel.from_manifest(manifest.get("model", {}))
-        if args.scenario is not None or overrides or args.percent is not None \
-                or args.uncertainty is not None or args.seed is not None:
-            raise ConfigError(
-                "--resume DIR takes the scenario, uncertainty and seed from DIR/study.json; "
-                "give only --samples (to extend), --scheduler, --workers, --batch-size"
-            )
-        unc = Uncertainty.from_dict(manifest.get("uncertainty"), model.known)
-        seed = int(manifest.get("seed", 0))
-        samples = args.samples if args.samples is not None else int(manifest.get("samples", 0))
-        out = Path(args.resume)
+
+def _resumed_study(args: argparse.Namespace, overrides: dict) -> tuple:
+    """(model, uncertainty, seed, samples, out) of the study in ``--resume DIR``."""
+    from ..robustness import study
+    from ..robustness.scenario_model import ScenarioModel
+    from ..uncertainty import Uncertainty
+
+    if args.out is not None and Path(args.out) != Path(args.resume):
+        raise ConfigError("--resume DIR continues DIR; do not give a different --out")
+    manifest = study.read_study(args.resume)
+    model = ScenarioModel.from_manifest(manifest.get("model", {}))
+    if args.scenario is not None or overrides or args.percent is not None \
+            or args.uncertainty is not None or args.seed is not None:
+        raise ConfigError(
+            "--resume DIR takes the scenario, uncertainty and seed from DIR/study.json; "
+            "give only --samples (to extend), --scheduler, --workers, --batch-size"
+        )
+    unc = Uncertainty.from_dict(manifest.get("uncertainty"), model.known)
+    seed = int(manifest.get("seed", 0))
+    samples = args.samples if args.samples is not None else int(manifest.get("samples", 0))
+    return model, unc, seed, samples, Path(args.resume)
+
+
+def _new_study(args: argparse.Namespace, overrides: dict) -> tuple:
+    """(model, uncertainty, seed, samples, out) of a new study from the options."""
+    from ..robustness.scenario_model import ScenarioModel
+    from ..uncertainty import Uncertainty
+
+    if args.scenario is None:
+        raise ConfigError("give a SCENARIO (paper-sim1, paper-sim2 or a .toml file), "
+                          "or --resume DIR")
+    model = ScenarioModel.from_scenario(args.scenario, overrides=overrides)
+    if args.percent is not None:
+        unc = model.uniform_uncertainty(args.percent)
+    elif args.uncertainty is not None:
+        unc = Uncertainty.from_dict(_read_uncertainty_file(args.uncertainty), model.known,
+                                    model.default_parameters)
     else:
-        if args.scenario is None:
-            raise ConfigError("give a SCENARIO (paper-sim1, paper-sim2 or a .toml file), "
-                              "or --resume DIR")
-        model = ScenarioModel.from_scenario(args.scenario, overrides=overrides)
-        if args.percent is not None:
-            unc = model.uniform_uncertainty(args.percent)
-        elif args.uncertainty is not None:
-            unc = Uncertainty.from_dict(_read_uncertainty_file(args.uncertainty), model.known,
-                                        model.default_parameters)
-        else:
-            unc = None
-        seed = args.seed if args.seed is not None else 0
-        samples = args.samples if args.samples is not None else 100
-        out = out_dir(args.out, default_out_dir(f"{model.name}-robust"))
+        unc = None
+    seed = args.seed if args.seed is not None else 0
+    samples = args.samples if args.samples is not None else 100
+    out = out_dir(args.out, default_out_dir(f"{model.name}-robust"))
+    return model, unc, seed, samples, out
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fracctl robust``; return the exit code."""
+    from ..execution import DaskExecutor, LocalExecutor
+    from ..robustness import study
+
+    overrides = parse_overrides(args.overrides)
+    _check_args(args)
+    resumed = args.resume is not None
+    model, unc, seed, samples, out = (_resumed_study if resumed else _new_study)(args, overrides)
     interrupted_hint(args, out)
 
     if args.scheduler is not None:
@@ -201,8 +221,8 @@ def run(args: argparse.Namespace) -> int:
         executor = LocalExecutor(args.workers)
     before = snapshot(out)
     res = study.robust(
-        model, unc, samples=samples, seed=seed, executor=executor, out=out,
-        resume=args.resume if args.resume is not None else False, batch_size=args.batch_size,
+        model, unc, samples=samples, seed=seed, executor=executor,
+        **({"resume": out} if resumed else {"out": out}), batch_size=args.batch_size,
         progress=False if args.no_progress else None, figures=not args.no_figures,
     )
     if args.json:

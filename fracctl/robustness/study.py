@@ -16,6 +16,7 @@ import json
 import math
 import os
 import time
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -266,8 +267,9 @@ def robust(
     out : path, optional
         Study directory (created once the executor is up; must not hold another study).
     resume : path or bool
-        ``resume=DIR`` continues the study in DIR (the signature of :func:`fracctl.tune`);
-        ``resume=True`` continues the study in ``out``.
+        ``resume=DIR`` continues the study in DIR (the signature of :func:`fracctl.tune`).
+        ``resume=True`` with ``out=DIR`` still works for this release and warns
+        (DeprecationWarning).
     batch_size : int, optional
         Simulations per task (default: about four tasks per worker, at most 64).
     workers : int, optional
@@ -293,6 +295,45 @@ def robust(
     seed = v.seed(seed)
     if batch_size is not None:
         batch_size = v.integer("batch_size", batch_size, 1)
+    model, unc, nominal = _prepare(scenario, uncertainty, samples)
+    manifest = _manifest(model, unc, seed, samples)
+    out_path = _study_dir(out, resume)
+    previous = _open_study(out_path, bool(resume), manifest, samples)
+    done = {
+        i: r for i, r in latest_records(previous).items() if r.get("status") != "failed"
+    }
+    todo = [i for i in range(samples) if i not in done]
+    params = [sample_parameters(unc, nominal, seed, i) for i in todo]
+    run = _run_samples(make_executor(executor, workers=workers), model, manifest, out_path,
+                       todo, params, samples, batch_size, progress)
+    all_records = latest_records([*done.values(), *run.records])
+    missing = [i for i in range(samples) if i not in all_records]
+    if missing:  # an executor bug, never silently: every sample must be accounted for
+        raise RuntimeError(f"robust: no record for samples {missing[:10]}")
+    records = tuple(all_records[i] for i in range(samples))
+    nominal_list = {k: np.asarray(nominal[k]).tolist() for k in unc.names}
+    result = RobustResult(
+        scenario=model.name,
+        seed=seed,
+        samples=samples,
+        uncertainty=unc,
+        nominal=nominal_list,
+        records=records,
+        summary=summarize(records, unc, samples=samples, nominal=nominal_list),
+        executor=run.executor,
+        timings=run.timings(len(todo), t0),
+        out=out_path,
+    )
+    if out_path is not None:
+        from .report import write_report
+
+        write_report(result, model, out_path, figures=figures)
+        write_json(out_path / RESULT_FILE, result.to_dict())
+    return result
+
+
+def _prepare(scenario: Any, uncertainty: Any, samples: int) -> tuple[Model, Uncertainty, dict]:
+    """The model, its uncertainty and nominal parameters, checked before anything runs."""
     model = _as_model(scenario)
     if uncertainty is None:
         uncertainty = _scenario_uncertainty(model)
@@ -303,43 +344,79 @@ def robust(
     check_samples_limit(samples, sum(int(np.size(nominal[p.name])) for p in unc.parameters
                                      if p.name in nominal))
     _check_support(model, unc, nominal)
-    manifest = _manifest(model, unc, seed, samples)
-    if resume is not None and not isinstance(resume, bool):  # resume=DIR, as tune takes it
+    return model, unc, nominal
+
+
+def _study_dir(out: Any, resume: Any) -> Path | None:
+    """The study directory from ``out`` and ``resume`` (``resume=DIR``, or the deprecated
+    ``resume=True`` with ``out=DIR``)."""
+    if resume is True:
+        warnings.warn("robust(resume=True, out=DIR) is deprecated and will be removed in the "
+                      "next release; pass resume=DIR (as fracctl.tune takes it)",
+                      DeprecationWarning, stacklevel=3)
+    elif resume is not None and resume is not False:  # resume=DIR, as tune takes it
         if out is not None and Path(out) != Path(resume):
             raise ConfigError("give either out=DIR or resume=DIR (the study continues in DIR)")
-        out, resume = resume, True
-    out_path = Path(out) if out is not None else None
-    previous: list[dict[str, Any]] = []
+        out = resume
+    return Path(out) if out is not None else None
+
+
+def _open_study(out_path: Path | None, resume: bool, manifest: dict,
+                samples: int) -> list[dict[str, Any]]:
+    """Check the study directory (a resumed study must match ``manifest``; a new one must not
+    overwrite a study) and return the records already there."""
     if resume:
         if out_path is None:
-            raise ConfigError("resume needs the study directory (out=DIR / --resume DIR)")
+            raise ConfigError("resume needs the study directory (resume=DIR / --resume DIR)")
         _check_resume(out_path, manifest)
-        previous = _read_log(out_path / SAMPLES_FILE, samples)
-    elif out_path is not None and (
+        return _read_log(out_path / SAMPLES_FILE, samples)
+    if out_path is not None and (
         (out_path / STUDY_FILE).exists() or (out_path / SAMPLES_FILE).exists()
     ):
         raise ConfigError(
             f"{out_path} already holds a robust study; use --resume {out_path} to continue it "
             "or choose another --out"
         )
-    elif out_path is not None and out_path.exists() and not out_path.is_dir():
+    if out_path is not None and out_path.exists() and not out_path.is_dir():
         raise ConfigError(f"--out {out_path} exists and is not a directory")
+    return []
 
-    done = {
-        i: r for i, r in latest_records(previous).items() if r.get("status") != "failed"
-    }
-    todo = [i for i in range(samples) if i not in done]
-    params = [sample_parameters(unc, nominal, seed, i) for i in todo]
 
-    ex: Executor = make_executor(executor, workers=workers)
-    new_records: list[dict[str, Any]] = []
+@dataclass
+class _Run:
+    """What one pass of the executor produced: new records, clock marks, executor info."""
+
+    records: list[dict[str, Any]] = field(default_factory=list)
+    marks: dict[str, float] = field(default_factory=dict)
+    executor: dict[str, Any] = field(default_factory=dict)
+
+    def timings(self, ran: int, t0: float) -> dict[str, float]:
+        """The study's ``timings`` entry (robust.json)."""
+        m = self.marks
+        run_s = m["end"] - m["run"]
+        return {
+            "prepare_s": m["spec"] - m["open"],
+            "executor_start_s": m["run"] - m["spec"],
+            "run_s": run_s,
+            "simulated": ran,
+            "sims_per_s": ran / run_s if ran and run_s > 0 else math.nan,
+            "total_s": time.perf_counter() - t0,
+        }
+
+
+def _run_samples(ex: Executor, model: Model, manifest: dict, out_path: Path | None,
+                 todo: list[int], params: list, samples: int, batch_size: int | None,
+                 progress: bool | None) -> _Run:
+    """Open the executor, write ``study.json``, run the missing samples and stream each record
+    to ``samples.jsonl`` as its batch arrives."""
+    run = _Run()
     with ex:
         ex.connect()  # fails fast (unreachable scheduler) before anything is built or written
-        t_open = time.perf_counter()
+        run.marks["open"] = time.perf_counter()
         spec = model.evaluator_spec()  # compiles the simulator once, here
-        t_spec = time.perf_counter()
+        run.marks["spec"] = time.perf_counter()
         ex.open(spec)  # ships the spec and builds it on every worker
-        t_run = time.perf_counter()
+        run.marks["run"] = time.perf_counter()
         if out_path is not None:
             out_path.mkdir(parents=True, exist_ok=True)
             write_json(out_path / STUDY_FILE, manifest)
@@ -347,63 +424,26 @@ def robust(
             size = batch_size or default_batch_size(len(todo), ex.slots)
             by_index = dict(zip(todo, params, strict=True))
             bar = ProgressReporter(samples, "robust", unit="sim", initial=samples - len(todo),
-                                  enabled=progress)
+                                   enabled=progress)
             try:
                 for recs in ex.run(make_batches(todo, params, size)):
                     for r in sorted(recs, key=lambda r: r["index"]):
-                        rec = to_jsonable(
-                            {
-                                "index": r["index"],
-                                "status": r["status"],
-                                "parameters": by_index[r["index"]],
-                                "metrics": r.get("metrics", {}),
-                                "error": r.get("error"),
-                            }
-                        )
+                        rec = _sample_record(r, by_index[r["index"]])
                         if out_path is not None:
                             append_jsonl(out_path / SAMPLES_FILE, rec)
-                        new_records.append(rec)
+                        run.records.append(rec)
                     bar.update(len(recs))
             finally:
                 bar.close()
-        t_end = time.perf_counter()
-        executor_info = ex.describe()
+        run.marks["end"] = time.perf_counter()
+        run.executor = ex.describe()
+    return run
 
-    all_records = latest_records([*done.values(), *new_records])
-    missing = [i for i in range(samples) if i not in all_records]
-    if missing:  # an executor bug, never silently: every sample must be accounted for
-        raise RuntimeError(f"robust: no record for samples {missing[:10]}")
-    records = tuple(all_records[i] for i in range(samples))
-    nominal_list = {k: np.asarray(nominal[k]).tolist() for k in unc.names}
-    summary = summarize(records, unc, samples=samples, nominal=nominal_list)
-    ran = len(todo)
-    run_s = t_end - t_run
-    timings = {
-        "prepare_s": t_spec - t_open,
-        "executor_start_s": t_run - t_spec,
-        "run_s": run_s,
-        "simulated": ran,
-        "sims_per_s": ran / run_s if ran and run_s > 0 else math.nan,
-        "total_s": time.perf_counter() - t0,
-    }
-    result = RobustResult(
-        scenario=model.name,
-        seed=seed,
-        samples=samples,
-        uncertainty=unc,
-        nominal=nominal_list,
-        records=records,
-        summary=summary,
-        executor=executor_info,
-        timings=timings,
-        out=out_path,
-    )
-    if out_path is not None:
-        from .report import write_report
 
-        write_report(result, model, out_path, figures=figures)
-        write_json(out_path / RESULT_FILE, result.to_dict())
-    return result
+def _sample_record(r: Mapping[str, Any], parameters: Any) -> dict[str, Any]:
+    """One line of ``samples.jsonl`` from an executor's result and the sample's parameters."""
+    return to_jsonable({"index": r["index"], "status": r["status"], "parameters": parameters,
+                        "metrics": r.get("metrics", {}), "error": r.get("error")})
 
 
 def _read_log(path: Path, samples: int) -> list[dict[str, Any]]:

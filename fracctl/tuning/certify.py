@@ -75,7 +75,7 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
               "out": sub, "figures": False, "progress": progress}
         if sub is not None and (sub / "study.json").exists():
             try:  # a resumed tuning run: the same study continues, nothing is re-simulated
-                results[name] = robust(scen, resume=True, **kw)
+                results[name] = robust(scen, resume=sub, **kw)
                 continue
             except ConfigError:  # another design or seed: this run's study replaces it
                 shutil.rmtree(sub)

@@ -363,91 +363,32 @@ def run_search(
         ``best`` is the best *feasible* record (None when there is none); ``status`` is
         ``"completed"`` or ``"exhausted"`` (no new candidates could be proposed).
     """
-    try:
-        import cma
-    except ImportError:  # pragma: no cover - cma is a dependency of the "tune" extra
-        raise ConfigError(
-            "tuning needs the cma package (CMA-ES): pip install cma (a dependency of fracctl)"
-        ) from None
-
+    cma = _import_cma()
     budget = check_budget(budget)
     seed = v.seed(seed)
     space: SearchSpace = problem.space
     outcome = SearchOutcome() if outcome is None else outcome
     engine = _Engine(problem, history, outcome, on_record)
-
-    n = space.dim
-    lam = check_popsize(popsize, n)
+    lam = check_popsize(popsize, space.dim)
     sigma0 = check_sigma0(sigma0)
     check_initial(initial, lam)
 
-    ref = {name: float(problem.reference[name]) for name in space.names}
-    ref_rec = engine.evaluate([ref], generation=-1, limit=None, role="reference")[0]
-    outcome.reference = ref_rec
-    j_ref = num(ref_rec.get("objective")) if ref_rec else math.nan
-    if math.isfinite(j_ref) and j_ref > 0:
-        engine.scale = j_ref
-
-    generation = 0
+    ref = _evaluate_reference(engine, problem)
     started = time.perf_counter()
     # initial design: a scrambled Sobol' set (seeded) around which nothing is assumed; CMA-ES
     # then starts from the best record so far (the reference included), not blindly from the
     # reference, which may well be infeasible (the paper's gains fail delta on the true loop)
-    n_init = min(check_initial(initial, lam), budget)
-    if n_init:
-        from scipy.stats import qmc
-
-        sobol = qmc.Sobol(d=n, scramble=True, seed=_derived_seed(seed, 10_000))
-        pts = sobol.random_base2(max(0, math.ceil(math.log2(n_init))))[:n_init]
-        engine.evaluate([space.decode(u) for u in pts], generation,
-                        limit=budget - outcome.n_evaluated, role="search")
-        generation += 1
-        outcome.generations = generation
-    x0 = space.encode(ref)
+    generation = _initial_design(engine, seed, min(check_initial(initial, lam), budget), budget)
     start_rec = _best_start(outcome)
-    if start_rec is not None:
-        x0 = space.encode(start_rec["params"])
+    x0 = space.encode(ref if start_rec is None else start_rec["params"])
     # keep x0 off the faces of the cube so that the first population is not half clipped
     x0 = np.clip(x0, 0.05, 0.95)
 
     restart = 0
     stale_total = 0
     while outcome.n_evaluated < budget:
-        rng = _RandomState(_derived_seed(seed, restart))
-        opts = {
-            "seed": _derived_seed(seed, restart),
-            "popsize": int(lam),
-            "bounds": [0.0, 1.0],
-            "verbose": -9,
-            "verb_log": 0,
-            "verb_disp": 0,
-            "tolx": 1e-4,
-            "tolfun": 1e-12,
-            "tolflatfitness": 3,
-        }
-        # cma needs n >= 2: a 1-D space gets a dummy coordinate that nothing reads
-        start = x0.tolist() if n > 1 else [float(x0[0]), 0.5]
-        with rng.active():
-            es = cma.CMAEvolutionStrategy(start, sigma0, opts)
-        stale = 0
-        while outcome.n_evaluated < budget:
-            with rng.active():
-                X = es.ask()
-            cands = [space.decode(np.asarray(x)[:n]) for x in X]
-            before = outcome.n_evaluated
-            recs = engine.evaluate(cands, generation, limit=budget - outcome.n_evaluated)
-            generation += 1
-            outcome.generations = generation
-            if any(r is None for r in recs):
-                break  # budget reached inside this generation
-            costs = [float(r["cost"]) for r in recs]
-            with rng.active():
-                es.tell(X, costs)
-                stop = es.stop()
-            stale = stale + 1 if outcome.n_evaluated == before else 0
-            stale_total = stale_total + 1 if outcome.n_evaluated == before else 0
-            if stop or stale >= 3:
-                break
+        es, rng = _new_strategy(cma, x0, sigma0, lam, seed, restart, space.dim)
+        generation, stale_total = _generations(engine, es, rng, budget, generation, stale_total)
         if outcome.n_evaluated >= budget:
             break
         if stale_total >= 30 or restart >= max_restarts:
@@ -467,3 +408,89 @@ def run_search(
     outcome.stop_reason = outcome.stop_reason or f"budget of {budget} candidates evaluated"
     outcome.wall_s = time.perf_counter() - started
     return outcome
+
+
+def _import_cma() -> Any:
+    """The cma module (CMA-ES), or a ConfigError saying how to install it."""
+    try:
+        import cma
+    except ImportError:  # pragma: no cover - cma is a dependency of the "tune" extra
+        raise ConfigError(
+            "tuning needs the cma package (CMA-ES): pip install cma (a dependency of fracctl)"
+        ) from None
+    return cma
+
+
+def _evaluate_reference(engine: _Engine, problem: Problem) -> dict[str, float]:
+    """Evaluate the reference candidate; its objective becomes the cost scale when positive."""
+    ref = {name: float(problem.reference[name]) for name in problem.space.names}
+    ref_rec = engine.evaluate([ref], generation=-1, limit=None, role="reference")[0]
+    engine.out.reference = ref_rec
+    j_ref = num(ref_rec.get("objective")) if ref_rec else math.nan
+    if math.isfinite(j_ref) and j_ref > 0:
+        engine.scale = j_ref
+    return ref
+
+
+def _initial_design(engine: _Engine, seed: int, n_init: int, budget: int) -> int:
+    """Evaluate ``n_init`` scrambled Sobol' points (seeded); return the next generation."""
+    if not n_init:
+        return 0
+    from scipy.stats import qmc
+
+    space = engine.p.space
+    sobol = qmc.Sobol(d=space.dim, scramble=True, seed=_derived_seed(seed, 10_000))
+    pts = sobol.random_base2(max(0, math.ceil(math.log2(n_init))))[:n_init]
+    engine.evaluate([space.decode(u) for u in pts], 0,
+                    limit=budget - engine.out.n_evaluated, role="search")
+    engine.out.generations = 1
+    return 1
+
+
+def _new_strategy(cma: Any, x0: np.ndarray, sigma0: float, lam: int, seed: int, restart: int,
+                  n: int) -> tuple[Any, _RandomState]:
+    """A seeded CMA-ES instance of one (re)start and the private random state it draws from."""
+    rng = _RandomState(_derived_seed(seed, restart))
+    opts = {
+        "seed": _derived_seed(seed, restart),
+        "popsize": int(lam),
+        "bounds": [0.0, 1.0],
+        "verbose": -9,
+        "verb_log": 0,
+        "verb_disp": 0,
+        "tolx": 1e-4,
+        "tolfun": 1e-12,
+        "tolflatfitness": 3,
+    }
+    # cma needs n >= 2: a 1-D space gets a dummy coordinate that nothing reads
+    start = x0.tolist() if n > 1 else [float(x0[0]), 0.5]
+    with rng.active():
+        es = cma.CMAEvolutionStrategy(start, sigma0, opts)
+    return es, rng
+
+
+def _generations(engine: _Engine, es: Any, rng: _RandomState, budget: int, generation: int,
+                 stale_total: int) -> tuple[int, int]:
+    """Ask/evaluate/tell generations of one CMA-ES start until it stops, goes stale (three
+    generations without a new candidate) or the budget is spent; (generation, stale_total)."""
+    outcome, space = engine.out, engine.p.space
+    stale = 0
+    while outcome.n_evaluated < budget:
+        with rng.active():
+            X = es.ask()
+        cands = [space.decode(np.asarray(x)[: space.dim]) for x in X]
+        before = outcome.n_evaluated
+        recs = engine.evaluate(cands, generation, limit=budget - outcome.n_evaluated)
+        generation += 1
+        outcome.generations = generation
+        if any(r is None for r in recs):
+            break  # budget reached inside this generation
+        costs = [float(r["cost"]) for r in recs]
+        with rng.active():
+            es.tell(X, costs)
+            stop = es.stop()
+        stale = stale + 1 if outcome.n_evaluated == before else 0
+        stale_total = stale_total + 1 if outcome.n_evaluated == before else 0
+        if stop or stale >= 3:
+            break
+    return generation, stale_total

@@ -125,12 +125,11 @@ def test_a_constraint_nobody_meets_exits_1_naming_it(capsys, tmp_path):
 
 
 def test_default_directory_never_overwrites_an_earlier_run(monkeypatch, tmp_path):
-    from fracctl.commands import tune as cmd
-    from fracctl.commands._common import DEFAULT_OUT_PARENT
+    from fracctl.commands._common import DEFAULT_OUT_PARENT, fresh_default_dir
 
     monkeypatch.chdir(tmp_path)
     base = DEFAULT_OUT_PARENT / "tune-paper-sim2"
-    assert cmd._fresh_default_dir(base) == base
+    assert fresh_default_dir(base) == base
     (tmp_path / base).mkdir(parents=True)
     (tmp_path / base / "history.jsonl").write_text("{}\n")
-    assert cmd._fresh_default_dir(base) == base.with_name("tune-paper-sim2-2")
+    assert fresh_default_dir(base) == base.with_name("tune-paper-sim2-2")

@@ -184,3 +184,38 @@ def test_s_plane_floor_catches_what_the_w_rule_lets_through():
     paper = StabilityTests(sc)()["true"]
     assert paper["margin_s"] == pytest.approx(5 * paper["margin_w"], rel=1e-9) and \
         paper["margin_s"] >= 0.2
+
+
+def test_python_resume_restores_the_settings_and_evaluates_nothing_again(tmp_path):
+    # a run with non-default settings everywhere, in which no candidate is feasible (the
+    # stand-in's voltage 20 V breaks u_peak_ss_V <= 1), so it ends before the final runs
+    from fracctl.tuning.objective import Constraint, Objective
+
+    sc = fracctl.load_scenario("paper-sim2").with_overrides({"sim.duration": 2.0, "sim.t_ss": 1.0})
+    objective = Objective("itae", (Constraint("u_peak_ss_V", "<=", 1.0),
+                                   Constraint("diverged", "==", False)))
+    first = Counting()
+    settings = {"space": {"kd": (20.0, 200.0), "kp": (200.0, 3000.0)}, "objective": objective,
+                "seed": 3, "delta": 0.07, "delta_s": 0.1, "margin": "s", "popsize": 5,
+                "initial": 4, "sigma0": 0.3}
+    with pytest.raises(TuningError, match="no feasible candidate"):
+        tune_nominal(sc, budget=10, out=tmp_path, evaluator=first, progress=False, **settings)
+    before = json.loads((tmp_path / "tuning.json").read_text())
+    lines = (tmp_path / "history.jsonl").read_text()
+    assert len(first.seen) > 0
+
+    # fracctl.tune(resume=DIR) alone: plant, space, objective, seed, margins, population,
+    # initial design and nominal mode all come from the history's header
+    again = Counting()
+    with pytest.raises(TuningError, match="no feasible candidate"):
+        fracctl.tune(resume=tmp_path, budget=10, evaluator=again, progress=False, certify=0)
+    assert again.seen == []  # nothing evaluated again
+    assert (tmp_path / "history.jsonl").read_text() == lines  # nothing appended
+    after = json.loads((tmp_path / "tuning.json").read_text())
+    assert after["settings"] == before["settings"]
+    assert after["counts"]["from_history"] == 10
+    assert before["settings"]["seed"] == 3 and before["settings"]["margin"] == "s"
+    # a setting given explicitly still wins, and a different one is refused by the header
+    with pytest.raises(ConfigError, match="its seed differs"):
+        fracctl.tune(resume=tmp_path, budget=10, seed=4, evaluator=Counting(), progress=False,
+                     certify=0)

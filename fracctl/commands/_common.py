@@ -24,6 +24,8 @@ __all__ = [
     "out_dir",
     "interrupted_hint",
     "load_with_overrides",
+    "fresh_default_dir",
+    "parse_space",
     "snapshot",
     "written_line",
 ]
@@ -142,3 +144,43 @@ def load_with_overrides(scenario: Any, items: list[str]) -> Any:
     overrides = parse_overrides(items)
     sc = as_scenario(scenario)
     return sc.with_overrides(overrides) if overrides else sc
+
+
+def fresh_default_dir(base: Path) -> Path:
+    """``base``, or ``base-2``, ``base-3`` ... when an earlier run's history is there (an
+    explicit ``--out`` is never renamed: reusing it needs ``--resume``)."""
+    from ..tuning.history import HISTORY_NAME
+
+    candidate, k = base, 1
+    while (candidate / HISTORY_NAME).exists():
+        k += 1
+        candidate = base.with_name(f"{base.name}-{k}")
+    return candidate
+
+
+def parse_space(text: str | None):
+    """``None`` | ``outer`` | ``all`` | ``kd,kp`` | ``kd=5:500,gamma=0.3:0.9`` (``--space``)."""
+    if text is None:
+        return None
+    text = text.strip()
+    if text in ("outer", "all", "outer+inner", "estimates", "all+estimates"):
+        return text
+    if "=" not in text:
+        return [t.strip() for t in text.split(",") if t.strip()]
+    out: dict[str, tuple[float, float]] = {}
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        name, sep, bounds = part.partition("=")
+        lo, colon, hi = bounds.partition(":")
+        if not sep or not colon:
+            raise ConfigError(f"--space: expected NAME=LO:HI; got {part!r}")
+        try:
+            out[name.strip()] = (float(lo), float(hi))
+        except ValueError:
+            raise ConfigError(f"--space: bounds of {name.strip()} must be numbers; "
+                              f"got {bounds!r}") from None
+    if not out:
+        raise ConfigError(f"--space: no parameter given in {text!r}")
+    return out

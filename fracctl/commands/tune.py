@@ -15,17 +15,18 @@ import json
 import sys
 from pathlib import Path
 
-from ..errors import ConfigError
 from ._common import (
     add_json,
     add_out,
     add_scenario,
     add_set,
     default_out_dir,
+    fresh_default_dir,
     integer_arg,
     interrupted_hint,
     out_dir,
     parse_overrides,
+    parse_space,
     snapshot,
     written_line,
 )
@@ -157,173 +158,84 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_plant_arguments(parser)
 
 
-def parse_space(text: str | None):
-    """``None`` | ``outer`` | ``all`` | ``kd,kp`` | ``kd=5:500,gamma=0.3:0.9``."""
-    if text is None:
+def _objective(args: argparse.Namespace, scenario) -> object:
+    """The objective of the options (``None``: the plant's default, or the history's)."""
+    from ..tuning.objective import as_objective, parse_constraint
+
+    extra = tuple(parse_constraint(c) for c in args.constraints)
+    if args.objective is None and not extra:
         return None
-    text = text.strip()
-    if text in ("outer", "all", "outer+inner", "estimates", "all+estimates"):
-        return text
-    if "=" not in text:
-        return [t.strip() for t in text.split(",") if t.strip()]
-    out: dict[str, tuple[float, float]] = {}
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        name, sep, bounds = part.partition("=")
-        lo, colon, hi = bounds.partition(":")
-        if not sep or not colon:
-            raise ConfigError(f"--space: expected NAME=LO:HI; got {part!r}")
-        try:
-            out[name.strip()] = (float(lo), float(hi))
-        except ValueError:
-            raise ConfigError(f"--space: bounds of {name.strip()} must be numbers; "
-                              f"got {bounds!r}") from None
-    if not out:
-        raise ConfigError(f"--space: no parameter given in {text!r}")
-    return out
+    if scenario is None:  # resumed: the history's scenario gives v_max
+        from ..tuning.resume import resume_header, resumed_plant
+
+        scenario = resumed_plant(resume_header(args.resume), args.resume)
+    objective = as_objective(args.objective, v_max=scenario.controller.v_max)
+    return objective.with_constraints(extra) if extra else objective
 
 
-def _fresh_default_dir(base: Path) -> Path:
-    """``base``, or ``base-2``, ``base-3`` ... when an earlier run's history is there (an
-    explicit ``--out`` is never renamed: reusing it needs ``--resume``)."""
-    from ..tuning.history import HISTORY_NAME
+def _scenario(args: argparse.Namespace, overrides: dict):
+    """The scenario of the options; ``None`` on ``--resume`` without SCENARIO or ``--set``
+    (the history's, restored by :func:`fracctl.tune`)."""
+    from ..scenario import load_scenario
+    from ..tuning.core import DEFAULT_SCENARIO
 
-    candidate, k = base, 1
-    while (candidate / HISTORY_NAME).exists():
-        k += 1
-        candidate = base.with_name(f"{base.name}-{k}")
-    return candidate
+    if args.resume is not None and args.scenario is None:
+        if not overrides:
+            return None
+        from ..tuning.resume import resume_header, resumed_plant
 
-
-def _from_history(directory: Path) -> dict:
-    from ..tuning.history import HISTORY_NAME, read_header
-
-    header = read_header(directory)
-    path = directory / HISTORY_NAME
-    if not isinstance(header.get("scenario"), dict):
-        raise ConfigError(f"cannot resume: the header of {path} has no scenario table; "
-                          "the history is damaged")
-    return header
-
-
-def _restore_settings(cfg: dict, header: dict, *, keep_objective: bool) -> None:
-    """Fill the settings not given on the command line from a history's header (--resume)."""
-    from ..tuning.core import DEFAULT_DELTA
-    from ..tuning.objective import Objective
-    from ..tuning.space import as_space
-
-    if cfg["space"] is None and "space" in header:
-        cfg["space"] = as_space({p["name"]: {k: v for k, v in p.items() if k != "name"}
-                                 for p in header["space"]["parameters"]})
-    for key, default in (("seed", 0), ("delta", DEFAULT_DELTA), ("popsize", None),
-                         ("margin", "w"), ("delta_full", None), ("delta_s", None)):
-        if cfg[key] is None:
-            cfg[key] = header.get(key, default)
-    cfg["initial"] = header.get("initial")
-    if not keep_objective and "objective" in header:
-        cfg["objective"] = Objective.from_dict(header["objective"])
-    robust = header.get("robust")
-    cfg["nominal"] = cfg["nominal"] or robust is None
-    if robust:
-        for key in ("risk", "plant_set", "plant_samples"):
-            if cfg[key] is None:
-                cfg[key] = robust.get(key)
+        scenario = resumed_plant(resume_header(args.resume), args.resume)
+    else:
+        scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
+    return scenario.with_overrides(overrides) if overrides else scenario
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl tune``; return the exit code."""
     from ..io import to_jsonable
-    from ..scenario import Scenario, load_scenario
-    from ..tuning.core import (
-        DEFAULT_DELTA,
-        DEFAULT_DELTA_FULL,
-        DEFAULT_DELTA_S,
-        DEFAULT_SCENARIO,
-        tune,
-    )
-    from ..tuning.objective import as_objective, parse_constraint
+    from ..tuning.core import tune
     from .tune_plant import is_plant_run, run_plant
 
     if is_plant_run(args):  # FO-PID tuning of a transfer function (commands/tune_plant.py)
         return run_plant(args)
 
     overrides = parse_overrides(args.overrides)
-    extra = tuple(parse_constraint(c) for c in args.constraints)
-    cfg = {"space": parse_space(args.space), "objective": None, "seed": args.seed,
-           "delta": args.delta, "popsize": args.popsize, "margin": args.margin, "initial": None,
-           "delta_full": args.delta_full, "delta_s": args.delta_s, "nominal": args.nominal,
-           "risk": args.risk, "plant_set": args.plant_set, "plant_samples": args.plant_samples}
-    if args.resume is not None:
-        header = _from_history(Path(args.resume))
-        try:
-            if args.scenario is None and not overrides:
-                scenario = Scenario.from_dict(header["scenario"])
-            else:
-                scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
-            _restore_settings(cfg, header, keep_objective=args.objective is not None or bool(extra))
-        except (TypeError, KeyError, AttributeError, ValueError) as exc:
-            if isinstance(exc, ConfigError):
-                raise
-            raise ConfigError(f"cannot resume from {args.resume}: the header of its history "
-                              f"is damaged ({type(exc).__name__}: {exc})") from None
-        out = None
-    else:
-        scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
-        out = args.out
-    if overrides:
-        scenario = scenario.with_overrides(overrides)
-    if args.resume is None and out is None:
-        out = _fresh_default_dir(default_out_dir(f"tune-{scenario.name}"))
-    if out is not None:
+    scenario = _scenario(args, overrides)
+    objective = _objective(args, scenario)
+    out = None
+    if args.resume is None:  # a resumed run continues in its directory
+        out = args.out or fresh_default_dir(default_out_dir(f"tune-{scenario.name}"))
         out = out_dir(out, out)
     interrupted_hint(args, args.resume if args.resume is not None else out)
-    objective = cfg["objective"]
-    if objective is None:
-        objective = as_objective(args.objective, v_max=scenario.controller.v_max)
-        if extra:
-            objective = objective.with_constraints(extra)
     before_dir = args.resume or args.out
     before = snapshot(before_dir)
     result = tune(
-        scenario,
-        space=cfg["space"],
-        objective=objective,
-        budget=args.budget,
-        seed=0 if cfg["seed"] is None else cfg["seed"],
-        delta=DEFAULT_DELTA if cfg["delta"] is None else cfg["delta"],
-        delta_s=DEFAULT_DELTA_S if cfg["delta_s"] is None else cfg["delta_s"],
-        delta_full=DEFAULT_DELTA_FULL if cfg["delta_full"] is None else cfg["delta_full"],
-        out=out,
-        resume=args.resume,
-        progress=False if args.no_progress else None,
-        popsize=cfg["popsize"],
-        initial=cfg["initial"],
-        workers=args.workers,
-        margin="w" if cfg["margin"] is None else cfg["margin"],
-        figures=not args.no_figures,
-        nominal=True if cfg["nominal"] else None,
-        risk="q95" if cfg["risk"] is None else cfg["risk"],
-        plant_set="adversarial" if cfg["plant_set"] is None else cfg["plant_set"],
-        plant_samples=cfg["plant_samples"],
-        scheduler=args.scheduler,
-        certify=200 if args.certify is None else args.certify,
-        certify_seed=args.certify_seed,
+        scenario, space=parse_space(args.space), objective=objective, budget=args.budget,
+        seed=args.seed, delta=args.delta, delta_s=args.delta_s, delta_full=args.delta_full,
+        out=out, resume=args.resume, progress=False if args.no_progress else None,
+        popsize=args.popsize, workers=args.workers, margin=args.margin,
+        figures=not args.no_figures, nominal=True if args.nominal else None, risk=args.risk,
+        plant_set=args.plant_set, plant_samples=args.plant_samples, scheduler=args.scheduler,
+        certify=200 if args.certify is None else args.certify, certify_seed=args.certify_seed,
     )
     if args.json:
         print(json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False))
     else:
-        c = result.counts
-        print(result.table())
-        print()
-        print(f"tuned/starting {result.settings['objective']['metric']} = {result.ratio:.3g}; "
-              f"{c['evaluated']} candidates ({c['rejected']} rejected by the stability test "
-              f"before simulation, {c['from_history']} from the history), "
-              f"{result.timings['total_s']:.1f} s")
-        if result.out is not None:
-            same = before_dir is not None \
-                and Path(before_dir).resolve() == Path(result.out).resolve()
-            print(written_line(result.out, before if same else None))
+        _print_result(result, before_dir, before)
     sys.stdout.flush()
     return 0
+
+
+def _print_result(result, before_dir, before) -> None:
+    """The comparison table, the counts and the files written."""
+    c = result.counts
+    print(result.table())
+    print()
+    print(f"tuned/starting {result.settings['objective']['metric']} = {result.ratio:.3g}; "
+          f"{c['evaluated']} candidates ({c['rejected']} rejected by the stability test "
+          f"before simulation, {c['from_history']} from the history), "
+          f"{result.timings['total_s']:.1f} s")
+    if result.out is not None:
+        same = before_dir is not None \
+            and Path(before_dir).resolve() == Path(result.out).resolve()
+        print(written_line(result.out, before if same else None))

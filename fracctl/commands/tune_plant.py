@@ -53,19 +53,26 @@ def is_plant_run(args: argparse.Namespace) -> bool:
 
 
 def _header(directory: Path) -> dict:
-    from ..tuning.history import read_header
+    from ..tuning.resume import resume_header
 
-    return read_header(directory)
+    return resume_header(directory)
+
+
+#: Options that change the plant of a resumed run (else the history's plant is taken as is).
+_PLANT_OPTIONS = ("controller", "filter", "horizon", "samples", "plant_uncertainty", "delta_s")
 
 
 def _plant(args: argparse.Namespace, header: dict | None) -> Any:
+    """The plant of the options; ``None`` on a resume that changes nothing of the history's
+    plant (:func:`fracctl.tune` restores it)."""
     from ..plants.fopid import check_form
     from ..plants.lti import LTIPlant, load_lti
+    from ..tuning.resume import resumed_plant
 
     if args.plant is None:  # resume: the history's plant
-        d = header["scenario"]
-        base = LTIPlant(d["plant"]["transfer_function"], d["controller"],
-                        name=d["plant"].get("name", "plant"), **d.get("evaluation", {}))
+        if all(getattr(args, k) is None for k in _PLANT_OPTIONS):
+            return None
+        base = resumed_plant(header, args.resume)
     elif args.plant.endswith(".toml") and Path(args.plant).is_file():
         base = load_lti(args.plant)
     else:
@@ -106,47 +113,36 @@ def parse_uncertainty(text: str | None) -> Any:
     return LTIUncertainty(**kw)
 
 
-def _space_from(header: dict | None) -> Any:
-    if not header or "space" not in header:
-        return None
-    return {p["name"]: {k: v for k, v in p.items() if k != "name"}
-            for p in header["space"]["parameters"]}
-
-
 def run_plant(args: argparse.Namespace) -> int:
     """Run ``fracctl tune --plant``; return the exit code."""
     from ..io import to_jsonable
     from ..tuning.core import tune
-    from ..tuning.objective import Constraint, Objective, as_objective, parse_constraint
-    from ._common import default_out_dir
-    from .tune import _fresh_default_dir, parse_space
+    from ..tuning.objective import Constraint, as_objective, parse_constraint
+    from ..tuning.resume import resumed_plant
+    from ._common import default_out_dir, fresh_default_dir, parse_space
 
     header = _header(Path(args.resume)) if args.resume is not None else None
     plant = _plant(args, header)
     extra = tuple(parse_constraint(c) for c in args.constraints)
     if args.saturation is not None:
         extra += (Constraint("u_peak", "<=", float(args.saturation)),)
-    if header is not None and args.objective is None and not extra:
-        objective = Objective.from_dict(header["objective"])
-    else:
-        objective = as_objective(args.objective, base=plant.default_objective())
+    objective = None  # the plant's default, or the history's on --resume
+    if header is None or args.objective is not None or extra:
+        base = plant if plant is not None else resumed_plant(header, args.resume)
+        objective = as_objective(args.objective, base=base.default_objective())
         objective = objective.with_constraints(extra) if extra else objective
-    plant.check_objective(objective)
+        base.check_objective(objective)
     out = args.out
     if args.resume is None and out is None:
-        out = _fresh_default_dir(default_out_dir("tune-plant"))
+        out = fresh_default_dir(default_out_dir("tune-plant"))
     result = tune(
-        plant=plant,
-        space=parse_space(args.space) if args.space else _space_from(header),
-        objective=objective,
-        budget=PLANT_BUDGET if args.budget is None else args.budget,
-        seed=(header.get("seed", 0) if header else 0) if args.seed is None else args.seed,
-        out=out, resume=args.resume,
-        progress=False if args.no_progress else None,
-        popsize=args.popsize if args.popsize is not None or not header else header.get("popsize"),
-        initial=header.get("initial") if header else None,
+        plant=plant, space=parse_space(args.space) if args.space else None,
+        objective=objective, budget=PLANT_BUDGET if args.budget is None else args.budget,
+        seed=args.seed, out=out, resume=args.resume,
+        progress=False if args.no_progress else None, popsize=args.popsize,
         workers=args.workers, figures=not args.no_figures,
     )
+    plant = result.reference_scenario
     if args.json:
         data = {**result.to_dict(), **plant.tuning_entries(result)}
         print(json.dumps(to_jsonable(data), indent=2, allow_nan=False))

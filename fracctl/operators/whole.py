@@ -147,6 +147,34 @@ def fracdiff(
         Fewer samples than the scheme needs (``gl``: 1, ``bdf2``: ``d + 1``; Caputo with
         ``1 < alpha <= 2``: 4).
     """
+    a, h, scheme, d = _check_options(alpha, h, kind, scheme, correction)
+    arr = _time_last(x, axis)
+    n = arr.shape[-1]
+    caputo = kind == "caputo" and a > 0.0
+    need = max(d + 1, 4 if (caputo and a > 1.0) else 1)
+    if n < need:
+        raise DimensionError(
+            f"x must have at least {need} samples for kind {kind!r}, scheme {scheme!r}, "
+            f"alpha = {a:g}" + (f" and correction {d}" if scheme == "bdf2" else "") + f"; got {n}"
+        )
+    scale = _step_scale(h, a)
+    j = np.arange(n, dtype=float)
+    z = arr
+    if caputo:  # remove the Taylor polynomial of eq (5): x(0) and, for alpha > 1, x'(0) t
+        z = arr - arr[..., :1]
+        if a > 1.0:
+            z = z - _taylor_slope(arr, h)[..., None] * (h * j)
+
+    if scheme == "gl":
+        _, fw, m = _kernel("gl", a, n, scale)
+        return np.moveaxis(_causal_convolve(fw, m, z), -1, axis)
+    y = _bdf2(arr, z, a, scale, d, j, caputo)
+    return np.moveaxis(y, -1, axis)
+
+
+def _check_options(alpha: float, h: float, kind: str, scheme: str | None,
+                   correction: int) -> tuple[float, float, str, int]:
+    """Checked order, step, scheme and starting-correction degree of :func:`fracdiff`."""
     a = check_order(alpha)
     h = check_step(h)
     if kind not in KINDS:
@@ -161,22 +189,22 @@ def fracdiff(
         or correction not in (-1, 0, 1, 2)
     ):
         raise ConfigError(f"correction must be one of -1, 0, 1, 2; got {correction!r}")
-    d = int(correction) if scheme == "bdf2" else -1
+    return a, h, scheme, int(correction) if scheme == "bdf2" else -1
+
+
+def _time_last(x: object, axis: object) -> np.ndarray:
+    """The finite samples ``x`` with the time axis ``axis`` moved last."""
     arr = finite_array("x (the signal)", x)
     if arr.ndim == 0:
         raise DimensionError("x must have at least one dimension (the time axis); got a scalar")
     if isinstance(axis, bool) or not isinstance(axis, Integral) or not -arr.ndim <= axis < arr.ndim:
         raise DimensionError(f"axis must be an integer in [{-arr.ndim}, {arr.ndim - 1}] for x "
                              f"of shape {arr.shape}; got {axis!r}")
-    arr = np.moveaxis(arr, axis, -1)
-    n = arr.shape[-1]
-    caputo = kind == "caputo" and a > 0.0
-    need = max(d + 1, 4 if (caputo and a > 1.0) else 1)
-    if n < need:
-        raise DimensionError(
-            f"x must have at least {need} samples for kind {kind!r}, scheme {scheme!r}, "
-            f"alpha = {a:g}" + (f" and correction {d}" if scheme == "bdf2" else "") + f"; got {n}"
-        )
+    return np.moveaxis(arr, axis, -1)
+
+
+def _step_scale(h: float, a: float) -> float:
+    """``h^-alpha``, refused when beyond the float range."""
     try:
         scale = h ** (-a)
     except OverflowError:
@@ -184,17 +212,13 @@ def fracdiff(
     if not math.isfinite(scale):
         raise ConfigError(f"h^-alpha = {h:g}^{-a:g} is beyond the float range; use a larger h "
                           "(or rescale time)")
-    j = np.arange(n, dtype=float)
-    z = arr
-    if caputo:  # remove the Taylor polynomial of eq (5): x(0) and, for alpha > 1, x'(0) t
-        z = arr - arr[..., :1]
-        if a > 1.0:
-            z = z - _taylor_slope(arr, h)[..., None] * (h * j)
+    return scale
 
-    if scheme == "gl":
-        _, fw, m = _kernel("gl", a, n, scale)
-        return np.moveaxis(_causal_convolve(fw, m, z), -1, axis)
 
+def _bdf2(arr: np.ndarray, z: np.ndarray, a: float, scale: float, d: int, j: np.ndarray,
+          caputo: bool) -> np.ndarray:
+    """The BDF2 quadrature of ``z`` with the starting correction of degree ``d`` (time last)."""
+    n = z.shape[-1]
     w, fw, m = _kernel("bdf2", a, n, scale)  # h^-alpha folded into the weights
     c = _interpolant(z, d)  # coefficients of P(j) = sum_k c_k j^k through z_0 .. z_d
     resid = z
@@ -208,27 +232,31 @@ def fracdiff(
             resid -= poly
     y = _causal_convolve(fw, m, resid)
     if c:
-        # exact: D^alpha (t/h)^k = h^-alpha k! / Gamma(k + 1 - alpha) n^(k - alpha), i.e.
-        # h^-alpha n^-alpha sum_k k! c_k n^k / Gamma(k + 1 - alpha), summed by Horner
-        from scipy.special import rgamma
-
-        tn = j[1:]
-        coef = [(scale * math.factorial(k) * rgamma(k + 1.0 - a)) * ck for k, ck in enumerate(c)]
-        if len(coef) == 1:
-            part = np.multiply.outer(coef[0], np.ones_like(tn))
-        else:
-            part = np.multiply.outer(coef[-1], tn)
-            for ck in coef[-2:0:-1]:
-                part += ck[..., None]
-                part *= tn
-            part += coef[0][..., None]
-        part *= tn ** (-a)
-        y[..., 1:] += part
+        y[..., 1:] += _polynomial_part(c, a, scale, j[1:])
     if a > 0.0 and not caputo:
         y[..., 0] = w[0] * arr[..., 0]  # exact value infinite when x(0) != 0
     else:
         y[..., 0] = 0.0
-    return np.moveaxis(y, -1, axis)
+    return y
+
+
+def _polynomial_part(c: list[np.ndarray], a: float, scale: float, tn: np.ndarray) -> np.ndarray:
+    """The exact operator on the interpolant: ``D^alpha (t/h)^k = h^-alpha k! /
+    Gamma(k + 1 - alpha) n^(k - alpha)``, i.e. ``h^-alpha n^-alpha sum_k k! c_k n^k /
+    Gamma(k + 1 - alpha)``, summed by Horner at ``n = tn``."""
+    from scipy.special import rgamma
+
+    coef = [(scale * math.factorial(k) * rgamma(k + 1.0 - a)) * ck for k, ck in enumerate(c)]
+    if len(coef) == 1:
+        part = np.multiply.outer(coef[0], np.ones_like(tn))
+    else:
+        part = np.multiply.outer(coef[-1], tn)
+        for ck in coef[-2:0:-1]:
+            part += ck[..., None]
+            part *= tn
+        part += coef[0][..., None]
+    part *= tn ** (-a)
+    return part
 
 
 def _interpolant(z: np.ndarray, d: int) -> list[np.ndarray]:

@@ -81,9 +81,11 @@ def tuning_entries(result: Any, plant: Any) -> dict[str, Any]:
 
 def summary_markdown(result: Any, figures: Mapping[str, str], plant: Any) -> str:
     """The one-page summary of a tuning run of an FO plant (Markdown)."""
+    from ..tuning.summary import constraints_text, figure_lines, space_text
+
     s = result.settings
     obj = s["objective"]
-    cons = ", ".join(f"{k['metric']} {k['op']} {k['limit']}" for k in obj["constraints"])
+    cons = constraints_text(obj)
     entries = tuning_entries(result, plant)
     c = result.counts
     lines = [
@@ -104,8 +106,7 @@ def summary_markdown(result: Any, figures: Mapping[str, str], plant: Any) -> str
         "",
         f"Search: {s['initial']} seeded Sobol' points, then CMA-ES; seed {s['seed']}, "
         f"population {s['popsize']}, budget {s['budget']}; space: "
-        + ", ".join(f"{p['name']} in [{p['lo']:g}, {p['hi']:g}] ({p['scale']})"
-                    for p in s["space"]["parameters"]),
+        + space_text(s["space"], steps=False),
         "",
         f"Status: **{result.status}**. Tuned/starting {obj['metric']}: **{result.ratio:.3g}**.",
         "",
@@ -123,10 +124,7 @@ def summary_markdown(result: Any, figures: Mapping[str, str], plant: Any) -> str
         "",
     ]
     lines += _robust_lines(result)
-    if figures:
-        lines += ["## Figures", ""]
-        for name, path in figures.items():
-            lines += [f"![{name}]({path})", ""]
+    lines += figure_lines(figures)
     return "\n".join(lines)
 
 

@@ -13,6 +13,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,13 +23,14 @@ from ..errors import ConfigError, TuningError
 from ..io import to_jsonable, write_json, write_text
 from ..limits import check_budget as budget_limit
 from ..plants import as_plant
-from ..polynomial import FOPolynomial
 from ..progress import ProgressReporter
+from ..scenario import Scenario
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
 from .plant_eval import check_plant_set, check_risk
-from .result import TuningResult, comparison_table
+from .result import TuningResult
+from .resume import restore_settings, resume_header, resumed_plant
 from .robust_setup import DEFAULT_PLANT_SAMPLES, DEFAULT_WORST, robust_problem
 from .search import (
     Problem,
@@ -41,6 +43,7 @@ from .search import (
     run_search,
 )
 from .space import as_space
+from .summary import summary_markdown as tune_summary
 
 __all__ = [
     "tune",
@@ -79,30 +82,30 @@ def _description(plant: Any) -> Any:
 
 
 def tune(
-    scenario: Any = DEFAULT_SCENARIO,
+    scenario: Any = None,
     space: Any = None,
     objective: Any = None,
     budget: int | None = None,
-    seed: int = 0,
+    seed: int | None = None,
     *,
-    delta: float = DEFAULT_DELTA,
-    delta_s: float = DEFAULT_DELTA_S,
-    delta_full: float = DEFAULT_DELTA_FULL,
+    delta: float | None = None,
+    delta_s: float | None = None,
+    delta_full: float | None = None,
     full_loop: bool = True,
     out: str | os.PathLike | None = None,
     resume: str | os.PathLike | None = None,
     progress: bool | None = None,
     popsize: int | None = None,
-    sigma0: float = 0.25,
+    sigma0: float | None = None,
     initial: int | None = None,
     workers: int | None = None,
-    margin: str = "w",
+    margin: str | None = None,
     figures: bool = True,
     evaluator: Callable | None = None,
     margins: Callable | None = None,
     nominal: bool | None = None,
-    risk: str = "q95",
-    plant_set: str = "adversarial",
+    risk: str | None = None,
+    plant_set: str | None = None,
     plant_samples: int | None = None,
     worst_plants: int | None = None,
     scheduler: Any = None,
@@ -126,10 +129,11 @@ def tune(
 
     Parameters
     ----------
-    scenario : Plant, Scenario, str or path
+    scenario : Plant, Scenario, str or path, optional
         A :class:`~fracctl.plants.Plant`, or a scenario, a built-in name (default
-        ``"paper-sim2"``) or a TOML path (the paper's robot). Its own parameters (the paper's
-        gains, for the built-ins) are the reference and the starting point.
+        ``"paper-sim2"``; with ``resume``: the history's plant) or a TOML path (the paper's
+        robot). Its own parameters (the paper's gains, for the built-ins) are the reference and
+        the starting point.
     space : None, str, sequence or mapping, or SearchSpace
         Parameters and bounds (:func:`fracctl.tuning.space.as_space`); default the outer gains
         ``kd, kp, ki, gamma``; ``"all"`` adds ``c1, rho, epsilon``.
@@ -138,16 +142,17 @@ def tune(
     budget : int, optional
         Distinct candidates to evaluate (>= 1), the initial design included; default 400
         (robust design) or 480 (nominal design).
-    seed : int
-        Seed (>= 0): a seed fixes the whole run (history included), however many workers run.
-    delta : float
+    seed : int, optional
+        Seed (>= 0, default 0): a seed fixes the whole run (history included), however many
+        workers run.
+    delta : float, optional
         Required margin [rad] of the paper's and the true-loop tests (default 0.05).
-    delta_s : float
+    delta_s : float, optional
         Also required of the paper's and the true-loop tests: s-plane angle margin >=
         ``delta_s`` (default 0.2 rad; 0 switches it off).  The w-plane margin is the s-plane
         one divided by m, so delta alone asks for less damping at a gamma with few sheets
         (:class:`~fracctl.plants.fjedr_gates.StabilityTests`).
-    delta_full : float
+    delta_full : float, optional
         Required s-plane angle margin [rad] of the full-loop test (and of the inner-loop test
         when c1, rho or epsilon are searched); default 0.03.
     full_loop : bool
@@ -155,19 +160,23 @@ def tune(
     out : path, optional
         Output directory (see the module docstring); ``None`` writes nothing.
     resume : path, optional
-        Continue the run in this directory (its history answers without re-simulating).
+        Continue the run in this directory: its history answers without re-simulating, and
+        every setting left unset here (``None``: the plant, seed, space, objective, margins,
+        population, initial design, nominal or robust design, risk, plant set) is the
+        history header's (:func:`fracctl.tuning.resume.restore_settings`), as
+        ``fracctl tune --resume DIR`` does.
     progress : bool, optional
         Progress on stderr (:class:`fracctl.progress.ProgressReporter`): a bar on a terminal,
         else a plain line every few seconds (default); False: silent.
     popsize, sigma0 : optional
-        CMA-ES population and initial step in the unit cube.
+        CMA-ES population and initial step in the unit cube (default 0.25).
     initial : int, optional
         Size of the seeded Sobol' initial design evaluated before CMA-ES (default 64 for the
         robust design, ``2 * popsize`` for the nominal one); CMA-ES starts from the best
         record so far.
     workers : int, optional
         Parallel simulations (default: the available cores).
-    margin : {"w", "s"}
+    margin : {"w", "s"}, optional
         The margin compared with ``delta``: ``"w"`` (default) the paper's rule
         ``min |arg w| - pi/(2m)`` on the natural commensurate form (what ``fracctl stability``
         prints); ``"s"`` the s-plane angle margin ``min |arg s| - pi/2``, independent of m.
@@ -186,11 +195,12 @@ def tune(
         and is then evaluated on its plant set; the objective is ``risk`` over the set and
         every constraint holds on every plant. None (default): robust when the plant offers a
         robust gate (the robot does), else nominal.
-    risk : {"q95", "q90", "max", "mean"}
-        Risk measure of the objective over the plant set (robust design).
-    plant_set : {"adversarial", "sampled"}
+    risk : {"q95", "q90", "max", "mean"}, optional
+        Risk measure of the objective over the plant set (robust design; default q95).
+    plant_set : {"adversarial", "sampled"}, optional
         Plants evaluated per candidate: the nominal, ``worst_plants`` worst plants of the gate
-        (adversarial only) and ``plant_samples`` sampled plants (seeded by ``seed``).
+        (adversarial only) and ``plant_samples`` sampled plants (seeded by ``seed``); default
+        adversarial.
     plant_samples, worst_plants : int, optional
         Defaults 4 and 2.
     scheduler : str or Executor, optional
@@ -219,84 +229,143 @@ def tune(
         No candidate met every constraint (the message says why); exit code 1.
     """
     t_start = time.perf_counter()
-    check_risk(risk)
-    check_plant_set(plant_set)
-    seed = v.seed(seed)
-    cert_opts = _certify_options(certify, certify_seed, seed, scheduler, workers, progress)
-    delta = _check_delta("delta", delta)
-    delta_full = _check_delta("delta_full", delta_full)
-    plant, delta = _plant_of(scenario, plant, controller, delta)
-    robust = _robust_mode(plant, nominal)
+    o = _options(resume, scenario, plant, {
+        "seed": seed, "delta": delta, "delta_s": delta_s, "delta_full": delta_full,
+        "margin": margin, "popsize": popsize, "sigma0": sigma0, "initial": initial,
+        "space": space, "objective": objective, "nominal": nominal, "risk": risk,
+        "plant_set": plant_set, "plant_samples": plant_samples, "worst_plants": worst_plants})
+    cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress)
+    plant, delta = _plant_of(o["scenario"], o["plant"], controller, o["delta"])
+    robust = _robust_mode(plant, o["nominal"])
     budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
                           if budget is None else budget)
     budget_limit(budget)
-    sp = _space_of(plant, space, robust)
-    obj: Objective = as_objective(objective, None, base=plant.default_objective())
+    sp = _space_of(plant, o["space"], robust)
+    obj: Objective = as_objective(o["objective"], None, base=plant.default_objective())
     if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
         plant.check_objective(obj)
     reference = plant.parameters()
     directory = _run_directory(out, resume)
-    lam = check_popsize(popsize, sp.dim)
-    sigma0 = check_sigma0(sigma0)
-    n_init = check_initial(DEFAULT_ROBUST_INITIAL if initial is None and robust else initial,
-                           lam)
-    tests = plant.gates(margin=margin, delta=delta, delta_s=delta_s, full=bool(full_loop),
-                        delta_full=delta_full, searched=sp.names)
-    batch = evaluator
-    sim = None
+    lam = check_popsize(o["popsize"], sp.dim)
+    sigma0 = check_sigma0(o["sigma0"])
+    n_init = check_initial(DEFAULT_ROBUST_INITIAL if o["initial"] is None and robust
+                           else o["initial"], lam)
+    tests = plant.gates(margin=o["margin"], delta=delta, delta_s=o["delta_s"],
+                        full=bool(full_loop), delta_full=o["delta_full"], searched=sp.names)
     rp = None
     if robust:
-        rp = _robust(plant, sp, reference, obj.metric, seed, risk, plant_set, plant_samples,
-                     worst_plants, scheduler, workers, simulate=evaluator is None)
+        rp = _robust(plant, sp, reference, obj.metric, o, scheduler, workers,
+                     simulate=evaluator is None)
         margins = rp.margins if margins is None else margins
-        batch = rp.evaluate if batch is None else batch
-    if batch is None:
-        sim = BatchEvaluator(plant, workers=workers)
-
-        def batch(cands):
-            return sim([{**reference, **c} for c in cands])
-
+        evaluator = rp.evaluate if evaluator is None else evaluator
+    sim = None if evaluator is not None else BatchEvaluator(plant, workers=workers)
     settings = {
-        "budget": budget, "seed": seed, "delta": delta, "margin": margin,
-        "delta_s": delta_s, "delta_full": delta_full if full_loop else None,
-        "space": sp.to_dict(),
-        "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0, "initial": n_init,
-        **_mode_settings(rp, robust, certify, scheduler),
+        "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
+        "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
+        "space": sp.to_dict(), "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
+        "initial": n_init, **_mode_settings(rp, robust, certify, scheduler),
     }
-    header = {"scenario": plant.to_dict(), **{k: v for k, v in settings.items()
-                                                if k not in _RUN_ONLY}}
-    history = History(None if directory is None else directory / HISTORY_NAME, header,
-                      resume=resume is not None)
-    _check_no_shrink(directory if resume is not None else None, budget)
-
-    def margins_of(cand: Mapping[str, float]) -> Mapping[str, Any]:
-        return tests({**reference, **cand})
-
+    history = _open_history(directory, plant, settings, resume, budget)
     problem = Problem(
         space=sp, objective=obj, delta=delta,
-        margins=margins if margins is not None else margins_of,
-        evaluate=batch, reference={n: reference[n] for n in sp.names},
-        metric_keys=_record_keys(plant, robust),
+        margins=margins if margins is not None else _candidate_fn(tests, reference),
+        evaluate=evaluator if evaluator is not None else _batch_fn(sim, reference),
+        reference={n: reference[n] for n in sp.names}, metric_keys=_record_keys(plant, robust),
     )
+    run = _Run(plant, problem, settings, directory, t_start)
     outcome = SearchOutcome()
     try:
-        _search(problem, plant, budget, seed, history, lam, sigma0, n_init, outcome, progress,
-                directory, settings, t_start)
+        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress)
     finally:
         for pool in (sim, rp):  # the worker processes
             if pool is not None:
                 pool.close()
-    t_search = time.perf_counter() - t_start
+    return _conclude(run, reference, obj, delta, outcome, budget, figures, cert_opts,
+                     getattr(getattr(rp, "evaluate", None), "simulations", None))
+
+
+#: Defaults of the settings a caller may leave unset (``None``; a resumed run takes the
+#: history's instead).
+_DEFAULTS = {"seed": 0, "delta": DEFAULT_DELTA, "delta_s": DEFAULT_DELTA_S,
+             "delta_full": DEFAULT_DELTA_FULL, "margin": "w", "sigma0": 0.25, "risk": "q95",
+             "plant_set": "adversarial"}
+
+
+def _options(resume: Any, scenario: Any, plant: Any, given: dict[str, Any]) -> dict[str, Any]:
+    """The run's settings: those given, else the history header's (``resume``), else the
+    defaults; checked (seed, deltas, risk, plant set). Adds ``scenario`` and ``plant``."""
+    if resume is not None:
+        header = resume_header(resume)
+        given = restore_settings(header, given, resume)
+        if scenario is None and plant is None:
+            restored = resumed_plant(header, resume)
+            if isinstance(restored, Scenario):
+                scenario = restored
+            else:
+                plant = restored
+    o = {k: (_DEFAULTS.get(k) if val is None else val) for k, val in given.items()}
+    o["scenario"] = DEFAULT_SCENARIO if scenario is None else scenario
+    o["plant"] = plant
+    check_risk(o["risk"])
+    check_plant_set(o["plant_set"])
+    o["seed"] = v.seed(o["seed"])
+    o["delta"] = _check_delta("delta", o["delta"])
+    o["delta_full"] = _check_delta("delta_full", o["delta_full"])
+    return o
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What the search, its partial files and the final step of one run share."""
+
+    plant: Any
+    problem: Problem
+    settings: dict
+    directory: Path | None
+    t_start: float
+
+
+def _candidate_fn(tests: Callable, reference: dict) -> Callable:
+    """The gates of a candidate: the plant's tests on the reference completed by it."""
+    def margins_of(cand: Mapping[str, float]) -> Mapping[str, Any]:
+        return tests({**reference, **cand})
+
+    return margins_of
+
+
+def _batch_fn(sim: BatchEvaluator, reference: dict) -> Callable:
+    """The batch evaluation of candidates on the nominal plant (the nominal design)."""
+    def batch(cands):
+        return sim([{**reference, **c} for c in cands])
+
+    return batch
+
+
+def _open_history(directory: Path | None, plant: Any, settings: dict, resume: Any,
+                  budget: int) -> History:
+    """The run's history: a new file with the header, or the resumed one checked against it."""
+    header = {"scenario": plant.to_dict(), **{k: val for k, val in settings.items()
+                                                if k not in _RUN_ONLY}}
+    history = History(None if directory is None else directory / HISTORY_NAME, header,
+                      resume=resume is not None)
+    _check_no_shrink(directory if resume is not None else None, budget)
+    return history
+
+
+def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
+              outcome: SearchOutcome, budget: int, figures: bool, cert_opts: dict | None,
+              plant_sims: int | None) -> TuningResult:
+    """The result of a finished search (TuningError when nothing was feasible)."""
+    t_search = time.perf_counter() - run.t_start
     if outcome.best is None:
         reason = _infeasible_reason(outcome, delta, budget)
-        _write_partial(directory, "infeasible", plant, outcome, settings, t_start, reason)
+        _write_partial(run, "infeasible", outcome, reason)
         raise TuningError(reason)
     try:
-        return _finish(plant, reference, obj, delta, problem, outcome, settings, directory,
-                       figures, t_start, t_search, certification=cert_opts,
-                       plant_sims=getattr(getattr(rp, "evaluate", None), "simulations", None))
+        return _finish(run, reference, obj, delta, outcome, figures, t_search,
+                       certification=cert_opts, plant_sims=plant_sims)
     except KeyboardInterrupt:
-        _write_partial(directory, "interrupted", plant, outcome, settings, t_start,
+        _write_partial(run, "interrupted", outcome,
                        "interrupted (Ctrl-C) during the final simulations; the search is "
                        "complete in the history: resume with --resume DIR")
         raise
@@ -337,16 +406,17 @@ def _mode_settings(rp: Any, robust: bool, certify: int, scheduler: Any) -> dict:
             "scheduler": scheduler if isinstance(scheduler, str) else None}
 
 
-def _robust(plant: Any, sp: Any, reference: dict, metric: str, seed: int, risk: str,
-            plant_set: str, plant_samples: int | None, worst_plants: int | None,
+def _robust(plant: Any, sp: Any, reference: dict, metric: str, o: Mapping[str, Any],
             scheduler: Any, workers: int | None, *, simulate: bool) -> Any:
     """The robust problem of a run (:func:`fracctl.tuning.robust_setup.robust_problem`),
     after refusing an uncertainty no design in ``sp`` can hold."""
     plant.check_uncertainty(sp, reference)
     return robust_problem(
-        plant, reference, seed=seed, metric=metric, risk=risk, plant_set=plant_set,
-        plant_samples=DEFAULT_PLANT_SAMPLES if plant_samples is None else plant_samples,
-        worst=DEFAULT_WORST if worst_plants is None else worst_plants,
+        plant, reference, seed=o["seed"], metric=metric, risk=o["risk"],
+        plant_set=o["plant_set"],
+        plant_samples=DEFAULT_PLANT_SAMPLES if o["plant_samples"] is None
+        else o["plant_samples"],
+        worst=DEFAULT_WORST if o["worst_plants"] is None else o["worst_plants"],
         executor=scheduler, workers=workers, simulate=simulate)
 
 
@@ -424,12 +494,11 @@ def _run_directory(out: Any, resume: Any) -> Path | None:
     return directory
 
 
-def _search(problem: Problem, plant: Any, budget: int, seed: int, history: History, lam: int,
-            sigma0: float, n_init: int, outcome: SearchOutcome, progress: bool | None,
-            directory: Path | None, settings: dict, t_start: float) -> None:
+def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma0: float,
+            n_init: int, outcome: SearchOutcome, progress: bool | None) -> None:
     """Run the search with a progress bar; write tuning.json when it is interrupted or fails."""
-    obj = problem.objective
-    bar = ProgressReporter(budget, f"tune {plant.name}", unit="cand", enabled=progress)
+    obj = run.problem.objective
+    bar = ProgressReporter(budget, f"tune {run.plant.name}", unit="cand", enabled=progress)
 
     def on_record(rec: dict) -> None:
         best = outcome.best
@@ -440,26 +509,25 @@ def _search(problem: Problem, plant: Any, budget: int, seed: int, history: Histo
         bar.update(1)
 
     try:
-        run_search(problem, budget=budget, seed=seed, history=history, popsize=lam,
+        run_search(run.problem, budget=budget, seed=seed, history=history, popsize=lam,
                    sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init)
     except KeyboardInterrupt:
         bar.close()
-        _write_partial(directory, "interrupted", plant, outcome, settings, t_start,
+        _write_partial(run, "interrupted", outcome,
                        "interrupted (Ctrl-C); resume with --resume DIR")
         raise
     except BaseException as exc:
         bar.close()
-        _write_partial(directory, "failed", plant, outcome, settings, t_start,
-                       f"{type(exc).__name__}: {exc}")
+        _write_partial(run, "failed", outcome, f"{type(exc).__name__}: {exc}")
         raise
     bar.close()
 
 
-def _finish(plant: Any, reference: dict, obj: Objective, delta: float, problem: Problem,
-            outcome: SearchOutcome, settings: dict, directory: Path | None, figures: bool,
-            t_start: float, t_search: float, certification: dict | None = None,
+def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: SearchOutcome,
+            figures: bool, t_search: float, certification: dict | None = None,
             plant_sims: int | None = None) -> TuningResult:
     """Full runs of the reference and the tuned parameters, the result and its files."""
+    plant, problem, settings, directory = run.plant, run.problem, run.settings, run.directory
     t0 = time.perf_counter()
     pool = [r for r in outcome.records if r["status"] == "feasible"]
     if outcome.best is not None and outcome.best not in pool:  # the reference itself
@@ -479,7 +547,7 @@ def _finish(plant: Any, reference: dict, obj: Objective, delta: float, problem: 
     if chosen is None:
         reason = ("the best candidates of the search broke a constraint when simulated again "
                   "with full signals; no feasible gains to report")
-        _write_partial(directory, "infeasible", plant, outcome, settings, t_start, reason)
+        _write_partial(run, "infeasible", outcome, reason)
         raise TuningError(reason)
     rec, tuned, tuned_res = chosen
     paper_res = plant.simulate()
@@ -501,7 +569,7 @@ def _finish(plant: Any, reference: dict, obj: Objective, delta: float, problem: 
         counts["certification_simulations"] = 2 * extra["certification"]["samples"]
     timings = {"search_s": t_search, "final_s": t_final,
                "certify_s": extra.pop("certify_s", 0.0),
-               "total_s": time.perf_counter() - t_start}
+               "total_s": time.perf_counter() - run.t_start}
     result = TuningResult(
         scenario=_description(tuned), reference_scenario=_description(plant),
         params=dict(rec["params"]), gains=tuned.parameters(),
@@ -605,24 +673,24 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int) -> str
             + "; raise --budget, widen the bounds or relax the constraints")
 
 
-def _write_partial(directory: Path | None, status: str, plant: Any, outcome: SearchOutcome,
-                   settings: dict, t_start: float, reason: str) -> None:
-    if directory is None:
+def _write_partial(run: _Run, status: str, outcome: SearchOutcome, reason: str) -> None:
+    """A partial tuning.json (interrupted, failed or infeasible run) beside the history."""
+    if run.directory is None:
         return
     best = outcome.best
     data = {
         "status": status,
         "reason": reason,
-        "scenario": plant.name,
+        "scenario": run.plant.name,
         "best_so_far": best,
         "reference": outcome.reference,
         "counts": _counts(outcome),
-        "settings": settings,
-        "timings": {"total_s": time.perf_counter() - t_start},
+        "settings": run.settings,
+        "timings": {"total_s": time.perf_counter() - run.t_start},
         "history": HISTORY_NAME,
     }
     try:
-        write_json(directory / "tuning.json", data)
+        write_json(run.directory / "tuning.json", data)
     except OSError:  # pragma: no cover - a full disk must not hide the original error
         pass
 
@@ -648,127 +716,6 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
     # a plant may write its own summary and add tuning.json entries (fracctl.plants.lti)
     summary = getattr(plant, "summary_markdown", None)
     write_text(directory / "summary.md", summary(result, fig_files) if summary else
-               summary_markdown(result, fig_files))
+               tune_summary(result, fig_files))
     extra = getattr(plant, "tuning_entries", None)
     write_json(directory / "tuning.json", {**result.to_dict(), **(extra(result) if extra else {})})
-
-
-def _robust_markdown(result: TuningResult) -> list[str]:
-    """The summary's sections on the plant set, the warnings and the certification."""
-    from .certify import certification_table
-
-    lines: list[str] = []
-    rs = result.settings.get("robust")
-    if rs and rs.get("plant_set"):
-        lines += [
-            "## Robust design", "",
-            f"Every simulated candidate passed the design check of `fracctl check` (sampled "
-            f"hold, h = "
-            f"{rs['h']:g} s: slow-root damping >= {rs['min_damping']:g}, inner-loop damping >= "
-            f"{rs['inner_min_damping']:g}) on the nominal plant and on the worst plants of the "
-            f"uncertainty box ({len(rs['box'])} coordinates), found by sensitivities, the "
-            "predicted worst vertex and a local search, before any simulation; then it was "
-            f"simulated on the nominal plant, {rs['worst_plants']} worst plants and "
-            f"{rs['plant_samples']} sampled plants (seed {rs['plant_seed']}); objective: "
-            f"{rs['risk']} of {result.settings['objective']['metric']} over those plants, "
-            "constraints on every one.", "",
-            f"Candidate x plant simulations in this run: "
-            f"{result.counts.get('plant_simulations', '-')}; certification simulations: "
-            f"{result.counts.get('certification_simulations', 0)}.", ""]
-    if result.binding:
-        b = result.binding
-        lines += [f"Binding constraint: **{b['name']}** ({b['value']:.4g} against "
-                  f"{b['limit']:g}).", ""]
-    for w in result.warnings:
-        lines += [f"- WARNING {w}"]
-    if result.warnings:
-        lines.append("")
-    if result.certification is not None:
-        lines += ["## Certification", "", "```", certification_table(result.certification),
-                  "```", ""]
-    return lines
-
-
-def _objective_line(s: Mapping[str, Any], obj: Mapping[str, Any], cons: str) -> str:
-    """The summary's objective sentence (robust or nominal design)."""
-    rs = s.get("robust")
-    if rs and rs.get("plant_set"):
-        return (f"Objective: minimise the **{rs['risk']} of {obj['metric']}** over each "
-                f"candidate's plant set subject to {cons} on every plant of the set, and the "
-                "design check on the nominal plant and on the worst plants of the uncertainty "
-                "box before any simulation (see Robust design below).")
-    return (f"Objective: minimise **{obj['metric']}** subject to {cons}; stability margins "
-            f"(the Riemann-sheet test of the paper's eqs (32)-(34) on its polynomial, eq (33), "
-            f"and on the true per-joint loop, docs/paper-notes.md §4) >= delta = "
-            f"{s['delta']:g} rad"
-            + (f" and s-plane margins >= {s['delta_s']:g} rad" if s.get("delta_s") else "")
-            + (f", and the full linearised loop with the inner SMC loop of eqs (13), (20) "
-               f"(docs/paper-notes.md §5) >= {s['delta_full']:g} rad in the s-plane"
-               if s.get("delta_full") else "")
-            + ", all checked before any simulation. How the search works: docs/guide/tune.md.")
-
-
-def summary_markdown(result: TuningResult, figures: Mapping[str, str]) -> str:
-    """The one-page summary of a tuning run (Markdown)."""
-    s = result.settings
-    c = result.counts
-    ref = result.reference_scenario
-    obj = s["objective"]
-    cons = ", ".join(f"{k['metric']} {k['op']} {k['limit']}" for k in obj["constraints"])
-    lines = [
-        f"# fracctl tune: {ref.name}",
-        "",
-        _objective_line(s, obj, cons),
-        "",
-        f"Search: {s['initial']} seeded Sobol' points, then CMA-ES from the best; seed "
-        f"{s['seed']}, population {s['popsize']}, budget {s['budget']} candidates; space: "
-        + ", ".join(f"{p['name']} in [{p['lo']:g}, {p['hi']:g}] ({p['scale']}"
-                    + (f", step {p['step']:g}" if p.get("step") else "") + ")"
-                    for p in s["space"]["parameters"]),
-        "",
-        f"Status: **{result.status}**. Tuned/starting {obj['metric']}: "
-        f"**{result.ratio:.3g}**.",
-        "",
-        f"## {result.starting_label.capitalize()} against tuned gains",
-        "",
-        "```",
-        comparison_table(result.comparison, s, starting=result.starting_label),
-        "```",
-        "",
-    ]
-    polys = result.comparison["tuned"].get("polynomials") or {}
-    if polys:
-        lines += ["Stability polynomials of the tuned gains:", ""]
-    for test, poly in polys.items():
-        shown = format(FOPolynomial.parse(poly), ".6g") if isinstance(poly, str) else poly
-        lines.append(f"- {test}: `{shown}` (m = {result.comparison['tuned']['sheets'][test]}"
-                     + ("; the worst joint" if test != "paper" else "") + ")")
-    paper = result.comparison["paper"]
-    if not paper["feasible"]:
-        why = [f"{test}: {c.get('name', 'margin')} {num(c['value']):.4g} < "
-               f"{num(c['threshold']):g}"
-               for test, crit in (paper.get("criteria") or {}).items() for c in crit or []
-               if not num(c["value"]) >= num(c["threshold"])]
-        why += [k for k, v in (paper.get("violations") or {}).items() if v > 0]
-        lines += ["", f"The {result.starting_label} do not meet every requirement: "
-                  + "; ".join(why) + "."]
-    lines += [
-        "",
-        "## Counts and timings",
-        "",
-        f"- candidates evaluated: {c['evaluated']} (rejected by the stability test without "
-        f"simulation: {c['rejected']}; answered from a resumed history: {c['from_history']})",
-        f"- new simulations in this run: {c['simulated']}; generations: {c['generations']}; "
-        f"restarts: {c['restarts']}",
-        f"- search {result.timings['search_s']:.1f} s, final simulations "
-        f"{result.timings['final_s']:.1f} s, total {result.timings['total_s']:.1f} s",
-        "",
-        "Reproduce: `fracctl simulate tuned.toml` gives the tuned column's metrics exactly.",
-        "",
-    ]
-    lines += _robust_markdown(result)
-    if figures:
-        lines += ["## Figures", ""]
-        for name, path in figures.items():
-            lines += [f"![{name}]({path})", ""]
-    return "\n".join(lines)

@@ -211,19 +211,24 @@ class _Engine:
 
     def evaluate(self, cands: Sequence[Mapping[str, float]], generation: int,
                  limit: int | None, role: str = "search") -> list[dict | None]:
-        """Records for ``cands``; new candidates beyond ``limit`` get None (not evaluated)."""
+        """Records for ``cands``; new candidates beyond ``limit`` get None (not evaluated).
+
+        ``limit`` counts the candidates this call adds to the budget: the new ones and the
+        records of a resumed history counted here for the first time."""
         out: list[dict | None] = [None] * len(cands)
         keys = [candidate_key(c) for c in cands]
         pending: list[tuple[dict, dict, str, float]] = []
         new_keys: set[str] = set()
+        resumed = 0  # records of the history first counted in this call
         for i, (cand, key) in enumerate(zip(cands, keys, strict=True)):
             rec = self.h.get(key)
             if rec is not None:
                 out[i] = rec
                 if key not in self.counted:
                     self._count(rec, from_history=True)
+                    resumed += role != "reference"
                 continue
-            if key in new_keys or (limit is not None and len(new_keys) >= limit):
+            if key in new_keys or (limit is not None and len(new_keys) + resumed >= limit):
                 continue
             new_keys.add(key)
             ok, margins, shortfall = self._stability(cand)

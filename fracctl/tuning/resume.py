@@ -15,13 +15,10 @@ from typing import Any
 from ..errors import ConfigError
 from .history import HISTORY_NAME, read_header
 
-__all__ = ["RESTORED", "resume_header", "resumed_plant", "restore_settings"]
+__all__ = ["resume_header", "resumed_plant", "restore_settings"]
 
-#: Settings a resumed run takes from the header when the caller leaves them unset.
-RESTORED = ("seed", "delta", "delta_s", "delta_full", "margin", "popsize", "sigma0", "initial",
-            "space", "objective", "nominal", "risk", "plant_set", "plant_samples",
-            "worst_plants")
-
+#: Settings taken from the header by name when the caller leaves them unset.
+_PLAIN = ("seed", "delta", "delta_s", "delta_full", "margin", "popsize", "sigma0", "initial")
 #: Settings of the robust design (the header's ``robust`` table) restored by name.
 _ROBUST = ("risk", "plant_set", "plant_samples", "worst_plants")
 
@@ -66,8 +63,9 @@ def resumed_plant(header: Mapping[str, Any], directory: str | os.PathLike = "") 
 
 def restore_settings(header: Mapping[str, Any], given: Mapping[str, Any],
                      directory: str | os.PathLike = "") -> dict[str, Any]:
-    """``given`` (setting name -> value, ``None`` = not given) with the unset settings of
-    :data:`RESTORED` taken from the header.
+    """``given`` (setting name -> value, ``None`` = not given) with the unset settings taken
+    from the header: seed, deltas, margin, population, sigma0, initial design, space,
+    objective, nominal or robust design, risk, plant set and plant counts.
 
     The space comes back as a mapping of bounds, the objective as an
     :class:`~fracctl.tuning.objective.Objective`; a header without a ``robust`` table marks a
@@ -77,8 +75,7 @@ def restore_settings(header: Mapping[str, Any], given: Mapping[str, Any],
 
     out = dict(given)
     try:
-        for key in ("seed", "delta", "delta_s", "delta_full", "margin", "popsize", "sigma0",
-                    "initial"):
+        for key in _PLAIN:
             if out.get(key) is None and header.get(key) is not None:
                 out[key] = header[key]
         if out.get("space") is None and "space" in header:

@@ -13,7 +13,7 @@ import io
 import json
 import os
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -138,7 +138,7 @@ def to_jsonable(obj: Any) -> Any:
     ``"nan"``, ``"inf"`` and ``"-inf"`` so that every file is strict JSON.  Objects with a
     ``to_dict()`` method are converted through it.
     """
-    if isinstance(obj, dict):
+    if isinstance(obj, Mapping):  # dicts and typed records (fracctl.records)
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [to_jsonable(v) for v in obj]
@@ -234,11 +234,13 @@ def read_text(path: str | os.PathLike, what: str = "file",
 
 
 def read_jsonl(
-    path: str | os.PathLike, *, on_torn: Callable[[int], None] | None = None
+    path: str | os.PathLike, *, on_torn: Callable[[int], None] | None = None,
+    numbered: bool = False,
 ) -> list[Any]:
     """Read the records of a JSON-lines file; a torn (incomplete) last line is skipped.
 
     A malformed line anywhere but at the end raises ``ValueError`` naming the line.
+    ``numbered=True`` returns ``(line number, record)`` pairs (blank lines are skipped).
     """
     target = Path(path)
     if not target.exists():
@@ -252,11 +254,12 @@ def read_jsonl(
         if not line.strip():
             continue
         try:
-            out.append(json.loads(line))
+            value = json.loads(line)
         except json.JSONDecodeError as exc:
             if i == len(lines) - 1:
                 if on_torn is not None:
                     on_torn(i + 1)
                 break
             raise ValueError(f"{target}: line {i + 1} is not valid JSON ({exc.msg})") from exc
+        out.append((i + 1, value) if numbered else value)
     return out

@@ -23,11 +23,11 @@ QUANTILES: tuple[float, ...] = (0.05, 0.25, 0.5, 0.75, 0.95)
 _SATURATION_KEYS = ("saturated_fraction_ss", "saturated_fraction")
 
 
-def latest_records(records: Iterable[Mapping[str, Any]]) -> dict[int, dict[str, Any]]:
+def latest_records(records: Iterable[Mapping[str, Any]]) -> dict[int, Mapping[str, Any]]:
     """Index -> the last record for that index (a resumed run re-runs failed samples)."""
-    out: dict[int, dict[str, Any]] = {}
+    out: dict[int, Mapping[str, Any]] = {}
     for r in records:
-        out[int(r["index"])] = dict(r)
+        out[int(r["index"])] = r
     return out
 
 

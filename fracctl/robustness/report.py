@@ -134,13 +134,13 @@ def sensitivity_figure(result: RobustResult, metric: str) -> Any:
         for j in range(nom.size):
             xs, ys, cs = [], [], []
             for r in result.records:
-                if r["status"] != "ok" or metric not in r["metrics"]:
+                if r.status != "ok" or metric not in r.metrics:
                     continue
-                val = np.atleast_1d(np.asarray(r["parameters"][name], dtype=float))[j]
+                val = np.atleast_1d(np.asarray(r.parameters[name], dtype=float))[j]
                 x = val / nom[j] - 1.0 if nom[j] != 0 else val
                 xs.append(100.0 * x if nom[j] != 0 else x)
-                ys.append(float(r["metrics"][metric]))
-                cs.append(r["index"] in chatter)
+                ys.append(float(r.metrics[metric]))
+                cs.append(r.index in chatter)
             xs_a, ys_a, cs_a = np.array(xs), np.array(ys), np.array(cs, dtype=bool)
             if xs_a.size:
                 ax.scatter(xs_a[~cs_a], ys_a[~cs_a], s=6, color=f"C{j}", label=f"joint {j + 1}")

@@ -31,12 +31,14 @@ from ..execution import Batch, Executor, make_executor
 from ..io import append_jsonl, read_jsonl, read_text, to_jsonable, write_json
 from ..limits import check_samples as check_samples_limit
 from ..progress import ProgressReporter
+from ..records import JsonRecord
 from ..uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
 from .models import Model
 from .sampling import sample_parameters
 
-__all__ = ["RobustResult", "robust", "check_samples", "make_batches", "default_batch_size"]
+__all__ = ["RobustResult", "SampleRecord", "robust", "check_samples", "make_batches",
+           "default_batch_size"]
 
 STUDY_FILE = "study.json"
 SAMPLES_FILE = "samples.jsonl"
@@ -71,6 +73,30 @@ def make_batches(
 
 
 @dataclass(frozen=True)
+class SampleRecord(JsonRecord):
+    """One sampled plant's outcome: a line of ``samples.jsonl``.
+
+    Attributes
+    ----------
+    index : int
+        The sample's index (its parameters depend on (seed, index) alone).
+    status : {"ok", "diverged", "failed"}
+    parameters : dict
+        The sampled values of the uncertain parameters.
+    metrics : dict
+        The simulation's metrics (empty when the sample failed).
+    error : str or None
+        Why the sample failed.
+    """
+
+    index: int
+    status: str
+    parameters: dict
+    metrics: dict
+    error: str | None
+
+
+@dataclass(frozen=True)
 class RobustResult:
     """The outcome of a Monte-Carlo study.
 
@@ -82,7 +108,7 @@ class RobustResult:
     uncertainty : Uncertainty
     nominal : dict
         Nominal value of every uncertain parameter.
-    records : tuple of dict
+    records : tuple of SampleRecord
         One record per sample index (sorted), as stored in ``samples.jsonl``.
     summary : dict
         :func:`fracctl.robustness.aggregate.summarize`: per-metric statistics and worst cases,
@@ -97,7 +123,7 @@ class RobustResult:
     samples: int
     uncertainty: Uncertainty
     nominal: dict[str, list[float]]
-    records: tuple[dict[str, Any], ...]
+    records: tuple[SampleRecord, ...]
     summary: dict[str, Any]
     executor: dict[str, Any] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
@@ -118,14 +144,14 @@ class RobustResult:
         """``[{"index", "error"}]`` of the samples that failed."""
         return self.summary["failed"]
 
-    def record(self, index: int) -> dict[str, Any]:
+    def record(self, index: int) -> SampleRecord:
         """The record of sample ``index``."""
         for r in self.records:
-            if r["index"] == index:
+            if r.index == index:
                 return r
         raise KeyError(index)
 
-    def worst(self, metric: str) -> dict[str, Any]:
+    def worst(self, metric: str) -> SampleRecord:
         """The record of the worst sample for ``metric``."""
         if metric not in self.metrics:
             raise ConfigError(f"unknown metric {metric!r}; known: {sorted(self.metrics)}")
@@ -134,8 +160,8 @@ class RobustResult:
     def values(self, metric: str) -> np.ndarray:
         """The metric over the ``ok`` samples, in index order."""
         return np.array(
-            [float(r["metrics"][metric]) for r in self.records
-             if r["status"] == "ok" and metric in r["metrics"]]
+            [float(r.metrics[metric]) for r in self.records
+             if r.status == "ok" and metric in r.metrics]
         )
 
     def __repr__(self) -> str:
@@ -362,7 +388,7 @@ def _study_dir(out: Any, resume: Any) -> Path | None:
 
 
 def _open_study(out_path: Path | None, resume: bool, manifest: dict,
-                samples: int) -> list[dict[str, Any]]:
+                samples: int) -> list[SampleRecord]:
     """Check the study directory (a resumed study must match ``manifest``; a new one must not
     overwrite a study) and return the records already there."""
     if resume:
@@ -386,7 +412,7 @@ def _open_study(out_path: Path | None, resume: bool, manifest: dict,
 class _Run:
     """What one pass of the executor produced: new records, clock marks, executor info."""
 
-    records: list[dict[str, Any]] = field(default_factory=list)
+    records: list[SampleRecord] = field(default_factory=list)
     marks: dict[str, float] = field(default_factory=dict)
     executor: dict[str, Any] = field(default_factory=dict)
 
@@ -430,7 +456,7 @@ def _run_samples(ex: Executor, model: Model, manifest: dict, out_path: Path | No
                     for r in sorted(recs, key=lambda r: r["index"]):
                         rec = _sample_record(r, by_index[r["index"]])
                         if out_path is not None:
-                            append_jsonl(out_path / SAMPLES_FILE, rec)
+                            append_jsonl(out_path / SAMPLES_FILE, rec.to_json())
                         run.records.append(rec)
                     bar.update(len(recs))
             finally:
@@ -440,16 +466,18 @@ def _run_samples(ex: Executor, model: Model, manifest: dict, out_path: Path | No
     return run
 
 
-def _sample_record(r: Mapping[str, Any], parameters: Any) -> dict[str, Any]:
-    """One line of ``samples.jsonl`` from an executor's result and the sample's parameters."""
-    return to_jsonable({"index": r["index"], "status": r["status"], "parameters": parameters,
-                        "metrics": r.get("metrics", {}), "error": r.get("error")})
+def _sample_record(r: Mapping[str, Any], parameters: Any) -> SampleRecord:
+    """One line of ``samples.jsonl`` from an executor's result and the sample's parameters
+    (its values as the file holds them: lists, "nan")."""
+    return SampleRecord.from_json(to_jsonable(
+        {"index": r["index"], "status": r["status"], "parameters": parameters,
+         "metrics": r.get("metrics", {}), "error": r.get("error")}))
 
 
-def _read_log(path: Path, samples: int) -> list[dict[str, Any]]:
+def _read_log(path: Path, samples: int) -> list[SampleRecord]:
     """Records of ``samples.jsonl``; a torn last line (an interrupted write) is cut off so that
     appending continues on a line boundary; a line that is not a sample record of this study
-    (index in [0, samples)) is damage (ConfigError)."""
+    (its keys, an index in [0, samples)) is damage (ConfigError naming the line)."""
     if not path.exists():
         return []
     data = path.read_bytes()
@@ -457,14 +485,17 @@ def _read_log(path: Path, samples: int) -> list[dict[str, Any]]:
         with open(path, "r+b") as fh:
             fh.truncate(data.rfind(b"\n") + 1)
     try:
-        records = read_jsonl(path)
+        lines = read_jsonl(path, numbered=True)
     except ValueError as exc:
         raise ConfigError(f"--resume: {exc}; the study log is damaged") from exc
-    for n, rec in enumerate(records, 1):
-        index = rec.get("index") if isinstance(rec, dict) else None
+    records = []
+    for line, obj in lines:
+        index = obj.get("index") if isinstance(obj, dict) else None
         if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < samples:
-            raise ConfigError(f"--resume: record {n} of {path} is not a sample of this study "
-                              f"(index in [0, {samples})); the study log is damaged")
+            raise ConfigError(f"--resume: record {len(records) + 1} of {path} (line {line}) is "
+                              f"not a sample of this study (index in [0, {samples})); the "
+                              "study log is damaged")
+        records.append(SampleRecord.from_json(obj, f"--resume: {path}, line {line}"))
     return records
 
 
@@ -486,12 +517,6 @@ def _as_model(scenario: Any) -> Model:
 def _scenario_uncertainty(model: Model) -> Any:
     own = getattr(model, "scenario_uncertainty", None)
     return own() if callable(own) else None
-
-
-def load_records(out: str | os.PathLike) -> list[dict[str, Any]]:
-    """The records of a study directory (latest per index), sorted by index."""
-    recs = latest_records(read_jsonl(Path(out) / SAMPLES_FILE))
-    return [recs[i] for i in sorted(recs)]
 
 
 def read_study(out: str | os.PathLike) -> Mapping[str, Any]:

@@ -502,9 +502,9 @@ def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma
 
     def on_record(rec: dict) -> None:
         best = outcome.best
-        text = f"{best['objective']:.4g}" if best else "-"
-        if outcome.reference and outcome.reference.get("objective") is not None:
-            text += f" (start {num(outcome.reference['objective']):.4g})"
+        text = f"{best.objective:.4g}" if best else "-"
+        if outcome.reference and outcome.reference.objective is not None:
+            text += f" (start {num(outcome.reference.objective):.4g})"
         bar.set_best(f"{text}, {outcome.n_rejected} rejected", label=f"best {obj.metric}")
         bar.update(1)
 
@@ -529,14 +529,14 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
     """Full runs of the reference and the tuned parameters, the result and its files."""
     plant, problem, settings, directory = run.plant, run.problem, run.settings, run.directory
     t0 = time.perf_counter()
-    pool = [r for r in outcome.records if r["status"] == "feasible"]
+    pool = [r for r in outcome.records if r.status == "feasible"]
     if outcome.best is not None and outcome.best not in pool:  # the reference itself
         pool.append(outcome.best)
-    feasible = sorted(pool, key=lambda r: r["cost"])
+    feasible = sorted(pool, key=lambda r: r.cost)
     tuned_name = f"{plant.name}-tuned"
     chosen = None
     for rec in feasible[:3]:
-        cand = plant.with_parameters({**reference, **rec["params"]}, name=tuned_name)
+        cand = plant.with_parameters({**reference, **rec.params}, name=tuned_name)
         if directory is not None:  # the reported metrics come from the very file written
             cand = cand.write(directory / "tuned.toml")
         res = cand.simulate()
@@ -554,7 +554,7 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
     t_final = time.perf_counter() - t0
     comparison = {
         "paper": _row(plant, paper_res, problem.margins(reference), obj, delta),
-        "tuned": _row(tuned, tuned_res, problem.margins({**reference, **rec["params"]}),
+        "tuned": _row(tuned, tuned_res, problem.margins({**reference, **rec.params}),
                       obj, delta),
     }
     j_paper = comparison["paper"]["metrics"].get(obj.metric)
@@ -572,7 +572,7 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
                "total_s": time.perf_counter() - run.t_start}
     result = TuningResult(
         scenario=_description(tuned), reference_scenario=_description(plant),
-        params=dict(rec["params"]), gains=tuned.parameters(),
+        params=dict(rec.params), gains=tuned.parameters(),
         comparison=comparison, ratio=ratio, status=outcome.status, counts=counts,
         settings=settings, timings=timings,
         out=None if directory is None else os.fspath(directory),
@@ -591,7 +591,7 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
     """Bound warnings, the binding constraint and (optionally) the certification."""
     from .robust_setup import binding_constraint, bound_warnings
 
-    warns = bound_warnings(problem.space, rec["params"])
+    warns = bound_warnings(problem.space, rec.params)
     out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
     if certification is not None and getattr(plant, "uncertainty", None) is not None:
         from .certify import certify
@@ -644,28 +644,28 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int) -> str
     n = len(recs)
     if n and outcome.n_rejected == n:
         def worst(r: dict) -> float:
-            vals = [num(m.get("margin")) for m in r["margins"].values()]
+            vals = [num(m.get("margin")) for m in r.margins.values()]
             return min((v if math.isfinite(v) else -math.inf) for v in vals)
 
         best = max(recs, key=worst)
         worst_margin = worst(best)
-        failing = [k for k, m in best["margins"].items() if not m.get("passed", True)]
-        vertex = next((m["worst_vertex"] for m in best["margins"].values()
+        failing = [k for k, m in best.margins.items() if not m.get("passed", True)]
+        vertex = next((m["worst_vertex"] for m in best.margins.values()
                        if m.get("worst_vertex") and not m.get("passed", True)), None)
         where = (f"; worst plant of the best: {', '.join(f'{k} {v}' for k, v in vertex.items())}"
                  if vertex else "")
         return (f"no stable candidate: all {n} candidates failed the stability test "
                 f"({', '.join(failing)}; largest margin found {worst_margin:.4g} at "
-                f"{best['params']}){where}; widen the bounds, lower --delta or narrow the "
+                f"{best.params}){where}; widen the bounds, lower --delta or narrow the "
                 "uncertainty")
     counts: dict[str, int] = {}
     for r in recs:
-        if r["status"] == "infeasible":
-            for k, val in (r.get("violations") or {}).items():
+        if r.status == "infeasible":
+            for k, val in (r.violations or {}).items():
                 if val > 0:
                     counts[k] = counts.get(k, 0) + 1
     by = ", ".join(f"{k} ({v}x)" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
-    n_div = sum(r["status"] in ("diverged", "failed") for r in recs)
+    n_div = sum(r.status in ("diverged", "failed") for r in recs)
     return (f"no feasible candidate in {n} evaluations (budget {budget}): "
             f"{outcome.n_rejected} rejected by the stability test (margin < {delta:g} rad), "
             f"{n_div} diverged or failed"

@@ -10,19 +10,63 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
 from ..io import append_jsonl, read_jsonl, to_jsonable
+from ..records import JsonRecord
 
-__all__ = ["History", "HISTORY_NAME", "read_header"]
+__all__ = ["History", "HISTORY_NAME", "EvalRecord", "read_header"]
 
 #: File name of the history inside a tuning directory.
 HISTORY_NAME = "history.jsonl"
 
 _HEADER_KEYS = ("scenario", "space", "objective", "delta", "margin", "delta_s", "delta_full",
                 "seed", "popsize", "sigma0", "initial", "robust")
+
+
+@dataclass(frozen=True)
+class EvalRecord(JsonRecord):
+    """One evaluated candidate: a line ``{"type": "eval", ...}`` of ``history.jsonl``.
+
+    Attributes
+    ----------
+    key : str
+        The candidate's key (:func:`fracctl.tuning.space.candidate_key`).
+    role : {"reference", "search"}
+    generation : int
+        -1 for the reference, 0 for the initial design, then CMA-ES generations.
+    params : dict
+        The candidate's values.
+    status : {"feasible", "infeasible", "rejected", "diverged", "failed"}
+    cost : float or str
+        What CMA-ES minimises (non-finite values spelt "nan", "inf" in the file).
+    objective : float, str or None
+        The objective's value (None when not evaluated).
+    margins : dict
+        Per gate: verdict, margin, criteria and ``passed``.
+    metrics, violations : dict or None
+        The recorded metrics and each constraint's violation (None when not evaluated).
+    reason : str or None
+        Why the candidate was rejected, infeasible or failed (left out of the line if None).
+    """
+
+    TYPE = "eval"
+    OMIT_NONE = ("reason",)
+
+    key: str
+    role: str
+    generation: int
+    params: dict
+    status: str
+    cost: Any
+    objective: Any
+    margins: Any
+    metrics: Any
+    violations: Any
+    reason: str | None = None
 
 
 class History:
@@ -44,7 +88,7 @@ class History:
                  *, resume: bool = False) -> None:
         self.path = None if path is None else Path(path)
         self.header = to_jsonable(dict(header))
-        self._records: dict[str, dict] = {}
+        self._records: dict[str, EvalRecord] = {}
         self._order: list[str] = []
         self.n_loaded = 0
         self.torn_line: int | None = None
@@ -66,12 +110,12 @@ class History:
     def _load(self) -> None:
         assert self.path is not None
         try:
-            lines = read_jsonl(self.path, on_torn=self._on_torn)
+            lines = read_jsonl(self.path, on_torn=self._on_torn, numbered=True)
         except ValueError as exc:
             raise ConfigError(f"cannot resume: {exc}") from exc
-        if not lines or not isinstance(lines[0], dict) or lines[0].get("type") != "header":
+        if not lines or not isinstance(lines[0][1], dict) or lines[0][1].get("type") != "header":
             raise ConfigError(f"cannot resume: {self.path} does not start with a header line")
-        old = lines[0]
+        old = lines[0][1]
         for key in _HEADER_KEYS:
             if key in self.header and old.get(key) != self.header.get(key):
                 raise ConfigError(
@@ -79,11 +123,11 @@ class History:
                     f"({old.get(key)!r} != {self.header.get(key)!r}); resume with the same "
                     "scenario, space, objective, delta and seed"
                 )
-        for rec in lines[1:]:
-            if isinstance(rec, dict) and rec.get("type") == "eval" and "key" in rec:
-                if rec["key"] not in self._records:
-                    self._order.append(rec["key"])
-                self._records[rec["key"]] = rec
+        for line, data in lines[1:]:
+            rec = EvalRecord.from_json(data, f"cannot resume: {self.path}, line {line}")
+            if rec.key not in self._records:
+                self._order.append(rec.key)
+            self._records[rec.key] = rec
         self.n_loaded = len(self._records)
         if self.torn_line is not None:
             # cut the torn line so that appends start on a fresh line
@@ -99,22 +143,23 @@ class History:
     def __len__(self) -> int:
         return len(self._records)
 
-    def get(self, key: str) -> dict | None:
+    def get(self, key: str) -> EvalRecord | None:
         """The record of a candidate key, or None."""
         return self._records.get(key)
 
-    def add(self, record: Mapping[str, Any]) -> dict:
-        """Append one evaluation record (dict with a ``key``) to memory and to the file."""
-        rec = to_jsonable({"type": "eval", **dict(record)})
-        key = rec["key"]
-        if key not in self._records:
-            self._order.append(key)
-        self._records[key] = rec
+    def add(self, record: EvalRecord) -> EvalRecord:
+        """Append one evaluation record to memory and to the file; return it as stored (its
+        values as the file holds them: lists, "nan")."""
+        line = to_jsonable(record.to_json())
+        rec = EvalRecord.from_json(line)
+        if rec.key not in self._records:
+            self._order.append(rec.key)
+        self._records[rec.key] = rec
         if self.path is not None:
-            append_jsonl(self.path, rec)
+            append_jsonl(self.path, line)
         return rec
 
-    def records(self) -> Iterator[dict]:
+    def records(self) -> Iterator[EvalRecord]:
         """Records in the order they were first added."""
         for key in self._order:
             yield self._records[key]

@@ -72,7 +72,7 @@ class TuningResult:
         Tuned values within 2 % of their (log) range of a bound.
     binding : dict
         The constraint with the least relative slack (``name``, ``value``, ``limit``).
-    history : tuple of dict
+    history : tuple of EvalRecord
         The evaluation records in the order evaluated, the starting gains' first (as in
         ``history.jsonl``; not serialised): what :meth:`plot` draws with ``"history"``.
     """

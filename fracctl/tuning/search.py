@@ -15,14 +15,14 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from .. import _validate as v
 from ..errors import ConfigError, FracctlError, SimulationDiverged
-from .history import History
+from .history import EvalRecord, History
 from .objective import TIER_FAILED, Objective, rejected_cost
 from .space import SearchSpace, candidate_key
 
@@ -84,8 +84,8 @@ class Problem:
 class SearchOutcome:
     """What :func:`run_search` found (mutable while the search runs)."""
 
-    reference: dict | None = None
-    best: dict | None = None
+    reference: EvalRecord | None = None
+    best: EvalRecord | None = None
     n_evaluated: int = 0
     n_new: int = 0
     n_simulated: int = 0
@@ -96,7 +96,7 @@ class SearchOutcome:
     status: str = "running"
     stop_reason: str = ""
     wall_s: float = 0.0
-    records: list[dict] = field(default_factory=list)
+    records: list[EvalRecord] = field(default_factory=list)
 
 
 def check_budget(budget: object) -> int:
@@ -126,13 +126,13 @@ def check_initial(initial: object, popsize: int) -> int:
     return v.integer("initial", 2 * popsize if initial is None else initial, 0)
 
 
-def _best_start(outcome: SearchOutcome) -> dict | None:
+def _best_start(outcome: SearchOutcome) -> EvalRecord | None:
     """The record CMA-ES (re)starts from: the best feasible one, else the least-cost one
     (the reference included)."""
     if outcome.best is not None:
         return outcome.best
     pool = list(outcome.records) + ([outcome.reference] if outcome.reference else [])
-    return min(pool, key=lambda r: r["cost"], default=None)
+    return min(pool, key=lambda r: r.cost, default=None)
 
 
 def _derived_seed(seed: int, restart: int) -> int:
@@ -210,12 +210,12 @@ class _Engine:
         return {k: metrics[k] for k in keys if k in metrics}
 
     def evaluate(self, cands: Sequence[Mapping[str, float]], generation: int,
-                 limit: int | None, role: str = "search") -> list[dict | None]:
+                 limit: int | None, role: str = "search") -> list[EvalRecord | None]:
         """Records for ``cands``; new candidates beyond ``limit`` get None (not evaluated).
 
         ``limit`` counts the candidates this call adds to the budget: the new ones and the
         records of a resumed history counted here for the first time."""
-        out: list[dict | None] = [None] * len(cands)
+        out: list[EvalRecord | None] = [None] * len(cands)
         keys = [candidate_key(c) for c in cands]
         pending: list[tuple[dict, dict, str, float]] = []
         new_keys: set[str] = set()
@@ -235,13 +235,12 @@ class _Engine:
             if ok or role == "reference":
                 pending.append((dict(cand), margins, key, shortfall))
                 continue
-            self._store({
-                "key": key, "role": role, "generation": generation,
-                "params": dict(cand), "status": "rejected",
-                "cost": rejected_cost(shortfall), "objective": None,
-                "margins": margins, "metrics": None, "violations": None,
-                "reason": _rejection_reason(margins, self.p.delta),
-            })
+            self._store(EvalRecord(
+                key=key, role=role, generation=generation, params=dict(cand),
+                status="rejected", cost=rejected_cost(shortfall), objective=None,
+                margins=margins, metrics=None, violations=None,
+                reason=_rejection_reason(margins, self.p.delta),
+            ))
         if pending:
             results = list(self.p.evaluate([c for c, _, _, _ in pending]))
             if len(results) != len(pending):
@@ -251,9 +250,8 @@ class _Engine:
             for (cand, margins, key, shortfall), res in zip(pending, results, strict=True):
                 rec = self._score(key, cand, margins, res, generation, role)
                 if not all(m["passed"] for m in margins.values()):
-                    rec["status"] = "rejected"
-                    rec["cost"] = rejected_cost(shortfall)
-                    rec["reason"] = _rejection_reason(margins, self.p.delta)
+                    rec = replace(rec, status="rejected", cost=rejected_cost(shortfall),
+                                  reason=_rejection_reason(margins, self.p.delta))
                 self._store(rec, simulated=True)
         for i, key in enumerate(keys):
             if out[i] is None:
@@ -261,22 +259,22 @@ class _Engine:
         return out
 
     def _score(self, key: str, cand: dict, margins: dict, res: Any, generation: int,
-               role: str) -> dict:
-        rec: dict[str, Any] = {"key": key, "role": role, "generation": generation,
-                               "params": cand, "margins": margins}
+               role: str) -> EvalRecord:
+        where = {"key": key, "role": role, "generation": generation, "params": cand,
+                 "margins": margins}
         if isinstance(res, BaseException):
             status = "diverged" if isinstance(res, SimulationDiverged) else "failed"
-            rec.update(status=status, cost=TIER_FAILED, objective=None, metrics=None,
-                       violations=None, reason=f"{type(res).__name__}: {res}")
-            return rec
+            return EvalRecord(**where, status=status, cost=TIER_FAILED, objective=None,
+                              metrics=None, violations=None,
+                              reason=f"{type(res).__name__}: {res}")
         status, cost, viol = self.p.objective.score(res, self.scale)
-        rec.update(status=status, cost=cost, objective=self.p.objective.value(res),
-                   metrics=self._metrics_subset(res), violations=viol)
-        if status == "infeasible":
-            rec["reason"] = "violates " + ", ".join(k for k, v in viol.items() if v > 0)
-        return rec
+        return EvalRecord(
+            **where, status=status, cost=cost, objective=self.p.objective.value(res),
+            metrics=self._metrics_subset(res), violations=viol,
+            reason="violates " + ", ".join(k for k, v in viol.items() if v > 0)
+            if status == "infeasible" else None)
 
-    def _store(self, rec: dict, simulated: bool = False) -> dict:
+    def _store(self, rec: EvalRecord, simulated: bool = False) -> EvalRecord:
         stored = self.h.add(rec)
         self.out.n_new += 1
         if simulated:
@@ -284,28 +282,28 @@ class _Engine:
         self._count(stored, from_history=False)
         return stored
 
-    def _count(self, rec: dict, from_history: bool) -> None:
-        self.counted.add(rec["key"])
-        if rec.get("role") == "reference":
+    def _count(self, rec: EvalRecord, from_history: bool) -> None:
+        self.counted.add(rec.key)
+        if rec.role == "reference":
             self.out.reference = rec
             # the reference competes for the best when it is feasible and inside the bounds
-            if rec["status"] == "feasible" and self.p.space.contains(rec["params"]):
+            if rec.status == "feasible" and self.p.space.contains(rec.params):
                 self._consider(rec)
             return
         self.out.n_evaluated += 1
         if from_history:
             self.out.n_from_history += 1
-        if rec["status"] == "rejected":
+        if rec.status == "rejected":
             self.out.n_rejected += 1
         self.out.records.append(rec)
-        if rec["status"] == "feasible":
+        if rec.status == "feasible":
             self._consider(rec)
         if self.on_record is not None:
             self.on_record(rec)
 
-    def _consider(self, rec: dict) -> None:
+    def _consider(self, rec: EvalRecord) -> None:
         b = self.out.best
-        if b is None or rec["cost"] < b["cost"]:
+        if b is None or rec.cost < b.cost:
             self.out.best = rec
 
 
@@ -385,7 +383,7 @@ def run_search(
     # reference, which may well be infeasible (the paper's gains fail delta on the true loop)
     generation = _initial_design(engine, seed, min(check_initial(initial, lam), budget), budget)
     start_rec = _best_start(outcome)
-    x0 = space.encode(ref if start_rec is None else start_rec["params"])
+    x0 = space.encode(ref if start_rec is None else start_rec.params)
     # keep x0 off the faces of the cube so that the first population is not half clipped
     x0 = np.clip(x0, 0.05, 0.95)
 
@@ -407,7 +405,7 @@ def run_search(
         outcome.restarts = restart
         base = _best_start(outcome)
         if base is not None:
-            x0 = np.clip(space.encode(base["params"]), 0.05, 0.95)
+            x0 = np.clip(space.encode(base.params), 0.05, 0.95)
     if outcome.status == "running":
         outcome.status = "completed"
     outcome.stop_reason = outcome.stop_reason or f"budget of {budget} candidates evaluated"
@@ -431,7 +429,7 @@ def _evaluate_reference(engine: _Engine, problem: Problem) -> dict[str, float]:
     ref = {name: float(problem.reference[name]) for name in problem.space.names}
     ref_rec = engine.evaluate([ref], generation=-1, limit=None, role="reference")[0]
     engine.out.reference = ref_rec
-    j_ref = num(ref_rec.get("objective")) if ref_rec else math.nan
+    j_ref = num(ref_rec.objective) if ref_rec else math.nan
     if math.isfinite(j_ref) and j_ref > 0:
         engine.scale = j_ref
     return ref
@@ -490,7 +488,7 @@ def _generations(engine: _Engine, es: Any, rng: _RandomState, budget: int, gener
         outcome.generations = generation
         if any(r is None for r in recs):
             break  # budget reached inside this generation
-        costs = [float(r["cost"]) for r in recs]
+        costs = [float(r.cost) for r in recs]
         with rng.active():
             es.tell(X, costs)
             stop = es.stop()

@@ -1,0 +1,81 @@
+"""Typed lines of the JSON-lines files runs write as they go (tune history, robust samples).
+
+:class:`JsonRecord` is the base of those records: a frozen dataclass whose ``to_json()`` is
+the line written and whose ``from_json(data, where)`` reads one back, refusing an unknown or a
+missing key with a :class:`~fracctl.errors.ConfigError` that names the key and the place
+(file and line). A record also reads like the mapping of its line (``rec["status"]``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator, Mapping
+from typing import Any, ClassVar, TypeVar
+
+from .errors import ConfigError
+
+__all__ = ["JsonRecord"]
+
+R = TypeVar("R", bound="JsonRecord")
+
+
+class JsonRecord(Mapping):
+    """Base of a frozen dataclass written as one JSON line (subclasses are dataclasses)."""
+
+    #: value of the ``"type"`` key written first (None: no such key)
+    TYPE: ClassVar[str | None] = None
+    #: optional fields left out of the line when they are None
+    OMIT_NONE: ClassVar[tuple[str, ...]] = ()
+
+    @classmethod
+    def _fields(cls) -> tuple[dataclasses.Field, ...]:
+        return dataclasses.fields(cls)  # type: ignore[arg-type]
+
+    def to_json(self) -> dict[str, Any]:
+        """The record as the JSON object of its line."""
+        out: dict[str, Any] = {} if self.TYPE is None else {"type": self.TYPE}
+        for f in self._fields():
+            value = getattr(self, f.name)
+            if value is None and f.name in self.OMIT_NONE:
+                continue
+            out[f.name] = value
+        return out
+
+    @classmethod
+    def from_json(cls: type[R], data: Any, where: str = "") -> R:
+        """Read a record from its JSON object; ``where`` names the place (``file:line``)."""
+        at = f"{where}: " if where else ""
+        kind = cls.__name__
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{at}expected a {kind} (a JSON object); got {type(data).__name__}")
+        names = [f.name for f in cls._fields()]
+        if cls.TYPE is not None and data.get("type") != cls.TYPE:
+            raise ConfigError(f"{at}key 'type' must be {cls.TYPE!r} in a {kind}; "
+                              f"got {data.get('type')!r}")
+        for key in data:
+            if key not in names and not (key == "type" and cls.TYPE is not None):
+                raise ConfigError(f"{at}unknown key {key!r} in a {kind} (known: "
+                                  f"{', '.join(names)})")
+        required = [f.name for f in cls._fields()
+                    if f.default is dataclasses.MISSING
+                    and f.default_factory is dataclasses.MISSING]
+        for key in required:
+            if key not in data:
+                raise ConfigError(f"{at}missing key {key!r} in a {kind}")
+        return cls(**{k: data[k] for k in names if k in data})
+
+    # the mapping of the line: rec["status"], rec.get("role"), dict(rec)
+    def __getitem__(self, key: str) -> Any:
+        if key == "type" and self.TYPE is not None:
+            return self.TYPE
+        if key in self.__dataclass_fields__:  # type: ignore[attr-defined]
+            value = getattr(self, key)
+            if value is not None or key not in self.OMIT_NONE:
+                return value
+        raise KeyError(key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.to_json())
+
+    def __len__(self) -> int:
+        return len(self.to_json())

@@ -42,6 +42,7 @@ __all__ = [
     "casadi_model",
     "URDFArm",
     "from_urdf",
+    "planar_links",
 ]
 
 GRAVITY = 9.81
@@ -559,3 +560,53 @@ def inverse_kinematics_np(lengths: Sequence[float], X) -> np.ndarray:
     q2 = np.arccos(c2)
     q1 = np.arctan2(X[..., 1], X[..., 0]) - np.arctan2(l2 * np.sin(q2), l1 + l2 * np.cos(q2))
     return np.stack([q1, q2], axis=-1)
+
+
+def planar_links(arm: URDFArm, tol: float = 1e-12) -> LinkParams:
+    """The planar-arm parameters (eq 52) of a URDF arm that is one: a
+    :class:`LinkParams` with the same D, C q_dot, g and kinematics.
+
+    The arm must be a serial chain whose joint axes (at q = 0) are one unit vector a
+    perpendicular to gravity, stretched out at q = 0 along ``e_x = e_y x a`` (``e_y`` against
+    gravity) from the base origin, each centre of mass on its link's line (offsets along a
+    do not matter).  Its planar (x, y) are the base's coordinates along (e_x, e_y).
+
+    Raises
+    ------
+    ConfigError
+        Naming the first condition the arm breaks.
+    """
+    chain = arm.chain
+    g = np.asarray(chain.gravity, dtype=float)
+    g0 = float(np.linalg.norm(g))
+    if g0 == 0:
+        raise ConfigError("planar_links needs gravity to fix the plane's vertical; got zero")
+    poses, R, p = [], np.eye(3), np.zeros(3)
+    for i, b in enumerate(chain.bodies):
+        if b.parent != i - 1:
+            raise ConfigError(f"planar_links needs a serial chain; body {i} hangs from {b.parent}")
+        p, R = p + R @ np.array(b.position), R @ b.R
+        poses.append((R, p))
+    axes = [R_ @ np.array(b.axis) for (R_, _), b in zip(poses, chain.bodies, strict=True)]
+    a = axes[0]
+    ey = -g / g0
+    ex = np.cross(ey, a)
+    if any(np.abs(ax - a).max() > tol for ax in axes) or abs(a @ ey) > tol:
+        raise ConfigError("planar_links: the joint axes must be one vector perpendicular to "
+                          f"gravity; got axes {np.round(axes, 6).tolist()}")
+    Rt, pt = poses[chain.tip_body] if chain.tip_body >= 0 else (np.eye(3), np.zeros(3))
+    points = [p_ for _, p_ in poses] + [pt + Rt @ np.array(chain.tip_position)]
+    lengths, coms, inertias = [], [], []
+    for i, b in enumerate(chain.bodies):
+        Ri, pi = poses[i]
+        step = points[i + 1] - pi
+        c = Ri @ np.array(b.com)
+        off = [abs(points[0] @ ex), abs(points[0] @ ey), abs(step @ ey), abs(c @ ey)]
+        if max(off) > tol or step @ ex <= 0:
+            raise ConfigError(f"planar_links: link {i + 1} is not stretched along e_x = "
+                              f"{ex.round(6).tolist()} from the base origin at q = 0")
+        lengths.append(float(step @ ex))
+        coms.append(float(c @ ex))
+        inertias.append(float(a @ (Ri @ b.I @ Ri.T) @ a))
+    return LinkParams(mass=tuple(b.mass for b in chain.bodies), length=tuple(lengths),
+                      com=tuple(coms), inertia=tuple(inertias), gravity=g0)

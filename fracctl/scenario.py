@@ -35,6 +35,7 @@ from .urdf_scenarios import (
     check_per_joint,
     default_uncertainty,
     resolve_urdf_path,
+    ur5_scenario,
 )
 
 __all__ = [
@@ -606,9 +607,9 @@ def paper_sim2() -> Scenario:
 
 
 def _ur5(space: str) -> Scenario:
-    from .urdf_scenarios import ur5_scenario
-
-    return ur5_scenario(space)
+    """The built-in ``ur5-js`` or ``ur5-ts`` from its parts (``urdf_scenarios.ur5_scenario``)."""
+    parts = ur5_scenario(space)
+    return Scenario(**{**parts, "disturbance": Disturbance(**parts["disturbance"])})
 
 
 _BUILTINS = {

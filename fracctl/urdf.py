@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -25,7 +24,7 @@ import numpy as np
 from . import rigid_body as rb
 from .errors import ConfigError, ParseError
 
-__all__ = ["URDFArm", "from_urdf", "planar_links", "resolve_urdf", "BUNDLED"]
+__all__ = ["URDFArm", "from_urdf", "resolve_urdf", "BUNDLED"]
 
 #: URDF files shipped with fracctl (``"fracctl:NAME"``).
 BUNDLED = {"ur5": "ur5.urdf", "two-link": "two_link.urdf"}
@@ -485,55 +484,3 @@ def _home(home, n: int) -> tuple[float, ...]:
             f"robot.urdf.home must have {n} finite angles (one per joint); got {home!r}"
         )
     return vals
-
-
-def planar_links(arm: URDFArm, tol: float = 1e-12) -> Any:
-    """The planar-arm parameters (eq 52) of a URDF arm that is one: a
-    :class:`fracctl.robots.LinkParams` with the same D, C q_dot, g and kinematics.
-
-    The arm must be a serial chain whose joint axes (at q = 0) are one unit vector a
-    perpendicular to gravity, stretched out at q = 0 along ``e_x = e_y x a`` (``e_y`` against
-    gravity) from the base origin, each centre of mass on its link's line (offsets along a
-    do not matter).  Its planar (x, y) are the base's coordinates along (e_x, e_y).
-
-    Raises
-    ------
-    ConfigError
-        Naming the first condition the arm breaks.
-    """
-    from .robots import LinkParams
-
-    chain = arm.chain
-    g = np.asarray(chain.gravity, dtype=float)
-    g0 = float(np.linalg.norm(g))
-    if g0 == 0:
-        raise ConfigError("planar_links needs gravity to fix the plane's vertical; got zero")
-    poses, R, p = [], np.eye(3), np.zeros(3)
-    for i, b in enumerate(chain.bodies):
-        if b.parent != i - 1:
-            raise ConfigError(f"planar_links needs a serial chain; body {i} hangs from {b.parent}")
-        p, R = p + R @ np.array(b.position), R @ b.R
-        poses.append((R, p))
-    axes = [R_ @ np.array(b.axis) for (R_, _), b in zip(poses, chain.bodies, strict=True)]
-    a = axes[0]
-    ey = -g / g0
-    ex = np.cross(ey, a)
-    if any(np.abs(ax - a).max() > tol for ax in axes) or abs(a @ ey) > tol:
-        raise ConfigError("planar_links: the joint axes must be one vector perpendicular to "
-                          f"gravity; got axes {np.round(axes, 6).tolist()}")
-    Rt, pt = poses[chain.tip_body] if chain.tip_body >= 0 else (np.eye(3), np.zeros(3))
-    points = [p_ for _, p_ in poses] + [pt + Rt @ np.array(chain.tip_position)]
-    lengths, coms, inertias = [], [], []
-    for i, b in enumerate(chain.bodies):
-        Ri, pi = poses[i]
-        step = points[i + 1] - pi
-        c = Ri @ np.array(b.com)
-        off = [abs(points[0] @ ex), abs(points[0] @ ey), abs(step @ ey), abs(c @ ey)]
-        if max(off) > tol or step @ ex <= 0:
-            raise ConfigError(f"planar_links: link {i + 1} is not stretched along e_x = "
-                              f"{ex.round(6).tolist()} from the base origin at q = 0")
-        lengths.append(float(step @ ex))
-        coms.append(float(c @ ex))
-        inertias.append(float(a @ (Ri @ b.I @ Ri.T) @ a))
-    return LinkParams(mass=tuple(b.mass for b in chain.bodies), length=tuple(lengths),
-                      com=tuple(coms), inertia=tuple(inertias), gravity=g0)

@@ -164,8 +164,10 @@ _UR5_CENTER = (0.45, 0.15, 0.2)
 _UR5_HOME = (0.0, -1.2, 1.8)
 
 
-def ur5_scenario(space: str) -> Any:
-    """The built-in ``ur5-js`` (``space="joint"``, law 21) or ``ur5-ts`` (``"task"``, law 50).
+def ur5_scenario(space: str) -> dict[str, Any]:
+    """The parts of the built-in ``ur5-js`` (``space="joint"``, law 21) or ``ur5-ts``
+    (``"task"``, law 50): the keyword arguments of :class:`fracctl.scenario.Scenario`, with the
+    disturbance as a dict of its fields (``load_scenario`` assembles them).
 
     The UR5 (bundled URDF ``fracctl:ur5``) on its three positioning joints, the wrist locked
     straight, tip ``tool0``; home (0, -1.2, 1.8) rad (elbow up).  Reference: a horizontal
@@ -182,7 +184,6 @@ def ur5_scenario(space: str) -> Any:
     from .controllers import ControllerConfig
     from .redundancy import solve_ik
     from .robots import MotorParams, RobotParams
-    from .scenario import Disturbance, Scenario
     from .trajectories import Circle
 
     arm = from_urdf("fracctl:ur5", joints=UR5_JOINTS, tip="tool0", home=_UR5_HOME)
@@ -197,15 +198,15 @@ def ur5_scenario(space: str) -> Any:
              else dict(c1=10.0, kd=90.0, kp=1000.0, ki=2000.0, gamma=0.6))
     ctrl = ControllerConfig(space=space, R_hat=(0.8 * 1.6,) * n, kb_hat=(0.9 * 0.26,) * n,
                             link_lengths=(), **gains)
-    name = "ur5-js" if space == "joint" else "ur5-ts"
     law = "joint-space law (21)" if space == "joint" else "task-space law (50)"
-    return Scenario(
-        name=name,
-        description=f"UR5 (3 positioning joints) on a horizontal circle, {law}",
-        robot=RobotParams(arm, motors),
-        controller=ctrl,
-        trajectory=Circle(center=_UR5_CENTER, radius=0.1, period=10.0, plane="xy"),
-        disturbance=Disturbance(amplitude=(0.0,) * n, frequency=(1.0,) * n,
-                                phase=(0.0,) * n, bias=(0.0,) * n),
-        uncertainty=Uncertainty.from_dict({}, URDF_PLANT_PARAMETERS, URDF_DEFAULT_PARAMETERS),
-    )
+    return {
+        "name": "ur5-js" if space == "joint" else "ur5-ts",
+        "description": f"UR5 (3 positioning joints) on a horizontal circle, {law}",
+        "robot": RobotParams(arm, motors),
+        "controller": ctrl,
+        "trajectory": Circle(center=_UR5_CENTER, radius=0.1, period=10.0, plane="xy"),
+        "disturbance": {"amplitude": (0.0,) * n, "frequency": (1.0,) * n,
+                        "phase": (0.0,) * n, "bias": (0.0,) * n},
+        "uncertainty": Uncertainty.from_dict({}, URDF_PLANT_PARAMETERS,
+                                             URDF_DEFAULT_PARAMETERS),
+    }

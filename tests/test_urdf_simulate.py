@@ -22,7 +22,7 @@ def _two_link_urdf_arm():
 
 def test_paper_sim1_from_the_two_link_urdf():
     """The paper's preset built from the equivalent URDF reproduces paper-sim1's metrics."""
-    links = urdf.planar_links(_two_link_urdf_arm())
+    links = robots.planar_links(_two_link_urdf_arm())
     sc = paper_sim1()
     built = dataclasses.replace(
         sc, robot=robots.RobotParams(links, sc.robot.motors),

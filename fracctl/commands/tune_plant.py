@@ -82,8 +82,10 @@ def _plant(args: argparse.Namespace, header: dict | None) -> Any:
         ctrl = {**ctrl, "form": check_form(args.controller)}
     if args.filter is not None:
         ctrl["omega_f"] = args.filter
-    return LTIPlant(base.G, ctrl, name=base.name,
-                    uncertainty=parse_uncertainty(args.plant_uncertainty),
+    uncertainty = parse_uncertainty(args.plant_uncertainty)
+    if uncertainty is None and args.plant is None:  # resume: the history's uncertainty
+        uncertainty = base.lti_uncertainty
+    return LTIPlant(base.G, ctrl, name=base.name, uncertainty=uncertainty,
                     horizon=base.horizon if args.horizon is None else args.horizon,
                     samples=base.samples if args.samples is None else args.samples,
                     margin=base.margin if args.delta_s is None else args.delta_s)

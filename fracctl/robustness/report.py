@@ -19,7 +19,10 @@ from ..metrics import metric_label
 
 if TYPE_CHECKING:  # pragma: no cover
     from .models import Model
-    from .study import RobustResult
+
+#: What the figures and the summary read: a :class:`fracctl.robustness.study.RobustResult`
+#: (this module does not import the study, which writes its report through it).
+RobustResult = Any
 
 __all__ = ["write_report", "summary_markdown", "primary_metric", "FIGURES"]
 

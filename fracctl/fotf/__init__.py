@@ -6,6 +6,7 @@ Modules, each with one job::
     loop.py            FeedbackLoop: a closed loop with a delay (not a ratio of polynomials)
     frequency.py       exact Bode / Nyquist data, margins, control.FrequencyResponseData
     timeresp.py        exact time responses by convolution quadrature of G itself
+    cq.py              the quadrature's weights, grids and response samples (timeresp's numerics)
     parse.py           text such as "1/(0.8s^2.2+0.5s^0.9+1) exp(-0.1s)" -> FOTransferFunction
     approximations.py  Oustaloup and Matsuda filters for s^alpha, their error reports
     interop.py         integer-order models for python-control, with their errors

@@ -186,12 +186,12 @@ def _zpk_response(zeros: np.ndarray, poles: np.ndarray, gain: float) -> Any:
 def _step_error(G: Any, model: Any) -> tuple[float, float]:
     import control
 
-    from .timeresp import _horizon, step_response
+    from .cq import DEFAULT_ORDER, _horizon, response_samples
 
     if not G.is_proper:
         return math.nan, math.nan
     fine = np.linspace(0.0, _horizon(G), 20_001)  # fine enough that the exact one is exact
-    exact = np.asarray(step_response(G, fine).outputs)[::10]
+    exact = response_samples(G, "step", fine, DEFAULT_ORDER)[::10]
     t = fine[::10]  # python-control's step is exact at any spacing (zero-order hold)
     with np.errstate(all="ignore"):
         y = np.squeeze(np.asarray(control.step_response(model, t).outputs))

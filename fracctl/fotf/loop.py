@@ -7,7 +7,7 @@ of chi in Re s > 0 by the argument principle along the imaginary axis (:func:`rh
 which needs the loop gain strictly proper (retarded type; a neutral loop is refused). Time
 responses step the loop explicitly: with ``P = F`` and ``Q = sign F0 H0``, ``y = P[u] + Q[y](t -
 L)``, where ``P[u]`` and the weights of ``Q`` come from the convolution quadrature of
-:mod:`fracctl.fotf.timeresp`; because the feedback acts after the delay, each block of L/h
+:mod:`fracctl.fotf.cq`; because the feedback acts after the delay, each block of L/h
 samples is known from the ones before (an internal grid makes L a multiple of the step, and
 the result is interpolated to the requested times).
 """
@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..polynomial import FOPolynomial
+from .cq import _shift, _undelayed_response, cq_weights, forced_samples, lagrange
 from .frequency import FrequencyResponse, NyquistData, omega_grid, to_frd
 
 __all__ = ["FeedbackLoop", "DelayStability", "rhp_zero_count"]
@@ -184,8 +185,6 @@ class FeedbackLoop:
 
     def time_response(self, kind: str, n: int, h: float, order: int) -> np.ndarray:
         """Step (``kind="step"``) or impulse response at ``k h``, k < n (module docstring)."""
-        from .timeresp import _shift, _undelayed_response
-
         if not self.is_proper:
             raise ConfigError(f"a time response needs a strictly proper loop gain; got {self}")
         hi, m, ni = self._grid(n, h)
@@ -197,17 +196,13 @@ class FeedbackLoop:
 
     def forced(self, u: np.ndarray, h: float, order: int) -> np.ndarray:
         """Response to the sampled input u (step h) from rest."""
-        from .timeresp import forced_response
-
         hi, m, ni = self._grid(u.size, h)
         ti = np.arange(ni) * hi
         ui = np.interp(ti, np.arange(u.size) * h, u)
-        a = np.asarray(forced_response(self.forward, ti, ui, order=order).outputs)
+        a = forced_samples(self.forward, ti, ui, order)
         return _resample(self._step_loop(a, hi, m, order), hi, u.size, h)
 
     def _step_loop(self, a: np.ndarray, hi: float, m: int, order: int) -> np.ndarray:
-        from .timeresp import cq_weights
-
         q0 = self.sign * (self.forward.undelayed() * self.backward.undelayed())
         q = cq_weights(lambda s, dv: q0.num(s) / dv, a.size, hi, order, denominator=q0.den)
         y = a.copy()
@@ -227,8 +222,6 @@ class FeedbackLoop:
 
 
 def _resample(y: np.ndarray, hi: float, n: int, h: float) -> np.ndarray:
-    from .timeresp import lagrange
-
     if abs(hi - h) <= 1e-12 * h:
         return y[:n]
     return lagrange(y, np.arange(n) * (h / hi))

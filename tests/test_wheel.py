@@ -64,6 +64,9 @@ def test_wheel_and_sdist_carry_the_one_version(dist):
     assert f"\nVersion: {version}\n" in meta
     assert "fracctl = fracctl.cli:main" in entry_points
     assert "fracctl/cli.py" in names or "fracctl/cli/__init__.py" in names
+    # the package data are the bundled URDF arms (built-in scenarios are Python, not files)
+    data = sorted(n for n in names if n.startswith("fracctl/") and not n.endswith(".py"))
+    assert data == ["fracctl/data/two_link.urdf", "fracctl/data/ur5.urdf"], data
     assert not [n for n in names if n.startswith(("tests/", "docs/", "notebooks/"))]
     with tarfile.open(dist["sdist"]) as sdist:
         members = sdist.getnames()

@@ -12,8 +12,16 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from .metrics import (
+    CHATTER,
+    DIVERGED,
+    JS_ERROR_MAX_SS_RAD,
+    TS_ERROR_MAX_SS_M,
+    U_PEAK_V,
+)
+
 #: metrics a SimResult's one-line repr shows, when present
-SIM_REPR_METRICS = ("ts_error_max_ss_m", "js_error_max_ss_rad", "u_peak_V", "chatter")
+SIM_REPR_METRICS = (TS_ERROR_MAX_SS_M, JS_ERROR_MAX_SS_RAD, U_PEAK_V, CHATTER)
 
 
 def fmt(value: Any) -> str:
@@ -94,7 +102,7 @@ def simresult_repr(res: Any) -> str:
     t = res.t
     span = f"{fmt(float(t[-1] - t[0]))} s" if len(t) else "no samples"
     parts = [f"{k}={fmt(res.metrics[k])}" for k in SIM_REPR_METRICS if k in res.metrics]
-    if res.metrics.get("diverged"):
+    if res.metrics.get(DIVERGED):
         parts.append("DIVERGED")
     verdict = _verdict(getattr(res, "stability", None))
     if verdict:

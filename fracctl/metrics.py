@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validate import positive
-from .errors import DimensionError
+from .errors import ConfigError, DimensionError
 
 __all__ = [
     "error_norm",
@@ -38,6 +38,7 @@ __all__ = [
     "CHATTER_LIMIT",
     "is_chattering",
     "metric_label",
+    "metric_kind",
 ]
 
 
@@ -54,44 +55,77 @@ class Metric:
     direction : {"lower", "higher", "flag", "info"}
         ``"lower"``: smaller is better; ``"flag"``: a bool that should be False; ``"info"``:
         neither (a setting or a time).
+    kind : {"number", "flag", "vector"}
+        The value's type: a float (None or NaN when undefined), a bool, or one float per
+        joint.
     """
 
     key: str
     unit: str
     meaning: str
     direction: str = "lower"
+    kind: str = "number"
 
 
-def _m(key: str, meaning: str, unit: str, direction: str = "lower") -> tuple[str, Metric]:
-    return key, Metric(key, unit, meaning, direction)
+# The keys (one constant per metric; code refers to a metric through these)
+TS_ERROR_MAX_SS_M = "ts_error_max_ss_m"
+TS_ERROR_RMS_SS_M = "ts_error_rms_ss_m"
+JS_ERROR_MAX_SS_RAD = "js_error_max_ss_rad"
+JS_ERROR_RMS_SS_RAD = "js_error_rms_ss_rad"
+ITAE = "itae"
+U_PEAK_V = "u_peak_V"
+U_PEAK_SS_V = "u_peak_ss_V"
+V_DEMAND_PEAK_V = "v_demand_peak_V"
+SATURATED_FRACTION = "saturated_fraction"
+SATURATED_FRACTION_SS = "saturated_fraction_ss"
+CHATTER = "chatter"
+CHATTER_PER_JOINT = "chatter_per_joint"
+TS_ERROR_MAX_M = "ts_error_max_m"
+TS_ERROR_RMS_M = "ts_error_rms_m"
+JS_ERROR_MAX_RAD = "js_error_max_rad"
+JS_ERROR_RMS_RAD = "js_error_rms_rad"
+ITAE_TS = "itae_ts"
+ITAE_JS = "itae_js"
+U_PEAK_PER_JOINT_V = "u_peak_per_joint_V"
+V_DEMAND_PEAK_SS_V = "v_demand_peak_ss_V"
+SATURATED_FRACTION_PER_JOINT = "saturated_fraction_per_joint"
+DIVERGED = "diverged"
+DIVERGED_AT_S = "diverged_at_s"
+V_MAX_V = "v_max_V"
+
+
+def _m(key: str, meaning: str, unit: str, direction: str = "lower",
+       kind: str = "number") -> tuple[str, Metric]:
+    return key, Metric(key, unit, meaning, direction, kind)
 
 
 #: The registry: metric key -> :class:`Metric` (what reports, figures and the docs read).
 METRICS: dict[str, Metric] = dict([
-    _m("ts_error_max_ss_m", "max ||X_d - X||, steady state", "m"),
-    _m("ts_error_rms_ss_m", "RMS ||X_d - X||, steady state", "m"),
-    _m("js_error_max_ss_rad", "max ||q_d - q||, steady state", "rad"),
-    _m("js_error_rms_ss_rad", "RMS ||q_d - q||, steady state", "rad"),
-    _m("itae", "ITAE of the controlled space's error norm", "m s^2 or rad s^2"),
-    _m("u_peak_V", "peak applied voltage |u|", "V"),
-    _m("u_peak_ss_V", "peak applied voltage |u|, steady state", "V"),
-    _m("v_demand_peak_V", "peak unclipped demand |v|", "V"),
-    _m("saturated_fraction", "fraction of samples at the limit", "-"),
-    _m("saturated_fraction_ss", "fraction of samples at the limit, steady state", "-"),
-    _m("chatter", "voltage reversals per second (ss), max over joints", "1/s"),
-    _m("chatter_per_joint", "voltage reversals per second (ss), per joint", "1/s"),
-    _m("ts_error_max_m", "max ||X_d - X||, whole run", "m"),
-    _m("ts_error_rms_m", "RMS ||X_d - X||, whole run", "m"),
-    _m("js_error_max_rad", "max ||q_d - q||, whole run", "rad"),
-    _m("js_error_rms_rad", "RMS ||q_d - q||, whole run", "rad"),
-    _m("itae_ts", "ITAE of ||X_d - X||", "m s^2"),
-    _m("itae_js", "ITAE of ||q_d - q||", "rad s^2"),
-    _m("u_peak_per_joint_V", "peak applied voltage |u| per joint", "V"),
-    _m("v_demand_peak_ss_V", "peak unclipped demand |v|, steady state", "V"),
-    _m("saturated_fraction_per_joint", "fraction of samples at the limit, per joint", "-"),
-    _m("diverged", "run diverged", "-", "flag"),
-    _m("diverged_at_s", "time of divergence", "s", "info"),
-    _m("v_max_V", "limit of the voltage limiter (23)-(24)", "V", "info"),
+    _m(TS_ERROR_MAX_SS_M, "max ||X_d - X||, steady state", "m"),
+    _m(TS_ERROR_RMS_SS_M, "RMS ||X_d - X||, steady state", "m"),
+    _m(JS_ERROR_MAX_SS_RAD, "max ||q_d - q||, steady state", "rad"),
+    _m(JS_ERROR_RMS_SS_RAD, "RMS ||q_d - q||, steady state", "rad"),
+    _m(ITAE, "ITAE of the controlled space's error norm", "m s^2 or rad s^2"),
+    _m(U_PEAK_V, "peak applied voltage |u|", "V"),
+    _m(U_PEAK_SS_V, "peak applied voltage |u|, steady state", "V"),
+    _m(V_DEMAND_PEAK_V, "peak unclipped demand |v|", "V"),
+    _m(SATURATED_FRACTION, "fraction of samples at the limit", "-"),
+    _m(SATURATED_FRACTION_SS, "fraction of samples at the limit, steady state", "-"),
+    _m(CHATTER, "voltage reversals per second (ss), max over joints", "1/s"),
+    _m(CHATTER_PER_JOINT, "voltage reversals per second (ss), per joint", "1/s", kind="vector"),
+    _m(TS_ERROR_MAX_M, "max ||X_d - X||, whole run", "m"),
+    _m(TS_ERROR_RMS_M, "RMS ||X_d - X||, whole run", "m"),
+    _m(JS_ERROR_MAX_RAD, "max ||q_d - q||, whole run", "rad"),
+    _m(JS_ERROR_RMS_RAD, "RMS ||q_d - q||, whole run", "rad"),
+    _m(ITAE_TS, "ITAE of ||X_d - X||", "m s^2"),
+    _m(ITAE_JS, "ITAE of ||q_d - q||", "rad s^2"),
+    _m(U_PEAK_PER_JOINT_V, "peak applied voltage |u| per joint", "V", kind="vector"),
+    _m(V_DEMAND_PEAK_SS_V, "peak unclipped demand |v|, steady state", "V"),
+    _m(SATURATED_FRACTION_PER_JOINT, "fraction of samples at the limit, per joint", "-",
+       kind="vector"),
+    _m(DIVERGED, "run diverged", "-", "flag", "flag"),
+    _m(DIVERGED_AT_S, "time of divergence", "s", "info"),
+    _m(V_MAX_V, "limit of the voltage limiter (23)-(24)", "V", "info"),
 ])
 
 #: metric key -> (meaning, unit), derived from :data:`METRICS` (the older name of the table).
@@ -111,6 +145,20 @@ def is_chattering(value: object, limit: float = CHATTER_LIMIT) -> bool:
     except (TypeError, ValueError):
         return False
     return x == x and x > limit
+
+
+def metric_kind(key: str) -> str:
+    """The declared kind of a registered metric (``"number"``, ``"flag"`` or ``"vector"``).
+
+    Raises
+    ------
+    ConfigError
+        ``key`` is not in :data:`METRICS`.
+    """
+    m = METRICS.get(key)
+    if m is None:
+        raise ConfigError(f"unknown metric {key!r}; registered: {', '.join(METRICS)}")
+    return m.kind
 
 
 def metric_label(key: str) -> str:
@@ -280,27 +328,27 @@ def summarize(
     ch = chatter(u, t, t_ss, chatter_threshold, per_joint=True)
     finite = bool(np.all(np.isfinite(ets)) and np.all(np.isfinite(v)))
     return {
-        "ts_error_max_m": max_error(ets, t),
-        "ts_error_max_ss_m": max_error(ets, t, t_ss),
-        "ts_error_rms_m": rms_error(ets, t),
-        "ts_error_rms_ss_m": rms_error(ets, t, t_ss),
-        "js_error_max_rad": max_error(ejs, t),
-        "js_error_max_ss_rad": max_error(ejs, t, t_ss),
-        "js_error_rms_rad": rms_error(ejs, t),
-        "js_error_rms_ss_rad": rms_error(ejs, t, t_ss),
-        "itae": itae_ts if space == "task" else itae_js,
-        "itae_ts": itae_ts,
-        "itae_js": itae_js,
-        "u_peak_V": float(np.max(up)),
-        "u_peak_ss_V": float(np.max(ups)),
-        "u_peak_per_joint_V": up.tolist(),
-        "v_demand_peak_V": float(np.max(vp)),
-        "v_demand_peak_ss_V": float(np.max(vps)),
-        "saturated_fraction": saturated_fraction(v, v_max, t),
-        "saturated_fraction_ss": saturated_fraction(v, v_max, t, t_ss),
-        "saturated_fraction_per_joint": saturated_fraction(v, v_max, t, per_joint=True).tolist(),
-        "chatter": float(np.max(ch)),
-        "chatter_per_joint": ch.tolist(),
-        "diverged": not finite,
+        TS_ERROR_MAX_M: max_error(ets, t),
+        TS_ERROR_MAX_SS_M: max_error(ets, t, t_ss),
+        TS_ERROR_RMS_M: rms_error(ets, t),
+        TS_ERROR_RMS_SS_M: rms_error(ets, t, t_ss),
+        JS_ERROR_MAX_RAD: max_error(ejs, t),
+        JS_ERROR_MAX_SS_RAD: max_error(ejs, t, t_ss),
+        JS_ERROR_RMS_RAD: rms_error(ejs, t),
+        JS_ERROR_RMS_SS_RAD: rms_error(ejs, t, t_ss),
+        ITAE: itae_ts if space == "task" else itae_js,
+        ITAE_TS: itae_ts,
+        ITAE_JS: itae_js,
+        U_PEAK_V: float(np.max(up)),
+        U_PEAK_SS_V: float(np.max(ups)),
+        U_PEAK_PER_JOINT_V: up.tolist(),
+        V_DEMAND_PEAK_V: float(np.max(vp)),
+        V_DEMAND_PEAK_SS_V: float(np.max(vps)),
+        SATURATED_FRACTION: saturated_fraction(v, v_max, t),
+        SATURATED_FRACTION_SS: saturated_fraction(v, v_max, t, t_ss),
+        SATURATED_FRACTION_PER_JOINT: saturated_fraction(v, v_max, t, per_joint=True).tolist(),
+        CHATTER: float(np.max(ch)),
+        CHATTER_PER_JOINT: ch.tolist(),
+        DIVERGED: not finite,
     }
 

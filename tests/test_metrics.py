@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fracctl import metrics as M
-from fracctl.errors import DimensionError
+from fracctl.errors import ConfigError, DimensionError
 
 H = 2e-4
 T = np.arange(50_001) * H  # 0 .. 10 s
@@ -89,3 +89,50 @@ def test_shape_errors():
         M.max_error(np.ones(3), np.ones(4))
     with pytest.raises(DimensionError, match="u must be"):
         M.peak_abs(np.ones((2, 2, 2)), np.ones(2))
+
+
+def test_registry_constants_are_the_json_keys_and_kinds_are_declared():
+    from fracctl import metrics as m
+
+    for key, metric in m.METRICS.items():
+        assert getattr(m, key.upper()) == key == metric.key  # the constant spells the key
+        assert metric.kind in ("number", "flag", "vector")
+        assert (metric.kind == "vector") == key.endswith(("per_joint", "per_joint_V"))
+        assert (metric.kind == "flag") == (metric.direction == "flag")
+    assert m.SATURATED_FRACTION_SS == "saturated_fraction_ss"  # the file key, pinned
+    assert m.metric_kind("diverged") == "flag" and m.metric_kind("chatter") == "number"
+    with pytest.raises(ConfigError, match="unknown metric 'bogus'"):
+        m.metric_kind("bogus")
+
+
+def test_flag_set_reads_the_declared_kind_and_guesses_nothing():
+    from fracctl.report import flag_set
+
+    assert flag_set({"diverged": True}, "diverged") is True
+    assert flag_set({"diverged": False}, "diverged") is False
+    assert flag_set({}, "diverged") is False and flag_set({"diverged": None}, "diverged") is False
+    with pytest.raises(ConfigError, match="metric 'chatter' is a number, not a flag"):
+        flag_set({"chatter": 3.0}, "chatter")
+    with pytest.raises(ConfigError, match="flag metric 'diverged' must be true or false; got 1.0"):
+        flag_set({"diverged": 1.0}, "diverged")
+
+
+def test_metric_keys_are_spelt_once_in_the_package():
+    # keys that are never also a status, a label or an accumulator's name appear as string
+    # literals only in fracctl/metrics.py; everything else uses its constant
+    import ast
+    from pathlib import Path
+
+    from fracctl import metrics as m
+
+    shared = {"diverged", "chatter", "itae", "itae_ts", "itae_js"}
+    keys = set(m.METRICS) - shared
+    root = Path(m.__file__).parent
+    found = []
+    for path in sorted(root.rglob("*.py")):
+        if path.name == "metrics.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and node.value in keys:
+                found.append(f"{path.relative_to(root)}:{node.lineno} {node.value}")
+    assert found == []

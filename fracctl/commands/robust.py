@@ -21,6 +21,12 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError
+from ..metrics import (
+    ITAE,
+    JS_ERROR_MAX_SS_RAD,
+    TS_ERROR_MAX_SS_M,
+    U_PEAK_SS_V,
+)
 from ._common import (
     add_json,
     add_out,
@@ -127,7 +133,7 @@ def _short_summary(res: Any) -> str:
         f"({pct(f['saturated'])}), chattering {c['chattering']} ({pct(f['chattering'])}), "
         f"failed {c['failed']}",
     ]
-    for key in ("ts_error_max_ss_m", "js_error_max_ss_rad", "itae", "u_peak_ss_V"):
+    for key in (TS_ERROR_MAX_SS_M, JS_ERROR_MAX_SS_RAD, ITAE, U_PEAK_SS_V):
         m = res.metrics.get(key)
         if m:
             lines.append(

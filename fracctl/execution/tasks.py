@@ -20,6 +20,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import SimulationDiverged
+from ..metrics import DIVERGED
 
 __all__ = [
     "Batch",
@@ -74,7 +75,7 @@ def _clean(val: Any) -> Any:
 def outcome_ok(metrics: Mapping[str, Any]) -> Outcome:
     """Outcome of a finished simulation; ``"diverged"`` when ``metrics["diverged"]`` is set."""
     m = {str(k): _clean(x) for k, x in metrics.items()}
-    diverged = bool(m.get("diverged", False))
+    diverged = bool(m.get(DIVERGED, False))
     return {"status": "diverged" if diverged else "ok", "metrics": m, "error": None}
 
 
@@ -116,7 +117,7 @@ class CallableEvaluator:
                 try:
                     out.append(outcome_ok(func(p)))
                 except SimulationDiverged as exc:
-                    o = outcome_ok({"diverged": True})
+                    o = outcome_ok({DIVERGED: True})
                     o["error"] = _describe(exc)
                     out.append(o)
                 except Exception as exc:  # noqa: BLE001 - recorded, never dropped

@@ -20,6 +20,20 @@ from typing import Any
 import numpy as np
 
 from ..execution import outcome_ok
+from ..metrics import (
+    CHATTER,
+    DIVERGED,
+    ITAE,
+    JS_ERROR_MAX_SS_RAD,
+    JS_ERROR_RMS_SS_RAD,
+    SATURATED_FRACTION,
+    SATURATED_FRACTION_SS,
+    TS_ERROR_MAX_SS_M,
+    TS_ERROR_RMS_SS_M,
+    U_PEAK_SS_V,
+    U_PEAK_V,
+    V_DEMAND_PEAK_V,
+)
 from ..scenario import Scenario, as_scenario, load_scenario
 from ..tuning.objective import Objective, default_objective
 from ..tuning.space import DEFAULT_PARAMETERS, INNER, PRESETS, Parameter
@@ -30,9 +44,9 @@ __all__ = ["FJEDRPlant", "FJEDREvaluator", "RECORD_METRICS"]
 
 #: Metrics kept in every tuning-history record.
 RECORD_METRICS: tuple[str, ...] = (
-    "itae", "ts_error_max_ss_m", "ts_error_rms_ss_m", "js_error_max_ss_rad",
-    "js_error_rms_ss_rad", "u_peak_V", "u_peak_ss_V", "v_demand_peak_V", "saturated_fraction",
-    "saturated_fraction_ss", "chatter", "diverged",
+    ITAE, TS_ERROR_MAX_SS_M, TS_ERROR_RMS_SS_M, JS_ERROR_MAX_SS_RAD,
+    JS_ERROR_RMS_SS_RAD, U_PEAK_V, U_PEAK_SS_V, V_DEMAND_PEAK_V, SATURATED_FRACTION,
+    SATURATED_FRACTION_SS, CHATTER, DIVERGED,
 )
 
 

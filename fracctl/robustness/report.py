@@ -15,7 +15,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..io import write_text
-from ..metrics import metric_label
+from ..metrics import (
+    CHATTER,
+    ITAE,
+    JS_ERROR_MAX_SS_RAD,
+    SATURATED_FRACTION_SS,
+    TS_ERROR_MAX_SS_M,
+    TS_ERROR_RMS_SS_M,
+    U_PEAK_SS_V,
+    V_DEMAND_PEAK_V,
+    metric_label,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from .models import Model
@@ -28,7 +38,7 @@ __all__ = ["write_report", "summary_markdown", "primary_metric", "FIGURES"]
 
 FIGURES = ("metrics_hist", "metrics_box", "sensitivity", "worst_tracking", "worst_voltages",
            "worst_chatter_voltages")
-_PREFERRED = ("itae", "ts_error_max_ss_m", "js_error_max_ss_rad")
+_PREFERRED = (ITAE, TS_ERROR_MAX_SS_M, JS_ERROR_MAX_SS_RAD)
 _MAX_PANELS = 12
 
 
@@ -54,20 +64,20 @@ def _fmt(x: Any) -> str:
 
 #: metrics drawn when present (the closed loop's); other models get all of theirs
 PANEL_METRICS = (
-    "ts_error_max_ss_m",
-    "ts_error_rms_ss_m",
-    "js_error_max_ss_rad",
-    "itae",
-    "u_peak_ss_V",
-    "v_demand_peak_V",
-    "saturated_fraction_ss",
-    "chatter",
+    TS_ERROR_MAX_SS_M,
+    TS_ERROR_RMS_SS_M,
+    JS_ERROR_MAX_SS_RAD,
+    ITAE,
+    U_PEAK_SS_V,
+    V_DEMAND_PEAK_V,
+    SATURATED_FRACTION_SS,
+    CHATTER,
 )
 
 
 def _panels(result: RobustResult) -> list[str]:
     names = [m for m in result.metrics if result.values(m).size]
-    if {"itae", "chatter", "u_peak_ss_V"} <= set(names):  # the closed loop's metric set
+    if {ITAE, CHATTER, U_PEAK_SS_V} <= set(names):  # the closed loop's metric set
         names = [m for m in PANEL_METRICS if m in names]
     return names[:_MAX_PANELS]
 
@@ -271,10 +281,10 @@ def write_report(
         worst = result.metrics[metric]
         figs.update(_worst_case_figures(model, result, worst["worst_parameters"],
                                         worst["worst_index"]))
-        if result.summary["chattering_indices"] and "chatter" in result.metrics:
+        if result.summary["chattering_indices"] and CHATTER in result.metrics:
             # the worst tracking plant rarely is the chattering one: the error hides chatter
             # (docs/paper-notes.md §5), so the voltages of the worst chatterer are drawn too
-            ch = result.metrics["chatter"]
+            ch = result.metrics[CHATTER]
             worst_ch = model.resimulate(ch["worst_parameters"])
             if worst_ch is not None:
                 from .. import plotting

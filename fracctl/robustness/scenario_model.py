@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..metrics import ITAE
 from ..plants import Plant, as_plant
 from ..plants.fjedr import FJEDRPlant
 from ..plants.fjedr_params import UNCERTAIN, with_values
@@ -51,7 +52,7 @@ class PlantModel:
     """Any :class:`~fracctl.plants.Plant` as the model of a study (its uncertain parameters,
     its evaluator, full runs of single samples)."""
 
-    primary_metric = "itae"
+    primary_metric = ITAE
     default_parameters: tuple[str, ...] | None = None
 
     def __init__(self, plant: Plant) -> None:

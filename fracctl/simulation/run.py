@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import ConfigError, FracctlError, SimulationDiverged
 from ..limits import check_signals
+from ..metrics import DIVERGED, DIVERGED_AT_S
 from ..scenario import Scenario, as_scenario
 from .codegen import loop_sizes
 from .result import SimResult
@@ -29,7 +30,7 @@ def _stability(sc: Scenario) -> tuple[Any, str]:
 
 
 def _raise_diverged(sc: Scenario, m: dict) -> None:
-    t = m["diverged_at_s"]
+    t = m[DIVERGED_AT_S]
     state = m.get("diverged_state", {})
     shown = ", ".join(f"{k} = {np.round(v, 4).tolist()}" for k, v in state.items())
     raise SimulationDiverged(
@@ -85,7 +86,7 @@ def simulate(
         m = sim.run_metrics(x0, p, progress=progress)
         t, sig = np.arange(sim.structure.n_steps + 1) * sim.structure.h, {}
     t2 = time.perf_counter()
-    if m["diverged"] and on_divergence == "raise":
+    if m[DIVERGED] and on_divergence == "raise":
         _raise_diverged(sc, m)
     timings = {
         # graph construction + C compilation in this call (0 when cached or already loaded)

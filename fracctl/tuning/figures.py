@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..metrics import ITAE
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -36,7 +37,7 @@ def _objective(rec: Mapping[str, Any]) -> float:
     return value if math.isfinite(value) else math.nan
 
 
-def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = "itae",
+def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
                  starting_label: str = "starting gains", title: str | None = None) -> Figure:
     """Convergence figure of a tuning run: best objective against candidates evaluated.
 

@@ -17,7 +17,14 @@ from typing import Any
 
 from .._validate import real
 from ..errors import ConfigError
-from ..metrics import CHATTER_LIMIT
+from ..metrics import (
+    CHATTER,
+    CHATTER_LIMIT,
+    DIVERGED,
+    ITAE,
+    SATURATED_FRACTION_SS,
+    U_PEAK_SS_V,
+)
 
 __all__ = [
     "Constraint",
@@ -116,7 +123,7 @@ class Objective:
         measured in the same run (falls back to 1).
     """
 
-    metric: str = "itae"
+    metric: str = ITAE
     constraints: tuple[Constraint, ...] = field(default=())
     scale: float | None = None
 
@@ -149,7 +156,7 @@ class Objective:
     def score(self, metrics: Mapping[str, Any], scale: float = 1.0) -> tuple[str, float, dict]:
         """Return ``(status, cost, violations)`` for a simulated candidate (see module doc)."""
         viol = self.violations(metrics)
-        diverged = bool(metrics.get("diverged", False))
+        diverged = bool(metrics.get(DIVERGED, False))
         j = self.value(metrics)
         if diverged or not math.isfinite(j):
             return "diverged", TIER_FAILED, viol
@@ -200,12 +207,12 @@ def default_objective(v_max: float, chatter_max: float = DEFAULT_CHATTER_MAX) ->
     """ITAE subject to the default constraints (module docstring)."""
     v_max = real("v_max", v_max)
     return Objective(
-        "itae",
+        ITAE,
         (
-            Constraint("u_peak_ss_V", "<=", v_max),
-            Constraint("saturated_fraction_ss", "<=", 0.0),
-            Constraint("chatter", "<=", chatter_max),
-            Constraint("diverged", "==", False),
+            Constraint(U_PEAK_SS_V, "<=", v_max),
+            Constraint(SATURATED_FRACTION_SS, "<=", 0.0),
+            Constraint(CHATTER, "<=", chatter_max),
+            Constraint(DIVERGED, "==", False),
         ),
     )
 
@@ -241,7 +248,7 @@ def as_objective(spec: object, v_max: float | None = None, *,
         return spec
     if spec is None or isinstance(spec, str):
         if base is None and v_max is None:
-            base = Objective("itae", (Constraint("diverged", "==", False),))
+            base = Objective(ITAE, (Constraint(DIVERGED, "==", False),))
         elif base is None:
             base = default_objective(v_max)
         return base if spec is None else Objective(spec, base.constraints)

@@ -22,6 +22,20 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..metrics import (
+    CHATTER,
+    DIVERGED,
+    ITAE,
+    JS_ERROR_MAX_SS_RAD,
+    JS_ERROR_RMS_SS_RAD,
+    SATURATED_FRACTION,
+    SATURATED_FRACTION_SS,
+    TS_ERROR_MAX_SS_M,
+    TS_ERROR_RMS_SS_M,
+    U_PEAK_SS_V,
+    U_PEAK_V,
+    V_DEMAND_PEAK_V,
+)
 
 __all__ = ["RISK_MEASURES", "PLANT_SETS", "risk", "aggregate", "PlantEvaluator",
            "check_risk", "check_plant_set"]
@@ -32,9 +46,9 @@ RISK_MEASURES: tuple[str, ...] = ("q95", "q90", "max", "mean")
 #: ``sampled`` = nominal + sampled plants (the gate still checks the whole box).
 PLANT_SETS: tuple[str, ...] = ("adversarial", "sampled")
 #: Metrics where larger is worse (the worst over the plants is the largest).
-_WORST_MAX = ("ts_error_max_ss_m", "ts_error_rms_ss_m", "js_error_max_ss_rad",
-              "js_error_rms_ss_rad", "u_peak_V", "u_peak_ss_V", "v_demand_peak_V",
-              "saturated_fraction", "saturated_fraction_ss", "chatter",
+_WORST_MAX = (TS_ERROR_MAX_SS_M, TS_ERROR_RMS_SS_M, JS_ERROR_MAX_SS_RAD,
+              JS_ERROR_RMS_SS_RAD, U_PEAK_V, U_PEAK_SS_V, V_DEMAND_PEAK_V,
+              SATURATED_FRACTION, SATURATED_FRACTION_SS, CHATTER,
               # an FO plant's loop (fracctl.plants.lti_loop)
               "iae", "ise", "itse", "overshoot", "settling_time", "ss_error", "u_peak", "ms")
 #: Metrics where smaller is worse (the worst over the plants is the smallest).
@@ -87,18 +101,18 @@ def aggregate(outcomes: Sequence[Mapping[str, Any]], kinds: Sequence[str], metri
             vals = [float(m[key]) for m in ms if key in m]
             if vals:
                 out[key] = float(pick(vals))
-    out["diverged"] = any(o["status"] == "diverged" or bool(m.get("diverged")) for o, m in
+    out[DIVERGED] = any(o["status"] == "diverged" or bool(m.get(DIVERGED)) for o, m in
                           zip(outcomes, ms, strict=True))
     j = [float(m.get(metric, float("nan"))) for m in ms]
-    out[metric] = risk(j, measure) if not out["diverged"] else float("nan")
-    if metric != "itae" and "itae" in ms[0]:
-        out["itae"] = risk([float(m.get("itae", float("nan"))) for m in ms], measure)
+    out[metric] = risk(j, measure) if not out[DIVERGED] else float("nan")
+    if metric != ITAE and ITAE in ms[0]:
+        out[ITAE] = risk([float(m.get(ITAE, float("nan"))) for m in ms], measure)
     out["risk"] = {"measure": measure, "metric": metric, "nominal": j[0],
                    "worst": float(np.max(j)) if np.all(np.isfinite(j)) else float("nan")}
     out["plants"] = [{"kind": k, "status": o["status"], metric: m.get(metric),
-                      "chatter": m.get("chatter"),
-                      "saturated_fraction_ss": m.get("saturated_fraction_ss"),
-                      "u_peak_ss_V": m.get("u_peak_ss_V")}
+                      CHATTER: m.get(CHATTER),
+                      SATURATED_FRACTION_SS: m.get(SATURATED_FRACTION_SS),
+                      U_PEAK_SS_V: m.get(U_PEAK_SS_V)}
                      for k, o, m in zip(kinds, outcomes, ms, strict=True)]
     return out
 
@@ -121,7 +135,7 @@ class PlantEvaluator:
     """
 
     def __init__(self, spec: Any, reference: Mapping[str, float], plants: Any, executor: Any,
-                 *, metric: str = "itae", measure: str = "q95") -> None:
+                 *, metric: str = ITAE, measure: str = "q95") -> None:
         self.spec = spec
         self.reference = dict(reference)
         self.plants = plants

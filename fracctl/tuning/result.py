@@ -12,6 +12,16 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..metrics import (
+    CHATTER,
+    DIVERGED,
+    ITAE,
+    JS_ERROR_MAX_SS_RAD,
+    SATURATED_FRACTION_SS,
+    TS_ERROR_MAX_SS_M,
+    U_PEAK_SS_V,
+)
+
 __all__ = ["TuningResult", "comparison_table", "starting_label", "TABLE_METRICS", "PLOT_KINDS"]
 
 #: What :meth:`TuningResult.plot` draws.
@@ -20,13 +30,13 @@ _GAIN_NAMES = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")
 
 #: Rows of the comparison table: (key, label, format).
 TABLE_METRICS: tuple[tuple[str, str, str], ...] = (
-    ("itae", "ITAE (objective)", ".5g"),
-    ("ts_error_max_ss_m", "max steady-state task error [m]", ".4g"),
-    ("js_error_max_ss_rad", "max steady-state joint error [rad]", ".4g"),
-    ("u_peak_ss_V", "peak |u| in steady state [V]", ".4g"),
-    ("saturated_fraction_ss", "saturated fraction (steady state)", ".4g"),
-    ("chatter", "chatter", ".4g"),
-    ("diverged", "diverged", ""),
+    (ITAE, "ITAE (objective)", ".5g"),
+    (TS_ERROR_MAX_SS_M, "max steady-state task error [m]", ".4g"),
+    (JS_ERROR_MAX_SS_RAD, "max steady-state joint error [rad]", ".4g"),
+    (U_PEAK_SS_V, "peak |u| in steady state [V]", ".4g"),
+    (SATURATED_FRACTION_SS, "saturated fraction (steady state)", ".4g"),
+    (CHATTER, "chatter", ".4g"),
+    (DIVERGED, "diverged", ""),
 )
 
 

@@ -15,10 +15,8 @@ Data flow (each arrow is one public function taking frozen objects or arrays)::
         -> tune   (search under the gates; evaluations on fracctl.execution) -> TuningResult
         -> robust (metrics over plants sampled from the uncertainty)         -> RobustResult
 
-Public names are imported lazily, so ``import fracctl`` stays cheap and
-``fracctl.check_stability`` does not load CasADi.  The functions ``simulate``, ``tune`` and
-``robust`` live in the modules :mod:`fracctl.simulation`, :mod:`fracctl.tuning` and
-:mod:`fracctl.robustness` (module names that do not shadow the functions).
+Public names are imported lazily (``import fracctl`` does not load CasADi); ``simulate``,
+``tune`` and ``robust`` live in :mod:`fracctl.simulation`, :mod:`.tuning`, :mod:`.robustness`.
 """
 
 from __future__ import annotations

@@ -4,23 +4,11 @@ An :class:`FOPolynomial` is the characteristic equation of a fractional-order (F
 the paper's eq (55), ``70 s^1.8 + 1400 s + 2000``: a finite sum of terms with real
 coefficients ``a_k`` and real orders ``alpha_k >= 0``.  It is immutable and hashable; arithmetic
 (``+``, ``-``, ``*`` with another polynomial or a real number, ``**`` with a non-negative
-integer) returns new polynomials, so that FO transfer functions can be built from it.
-
-Text is read by :meth:`FOPolynomial.parse`, which accepts what people write::
-
-    70s^1.8+1400s+2000        70*s^1.8 + 1400*s + 2000      s^(9/5)      s**1.8
-    1e3 s^0.5                 -s^2 + 3                       2.5*s
-
-Evaluation uses the principal branch, ``s^alpha = exp(alpha * Log s)`` with
-``-pi < arg s <= pi``: the Riemann sheet on which the stability test of
-:mod:`fracctl.stability` (eqs (32)-(34)) looks for zeros.
-
-Normal form (the invariant of :attr:`FOPolynomial.terms`): orders distinct and sorted in
-descending order; terms whose coefficients sum to zero dropped.  An order within 4 units in the
-last place of a 12-significant-digit decimal is written as that decimal (so that
-``s^0.1 * s^0.2 == s^0.3`` although ``0.1 + 0.2 != 0.3`` in floating point); a sum of
-coefficients smaller than ``8 * eps`` times the sum of their magnitudes is cancellation noise
-and counts as zero.
+integer) returns new polynomials, so that FO transfer functions can be built from it.  Text is
+read by :meth:`FOPolynomial.parse`; evaluation uses the principal branch,
+``s^alpha = exp(alpha * Log s)`` with ``-pi < arg s <= pi``: the Riemann sheet on which the
+stability test of :mod:`fracctl.stability` (eqs (32)-(34)) looks for zeros.  The normal form
+of the terms is described in :class:`FOPolynomial`.
 """
 
 from __future__ import annotations
@@ -107,6 +95,15 @@ class FOPolynomial:
         polynomials compare equal.  Use :meth:`parse` for text and :meth:`from_terms` for any
         iterable of pairs.
 
+    Notes
+    -----
+    Normal form (the invariant of :attr:`terms`): orders distinct and sorted in descending
+    order; terms whose coefficients sum to zero dropped.  An order within 4 units in the last
+    place of a 12-significant-digit decimal is written as that decimal (so that
+    ``s^0.1 * s^0.2 == s^0.3`` although ``0.1 + 0.2 != 0.3`` in floating point); a sum of
+    coefficients smaller than ``8 * eps`` times the sum of their magnitudes is cancellation noise
+    and counts as zero.
+
     Examples
     --------
     >>> p = FOPolynomial.parse("70s^1.8+1400s+2000")        # eq (55) of the paper
@@ -115,7 +112,7 @@ class FOPolynomial:
     >>> p.degree
     1.8
     >>> str(p * FOPolynomial.parse("s^0.2") - 2000)
-    '70s^2 + 1400s^1.2'
+    '70s^2 + 1400s^1.2 + 2000s^0.2 - 2000'
     """
 
     terms: tuple[tuple[float, float], ...] = ()
@@ -177,7 +174,10 @@ class FOPolynomial:
         Terms are ``[coefficient][*]s[^order]`` or a constant, joined by ``+`` or ``-``; the
         power may be written ``^`` or ``**``, the order as a number or a fraction in parentheses
         (``s^(9/5)``), the ``*`` may be left out (``1e3 s^0.5``) and spaces may go anywhere
-        between tokens.  Repeated orders are summed.
+        between tokens.  Repeated orders are summed.  For example::
+
+            70s^1.8+1400s+2000        70*s^1.8 + 1400*s + 2000      s^(9/5)      s**1.8
+            1e3 s^0.5                 -s^2 + 3                       2.5*s
 
         Raises
         ------

@@ -5,31 +5,12 @@ is misprinted as ``f(t)``; it is ``aD_t^alpha f(t)``) with zero history (``x = 0
 
     y_k = h^-alpha sum_{j=0}^{k} w_j x_{k-j},    w_j = (-1)^j binom(alpha, j)
 
-and share one protocol:
-
-``state_size``
-    length of the state vector;
-``initial_state()``
-    the zero-history state, ``ndarray (state_size,)``;
-``step(state, x) -> (state_next, y)``
-    NumPy update with the newest sample ``x = x_k`` (no input checks, for speed);
-``casadi_function(name="fo_step")``
-    the same update as a ``casadi.Function`` ``[state (state_size, 1), x (1, 1)] ->
-    [state_next (state_size, 1), y (1, 1)]`` built from SX, callable on SX and MX symbols;
-``run(x)``
-    stream a whole signal from the zero state: the same recursion, vectorised (it agrees with a
-    loop over ``step`` to rounding).
-
-:class:`FullMemoryGL`
-    the reference: every past sample up to ``n_steps`` (exact for ``k <= n_steps``).
-:class:`ShortMemoryGL`
-    the "short-memory principle": only the last ``window`` samples (loses the integral's memory).
-:class:`SumOfExponentialsGL`
-    ``L`` exact recent taps plus ``p`` exponential modes of the exact integral form of the GL
-    weights (see :mod:`fracctl.operators._soe`); state ``L + p`` (+1 or +2 running sums for
-    integrals of order <= -1/2), about ``2L + 4p`` flops a step independent of ``k``, and a
-    verified bound on its deviation from full memory (:attr:`SumOfExponentialsGL.error_bound`);
-    also available as a discrete LTI system (:meth:`SumOfExponentialsGL.state_space`).
+and share one protocol (``state_size``, ``initial_state()``, ``step``, ``casadi_function``,
+``run``; listed in :class:`FullMemoryGL`): :class:`FullMemoryGL` (the reference, every past sample),
+:class:`ShortMemoryGL` (the last ``window`` samples only) and :class:`SumOfExponentialsGL`
+(``L`` exact recent taps plus ``p`` exponential modes of :mod:`fracctl.operators._soe`, about
+``2L + 4p`` flops a step independent of ``k``, with a verified bound on its deviation from full
+memory, :attr:`SumOfExponentialsGL.error_bound`; also a discrete LTI system).
 """
 
 from __future__ import annotations
@@ -121,6 +102,23 @@ class FullMemoryGL(_TruncatedGL):
         Step (s), > 0.
     n_steps : int
         Memory length in samples, >= 1 (set it to the number of steps simulated).
+
+    Notes
+    -----
+    The protocol shared by the three streaming operators:
+
+    ``state_size``
+        length of the state vector;
+    ``initial_state()``
+        the zero-history state, ``ndarray (state_size,)``;
+    ``step(state, x) -> (state_next, y)``
+        NumPy update with the newest sample ``x = x_k`` (no input checks, for speed);
+    ``casadi_function(name="fo_step")``
+        the same update as a ``casadi.Function`` ``[state (state_size, 1), x (1, 1)] ->
+        [state_next (state_size, 1), y (1, 1)]`` built from SX, callable on SX and MX symbols;
+    ``run(x)``
+        stream a whole signal from the zero state: the same recursion, vectorised (it agrees with a
+        loop over ``step`` to rounding).
     """
 
     alpha: float

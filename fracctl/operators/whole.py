@@ -2,38 +2,10 @@
 
 ``fracdiff(x, alpha, h, kind, scheme)`` samples ``t_n = n h``, ``n = 0 .. N-1``, lower terminal
 ``a = t_0 = 0``.  Every convolution is a *linear* one: a real FFT of length
-``next_fast_len(2N - 1)`` (zero padding), never the N-point circular product.
-
-Kinds (the initial-condition convention)
-----------------------------------------
-``"gl"``  Grünwald-Letnikov, eq (2) of the paper (left side misprinted there as ``f(t)``; it is
-          ``aD_t^alpha f(t)``): zero history, ``x = 0`` for ``t < 0``.
-``"rl"``  Riemann-Liouville, eq (3): the same operator as ``"gl"`` for functions sampled from
-          ``t = 0`` (the GL limit equals the RL derivative); no initial values are removed, so
-          ``D^alpha 1 = t^-alpha / Gamma(1 - alpha)`` is singular at ``t = 0``.
-``"caputo"``  Caputo, eq (5) with ``1/Gamma(n - alpha)`` (the paper misprints it as
-          ``1/Gamma(alpha - n)``): ``D_C^alpha x = D_RL^alpha (x - sum_{k<n} x^(k)(0) t^k / k!)``,
-          ``n = ceil(alpha)``; ``x(0)`` is the first sample, ``x'(0)`` (for ``1 < alpha <= 2``) the
-          third-order one-sided difference of the first four samples.  For ``alpha < 0`` Caputo
-          and RL integrals coincide.
-
-Schemes
--------
-``"gl"``    the Grünwald sum ``h^-alpha sum_j w_j x_{n-j}``, ``w_j = (-1)^j binom(alpha, j)``
-            (convolution quadrature on backward Euler): first order.  Default for kind ``"gl"``.
-``"bdf2"``  Lubich's convolution quadrature on BDF2 (weights of ``(3/2 - 2z + z^2/2)^alpha``)
-            with starting corrections that make it exact for polynomials of degree
-            ``correction`` (default 1: ``1`` and ``t``): the interpolant ``P`` of the first
-            samples is removed, the quadrature is applied to ``x - P`` and the exact derivative
-            of ``P`` (``D^alpha t^k = k! t^(k-alpha) / Gamma(k+1-alpha)``) is added.  Second
-            order for smooth ``x``.  Default for kinds ``"rl"`` and ``"caputo"``.
-
-``Gamma`` is Euler's integral ``Gamma(n) = int_0^inf t^(n-1) e^(-t) dt`` (eq (4); the paper
-prints the lower limit as ``a`` and mixes ``t`` and ``tau``).
-
-The value at ``t = 0``: ``0`` for integrals and for Caputo derivatives; for RL/GL derivatives the
-exact value is infinite when ``x(0) != 0``, and ``h^-alpha w_0 x_0`` (the uncorrected quadrature)
-is returned.
+``next_fast_len(2N - 1)`` (zero padding), never the N-point circular product.  The kinds
+(Grünwald-Letnikov, Riemann-Liouville, Caputo: eqs (2), (3), (5) of the paper, with their
+misprints corrected) and the schemes (Grünwald sum, BDF2 convolution quadrature with starting
+corrections) are described in :func:`fracdiff`.
 """
 
 from __future__ import annotations
@@ -116,8 +88,8 @@ def fracdiff(
     h : float
         Grid step, > 0.
     kind : {"rl", "gl", "caputo"}
-        Definition: eq (3), eq (2) or eq (5) of the paper (see the module docstring for the
-        initial-condition convention of each).
+        Definition: eq (3), eq (2) or eq (5) of the paper (Notes: the initial-condition
+        convention of each).
     scheme : {"gl", "bdf2"}, optional
         Discretisation; default ``"gl"`` for kind ``"gl"``, ``"bdf2"`` otherwise.
     correction : int
@@ -146,6 +118,40 @@ def fracdiff(
     DimensionError
         Fewer samples than the scheme needs (``gl``: 1, ``bdf2``: ``d + 1``; Caputo with
         ``1 < alpha <= 2``: 4).
+
+    Notes
+    -----
+    Kinds (the initial-condition convention):
+
+    ``"gl"``  Grünwald-Letnikov, eq (2) of the paper (left side misprinted there as ``f(t)``; it is
+              ``aD_t^alpha f(t)``): zero history, ``x = 0`` for ``t < 0``.
+    ``"rl"``  Riemann-Liouville, eq (3): the same operator as ``"gl"`` for functions sampled from
+              ``t = 0`` (the GL limit equals the RL derivative); no initial values are removed, so
+              ``D^alpha 1 = t^-alpha / Gamma(1 - alpha)`` is singular at ``t = 0``.
+    ``"caputo"``  Caputo, eq (5) with ``1/Gamma(n - alpha)`` (the paper misprints it as
+              ``1/Gamma(alpha - n)``):
+              ``D_C^alpha x = D_RL^alpha (x - sum_{k<n} x^(k)(0) t^k / k!)``,
+              ``n = ceil(alpha)``; ``x(0)`` is the first sample, ``x'(0)`` (for
+              ``1 < alpha <= 2``) the third-order one-sided difference of the first four
+              samples.  For ``alpha < 0`` Caputo and RL integrals coincide.
+
+    Schemes:
+
+    ``"gl"``    the Grünwald sum ``h^-alpha sum_j w_j x_{n-j}``, ``w_j = (-1)^j binom(alpha, j)``
+                (convolution quadrature on backward Euler): first order.  Default for kind ``"gl"``.
+    ``"bdf2"``  Lubich's convolution quadrature on BDF2 (weights of ``(3/2 - 2z + z^2/2)^alpha``)
+                with starting corrections that make it exact for polynomials of degree
+                ``correction`` (default 1: ``1`` and ``t``): the interpolant ``P`` of the first
+                samples is removed, the quadrature is applied to ``x - P`` and the exact derivative
+                of ``P`` (``D^alpha t^k = k! t^(k-alpha) / Gamma(k+1-alpha)``) is added.  Second
+                order for smooth ``x``.  Default for kinds ``"rl"`` and ``"caputo"``.
+
+    ``Gamma`` is Euler's integral ``Gamma(n) = int_0^inf t^(n-1) e^(-t) dt`` (eq (4); the paper
+    prints the lower limit as ``a`` and mixes ``t`` and ``tau``).
+
+    The value at ``t = 0``: ``0`` for integrals and for Caputo derivatives; for RL/GL
+    derivatives the exact value is infinite when ``x(0) != 0``, and ``h^-alpha w_0 x_0`` (the
+    uncorrected quadrature) is returned.
     """
     a, h, scheme, d = _check_options(alpha, h, kind, scheme, correction)
     arr = _time_last(x, axis)

@@ -12,16 +12,10 @@ import math
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
-from .metrics import (
-    CHATTER,
-    DIVERGED,
-    JS_ERROR_MAX_SS_RAD,
-    TS_ERROR_MAX_SS_M,
-    U_PEAK_V,
-)
+from . import metrics as mk
 
 #: metrics a SimResult's one-line repr shows, when present
-SIM_REPR_METRICS = (TS_ERROR_MAX_SS_M, JS_ERROR_MAX_SS_RAD, U_PEAK_V, CHATTER)
+SIM_REPR_METRICS = (mk.TS_ERROR_MAX_SS_M, mk.JS_ERROR_MAX_SS_RAD, mk.U_PEAK_V, mk.CHATTER)
 
 
 def fmt(value: Any) -> str:
@@ -102,7 +96,7 @@ def simresult_repr(res: Any) -> str:
     t = res.t
     span = f"{fmt(float(t[-1] - t[0]))} s" if len(t) else "no samples"
     parts = [f"{k}={fmt(res.metrics[k])}" for k in SIM_REPR_METRICS if k in res.metrics]
-    if res.metrics.get(DIVERGED):
+    if res.metrics.get(mk.DIVERGED):
         parts.append("DIVERGED")
     verdict = _verdict(getattr(res, "stability", None))
     if verdict:

@@ -264,12 +264,6 @@ class FOPolynomial:
         q = self._coerce(other)
         if q is None:
             return NotImplemented
-        pairs = len(self.terms) * len(q.terms)
-        if pairs > 10 * MAX_TERMS:
-            raise ResourceLimitError(
-                f"multiplying polynomials of {len(self.terms)} and {len(q.terms)} terms forms "
-                f"{pairs} products; the limit is {10 * MAX_TERMS}"
-            )
         return FOPolynomial(self.terms + q.terms)
 
     __radd__ = __add__
@@ -284,12 +278,6 @@ class FOPolynomial:
         q = self._coerce(other)
         if q is None:
             return NotImplemented
-        pairs = len(self.terms) * len(q.terms)
-        if pairs > 10 * MAX_TERMS:
-            raise ResourceLimitError(
-                f"multiplying polynomials of {len(self.terms)} and {len(q.terms)} terms forms "
-                f"{pairs} products; the limit is {10 * MAX_TERMS}"
-            )
         return FOPolynomial(self.terms + tuple((-c, a) for c, a in q.terms))
 
     def __rsub__(self, other: Any) -> FOPolynomial:

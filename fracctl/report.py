@@ -22,26 +22,11 @@ from typing import Any
 
 import numpy as np
 
+from . import metrics as mk
 from . import plotting
 from .errors import ConfigError
 from .io import to_jsonable, write_json, write_npz, write_text
-from .metrics import (
-    CHATTER,
-    CHATTER_LIMIT,
-    DIVERGED,
-    JS_ERROR_MAX_SS_RAD,
-    JS_ERROR_RMS_SS_RAD,
-    METRIC_DOCS,
-    SATURATED_FRACTION,
-    SATURATED_FRACTION_SS,
-    TS_ERROR_MAX_SS_M,
-    TS_ERROR_RMS_SS_M,
-    U_PEAK_SS_V,
-    U_PEAK_V,
-    V_DEMAND_PEAK_V,
-    is_chattering,
-    metric_kind,
-)
+from .metrics import CHATTER_LIMIT, METRIC_DOCS, is_chattering, metric_kind
 
 __all__ = [
     "Claim",
@@ -229,8 +214,8 @@ def _stability_claim(result: Any, poly: str, where: str, paper: str) -> Claim:
 
 
 def _saturation_claim(result: Any, where: str) -> Claim:
-    frac = _metric(result, SATURATED_FRACTION_SS)
-    peak = _metric(result, U_PEAK_SS_V)
+    frac = _metric(result, mk.SATURATED_FRACTION_SS)
+    peak = _metric(result, mk.U_PEAK_SS_V)
     v_max = plotting.scenario_setting(result, "controller.v_max")
     claim = "no voltage saturation in steady state"
     paper = "voltages \"permitted under the maximum values\"; rule: saturated fraction (ss) = 0"
@@ -245,7 +230,7 @@ def _saturation_claim(result: Any, where: str) -> Claim:
 
 
 def _chatter_claim(result: Any, where: str) -> Claim:
-    value = _metric(result, CHATTER)
+    value = _metric(result, mk.CHATTER)
     claim = "control efforts continuous and soft (no chatter)"
     paper = f"\"continuous and soft\"; rule: < {CHATTER_LIMIT_PER_S:g} voltage reversals/s (ss)"
     if value is None:
@@ -269,14 +254,14 @@ def paper_claims(result: Any) -> list[Claim]:
     if name == "paper-sim1":
         return [
             _claim_value(
-                result, TS_ERROR_MAX_SS_M, lambda x: 0.06 <= float(x) <= 0.08,
+                result, mk.TS_ERROR_MAX_SS_M, lambda x: 0.06 <= float(x) <= 0.08,
                 lambda x: f"{100 * float(x):.2f} cm",
                 claim="steady-state task-space error norm: maximum about 7 cm",
                 where="Sec. 7, Fig. 3",
                 paper="about 7 cm; rule: 6 to 8 cm",
             ),
             _claim_value(
-                result, JS_ERROR_MAX_SS_RAD, lambda x: float(x) < 7e-3,
+                result, mk.JS_ERROR_MAX_SS_RAD, lambda x: float(x) < 7e-3,
                 lambda x: f"{float(x):.3e} rad",
                 claim="steady-state joint-space error norm below 7e-3 rad",
                 where="Sec. 7, Fig. 4",
@@ -290,9 +275,9 @@ def paper_claims(result: Any) -> list[Claim]:
             _chatter_claim(result, "Sec. 8"),
         ]
     if name == "paper-sim2":
-        diverged = flag_set(_metrics(result), DIVERGED)
+        diverged = flag_set(_metrics(result), mk.DIVERGED)
         converge = _claim_value(
-            result, TS_ERROR_MAX_SS_M, lambda x: float(x) < 0.01 and not diverged,
+            result, mk.TS_ERROR_MAX_SS_M, lambda x: float(x) < 0.01 and not diverged,
             lambda x: f"{1000 * float(x):.2f} mm" + (" (diverged)" if diverged else ""),
             claim="end effector converges to the circle: steady-state task-space error of mm",
             where="Sec. 7, Fig. 8",
@@ -371,8 +356,8 @@ def _saturation_window(result: Any) -> tuple[float, float] | None:
 def _notes(result: Any) -> list[str]:
     notes = []
     v_max = plotting.scenario_setting(result, "controller.v_max")
-    demand = _metric(result, V_DEMAND_PEAK_V)
-    frac = _metric(result, SATURATED_FRACTION)
+    demand = _metric(result, mk.V_DEMAND_PEAK_V)
+    frac = _metric(result, mk.SATURATED_FRACTION)
     if demand is not None and v_max is not None and float(demand) > float(v_max):
         text = (
             f"The voltage limiter (23)-(24) hides the demand: the unclipped demand peaks at "
@@ -398,7 +383,7 @@ def _notes(result: Any) -> list[str]:
             "matched velocities and preset integrators, docs/paper-notes.md §3, has no "
             "start-up spike; from rest, D^(1+gamma) drives the demand to kilovolts, §6)."
         )
-    rate = _metric(result, CHATTER)
+    rate = _metric(result, mk.CHATTER)
     if chatter_detected(rate):
         what = "" if isinstance(rate, bool | np.bool_) else f" ({float(rate):.3g} reversals/s)"
         notes.append(
@@ -408,9 +393,9 @@ def _notes(result: Any) -> list[str]:
             "voltage switches between +-v_max; the error plots hide it "
             "(docs/paper-notes.md §5)."
         )
-    if flag_set(_metrics(result), DIVERGED):
+    if flag_set(_metrics(result), mk.DIVERGED):
         notes.append("WARNING: the run diverged; its metrics are not meaningful.")
-    ss_frac = _metric(result, SATURATED_FRACTION_SS)
+    ss_frac = _metric(result, mk.SATURATED_FRACTION_SS)
     if ss_frac is not None and float(ss_frac) > 0.0:
         notes.append(
             f"WARNING: the voltage is at the limit for {100 * float(ss_frac):.3g} % of the "
@@ -465,17 +450,17 @@ def _figure_ours(name: str, result: Any) -> str:
 
     parts: list[tuple[str, str | None]] = []
     if name.endswith("task_error_norm"):
-        parts = [("steady-state max", m(TS_ERROR_MAX_SS_M, 1000, "mm")),
-                 ("RMS", m(TS_ERROR_RMS_SS_M, 1000, "mm"))]
+        parts = [("steady-state max", m(mk.TS_ERROR_MAX_SS_M, 1000, "mm")),
+                 ("RMS", m(mk.TS_ERROR_RMS_SS_M, 1000, "mm"))]
     elif name.endswith("joint_error_norm"):
-        parts = [("steady-state max", m(JS_ERROR_MAX_SS_RAD, 1, "rad")),
-                 ("RMS", m(JS_ERROR_RMS_SS_RAD, 1, "rad"))]
+        parts = [("steady-state max", m(mk.JS_ERROR_MAX_SS_RAD, 1, "rad")),
+                 ("RMS", m(mk.JS_ERROR_RMS_SS_RAD, 1, "rad"))]
     elif name.endswith("voltages"):
-        parts = [("peak |u|", m(U_PEAK_V, 1, "V")),
-                 ("in steady state", m(U_PEAK_SS_V, 1, "V")),
-                 ("saturated fraction (ss)", m(SATURATED_FRACTION_SS, 1, "", 3))]
+        parts = [("peak |u|", m(mk.U_PEAK_V, 1, "V")),
+                 ("in steady state", m(mk.U_PEAK_SS_V, 1, "V")),
+                 ("saturated fraction (ss)", m(mk.SATURATED_FRACTION_SS, 1, "", 3))]
     elif name == "voltage_demand":
-        parts = [("peak unclipped demand", m(V_DEMAND_PEAK_V, 1, "V"))]
+        parts = [("peak unclipped demand", m(mk.V_DEMAND_PEAK_V, 1, "V"))]
     return ", ".join(f"{label} {value}" for label, value in parts if value is not None)
 
 

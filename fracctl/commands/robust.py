@@ -20,13 +20,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from .. import metrics as mk
 from ..errors import ConfigError
-from ..metrics import (
-    ITAE,
-    JS_ERROR_MAX_SS_RAD,
-    TS_ERROR_MAX_SS_M,
-    U_PEAK_SS_V,
-)
 from ._common import (
     add_json,
     add_out,
@@ -133,7 +128,7 @@ def _short_summary(res: Any) -> str:
         f"({pct(f['saturated'])}), chattering {c['chattering']} ({pct(f['chattering'])}), "
         f"failed {c['failed']}",
     ]
-    for key in (TS_ERROR_MAX_SS_M, JS_ERROR_MAX_SS_RAD, ITAE, U_PEAK_SS_V):
+    for key in (mk.TS_ERROR_MAX_SS_M, mk.JS_ERROR_MAX_SS_RAD, mk.ITAE, mk.U_PEAK_SS_V):
         m = res.metrics.get(key)
         if m:
             lines.append(

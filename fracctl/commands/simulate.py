@@ -16,16 +16,8 @@ import importlib
 import sys
 from pathlib import Path
 
+from .. import metrics as mk
 from ..errors import ConfigError, SimulationDiverged
-from ..metrics import (
-    CHATTER,
-    DIVERGED,
-    JS_ERROR_MAX_SS_RAD,
-    SATURATED_FRACTION_SS,
-    TS_ERROR_MAX_SS_M,
-    U_PEAK_V,
-    V_DEMAND_PEAK_V,
-)
 from ._common import (
     add_json,
     add_out,
@@ -93,16 +85,16 @@ def _short_summary(result, out: Path) -> str:
 
     m = result.metrics
     lines = [f"{result.scenario.name}: simulated {result.t[-1]:g} s"]
-    keys = [(TS_ERROR_MAX_SS_M, "task-space error max (ss)", 1000.0, "mm"),
-            (JS_ERROR_MAX_SS_RAD, "joint-space error max (ss)", 1.0, "rad"),
-            (U_PEAK_V, "peak |u|", 1.0, "V"),
-            (V_DEMAND_PEAK_V, "peak unclipped demand |v|", 1.0, "V"),
-            (SATURATED_FRACTION_SS, "saturated fraction (ss)", 1.0, "")]
+    keys = [(mk.TS_ERROR_MAX_SS_M, "task-space error max (ss)", 1000.0, "mm"),
+            (mk.JS_ERROR_MAX_SS_RAD, "joint-space error max (ss)", 1.0, "rad"),
+            (mk.U_PEAK_V, "peak |u|", 1.0, "V"),
+            (mk.V_DEMAND_PEAK_V, "peak unclipped demand |v|", 1.0, "V"),
+            (mk.SATURATED_FRACTION_SS, "saturated fraction (ss)", 1.0, "")]
     for key, label, scale, unit in keys:
         if key in m:
             lines.append(f"  {label}: {scale * float(m[key]):.4g} {unit}".rstrip())
-    if CHATTER in m:
-        flag = "chattering" if report.chatter_detected(m[CHATTER]) else "smooth"
+    if mk.CHATTER in m:
+        flag = "chattering" if report.chatter_detected(m[mk.CHATTER]) else "smooth"
         lines.append(f"  chatter: {report._fmt(m['chatter'])} reversals/s ({flag})")
     for claim in report.paper_claims(result):
         verdict = {True: "pass", False: "FAIL", None: "n/a"}[claim.passed]
@@ -131,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
         result = simulate_module.simulate(scenario, progress=progress)
     except SimulationDiverged as err:
         raise SimulationDiverged(_diverged_message(err), err.time, err.state) from err
-    if report.flag_set(result.metrics, DIVERGED):
+    if report.flag_set(result.metrics, mk.DIVERGED):
         raise SimulationDiverged(
             f"scenario {scenario.name!r} diverged (metrics['diverged'] is set); nothing written"
         )

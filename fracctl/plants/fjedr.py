@@ -19,21 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from .. import metrics as mk
 from ..execution import outcome_ok
-from ..metrics import (
-    CHATTER,
-    DIVERGED,
-    ITAE,
-    JS_ERROR_MAX_SS_RAD,
-    JS_ERROR_RMS_SS_RAD,
-    SATURATED_FRACTION,
-    SATURATED_FRACTION_SS,
-    TS_ERROR_MAX_SS_M,
-    TS_ERROR_RMS_SS_M,
-    U_PEAK_SS_V,
-    U_PEAK_V,
-    V_DEMAND_PEAK_V,
-)
 from ..scenario import Scenario, as_scenario, load_scenario
 from ..tuning.objective import Objective, default_objective
 from ..tuning.space import DEFAULT_PARAMETERS, INNER, PRESETS, Parameter
@@ -44,9 +31,9 @@ __all__ = ["FJEDRPlant", "FJEDREvaluator", "RECORD_METRICS"]
 
 #: Metrics kept in every tuning-history record.
 RECORD_METRICS: tuple[str, ...] = (
-    ITAE, TS_ERROR_MAX_SS_M, TS_ERROR_RMS_SS_M, JS_ERROR_MAX_SS_RAD,
-    JS_ERROR_RMS_SS_RAD, U_PEAK_V, U_PEAK_SS_V, V_DEMAND_PEAK_V, SATURATED_FRACTION,
-    SATURATED_FRACTION_SS, CHATTER, DIVERGED,
+    mk.ITAE, mk.TS_ERROR_MAX_SS_M, mk.TS_ERROR_RMS_SS_M, mk.JS_ERROR_MAX_SS_RAD,
+    mk.JS_ERROR_RMS_SS_RAD, mk.U_PEAK_V, mk.U_PEAK_SS_V, mk.V_DEMAND_PEAK_V, mk.SATURATED_FRACTION,
+    mk.SATURATED_FRACTION_SS, mk.CHATTER, mk.DIVERGED,
 )
 
 

@@ -14,18 +14,14 @@ from typing import Any
 
 import numpy as np
 
-from ..metrics import (
-    CHATTER,
-    SATURATED_FRACTION,
-    SATURATED_FRACTION_SS,
-    is_chattering,
-)
+from .. import metrics as mk
+from ..metrics import is_chattering
 from ..uncertainty import Uncertainty
 
 __all__ = ["QUANTILES", "latest_records", "flags", "summarize", "relative_deviation"]
 
 QUANTILES: tuple[float, ...] = (0.05, 0.25, 0.5, 0.75, 0.95)
-_SATURATION_KEYS = (SATURATED_FRACTION_SS, SATURATED_FRACTION)
+_SATURATION_KEYS = (mk.SATURATED_FRACTION_SS, mk.SATURATED_FRACTION)
 
 
 def latest_records(records: Iterable[Mapping[str, Any]]) -> dict[int, Mapping[str, Any]]:
@@ -57,7 +53,7 @@ def flags(record: Mapping[str, Any], uncertainty: Uncertainty) -> dict[str, bool
         if key in m:
             sat = _num(m[key])
             break
-    chat = _num(m.get(CHATTER))
+    chat = _num(m.get(mk.CHATTER))
     return {
         "diverged": record.get("status") == "diverged",
         "saturated": sat is not None and sat > uncertainty.saturation_threshold,

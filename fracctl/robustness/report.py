@@ -14,18 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .. import metrics as mk
 from ..io import write_text
-from ..metrics import (
-    CHATTER,
-    ITAE,
-    JS_ERROR_MAX_SS_RAD,
-    SATURATED_FRACTION_SS,
-    TS_ERROR_MAX_SS_M,
-    TS_ERROR_RMS_SS_M,
-    U_PEAK_SS_V,
-    V_DEMAND_PEAK_V,
-    metric_label,
-)
+from ..metrics import metric_label
 
 if TYPE_CHECKING:  # pragma: no cover
     from .models import Model
@@ -38,7 +29,7 @@ __all__ = ["write_report", "summary_markdown", "primary_metric", "FIGURES"]
 
 FIGURES = ("metrics_hist", "metrics_box", "sensitivity", "worst_tracking", "worst_voltages",
            "worst_chatter_voltages")
-_PREFERRED = (ITAE, TS_ERROR_MAX_SS_M, JS_ERROR_MAX_SS_RAD)
+_PREFERRED = (mk.ITAE, mk.TS_ERROR_MAX_SS_M, mk.JS_ERROR_MAX_SS_RAD)
 _MAX_PANELS = 12
 
 
@@ -64,20 +55,20 @@ def _fmt(x: Any) -> str:
 
 #: metrics drawn when present (the closed loop's); other models get all of theirs
 PANEL_METRICS = (
-    TS_ERROR_MAX_SS_M,
-    TS_ERROR_RMS_SS_M,
-    JS_ERROR_MAX_SS_RAD,
-    ITAE,
-    U_PEAK_SS_V,
-    V_DEMAND_PEAK_V,
-    SATURATED_FRACTION_SS,
-    CHATTER,
+    mk.TS_ERROR_MAX_SS_M,
+    mk.TS_ERROR_RMS_SS_M,
+    mk.JS_ERROR_MAX_SS_RAD,
+    mk.ITAE,
+    mk.U_PEAK_SS_V,
+    mk.V_DEMAND_PEAK_V,
+    mk.SATURATED_FRACTION_SS,
+    mk.CHATTER,
 )
 
 
 def _panels(result: RobustResult) -> list[str]:
     names = [m for m in result.metrics if result.values(m).size]
-    if {ITAE, CHATTER, U_PEAK_SS_V} <= set(names):  # the closed loop's metric set
+    if {mk.ITAE, mk.CHATTER, mk.U_PEAK_SS_V} <= set(names):  # the closed loop's metric set
         names = [m for m in PANEL_METRICS if m in names]
     return names[:_MAX_PANELS]
 
@@ -95,43 +86,47 @@ def _adjust(fig: Any, nrows: int) -> None:
                         wspace=0.45, hspace=0.55)
 
 
-def hist_figure(result: RobustResult) -> Any:
+def _panel_figure(result: RobustResult, panel: tuple[float, float], draw: Any,
+                  title: str) -> Any:
+    """One panel per reported metric (:func:`_panels`), each drawn by ``draw(ax, name)``."""
     from matplotlib.figure import Figure
 
     names = _panels(result)
     nrows, ncols = _grid(len(names))
-    fig = Figure(figsize=(3.2 * ncols, 2.6 * nrows))
+    fig = Figure(figsize=(panel[0] * ncols, panel[1] * nrows))
     for k, name in enumerate(names):
         ax = fig.add_subplot(nrows, ncols, k + 1)
+        draw(ax, name)
+        ax.set_title(name, fontsize=9)
+        ax.tick_params(labelsize=7)
+    fig.suptitle(title)
+    _adjust(fig, nrows)
+    return fig
+
+
+def hist_figure(result: RobustResult) -> Any:
+    """Histograms of the metrics over the sampled plants, the worst sample marked."""
+    def draw(ax: Any, name: str) -> None:
         vals = result.values(name)
         ax.hist(vals, bins=max(5, min(40, int(np.sqrt(vals.size)) + 1)), color="C0")
         ax.axvline(result.metrics[name]["worst"], color="C3", linestyle="--", label="worst")
-        ax.set_title(name, fontsize=9)
         ax.set_xlabel(metric_label(name), fontsize=8)
         ax.set_ylabel("plants [count]", fontsize=8)
-        ax.tick_params(labelsize=7)
-    fig.suptitle(f"{result.scenario}: metrics over {result.summary['counts']['ok']} plants")
-    _adjust(fig, nrows)
-    return fig
+
+    return _panel_figure(result, (3.2, 2.6), draw,
+                         f"{result.scenario}: metrics over {result.summary['counts']['ok']} plants")
 
 
 def box_figure(result: RobustResult) -> Any:
-    from matplotlib.figure import Figure
-
-    names = _panels(result)
-    nrows, ncols = _grid(len(names))
-    fig = Figure(figsize=(2.6 * ncols, 2.8 * nrows))
-    for k, name in enumerate(names):
-        ax = fig.add_subplot(nrows, ncols, k + 1)
+    """Box plots of the metrics over the sampled plants (whiskers at 5 and 95 %)."""
+    def draw(ax: Any, name: str) -> None:
         ax.boxplot([result.values(name)], whis=(5, 95))
         ax.set_xticks([1], [name], fontsize=8)
-        ax.set_title(name, fontsize=9)
         ax.set_xlabel(f"{result.values(name).size} plants [-]", fontsize=8)
         ax.set_ylabel(metric_label(name), fontsize=8)
-        ax.tick_params(labelsize=7)
-    fig.suptitle(f"{result.scenario}: box plots (whiskers 5-95 %)")
-    _adjust(fig, nrows)
-    return fig
+
+    return _panel_figure(result, (2.6, 2.8), draw,
+                         f"{result.scenario}: box plots (whiskers 5-95 %)")
 
 
 def sensitivity_figure(result: RobustResult, metric: str) -> Any:
@@ -281,10 +276,10 @@ def write_report(
         worst = result.metrics[metric]
         figs.update(_worst_case_figures(model, result, worst["worst_parameters"],
                                         worst["worst_index"]))
-        if result.summary["chattering_indices"] and CHATTER in result.metrics:
+        if result.summary["chattering_indices"] and mk.CHATTER in result.metrics:
             # the worst tracking plant rarely is the chattering one: the error hides chatter
             # (docs/paper-notes.md §5), so the voltages of the worst chatterer are drawn too
-            ch = result.metrics[CHATTER]
+            ch = result.metrics[mk.CHATTER]
             worst_ch = model.resimulate(ch["worst_parameters"])
             if worst_ch is not None:
                 from .. import plotting

@@ -15,15 +15,11 @@ from typing import Any
 import numpy as np
 
 from .. import controllers as ctl
+from .. import metrics as mk
 from .. import robots
 from ..errors import ConfigError
 from ..integrators import rk4
-from ..metrics import (
-    DIVERGED,
-    DIVERGED_AT_S,
-    V_MAX_V,
-    summarize,
-)
+from ..metrics import summarize
 from ..progress import ProgressReporter
 from ..scenario import Scenario, as_scenario
 from .layout import PLANT_SIGNALS, SIGNALS
@@ -183,7 +179,7 @@ def _loop_metrics(sc: Scenario, tgrid, out, x, diverged_at, on_divergence: str) 
     """The metrics of a finished run, or the divergence record (raised when asked)."""
     c = sc.controller
     if diverged_at is not None:
-        m = {DIVERGED: True, DIVERGED_AT_S: diverged_at,
+        m = {mk.DIVERGED: True, mk.DIVERGED_AT_S: diverged_at,
              "diverged_state": {nm: np.split(x, 5)[i].tolist()
                                 for i, nm in enumerate(PLANT_SIGNALS)}}
         if on_divergence == "raise":
@@ -191,8 +187,8 @@ def _loop_metrics(sc: Scenario, tgrid, out, x, diverged_at, on_divergence: str) 
         return m
     m = summarize(tgrid, out, v_max=c.v_max, t_ss=sc.sim.t_ss,
                   chatter_threshold=sc.sim.chatter_threshold, space=c.space)
-    m[DIVERGED_AT_S] = None
-    m[V_MAX_V] = c.v_max
+    m[mk.DIVERGED_AT_S] = None
+    m[mk.V_MAX_V] = c.v_max
     return m
 
 

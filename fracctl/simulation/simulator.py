@@ -17,34 +17,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .. import metrics as mk
 from .. import robots
 from ..errors import ConfigError, DimensionError
-from ..metrics import (
-    CHATTER,
-    CHATTER_PER_JOINT,
-    DIVERGED,
-    DIVERGED_AT_S,
-    ITAE,
-    ITAE_JS,
-    ITAE_TS,
-    JS_ERROR_MAX_RAD,
-    JS_ERROR_MAX_SS_RAD,
-    JS_ERROR_RMS_RAD,
-    JS_ERROR_RMS_SS_RAD,
-    SATURATED_FRACTION,
-    SATURATED_FRACTION_PER_JOINT,
-    SATURATED_FRACTION_SS,
-    TS_ERROR_MAX_M,
-    TS_ERROR_MAX_SS_M,
-    TS_ERROR_RMS_M,
-    TS_ERROR_RMS_SS_M,
-    U_PEAK_PER_JOINT_V,
-    U_PEAK_SS_V,
-    U_PEAK_V,
-    V_DEMAND_PEAK_SS_V,
-    V_DEMAND_PEAK_V,
-    V_MAX_V,
-)
 from ..progress import ProgressReporter
 from ..redundancy import solve_ik
 from ..scenario import Scenario
@@ -384,30 +359,30 @@ class CompiledSimulator:
         chat = rev / (n_ss * h) if n_ss > 0 else np.zeros_like(rev)
         diverged = a1("diverged") > 0
         m = {
-            TS_ERROR_MAX_M: a1("ts_max"),
-            TS_ERROR_MAX_SS_M: a1("ts_max_ss"),
-            TS_ERROR_RMS_M: math.sqrt(a1("ts_sq") / N1),
-            TS_ERROR_RMS_SS_M: math.sqrt(a1("ts_sq_ss") / n_ss) if n_ss else float("nan"),
-            JS_ERROR_MAX_RAD: a1("js_max"),
-            JS_ERROR_MAX_SS_RAD: a1("js_max_ss"),
-            JS_ERROR_RMS_RAD: math.sqrt(a1("js_sq") / N1),
-            JS_ERROR_RMS_SS_RAD: math.sqrt(a1("js_sq_ss") / n_ss) if n_ss else float("nan"),
-            ITAE: a1("itae_ts") if st.space == "task" else a1("itae_js"),
-            ITAE_TS: a1("itae_ts"),
-            ITAE_JS: a1("itae_js"),
-            U_PEAK_V: float(np.max(a("u_peak"))),
-            U_PEAK_SS_V: float(np.max(a("u_peak_ss"))),
-            U_PEAK_PER_JOINT_V: a("u_peak").tolist(),
-            V_DEMAND_PEAK_V: float(np.max(a("v_peak"))),
-            V_DEMAND_PEAK_SS_V: float(np.max(a("v_peak_ss"))),
-            SATURATED_FRACTION: a1("sat_any") / N1,
-            SATURATED_FRACTION_SS: a1("sat_any_ss") / n_ss if n_ss else float("nan"),
-            SATURATED_FRACTION_PER_JOINT: (a("sat") / N1).tolist(),
-            CHATTER: float(np.max(chat)),
-            CHATTER_PER_JOINT: chat.tolist(),
-            DIVERGED: bool(diverged),
-            DIVERGED_AT_S: a1("div_time") if diverged else None,
-            V_MAX_V: v_max,
+            mk.TS_ERROR_MAX_M: a1("ts_max"),
+            mk.TS_ERROR_MAX_SS_M: a1("ts_max_ss"),
+            mk.TS_ERROR_RMS_M: math.sqrt(a1("ts_sq") / N1),
+            mk.TS_ERROR_RMS_SS_M: math.sqrt(a1("ts_sq_ss") / n_ss) if n_ss else float("nan"),
+            mk.JS_ERROR_MAX_RAD: a1("js_max"),
+            mk.JS_ERROR_MAX_SS_RAD: a1("js_max_ss"),
+            mk.JS_ERROR_RMS_RAD: math.sqrt(a1("js_sq") / N1),
+            mk.JS_ERROR_RMS_SS_RAD: math.sqrt(a1("js_sq_ss") / n_ss) if n_ss else float("nan"),
+            mk.ITAE: a1("itae_ts") if st.space == "task" else a1("itae_js"),
+            mk.ITAE_TS: a1("itae_ts"),
+            mk.ITAE_JS: a1("itae_js"),
+            mk.U_PEAK_V: float(np.max(a("u_peak"))),
+            mk.U_PEAK_SS_V: float(np.max(a("u_peak_ss"))),
+            mk.U_PEAK_PER_JOINT_V: a("u_peak").tolist(),
+            mk.V_DEMAND_PEAK_V: float(np.max(a("v_peak"))),
+            mk.V_DEMAND_PEAK_SS_V: float(np.max(a("v_peak_ss"))),
+            mk.SATURATED_FRACTION: a1("sat_any") / N1,
+            mk.SATURATED_FRACTION_SS: a1("sat_any_ss") / n_ss if n_ss else float("nan"),
+            mk.SATURATED_FRACTION_PER_JOINT: (a("sat") / N1).tolist(),
+            mk.CHATTER: float(np.max(chat)),
+            mk.CHATTER_PER_JOINT: chat.tolist(),
+            mk.DIVERGED: bool(diverged),
+            mk.DIVERGED_AT_S: a1("div_time") if diverged else None,
+            mk.V_MAX_V: v_max,
         }
         if diverged:
             n = st.n

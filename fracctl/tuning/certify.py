@@ -18,13 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from .. import metrics as mk
 from ..errors import ConfigError
-from ..metrics import (
-    ITAE,
-    JS_ERROR_MAX_SS_RAD,
-    TS_ERROR_MAX_SS_M,
-    U_PEAK_SS_V,
-)
 
 __all__ = ["certify", "certification_figure", "certification_table", "DEFAULT_CERTIFY",
            "CERT_METRICS", "certification_seed"]
@@ -33,10 +28,10 @@ __all__ = ["certify", "certification_figure", "certification_table", "DEFAULT_CE
 DEFAULT_CERTIFY = 200
 #: Metrics summarised per design: (key, label).
 CERT_METRICS: tuple[tuple[str, str], ...] = (
-    (ITAE, "ITAE"),
-    (TS_ERROR_MAX_SS_M, "max steady-state task error [m]"),
-    (JS_ERROR_MAX_SS_RAD, "max steady-state joint error [rad]"),
-    (U_PEAK_SS_V, "peak |u| in steady state [V]"),
+    (mk.ITAE, "ITAE"),
+    (mk.TS_ERROR_MAX_SS_M, "max steady-state task error [m]"),
+    (mk.JS_ERROR_MAX_SS_RAD, "max steady-state joint error [rad]"),
+    (mk.U_PEAK_SS_V, "peak |u| in steady state [V]"),
 )
 _SEED_OFFSET = 1_000_003
 
@@ -55,7 +50,7 @@ def _summary(res: Any) -> dict[str, Any]:
         if m is not None:
             out["metrics"][key] = {"q50": m["q50"], "q95": m["q95"], "worst": m["worst"],
                                    "mean": m["mean"]}
-    out["itae_values"] = [float(x) for x in res.values(ITAE)]
+    out["itae_values"] = [float(x) for x in res.values(mk.ITAE)]
     return out
 
 
@@ -141,7 +136,7 @@ def certification_figure(entry: dict) -> Any:
             continue
         y = np.arange(1, x.size + 1) / x.size
         fr = entry[name]["fractions"]
-        q95 = entry[name]["metrics"].get(ITAE, {}).get("q95", math.nan)
+        q95 = entry[name]["metrics"].get(mk.ITAE, {}).get("q95", math.nan)
         ax.step(x, y, where="post", color=colour,
                 label=f"{name} gains: q95 {q95:.3g}; "
                       f"chatter {fr['chattering']:.0%}, saturated {fr['saturated']:.0%}, "

@@ -15,16 +15,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from .. import metrics as mk
 from .._validate import real
 from ..errors import ConfigError
-from ..metrics import (
-    CHATTER,
-    CHATTER_LIMIT,
-    DIVERGED,
-    ITAE,
-    SATURATED_FRACTION_SS,
-    U_PEAK_SS_V,
-)
+from ..metrics import CHATTER_LIMIT
 
 __all__ = [
     "Constraint",
@@ -123,7 +117,7 @@ class Objective:
         measured in the same run (falls back to 1).
     """
 
-    metric: str = ITAE
+    metric: str = mk.ITAE
     constraints: tuple[Constraint, ...] = field(default=())
     scale: float | None = None
 
@@ -156,7 +150,7 @@ class Objective:
     def score(self, metrics: Mapping[str, Any], scale: float = 1.0) -> tuple[str, float, dict]:
         """Return ``(status, cost, violations)`` for a simulated candidate (see module doc)."""
         viol = self.violations(metrics)
-        diverged = bool(metrics.get(DIVERGED, False))
+        diverged = bool(metrics.get(mk.DIVERGED, False))
         j = self.value(metrics)
         if diverged or not math.isfinite(j):
             return "diverged", TIER_FAILED, viol
@@ -207,12 +201,12 @@ def default_objective(v_max: float, chatter_max: float = DEFAULT_CHATTER_MAX) ->
     """ITAE subject to the default constraints (module docstring)."""
     v_max = real("v_max", v_max)
     return Objective(
-        ITAE,
+        mk.ITAE,
         (
-            Constraint(U_PEAK_SS_V, "<=", v_max),
-            Constraint(SATURATED_FRACTION_SS, "<=", 0.0),
-            Constraint(CHATTER, "<=", chatter_max),
-            Constraint(DIVERGED, "==", False),
+            Constraint(mk.U_PEAK_SS_V, "<=", v_max),
+            Constraint(mk.SATURATED_FRACTION_SS, "<=", 0.0),
+            Constraint(mk.CHATTER, "<=", chatter_max),
+            Constraint(mk.DIVERGED, "==", False),
         ),
     )
 
@@ -248,7 +242,7 @@ def as_objective(spec: object, v_max: float | None = None, *,
         return spec
     if spec is None or isinstance(spec, str):
         if base is None and v_max is None:
-            base = Objective(ITAE, (Constraint(DIVERGED, "==", False),))
+            base = Objective(mk.ITAE, (Constraint(mk.DIVERGED, "==", False),))
         elif base is None:
             base = default_objective(v_max)
         return base if spec is None else Objective(spec, base.constraints)

@@ -21,21 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from .. import metrics as mk
 from ..errors import ConfigError
-from ..metrics import (
-    CHATTER,
-    DIVERGED,
-    ITAE,
-    JS_ERROR_MAX_SS_RAD,
-    JS_ERROR_RMS_SS_RAD,
-    SATURATED_FRACTION,
-    SATURATED_FRACTION_SS,
-    TS_ERROR_MAX_SS_M,
-    TS_ERROR_RMS_SS_M,
-    U_PEAK_SS_V,
-    U_PEAK_V,
-    V_DEMAND_PEAK_V,
-)
 
 __all__ = ["RISK_MEASURES", "PLANT_SETS", "risk", "aggregate", "PlantEvaluator",
            "check_risk", "check_plant_set"]
@@ -46,9 +33,9 @@ RISK_MEASURES: tuple[str, ...] = ("q95", "q90", "max", "mean")
 #: ``sampled`` = nominal + sampled plants (the gate still checks the whole box).
 PLANT_SETS: tuple[str, ...] = ("adversarial", "sampled")
 #: Metrics where larger is worse (the worst over the plants is the largest).
-_WORST_MAX = (TS_ERROR_MAX_SS_M, TS_ERROR_RMS_SS_M, JS_ERROR_MAX_SS_RAD,
-              JS_ERROR_RMS_SS_RAD, U_PEAK_V, U_PEAK_SS_V, V_DEMAND_PEAK_V,
-              SATURATED_FRACTION, SATURATED_FRACTION_SS, CHATTER,
+_WORST_MAX = (mk.TS_ERROR_MAX_SS_M, mk.TS_ERROR_RMS_SS_M, mk.JS_ERROR_MAX_SS_RAD,
+              mk.JS_ERROR_RMS_SS_RAD, mk.U_PEAK_V, mk.U_PEAK_SS_V, mk.V_DEMAND_PEAK_V,
+              mk.SATURATED_FRACTION, mk.SATURATED_FRACTION_SS, mk.CHATTER,
               # an FO plant's loop (fracctl.plants.lti_loop)
               "iae", "ise", "itse", "overshoot", "settling_time", "ss_error", "u_peak", "ms")
 #: Metrics where smaller is worse (the worst over the plants is the smallest).
@@ -101,18 +88,18 @@ def aggregate(outcomes: Sequence[Mapping[str, Any]], kinds: Sequence[str], metri
             vals = [float(m[key]) for m in ms if key in m]
             if vals:
                 out[key] = float(pick(vals))
-    out[DIVERGED] = any(o["status"] == "diverged" or bool(m.get(DIVERGED)) for o, m in
+    out[mk.DIVERGED] = any(o["status"] == "diverged" or bool(m.get(mk.DIVERGED)) for o, m in
                           zip(outcomes, ms, strict=True))
     j = [float(m.get(metric, float("nan"))) for m in ms]
-    out[metric] = risk(j, measure) if not out[DIVERGED] else float("nan")
-    if metric != ITAE and ITAE in ms[0]:
-        out[ITAE] = risk([float(m.get(ITAE, float("nan"))) for m in ms], measure)
+    out[metric] = risk(j, measure) if not out[mk.DIVERGED] else float("nan")
+    if metric != mk.ITAE and mk.ITAE in ms[0]:
+        out[mk.ITAE] = risk([float(m.get(mk.ITAE, float("nan"))) for m in ms], measure)
     out["risk"] = {"measure": measure, "metric": metric, "nominal": j[0],
                    "worst": float(np.max(j)) if np.all(np.isfinite(j)) else float("nan")}
     out["plants"] = [{"kind": k, "status": o["status"], metric: m.get(metric),
-                      CHATTER: m.get(CHATTER),
-                      SATURATED_FRACTION_SS: m.get(SATURATED_FRACTION_SS),
-                      U_PEAK_SS_V: m.get(U_PEAK_SS_V)}
+                      mk.CHATTER: m.get(mk.CHATTER),
+                      mk.SATURATED_FRACTION_SS: m.get(mk.SATURATED_FRACTION_SS),
+                      mk.U_PEAK_SS_V: m.get(mk.U_PEAK_SS_V)}
                      for k, o, m in zip(kinds, outcomes, ms, strict=True)]
     return out
 
@@ -135,7 +122,7 @@ class PlantEvaluator:
     """
 
     def __init__(self, spec: Any, reference: Mapping[str, float], plants: Any, executor: Any,
-                 *, metric: str = ITAE, measure: str = "q95") -> None:
+                 *, metric: str = mk.ITAE, measure: str = "q95") -> None:
         self.spec = spec
         self.reference = dict(reference)
         self.plants = plants

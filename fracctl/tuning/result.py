@@ -12,15 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..metrics import (
-    CHATTER,
-    DIVERGED,
-    ITAE,
-    JS_ERROR_MAX_SS_RAD,
-    SATURATED_FRACTION_SS,
-    TS_ERROR_MAX_SS_M,
-    U_PEAK_SS_V,
-)
+from .. import metrics as mk
 
 __all__ = ["TuningResult", "comparison_table", "starting_label", "TABLE_METRICS", "PLOT_KINDS"]
 
@@ -30,13 +22,13 @@ _GAIN_NAMES = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")
 
 #: Rows of the comparison table: (key, label, format).
 TABLE_METRICS: tuple[tuple[str, str, str], ...] = (
-    (ITAE, "ITAE (objective)", ".5g"),
-    (TS_ERROR_MAX_SS_M, "max steady-state task error [m]", ".4g"),
-    (JS_ERROR_MAX_SS_RAD, "max steady-state joint error [rad]", ".4g"),
-    (U_PEAK_SS_V, "peak |u| in steady state [V]", ".4g"),
-    (SATURATED_FRACTION_SS, "saturated fraction (steady state)", ".4g"),
-    (CHATTER, "chatter", ".4g"),
-    (DIVERGED, "diverged", ""),
+    (mk.ITAE, "ITAE (objective)", ".5g"),
+    (mk.TS_ERROR_MAX_SS_M, "max steady-state task error [m]", ".4g"),
+    (mk.JS_ERROR_MAX_SS_RAD, "max steady-state joint error [rad]", ".4g"),
+    (mk.U_PEAK_SS_V, "peak |u| in steady state [V]", ".4g"),
+    (mk.SATURATED_FRACTION_SS, "saturated fraction (steady state)", ".4g"),
+    (mk.CHATTER, "chatter", ".4g"),
+    (mk.DIVERGED, "diverged", ""),
 )
 
 

@@ -22,10 +22,10 @@ R = TypeVar("R", bound="JsonRecord")
 class JsonRecord(Mapping):
     """Base of a frozen dataclass written as one JSON line (subclasses are dataclasses)."""
 
-    #: value of the ``"type"`` key written first (None: no such key)
-    TYPE: ClassVar[str | None] = None
-    #: optional fields left out of the line when they are None
-    OMIT_NONE: ClassVar[tuple[str, ...]] = ()
+    # value of the "type" key written first (None: no such key), and the optional fields left
+    # out of the line when they are None (set by each subclass)
+    _TYPE: ClassVar[str | None] = None
+    _OMIT_NONE: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
     def _fields(cls) -> tuple[dataclasses.Field, ...]:
@@ -33,10 +33,10 @@ class JsonRecord(Mapping):
 
     def to_json(self) -> dict[str, Any]:
         """The record as the JSON object of its line."""
-        out: dict[str, Any] = {} if self.TYPE is None else {"type": self.TYPE}
+        out: dict[str, Any] = {} if self._TYPE is None else {"type": self._TYPE}
         for f in self._fields():
             value = getattr(self, f.name)
-            if value is None and f.name in self.OMIT_NONE:
+            if value is None and f.name in self._OMIT_NONE:
                 continue
             out[f.name] = value
         return out
@@ -49,11 +49,11 @@ class JsonRecord(Mapping):
         if not isinstance(data, Mapping):
             raise ConfigError(f"{at}expected a {kind} (a JSON object); got {type(data).__name__}")
         names = [f.name for f in cls._fields()]
-        if cls.TYPE is not None and data.get("type") != cls.TYPE:
-            raise ConfigError(f"{at}key 'type' must be {cls.TYPE!r} in a {kind}; "
+        if cls._TYPE is not None and data.get("type") != cls._TYPE:
+            raise ConfigError(f"{at}key 'type' must be {cls._TYPE!r} in a {kind}; "
                               f"got {data.get('type')!r}")
         for key in data:
-            if key not in names and not (key == "type" and cls.TYPE is not None):
+            if key not in names and not (key == "type" and cls._TYPE is not None):
                 raise ConfigError(f"{at}unknown key {key!r} in a {kind} (known: "
                                   f"{', '.join(names)})")
         required = [f.name for f in cls._fields()
@@ -66,11 +66,11 @@ class JsonRecord(Mapping):
 
     # the mapping of the line: rec["status"], rec.get("role"), dict(rec)
     def __getitem__(self, key: str) -> Any:
-        if key == "type" and self.TYPE is not None:
-            return self.TYPE
+        if key == "type" and self._TYPE is not None:
+            return self._TYPE
         if key in self.__dataclass_fields__:  # type: ignore[attr-defined]
             value = getattr(self, key)
-            if value is not None or key not in self.OMIT_NONE:
+            if value is not None or key not in self._OMIT_NONE:
                 return value
         raise KeyError(key)
 

@@ -259,25 +259,26 @@ def tune(
         margins = rp.margins if margins is None else margins
         evaluator = rp.evaluate if evaluator is None else evaluator
     sim = None if evaluator is not None else BatchEvaluator(plant, workers=workers)
-    settings = {
-        "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
-        "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
-        "space": sp.to_dict(), "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
-        "initial": n_init, **_mode_settings(rp, robust, certify, scheduler),
-    }
-    history = _open_history(directory, plant, settings, resume, budget)
-    problem = Problem(
-        space=sp, objective=obj, delta=delta,
-        margins=margins if margins is not None else _candidate_fn(tests, reference),
-        evaluate=evaluator if evaluator is not None else _batch_fn(sim, reference),
-        reference={n: reference[n] for n in sp.names}, metric_keys=_record_keys(plant, robust),
-    )
-    run = _Run(plant, problem, settings, directory, t_start)
     outcome = SearchOutcome()
-    try:
+    try:  # the worker processes are closed however this ends (a history that cannot be written)
+        settings = {
+            "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
+            "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
+            "space": sp.to_dict(), "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
+            "initial": n_init, **_mode_settings(rp, robust, certify, scheduler),
+        }
+        history = _open_history(directory, plant, settings, resume, budget)
+        problem = Problem(
+            space=sp, objective=obj, delta=delta,
+            margins=margins if margins is not None else _candidate_fn(tests, reference),
+            evaluate=evaluator if evaluator is not None else _batch_fn(sim, reference),
+            reference={n: reference[n] for n in sp.names},
+            metric_keys=_record_keys(plant, robust),
+        )
+        run = _Run(plant, problem, settings, directory, t_start)
         _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress)
     finally:
-        for pool in (sim, rp):  # the worker processes
+        for pool in (sim, rp):
             if pool is not None:
                 pool.close()
     return _conclude(run, reference, obj, delta, outcome, budget, figures, cert_opts,

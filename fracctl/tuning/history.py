@@ -53,8 +53,8 @@ class EvalRecord(JsonRecord):
         Why the candidate was rejected, infeasible or failed (left out of the line if None).
     """
 
-    TYPE = "eval"
-    OMIT_NONE = ("reason",)
+    _TYPE = "eval"
+    _OMIT_NONE = ("reason",)
 
     key: str
     role: str

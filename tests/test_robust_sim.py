@@ -129,3 +129,17 @@ def test_spec_ships_the_compiled_binary_to_a_fresh_worker(model, tmp_path):
     assert (cache / spec.binary_name).read_bytes() == spec.binary  # installed, not rebuilt
     assert there["compile_s"] == 0.0
     assert there["rec"] == json.loads(json.dumps(here))  # bitwise the same metrics
+
+
+def test_python_resume_takes_the_study_from_its_directory(model, tmp_path):
+    unc = Uncertainty.from_dict({"parameters": ["motors.R"], "percent": 5}, model.known)
+    first = robust(model, unc, samples=3, seed=4, executor="serial", out=tmp_path,
+                   figures=False)
+    # robust(resume=DIR) alone: scenario, uncertainty, seed and sample count from study.json,
+    # nothing simulated again; a larger sample count extends the study with the same draws
+    again = robust(resume=tmp_path, executor="serial", figures=False)
+    assert again.timings["simulated"] == len(first.failed) == 0
+    assert again.records == first.records and again.seed == 4 and again.samples == 3
+    assert again.uncertainty == first.uncertainty
+    more = robust(resume=tmp_path, samples=4, executor="serial", figures=False)
+    assert more.timings["simulated"] == 1 and more.records[:3] == first.records

@@ -161,25 +161,17 @@ def _check_args(args: argparse.Namespace) -> None:
 
 
 def _resumed_study(args: argparse.Namespace, overrides: dict) -> tuple:
-    """(model, uncertainty, seed, samples, out) of the study in ``--resume DIR``."""
-    from ..robustness import study
-    from ..robustness.scenario_model import ScenarioModel
-    from ..uncertainty import Uncertainty
-
+    """(model, uncertainty, seed, samples, out) of ``--resume DIR``: the study's own, which
+    :func:`fracctl.robust` restores from DIR/study.json (None here), and ``--samples``."""
     if args.out is not None and Path(args.out) != Path(args.resume):
         raise ConfigError("--resume DIR continues DIR; do not give a different --out")
-    manifest = study.read_study(args.resume)
-    model = ScenarioModel.from_manifest(manifest.get("model", {}))
     if args.scenario is not None or overrides or args.percent is not None \
             or args.uncertainty is not None or args.seed is not None:
         raise ConfigError(
             "--resume DIR takes the scenario, uncertainty and seed from DIR/study.json; "
             "give only --samples (to extend), --scheduler, --workers, --batch-size"
         )
-    unc = Uncertainty.from_dict(manifest.get("uncertainty"), model.known)
-    seed = int(manifest.get("seed", 0))
-    samples = args.samples if args.samples is not None else int(manifest.get("samples", 0))
-    return model, unc, seed, samples, Path(args.resume)
+    return None, None, None, args.samples, Path(args.resume)
 
 
 def _new_study(args: argparse.Namespace, overrides: dict) -> tuple:

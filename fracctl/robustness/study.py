@@ -258,10 +258,10 @@ def _check_support(model: Model, unc: Uncertainty, nominal: Mapping[str, Any]) -
 
 
 def robust(
-    scenario: Any,
+    scenario: Any = None,
     uncertainty: Any = None,
-    samples: int = 100,
-    seed: int = 0,
+    samples: int | None = None,
+    seed: int | None = None,
     executor: Any = None,
     *,
     out: str | os.PathLike | None = None,
@@ -277,23 +277,27 @@ def robust(
     ----------
     scenario : Scenario, str or Model
         A scenario (or its name / TOML path: the paper's closed loop, simulated by the compiled
-        simulator) or any :class:`~fracctl.robustness.models.Model`.
+        simulator) or any :class:`~fracctl.robustness.models.Model`; with ``resume=DIR`` and
+        None, the study's own scenario (``study.json``).
     uncertainty : Uncertainty, mapping, float or None
         Which plant parameters vary and how (:mod:`fracctl.uncertainty`); a number means every
-        default parameter uniform +-that percent; ``None`` takes the scenario's own
-        ``[uncertainty]`` table (``Scenario.uncertainty``), or for another model every default
-        parameter uniform +-10 %.
-    samples : int
-        Number of sampled plants (> 0).
-    seed : int
-        Study seed (>= 0); sample ``i`` depends on (seed, i) only.
+        default parameter uniform +-that percent; ``None`` takes the study's (``resume``), else
+        the scenario's own ``[uncertainty]`` table (``Scenario.uncertainty``), or for another
+        model every default parameter uniform +-10 %.
+    samples : int, optional
+        Number of sampled plants (> 0; default 100, with ``resume`` the study's: a larger
+        number extends it).
+    seed : int, optional
+        Study seed (>= 0, default 0, with ``resume`` the study's); sample ``i`` depends on
+        (seed, i) only.
     executor : str or Executor, optional
         ``"local"`` (default: processes over the cores), ``"serial"``, ``"dask"`` (a Dask
         LocalCluster), ``"tcp://HOST:PORT"`` (an existing Dask scheduler) or an Executor.
     out : path, optional
         Study directory (created once the executor is up; must not hold another study).
     resume : path or bool
-        ``resume=DIR`` continues the study in DIR (the signature of :func:`fracctl.tune`).
+        ``resume=DIR`` continues the study in DIR (the signature of :func:`fracctl.tune`):
+        the scenario, uncertainty, sample count and seed left unset are the study's.
         ``resume=True`` with ``out=DIR`` still works for this release and warns
         (DeprecationWarning).
     batch_size : int, optional
@@ -317,13 +321,16 @@ def robust(
     (as for any multiprocessing or Dask LocalCluster code); notebooks and the CLI need nothing.
     """
     t0 = time.perf_counter()
-    samples = check_samples(samples)
-    seed = v.seed(seed)
+    out_path = _study_dir(out, resume)
+    if resume and out_path is not None:
+        scenario, uncertainty, samples, seed = _restored(out_path, scenario, uncertainty,
+                                                         samples, seed)
+    samples = check_samples(100 if samples is None else samples)
+    seed = v.seed(0 if seed is None else seed)
     if batch_size is not None:
         batch_size = v.integer("batch_size", batch_size, 1)
     model, unc, nominal = _prepare(scenario, uncertainty, samples)
     manifest = _manifest(model, unc, seed, samples)
-    out_path = _study_dir(out, resume)
     previous = _open_study(out_path, bool(resume), manifest, samples)
     done = {
         i: r for i, r in latest_records(previous).items() if r.get("status") != "failed"
@@ -356,6 +363,23 @@ def robust(
         write_report(result, model, out_path, figures=figures)
         write_json(out_path / RESULT_FILE, result.to_dict())
     return result
+
+
+def _restored(out_path: Path, scenario: Any, uncertainty: Any, samples: Any,
+              seed: Any) -> tuple[Any, Any, Any, Any]:
+    """The study's model, uncertainty, sample count and seed where the caller gives none (a
+    resumed study, as ``fracctl robust --resume DIR``)."""
+    old = _load_manifest(out_path)
+    if scenario is None:
+        from .scenario_model import ScenarioModel
+
+        scenario = ScenarioModel.from_manifest(old.get("model", {}))
+    if uncertainty is None and isinstance(old.get("uncertainty"), dict):
+        scenario = _as_model(scenario)
+        uncertainty = Uncertainty.from_dict(old["uncertainty"], scenario.known)
+    samples = old["samples"] if samples is None else samples
+    seed = old.get("seed", 0) if seed is None else seed
+    return scenario, uncertainty, samples, seed
 
 
 def _prepare(scenario: Any, uncertainty: Any, samples: int) -> tuple[Model, Uncertainty, dict]:

@@ -16,7 +16,7 @@ import numpy as np
 
 from ._validate import flag, in_range, integer, positive, real
 from .errors import ConfigError
-from .robots import _tuple
+from .robots import _tuple, reciprocal
 
 __all__ = [
     "ControllerConfig",
@@ -176,9 +176,10 @@ def inner_voltage(R_hat, kb_hat, c1, rho, epsilon, current, thd_d, e, S):
 
 def inv2(A):
     """Closed-form inverse of a 2 x 2 CasADi matrix (the Jacobians of a planar two-link arm)."""
-    det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+    inv_det = reciprocal(A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0])
     return ca.vertcat(
-        ca.horzcat(A[1, 1] / det, -A[0, 1] / det), ca.horzcat(-A[1, 0] / det, A[0, 0] / det)
+        ca.horzcat(A[1, 1] * inv_det, -A[0, 1] * inv_det),
+        ca.horzcat(-A[1, 0] * inv_det, A[0, 0] * inv_det),
     )
 
 
@@ -189,7 +190,7 @@ def outer_joint(cfg_sym, y, y_prev, h, E, E_dot, zeta):
     current sample, ``y_prev`` that of the previous one.  Returns ``(theta_d, theta_d_dot,
     zeta_next)``.
     """
-    d1 = (y - y_prev) / h
+    d1 = (y - y_prev) * (1.0 / h)
     theta_d = cfg_sym.kd * y + cfg_sym.kp * E + zeta
     theta_d_dot = cfg_sym.kd * d1 + cfg_sym.kp * E_dot + cfg_sym.ki * E
     return theta_d, theta_d_dot, zeta + h * cfg_sym.ki * E
@@ -199,7 +200,7 @@ def outer_task(cfg_sym, y, y_prev, h, E_x, E_x_dot, J_hat, Theta, resolve=None):
     """Task-space outer loop (50).  ``Theta`` is the integral (theta_d); returns like
     :func:`outer_joint`.  ``resolve(w)`` replaces ``J_hat^-1 w`` (a URDF arm: damped least
     squares with a null-space posture term, :func:`fracctl.redundancy.resolved_rate`)."""
-    d1 = (y - y_prev) / h
+    d1 = (y - y_prev) * (1.0 / h)
     w = cfg_sym.kd * d1 + cfg_sym.kp * E_x_dot + cfg_sym.ki * E_x
     theta_d_dot = ca.mtimes(inv2(J_hat), w) if resolve is None else resolve(w)
     return Theta, theta_d_dot, Theta + h * theta_d_dot

@@ -40,6 +40,8 @@ __all__ = [
     "plot_voltage_demand",
     "plot_overview",
     "paper_figures",
+    "paper_figure_builders",
+    "FigureBuilder",
     "PAPER_FIGURES",
     "FIGURE_NAMES",
     "save_figure",
@@ -665,13 +667,21 @@ def plot_voltage_demand(
     return fig
 
 
-def paper_figures(result: Any, *, label: str | None = None) -> dict[str, Figure]:
-    """Draw the paper's figures for one run: name -> Figure (names in :data:`FIGURE_NAMES`).
+@dataclass(frozen=True)
+class FigureBuilder:
+    """A figure not drawn yet: ``builder()`` draws it.  ``cost`` (about the number of panels)
+    lets :func:`save_figures` share the drawing between processes evenly."""
 
-    A joint-space controller (``controller.space == "joint"``, Simulation 1) gives Figs 2-6; a
-    task-space one (Simulation 2) gives Figs 7-9 and the joint-space figures the paper does not
-    show.  Both add ``"voltage_demand"`` (:func:`plot_voltage_demand`), which the paper omits.
-    """
+    draw: Any
+    cost: float = 1.0
+
+    def __call__(self) -> Figure:
+        return self.draw()
+
+
+def paper_figure_builders(result: Any, *, label: str | None = None) -> dict[str, FigureBuilder]:
+    """:func:`paper_figures` not drawn yet: name -> :class:`FigureBuilder` (for
+    :func:`save_figures`, which then draws each figure in the process that renders it)."""
     run = as_runs(result, None if label is None else [label])[0]
     space = scenario_setting(run, "controller.space", "joint")
     if space not in FIGURE_NAMES:
@@ -679,6 +689,7 @@ def paper_figures(result: Any, *, label: str | None = None) -> dict[str, Figure]
     name = scenario_setting(run, "name") or run.label
 
     n_joints = run.signal("u").shape[1]
+    m = run.signal("X_d").shape[1]
 
     def cap(num: int | None, text: str) -> str:
         prefix = f"Fig. {num}: " if num is not None else ""
@@ -686,29 +697,44 @@ def paper_figures(result: Any, *, label: str | None = None) -> dict[str, Figure]
             text = text.replace("for both joints", f"for the {n_joints} joints")
         return f"{prefix}{text} ({name})"
 
+    def b(cost: float, fn: Any, *args: Any, **kw: Any) -> FigureBuilder:
+        return FigureBuilder(lambda: fn(run, *args, **kw), cost)
+
+    demand = b(n_joints, plot_voltage_demand, title=cap(None, "Unclipped voltage demand at "
+                                                              "start-up"))
     if space == "joint":
         return {
-            "fig2_task_tracking": plot_task_tracking(run, title=cap(2, PAPER_FIGURES[2])),
-            "fig3_task_error_norm": plot_error_norms(run, space="task",
-                                                     title=cap(3, PAPER_FIGURES[3])),
-            "fig4_joint_error_norm": plot_error_norms(run, space="joint",
-                                                      title=cap(4, PAPER_FIGURES[4])),
-            "fig5_joint_tracking": plot_joint_tracking(run, title=cap(5, PAPER_FIGURES[5])),
-            "fig6_voltages": plot_voltages(run, title=cap(6, PAPER_FIGURES[6])),
-            "voltage_demand": plot_voltage_demand(
-                run, title=cap(None, "Unclipped voltage demand at start-up")),
+            "fig2_task_tracking": b(m + 1, plot_task_tracking, title=cap(2, PAPER_FIGURES[2])),
+            "fig3_task_error_norm": b(1, plot_error_norms, space="task",
+                                      title=cap(3, PAPER_FIGURES[3])),
+            "fig4_joint_error_norm": b(1, plot_error_norms, space="joint",
+                                       title=cap(4, PAPER_FIGURES[4])),
+            "fig5_joint_tracking": b(n_joints, plot_joint_tracking,
+                                     title=cap(5, PAPER_FIGURES[5])),
+            "fig6_voltages": b(n_joints, plot_voltages, title=cap(6, PAPER_FIGURES[6])),
+            "voltage_demand": demand,
         }
     return {
-        "fig7_task_tracking": plot_task_tracking(run, title=cap(7, PAPER_FIGURES[7])),
-        "fig8_task_error_norm": plot_error_norms(run, space="task",
-                                                 title=cap(8, PAPER_FIGURES[8])),
-        "fig9_voltages": plot_voltages(run, title=cap(9, PAPER_FIGURES[9])),
-        "joint_error_norm": plot_error_norms(run, space="joint",
-                                             title=cap(None, "Norm of tracking error in JS")),
-        "joint_tracking": plot_joint_tracking(run, title=cap(None, "Tracking performance in JS")),
-        "voltage_demand": plot_voltage_demand(
-            run, title=cap(None, "Unclipped voltage demand at start-up")),
+        "fig7_task_tracking": b(m + 1, plot_task_tracking, title=cap(7, PAPER_FIGURES[7])),
+        "fig8_task_error_norm": b(1, plot_error_norms, space="task",
+                                  title=cap(8, PAPER_FIGURES[8])),
+        "fig9_voltages": b(n_joints, plot_voltages, title=cap(9, PAPER_FIGURES[9])),
+        "joint_error_norm": b(1, plot_error_norms, space="joint",
+                              title=cap(None, "Norm of tracking error in JS")),
+        "joint_tracking": b(n_joints, plot_joint_tracking,
+                            title=cap(None, "Tracking performance in JS")),
+        "voltage_demand": demand,
     }
+
+
+def paper_figures(result: Any, *, label: str | None = None) -> dict[str, Figure]:
+    """Draw the paper's figures for one run: name -> Figure (names in :data:`FIGURE_NAMES`).
+
+    A joint-space controller (``controller.space == "joint"``, Simulation 1) gives Figs 2-6; a
+    task-space one (Simulation 2) gives Figs 7-9 and the joint-space figures the paper does not
+    show.  Both add ``"voltage_demand"`` (:func:`plot_voltage_demand`), which the paper omits.
+    """
+    return {k: b() for k, b in paper_figure_builders(result, label=label).items()}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -735,43 +761,63 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path
 
 
 def save_figures(
-    figures: Mapping[str, Figure], out_dir: str | os.PathLike, *, fmt: str = "png",
+    figures: Mapping[str, Any], out_dir: str | os.PathLike, *, fmt: str = "png",
     dpi: int = 110, workers: int | None = None,
 ) -> dict[str, Path]:
     """Save ``{name: Figure}`` as ``out_dir/name.fmt``; return ``{name: path}``.
 
-    Rendering costs about 0.2-0.5 s a figure, so with ``workers`` > 1 (default: two when two
-    cores are usable and ``os.fork`` exists) forked copies of this process render a share of
-    the figures each, beside this one.  A share whose process fails is rendered again here, so
-    an error surfaces as it would without the copies.
+    A value may also be a :class:`FigureBuilder` (or any callable returning a Figure), drawn
+    in the process that renders it.  Rendering costs about 0.1-0.3 s a figure, so with
+    ``workers`` > 1 (default: two when two cores are usable and ``os.fork`` exists) forked
+    copies of this process draw and render a share of the figures each, beside this one (the
+    shares balanced by the figures' panels).  A share whose process fails is rendered again
+    here, so an error surfaces as it would without the copies.
     """
     out = Path(out_dir)
     names = list(figures)
     paths = {name: out / f"{name}.{fmt}" for name in names}
-    k = _figure_workers(workers, len(names))
-    shares = [names[i::k] for i in range(k)]
+    shares = _shares(figures, _figure_workers(workers, len(names)))
+
+    def render(share: list[str]) -> None:
+        for name in share:
+            fig = figures[name]
+            save_figure(fig if hasattr(fig, "savefig") else fig(), paths[name], dpi=dpi)
+
     children = []
     for share in shares[1:]:
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the forked copy (its coverage is not collected)
             code = 0
             try:
-                for name in share:
-                    save_figure(figures[name], paths[name], dpi=dpi)
+                render(share)
             except BaseException:  # noqa: BLE001 - reported by the exit code
                 code = 1
             os._exit(code)
         children.append((pid, share))
     try:
-        for name in shares[0]:
-            save_figure(figures[name], paths[name], dpi=dpi)
+        render(shares[0])
     finally:  # never leave a copy writing into out_dir after an error here
         statuses = [(os.waitpid(pid, 0)[1], share) for pid, share in children]
     for status, share in statuses:
         if os.waitstatus_to_exitcode(status) != 0 or not all(paths[n].exists() for n in share):
-            for name in share:
-                save_figure(figures[name], paths[name], dpi=dpi)
+            render(share)
     return paths
+
+
+def _shares(figures: Mapping[str, Any], k: int) -> list[list[str]]:
+    """``k`` lists of names, the heaviest figures first into the lightest list (the cost of a
+    Figure is its axes, of a builder its ``cost``); this process takes the lightest list."""
+    def cost(fig: Any) -> float:
+        return float(len(fig.axes)) if hasattr(fig, "axes") else float(getattr(fig, "cost", 1))
+
+    shares: list[list[str]] = [[] for _ in range(k)]
+    load = [0.0] * k
+    for name in sorted(figures, key=lambda n: -cost(figures[n])):  # stable: ties keep order
+        j = load.index(min(load))
+        shares[j].append(name)
+        load[j] += cost(figures[name])
+    order = sorted(range(k), key=lambda j: load[j])
+    return [shares[j] for j in order]
 
 
 def _figure_workers(workers: int | None, n_figures: int) -> int:

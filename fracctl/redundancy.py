@@ -67,7 +67,7 @@ def resolved_rate(J, w, q, posture, k_posture=0.0, damping=0.0):
     return rate + ca.mtimes(null_projector(J), k_posture * (posture - q))
 
 
-def solve_ik(fk, jac, X, q0, *, times=None, tol=1e-9, iters=100, damping=1e-6):
+def solve_ik(fk, jac, X, q0, *, times=None, tol=1e-9, iters=100, damping=1e-6, fk_jac=None):
     """Joint angles reaching the task points ``X`` (N, m), each started from the previous one.
 
     Parameters
@@ -75,13 +75,16 @@ def solve_ik(fk, jac, X, q0, *, times=None, tol=1e-9, iters=100, damping=1e-6):
     fk, jac : callable
         NumPy forward kinematics ``q -> X`` (m,) and Jacobian ``q -> J`` (m, n).
     X : array (N, m)
-        Points [m] (a path: the solution of one point starts the next).
+        Points [m] (a path: the solution of one point, moved by the first-order change
+        ``J^+ (X_k - X_{k-1})``, starts the next).
     q0 : array (n,)
         Start configuration of the first point (also the posture the iteration keeps).
     times : array (N,), optional
         Times of the points, named in the error.
     tol : float
         Largest accepted distance to a point [m].
+    fk_jac : callable, optional
+        ``q -> (X, J)`` in one evaluation (fewer calls than ``fk`` and ``jac``).
 
     Raises
     ------
@@ -89,21 +92,30 @@ def solve_ik(fk, jac, X, q0, *, times=None, tol=1e-9, iters=100, damping=1e-6):
         The first point the iteration cannot reach within ``tol`` (its time, the point and the
         distance left): outside the reachable workspace.
     """
+    if fk_jac is None:
+        def fk_jac(q):
+            return fk(q), jac(q)
+
     X = np.atleast_2d(np.asarray(X, dtype=float))
     q = np.asarray(q0, dtype=float).copy()
     out = np.empty((X.shape[0], q.size))
+    x_q, J = fk_jac(q)
     for k, target in enumerate(X):
+        if k:  # predictor: the previous solution moved along the path's first-order change
+            trial = q + _dls(J, target - X[k - 1], damping)
+            x_t, J_t = fk_jac(trial)
+            if np.linalg.norm(target - x_t) < np.linalg.norm(target - x_q):
+                q, x_q, J = trial, x_t, J_t
         lam = 1e-3
-        err = target - fk(q)
+        err = target - x_q
         for _ in range(iters):
             if np.linalg.norm(err) <= tol:
                 break
-            J = jac(q)
-            step = J.T @ np.linalg.solve(J @ J.T + (lam**2 + damping) * np.eye(J.shape[0]), err)
-            trial = q + step
-            terr = target - fk(trial)
+            trial = q + _dls(J, err, lam**2 + damping)
+            x_t, J_t = fk_jac(trial)
+            terr = target - x_t
             if np.linalg.norm(terr) < np.linalg.norm(err):
-                q, err, lam = trial, terr, max(lam / 3, 1e-9)
+                q, x_q, J, err, lam = trial, x_t, J_t, terr, max(lam / 3, 1e-9)
             else:
                 lam *= 4
         if np.linalg.norm(err) > tol:
@@ -115,3 +127,8 @@ def solve_ik(fk, jac, X, q0, *, times=None, tol=1e-9, iters=100, damping=1e-6):
             )
         out[k] = q
     return out
+
+
+def _dls(J, e, mu):
+    """``J^T (J J^T + mu I)^-1 e``: the damped least-squares step."""
+    return J.T @ np.linalg.solve(J @ J.T + mu * np.eye(J.shape[0]), e)

@@ -612,8 +612,8 @@ def write_run(
         t0 = time.perf_counter()
         fig_paths: dict[str, str] = {}
         if figures:
-            drawn = plotting.save_figures(plotting.paper_figures(result), staging, fmt=fmt,
-                                          dpi=dpi)
+            drawn = plotting.save_figures(plotting.paper_figure_builders(result), staging,
+                                          fmt=fmt, dpi=dpi)
             fig_paths = {name: path.name for name, path in drawn.items()}
         arrays = {k: np.asarray(v) for k, v in result.signals.items()}
         # uncompressed: zlib saves about 20 % of these float signals at 30x the time

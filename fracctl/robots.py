@@ -224,15 +224,15 @@ def _check_len(name: str, v, n: int) -> None:
         raise DimensionError(f"{name} must have {n} entries (one per joint); got {m}")
 
 
-def _two_link(links, q, qd):
-    """Closed forms of eq (52) as CasADi expressions."""
+def _two_link(links, q, qd, trig=None):
+    """Closed forms of eq (52) as CasADi expressions (``trig``: see :func:`rigid_terms`)."""
     m1, m2 = links.mass[0], links.mass[1]
     l1 = links.length[0]
     lc1, lc2 = links.com[0], links.com[1]
     i1, i2 = links.inertia[0], links.inertia[1]
     g0 = links.gravity
-    (c1, _), (c12, _) = _cumulative_angles(q, 2)
-    c2, s2 = ca.cos(q[1]), ca.sin(q[1])
+    (c1, _), (c12, _) = _cumulative_angles(q, 2, trig)
+    c2, s2 = (ca.cos(q[1]), ca.sin(q[1])) if trig is None else trig[1]
     d11 = m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * c2) + m1 * lc1**2 + i1 + i2
     d12 = m2 * lc2**2 + m2 * l1 * lc2 * c2 + i2
     d22 = m2 * lc2**2 + i2
@@ -273,7 +273,7 @@ def _lagrangian_terms(links, q, qd):
     return f(q, qd)
 
 
-def rigid_terms(links, q, qd, *, closed_form: bool = True):
+def rigid_terms(links, q, qd, *, closed_form: bool = True, trig=None):
     """Return ``(D(q), C(q, q_dot) q_dot, g(q))`` of eq (6) as CasADi expressions.
 
     Parameters
@@ -284,6 +284,9 @@ def rigid_terms(links, q, qd, *, closed_form: bool = True):
     closed_form : bool
         For n = 2 use the closed forms of eq (52) (default); otherwise (or for n != 2) the
         generic Lagrangian of a planar serial arm.
+    trig : sequence of (cos q_i, sin q_i), optional
+        The joint angles' cosines and sines, when the caller has them (the closed forms use
+        them instead of computing their own); ignored by the other forms.
     """
     n = links.n if isinstance(links, URDFArm) else len(links.mass)
     _check_len("q", q, n)
@@ -291,7 +294,7 @@ def rigid_terms(links, q, qd, *, closed_form: bool = True):
     if isinstance(links, URDFArm):
         return links.rigid_terms(q, qd)
     if closed_form and n == 2:
-        return _two_link(links, q, qd)
+        return _two_link(links, q, qd, trig)
     return _lagrangian_terms(links, q, qd)
 
 
@@ -305,14 +308,15 @@ def coriolis_vector(links, q, qd):
     return rigid_terms(links, q, qd)[1]
 
 
-def _cumulative_angles(q, n: int) -> list[tuple]:
+def _cumulative_angles(q, n: int, trig=None) -> list[tuple]:
     """``(cos, sin)`` of the absolute link angles q_1 + ... + q_i by the angle-addition
-    formulas from ``cos q_i, sin q_i``: one sin/cos pair per joint, shared by the kinematics
-    and the dynamics of a step (the compiled loop's costliest calls)."""
+    formulas from ``cos q_i, sin q_i`` (given as ``trig``, or computed): one sin/cos pair per
+    joint, shared by the kinematics and the dynamics of a step (the compiled loop's costliest
+    calls)."""
     out = []
     c_acc = s_acc = None
     for i in range(n):
-        ci, si = ca.cos(q[i]), ca.sin(q[i])
+        ci, si = (ca.cos(q[i]), ca.sin(q[i])) if trig is None else trig[i]
         if c_acc is None:
             c_acc, s_acc = ci, si
         else:
@@ -366,7 +370,7 @@ def inverse_kinematics(lengths: Sequence, X):
     return ca.vertcat(q1, q2)
 
 
-def state_derivative(robot, x, u, phi=None, *, closed_form: bool = True):
+def state_derivative(robot, x, u, phi=None, *, closed_form: bool = True, trig=None):
     """Right-hand side of eq (9)-(10): ``x_dot = f(x) + B u - B phi``.
 
     Parameters
@@ -378,13 +382,15 @@ def state_derivative(robot, x, u, phi=None, *, closed_form: bool = True):
         Armature voltages [V].
     phi : casadi (n, 1), optional
         Voltage disturbance of eq (8) [V]; zero when omitted.
+    trig : sequence of (cos q_i, sin q_i), optional
+        Passed to :func:`rigid_terms`.
     """
     links, mot = robot.links, robot.motors
     n = robot.links.n if isinstance(links, URDFArm) else len(links.mass)
     _check_len("x", x, 5 * n)
     _check_len("u", u, n)
     q, qd, th, thd, cur = (x[i * n : (i + 1) * n] for i in range(5))
-    D, Cqd, g = rigid_terms(links, q, qd, closed_form=closed_form)
+    D, Cqd, g = rigid_terms(links, q, qd, closed_form=closed_form, trig=trig)
     K = ca.vertcat(*[mot.K[i] for i in range(n)])
     r = ca.vertcat(*[mot.r[i] for i in range(n)])
     spring = K * (r * th - q)
@@ -398,10 +404,19 @@ def state_derivative(robot, x, u, phi=None, *, closed_form: bool = True):
     else:
         qdd = ca.solve(D, rhs)
     vec = lambda name: ca.vertcat(*[getattr(mot, name)[i] for i in range(n)])  # noqa: E731
-    thdd = (-vec("B_m") * thd - r * spring + vec("k_m") * cur) / vec("J_m")
+    thdd = (-vec("B_m") * thd - r * spring + vec("k_m") * cur) * reciprocal(vec("J_m"))
     dist = 0 if phi is None else phi
-    curd = (u - dist - vec("R") * cur - vec("k_b") * thd) / vec("L")
+    curd = (u - dist - vec("R") * cur - vec("k_b") * thd) * reciprocal(vec("L"))
     return ca.vertcat(qd, qdd, thd, thdd, curd)
+
+
+def reciprocal(x):
+    """``1 / x`` as a value of its own (CasADi): products with it stay multiplications.
+
+    CasADi's simplifier turns ``a * (1 / x)`` back into ``a / x``; ``0.5 * (2 / x)`` is the same
+    number (scaling by powers of two is exact) and stays one division shared by every product.
+    """
+    return 0.5 * (2 / x)
 
 
 def energy(robot, x):

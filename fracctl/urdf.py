@@ -285,6 +285,15 @@ class _Numeric:
         q, qd = ca.SX.sym("q", arm.n), ca.SX.sym("qd", arm.n)
         self._fk = ca.Function("fk", [q], [arm.forward_kinematics(q)])
         self._jac = ca.Function("J", [q], [arm.jacobian(q)])
+        self._fk_jac = ca.Function("fkJ", [q], [ca.densify(arm.forward_kinematics(q)),
+                                                 ca.densify(arm.jacobian(q))])
+        self._q = np.zeros(arm.n)
+        self._X = np.zeros(self._fk_jac.size1_out(0))
+        self._J = np.zeros((arm.n, self._fk_jac.size1_out(1)))  # J^T: CasADi is column-major
+        self._buf, self._eval = self._fk_jac.buffer()  # evaluation without conversions
+        self._buf.set_arg(0, memoryview(self._q))
+        self._buf.set_res(0, memoryview(self._X))
+        self._buf.set_res(1, memoryview(self._J))
         self._rigid = ca.Function("rigid", [q, qd], list(arm.rigid_terms(q, qd)))
 
     def fk(self, q) -> np.ndarray:
@@ -294,6 +303,12 @@ class _Numeric:
     def jacobian(self, q) -> np.ndarray:
         """J(q), (m, n)."""
         return np.array(self._jac(np.asarray(q, dtype=float)))
+
+    def fk_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """``(X, J)`` in one evaluation (new arrays)."""
+        self._q[:] = q
+        self._eval()
+        return self._X.copy(), self._J.T.copy()
 
     def rigid_terms(self, q, qd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(D, C q_dot, g)`` as arrays."""

@@ -21,7 +21,8 @@ batch                           ``run_batch`` of 32 perturbed plants, 1 and 2 th
 This checkout only: the sum-of-exponentials operator against full memory (every reported
 metric within 1e-6 relative, at the scenario's gamma and at gamma = 0.37), the plain NumPy
 loop with full-memory GL (>= 50x slower than the metrics run; ``--no-numpy`` skips it), and
-the URDF arm ur5-ts (compile < 60 s, a 1e5-step run < 1 s; ``--no-ur5`` skips it).
+the URDF arm ur5-ts beside paper-sim2 (compile < 60 s and cached; ``simulate`` with every
+signal, once compiled, < 1 s; ``--no-ur5`` skips it).
 
 Usage::
 
@@ -164,35 +165,60 @@ def _accuracy(over: dict, numpy_loop: bool, say) -> dict:
     return out
 
 
+#: ur5-ts in fresh processes on this checkout: compile from an empty cache, then what
+#: ``fracctl simulate ur5-ts`` does once compiled (load the binary, the path's inverse
+#: kinematics, the run with every signal), then the best of repeated runs.
+UR5 = r"""
+import json, time
+t0 = time.perf_counter()
+from fracctl.scenario import load_scenario
+from fracctl.simulation import CompiledSimulator, SimStructure, simulate
+sc = load_scenario("ur5-ts").with_overrides({over!r})
+st = SimStructure.from_scenario(sc)
+out = {{"import_s": time.perf_counter() - t0}}
+t0 = time.perf_counter()
+sim = CompiledSimulator(st)
+out["setup_s"] = time.perf_counter() - t0
+out.update(cached=sim.info["cached"], build_s=sim.info["build_s"],
+           compile_s=sim.info["compile_s"], steps=st.n_steps)
+t0 = time.perf_counter()
+simulate(sc, progress=False)
+out["first_simulate_s"] = time.perf_counter() - t0
+def best(fn, r):
+    ts = []
+    for _ in range(r):
+        t0 = time.perf_counter(); fn(); ts.append(time.perf_counter() - t0)
+    return min(ts)
+x0, p = sim.inputs(sc)
+out["signals_run_s"] = best(lambda: sim.run_signals(sc), {repeat})
+out["metrics_run_s"] = best(lambda: sim.run_metrics(x0, p), {repeat})
+print(json.dumps(out))
+"""
+
+
 def _ur5(res: dict, over: dict, repeat: int, say) -> None:
-    """ur5-ts (a URDF arm, 3 joints, 3-D tip), this checkout only: compile, cached load, run.
+    """ur5-ts (a URDF arm, 3 joints, 3-D tip), this checkout only: compile (empty cache) in
+    one process, then a fresh process as ``fracctl simulate ur5-ts`` once compiled.
 
-    Targets: compile under 60 s and cached; a 20 s run (1e5 steps) under 1 s once compiled.
+    Targets: compile under 60 s and cached; ``simulate`` (20 s, 1e5 steps, every signal,
+    the binary loaded from the cache) under 1 s.
     """
-    from fracctl.scenario import load_scenario
-    from fracctl.simulation import CompiledSimulator, SimStructure
-
-    sc = load_scenario("ur5-ts").with_overrides(over)
-    st = SimStructure.from_scenario(sc)
-    t0 = time.perf_counter()
-    sim = CompiledSimulator(st)
-    res["ur5_setup_fresh_s"] = time.perf_counter() - t0
-    res["ur5_build_s"], res["ur5_compile_s"] = sim.info["build_s"], sim.info["compile_s"]
-    t0 = time.perf_counter()
-    CompiledSimulator(st)
-    res["ur5_setup_cached_s"] = time.perf_counter() - t0
-    x0, p = sim.inputs(sc)
-    sim.run_metrics(x0, p)
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        sim.run_metrics(x0, p)
-        times.append(time.perf_counter() - t0)
-    res["ur5_run_metrics_s"] = min(times)
-    say(f"  ur5-ts (URDF, 3 joints), {sc.sim.n_steps} steps: CasADi graph "
-        f"{res['ur5_build_s']:.2f} s, C compile {res['ur5_compile_s']:.2f} s (target < 60 s), "
-        f"cached load {res['ur5_setup_cached_s'] * 1e3:.0f} ms; metrics run "
-        f"{res['ur5_run_metrics_s'] * 1e3:.1f} ms (target < 1 s)")
+    code = UR5.format(over=over, repeat=max(3, repeat // 3))
+    with tempfile.TemporaryDirectory() as cache:
+        env = {"FRACCTL_CACHE": cache}
+        first = run_code(ROOT, code, env=env)
+        again = run_code(ROOT, code, env=env)
+    res["ur5"] = {"compile": first, "cached": again}
+    ok = "met" if first["build_s"] + first["compile_s"] < 60 and again["cached"] else "NOT met"
+    say(f"  ur5-ts (URDF, 3 joints), {first['steps']} steps: CasADi graph "
+        f"{first['build_s']:.2f} s + C compile {first['compile_s']:.2f} s (target < 60 s and "
+        f"cached: {ok}); fresh process, cached binary load {again['setup_s'] * 1e3:.0f} ms")
+    ok = "met" if again["first_simulate_s"] < 1.0 else "NOT met"
+    say(f"  ur5-ts simulate() with every signal, first call of a process (path IK included) "
+        f"{again['first_simulate_s']:.3f} s (target < 1 s: {ok}); best signals run "
+        f"{again['signals_run_s'] * 1e3:.0f} ms, metrics run {again['metrics_run_s'] * 1e3:.0f} ms"
+        f" (paper-sim2: {res['now']['signals_run_s'] * 1e3:.0f} / "
+        f"{res['now']['metrics_run_s'] * 1e3:.0f} ms)")
 
 
 def main(argv=None) -> int:

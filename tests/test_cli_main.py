@@ -42,3 +42,18 @@ def test_closed_pipe_is_not_a_traceback():
     )
     assert proc.stdout == "{"
     assert "Traceback" not in proc.stderr
+
+
+def test_a_command_loads_only_what_it_needs():
+    """``fracctl simulate`` registers its own options only: the tuner (imported for
+    ``tune --budget``'s default) stays unloaded, and every command still parses."""
+    code = ("import sys\nfrom fracctl import cli\n"
+            "try:\n    cli.main(['simulate', '--help'])\nexcept SystemExit:\n    pass\n"
+            "print('fracctl.tuning' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out[-1] == "False"
+    for name in cli.COMMANDS:
+        parser = cli.build_parser(name)
+        sub = parser._subparsers._group_actions[0].choices[name]
+        assert any(a.option_strings for a in sub._actions if a.dest != "help"), name

@@ -274,3 +274,67 @@ def test_in_loop_reversal_counter_equals_reversal_count():
     expected = reversal_count(x, 1.0)
     assert expected.min() > 100
     np.testing.assert_array_equal(state[3], expected)
+
+
+def test_native_loop_equals_the_virtual_machine_step_by_step(short):
+    """The native driver keeps the operators' memory itself (a ring and the modes) and sums in
+    the order of the CasADi operator: the states after N steps are the same numbers, bit for
+    bit (same operations in the same order, no -ffast-math)."""
+    st = SimStructure.from_scenario(short)
+    step, _, _ = build_step(st)
+    sim = CompiledSimulator.for_scenario(short)
+    xs, p = sim.inputs(short)
+    n = 200
+    ref = ca.DM(xs)
+    for _ in range(n):
+        ref = step(ref, p)[0]
+    got, _, _ = sim._native.run(xs, p, n)
+    np.testing.assert_array_equal(got, np.asarray(ref).ravel())
+
+
+def test_rk4_with_shared_sines_matches_plain_rk4():
+    """The planar arm's RK4 with two sin/cos pairs per joint (angle-sum identities and a series
+    for the small stage increments) against :func:`fracctl.integrators.rk4`."""
+    from fracctl import robots
+    from fracctl.integrators import rk4
+    from fracctl.simulation.step import _rk4_shared_trig
+
+    robot = robots.two_link_params()
+    x = ca.SX.sym("x", 10)
+    u = ca.SX.sym("u", 2)
+
+    def f(tt, xx, trig=None):
+        return robots.state_derivative(robot, xx, u, trig=trig)
+
+    h = 2e-4
+    plain = ca.Function("plain", [x, u], [rk4(f, 0.0, x, h, 2)])
+    shared = ca.Function("shared", [x, u], [_rk4_shared_trig(f, 0.0, x, h, 2, 2)])
+    rng = np.random.default_rng(3)
+    for scale in (1.0, 50.0, 400.0):  # link rates up to the runaway bound (500 rad/s)
+        x0 = rng.uniform(-1, 1, 10) * np.array([3, 3, scale, scale, 100, 100, 1e3, 1e3, 5, 5])
+        u0 = rng.uniform(-20, 20, 2)
+        a = np.asarray(plain(x0, u0)).ravel()
+        b = np.asarray(shared(x0, u0)).ravel()
+        np.testing.assert_allclose(b, a, rtol=1e-13, atol=1e-13 * np.max(np.abs(a)))
+
+
+def test_workspace_check_of_a_circle_agrees_with_the_sampled_check():
+    """The analytic test (the circle inside the annulus with a margin) never accepts a circle
+    the sampled inverse kinematics refuses; near the boundary the points are checked."""
+    from fracctl.robots import inverse_kinematics_np
+    from fracctl.simulation.simulator import _circle_inside
+    from fracctl.trajectories import Circle
+
+    rng = np.random.default_rng(7)
+    accepted = 0
+    for _ in range(400):
+        lengths = tuple(rng.uniform(0.3, 1.2, 2))
+        c = Circle(center=tuple(rng.uniform(-1.2, 1.2, 2)), radius=float(rng.uniform(0, 0.8)))
+        if _circle_inside(c, lengths):
+            accepted += 1
+            Xd, _, _ = c.evaluate(np.linspace(0.0, c.period, 721))
+            inverse_kinematics_np(lengths, Xd)  # raises ConfigError if a point is outside
+    assert 20 < accepted < 400
+    sc = load_scenario("paper-sim2")
+    with pytest.raises(ConfigError, match="outside the workspace"):
+        initial_conditions(sc.with_overrides({"trajectory.radius": 2.5}))

@@ -62,3 +62,22 @@ def test_path_ik_names_the_first_unreachable_time():
     X[7:, 0] = 1.5  # beyond the arm's reach (about 0.95 m) from t = 0.7 s on
     with pytest.raises(ConfigError, match=r"leaves the reachable workspace at t = 0.7 s"):
         redundancy.solve_ik(fk, jac, X, np.array([0.3, -1.2, 1.8]), times=t)
+
+
+def test_path_ik_with_one_evaluation_per_iterate_agrees():
+    """``fk_jac`` (X and J in one zero-copy evaluation, as the simulator uses it) reaches the
+    same points, and the first point, solved from the start configuration, is the same."""
+    arm = robots.from_urdf("fracctl:ur5", joints=["shoulder_pan_joint", "shoulder_lift_joint",
+                                                  "elbow_joint"], tip="tool0")
+    num = arm.numeric()
+    a = np.linspace(0, 2 * np.pi, 200)
+    X = np.stack([0.45 + 0.1 * np.cos(a), 0.15 + 0.1 * np.sin(a), 0.2 + 0 * a], axis=1)
+    q0 = np.array(arm.home, dtype=float)
+    plain = redundancy.solve_ik(num.fk, num.jacobian, X, q0)
+    fast = redundancy.solve_ik(num.fk, num.jacobian, X, q0, fk_jac=num.fk_jacobian)
+    np.testing.assert_array_equal(fast[0], plain[0])
+    np.testing.assert_allclose(np.array([num.fk(v) for v in fast]), X, atol=1e-9)
+    np.testing.assert_allclose(fast, plain, atol=1e-7)
+    Xj, J = num.fk_jacobian(fast[5])
+    np.testing.assert_array_equal(Xj, num.fk(fast[5]))
+    np.testing.assert_array_equal(J, num.jacobian(fast[5]))

@@ -185,10 +185,31 @@ class SOEFamily:
         taps, lam, coef = theta[: L + 1], theta[L + 1 : L + 1 + P], theta[L + 1 + P :]
         buf = state[:L]
         m = state[L:]
-        y = taps[0] * x + ca.dot(taps[1:], buf) + ca.dot(coef, m)
+        y = taps[0] * x + dot4(taps[1:], buf) + dot4(coef, m)
         nxt = ca.vertcat(x, buf[: L - 1], lam * m + buf[L - 1])
         return ca.Function(name, [state, x, theta], [nxt, y], ["state", "x", "theta"],
                            ["state_next", "y"])
+
+
+def dot4(a: ca.SX, b: ca.SX) -> ca.SX:
+    """``sum_i a_i b_i`` as four interleaved partial sums ``s_r = sum_{i = r mod 4} a_i b_i``
+    (each in increasing i), combined as ``(s_0 + s_1) + (s_2 + s_3)``.
+
+    The native loop (:mod:`fracctl.simulation.native`) sums in exactly this order, so both give
+    the same numbers; four short chains of additions instead of one long one keep the sum off
+    the critical path of a step.
+    """
+    n = int(a.numel())
+    if n == 0:
+        return ca.SX(0)
+    parts = [a[r] * b[r] for r in range(min(4, n))]
+    for i in range(4, n):
+        parts[i % 4] = parts[i % 4] + a[i] * b[i]
+    if len(parts) == 4:
+        return (parts[0] + parts[1]) + (parts[2] + parts[3])
+    if len(parts) == 3:
+        return (parts[0] + parts[1]) + parts[2]
+    return parts[0] + parts[1] if len(parts) == 2 else parts[0]
 
 
 def check_family_order(alpha: object, name: str = "alpha") -> float:

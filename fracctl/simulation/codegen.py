@@ -158,13 +158,18 @@ def compile_functions(st: SimStructure):
         notice("no C compiler found; simulating with the CasADi virtual machine (slower)")
         return _vm_functions(st, info)
     t0 = time.perf_counter()
-    step, _, _ = build_step(st)
+    step, pl, sl = build_step(st, native_operator=True)
+    fam = st.family()
+    operator = {"NE": st.n_err, "OP_L": fam.recent, "OP_P": fam.n_modes,
+                "OP_X0": sl.slices["op0"].start, "OP_P0": pl.slices["operator.gamma"].start,
+                "DIV_X": sl.slices["diverged"].start - st.n_err * fam.state_size,
+                "NPLANT": 5 * st.n}
     info["build_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:
         with build_dir(directory) as tmp:
             src = Path(tmp) / f"fracctl_{key}.c"
-            write_source(step, src)
+            write_source(step, src, operator)
             out = Path(tmp) / so.name
             proc = compile_library(cc, src, out)
             if proc.returncode != 0 or not out.is_file() or out.stat().st_size == 0:

@@ -118,8 +118,10 @@ class ParamLayout:
                 value = sc.trajectory.vector()
             elif key == "operator.gamma":
                 value = self.family.params(sc.controller.gamma)
-            else:
-                value = sc.get(key)
+            else:  # the keys are the sections' own fields (checked when the layout was made)
+                value = sc
+                for part in key.split("."):
+                    value = getattr(value, part)
             p[self.slices[key]] = value
         return p
 

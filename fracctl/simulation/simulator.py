@@ -33,16 +33,33 @@ __all__ = ["CompiledSimulator", "initial_conditions", "get_simulator", "urdf_pat
 
 def _check_workspace(sc: Scenario) -> None:
     """Every reference point must be reachable with the true and the estimated lengths."""
-    tt = np.linspace(0.0, sc.trajectory.period, 721)
-    Xd, _, _ = sc.trajectory.evaluate(tt)
+    tt = Xd = None
     for label, lengths in (
         ("true", sc.robot.links.length),
         ("estimated (controller.link_lengths)", sc.controller.link_lengths),
     ):
+        if _circle_inside(sc.trajectory, lengths):
+            continue
+        if Xd is None:
+            tt = np.linspace(0.0, sc.trajectory.period, 721)
+            Xd, _, _ = sc.trajectory.evaluate(tt)
         try:
             robots.inverse_kinematics_np(lengths, Xd)
         except ConfigError as exc:
             raise ConfigError(f"trajectory: {exc} ({label} link lengths)") from None
+
+
+def _circle_inside(trajectory: Any, lengths: Any, margin: float = 1e-9) -> bool:
+    """True when a planar circle lies inside the open annulus ``|l1 - l2| < |X| < l1 + l2``
+    with a relative margin: every point then passes the sampled check, which is skipped (a
+    Monte-Carlo study checks every sampled plant).  False means "check the points"."""
+    center = getattr(trajectory, "center", None)
+    if center is None or len(center) != 2 or len(lengths) != 2:
+        return False
+    d = math.hypot(*center)
+    l1, l2 = float(lengths[0]), float(lengths[1])
+    inner, outer = abs(d - trajectory.radius), d + trajectory.radius
+    return abs(l1 - l2) * (1 + margin) + margin < inner and outer < (l1 + l2) * (1 - margin)
 
 
 def initial_conditions(sc: Scenario, operator=None) -> dict[str, np.ndarray]:
@@ -114,7 +131,8 @@ def _path(arm: URDFArm, trajectory: Any, t_end: float, points: int) -> tuple:
     num = arm.numeric()
     tt = np.linspace(0.0, t_end, points)
     Xd, _, _ = trajectory.evaluate(tt)
-    return tt, solve_ik(num.fk, num.jacobian, Xd, np.array(arm.home), times=tt)
+    return tt, solve_ik(num.fk, num.jacobian, Xd, np.array(arm.home), times=tt,
+                        fk_jac=num.fk_jacobian)
 
 
 def _urdf_initial_conditions(sc: Scenario) -> dict[str, np.ndarray]:

@@ -67,15 +67,17 @@ def _reference_stage(st: SimStructure, P: SimpleNamespace, q: Any, qd: Any, t: A
     return {"Xd": Xd, "X_true": X_true, "q_d": q_d, "err": err, "err_dot": err_dot}
 
 
-def _outer_stage(st: SimStructure, P: SimpleNamespace, g: Any, op_f: Any, ref: dict,
+def _outer_stage(st: SimStructure, P: SimpleNamespace, g: Any, op: Any, ref: dict,
                  q: Any) -> dict:
-    """D^gamma of each error component and the outer law: theta_d, its rate, the integrator."""
+    """D^gamma of each error component and the outer law: theta_d, its rate, the integrator.
+
+    ``op(i, x)`` is ``(state_next, y)`` of the i-th operator with input ``x`` (state_next None
+    when the native driver keeps the operator's memory)."""
     h, c = st.h, P.controller
     err, err_dot = ref["err"], ref["err_dot"]
     ys, op_next = [], []
-    theta = ca.vertcat(*P.operator.gamma)  # the runtime parameters of D^gamma
     for i in range(st.n_err):
-        s_next, y_i = op_f(g(f"op{i}"), err[i], theta)
+        s_next, y_i = op(i, err[i])
         ys.append(y_i)
         op_next.append(s_next)
     y = ca.vertcat(*ys)
@@ -127,14 +129,13 @@ def _metrics_stage(st: SimStructure, P: SimpleNamespace, acc: dict, t: Any, ref:
         new[f"f_{tag}"] = f
         new[f"{tag}_max"] = ca.fmax(acc[f"{tag}_max"], e)
         new[f"{tag}_sq"] = acc[f"{tag}_sq"] + e**2
-        new[f"{tag}_max_ss"] = ca.if_else(ss, ca.fmax(acc[f"{tag}_max_ss"], e),
-                                          acc[f"{tag}_max_ss"])
+        # e >= 0 and the maxima start at 0: a sample before t_ss enters as 0
+        new[f"{tag}_max_ss"] = ca.fmax(acc[f"{tag}_max_ss"], ca.if_else(ss, e, 0))
         new[f"{tag}_sq_ss"] = acc[f"{tag}_sq_ss"] + ca.if_else(ss, e**2, 0)
     new["n_ss"] = acc["n_ss"] + ca.if_else(ss, 1, 0)
     for tag, val in (("u", ca.fabs(u)), ("v", ca.fabs(v))):
         new[f"{tag}_peak"] = ca.fmax(acc[f"{tag}_peak"], val)
-        new[f"{tag}_peak_ss"] = ca.if_else(ss, ca.fmax(acc[f"{tag}_peak_ss"], val),
-                                           acc[f"{tag}_peak_ss"])
+        new[f"{tag}_peak_ss"] = ca.fmax(acc[f"{tag}_peak_ss"], ca.if_else(ss, val, 0))
     satj = ca.fabs(v) > P.controller.v_max
     any_sat = ca.mmax(satj)
     new["sat"] = acc["sat"] + satj
@@ -142,9 +143,10 @@ def _metrics_stage(st: SimStructure, P: SimpleNamespace, acc: dict, t: Any, ref:
     new["sat_any"] = acc["sat_any"] + any_sat
     new["sat_any_ss"] = acc["sat_any_ss"] + ca.if_else(ss, any_sat, 0)
     old = tuple(acc[k] for k in ("hyst_lo", "hyst_hi", "hyst_dir", "reversals"))
-    nxt = _hysteresis(u, *old, P.sim.chatter_threshold)
-    for k, a, b in zip(("hyst_lo", "hyst_hi", "hyst_dir", "reversals"), nxt, old, strict=True):
-        new[k] = ca.if_else(ss, a, b)
+    lo, hi, dr, rev = _hysteresis(u, *old, P.sim.chatter_threshold)
+    # before t_ss the counter stays "not started" (dir = 2): then it neither counts nor needs
+    # its extremes, which its start resets, so only the direction is held
+    new.update(hyst_lo=lo, hyst_hi=hi, hyst_dir=ca.if_else(ss, dr, 2), reversals=rev)
     return new
 
 
@@ -163,10 +165,57 @@ def _plant_stage(st: SimStructure, P: SimpleNamespace, t: Any, x: Any, u: Any) -
 
     robot = P.robot if st.arm is None else SimpleNamespace(links=st.arm, motors=P.robot.motors)
 
-    def f(tt: Any, xx: Any) -> Any:
-        return robots.state_derivative(robot, xx, u, phi(tt))
+    def f(tt: Any, xx: Any, trig: Any = None) -> Any:
+        return robots.state_derivative(robot, xx, u, phi(tt), trig=trig)
 
+    if st.arm is None and n == 2:  # the closed forms of eq (52)
+        return _rk4_shared_trig(f, t, x, st.h, st.substeps, n)
     return rk4(f, t, x, st.h, st.substeps)
+
+
+def _rotate(trig: list, b: list) -> list:
+    """``(cos, sin)`` of each angle plus ``b_i`` from those of the angle, for ``|b_i|`` small:
+    the series of ``sin b`` to ``b^5`` and of ``1 - cos b`` to ``b^6`` (truncation below
+    ``|b|^7 / 5040``, under 1e-18 for ``|b| <= 0.01``)."""
+    out = []
+    for (c, s), bi in zip(trig, b, strict=True):
+        z = bi * bi
+        sb = bi * (1 - z * (1 / 6) * (1 - z * (1 / 20)))
+        cm = z * 0.5 * (1 - z * (1 / 12) * (1 - z * (1 / 30)))
+        out.append((c - (c * cm + s * sb), s + (c * sb - s * cm)))
+    return out
+
+
+def _rk4_shared_trig(f: Any, t: Any, x: Any, h: float, substeps: int, n: int) -> Any:
+    """:func:`fracctl.integrators.rk4` of the planar arm with two sin/cos pairs per joint and
+    sub-step instead of four: those of q and of the second stage's angle ``q2 = q + hs/2 q_dot``.
+
+    In exact arithmetic the third stage's angle is ``q2 + (hs^2/4) q_ddot_1`` and the fourth's
+    ``2 q2 - q + (hs^2/2) q_ddot_2``; ``trig(2 q2 - q) = 2 cos(q2 - q) trig(q2) - trig(q)``, and
+    the small increments (``hs^2 q_ddot / 2``, about 1e-6 rad here) enter by :func:`_rotate`.
+    The numbers differ from the plain stages by rounding; the truncation of the series stays
+    far below RK4's own error for any increment under 1 rad.
+    """
+    hs = h / substeps
+    for j in range(substeps):
+        t0 = t + j * hs
+        tr1 = [(ca.cos(x[i]), ca.sin(x[i])) for i in range(n)]
+        k1 = f(t0, x, tr1)
+        x2 = x + hs / 2 * k1
+        tr2 = [(ca.cos(x2[i]), ca.sin(x2[i])) for i in range(n)]  # x2[:n] = q + hs/2 q_dot
+        k2 = f(t0 + hs / 2, x2, tr2)
+        x3 = x + hs / 2 * k2
+        tr3 = _rotate(tr2, [hs * hs / 4 * k1[n + i] for i in range(n)])
+        k3 = f(t0 + hs / 2, x3, tr3)
+        x4 = x + hs * k3
+        base = []
+        for (ca_, sa), (cb, sb) in zip(tr1, tr2, strict=True):
+            two_cos_d = 2 * (cb * ca_ + sb * sa)
+            base.append((two_cos_d * cb - ca_, two_cos_d * sb - sa))
+        tr4 = _rotate(base, [hs * hs / 2 * k2[n + i] for i in range(n)])
+        k4 = f(t0 + hs, x4, tr4)
+        x = x + hs / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x
 
 
 def _diverged(st: SimStructure, P: SimpleNamespace, xn: Any, v: Any) -> Any:
@@ -188,22 +237,58 @@ def _diverged(st: SimStructure, P: SimpleNamespace, xn: Any, v: Any) -> Any:
     return ca.logic_not(ok)  # NaN fails every comparison
 
 
-def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]:
+def _operators(st: SimStructure, P: SimpleNamespace, g: Any, native_operator: bool):
+    """The operator stage's ``op(i, x)`` and, for the native driver, its extra input ``hist``.
+
+    Both forms evaluate ``y = (w_0 x + sum_j w_j x_{k-j}) + sum_i c_i m_i`` (eq 2 with the
+    recent taps and the modes, :class:`fracctl.operators.SOEFamily`) in the same order, so the
+    native loop and the virtual machine give the same numbers."""
+    theta = ca.vertcat(*P.operator.gamma)  # the runtime parameters of D^gamma
+    if not native_operator:
+        op_f = st.family().casadi_function("fo_step")
+
+        def op(i: int, x: Any) -> tuple:
+            s_next, y = op_f(g(f"op{i}"), x, theta)
+            return s_next, y
+
+        return op, None
+    hist = ca.SX.sym("hist", 2 * st.n_err)  # [recent-tap sums | mode sums], from the driver
+
+    def op_native(i: int, x: Any) -> tuple:
+        return None, (theta[0] * x + hist[i]) + hist[st.n_err + i]
+
+    return op_native, hist
+
+
+def build_step(st: SimStructure, *, native_operator: bool = False
+               ) -> tuple[ca.Function, ParamLayout, StateLayout]:
     """The closed-loop sample step as an SX Function ``(xs, p) -> (xs_next, sig, acc_k)``.
 
     ``acc_k`` is the accumulator part of the state after the metrics of sample k (before the
     divergence check of the step to k + 1): used for the final sample t_N.
+
+    With ``native_operator`` (the step of :mod:`fracctl.simulation.native`) the memory of
+    D^gamma lives in the C driver: ``(xs, p, hist) -> (xs_next, sig, acc_k, err)``, where
+    ``xs`` is the loop state without the operator blocks ``op0 ..``, ``hist`` the operators'
+    sums over their past inputs and ``err`` their inputs of sample k.
     """
     n, h = st.n, st.h
     fam = st.family()
-    op_f = fam.casadi_function("fo_step")
     pl, sl = layouts(st, fam)
-    xs = ca.SX.sym("xs", sl.size)
     p = ca.SX.sym("p", pl.size)
     P = pl.unpack(p)
+    n_op = st.n_err * fam.state_size
+    a0 = sl.slices["op0"].start
+    if native_operator:
+        xs_in = ca.SX.sym("xs", sl.size - n_op)
+        xs = ca.vertcat(xs_in[:a0], ca.SX.zeros(n_op), xs_in[a0:])  # op blocks are not read
+    else:
+        xs_in = xs = ca.SX.sym("xs", sl.size)
 
     def g(name: str) -> Any:
         return sl.get(xs, name)
+
+    op, hist = _operators(st, P, g, native_operator)
 
     x = g("plant")
     q, qd, th, thd, cur = (x[i * n : (i + 1) * n] for i in range(5))
@@ -213,7 +298,7 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
         ref = _reference_stage(st, P, q, qd, t)
     else:
         ref = _urdf_reference_stage(st, P, g, q, qd, t)
-    outer = _outer_stage(st, P, g, op_f, ref, q)
+    outer = _outer_stage(st, P, g, op, ref, q)
     inner = _inner_stage(st, P, g, outer, th, cur)
     acc = {name: g(name) for name in sl.SCALAR_ACC + sl.VECTOR_ACC}
     new = _metrics_stage(st, P, acc, t, ref, q, inner["u"], inner["v"])
@@ -226,14 +311,21 @@ def build_step(st: SimStructure) -> tuple[ca.Function, ParamLayout, StateLayout]
     new["k"] = k + 1
     # after divergence only the plant is frozen (at its last good value, reported to the user);
     # the controller keeps running on it, and the metrics are flagged by "diverged"
-    ctrl_next = ca.vertcat(outer["zeta_next"], inner["W_next"], outer["y"], *outer["op_next"],
+    op_next = [] if native_operator else outer["op_next"]
+    ctrl_next = ca.vertcat(outer["zeta_next"], inner["W_next"], outer["y"], *op_next,
                            *([ref["q_ref_next"]] if st.arm is not None else []))
-    keep_plant = ca.if_else(bad, x, xn)
+    # the native driver freezes the plant itself when the flag is set (no select in the step)
+    keep_plant = xn if native_operator else ca.if_else(bad, x, xn)
     names = sl.SCALAR_ACC + sl.VECTOR_ACC
     xs_next = ca.vertcat(keep_plant, ctrl_next, ca.vertcat(*[new[a] for a in names]))
     acc_k_vec = ca.vertcat(*[acc_k[a] for a in names])
     sig = ca.vertcat(q, qd, th, thd, cur, ref["q_d"], outer["theta_d"], inner["u"], inner["v"],
                      inner["S"], ref["X_true"], ref["Xd"])
+    if native_operator:
+        outs = ca.cse([xs_next, sig, acc_k_vec, ref["err"]])
+        step = ca.Function("fracctl_step", [xs_in, p, hist], outs, ["xs", "p", "hist"],
+                           ["xs_next", "sig", "acc_k", "err"])
+        return step, pl, sl
     outs = ca.cse([xs_next, sig, acc_k_vec])  # common subexpressions (fewer instructions)
     step = ca.Function("fracctl_step", [xs, p], outs, ["xs", "p"], ["xs_next", "sig", "acc_k"])
     return step, pl, sl

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -127,8 +128,7 @@ class SimStructure:
 
     def key(self) -> str:
         """Hash naming the cached binary (structure + CasADi version + builder sources)."""
-        text = repr(sorted(asdict(self).items())) + ca.__version__ + BUILD_VERSION + _source_hash()
-        return hashlib.sha256(text.encode()).hexdigest()[:20]
+        return _key(self)
 
     def family(self) -> Any:
         """The fixed-shape D^gamma operator of this structure (every gamma in (0, 1))."""
@@ -136,6 +136,13 @@ class SimStructure:
 
         return SOEFamily(self.h, tol=self.op_tol, n_steps=self.n_steps + 1,
                          recent=self.op_recent)
+
+
+@lru_cache(maxsize=256)
+def _key(st: SimStructure) -> str:
+    """:meth:`SimStructure.key`, once per structure (a study asks for every sample's)."""
+    text = repr(sorted(asdict(st).items())) + ca.__version__ + BUILD_VERSION + _source_hash()
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
 def cache_key(scenario: Any) -> str:

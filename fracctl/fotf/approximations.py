@@ -17,8 +17,9 @@ s^alpha over a frequency band ``(wb, wh)`` [rad/s]:
     wc = sqrt(wb*wh), where the magnitude is exact: |G(j wc)| = wc^f.
 
 ``"matsuda"``
-    Matsuda and Fujii's continued-fraction interpolation (IEE Proc. D 140(3), 1993): the
-    function x^f is interpolated at 2N + 1 log-spaced real points of the band by Thiele's
+    Matsuda and Fujii's continued-fraction interpolation (J. Guidance, Control, and
+    Dynamics 16(6), 1993; the full reference in :func:`matsuda`): the function x^f is
+    interpolated at 2N + 1 log-spaced real points of the band by Thiele's
     continued fraction (inverse differences), which is then read as a rational function of s.
     ``order=N`` gives N poles and N zeros. For the same number of poles it is markedly more
     accurate than Oustaloup's filter inside the band (see the error reports).
@@ -215,6 +216,10 @@ def oustaloup(alpha: float, band: tuple[float, float], order: int) -> tuple[np.n
 
 def matsuda(alpha: float, band: tuple[float, float], order: int) -> tuple[np.ndarray, np.ndarray]:
     """Matsuda's continued-fraction interpolation of s^alpha (module docstring).
+
+    The method of K. Matsuda and H. Fujii, "H-infinity optimized wave-absorbing control:
+    analytical and experimental results", J. Guidance, Control, and Dynamics 16(6),
+    1146-1153, 1993.
 
     Parameters
     ----------

@@ -3,21 +3,27 @@
 :func:`figure_problems` lists what a reader would miss: a title, axis labels with a unit in
 square brackets, a labelled colorbar, and text that the figure's edge cuts off (a long title, a
 tick label or an axis label outside the canvas). Every figure a command writes passes it; the
-notebooks' test applies it to every figure a notebook draws.
+notebooks' test applies it to every figure a notebook draws. :func:`log_floor` is the bottom of
+a logarithmic error axis, so that an error near zero (a run that starts on its path) does not
+squash the curves into the top of the plot.
 """
 
 from __future__ import annotations
 
 import io as _io
+import math
 import re
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-__all__ = ["figure_problems"]
+__all__ = ["figure_problems", "log_floor", "LOG_FLOOR_DECADES"]
 
 _UNIT = re.compile(r"\[[^\]]+\]")
+#: Decades a log error axis shows below the smallest steady-state maximum of its runs.
+LOG_FLOOR_DECADES = 2.0
 #: Tolerance [px] of the cut-off test (antialiasing spills a pixel over the edge).
 _EDGE_PX = 1.5
 
@@ -111,3 +117,23 @@ def figure_problems(fig: Figure) -> list[str]:
             if not any(_UNIT.search(lab) for lab in labels if lab):
                 problems.append(f"{name}: {axis} label {labels[0]!r} missing or has no [unit]")
     return problems + cut_off_texts(fig)
+
+
+def log_floor(levels: Sequence[float], decades: float = LOG_FLOOR_DECADES) -> float | None:
+    """Bottom of a logarithmic error axis: ``decades`` below the smallest positive level.
+
+    Parameters
+    ----------
+    levels : sequence of float
+        The level of each curve on the axis (its steady-state maximum); NaN, inf and values
+        <= 0 are skipped.
+    decades : float
+        How far below the smallest level the axis reaches.
+
+    Returns
+    -------
+    float or None
+        The floor, or None when no level is positive and finite (leave the axis as it is).
+    """
+    good = [float(x) for x in levels if math.isfinite(x) and x > 0]
+    return min(good) * 10.0 ** (-decades) if good else None

@@ -21,7 +21,7 @@ import numpy as np
 
 from ._validate import integer
 from .errors import ConfigError, DimensionError
-from .figure_rules import figure_problems
+from .figure_rules import figure_problems, log_floor
 from .io import write_bytes
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -485,16 +485,20 @@ def _draw_error_norm(ax: Axes, runs: list[Run], space: str, t_ss: float | None,
     if unit is None:
         raise ConfigError(f"space must be 'task' or 'joint'; got {space!r}")
     symbol = r"\|X_d - X\|" if space == "task" else r"\|q_d - q\|"
+    levels = []  # each run's steady-state maximum (without a steady state, its whole run's)
     for run, c in zip(runs, _colors(len(runs)), strict=True):
         e = error_norm(run, space)
         label = run.label
-        if t_ss is not None and np.any(run.t >= t_ss):
-            e_max = float(np.max(e[run.t >= t_ss]))
-            label = f"{run.label} (max for t >= {t_ss:g} s: {e_max:.3g} {unit})"
-            ax.axhline(e_max, color=c, lw=0.8, ls=":")
+        steady = run.t >= t_ss if t_ss is not None else np.zeros(run.t.shape, bool)
+        levels.append(float(np.max(e[steady] if steady.any() else e)) if e.size else np.nan)
+        if steady.any():
+            label = f"{run.label} (max for t >= {t_ss:g} s: {levels[-1]:.3g} {unit})"
+            ax.axhline(levels[-1], color=c, lw=0.8, ls=":")
         _line(ax, run.t, e, color=c, lw=1.0, label=label)
     if logy:
         ax.set_yscale("log")
+        if (floor := log_floor(levels)) is not None:  # an error near 0 squashes no plot
+            ax.set_ylim(bottom=floor)
     else:
         ax.set_ylim(bottom=0.0)
     ax.set_xlim(min(r.t[0] for r in runs), max(r.t[-1] for r in runs))

@@ -58,6 +58,26 @@ def test_tracking_comparison_has_a_log_error_axis():
     assert fig.axes[1].get_yscale() == "log"
 
 
+def test_log_error_axis_has_a_floor_two_decades_below_the_smallest_steady_state_max():
+    runs, _, _ = _runs()
+    for r in runs.values():  # both runs start on the path: an error of 1e-16 at t = 0
+        r["X"] = r["X"].copy()
+        r["X"][0] = r["X_d"][0] + 1e-16
+    fig = plot_tracking_comparison(runs, t_ss=1.0)
+    bottom, top = fig.axes[1].get_ylim()
+    # steady-state maxima: sqrt(2) * 1e-3 and sqrt(2) * 1e-4 (offsets of 1e-3, 1e-4 on x and y)
+    assert bottom == pytest.approx(np.sqrt(2) * 1e-4 * 1e-2, rel=1e-9)
+    assert top > np.sqrt(2) * 1e-3
+    assert plotting.figure_problems(fig) == []
+
+
+def test_log_floor_skips_levels_that_are_not_positive_and_finite():
+    from fracctl.figure_rules import log_floor
+
+    assert log_floor([2e-3, 0.0, np.nan, np.inf, 5e-4], decades=3) == pytest.approx(5e-7)
+    assert log_floor([0.0, np.nan]) is None
+
+
 def _records():
     recs = [{"type": "header"},
             {"type": "eval", "role": "reference", "generation": -1, "status": "rejected",

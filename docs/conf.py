@@ -5,8 +5,10 @@ Build (warnings are errors)::
     python -m sphinx -W --keep-going -b html docs docs/_build/html
 
 Environment: ``FRACCTL_DOCS_NOTEBOOKS=off`` skips executing the notebooks (they are rendered
-without outputs); ``FRACCTL_DOCS_EXAMPLES=reuse`` keeps the command outputs of an earlier build
-in ``docs/_generated/examples`` instead of running the commands again;
+without outputs); ``FRACCTL_DOCS_EXECUTED_NOTEBOOKS=DIR`` renders the executed copies in DIR
+(with their outputs; the test suite passes those its notebook tests executed) instead of
+executing the notebooks again; ``FRACCTL_DOCS_EXAMPLES=reuse`` keeps the command outputs of an
+earlier build in ``docs/_generated/examples`` instead of running the commands again;
 ``FRACCTL_DOCS_GENERATE=off`` skips every generated part (for builds of other sources).
 """
 
@@ -54,7 +56,10 @@ numpydoc_validation_exclude = {r"\.__init__$", r"\.__post_init__$"}
 # --- Markdown and notebooks ----------------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
-nb_execution_mode = "off" if os.environ.get("FRACCTL_DOCS_NOTEBOOKS") == "off" else "force"
+_EXECUTED = os.environ.get("FRACCTL_DOCS_EXECUTED_NOTEBOOKS")
+nb_execution_mode = (
+    "off" if os.environ.get("FRACCTL_DOCS_NOTEBOOKS") == "off" or _EXECUTED else "force"
+)
 nb_execution_timeout = 300
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True

@@ -24,6 +24,17 @@ def eoc():
     return _eoc
 
 
+@pytest.fixture(scope="session")
+def notebook_runs(tmp_path_factory, worker_id):
+    """The design notebooks executed once per test run (tests/_notebook_runs.py), shared by
+    every xdist worker of the run: the notebook tests and the docs build."""
+    from _notebook_runs import NotebookRuns
+
+    base = tmp_path_factory.getbasetemp()
+    shared = base if worker_id == "master" else base.parent
+    return NotebookRuns(shared / "executed-notebooks")
+
+
 #: Test files and tests that take seconds each (measured with ``--durations``): marked ``slow``
 #: here, so that ``pytest -m "not slow"`` is the quick loop; a plain ``pytest`` (CI) runs all.
 SLOW_FILES = frozenset({

@@ -1,5 +1,6 @@
 """The documentation site (docs/): every public name documented, every link resolved, and the
-Sphinx build free of warnings (``-W``), notebooks executed in their quick mode.
+Sphinx build free of warnings (``-W``), notebooks executed in their quick mode (once per test
+run, shared with ``tests/test_notebooks.py``: ``tests/_notebook_runs.py``).
 
 The public names are those of ``docs/_ext/fracctl_docs.py`` (the API reference's source):
 ``fracctl.__all__`` and the ``__all__`` of every public submodule (``fracctl/<name>`` without a
@@ -11,8 +12,10 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import inspect
+import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -20,6 +23,7 @@ import types
 from pathlib import Path
 
 import pytest
+from _notebook_runs import nbtools
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
@@ -140,6 +144,18 @@ def test_link_check_finds_a_missing_file(tmp_path):
     assert broken_links(page) == [f"{page}: figs/gone.png", f"{page}: missing.md#section"]
 
 
+def test_docs_render_only_executed_copies_of_the_current_notebooks(tmp_path):
+    first = sorted((ROOT / "notebooks").glob("*.ipynb"))[0]
+    nb = json.loads(first.read_text())
+    nb["cells"][-1]["source"] = ["print('an older version of the last cell')"]
+    (tmp_path / first.name).write_text(json.dumps(nb))
+    with pytest.raises(RuntimeError, match="not an executed copy of the current"):
+        docs_ext.copy_notebooks(tmp_path)
+    (tmp_path / first.name).unlink()
+    with pytest.raises(RuntimeError, match="is missing"):
+        docs_ext.copy_notebooks(tmp_path)
+
+
 def _sphinx(srcdir: Path, outdir: Path, env: dict[str, str], confdir: Path = DOCS):
     cmd = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-b", "html", "-q",
            "-c", str(confdir), "-d", str(outdir / "doctrees"), str(srcdir), str(outdir / "html")]
@@ -163,8 +179,12 @@ def test_build_fails_on_a_broken_link_and_an_undocumented_name(tmp_path):
 
 
 @pytest.mark.slow
-def test_docs_build_with_warnings_as_errors(tmp_path):
-    proc = _sphinx(DOCS, tmp_path, dict(os.environ))
+def test_docs_build_with_warnings_as_errors(tmp_path, notebook_runs):
+    executed = tmp_path / "executed-notebooks"  # executed once per run, with test_notebooks
+    executed.mkdir()
+    for name in nbtools.NOTEBOOKS:
+        shutil.copyfile(notebook_runs.get(name)[0], executed / name)
+    proc = _sphinx(DOCS, tmp_path, dict(os.environ, FRACCTL_DOCS_EXECUTED_NOTEBOOKS=str(executed)))
     warnings = [line for line in proc.stderr.splitlines()
                 if ("WARNING" in line or "ERROR" in line) and "IPKernelApp" not in line]
     assert proc.returncode == 0, "\n".join(warnings) or proc.stderr[-3000:]

@@ -1,31 +1,19 @@
 """The design notebooks (issue 8): committed stripped, no library code, executed top to bottom.
 
 Each notebook runs in a fresh ``python3`` kernel (nbclient) with ``FRACCTL_NOTEBOOK_QUICK=1``
-(shorter horizons and budgets), the repository root on ``PYTHONPATH``, ``MPLBACKEND=Agg`` and a
+(shorter horizons and budgets), the repository root on ``PYTHONPATH``, figures inline and a
 temporary working directory. A hidden first cell records every matplotlib figure and a hidden
 last cell renders each one and fails unless every axes has a title (or the figure a suptitle)
-and x/y labels with a ``[unit]``; see ``scripts/notebooks.py``, which holds the checks.
+and x/y labels with a ``[unit]``; see ``scripts/notebooks.py``, which holds the checks.  Each
+notebook is executed once per test run (``tests/_notebook_runs.py``): the docs build of
+``tests/test_docs.py`` renders the same executed copies.
 """
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import nbformat
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location(
-    "fracctl_notebooks", ROOT / "scripts" / "notebooks.py"
-)
-nbtools = importlib.util.module_from_spec(_spec)
-sys.modules[_spec.name] = nbtools
-_spec.loader.exec_module(nbtools)
-
-#: Per-cell timeout [s] in quick mode; the notebooks together should take < ~4 min.
-CELL_TIMEOUT = 240
+from _notebook_runs import nbtools
 
 
 def _read(name: str) -> nbformat.NotebookNode:
@@ -106,11 +94,11 @@ def test_figure_check_renders_figures_so_broken_mathtext_fails(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", nbtools.NOTEBOOKS)
-def test_notebook_executes(name, tmp_path):
-    _read(name)
-    executed, report, seconds = nbtools.execute(
-        nbtools.NOTEBOOK_DIR / name, tmp_path, quick=True, timeout=CELL_TIMEOUT
-    )
+def test_notebook_executes(name, notebook_runs):
+    source = _read(name)
+    path, report = notebook_runs.get(name)
+    executed = nbformat.read(path, as_version=4)
+    assert [c.source for c in executed.cells] == [c.source for c in source.cells]
     assert report["problems"] == []
     assert report["figures"] >= 2, "a design notebook must be illustrated"
     errors = [o for c in executed.cells if c.cell_type == "code" for o in c.get("outputs", [])

@@ -3,7 +3,8 @@
 At ``config-inited`` (before Sphinx looks for source files) it
 
 * copies the design notebooks of ``notebooks/`` to ``docs/_generated/notebooks/`` (myst-nb
-  executes them there, in quick mode);
+  executes them there, in quick mode), or, with ``FRACCTL_DOCS_EXECUTED_NOTEBOOKS=DIR``, their
+  executed copies in DIR (each checked to have the cells of its source);
 * writes the API reference index ``docs/api/index.rst`` from ``fracctl.__all__`` and the public
   submodules (every module attribute of the package whose name has no leading underscore), so
   that a new public name or module appears without editing the docs;
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import json
 import os
 import pkgutil
 import re
@@ -261,15 +263,32 @@ def write_api_index() -> Path:
     return API_DIR / "index.rst"
 
 
-def copy_notebooks() -> list[Path]:
-    """Copy ``notebooks/*.ipynb`` to ``docs/_generated/notebooks/`` (only when changed)."""
+def _cell_sources(path: Path) -> list[str]:
+    cells = json.loads(path.read_text())["cells"]
+    return [c["source"] if isinstance(c["source"], str) else "".join(c["source"]) for c in cells]
+
+
+def copy_notebooks(executed: Path | None = None) -> list[Path]:
+    """Copy ``notebooks/*.ipynb`` to ``docs/_generated/notebooks/`` (only when changed).
+
+    With ``executed``, copy the executed notebook of that name from ``executed`` instead; it
+    must exist and have exactly its source's cells (else RuntimeError: a stale copy).
+    """
     dest = GENERATED / "notebooks"
     dest.mkdir(parents=True, exist_ok=True)
     copied = []
     for src in sorted((ROOT / "notebooks").glob("*.ipynb")):
         target = dest / src.name
-        if not target.exists() or target.read_bytes() != src.read_bytes():
-            shutil.copyfile(src, target)
+        origin = src
+        if executed is not None:
+            origin = Path(executed) / src.name
+            if not origin.exists() or _cell_sources(origin) != _cell_sources(src):
+                raise RuntimeError(
+                    f"FRACCTL_DOCS_EXECUTED_NOTEBOOKS: {origin} is missing or is not an "
+                    f"executed copy of the current {src.relative_to(ROOT)}"
+                )
+        if not target.exists() or target.read_bytes() != origin.read_bytes():
+            shutil.copyfile(origin, target)
         copied.append(target)
     for stale in set(dest.glob("*.ipynb")) - set(copied):
         stale.unlink()
@@ -347,7 +366,8 @@ def _process_docstring(app, what, name, obj, options, lines) -> None:
 def _config_inited(app, config) -> None:
     if os.environ.get("FRACCTL_DOCS_GENERATE") == "off":  # a build of other sources (tests)
         return
-    copy_notebooks()
+    executed = os.environ.get("FRACCTL_DOCS_EXECUTED_NOTEBOOKS")
+    copy_notebooks(Path(executed) if executed else None)
     write_api_index()
     run_examples(reuse=os.environ.get("FRACCTL_DOCS_EXAMPLES") == "reuse")
 

@@ -56,10 +56,11 @@ numpydoc_validation_exclude = {r"\.__init__$", r"\.__post_init__$"}
 # --- Markdown and notebooks ----------------------------------------------------------------
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
-_EXECUTED = os.environ.get("FRACCTL_DOCS_EXECUTED_NOTEBOOKS")
-nb_execution_mode = (
-    "off" if os.environ.get("FRACCTL_DOCS_NOTEBOOKS") == "off" or _EXECUTED else "force"
-)
+nb_execution_mode = "off" if os.environ.get("FRACCTL_DOCS_NOTEBOOKS") == "off" else "force"
+# notebooks executed already (their outputs kept) are rendered as they are; the guide pages'
+# code cells are executed in every case
+if os.environ.get("FRACCTL_DOCS_EXECUTED_NOTEBOOKS"):
+    nb_execution_excludepatterns = ["_generated/notebooks/*"]
 nb_execution_timeout = 300
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True

@@ -19,7 +19,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from . import __version__
+from . import __version__, interrupt
 from .errors import FracctlError
 
 #: Sub-commands in the order ``--help`` lists them (module names in fracctl.commands).
@@ -77,7 +77,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        code = int(args._run(args))
+        with interrupt.handling():  # Ctrl-C: exit 130 even if library code swallows it once
+            code = int(args._run(args))
         sys.stdout.flush()
         return code
     except FracctlError as err:

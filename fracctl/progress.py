@@ -19,6 +19,8 @@ import sys
 import time
 from typing import Any, TextIO
 
+from .interrupt import checkpoint
+
 __all__ = ["ProgressReporter", "BAR_FORMAT", "MIN_BAR", "DEFAULT_INTERVAL", "format_duration"]
 
 #: Columns the bar keeps on a terminal whatever text follows it.
@@ -112,7 +114,9 @@ class ProgressReporter:
             self._bar.set_postfix_str(self._postfix(), refresh=False)
 
     def update(self, n: int = 1) -> None:
-        """``n`` more units done."""
+        """``n`` more units done; raises :class:`fracctl.interrupt.Interrupted` if Ctrl-C was
+        pressed and its first exception was swallowed (:func:`fracctl.interrupt.checkpoint`)."""
+        checkpoint()
         self.done += int(n)
         if self._bar is not None:
             self._bar.update(n)

@@ -124,14 +124,6 @@ CASES = [
 ]
 
 
-#: Cases that fail at times on main: run, and reported as xfail or xpass until mended.
-KNOWN_FAILURES = {
-    "sigint-tune": "flaky: at times prints the --resume hint, then dies by SIGINT (exit -2)",
-}
-
-
 @pytest.mark.parametrize("case", params(CASES))
-def test_case(case, tmp_path, request):
-    if case.id in KNOWN_FAILURES:
-        request.applymarker(pytest.mark.xfail(reason=KNOWN_FAILURES[case.id], strict=False))
+def test_case(case, tmp_path):
     assert_clean(case, tmp_path)

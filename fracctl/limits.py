@@ -15,8 +15,8 @@ from .errors import ResourceLimitError
 
 __all__ = ["MAX_WORKERS", "MAX_STEPS", "MAX_SIGNAL_BYTES", "MAX_TABLE_BYTES", "MAX_SAMPLES",
            "MAX_BUDGET",
-           "MAX_WEIGHTS", "STEPS_PER_SECOND", "check_steps", "check_signals", "check_samples",
-           "check_budget", "check_length"]
+           "MAX_WEIGHTS", "STEPS_PER_SECOND", "MEMORY_ERROR_PER_STEP", "check_steps",
+           "check_memory", "check_signals", "check_samples", "check_budget", "check_length"]
 
 #: integration steps of one simulation, ``duration / h * substeps`` (about a minute compiled)
 MAX_STEPS = 100_000_000
@@ -34,6 +34,12 @@ MAX_WORKERS = 256
 MAX_WEIGHTS = 100_000_000
 #: compiled closed-loop steps per second on one core (paper-sim2), for the time estimates
 STEPS_PER_SECOND = 2e6
+#: least growth per step of the horizon of the relative weight error of the fractional
+#: operator's sum-of-exponentials memory (:class:`fracctl.operators.SOEFamily`, 16 recent
+#: taps): measured for orders 0.02-0.99 over 1e7-3e7 steps, the error was never below this
+#: times the number of steps (and up to 20 times more: at tol = 1e-10 every order is
+#: verified up to about 2e6 steps, some up to 2e7, none at 3e7)
+MEMORY_ERROR_PER_STEP = 2.5e-18
 
 
 def _g(x: float) -> str:
@@ -61,6 +67,28 @@ def check_steps(duration: float, h: float, substeps: int = 1) -> int:
             "sim.duration, raise sim.h or lower sim.substeps"
         )
     return int(round(duration / h))
+
+
+def check_memory(duration: float, h: float, tol: float) -> None:
+    """Refuse a horizon over which the fractional operator's memory cannot reach ``tol``.
+
+    The sum-of-exponentials weights are verified against the exact weights over the whole
+    horizon before a simulation; their relative error grows with the horizon, at least by
+    :data:`MEMORY_ERROR_PER_STEP` per step.  A horizon whose least error exceeds ``tol``
+    (``controller.operator_tol``) is refused here, before the verification itself (seconds
+    for tens of millions of steps) would fail.
+    """
+    n_steps = duration / h + 1.0
+    least = MEMORY_ERROR_PER_STEP * n_steps
+    if least > tol:
+        raise ResourceLimitError(
+            f"sim.duration / sim.h = {_g(duration)} s / {_g(h)} s = {_g(n_steps)} steps: the "
+            f"fractional operator's memory over this horizon has a weight error of at least "
+            f"{least:.2g} ({MEMORY_ERROR_PER_STEP:g} per step), above controller.operator_tol = "
+            f"{_g(tol)}; the limit at this tolerance is {_g(tol / MEMORY_ERROR_PER_STEP)} steps "
+            "(fracctl.limits.MEMORY_ERROR_PER_STEP): shorten sim.duration, raise sim.h or "
+            "loosen controller.operator_tol"
+        )
 
 
 def check_signals(n_steps: int, columns: int) -> None:

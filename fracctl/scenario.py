@@ -23,7 +23,7 @@ from ._validate import in_range, integer, positive, real
 from .controllers import ControllerConfig
 from .errors import ConfigError, DimensionError
 from .io import read_text
-from .limits import MAX_STEPS, check_steps
+from .limits import MAX_STEPS, check_memory, check_steps
 from .robots import LinkParams, MotorParams, RobotParams, _tuple, two_link_params
 from .trajectories import Circle
 from .uncertainty import PLANT_PARAMETERS, Uncertainty, plant_uncertainty
@@ -204,6 +204,7 @@ class Scenario:
             )
         if self.disturbance.n != n:
             raise DimensionError(f"disturbance is for {self.disturbance.n} joints; robot has {n}")
+        check_memory(self.sim.duration, self.sim.h, self.controller.operator_tol)
         check_arm(self)
 
     def __repr__(self) -> str:

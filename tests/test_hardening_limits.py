@@ -14,6 +14,24 @@ def _names_limit(res, tmp):
     return None
 
 
+def _names_memory_limit(res, tmp):
+    msg = res.err
+    if "steps" not in msg or "MEMORY_ERROR_PER_STEP" not in msg or "operator_tol" not in msg:
+        return f"the message names no horizon, estimate and limit: {msg!r}"
+    return None
+
+
+def test_memory_limit_is_tol_over_the_error_per_step():
+    from fracctl.errors import ResourceLimitError
+    from fracctl.limits import MEMORY_ERROR_PER_STEP, check_memory
+
+    limit = 1e-10 / MEMORY_ERROR_PER_STEP  # 4e7 steps
+    check_memory((limit - 2) * 2e-4, 2e-4, 1e-10)  # limit - 1 steps: the verification decides
+    with pytest.raises(ResourceLimitError, match=r"= 5e\+07 steps.*at least 1\.3e-10.*4e\+07"):
+        check_memory(1e4, 2e-4, 1e-10)
+    check_memory(1e4, 2e-4, 1e-9)  # a looser tolerance reaches further
+
+
 def _sim(*sets, cmd="simulate"):
     argv = [cmd, "paper-sim2"]
     for s in sets:
@@ -66,6 +84,14 @@ CASES = [
     Case("tune-long-horizon", ("tune", "--budget", "8", "--set", "sim.duration=1e5",
                                "--out", "{tmp}/t", "--no-figures"), max_s=1.5,
          check=_names_limit),
+    # 5e7 steps: below MAX_STEPS, but beyond what the operator's memory can reach
+    *[
+        Case(f"{cmd[0]}-memory-horizon-{d}", (*cmd, "--set", f"sim.duration={d}", "--out",
+                                              "{tmp}/o", "--no-figures"), max_s=1.0,
+             check=_names_memory_limit)
+        for cmd in (("tune", "--budget", "8"), ("robust", "paper-sim2", "--samples", "4"))
+        for d in ("1e4", "2e4")
+    ],
     *[
         Case(f"simulate-{s.replace('=', '-')}", _sim(s), max_s=1.0, check=_names_limit)
         for s in ("sim.duration=1000", "sim.duration=1e5", "sim.duration=1e9",

@@ -1,7 +1,8 @@
 """Robust tuning (the default of fracctl.tune): the design-check gate over the uncertainty box,
 candidate x plant simulations on the robust executors, certification, honest output.
 
-Tiny budgets and a 2 s horizon; gamma is kept out of the space (one compiled simulator).
+Tiny budgets and a 2 s horizon; gamma is searched continuously (one compiled simulator takes
+every gamma at run time).
 """
 
 from __future__ import annotations
@@ -35,7 +36,9 @@ SHORT = {"sim.duration": "2", "sim.t_ss": "1"}
 GAINS = {"controller.kd": "157.1", "controller.kp": "768.2", "controller.ki": "17420",
          "controller.gamma": "0.7"}
 SPACE = {"kd": (60.0, 400.0), "kp": (200.0, 3000.0), "ki": (2000.0, 5e4),
-         "R_hat_frac": (0.4, 0.8)}
+         "gamma": (0.62, 0.78), "R_hat_frac": (0.4, 0.8)}
+#: the seed of the small runs (with 10 candidates, some pass the gate)
+SEED = 4
 
 
 def _scenario(**extra):
@@ -75,6 +78,36 @@ def test_design_margins_say_pass_exactly_when_check_joint_has_no_warning():
             assert ok == jc.passed, (cand, jc.warnings, m)
             verdicts.append(ok)
     assert any(verdicts) and not all(verdicts)  # both outcomes were exercised
+
+
+def test_the_design_check_judges_roots_whatever_route_locates_them():
+    # gamma continuous: the Riemann-sheet test and zero tracking (the only route for, e.g.,
+    # gamma = 0.6834) locate the same s-plane zeros, and the check judges only those; the
+    # full loop at gamma = 0.65 (m = 20, a w-polynomial of degree 173) goes to zero tracking
+    from fracctl.design.loops import LOOP_MAX_DEGREE
+    from fracctl.plants.fjedr_plantset import design_margins
+
+    gate = _gate(_scenario())
+    plants, kappas = gate.joint_plants(np.zeros(gate.box.dim))
+    for gamma, route in ((0.7, "riemann-sheet"), (0.65, "zero-tracking")):
+        scen = gate.apply({"gamma": gamma, "R_hat_frac": 0.65})
+        inner, outer = gate._gains(scen, kappas)
+        by = {}
+        for how, opts in (("default", {}), ("zero-tracking", {"method": "zero-tracking"}),
+                          ("riemann-sheet", {"method": "riemann-sheet", "max_degree": 1000})):
+            by[how] = design.check_joint(plants[1], inner[1], outer[1], h=gate.h,
+                                         margins=False, **opts)
+        assert by["default"].loops["full"].report.method == route
+        for how in ("zero-tracking", "riemann-sheet"):
+            assert design_margins(by[how]) == pytest.approx(design_margins(by["default"]),
+                                                            abs=1e-9)
+            for key in ("rigid", "flexible", "full"):
+                ref = sorted((m.value for m in by["default"].loops[key].roots
+                              if abs(m.value) < 1e4), key=abs)  # the hold's real pole aside
+                got = sorted((m.value for m in by[how].loops[key].roots
+                              if abs(m.value) < 1e4), key=abs)
+                assert np.allclose(got, ref, rtol=1e-8), (gamma, how, key)
+    assert LOOP_MAX_DEGREE < 300
 
 
 def test_the_gate_finds_plants_worse_than_random_sampling():
@@ -127,15 +160,20 @@ def test_a_vertex_unstable_candidate_is_rejected_before_any_simulation(tmp_path)
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("robust")
-    res = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=1, out=out, progress=False,
+    res = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=out, progress=False,
                        plant_samples=1, worst_plants=1, certify=6, workers=2)
     return res, out
 
 
 def test_the_tuned_design_passes_fracctl_check(run, capsys, tmp_path):
     res, out = run
+    # gamma is continuous: the tuned value is off every grid a commensurate test would need
+    # (no m <= 20 sheets), so the gate and the check decide its loops by zero tracking
+    gamma = res.params["gamma"]
+    assert all(abs(gamma * m - round(gamma * m)) > 1e-9 for m in range(1, 21)), gamma
     check = design.analyse(load_scenario(out / "tuned.toml"))
     assert check.passed, check.warnings
+    assert {jc.loops["full"].report.method for jc in check.joints} == {"zero-tracking"}
     assert main(["check", str(out / "tuned.toml"), "--out", str(tmp_path / "check")]) == 0
     capsys.readouterr()
     # the gate's nominal criteria are those of the check's table
@@ -161,7 +199,7 @@ def test_certification_is_a_fresh_monte_carlo_in_json_summary_and_figure(run):
     res, out = run
     data = json.loads((out / "tuning.json").read_text())
     cert = data["certification"]
-    assert cert["samples"] == 6 and cert["seed"] == 1 + 1_000_003
+    assert cert["samples"] == 6 and cert["seed"] == SEED + 1_000_003
     study = json.loads((out / "certification" / "tuned" / "study.json").read_text())
     assert study["seed"] == cert["seed"] and study["samples"] == 6
     samples = read_jsonl(out / "certification" / "tuned" / "samples.jsonl")
@@ -177,12 +215,12 @@ def test_certification_is_a_fresh_monte_carlo_in_json_summary_and_figure(run):
 
 def test_fixed_seed_gives_identical_results_and_resume_reevaluates_nothing(run, tmp_path):
     res, out = run
-    again = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=1, out=tmp_path,
+    again = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
                          progress=False, plant_samples=1, worst_plants=1, certify=0, workers=1)
     a = [(r["key"], r["status"], r["cost"]) for r in read_jsonl(out / "history.jsonl")[1:]]
     b = [(r["key"], r["status"], r["cost"]) for r in read_jsonl(tmp_path / "history.jsonl")[1:]]
     assert a == b and again.params == res.params
-    resumed = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=1, resume=tmp_path,
+    resumed = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, resume=tmp_path,
                            progress=False, plant_samples=1, worst_plants=1, certify=0)
     assert resumed.counts["simulated"] == 0 and resumed.counts["from_history"] == 10
     assert resumed.params == res.params
@@ -262,7 +300,7 @@ def test_estimates_as_fractions_of_the_nominal_motor():
 def test_a_real_dask_cluster_gives_the_local_results(run, tmp_path, cluster):  # noqa: F811
     address = cluster["address"]
     res, out = run
-    dask = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=1, out=tmp_path,
+    dask = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
                         progress=False, plant_samples=1, worst_plants=1, certify=0,
                         scheduler=address)
     local = read_jsonl(out / "history.jsonl")[1:]

@@ -35,8 +35,8 @@ HELP = "tune the gains under the stability constraint (starting gains vs tuned g
 
 DESCRIPTION = """\
 Tune the controller of SCENARIO (default paper-sim2) for every plant of its [uncertainty]
-table: a seeded Sobol' design, then CMA-ES from its best point, over kd, kp, ki, gamma (0.1
-grid) and the estimates R_hat, kb_hat (R_hat_frac, kb_hat_frac: fractions of the nominal
+table: a seeded Sobol' design, then CMA-ES from its best point, over kd, kp, ki, gamma
+(continuous) and the estimates R_hat, kb_hat (R_hat_frac, kb_hat_frac: fractions of the nominal
 motor).
 
 Robust design (the default): every candidate must pass the design check of `fracctl check`
@@ -116,7 +116,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="margin compared with delta: w = the paper's |arg w| - pi/(2m) "
                              "(default), s = the s-plane angle |arg s| - pi/2 (independent of m)")
     parser.add_argument("--space", metavar="SPEC", default=None,
-                        help="default: kd,kp,ki,gamma (0.1 grid),R_hat_frac,kb_hat_frac "
+                        help="default: kd,kp,ki,gamma (continuous),R_hat_frac,kb_hat_frac "
                              "(robust) or 'outer' (--nominal); 'all' (+ c1,rho,epsilon), "
                              "'estimates', names 'kd,kp', or bounds 'kd=5:500,gamma=0.3:0.9'")
     parser.add_argument("--objective", metavar="METRIC", default=None,

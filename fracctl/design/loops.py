@@ -254,9 +254,19 @@ class LoopCheck:
         }
 
 
+#: Largest w-polynomial the design check roots by the Riemann-sheet test; a loop whose
+#: commensurate form is larger (gamma = 0.69: m = 100, degree 300 to 869) is decided by zero
+#: tracking, cross-checked by the argument principle like every verdict. Both locate the same
+#: s-plane zeros, and the design check judges only those (damping, frequency), never m, so the
+#: route changes the cost (a few ms for any gamma, instead of up to a second) and not the result.
+LOOP_MAX_DEGREE = 120
+
+
 def _loop_check(model: str, poly: Any, loop: Any = None, **options: Any) -> LoopCheck:
     from ..stability import check_stability
 
+    if "sheets" not in options and options.get("method", "auto") == "auto":
+        options.setdefault("max_degree", LOOP_MAX_DEGREE)
     report = check_stability(poly, **options)
     roots = modes_of(s_plane_roots(poly, report))
     margins = None

@@ -386,9 +386,11 @@ def _plant_of(scenario: Any, plant: Any, controller: Any, delta: float) -> tuple
 def _space_of(plant: Any, space: Any, robust: bool) -> Any:
     """The search space (the plant's robust space by default in robust mode), its bounds
     checked against the plant's own rules (e.g. gamma in (0, 1))."""
-    if space is None and robust:
-        space = plant.robust_space()
-    sp = as_space(space, tuple(plant.parameters()), defaults=plant.search_parameters(),
+    defaults = dict(plant.search_parameters())
+    if robust:  # the robust space's scales (gamma continuous) for names given by the user too
+        defaults.update({p.name: p for p in plant.robust_space().parameters})
+        space = plant.robust_space() if space is None else space
+    sp = as_space(space, tuple(plant.parameters()), defaults=defaults,
                   presets=plant.space_presets())
     for p in sp.parameters:
         plant.with_parameters({p.name: p.lo})

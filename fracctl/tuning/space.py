@@ -29,6 +29,7 @@ __all__ = [
     "ESTIMATES",
     "DEFAULT_PARAMETERS",
     "ROBUST_PARAMETERS",
+    "ROBUST_GAMMA",
     "PRESETS",
     "default_space",
     "as_space",
@@ -199,12 +200,16 @@ DEFAULT_PARAMETERS: dict[str, Parameter] = {
     "kb_hat_frac": Parameter("kb_hat_frac", 0.5, 1.5, "linear", digits=3),
 }
 
-#: The robust tuner's default space: the outer gains with gamma on a 0.1 grid (one compiled
-#: simulator per distinct gamma, m <= 10 sheets) and the motor-model estimates of eq (20).
+#: gamma of the robust tuner: continuous (4 significant digits, no grid). Its gate, the design
+#: check, judges s-plane roots, whichever route locates them (zero tracking when gamma has no
+#: small commensurate form), and the compiled simulator takes gamma at run time.
+ROBUST_GAMMA = Parameter("gamma", 0.1, 0.9, "linear", digits=4, domain=(0.0, 1.0))
+
+#: The robust tuner's default space: the outer gains (gamma continuous) and the motor-model
+#: estimates of eq (20).
 ROBUST_PARAMETERS: tuple[Parameter, ...] = (
     DEFAULT_PARAMETERS["kd"], DEFAULT_PARAMETERS["kp"], DEFAULT_PARAMETERS["ki"],
-    Parameter("gamma", 0.1, 0.9, "linear", step=0.1, domain=(0.0, 1.0)),
-    DEFAULT_PARAMETERS["R_hat_frac"], DEFAULT_PARAMETERS["kb_hat_frac"],
+    ROBUST_GAMMA, DEFAULT_PARAMETERS["R_hat_frac"], DEFAULT_PARAMETERS["kb_hat_frac"],
 )
 
 

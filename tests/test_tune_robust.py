@@ -341,3 +341,66 @@ def test_ctrl_c_keeps_the_history_and_resume_finishes_it(tmp_path, monkeypatch, 
     assert code in (0, 1)  # tuned, or nothing feasible in 8 candidates: either way, finished
     assert f"{kept} from the history" in text or code == 1
     assert sum(r.get("role") == "search" for r in read_jsonl(out / "history.jsonl")[1:]) == 8
+
+
+# ------------------------------------------------------------------------ figures, labels
+def _cert_entry(starting, paper_itae, tuned_itae):
+    def design(values):
+        return {"fractions": {"diverged": 0.0, "chattering": 0.0, "saturated": 0.0,
+                              "failed": 0.0},
+                "metrics": {"itae": {"q50": float(np.median(values)),
+                                     "q95": float(np.quantile(values, 0.95)),
+                                     "worst": float(np.max(values))}},
+                "itae_values": list(values)}
+    paper, tuned = design(paper_itae), design(tuned_itae)
+    return {"samples": len(paper_itae), "seed": 7, "starting": starting, "paper": paper,
+            "tuned": tuned, "certified": True,
+            "ratios": {"itae_q95": tuned["metrics"]["itae"]["q95"]
+                       / paper["metrics"]["itae"]["q95"]}}
+
+
+def _overlapping_tick_labels(ax):
+    fig = ax.figure
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    lo, hi = ax.get_xlim()
+    boxes = [t.label1.get_window_extent(renderer) for t in
+             ax.xaxis.get_major_ticks() + ax.xaxis.get_minor_ticks()
+             if lo <= t.get_loc() <= hi and t.label1.get_visible()
+             and t.label1.get_text().strip()]
+    boxes.sort(key=lambda b: b.x0)
+    return len(boxes), [(a, b) for a, b in zip(boxes, boxes[1:], strict=False) if b.x0 < a.x1]
+
+
+def test_certification_names_the_starting_design_and_its_ticks_never_overlap():
+    from fracctl import plotting
+    from fracctl.tuning.certify import certification_figure, certification_table
+
+    rng = np.random.default_rng(0)
+    for starting, short in (("paper gains", "paper"), ("starting gains", "starting")):
+        entry = _cert_entry(starting, 0.4 + 0.05 * rng.random(50), 0.022 + 0.004 * rng.random(50))
+        text = certification_table(entry)
+        assert f"tuned/{short} q95 ITAE" in text and text.splitlines()[0].split()[-2] == short
+        legend = [t.get_text() for t in certification_figure(entry).axes[0].get_legend()
+                  .get_texts()]
+        assert legend[0].startswith(f"{starting}: q95")
+    for lo, hi in ((0.02, 0.05), (0.022, 0.45), (1e-5, 3.0)):  # under 1, 1.3 and 5.5 decades
+        entry = _cert_entry("paper gains", np.geomspace(hi / 2, hi, 40),
+                            np.geomspace(lo, 2 * lo, 40))
+        fig = certification_figure(entry)
+        assert plotting.figure_problems(fig) == []
+        n, overlaps = _overlapping_tick_labels(fig.axes[0])
+        assert n >= 2 and overlaps == []
+
+
+def test_the_history_figure_names_the_robust_objective():
+    from fracctl.tuning.figures import plot_history
+
+    recs = [{"type": "eval", "role": "reference", "status": "feasible", "objective": 0.4}]
+    recs += [{"type": "eval", "role": "search", "generation": g, "status": "feasible",
+              "objective": o} for g, o in ((0, 0.5), (1, 0.2), (1, 0.1))]
+    fig = plot_history(recs, objective="itae", risk="q95", starting_label="paper gains")
+    ax = fig.axes[0]
+    assert ax.get_ylabel() == "objective: q95 ITAE over the plant set [m s^2 or rad s^2]"
+    assert "best q95 ITAE over the plant set" in fig.get_suptitle()
+    assert plot_history(recs).axes[0].get_ylabel() == "objective: itae [m s^2 or rad s^2]"

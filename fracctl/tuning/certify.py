@@ -81,7 +81,10 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
             except ConfigError:  # another design or seed: this run's study replaces it
                 shutil.rmtree(sub)
         results[name] = robust(scen, **kw)
+    from .result import starting_label
+
     entry: dict[str, Any] = {"samples": samples, "seed": seed,
+                             "starting": starting_label(designs["paper"]),
                              "uncertainty": results["tuned"].uncertainty.to_dict(),
                              "thresholds": results["tuned"].summary["thresholds"]}
     for name, res in results.items():
@@ -101,8 +104,16 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
     return entry
 
 
+def _starting(entry: dict) -> tuple[str, str]:
+    """(short, long) name of the starting design: ``("paper", "paper gains")`` for a built-in
+    paper scenario's gains, else ``("starting", "starting gains")``."""
+    label = entry.get("starting", "starting gains")
+    return label.split()[0], label
+
+
 def certification_table(entry: dict) -> str:
-    """Plain-text table: paper against tuned on the certification samples."""
+    """Plain-text table: the starting design (``paper`` for a built-in paper scenario's gains,
+    else ``starting``) against the tuned one on the certification samples."""
     rows = [("plants", str(entry["samples"]), str(entry["samples"]))]
     for k in ("diverged", "chattering", "saturated", "failed"):
         rows.append((f"fraction {k}", *(f"{entry[d]['fractions'][k]:.3f}"
@@ -113,13 +124,14 @@ def certification_table(entry: dict) -> str:
             if all(v is not None for v in vals):
                 rows.append((f"{label} {q}", *(f"{v:.4g}" for v in vals)))
     w = max(len(r[0]) for r in rows)
-    head = f"{'certification (seed ' + str(entry['seed']) + ')':<{w}}  {'paper':>10}  " \
+    start = _starting(entry)[0]
+    head = f"{'certification (seed ' + str(entry['seed']) + ')':<{w}}  {start:>10}  " \
            f"{'tuned':>10}"
     lines = [head, "-" * len(head)]
     lines += [f"{a:<{w}}  {b:>10}  {c:>10}" for a, b, c in rows]
     r95 = entry["ratios"].get("itae_q95")
     if r95 is not None:
-        lines.append(f"tuned/paper q95 ITAE = {r95:.3g}; certified (no diverged, chattering, "
+        lines.append(f"tuned/{start} q95 ITAE = {r95:.3g}; certified (no diverged, chattering, "
                      f"saturated or failed plant): {'yes' if entry['certified'] else 'NO'}")
     return "\n".join(lines)
 
@@ -127,8 +139,10 @@ def certification_table(entry: dict) -> str:
 def certification_figure(entry: dict) -> Any:
     """Empirical CDFs of the ITAE of both designs over the certification plants."""
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FuncFormatter
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    names = {"paper": _starting(entry)[1], "tuned": "tuned gains"}
     for name, colour in (("paper", "tab:red"), ("tuned", "tab:blue")):
         x = np.sort(np.asarray(entry[name]["itae_values"], dtype=float))
         x = x[np.isfinite(x) & (x > 0)]
@@ -138,17 +152,37 @@ def certification_figure(entry: dict) -> Any:
         fr = entry[name]["fractions"]
         q95 = entry[name]["metrics"].get(mk.ITAE, {}).get("q95", math.nan)
         ax.step(x, y, where="post", color=colour,
-                label=f"{name} gains: q95 {q95:.3g}; "
+                label=f"{names[name]}: q95 {q95:.3g}; "
                       f"chatter {fr['chattering']:.0%}, saturated {fr['saturated']:.0%}, "
                       f"diverged {fr['diverged']:.0%}")
         ax.axvline(q95, color=colour, ls=":", lw=1)
     ax.set_xscale("log")
+    # plain numbers; between decades only 2 and 5 (and those only over at most 3 decades),
+    # so that no two labels overlap
+    ticks = FuncFormatter(lambda x, _pos: _log_tick(x, ax.get_xlim()))
+    ax.xaxis.set_major_formatter(ticks)
+    ax.xaxis.set_minor_formatter(ticks)
     ax.set_xlabel("ITAE over the run [m s^2]")
     ax.set_ylabel("fraction of plants [-]")
     ax.set_title(f"certification: ITAE over {entry['samples']} fresh plants of the "
                  f"scenario's uncertainty\n(seed {entry['seed']}; dotted lines: q95)",
                  fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
     return fig
+
+
+def _log_tick(x: float, limits: tuple[float, float]) -> str:
+    """Label of a log-axis tick at ``x``: every decade, and 2 and 5 of a decade when the axis
+    spans at most 3 decades; '' otherwise."""
+    if not (x > 0 and math.isfinite(x)):
+        return ""
+    exponent = math.floor(math.log10(x) + 1e-9)
+    mantissa = round(x / 10.0**exponent, 6)
+    lo, hi = (max(v, 1e-300) for v in limits)
+    narrow = abs(math.log10(hi / lo)) <= 3.0
+    if mantissa == 1.0 or (narrow and mantissa in (2.0, 5.0)):
+        return f"{x:.6g}"
+    return ""
+

@@ -22,7 +22,7 @@ from ..metrics import ITAE
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
 
-__all__ = ["plot_history", "HISTORY_FIGURE"]
+__all__ = ["plot_history", "objective_name", "HISTORY_FIGURE"]
 
 #: File name of the convergence figure in a tuning run's directory.
 HISTORY_FIGURE = "history.png"
@@ -38,7 +38,8 @@ def _objective(rec: Mapping[str, Any]) -> float:
 
 
 def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
-                 starting_label: str = "starting gains", title: str | None = None) -> Figure:
+                 starting_label: str = "starting gains", title: str | None = None,
+                 risk: str | None = None) -> Figure:
     """Convergence figure of a tuning run: best objective against candidates evaluated.
 
     Parameters
@@ -53,6 +54,9 @@ def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
     starting_label : str
         Name of the reference record in the legend.
     title : str, optional
+    risk : str, optional
+        The risk measure of a robust run (``"q95"``, ...): the objective is then that measure
+        of the metric over each candidate's plant set, and the axis and title say so.
 
     Returns
     -------
@@ -98,12 +102,22 @@ def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
     _mark_design(ax, x, search)
     ax.set_xlim(0.5, len(search) + 0.5)
     ax.set_xlabel("candidate, in the order evaluated [-]")
-    ax.set_ylabel(f"objective {metric_label(objective)}")
+    name = objective_name(objective, risk)
+    ax.set_ylabel(f"objective: {name}{metric_label(objective)[len(objective):]}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small", loc="upper right")
     fig.suptitle(title if title is not None else
-                 f"Tuning history: best {objective} against candidates evaluated")
+                 f"Tuning history: best {name} against candidates evaluated")
     return fig
+
+
+def objective_name(objective: str, risk: str | None = None) -> str:
+    """What a run minimises, in words: ``"itae"``, or ``"q95 ITAE over the plant set"`` for a
+    robust run with risk measure ``q95`` (the integral criteria in capitals)."""
+    if risk is None:
+        return objective
+    metric = objective.upper() if objective in ("itae", "iae", "ise", "itse") else objective
+    return f"{risk} {metric} over the plant set"
 
 
 def _mark_design(ax: Any, x: np.ndarray, search: list[Mapping[str, Any]]) -> None:

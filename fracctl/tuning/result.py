@@ -164,8 +164,9 @@ class TuningResult:
         if kind == "history":
             from .figures import plot_history
 
+            robust = self.settings.get("robust") or {}
             return plot_history(self.history, objective=self.settings["objective"]["metric"],
-                                starting_label=self.starting_label)
+                                starting_label=self.starting_label, risk=robust.get("risk"))
         runs = {self.starting_label: self.results["paper"], "tuned gains": self.results["tuned"]}
         if kind == "error":
             from .. import plotting

@@ -199,3 +199,33 @@ def test_robust_design_over_the_plant_box_is_certified(tmp_path):
     assert res.settings["mode"] == "robust" and res.certification["samples"] == 8
     assert res.certification["tuned"]["fractions"]["diverged"] == 0.0
     assert "## Certification" in (tmp_path / "summary.md").read_text()
+
+
+def test_resuming_a_robust_plant_run_keeps_its_uncertainty_and_reevaluates_nothing(
+        tmp_path, capsys):
+    from fracctl.cli import main
+    from fracctl.io import read_jsonl
+
+    out = tmp_path / "run"
+    argv = ["tune", "--plant", G2, "--controller", "pd-mu", "--plant-uncertainty",
+            "coefficients=10,orders=2", "--budget", "6", "--plant-samples", "1",
+            "--certify", "4", "--risk", "max", "--no-progress", "--no-figures"]
+    assert main([*argv, "--out", str(out)]) == 0
+    first = json.loads((out / "tuning.json").read_text())
+    assert first["settings"]["mode"] == "robust" and first["settings"]["robust"]["risk"] == "max"
+    capsys.readouterr()
+    assert main(["tune", "--resume", str(out), "--budget", "6", "--no-progress",
+                 "--no-figures", "--certify", "4"]) == 0
+    assert "6 from the history" in capsys.readouterr().out
+    again = json.loads((out / "tuning.json").read_text())
+    assert again["settings"]["mode"] == "robust"
+    assert again["settings"]["robust"] == first["settings"]["robust"]
+    assert again["counts"]["simulated"] == 0 and again["params"] == first["params"]
+    assert again["certification"]["uncertainty"] == first["certification"]["uncertainty"]
+    header = read_jsonl(out / "history.jsonl")[0]
+    assert header["scenario"]["uncertainty"] == {"coefficients": 0.1, "orders": 0.02,
+                                                 "delay": None}
+    # the robust options of the robot tuner hold for a plant too
+    assert main([*argv[:-2], "--risk", "q99", "--out", str(tmp_path / "bad")]) == 2
+    err = capsys.readouterr().err
+    assert "q99" in err and "q95" in err and len(err.strip().splitlines()) == 1

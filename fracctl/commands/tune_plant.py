@@ -143,6 +143,9 @@ def run_plant(args: argparse.Namespace) -> int:
         seed=args.seed, out=out, resume=args.resume,
         progress=False if args.no_progress else None, popsize=args.popsize,
         workers=args.workers, figures=not args.no_figures,
+        nominal=True if args.nominal else None, risk=args.risk, plant_set=args.plant_set,
+        plant_samples=args.plant_samples, scheduler=args.scheduler,
+        certify=200 if args.certify is None else args.certify, certify_seed=args.certify_seed,
     )
     plant = result.reference_scenario
     if args.json:

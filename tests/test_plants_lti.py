@@ -229,3 +229,19 @@ def test_resuming_a_robust_plant_run_keeps_its_uncertainty_and_reevaluates_nothi
     assert main([*argv[:-2], "--risk", "q99", "--out", str(tmp_path / "bad")]) == 2
     err = capsys.readouterr().err
     assert "q99" in err and "q95" in err and len(err.strip().splitlines()) == 1
+
+
+def test_an_impossible_plant_uncertainty_exits_1_saying_what_to_change(capsys, tmp_path):
+    from fracctl.cli import main
+
+    base = ["tune", "--plant", G2, "--budget", "6", "--no-progress", "--no-figures",
+            "--certify", "0"]
+    code = main([*base, "--plant-uncertainty", "coefficients=90,orders=40", "--out",
+                 str(tmp_path / "a")])
+    err = capsys.readouterr().err.strip()
+    assert code == 1 and len(err.splitlines()) == 1
+    assert "narrow --plant-uncertainty (coefficients +-90 %, orders +-40 %)" in err
+    assert "lower --delta-s (now 0.1 rad)" in err and "--delta " not in err
+    assert main([*base, "--plant-uncertainty", "orders=150", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "orders=150" in err and "[0, 100)" in err and len(err.splitlines()) == 1

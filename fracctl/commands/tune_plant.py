@@ -112,6 +112,9 @@ def parse_uncertainty(text: str | None) -> Any:
         except ValueError:
             raise ConfigError(f"--plant-uncertainty: expected coefficients=PCT, orders=PCT or "
                               f"delay=LO:HI; got {part!r}") from None
+        if name in ("coefficients", "orders") and not 0 <= kw[name] < 1:
+            raise ConfigError(f"--plant-uncertainty {part}: the spread must be a percent in "
+                              "[0, 100) (each coefficient and order keeps its sign); lower it")
     return LTIUncertainty(**kw)
 
 

@@ -257,6 +257,20 @@ class LTIPlant:
         """:func:`loop_metrics` of this plant and controller on :attr:`time`."""
         return loop_metrics(self.G, self.controller.transfer_function(), self.time)
 
+    @property
+    def remedy(self) -> str:
+        """What to change when no candidate passes the gate (the tuner's exit-1 message)."""
+        delay = " (with a delay: the relative distance 1e-3 is fixed)" if self.G.delay else ""
+        text = f"widen the bounds (--space) or lower --delta-s (now {self.margin:g} rad){delay}"
+        unc = self.lti_uncertainty
+        if unc is not None:
+            parts = [f"{k} +-{100 * v:g} %" for k, v in (("coefficients", unc.coefficients),
+                                                        ("orders", unc.orders)) if v]
+            if unc.delay is not None:
+                parts.append(f"delay in [{unc.delay[0]:g}, {unc.delay[1]:g}] s")
+            text += f", or narrow --plant-uncertainty ({', '.join(parts)})"
+        return text
+
     # -- Monte-Carlo --------------------------------------------------------------------------
     @property
     def uncertainty(self) -> Any:

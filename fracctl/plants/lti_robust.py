@@ -108,7 +108,9 @@ class LTIRobustGate:
         self.worst[key] = [dict(v) for _, v in tried]
         worst_values = tried[0][1]
         report = self._margin(cand, worst_values) if worst_values is not vertex else rep
-        out["worst plant"] = {**report, "plant": {k: float(v) for k, v in worst_values.items()}}
+        values = {k: float(v) for k, v in worst_values.items()}
+        out["worst plant"] = {**report, "plant": values,
+                              "worst_vertex": {k: f"{v:.4g}" for k, v in values.items()}}
         return out
 
 

@@ -359,7 +359,7 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
     """The result of a finished search (TuningError when nothing was feasible)."""
     t_search = time.perf_counter() - run.t_start
     if outcome.best is None:
-        reason = _infeasible_reason(outcome, delta, budget)
+        reason = _infeasible_reason(outcome, delta, budget, getattr(run.plant, "remedy", None))
         _write_partial(run, "infeasible", outcome, reason)
         raise TuningError(reason)
     try:
@@ -642,7 +642,10 @@ def _counts(outcome: SearchOutcome) -> dict:
     }
 
 
-def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int) -> str:
+def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int,
+                       remedy: str | None = None) -> str:
+    """Why no candidate was found, and what to change (``remedy``: the plant's own advice
+    when every candidate failed the stability test)."""
     recs = outcome.records
     n = len(recs)
     if n and outcome.n_rejected == n:
@@ -659,8 +662,8 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int) -> str
                  if vertex else "")
         return (f"no stable candidate: all {n} candidates failed the stability test "
                 f"({', '.join(failing)}; largest margin found {worst_margin:.4g} at "
-                f"{best.params}){where}; widen the bounds, lower --delta or narrow the "
-                "uncertainty")
+                f"{best.params}){where}; "
+                + (remedy or "widen the bounds, lower --delta or narrow the uncertainty"))
     counts: dict[str, int] = {}
     for r in recs:
         if r.status == "infeasible":

@@ -48,12 +48,15 @@ def _space(plant: LTIPlant, bounds: tuple[float, float]) -> dict:
     return out
 
 
-def _row(name: str, plant: LTIPlant, params: dict, wall: float, budget: int) -> dict:
+def _row(name: str, plant: LTIPlant, params: dict, wall: float, budget: int,
+         warnings: list | None = None) -> dict:
     m = plant.with_parameters(params).metrics()
     return {"plant": name, "transfer_function": str(plant.G), "params": params,
             "itae": m["itae"], "overshoot_pct": m["overshoot"], "pm_deg": m["pm"],
-            "gm_db": m["gm"], "horizon_s": plant.horizon, "budget": budget, "wall_s": wall,
-            "constraints_met": bool(m["pm"] >= 45.0 and not m["diverged"])}
+            "gm_db": m["gm"], "ss_error": m["ss_error"], "horizon_s": plant.horizon,
+            "budget": budget, "wall_s": wall,
+            "constraints_met": bool(m["pm"] >= 45.0 and not m["diverged"]),
+            "bound_warnings": list(warnings or [])}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         res = fracctl.tune(plant=plant, space=_space(plant, bounds), objective=obj,
                            budget=budget, progress=False, workers=args.workers)
         wall = time.perf_counter() - t0
-        rows.append(_row(name, plant, res.params, wall, budget))
+        rows.append(_row(name, plant, res.params, wall, budget, res.warnings))
     for r in rows:
         r["wall_ratio_to_one_evaluation"] = r["wall_s"] / one_eval
     g2row = next((r for r in rows if r["plant"] == "G2"), None)
@@ -95,17 +98,23 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"FO-PID tuning, ITAE with pm >= 45 deg (one evaluation of Podlubny's controller: "
           f"{1e3 * one_eval:.1f} ms)")
-    head = f"{'plant':<38} {'ITAE':>10} {'OS %':>7} {'PM':>7} {'GM dB':>7} {'wall':>7}  params"
+    head = (f"{'plant':<38} {'ITAE':>10} {'OS %':>7} {'PM':>7} {'GM dB':>7} {'e_ss':>8} "
+            f"{'met':>4} {'wall':>7}  params")
     print(head)
     for r in rows:
         params = ", ".join(f"{k}={v:.4g}" for k, v in r["params"].items())
         print(f"{r['plant']:<38} {r['itae']:10.4g} {r['overshoot_pct']:7.3g} {r['pm_deg']:7.3g} "
-              f"{r['gm_db']:7.3g} {r['wall_s']:6.1f}s  {params}"
-              + ("" if r["constraints_met"] or r["budget"] == 0 else "  (constraint broken)"))
+              f"{r['gm_db']:7.3g} {r['ss_error']:8.2g} {'yes' if r['constraints_met'] else 'NO':>4}"
+              f" {r['wall_s']:6.1f}s  {params}")
+        for w in r["bound_warnings"]:
+            print(f"{'':<40}WARNING {w}")
+    print("met: pm >= 45 deg and not diverged; e_ss: steady-state error of the unit step at "
+          "the horizon (Podlubny's controller has no integral action)")
     if g2row:
         print(f"G2: tuned ITAE / Podlubny's = {itae_ratio:.3g}; wall {g2row['wall_s']:.1f} s "
-              f"(target < 20 s) = {g2row['wall_ratio_to_one_evaluation']:.0f} evaluations")
-    return 0
+              f"(target < 20 s) = {g2row['wall_ratio_to_one_evaluation']:.0f} evaluations; "
+              f"every constraint met: {'yes' if g2row['constraints_met'] else 'NO'}")
+    return 0 if all(r["constraints_met"] for r in rows[1:]) else 1
 
 
 if __name__ == "__main__":

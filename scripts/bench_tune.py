@@ -1,14 +1,18 @@
 """Benchmark of ``fracctl tune``: the robust default against ``--nominal``, side by side.
 
-Both runs tune paper-sim2 with their default budgets and the same seed, and both are certified
-on the same fresh Monte-Carlo (200 samples of the scenario's +-10 % uncertainty, a seed the
-searches never saw) through the machinery of ``fracctl robust``.  Reported per run: wall time
-(optionally from an empty compile cache, ``--fresh-cache``, as on a first install), candidates
-and simulations run (the robust run simulates every accepted candidate on its plant set),
-the certified fractions diverged / chattering / saturated, q95 ITAE, and the ratios tuned/paper
-(nominal ITAE and certified q95 ITAE); then the robust run against the nominal one (wall-time
-ratio, simulation ratio).  Acceptance of the robust default: wall < 180 s, no diverged,
-chattering or saturated certification plant, q95 ITAE <= 0.5 x the paper's gains'.
+Both runs are the command itself (``fracctl tune [--nominal] --seed S --json``, each in its own
+process, so imports, compilation and worker start-up are timed as a user meets them), tune
+paper-sim2 with their default budgets and the same seed, and are certified on the same fresh
+Monte-Carlo (200 samples of the scenario's +-10 % uncertainty, a seed the searches never saw)
+through the machinery of ``fracctl robust``.  Reported per run: wall time (``--fresh-cache``:
+each run from its own empty compile cache, as on a first install) and its search /
+certification parts, candidates, candidates rejected before simulation, simulations in the
+search (the robust run simulates every accepted candidate on its plant set) and in the
+certification, the certified fractions diverged / chattering / saturated of the tuned and the
+paper gains, their q95 ITAE and the ratios tuned/paper (the search's own objective, and the
+certified q95 ITAE); then the robust run against the nominal one.  Acceptance of the robust
+default: wall < 180 s, no diverged, chattering or saturated certification plant, certified
+q95 ITAE <= 0.5 x the paper gains'.
 
     python scripts/bench_tune.py [--json] [--seed S] [--budget N] [--certify N] [--fresh-cache]
 """
@@ -19,60 +23,103 @@ import argparse
 import json
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-try:
-    import fracctl  # noqa: F401
-except ImportError:  # run from a checkout without installing
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
+ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {"wall_s": 180.0, "itae_q95_ratio": 0.5}
 
 
 def _run(mode: str, args: argparse.Namespace, root: Path) -> dict:
-    from fracctl.tuning.core import tune
-
-    if args.fresh_cache:
-        os.environ["FRACCTL_CACHE"] = str(root / f"cache-{mode}")
+    """One ``fracctl tune`` process; its tuning.json summarised."""
     out = root / mode
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    if args.fresh_cache:
+        env["FRACCTL_CACHE"] = str(root / f"cache-{mode}")
+    cmd = [sys.executable, "-m", "fracctl", "tune", "--seed", str(args.seed), "--out", str(out),
+           "--certify", str(args.certify), "--no-progress", "--no-figures", "--json"]
+    cmd += ["--nominal"] if mode == "nominal" else []
+    cmd += ["--budget", str(args.budget)] if args.budget is not None else []
     t0 = time.perf_counter()
-    res = tune("paper-sim2", budget=args.budget, seed=args.seed, out=out, progress=False,
-               nominal=mode == "nominal", certify=args.certify, figures=False)
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
-    cert = res.certification
-    c = res.counts
-    sims = c.get("plant_simulations", c["simulated"])
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr.strip()}")
+    res = json.loads(proc.stdout)
+    cert, c, t = res["certification"], res["counts"], res["timings"]
     return {
         "wall_s": wall,
+        "search_s": t.get("search_s"),
+        "certify_s": t.get("certify_s"),
         "budget": c["evaluated"],
         "rejected_before_simulation": c["rejected"],
-        "simulations": sims,
+        "simulations": c.get("plant_simulations", c["simulated"]),
         "certification_simulations": c.get("certification_simulations", 0),
-        "params": res.params,
-        "itae_ratio_nominal_plant": res.ratio,
+        "params": res["params"],
+        "objective_ratio": res["ratio"],
         "certified": cert["certified"],
         "fractions": {d: cert[d]["fractions"] for d in ("paper", "tuned")},
         "itae_q95": {d: cert[d]["metrics"]["itae"]["q95"] for d in ("paper", "tuned")},
         "itae_q95_ratio": cert["ratios"]["itae_q95"],
-        "binding": res.binding.get("name"),
-        "warnings": res.warnings,
-        "timings": res.timings,
+        "binding": (res.get("binding") or {}).get("name"),
+        "warnings": res.get("warnings", []),
     }
 
 
+def _print(report: dict) -> None:
+    rob, nom = report["runs"]["robust"], report["runs"]["nominal"]
+    load = report["load_average_at_start"]
+    print(f"fracctl tune paper-sim2, seed {report['seed']}, {report['cores']} cores, "
+          f"{'empty compile caches' if report['fresh_cache'] else 'warm compile cache'}, load "
+          f"{load[0]:.1f} at start, {report['load_average_at_end'][0]:.1f} at end")
+    rows = [
+        ("wall time of the command [s]", lambda r: f"{r['wall_s']:.1f}"),
+        ("  search [s]", lambda r: f"{r['search_s']:.1f}"),
+        ("  certification [s]", lambda r: f"{r['certify_s']:.1f}"),
+        ("candidates", lambda r: str(r["budget"])),
+        ("rejected before simulation", lambda r: str(r["rejected_before_simulation"])),
+        ("simulations in the search", lambda r: str(r["simulations"])),
+        ("certification simulations", lambda r: str(r["certification_simulations"])),
+        ("search objective tuned/paper (*)", lambda r: f"{r['objective_ratio']:.3g}"),
+        ("certified q95 ITAE, paper gains", lambda r: f"{r['itae_q95']['paper']:.4g}"),
+        ("certified q95 ITAE, tuned gains", lambda r: f"{r['itae_q95']['tuned']:.4g}"),
+        ("certified q95 ITAE tuned/paper", lambda r: f"{r['itae_q95_ratio']:.3g}"),
+    ]
+    for k in ("diverged", "chattering", "saturated"):
+        for d in ("paper", "tuned"):
+            rows.append((f"certified fraction {k} ({d})",
+                         lambda r, k=k, d=d: f"{r['fractions'][d][k]:.3f}"))
+    print(f"{'':<40}{'robust':>12}{'--nominal':>12}")
+    for label, cell in rows:
+        print(f"{label:<40}{cell(rob):>12}{cell(nom):>12}")
+    print("(*) robust: q95 ITAE over each candidate's plant set; --nominal: ITAE on the "
+          "nominal plant")
+    for name, r in (("robust", rob), ("--nominal", nom)):
+        p = ", ".join(f"{k} {v:.4g}" for k, v in r["params"].items())
+        print(f"{name}: {p}; binding: {r['binding']}")
+        for w in r["warnings"]:
+            print(f"  WARNING {w}")
+    ratio = report["robust_over_nominal"]
+    print(f"robust / nominal: wall time {ratio['wall_s']:.2f}x, simulations "
+          f"{ratio['simulations']:.2f}x")
+    print("targets met (robust):", ", ".join(f"{k}={v}" for k, v in report["met"].items()))
+
+
 def main(argv: list[str] | None = None) -> int:
+    sys.path.insert(0, str(ROOT))
     from fracctl.execution import default_workers
-    from fracctl.io import to_jsonable, write_json
+    from fracctl.io import to_jsonable
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--budget", type=int, default=None, help="both runs (default: each one's)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--certify", type=int, default=200)
     ap.add_argument("--fresh-cache", action="store_true",
-                    help="compile every binary inside each timed run (empty FRACCTL_CACHE)")
+                    help="each run from its own empty compile cache (FRACCTL_CACHE)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     if args.certify < 1:
@@ -80,7 +127,10 @@ def main(argv: list[str] | None = None) -> int:
 
     root = Path(tempfile.mkdtemp(prefix="bench_tune_"))
     load = os.getloadavg()
-    runs = {mode: _run(mode, args, root) for mode in ("robust", "nominal")}
+    try:
+        runs = {mode: _run(mode, args, root) for mode in ("robust", "nominal")}
+    finally:
+        shutil.rmtree(root, ignore_errors=True)
     rob, nom = runs["robust"], runs["nominal"]
     fr = rob["fractions"]["tuned"]
     report = {
@@ -100,32 +150,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(to_jsonable(report), indent=2))
     else:
-        rows = [
-            ("wall time [s]", "wall_s", ".1f"), ("candidates", "budget", "d"),
-            ("rejected before simulation", "rejected_before_simulation", "d"),
-            ("simulations in the search", "simulations", "d"),
-            ("certification simulations", "certification_simulations", "d"),
-            ("ITAE tuned/paper, nominal plant", "itae_ratio_nominal_plant", ".3g"),
-            ("q95 ITAE tuned/paper, certified", "itae_q95_ratio", ".3g"),
-        ]
-        print(f"fracctl tune paper-sim2, seed {args.seed}, {report['cores']} cores, load "
-              f"{load[0]:.1f} at start, {report['load_average_at_end'][0]:.1f} at end")
-        print(f"{'':<36}{'robust':>12}{'--nominal':>12}")
-        for label, key, spec in rows:
-            print(f"{label:<36}{format(rob[key], spec):>12}{format(nom[key], spec):>12}")
-        for k in ("diverged", "chattering", "saturated"):
-            print(f"{'certified fraction ' + k + ' (tuned)':<36}"
-                  f"{rob['fractions']['tuned'][k]:>12.3f}{nom['fractions']['tuned'][k]:>12.3f}")
-        print(f"{'certified fraction chattering (paper)':<36}"
-              f"{rob['fractions']['paper']['chattering']:>12.3f}"
-              f"{nom['fractions']['paper']['chattering']:>12.3f}")
-        print(f"{'binding constraint':<36}{rob['binding']!s:>12.12}{nom['binding']!s:>12.12}")
-        r = report["robust_over_nominal"]
-        print(f"robust / nominal: wall time {r['wall_s']:.2f}x, simulations "
-              f"{r['simulations']:.2f}x")
-        print("targets met (robust):", ", ".join(f"{k}={v}" for k, v in report["met"].items()))
-    write_json(root / "bench_tune.json", report)
-    shutil.rmtree(root, ignore_errors=True)
+        _print(report)
     return 0 if all(report["met"].values()) else 1
 
 

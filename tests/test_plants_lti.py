@@ -245,3 +245,28 @@ def test_an_impossible_plant_uncertainty_exits_1_saying_what_to_change(capsys, t
     assert main([*base, "--plant-uncertainty", "orders=150", "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err.strip()
     assert "orders=150" in err and "[0, 100)" in err and len(err.splitlines()) == 1
+
+
+def test_a_delay_range_is_certified_and_each_plant_meets_its_own_threshold(tmp_path):
+    # a delay range puts delayed plants (threshold: the relative distance 1e-3) into the box
+    # of an undelayed plant (threshold: the angle margin); the certification's samples carry
+    # the delay as a scalar (it used to break the study's JSON)
+    from fracctl.plants.lti_robust import LTIRobustGate
+    from fracctl.plants.lti_uncertain import LTIUncertainty
+
+    p = LTIPlant(G2, "pd-mu", uncertainty=LTIUncertainty(coefficients=0.05, delay=(0.1, 0.2)))
+    rep = LTIRobustGate(p, p.parameters())("k", {"kp": 2.0, "kd": 1.0, "mu": 0.9})
+    assert rep["closed loop"]["threshold"] == pytest.approx(0.1)
+    worst = rep["worst plant"]
+    expected = 1e-3 if worst["plant"].get("delay", 0.0) else 0.1
+    assert worst["threshold"] == pytest.approx(expected)
+    res = fracctl.tune(plant=p, budget=6, out=tmp_path, progress=False, certify=4,
+                       plant_samples=1, workers=1, figures=False)
+    cert = res.certification
+    assert cert["samples"] == 4 and cert["starting"] == "starting gains"
+    assert cert["itae_unit"] == "s^2"
+    delays = [s["parameters"]["delay"] for s in
+              fracctl.io.read_jsonl(tmp_path / "certification" / "tuned" / "samples.jsonl")
+              if "parameters" in s]
+    assert delays and all(0.1 <= d <= 0.2 for d in delays)
+    assert "certification (seed" in p.table(res)

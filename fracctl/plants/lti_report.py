@@ -48,7 +48,9 @@ def table(result: Any) -> str:
         rows.append([label, *[_fmt(row["metrics"].get(key)) for _, row in cols]])
     for test in comp["tuned"]["margins"]:
         rows.append([f"{test}: verdict", *[str(row["verdicts"].get(test)) for _, row in cols]])
-        rows.append([f"{test}: margin [rad]",
+        thr = comp["tuned"].get("thresholds", {}).get(test)
+        unit = "" if thr is None else f" (>= {thr:g})"  # an angle [rad], or with a delay a
+        rows.append([f"{test}: margin{unit}",  # relative distance: the threshold says which
                      *[_fmt(row["margins"].get(test), ".4f") for _, row in cols]])
     rows.append(["meets every constraint", *[_fmt(bool(row["feasible"])) for _, row in cols]])
     widths = [max(len(r[i]) for r in rows) for i in range(3)]
@@ -58,6 +60,14 @@ def table(result: Any) -> str:
                                for i, (c, w) in enumerate(zip(r, widths, strict=True))))
         if k == 0:
             lines.append("  ".join("-" * w for w in widths))
+    lines += [f"WARNING {w}" for w in result.warnings]
+    if result.binding:
+        b = result.binding
+        lines.append(f"binding constraint: {b['name']} = {b['value']:.4g} (limit {b['limit']:g})")
+    if result.certification is not None:
+        from ..tuning.certify import certification_table
+
+        lines += ["", certification_table(result.certification)]
     return "\n".join(lines)
 
 

@@ -84,10 +84,13 @@ class LTIRobustGate:
                 "h": float(self.plant.horizon / max(self.plant.samples - 1, 1))}
 
     def _margin(self, cand: Mapping[str, float], values: Mapping[str, float]) -> dict:
+        """The gate of one plant of the box, against that plant's own threshold (an angle
+        without delay, the relative distance 1e-3 with one: a delay range makes the box mix
+        both)."""
         from .lti_loop import loop_gate
 
         p = self.plant.with_parameters({**self.reference, **cand, **values})
-        return loop_gate(p.G, p.controller.transfer_function(), self.plant.threshold)
+        return loop_gate(p.G, p.controller.transfer_function(), p.threshold)
 
     def __call__(self, key: str, cand: Mapping[str, float]) -> dict[str, dict]:
         nominal = self._margin(cand, {})
@@ -95,25 +98,28 @@ class LTIRobustGate:
         if nominal["verdict"] != "stable" or not self.ranges:
             self.worst[key] = []
             return out
-        tried: list[tuple[float, dict]] = []
+        tried: list[tuple[float, dict, dict]] = []
         vertex: dict[str, float] = {}
         for name, (lo, hi) in self.ranges.items():
-            ends = [(self._margin(cand, {name: v})["margin"], {name: v}) for v in (lo, hi)]
-            worse = min(ends, key=lambda e: _value(e[0]))
-            vertex.update(worse[1])
+            ends = [(_slack(r), {name: v}, r) for v in (lo, hi)
+                    for r in (self._margin(cand, {name: v}),)]
+            vertex.update(min(ends, key=lambda e: e[0])[1])
             tried.extend(ends)
         rep = self._margin(cand, vertex)
-        tried.append((rep["margin"], vertex))
-        tried.sort(key=lambda e: _value(e[0]))
-        self.worst[key] = [dict(v) for _, v in tried]
-        worst_values = tried[0][1]
-        report = self._margin(cand, worst_values) if worst_values is not vertex else rep
+        tried.append((_slack(rep), vertex, rep))
+        tried.sort(key=lambda e: e[0])
+        self.worst[key] = [dict(v) for _, v, _ in tried]
+        _, worst_values, report = tried[0]
         values = {k: float(v) for k, v in worst_values.items()}
         out["worst plant"] = {**report, "plant": values,
                               "worst_vertex": {k: f"{v:.4g}" for k, v in values.items()}}
         return out
 
 
-def _value(x: Any) -> float:
-    v = float(x)
-    return v if np.isfinite(v) else -np.inf
+def _slack(report: Mapping[str, Any]) -> float:
+    """Relative slack ``margin / threshold - 1`` of a gate report (-inf when not finite), so
+    that angle margins and delay distances compare."""
+    v, thr = float(report["margin"]), float(report["threshold"])
+    if not np.isfinite(v):
+        return -np.inf
+    return v / thr - 1.0 if thr > 0 else v

@@ -85,6 +85,7 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
 
     entry: dict[str, Any] = {"samples": samples, "seed": seed,
                              "starting": starting_label(designs["paper"]),
+                             "itae_unit": _itae_unit(reference),
                              "uncertainty": results["tuned"].uncertainty.to_dict(),
                              "thresholds": results["tuned"].summary["thresholds"]}
     for name, res in results.items():
@@ -102,6 +103,15 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
                               and fr["failed"] == 0)
     entry["timings_s"] = {n: r.timings.get("total_s") for n, r in results.items()}
     return entry
+
+
+def _itae_unit(design: Any) -> str:
+    """Unit of the ITAE of a design: ``s^2`` for an FO plant's loop (unit step), the robot's
+    metric unit otherwise."""
+    from ..metrics import METRICS
+    from ..plants.lti import LTIPlant
+
+    return "s^2" if isinstance(design, LTIPlant) else METRICS["itae"].unit
 
 
 def _starting(entry: dict) -> tuple[str, str]:
@@ -162,7 +172,7 @@ def certification_figure(entry: dict) -> Any:
     ticks = FuncFormatter(lambda x, _pos: _log_tick(x, ax.get_xlim()))
     ax.xaxis.set_major_formatter(ticks)
     ax.xaxis.set_minor_formatter(ticks)
-    ax.set_xlabel("ITAE over the run [m s^2]")
+    ax.set_xlabel(f"ITAE over the run [{entry.get('itae_unit', 'm s^2 or rad s^2')}]")
     ax.set_ylabel("fraction of plants [-]")
     ax.set_title(f"certification: ITAE over {entry['samples']} fresh plants of the "
                  f"scenario's uncertainty\n(seed {entry['seed']}; dotted lines: q95)",

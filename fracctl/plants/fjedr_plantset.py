@@ -259,8 +259,9 @@ class LinearGate:
         return {k: m[k] - self.limits[k] for k in CRITERIA}
 
     # -- first-order sensitivities --------------------------------------------------------------
-    def _approx(self, jc: Any, plant: Any, inner: Any, outer: Any) -> dict[str, float]:
-        """Design margins of one joint on a perturbed plant, roots moved to first order."""
+    def _approx(self, jc: Any, plant: Any, inner: Any, outer: Any) -> tuple[dict, np.ndarray]:
+        """Design margins of one joint on a perturbed plant, roots moved to first order, and
+        the moved slow-loop roots (in the order of :func:`_slow_roots`)."""
         from .. import design
 
         builders = {
@@ -274,35 +275,52 @@ class LinearGate:
             if m.value.imag != 0 or m.value.real >= 0:
                 res["inner"].append(m.damping if m.value.imag != 0 else -1.0)
         w_fast = 0.5 * design.electromechanical_frequency(jc.plant)
+        moved = []
         for key, build in builders.items():
             lc = jc.loops[key]
-            s0 = np.array([m.value for m in lc.roots if m.value.imag != 0], dtype=complex)
+            s0 = _slow_roots(jc, key)
             if s0.size == 0:
                 continue
             new = build()
             ds = -(_values(new, s0) - _values(lc.polynomial, s0)) / _derivative(lc.polynomial, s0)
             s1 = s0 + ds
+            moved.append(s1)
             for z0, z1 in zip(s0, s1, strict=True):
                 zeta = float(-z1.real / abs(z1))
                 fast = key == "full" and abs(z0) >= w_fast
                 res["inner" if fast else "outer"].append(zeta)
-        return {k: min(v) for k, v in res.items()}
+        roots = np.concatenate(moved) if moved else np.zeros(0, complex)
+        return {k: min(v) for k, v in res.items()}, roots
 
     def sensitivities(self, scen: Any, nominal: list[tuple[Any, dict]]) -> np.ndarray:
         """``g[j, c, i]``: change of joint j's criterion c per unit of coordinate i (first
         order, from a step of a quarter half-width)."""
+        return self.first_order(scen, nominal)[0]
+
+    def first_order(self, scen: Any, nominal: list[tuple[Any, dict]]
+                    ) -> tuple[np.ndarray, list[RootModel]]:
+        """:meth:`sensitivities` and, per joint, the :class:`RootModel` of its slow-loop roots
+        (each root and the split frequency moved to first order in every coordinate)."""
+        from .. import design
+
         n_j, n_c = len(nominal), self.box.dim
         g = np.zeros((n_j, len(CRITERIA), n_c))
+        models = [RootModel.start(jc, n_c, self.limits) for jc, _ in nominal]
+        base = self.joint_plants(np.zeros(n_c))
         for i in range(n_c):
             u = np.zeros(n_c)
             u[i] = _SENS_STEP
             plants, kappas = self.joint_plants(u)
             inner, outer = self._gains(scen, kappas)
             for j, (jc, m0) in enumerate(nominal):
-                m1 = self._approx(jc, plants[j], inner[j], outer[j])
+                if plants[j] == base[0][j] and kappas[j] == base[1][j]:
+                    continue  # another joint's motor: this joint's loops do not move
+                m1, roots = self._approx(jc, plants[j], inner[j], outer[j])
                 for k, c in enumerate(CRITERIA):
                     g[j, k, i] = (m1[c] - m0[c]) / _SENS_STEP
-        return g
+                models[j].set_column(i, roots,
+                                     0.5 * design.electromechanical_frequency(plants[j]))
+        return g, models
 
     # -- the gate ---------------------------------------------------------------------------
     def vertices(self, g: np.ndarray) -> list[np.ndarray]:
@@ -334,8 +352,12 @@ class LinearGate:
         report = {"nominal": self._entry(nominal, None)}
         worst: list[tuple[float, np.ndarray, list]] = []
         if self._least(nominal) >= 0 and self.box.dim:
-            g = self.sensitivities(scen, nominal)
+            g, models = self.first_order(scen, nominal)
             for v in self.vertices(g):
+                checks = self.exact(scen, v)
+                worst.append((self._least(checks), v, checks))
+            worst.sort(key=lambda t: t[0])
+            for v in root_vertices(models, worst[0][1], [t[1] for t in worst]):
                 checks = self.exact(scen, v)
                 worst.append((self._least(checks), v, checks))
             worst.sort(key=lambda t: t[0])
@@ -375,6 +397,87 @@ class LinearGate:
                 entry["worst_vertex"] = {k: v for k, v in self.box.describe(vertices[0]).items()
                                          if v != "nominal"}
         return entry
+
+
+def _slow_roots(jc: Any, key: str) -> np.ndarray:
+    """The complex principal-sheet roots (Im > 0) of loop ``key`` of a joint check."""
+    return np.array([m.value for m in jc.loops[key].roots if m.value.imag != 0], dtype=complex)
+
+
+@dataclass
+class RootModel:
+    """First-order model of one joint's slow-loop roots over the box.
+
+    ``s0`` the roots (rigid, flexible, full loop), ``full`` which are full-loop roots (judged
+    by the inner-loop limit at or above the split frequency ``w0``, half the electromechanical
+    one), ``d[r, i]`` the move of root r per unit of coordinate i, ``dlw[i]`` that of
+    ``log w0``; ``limits`` the design check's two damping limits.
+    """
+
+    s0: np.ndarray
+    full: np.ndarray
+    w0: float
+    d: np.ndarray
+    dlw: np.ndarray
+    limits: dict
+
+    @classmethod
+    def start(cls, jc: Any, n_coords: int, limits: Mapping[str, float]) -> RootModel:
+        """The nominal roots of ``jc``; the derivatives are filled by :meth:`set_column`."""
+        from .. import design
+
+        parts = [(_slow_roots(jc, k), k == "full") for k in ("rigid", "flexible", "full")]
+        s0 = np.concatenate([p for p, _ in parts])
+        full = np.concatenate([np.full(p.size, f) for p, f in parts])
+        w0 = 0.5 * design.electromechanical_frequency(jc.plant)
+        return cls(s0, full, w0, np.zeros((s0.size, n_coords), complex), np.zeros(n_coords),
+                   dict(limits))
+
+    def set_column(self, i: int, moved: np.ndarray, w: float) -> None:
+        """Coordinate ``i`` moved by ``_SENS_STEP``: the roots went to ``moved``, the split
+        frequency to ``w``."""
+        self.d[:, i] = (moved - self.s0) / _SENS_STEP
+        self.dlw[i] = math.log(w / self.w0) / _SENS_STEP
+
+    def slack(self, v: np.ndarray) -> float:
+        """Least predicted slack (damping minus its limit) of the roots at vertex ``v``: a
+        full-loop root predicted below the split is judged by the slow-root limit, as the
+        exact check would."""
+        if self.s0.size == 0:
+            return math.inf
+        s = self.s0 + self.d @ v
+        fast = self.full & (np.abs(s) >= self.w0 * math.exp(float(self.dlw @ v)))
+        limit = np.where(fast, self.limits["inner"], self.limits["outer"])
+        return float(np.min(-s.real / np.abs(s) - limit))
+
+    def directions(self) -> list[np.ndarray]:
+        """Per root, the signs of the coordinates that lower its damping; per full-loop root,
+        those that lower its frequency relative to the split (0: no influence)."""
+        s = self.s0[:, None]
+        dz = (-(s.imag**2) * self.d.real + s.real * s.imag * self.d.imag) / np.abs(s) ** 3
+        out = [-np.sign(row) for row in dz]
+        dlog = (s.real * self.d.real + s.imag * self.d.imag) / np.abs(s) ** 2 - self.dlw
+        out += [-np.sign(row) for row, f in zip(dlog, self.full, strict=True) if f]
+        return out
+
+
+def root_vertices(models: Sequence[RootModel], base: np.ndarray, known: Sequence[np.ndarray],
+                  count: int = 3) -> list[np.ndarray]:
+    """The ``count`` vertices predicted worst by the per-root model (:class:`RootModel`),
+    besides ``known``: for every root of every joint, the vertex that lowers its damping,
+    and for every full-loop root the one that pushes it below the split frequency, where
+    the stricter slow-root limit judges it; coordinates a root does not see keep their value
+    in ``base`` (the worst vertex so far)."""
+    cands: list[tuple[float, np.ndarray]] = []
+    for model in models:
+        for signs in model.directions():
+            v = np.where(signs != 0, signs, base)
+            if any(np.array_equal(v, w) for w in known) or \
+                    any(np.array_equal(v, w) for _, w in cands):
+                continue
+            cands.append((min(m.slack(v) for m in models), v))
+    cands.sort(key=lambda t: t[0])
+    return [v for _, v in cands[:count]]
 
 
 #: Motor parameters of the box (the inner loop's coordinates).

@@ -167,8 +167,7 @@ def certification_figure(entry: dict) -> Any:
                       f"diverged {fr['diverged']:.0%}")
         ax.axvline(q95, color=colour, ls=":", lw=1)
     ax.set_xscale("log")
-    # plain numbers; between decades only 2 and 5 (and those only over at most 3 decades),
-    # so that no two labels overlap
+    # plain numbers, between decades only as many as fit (:func:`_log_tick`): no overlap
     ticks = FuncFormatter(lambda x, _pos: _log_tick(x, ax.get_xlim()))
     ax.xaxis.set_major_formatter(ticks)
     ax.xaxis.set_minor_formatter(ticks)
@@ -184,15 +183,15 @@ def certification_figure(entry: dict) -> Any:
 
 
 def _log_tick(x: float, limits: tuple[float, float]) -> str:
-    """Label of a log-axis tick at ``x``: every decade, and 2 and 5 of a decade when the axis
-    spans at most 3 decades; '' otherwise."""
+    """Label of a log-axis tick at ``x``: every decade; also 2, 3, 5 and 7 of a decade when
+    the axis spans at most 1.2 decades, 2 and 5 up to 3 decades; '' otherwise."""
     if not (x > 0 and math.isfinite(x)):
         return ""
     exponent = math.floor(math.log10(x) + 1e-9)
     mantissa = round(x / 10.0**exponent, 6)
     lo, hi = (max(v, 1e-300) for v in limits)
-    narrow = abs(math.log10(hi / lo)) <= 3.0
-    if mantissa == 1.0 or (narrow and mantissa in (2.0, 5.0)):
-        return f"{x:.6g}"
-    return ""
+    span = abs(math.log10(hi / lo))
+    shown = (1.0, 2.0, 3.0, 5.0, 7.0) if span <= 1.2 else (1.0, 2.0, 5.0) if span <= 3 \
+        else (1.0,)
+    return f"{x:.6g}" if mantissa in shown else ""
 

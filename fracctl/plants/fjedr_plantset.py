@@ -9,12 +9,12 @@ check hold on every plant of the box?", with the same criteria as ``fracctl chec
 (:func:`fracctl.design.check_joint` with the sampled hold): per joint, the least damping of
 the slow loop roots (rigid, flexible, full loop) against ``min_damping`` and of the inner-loop
 modes (q frozen, and the full loop's electromechanical roots) against ``inner_min_damping``.
-The worst plants are found in three cheap steps: (1) sensitivities -- every coordinate moved
-by a quarter of its half-width, the roots moved to first order (``ds = -dP(s)/P'(s)``, no
-root finding); (2) the vertex of the box that the first-order model predicts worst for each
-joint and each criterion, checked exactly; (3) a local search that flips, one at a time, the
-coordinates whose sensitivity is weakest (where the sign is least certain), kept when exactly
-worse.  A candidate fails when the nominal plant or any of these plants fails the check.
+The worst plants are found cheaply: (1) sensitivities -- every coordinate moved by a quarter
+of its half-width, the roots moved to first order (``ds = -dP(s)/P'(s)``, no root finding);
+(2) the vertex predicted worst for each joint and criterion, and (3) the three vertices a
+per-root model (:class:`RootModel`: a full-loop root crossing the split frequency changes its
+limit) predicts worst, checked exactly; (4) a local search flipping the weakest coordinates.
+A candidate fails when the nominal plant or any of these plants fails the check.
 """
 
 from __future__ import annotations
@@ -352,30 +352,42 @@ class LinearGate:
         report = {"nominal": self._entry(nominal, None)}
         worst: list[tuple[float, np.ndarray, list]] = []
         if self._least(nominal) >= 0 and self.box.dim:
-            g, models = self.first_order(scen, nominal)
-            for v in self.vertices(g):
-                checks = self.exact(scen, v)
-                worst.append((self._least(checks), v, checks))
-            worst.sort(key=lambda t: t[0])
-            for v in root_vertices(models, worst[0][1], [t[1] for t in worst]):
-                checks = self.exact(scen, v)
-                worst.append((self._least(checks), v, checks))
-            worst.sort(key=lambda t: t[0])
-            base = worst[0][1]
-            strength = np.abs(g).max(axis=(0, 1))
-            for i in np.argsort(strength)[:_FLIPS]:
-                if strength[i] == 0:
-                    continue
-                v = base.copy()
-                v[i] = -v[i]
-                checks = self.exact(scen, v)
-                if self._least(checks) < worst[0][0]:
-                    worst.insert(0, (self._least(checks), v, checks))
+            worst = self._worst_plants(scen, nominal)
         set_checks = [nominal] + [t[2] for t in worst]
         report["plant set"] = self._entry([c for checks in set_checks for c in checks],
                                           [t[1] for t in worst])
         self.worst[key] = [self.box.plant(t[1], others=1.0) for t in worst]
         return report
+
+    def _worst_plants(self, scen: Any, nominal: list[tuple[Any, dict]]
+                      ) -> list[tuple[float, np.ndarray, list]]:
+        """``[(least slack, vertex, checks)]`` of the plants steps (2)-(4) of the module
+        docstring check exactly, worst first; a step that finds a failing plant ends the
+        search (the candidate is rejected whatever the later steps would find)."""
+        g, models = self.first_order(scen, nominal)
+        worst: list[tuple[float, np.ndarray, list]] = []
+
+        def check(v: np.ndarray) -> None:
+            checks = self.exact(scen, v)
+            worst.append((self._least(checks), v, checks))
+            worst.sort(key=lambda t: t[0])
+
+        for v in self.vertices(g):
+            check(v)
+        if worst[0][0] < 0:
+            return worst
+        for v in root_vertices(models, worst[0][1], [t[1] for t in worst]):
+            check(v)
+        if worst[0][0] < 0:
+            return worst
+        base = worst[0][1]
+        strength = np.abs(g).max(axis=(0, 1))
+        for i in np.argsort(strength)[:_FLIPS]:
+            if strength[i] != 0:
+                v = base.copy()
+                v[i] = -v[i]
+                check(v)
+        return worst
 
     def _least(self, checks: list[tuple[Any, dict]]) -> float:
         return min(min(self._slack(m).values()) for _, m in checks)

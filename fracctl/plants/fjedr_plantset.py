@@ -39,6 +39,8 @@ LINEAR_PREFIXES: tuple[str, ...] = ("links.", "motors.")
 CRITERIA: tuple[str, ...] = ("outer", "inner")
 _SENS_STEP = 0.25  # sensitivity step, in half-widths of a coordinate
 _FLIPS = 2  # coordinates flipped by the local search
+#: vertices of the per-root model checked exactly (its predicted worst)
+_ROOT_VERTICES = 3
 
 
 @dataclass(frozen=True)
@@ -474,7 +476,7 @@ class RootModel:
 
 
 def root_vertices(models: Sequence[RootModel], base: np.ndarray, known: Sequence[np.ndarray],
-                  count: int = 3) -> list[np.ndarray]:
+                  count: int = _ROOT_VERTICES) -> list[np.ndarray]:
     """The ``count`` vertices predicted worst by the per-root model (:class:`RootModel`),
     besides ``known``: for every root of every joint, the vertex that lowers its damping,
     and for every full-loop root the one that pushes it below the split frequency, where

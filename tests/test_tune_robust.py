@@ -127,33 +127,6 @@ def test_the_gate_finds_plants_worse_than_random_sampling():
     assert least < min(c["value"] - c["threshold"] for c in rep["nominal"]["criteria"])
 
 
-def test_the_gate_follows_each_root_across_the_split_frequency():
-    # a design (seed 1 of a run before the per-root model) whose joint-2 full-loop root sits
-    # above half the electromechanical frequency on the nominal plant (judged by the inner
-    # limit 0.1) and, on 43 of 128 random vertices of the box, below it with damping < 0.4:
-    # the per-criterion vertices missed it, the per-root model finds such a vertex
-    from fracctl.plants.fjedr_plantset import RootModel
-
-    gate = _gate(_scenario())
-    cand = {"kd": 113.3, "kp": 634.3, "ki": 10160.0, "gamma": 0.8839, "R_hat_frac": 0.323,
-            "kb_hat_frac": 0.608}
-    rep = gate("k", cand)
-    assert all(c["value"] >= c["threshold"] for c in rep["nominal"]["criteria"])
-    outer = rep["plant set"]["criteria"][0]
-    assert outer["name"] == "outer damping" and outer["value"] < 0.4 and outer["joint"] == 2
-    scen = gate.apply(cand)
-    v = np.array([{"lo": -1.0, "hi": 1.0}.get(rep["plant set"]["worst_vertex"].get(c.label),
-                                             0.0) for c in gate.box.coordinates])
-    jc = gate.exact(scen, v)[1][0]
-    w = 0.5 * design.electromechanical_frequency(jc.plant)
-    low = [r for r in jc.loops["full"].roots if r.value.imag and r.damping < 0.4]
-    assert low and all(r.natural_frequency < w for r in low) and not jc.passed
-    # the model's prediction at that vertex is a root below the split, too
-    nominal = gate.exact(scen, np.zeros(gate.box.dim))
-    models = gate.first_order(scen, nominal)[1]
-    assert isinstance(models[1], RootModel) and models[1].slack(v) < 0
-
-
 def test_a_vertex_unstable_candidate_is_rejected_before_any_simulation(tmp_path):
     # R +-20 %: with R_hat = 0.8 R_nom the nominal inner loop is damped (0.18) but the plant
     # R = 0.8 R_nom has R_hat/R = 1 (an unstable electromechanical mode)

@@ -9,12 +9,13 @@ check hold on every plant of the box?", with the same criteria as ``fracctl chec
 (:func:`fracctl.design.check_joint` with the sampled hold): per joint, the least damping of
 the slow loop roots (rigid, flexible, full loop) against ``min_damping`` and of the inner-loop
 modes (q frozen, and the full loop's electromechanical roots) against ``inner_min_damping``.
-The worst plants are found cheaply: (1) sensitivities -- every coordinate moved by a quarter
-of its half-width, the roots moved to first order (``ds = -dP(s)/P'(s)``, no root finding);
-(2) the vertex predicted worst for each joint and criterion, and (3) the three vertices a
-per-root model (:class:`RootModel`: a full-loop root crossing the split frequency changes its
-limit) predicts worst, checked exactly; (4) a local search flipping the weakest coordinates.
-A candidate fails when the nominal plant or any of these plants fails the check.
+The worst plants are found in three cheap steps: (1) sensitivities -- every coordinate moved
+by a quarter of its half-width, the roots moved to first order (``ds = -dP(s)/P'(s)``, no
+root finding); (2) the vertex of the box that the first-order model predicts worst for each
+joint and each criterion, checked exactly; (3) a local search that flips, one at a time, the
+coordinates whose sensitivity is weakest (where the sign is least certain), kept when exactly
+worse (skipped when a vertex of (2) already fails).  A candidate fails when the nominal plant
+or any of these plants fails the check.
 """
 
 from __future__ import annotations
@@ -39,8 +40,6 @@ LINEAR_PREFIXES: tuple[str, ...] = ("links.", "motors.")
 CRITERIA: tuple[str, ...] = ("outer", "inner")
 _SENS_STEP = 0.25  # sensitivity step, in half-widths of a coordinate
 _FLIPS = 2  # coordinates flipped by the local search
-#: vertices of the per-root model checked exactly (its predicted worst)
-_ROOT_VERTICES = 3
 
 
 @dataclass(frozen=True)
@@ -261,9 +260,8 @@ class LinearGate:
         return {k: m[k] - self.limits[k] for k in CRITERIA}
 
     # -- first-order sensitivities --------------------------------------------------------------
-    def _approx(self, jc: Any, plant: Any, inner: Any, outer: Any) -> tuple[dict, np.ndarray]:
-        """Design margins of one joint on a perturbed plant, roots moved to first order, and
-        the moved slow-loop roots (in the order of :func:`_slow_roots`)."""
+    def _approx(self, jc: Any, plant: Any, inner: Any, outer: Any) -> dict[str, float]:
+        """Design margins of one joint on a perturbed plant, roots moved to first order."""
         from .. import design
 
         builders = {
@@ -277,37 +275,25 @@ class LinearGate:
             if m.value.imag != 0 or m.value.real >= 0:
                 res["inner"].append(m.damping if m.value.imag != 0 else -1.0)
         w_fast = 0.5 * design.electromechanical_frequency(jc.plant)
-        moved = []
         for key, build in builders.items():
             lc = jc.loops[key]
-            s0 = _slow_roots(jc, key)
+            s0 = np.array([m.value for m in lc.roots if m.value.imag != 0], dtype=complex)
             if s0.size == 0:
                 continue
             new = build()
             ds = -(_values(new, s0) - _values(lc.polynomial, s0)) / _derivative(lc.polynomial, s0)
             s1 = s0 + ds
-            moved.append(s1)
             for z0, z1 in zip(s0, s1, strict=True):
                 zeta = float(-z1.real / abs(z1))
                 fast = key == "full" and abs(z0) >= w_fast
                 res["inner" if fast else "outer"].append(zeta)
-        roots = np.concatenate(moved) if moved else np.zeros(0, complex)
-        return {k: min(v) for k, v in res.items()}, roots
+        return {k: min(v) for k, v in res.items()}
 
     def sensitivities(self, scen: Any, nominal: list[tuple[Any, dict]]) -> np.ndarray:
         """``g[j, c, i]``: change of joint j's criterion c per unit of coordinate i (first
         order, from a step of a quarter half-width)."""
-        return self.first_order(scen, nominal)[0]
-
-    def first_order(self, scen: Any, nominal: list[tuple[Any, dict]]
-                    ) -> tuple[np.ndarray, list[RootModel]]:
-        """:meth:`sensitivities` and, per joint, the :class:`RootModel` of its slow-loop roots
-        (each root and the split frequency moved to first order in every coordinate)."""
-        from .. import design
-
         n_j, n_c = len(nominal), self.box.dim
         g = np.zeros((n_j, len(CRITERIA), n_c))
-        models = [RootModel.start(jc, n_c, self.limits) for jc, _ in nominal]
         base = self.joint_plants(np.zeros(n_c))
         for i in range(n_c):
             u = np.zeros(n_c)
@@ -317,12 +303,10 @@ class LinearGate:
             for j, (jc, m0) in enumerate(nominal):
                 if plants[j] == base[0][j] and kappas[j] == base[1][j]:
                     continue  # another joint's motor: this joint's loops do not move
-                m1, roots = self._approx(jc, plants[j], inner[j], outer[j])
+                m1 = self._approx(jc, plants[j], inner[j], outer[j])
                 for k, c in enumerate(CRITERIA):
                     g[j, k, i] = (m1[c] - m0[c]) / _SENS_STEP
-                models[j].set_column(i, roots,
-                                     0.5 * design.electromechanical_frequency(plants[j]))
-        return g, models
+        return g
 
     # -- the gate ---------------------------------------------------------------------------
     def vertices(self, g: np.ndarray) -> list[np.ndarray]:
@@ -363,32 +347,27 @@ class LinearGate:
 
     def _worst_plants(self, scen: Any, nominal: list[tuple[Any, dict]]
                       ) -> list[tuple[float, np.ndarray, list]]:
-        """``[(least slack, vertex, checks)]`` of the plants steps (2)-(4) of the module
-        docstring check exactly, worst first; a step that finds a failing plant ends the
-        search (the candidate is rejected whatever the later steps would find)."""
-        g, models = self.first_order(scen, nominal)
+        """``[(least slack, vertex, checks)]`` of the plants steps (2) and (3) of the module
+        docstring check exactly, worst first; when a predicted vertex fails, the local search
+        is skipped (the candidate is rejected whatever it would find)."""
+        g = self.sensitivities(scen, nominal)
         worst: list[tuple[float, np.ndarray, list]] = []
-
-        def check(v: np.ndarray) -> None:
+        for v in self.vertices(g):
             checks = self.exact(scen, v)
             worst.append((self._least(checks), v, checks))
-            worst.sort(key=lambda t: t[0])
-
-        for v in self.vertices(g):
-            check(v)
-        if worst[0][0] < 0:
-            return worst
-        for v in root_vertices(models, worst[0][1], [t[1] for t in worst]):
-            check(v)
+        worst.sort(key=lambda t: t[0])
         if worst[0][0] < 0:
             return worst
         base = worst[0][1]
         strength = np.abs(g).max(axis=(0, 1))
         for i in np.argsort(strength)[:_FLIPS]:
-            if strength[i] != 0:
-                v = base.copy()
-                v[i] = -v[i]
-                check(v)
+            if strength[i] == 0:
+                continue
+            v = base.copy()
+            v[i] = -v[i]
+            checks = self.exact(scen, v)
+            if self._least(checks) < worst[0][0]:
+                worst.insert(0, (self._least(checks), v, checks))
         return worst
 
     def _least(self, checks: list[tuple[Any, dict]]) -> float:
@@ -411,87 +390,6 @@ class LinearGate:
                 entry["worst_vertex"] = {k: v for k, v in self.box.describe(vertices[0]).items()
                                          if v != "nominal"}
         return entry
-
-
-def _slow_roots(jc: Any, key: str) -> np.ndarray:
-    """The complex principal-sheet roots (Im > 0) of loop ``key`` of a joint check."""
-    return np.array([m.value for m in jc.loops[key].roots if m.value.imag != 0], dtype=complex)
-
-
-@dataclass
-class RootModel:
-    """First-order model of one joint's slow-loop roots over the box.
-
-    ``s0`` the roots (rigid, flexible, full loop), ``full`` which are full-loop roots (judged
-    by the inner-loop limit at or above the split frequency ``w0``, half the electromechanical
-    one), ``d[r, i]`` the move of root r per unit of coordinate i, ``dlw[i]`` that of
-    ``log w0``; ``limits`` the design check's two damping limits.
-    """
-
-    s0: np.ndarray
-    full: np.ndarray
-    w0: float
-    d: np.ndarray
-    dlw: np.ndarray
-    limits: dict
-
-    @classmethod
-    def start(cls, jc: Any, n_coords: int, limits: Mapping[str, float]) -> RootModel:
-        """The nominal roots of ``jc``; the derivatives are filled by :meth:`set_column`."""
-        from .. import design
-
-        parts = [(_slow_roots(jc, k), k == "full") for k in ("rigid", "flexible", "full")]
-        s0 = np.concatenate([p for p, _ in parts])
-        full = np.concatenate([np.full(p.size, f) for p, f in parts])
-        w0 = 0.5 * design.electromechanical_frequency(jc.plant)
-        return cls(s0, full, w0, np.zeros((s0.size, n_coords), complex), np.zeros(n_coords),
-                   dict(limits))
-
-    def set_column(self, i: int, moved: np.ndarray, w: float) -> None:
-        """Coordinate ``i`` moved by ``_SENS_STEP``: the roots went to ``moved``, the split
-        frequency to ``w``."""
-        self.d[:, i] = (moved - self.s0) / _SENS_STEP
-        self.dlw[i] = math.log(w / self.w0) / _SENS_STEP
-
-    def slack(self, v: np.ndarray) -> float:
-        """Least predicted slack (damping minus its limit) of the roots at vertex ``v``: a
-        full-loop root predicted below the split is judged by the slow-root limit, as the
-        exact check would."""
-        if self.s0.size == 0:
-            return math.inf
-        s = self.s0 + self.d @ v
-        fast = self.full & (np.abs(s) >= self.w0 * math.exp(float(self.dlw @ v)))
-        limit = np.where(fast, self.limits["inner"], self.limits["outer"])
-        return float(np.min(-s.real / np.abs(s) - limit))
-
-    def directions(self) -> list[np.ndarray]:
-        """Per root, the signs of the coordinates that lower its damping; per full-loop root,
-        those that lower its frequency relative to the split (0: no influence)."""
-        s = self.s0[:, None]
-        dz = (-(s.imag**2) * self.d.real + s.real * s.imag * self.d.imag) / np.abs(s) ** 3
-        out = [-np.sign(row) for row in dz]
-        dlog = (s.real * self.d.real + s.imag * self.d.imag) / np.abs(s) ** 2 - self.dlw
-        out += [-np.sign(row) for row, f in zip(dlog, self.full, strict=True) if f]
-        return out
-
-
-def root_vertices(models: Sequence[RootModel], base: np.ndarray, known: Sequence[np.ndarray],
-                  count: int = _ROOT_VERTICES) -> list[np.ndarray]:
-    """The ``count`` vertices predicted worst by the per-root model (:class:`RootModel`),
-    besides ``known``: for every root of every joint, the vertex that lowers its damping,
-    and for every full-loop root the one that pushes it below the split frequency, where
-    the stricter slow-root limit judges it; coordinates a root does not see keep their value
-    in ``base`` (the worst vertex so far)."""
-    cands: list[tuple[float, np.ndarray]] = []
-    for model in models:
-        for signs in model.directions():
-            v = np.where(signs != 0, signs, base)
-            if any(np.array_equal(v, w) for w in known) or \
-                    any(np.array_equal(v, w) for _, w in cands):
-                continue
-            cands.append((min(m.slack(v) for m in models), v))
-    cands.sort(key=lambda t: t[0])
-    return [v for _, v in cands[:count]]
 
 
 #: Motor parameters of the box (the inner loop's coordinates).

@@ -384,13 +384,14 @@ def test_certification_names_the_starting_design_and_its_ticks_never_overlap():
         legend = [t.get_text() for t in certification_figure(entry).axes[0].get_legend()
                   .get_texts()]
         assert legend[0].startswith(f"{starting}: q95")
-    for lo, hi in ((0.02, 0.05), (0.022, 0.45), (1e-5, 3.0)):  # under 1, 1.3 and 5.5 decades
+    for lo, hi in ((0.02, 0.05), (0.11, 0.46), (0.043, 0.45), (0.022, 0.45), (1e-5, 3.0)):
         entry = _cert_entry("paper gains", np.geomspace(hi / 2, hi, 40),
                             np.geomspace(lo, 2 * lo, 40))
         fig = certification_figure(entry)
         assert plotting.figure_problems(fig) == []
         n, overlaps = _overlapping_tick_labels(fig.axes[0])
-        assert n >= 2 and overlaps == []
+        assert overlaps == []
+        assert n >= (4 if np.log10(hi / lo) < 1.2 else 2)  # a narrow axis gets more labels
 
 
 def test_the_history_figure_names_the_robust_objective():

@@ -149,7 +149,7 @@ def certification_table(entry: dict) -> str:
 def certification_figure(entry: dict) -> Any:
     """Empirical CDFs of the ITAE of both designs over the certification plants."""
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import FuncFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     names = {"paper": _starting(entry)[1], "tuned": "tuned gains"}
@@ -167,7 +167,13 @@ def certification_figure(entry: dict) -> Any:
                       f"diverged {fr['diverged']:.0%}")
         ax.axvline(q95, color=colour, ls=":", lw=1)
     ax.set_xscale("log")
-    # plain numbers, between decades only as many as fit (:func:`_log_tick`): no overlap
+    # plain numbers, between decades only as many as fit (:func:`_log_tick`): no overlap; an
+    # axis of at most 1.2 decades gets ticks at 1.2, 1.5, 2, 3, 4, 5 and 7 of a decade
+    lo, hi = ax.get_xlim()
+    if lo > 0 and math.log10(hi / lo) <= 1.2:
+        subs = [m for m in _fine(math.log10(hi / lo)) if m != 1.0]
+        ax.xaxis.set_minor_locator(LogLocator(base=10.0, subs=subs, numticks=100))
+        ax.tick_params(axis="x", which="minor", length=3.5)  # labels level with the decades
     ticks = FuncFormatter(lambda x, _pos: _log_tick(x, ax.get_xlim()))
     ax.xaxis.set_major_formatter(ticks)
     ax.xaxis.set_minor_formatter(ticks)
@@ -182,8 +188,15 @@ def certification_figure(entry: dict) -> Any:
     return fig
 
 
+def _fine(span: float) -> tuple[float, ...]:
+    """Ticks (and labels) of a certification axis of at most 1.2 decades, in multiples of a
+    decade (1.2 only up to 0.8 decades, where it has room)."""
+    return (1.0, 1.2, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0) if span <= 0.8 else \
+        (1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 7.0)
+
+
 def _log_tick(x: float, limits: tuple[float, float]) -> str:
-    """Label of a log-axis tick at ``x``: every decade; also 2, 3, 5 and 7 of a decade when
+    """Label of a log-axis tick at ``x``: every decade; also the multiples of :func:`_fine` when
     the axis spans at most 1.2 decades, 2 and 5 up to 3 decades; '' otherwise."""
     if not (x > 0 and math.isfinite(x)):
         return ""
@@ -191,7 +204,6 @@ def _log_tick(x: float, limits: tuple[float, float]) -> str:
     mantissa = round(x / 10.0**exponent, 6)
     lo, hi = (max(v, 1e-300) for v in limits)
     span = abs(math.log10(hi / lo))
-    shown = (1.0, 2.0, 3.0, 5.0, 7.0) if span <= 1.2 else (1.0, 2.0, 5.0) if span <= 3 \
-        else (1.0,)
+    shown = _fine(span) if span <= 1.2 else (1.0, 2.0, 5.0) if span <= 3 else (1.0,)
     return f"{x:.6g}" if mantissa in shown else ""
 

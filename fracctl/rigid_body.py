@@ -44,11 +44,12 @@ def rpy_matrix(rpy) -> np.ndarray:
     )
 
 
-def axis_rotation(axis, angle):
-    """Rodrigues' rotation by ``angle`` about the unit ``axis`` (numbers), CasADi 3 x 3."""
+def axis_rotation(axis, angle, cs=None):
+    """Rodrigues' rotation by ``angle`` about the unit ``axis`` (numbers), CasADi 3 x 3
+    (``cs``: the angle's ``(cos, sin)`` when the caller has them)."""
     a = np.asarray(axis, dtype=float)
     skew = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-    c, s = ca.cos(angle), ca.sin(angle)
+    c, s = (ca.cos(angle), ca.sin(angle)) if cs is None else cs
     return ca.DM(np.eye(3)) * c + ca.DM(skew) * s + ca.DM(np.outer(a, a)) * (1 - c)
 
 
@@ -132,19 +133,22 @@ def _cross(a, b):
     )
 
 
-def _joint_rotations(chain: Chain, q) -> list:
-    """Rotation of each body frame in its parent's frame: ``R_joint Rot(axis, q_i)``."""
-    return [ca.mtimes(ca.DM(b.R), axis_rotation(b.axis, q[i])) for i, b in enumerate(chain.bodies)]
+def _joint_rotations(chain: Chain, q, trig=None) -> list:
+    """Rotation of each body frame in its parent's frame: ``R_joint Rot(axis, q_i)``
+    (``trig``: the joint angles' ``(cos, sin)``, else computed from ``q``)."""
+    return [ca.mtimes(ca.DM(b.R), axis_rotation(b.axis, None if trig else q[i],
+                                                trig[i] if trig else None))
+            for i, b in enumerate(chain.bodies)]
 
 
-def rnea(chain: Chain, q, qd, qdd, *, gravity: bool = True):
+def rnea(chain: Chain, q, qd, qdd, *, gravity: bool = True, trig=None):
     """Joint torques ``tau = D(q) q_ddot + C(q, q_dot) q_dot + g(q)`` (eq 6), CasADi (n, 1).
 
     Recursive Newton-Euler in body coordinates; gravity enters as an upward acceleration of
     the base (``gravity=False`` leaves it out).
     """
     n = chain.n
-    rots = _joint_rotations(chain, q)
+    rots = _joint_rotations(chain, q, trig)
     g0 = -np.asarray(chain.gravity, dtype=float) if gravity else np.zeros(3)
     zero = ca.DM.zeros(3, 1)
     w, wd, a = [], [], []  # angular velocity, angular and linear acceleration (body frames)
@@ -180,16 +184,20 @@ def rnea(chain: Chain, q, qd, qdd, *, gravity: bool = True):
     return ca.vertcat(*[ca.dot(ca.DM(b.axis), tau_n[i]) for i, b in enumerate(chain.bodies)])
 
 
-def rigid_terms(chain: Chain, q, qd):
-    """``(D(q), C(q, q_dot) q_dot, g(q))`` of eq (6) as CasADi expressions of ``q, q_dot``."""
+def rigid_terms(chain: Chain, q, qd, trig=None):
+    """``(D(q), C(q, q_dot) q_dot, g(q))`` of eq (6) as CasADi expressions of ``q, q_dot``
+    (``trig``: the joint angles' ``(cos, sin)``, when the caller has them)."""
     n = chain.n
-    qs, qds, qdds = ca.SX.sym("q", n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
-    tau = rnea(chain, qs, ca.DM.zeros(n), qdds, gravity=False)
+    cs, qds, qdds = ca.SX.sym("cs", 2 * n), ca.SX.sym("qd", n), ca.SX.sym("qdd", n)
+    tr = [(cs[2 * i], cs[2 * i + 1]) for i in range(n)]
+    tau = rnea(chain, None, ca.DM.zeros(n), qdds, gravity=False, trig=tr)
     D = ca.jacobian(tau, qdds)
-    Cqd = rnea(chain, qs, qds, ca.DM.zeros(n), gravity=False)
-    g = rnea(chain, qs, ca.DM.zeros(n), ca.DM.zeros(n))
-    f = ca.Function("rigid_terms", [qs, qds], [D, Cqd, g])
-    return f(q, qd)
+    Cqd = rnea(chain, None, qds, ca.DM.zeros(n), gravity=False, trig=tr)
+    g = rnea(chain, None, ca.DM.zeros(n), ca.DM.zeros(n), trig=tr)
+    f = ca.Function("rigid_terms", [cs, qds], [D, Cqd, g])
+    if trig is None:
+        trig = [(ca.cos(q[i]), ca.sin(q[i])) for i in range(n)]
+    return f(ca.vertcat(*[v for pair in trig for v in pair]), qd)
 
 
 def _poses(chain: Chain, q) -> list:

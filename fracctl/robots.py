@@ -285,14 +285,14 @@ def rigid_terms(links, q, qd, *, closed_form: bool = True, trig=None):
         For n = 2 use the closed forms of eq (52) (default); otherwise (or for n != 2) the
         generic Lagrangian of a planar serial arm.
     trig : sequence of (cos q_i, sin q_i), optional
-        The joint angles' cosines and sines, when the caller has them (the closed forms use
-        them instead of computing their own); ignored by the other forms.
+        The joint angles' cosines and sines, when the caller has them (the closed forms and a
+        URDF arm use them instead of computing their own); ignored by the generic Lagrangian.
     """
     n = links.n if isinstance(links, URDFArm) else len(links.mass)
     _check_len("q", q, n)
     _check_len("q_dot", qd, n)
     if isinstance(links, URDFArm):
-        return links.rigid_terms(q, qd)
+        return links.rigid_terms(q, qd, trig)
     if closed_form and n == 2:
         return _two_link(links, q, qd, trig)
     return _lagrangian_terms(links, q, qd)
@@ -402,12 +402,44 @@ def state_derivative(robot, x, u, phi=None, *, closed_form: bool = True, trig=No
             (D[0, 0] * rhs[1] - D[1, 0] * rhs[0]) / det,
         )
     else:
-        qdd = ca.solve(D, rhs)
+        qdd = _spd_solve(D, rhs)
     vec = lambda name: ca.vertcat(*[getattr(mot, name)[i] for i in range(n)])  # noqa: E731
     thdd = (-vec("B_m") * thd - r * spring + vec("k_m") * cur) * reciprocal(vec("J_m"))
     dist = 0 if phi is None else phi
     curd = (u - dist - vec("R") * cur - vec("k_b") * thd) * reciprocal(vec("L"))
     return ca.vertcat(qd, qdd, thd, thdd, curd)
+
+
+def _spd_solve(A, b):
+    """``A^-1 b`` for a symmetric positive definite A (an inertia matrix), by ``A = L diag(d)
+    L^T``: n reciprocals and about n^3 / 3 products as SX, where CasADi's general solve
+    builds a QR with many more divisions."""
+    n = A.shape[0]
+    L = [[None] * n for _ in range(n)]
+    d, inv_d = [None] * n, [None] * n
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s = s - L[j][k] * L[j][k] * d[k]
+        d[j], inv_d[j] = s, reciprocal(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s = s - L[i][k] * L[j][k] * d[k]
+            L[i][j] = s * inv_d[j]
+    y = []
+    for i in range(n):  # L y = b
+        s = b[i]
+        for k in range(i):
+            s = s - L[i][k] * y[k]
+        y.append(s)
+    x = [None] * n
+    for i in reversed(range(n)):  # L^T x = y / d
+        s = y[i] * inv_d[i]
+        for k in range(i + 1, n):
+            s = s - L[k][i] * x[k]
+        x[i] = s
+    return ca.vertcat(*x)
 
 
 def reciprocal(x):

@@ -257,9 +257,10 @@ class URDFArm:
     def _rows(self) -> list[int]:
         return ["xyz".index(c) for c in self.task]
 
-    def rigid_terms(self, q, qd):
-        """``(D(q), C(q, q_dot) q_dot, g(q))`` of eq (6), CasADi."""
-        return rb.rigid_terms(self.chain, q, qd)
+    def rigid_terms(self, q, qd, trig=None):
+        """``(D(q), C(q, q_dot) q_dot, g(q))`` of eq (6), CasADi (``trig``: the joint angles'
+        ``(cos, sin)``, when the caller has them)."""
+        return rb.rigid_terms(self.chain, q, qd, trig)
 
     def tip_position(self, q):
         """The tip's position in the base frame, CasADi (3, 1)."""

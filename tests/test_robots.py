@@ -189,3 +189,14 @@ def test_motor_and_robot_dimension_errors():
         robots.state_derivative(ROBOT, ca.SX.sym("x", 8), ca.SX.sym("u", 2))
     with pytest.raises(DimensionError, match=r"q must have shape \(2,\)"):
         robots.equilibrium_state(ROBOT, [0.1, 0.2, 0.3])
+
+
+@pytest.mark.parametrize("n", [1, 3, 6])
+def test_spd_solve_matches_numpy(n):
+    """The LDL^T solve used for the inertia matrix of n != 2 joints."""
+    rng = np.random.default_rng(n)
+    M = rng.normal(size=(n, n))
+    A = M @ M.T + n * np.eye(n)
+    b = rng.normal(size=n)
+    x = np.array(ca.evalf(robots._spd_solve(ca.DM(A), ca.DM(b)))).ravel()
+    np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-13, atol=1e-14)

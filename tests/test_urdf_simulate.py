@@ -157,3 +157,31 @@ def test_ur5_tune_and_robust(tmp_path):
                            figures=False)
     assert study.summary["fractions"]["failed"] == 0
     assert all(not k.startswith("links.") for k in study.uncertainty.to_dict())
+
+
+def test_urdf_rk4_with_shared_sines_matches_plain_rk4():
+    """A URDF arm's rigid terms take the stages' sines and cosines (two pairs per joint and
+    sub-step): the step agrees with :func:`fracctl.integrators.rk4` to rounding."""
+    import casadi as ca
+
+    from fracctl.integrators import rk4
+    from fracctl.simulation.step import _rk4_shared_trig
+
+    robot = load_scenario("ur5-ts").robot
+    n = robot.n
+    x = ca.SX.sym("x", 5 * n)
+    u = ca.SX.sym("u", n)
+
+    def f(tt, xx, trig=None):
+        return robots.state_derivative(robot, xx, u, trig=trig)
+
+    h = 2e-4
+    plain = ca.Function("plain", [x, u], [rk4(f, 0.0, x, h, 1)])
+    shared = ca.Function("shared", [x, u], [_rk4_shared_trig(f, 0.0, x, h, 1, n)])
+    rng = np.random.default_rng(5)
+    for scale in (1.0, 30.0, 300.0):
+        x0 = rng.uniform(-1, 1, 5 * n) * np.repeat([2.0, scale, 50.0, 50 * scale, 5.0], n)
+        u0 = rng.uniform(-20, 20, n)
+        a = np.asarray(plain(x0, u0)).ravel()
+        b = np.asarray(shared(x0, u0)).ravel()
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * np.max(np.abs(a)))

@@ -168,7 +168,7 @@ def _plant_stage(st: SimStructure, P: SimpleNamespace, t: Any, x: Any, u: Any) -
     def f(tt: Any, xx: Any, trig: Any = None) -> Any:
         return robots.state_derivative(robot, xx, u, phi(tt), trig=trig)
 
-    if st.arm is None and n == 2:  # the closed forms of eq (52)
+    if st.arm is not None or n == 2:  # the closed forms of eq (52), or a URDF arm
         return _rk4_shared_trig(f, t, x, st.h, st.substeps, n)
     return rk4(f, t, x, st.h, st.substeps)
 
@@ -187,8 +187,9 @@ def _rotate(trig: list, b: list) -> list:
 
 
 def _rk4_shared_trig(f: Any, t: Any, x: Any, h: float, substeps: int, n: int) -> Any:
-    """:func:`fracctl.integrators.rk4` of the planar arm with two sin/cos pairs per joint and
-    sub-step instead of four: those of q and of the second stage's angle ``q2 = q + hs/2 q_dot``.
+    """:func:`fracctl.integrators.rk4` with two sin/cos pairs per joint and sub-step instead of
+    four (arms whose dynamics take them): those of q and of the second stage's angle
+    ``q2 = q + hs/2 q_dot``.
 
     In exact arithmetic the third stage's angle is ``q2 + (hs^2/4) q_ddot_1`` and the fourth's
     ``2 q2 - q + (hs^2/2) q_ddot_2``; ``trig(2 q2 - q) = 2 cos(q2 - q) trig(q2) - trig(q)``, and

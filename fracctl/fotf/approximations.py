@@ -2,35 +2,15 @@
 
 Two methods, each returning a polynomial pair ``(num, den)`` (coefficients, highest power
 first, as :class:`control.TransferFunction` takes them) of a rational function that matches
-s^alpha over a frequency band ``(wb, wh)`` [rad/s]:
-
-``"oustaloup"``
-    Oustaloup's recursive filter (A. Oustaloup et al., IEEE TCAS-I 47(1), 2000), in the form
-    of D. Xue's FOTF toolbox::
-
-        s^f ~= wh^f * prod_{k=-N}^{N} (s + z_k) / (s + p_k),
-        z_k = wb * (wh/wb)^((k + N + 1/2 - f/2) / (2N + 1)),
-        p_k = wb * (wh/wb)^((k + N + 1/2 + f/2) / (2N + 1)),
-
-    for the fractional part 0 < f < 1 of alpha: ``order=N`` gives 2N + 1 pole-zero pairs.
-    The zeros and poles are placed symmetrically in log-frequency about the band centre
-    wc = sqrt(wb*wh), where the magnitude is exact: |G(j wc)| = wc^f.
-
-``"matsuda"``
-    Matsuda and Fujii's continued-fraction interpolation (J. Guidance, Control, and
-    Dynamics 16(6), 1993; the full reference in :func:`matsuda`): the function x^f is
-    interpolated at 2N + 1 log-spaced real points of the band by Thiele's
-    continued fraction (inverse differences), which is then read as a rational function of s.
-    ``order=N`` gives N poles and N zeros. For the same number of poles it is markedly more
-    accurate than Oustaloup's filter inside the band (see the error reports).
-
-The integer part of alpha is exact: s^alpha = s^floor(alpha) * s^f.
+s^alpha over a frequency band ``(wb, wh)`` [rad/s]: Oustaloup's recursive filter
+(:func:`oustaloup`) and Matsuda and Fujii's continued-fraction interpolation
+(:func:`matsuda`). The integer part of alpha is exact: s^alpha = s^floor(alpha) * s^f.
 
 Every approximation comes with an :class:`ApproximationReport`: the largest magnitude error
-(dB) and phase error (degrees) of the approximation against the exact principal-branch
-response (j omega)^alpha, over the band, measured on a dense log grid (``grid`` points per
-band, default 2000) whose largest local maxima are then refined by a bounded scalar search, so
-that the figure bounds the error at any frequency of the band up to the search tolerance.
+(dB) and phase error (degrees) against the exact principal-branch response (j omega)^alpha
+over the band, measured on a dense log grid (``grid`` points, default 2000) whose largest local
+maxima are refined by a bounded scalar search, so that the figure bounds the error at any
+frequency of the band up to the search tolerance.
 """
 
 from __future__ import annotations
@@ -189,7 +169,17 @@ def _split_order(alpha: object) -> tuple[int, float]:
 
 
 def oustaloup(alpha: float, band: tuple[float, float], order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Oustaloup's filter for s^alpha (module docstring); returns ``(num, den)``.
+    """Oustaloup's filter for s^alpha; returns ``(num, den)``.
+
+    A. Oustaloup et al., IEEE TCAS-I 47(1), 2000, in the form of D. Xue's FOTF toolbox::
+
+        s^f ~= wh^f * prod_{k=-N}^{N} (s + z_k) / (s + p_k),
+        z_k = wb * (wh/wb)^((k + N + 1/2 - f/2) / (2N + 1)),
+        p_k = wb * (wh/wb)^((k + N + 1/2 + f/2) / (2N + 1)),
+
+    for the fractional part 0 < f < 1 of alpha: ``order=N`` gives 2N + 1 pole-zero pairs,
+    placed symmetrically in log-frequency about the band centre wc = sqrt(wb*wh), where the
+    magnitude is exact: |G(j wc)| = wc^f.
 
     Parameters
     ----------
@@ -215,11 +205,15 @@ def oustaloup(alpha: float, band: tuple[float, float], order: int) -> tuple[np.n
 
 
 def matsuda(alpha: float, band: tuple[float, float], order: int) -> tuple[np.ndarray, np.ndarray]:
-    """Matsuda's continued-fraction interpolation of s^alpha (module docstring).
+    """Matsuda's continued-fraction interpolation of s^alpha; returns ``(num, den)``.
 
     The method of K. Matsuda and H. Fujii, "H-infinity optimized wave-absorbing control:
     analytical and experimental results", J. Guidance, Control, and Dynamics 16(6),
-    1146-1153, 1993.
+    1146-1153, 1993: the function x^f is interpolated at 2N + 1 log-spaced real points of the
+    band by Thiele's continued fraction (inverse differences), which is then read as a
+    rational function of s. ``order=N`` gives N poles and N zeros; for the same number of
+    poles it is markedly more accurate than Oustaloup's filter inside the band (see the error
+    reports).
 
     Parameters
     ----------

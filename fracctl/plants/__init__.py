@@ -12,11 +12,9 @@ Data flow (each arrow one call on a plant; a plant is an immutable description):
     plant.nominal(), .uncertainty   the uncertain parameters and their spread (robust)
     plant.simulate(), plant.write(path), plant.write_figures(runs, dir)   final evidence
 
-Implementations: :class:`~fracctl.plants.fjedr.FJEDRPlant` (the paper's robot under its
-two-loop controller, from a :class:`~fracctl.scenario.Scenario`) and
-:class:`~fracctl.plants.lti.LTIPlant` (an FO transfer function under an FO-PID). :func:`as_plant`
-turns a scenario, a built-in name or a TOML path (a plant file with a ``[plant]`` table: an
-LTIPlant) into a plant.
+Implementations: :class:`~fracctl.plants.fjedr.FJEDRPlant` (the paper's robot, from a
+:class:`~fracctl.scenario.Scenario`) and :class:`~fracctl.plants.lti.LTIPlant` (an FO transfer
+function under an FO-PID); :func:`as_plant` makes a plant of a scenario, name or TOML path.
 """
 
 from __future__ import annotations

@@ -168,6 +168,14 @@ def _split_order(alpha: object) -> tuple[int, float]:
 # --------------------------------------------------------------------------- the filters
 
 
+def _checked(alpha: object, band: object, order: object) -> tuple[float, float, int, int, float]:
+    """The checked band ``(wb, wh)``, order N, and alpha's integer and fractional parts."""
+    wb, wh = validate_band(band)
+    n_order = validate_order(order)
+    n_int, f = _split_order(alpha)
+    return wb, wh, n_order, n_int, f
+
+
 def oustaloup(alpha: float, band: tuple[float, float], order: int) -> tuple[np.ndarray, np.ndarray]:
     """Oustaloup's filter for s^alpha; returns ``(num, den)``.
 
@@ -190,9 +198,7 @@ def oustaloup(alpha: float, band: tuple[float, float], order: int) -> tuple[np.n
     order : int
         N >= 1: 2N + 1 pole-zero pairs.
     """
-    wb, wh = validate_band(band)
-    n_order = validate_order(order)
-    n_int, f = _split_order(alpha)
+    wb, wh, n_order, n_int, f = _checked(alpha, band, order)
     if f == 0.0:
         return _integer_power(n_int)
     k = np.arange(-n_order, n_order + 1)
@@ -224,9 +230,7 @@ def matsuda(alpha: float, band: tuple[float, float], order: int) -> tuple[np.nda
     order : int
         N >= 1: 2N + 1 interpolation points, N poles and N zeros.
     """
-    wb, wh = validate_band(band)
-    n_order = validate_order(order)
-    n_int, f = _split_order(alpha)
+    wb, wh, n_order, n_int, f = _checked(alpha, band, order)
     if f == 0.0:
         return _integer_power(n_int)
     wc = math.sqrt(wb * wh)

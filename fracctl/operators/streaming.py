@@ -45,6 +45,14 @@ class _TruncatedGL:
     alpha: float
     h: float
 
+    def _checked(self, field_name: str, label: str) -> None:
+        """Check alpha, h and the memory field ``field_name``, then build the weights."""
+        object.__setattr__(self, "alpha", check_order(self.alpha))
+        object.__setattr__(self, "h", check_step(self.h))
+        memory = check_count(label, getattr(self, field_name), 1)
+        object.__setattr__(self, field_name, memory)
+        self._setup(memory)
+
     def _setup(self, memory: int) -> None:
         w = gl_weights(self.alpha, memory + 1) * self.h ** (-self.alpha)
         w.flags.writeable = False
@@ -128,10 +136,7 @@ class FullMemoryGL(_TruncatedGL):
     _memory: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "alpha", check_order(self.alpha))
-        object.__setattr__(self, "h", check_step(self.h))
-        object.__setattr__(self, "n_steps", check_count("n_steps", self.n_steps, 1))
-        self._setup(self.n_steps)
+        self._checked("n_steps", "n_steps")
 
 
 @dataclass(frozen=True)
@@ -156,10 +161,7 @@ class ShortMemoryGL(_TruncatedGL):
     _memory: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "alpha", check_order(self.alpha))
-        object.__setattr__(self, "h", check_step(self.h))
-        object.__setattr__(self, "window", check_count("window (samples)", self.window, 1))
-        self._setup(self.window)
+        self._checked("window", "window (samples)")
 
 
 @dataclass(frozen=True)

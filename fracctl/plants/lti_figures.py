@@ -15,6 +15,16 @@ import numpy as np
 __all__ = ["plot_step", "plot_effort", "plot_bode", "plot_nyquist", "write_figures"]
 
 
+
+def _labelled(fig: Any, ax: Any, xlabel: str, ylabel: str, title: str) -> Any:
+    """The house style of one panel: axis labels with units, a small title, grid, legend."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    return fig
+
 def _label(name: str) -> str:
     return "starting controller" if name.startswith("paper") else name.removesuffix(" gains") \
         + (" controller" if name.endswith(" gains") else "")
@@ -37,12 +47,8 @@ def plot_step(runs: Mapping[str, Any]) -> Any:
                 f"{m['overshoot']:.3g} %")
     t = next(iter(runs.values())).t
     ax.plot(t, np.ones_like(t), "k--", lw=0.8, label="reference")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("output y [-]")
-    ax.set_title(f"closed-loop unit-step response (exact): G = {_plant(runs)}", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
+    return _labelled(fig, ax, "time [s]", "output y [-]",
+                     f"closed-loop unit-step response (exact): G = {_plant(runs)}")
 
 
 def plot_effort(runs: Mapping[str, Any]) -> Any:
@@ -54,12 +60,8 @@ def plot_effort(runs: Mapping[str, Any]) -> Any:
             ax.plot(run.t, run.u, label=f"{_label(name)}: peak |u| {np.max(np.abs(run.u)):.4g}")
         else:
             ax.plot([], [], label=f"{_label(name)}: ideal derivative, |u| unbounded at t = 0+")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("control effort u [-]")
-    ax.set_title("control effort of the unit step (exact)", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
+    return _labelled(fig, ax, "time [s]", "control effort u [-]",
+                     "control effort of the unit step (exact)")
 
 
 def _loop(run: Any) -> Any:
@@ -107,12 +109,8 @@ def plot_nyquist(runs: Mapping[str, Any]) -> Any:
     ax.set_xlim(-3, 2)
     ax.set_ylim(-3, 3)
     ax.set_aspect("equal")
-    ax.set_xlabel("Re L(j omega) [-]")
-    ax.set_ylabel("Im L(j omega) [-]")
-    ax.set_title("Nyquist diagram of L = C G near -1 (omega < 0 dashed)", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
-    return fig
+    return _labelled(fig, ax, "Re L(j omega) [-]", "Im L(j omega) [-]",
+                     "Nyquist diagram of L = C G near -1 (omega < 0 dashed)")
 
 
 def _plant(runs: Mapping[str, Any]) -> str:

@@ -46,6 +46,8 @@ __all__ = [
 ]
 
 GRAVITY = 9.81
+#: Longest link accepted [m]: far beyond any arm, far below where squares overflow a float.
+MAX_LINK_LENGTH = 1e3
 
 
 def _tuple(name: str, values: object, n: int | None = None, *, pos: bool = True) -> tuple:
@@ -93,7 +95,11 @@ class LinkParams:
     def __post_init__(self) -> None:
         n = len(_tuple("robot.links.mass", self.mass))
         object.__setattr__(self, "mass", _tuple("robot.links.mass", self.mass, n))
-        object.__setattr__(self, "length", _tuple("robot.links.length", self.length, n))
+        length = _tuple("robot.links.length", self.length, n)
+        if max(length) > MAX_LINK_LENGTH:
+            raise ConfigError(f"robot.links.length must be at most {MAX_LINK_LENGTH:g} m per link "
+                              f"(the arm's kinematics square them); got {max(length):g}")
+        object.__setattr__(self, "length", length)
         object.__setattr__(self, "com", _tuple("robot.links.com", self.com, n, pos=False))
         inertia = _tuple("robot.links.inertia", self.inertia, n, pos=False)
         object.__setattr__(self, "inertia", inertia)

@@ -200,3 +200,11 @@ def test_spd_solve_matches_numpy(n):
     b = rng.normal(size=n)
     x = np.array(ca.evalf(robots._spd_solve(ca.DM(A), ca.DM(b)))).ravel()
     np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=1e-13, atol=1e-14)
+
+
+@pytest.mark.parametrize("length", [1e200, 1e308, 1000.5])
+def test_links_longer_than_a_kilometre_are_refused_before_the_kinematics_overflow(length):
+    base = robots.two_link_params().links
+    with pytest.raises(ConfigError, match=r"robot.links.length must be at most 1000 m per link"):
+        dataclasses.replace(base, length=(1.0, length))
+    assert dataclasses.replace(base, length=(1.0, 1000.0)).length == (1.0, 1000.0)

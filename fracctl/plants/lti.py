@@ -27,7 +27,7 @@ from .._validate import real
 from ..errors import ConfigError, ParseError
 from ..execution import outcome_ok
 from .fopid import FOPID, FORMS, check_form
-from .lti_loop import METRICS, loop_gate, loop_metrics, loop_responses
+from .lti_loop import METRICS, UNITS, loop_gate, loop_metrics, loop_responses
 
 __all__ = ["LTIPlant", "LTIEvaluator", "LTIRun", "load_lti", "DEFAULT_HORIZON",
            "DEFAULT_SAMPLES", "DEFAULT_MARGIN", "as_transfer_function"]
@@ -134,6 +134,8 @@ class LTIPlant:
     """
 
     record_metrics = METRICS
+    #: Unit of each metric of the loop's unit-step response (the reports read it).
+    metric_units = UNITS
 
     def __init__(self, plant: Any, controller: Any = "fopid", *, horizon: float = DEFAULT_HORIZON,
                  samples: int = DEFAULT_SAMPLES, margin: float = DEFAULT_MARGIN,

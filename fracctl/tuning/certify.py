@@ -56,12 +56,15 @@ def _summary(res: Any) -> dict[str, Any]:
 
 def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed: int,
             executor: Any = None, workers: int | None = None,
-            out: str | os.PathLike | None = None, progress: bool | None = False) -> dict:
+            out: str | os.PathLike | None = None, progress: bool | None = False,
+            starting: str = "starting gains") -> dict:
     """Monte-Carlo of ``tuned`` and ``reference`` (plants or scenarios) on the same fresh
     plants (module docstring).
 
     ``out`` receives ``certification/tuned`` and ``certification/paper`` (the two studies,
-    resumable with ``fracctl robust --resume``); ``executor`` as in :func:`fracctl.robust`.
+    resumable with ``fracctl robust --resume``); ``executor`` as in :func:`fracctl.robust`;
+    ``starting`` names the reference design in the table
+    (:func:`fracctl.tuning.result.starting_label`).
     """
     from ..robustness import robust
 
@@ -81,10 +84,7 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
             except ConfigError:  # another design or seed: this run's study replaces it
                 shutil.rmtree(sub)
         results[name] = robust(scen, **kw)
-    from .result import starting_label
-
-    entry: dict[str, Any] = {"samples": samples, "seed": seed,
-                             "starting": starting_label(designs["paper"]),
+    entry: dict[str, Any] = {"samples": samples, "seed": seed, "starting": starting,
                              "itae_unit": _itae_unit(reference),
                              "uncertainty": results["tuned"].uncertainty.to_dict(),
                              "thresholds": results["tuned"].summary["thresholds"]}
@@ -106,12 +106,10 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
 
 
 def _itae_unit(design: Any) -> str:
-    """Unit of the ITAE of a design: ``s^2`` for an FO plant's loop (unit step), the robot's
-    metric unit otherwise."""
-    from ..metrics import METRICS
-    from ..plants.lti import LTIPlant
-
-    return "s^2" if isinstance(design, LTIPlant) else METRICS["itae"].unit
+    """Unit of the ITAE of a design: the plant's own (``metric_units``: ``s^2`` for an FO
+    plant's loop, a unit step), else the registry's (the robot's)."""
+    units = getattr(design, "metric_units", None) or {}
+    return units.get(mk.ITAE, mk.METRICS[mk.ITAE].unit)
 
 
 def _starting(entry: dict) -> tuple[str, str]:

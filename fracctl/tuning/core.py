@@ -29,7 +29,7 @@ from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
 from .plant_eval import check_plant_set, check_risk
-from .result import TuningResult
+from .result import TuningResult, starting_label
 from .resume import restore_settings, resume_header, resumed_plant
 from .robust_setup import DEFAULT_PLANT_SAMPLES, DEFAULT_WORST, robust_problem
 from .search import (
@@ -600,7 +600,9 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
         from .certify import certify
 
         t0 = time.perf_counter()
-        out["certification"] = certify(tuned, plant, out=directory, **certification)
+        out["certification"] = certify(tuned, plant, out=directory,
+                                       starting=starting_label(_description(plant)),
+                                       **certification)
         out["certify_s"] = time.perf_counter() - t0
     return out
 

@@ -51,11 +51,17 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _default_sigint() -> None:
+    """In the child: Ctrl-C as a terminal delivers it, even when this test run was started in
+    the background of a shell (which leaves SIGINT ignored, and so would the child)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(cmd: str, tmp: Path):
     argv = [sys.executable, "-m", "fracctl", *RUNS[cmd], "--out", str(tmp / "run")]
     proc = subprocess.Popen(argv, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_sigint)
     # wait until the workers run and a first result is on disk
     log = tmp / "run" / ("samples.jsonl" if cmd == "robust" else "history.jsonl")
     deadline = time.time() + 180

@@ -25,6 +25,23 @@ main_thread_only = pytest.mark.skipif(
 )
 
 
+@pytest.fixture(autouse=True)
+def _ctrl_c_not_ignored():
+    """A test run started in the background of a shell inherits SIGINT ignored (and Python then
+    keeps it ignored, as fracctl does): give these tests Python's usual Ctrl-C."""
+    ignored = signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    if ignored and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    if ignored and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` of a child that must see Ctrl-C: SIGINT back to its default."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _ctrl_c_then_spin():
     """Send SIGINT to this process; the handler runs at the loop's next iteration."""
     os.kill(os.getpid(), signal.SIGINT)
@@ -87,7 +104,7 @@ def test_interrupt_inside_exec_still_exits_with_the_code_returned(tmp_path):
     has left code run by exec() of a string, even if it was caught; Interrupted is not marked."""
     (tmp_path / "ctrl_c_cmd.py").write_text(textwrap.dedent(SCRIPT))
     proc = subprocess.run([sys.executable, "-m", "ctrl_c_cmd"], capture_output=True, text=True,
-                          cwd=tmp_path, timeout=60,
+                          cwd=tmp_path, timeout=60, preexec_fn=default_sigint,
                           env={**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path),
                                                                             str(ROOT)])})
     assert (proc.returncode, proc.stderr) == (130, "interrupted\n")

@@ -219,3 +219,13 @@ def test_python_resume_restores_the_settings_and_evaluates_nothing_again(tmp_pat
     with pytest.raises(ConfigError, match="its seed differs"):
         fracctl.tune(resume=tmp_path, budget=10, seed=4, evaluator=Counting(), progress=False,
                      certify=0)
+
+
+def test_infeasible_reason_names_the_first_failure(tmp_path):
+    # operator_tol = 1e-14 is out of the sum-of-exponentials memory's reach at any horizon
+    # (its weights stop near 1e-13): every simulated candidate fails in its worker, and the
+    # refusal says why instead of counting "1 diverged or failed"
+    sc = fracctl.load_scenario("paper-sim2").with_overrides(
+        {"sim.duration": 0.5, "sim.t_ss": 0.2, "controller.operator_tol": 1e-14})
+    with pytest.raises(TuningError, match=r"first failure: .*sum-of-exponentials memory"):
+        tune_nominal(sc, budget=4, out=tmp_path, progress=False, workers=1)

@@ -674,9 +674,11 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int,
                     counts[k] = counts.get(k, 0) + 1
     by = ", ".join(f"{k} ({v}x)" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
     n_div = sum(r.status in ("diverged", "failed") for r in recs)
+    first = next((r.reason for r in recs if r.status == "failed" and r.reason), None)
     return (f"no feasible candidate in {n} evaluations (budget {budget}): "
             f"{outcome.n_rejected} rejected by the stability test (margin < {delta:g} rad), "
             f"{n_div} diverged or failed"
+            + (f" (first failure: {first})" if first else "")
             + (f", the others broke {by}" if by else "")
             + "; raise --budget, widen the bounds or relax the constraints")
 

@@ -27,6 +27,7 @@ from . import plotting
 from .errors import ConfigError
 from .io import to_jsonable, write_json, write_npz, write_text
 from .metrics import CHATTER_LIMIT, METRIC_DOCS, is_chattering, metric_kind
+from .runs import flatten_settings
 
 __all__ = [
     "Claim",
@@ -327,7 +328,7 @@ def _settings_rows(result: Any) -> tuple[list[tuple[str, Any]], list[tuple[str, 
     to_dict = getattr(scenario, "to_dict", None)
     if not callable(to_dict):
         return [], []
-    flat = plotting._flatten(to_dict())
+    flat = flatten_settings(to_dict())
     key_rows, other_rows = [], []
     for key, value in flat.items():
         if key in ("name", "description"):

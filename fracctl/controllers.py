@@ -77,7 +77,8 @@ class ControllerConfig:
         Damping lambda [m] of the damped least-squares joint rate of a URDF arm
         (:mod:`fracctl.redundancy`; default 0: J^-1 for a square Jacobian), >= 0.
     k_posture : float
-        Gain k_0 [1/s] of the null-space posture term of a redundant URDF arm (default 1), >= 0.
+        Gain k_0 [1/s] of the null-space posture term of a redundant URDF arm (default 0.5:
+        1 destabilises a 4-joint UR5 within 20 s, docs/guide/urdf.md), >= 0.
     k_ik : float
         Gain [1/s] of the closed-loop inverse kinematics that gives a URDF arm's joint-space
         law its q_d (default 100), > 0.
@@ -100,7 +101,7 @@ class ControllerConfig:
     operator_recent: int = 16
     integrator_preset: bool = True
     damping: float = 0.0
-    k_posture: float = 1.0
+    k_posture: float = 0.5
     k_ik: float = 100.0
 
     def __post_init__(self) -> None:

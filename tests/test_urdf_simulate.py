@@ -91,6 +91,7 @@ def test_redundant_arm_keeps_its_posture():
         d["disturbance"][key] = [*v, v[-1]]
     d["sim"].update(duration=4.0, t_ss=2.0)
     d["controller"]["damping"] = 1e-3
+    d["controller"]["k_posture"] = 1.0  # over 4 s; the default 0.5 is the one safe over 60 s
     sc4 = fracctl.scenario.Scenario.from_dict(d)
     res = fracctl.simulate(sc4)
     m = res.metrics

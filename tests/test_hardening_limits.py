@@ -21,6 +21,13 @@ def _names_memory_limit(res, tmp):
     return None
 
 
+def _names_memory_verification(res, tmp):
+    msg = res.err
+    if "sum-of-exponentials memory" not in msg or "5000001 steps" not in msg:
+        return f"the message names no memory verification over the horizon: {msg!r}"
+    return None
+
+
 def test_memory_limit_is_tol_over_the_error_per_step():
     from fracctl.errors import ResourceLimitError
     from fracctl.limits import MEMORY_ERROR_PER_STEP, check_memory
@@ -85,6 +92,14 @@ CASES = [
                                "--out", "{tmp}/t", "--no-figures"), max_s=1.5,
          check=_names_limit),
     # 5e7 steps: below MAX_STEPS, but beyond what the operator's memory can reach
+    # 5e6 steps: under the up-front bound, but the operator's own verification (in the driver,
+    # at the starting order, before any worker) finds the memory short of operator_tol
+    *[
+        Case(f"{cmd[0]}-memory-verified-1000", (*cmd, "--set", "sim.duration=1000", "--out",
+                                                "{tmp}/o", "--no-figures"), max_s=5.0,
+             check=_names_memory_verification)
+        for cmd in (("tune", "--budget", "8"), ("robust", "paper-sim2", "--samples", "4"))
+    ],
     *[
         Case(f"{cmd[0]}-memory-horizon-{d}", (*cmd, "--set", f"sim.duration={d}", "--out",
                                               "{tmp}/o", "--no-figures"), max_s=1.0,

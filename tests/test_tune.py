@@ -222,10 +222,23 @@ def test_python_resume_restores_the_settings_and_evaluates_nothing_again(tmp_pat
 
 
 def test_infeasible_reason_names_the_first_failure(tmp_path):
-    # operator_tol = 1e-14 is out of the sum-of-exponentials memory's reach at any horizon
-    # (its weights stop near 1e-13): every simulated candidate fails in its worker, and the
-    # refusal says why instead of counting "1 diverged or failed"
+    # every simulation fails in its worker: the refusal says why, not only "8 failed"
+    def failing(cands):
+        return [RuntimeError(f"plant {i} ran out of memory") for i, _ in enumerate(cands)]
+
+    sc = fracctl.load_scenario("paper-sim2").with_overrides({"sim.duration": 2.0, "sim.t_ss": 1.0})
+    with pytest.raises(TuningError, match=r"diverged or failed \(first failure: RuntimeError: "
+                                          r"plant 0 ran out of memory\)"):
+        tune_nominal(sc, budget=6, out=tmp_path, evaluator=failing, progress=False)
+
+
+def test_operator_memory_short_of_its_tolerance_is_refused_before_the_search(tmp_path):
+    # operator_tol = 1e-14 is out of the sum-of-exponentials memory's reach (its weights stop
+    # near 1e-13): refused up front (exit 2 on the CLI), nothing evaluated
     sc = fracctl.load_scenario("paper-sim2").with_overrides(
         {"sim.duration": 0.5, "sim.t_ss": 0.2, "controller.operator_tol": 1e-14})
-    with pytest.raises(TuningError, match=r"first failure: .*sum-of-exponentials memory"):
-        tune_nominal(sc, budget=4, out=tmp_path, progress=False, workers=1)
+    seen = Counting()
+    with pytest.raises(ConfigError, match=r"sum-of-exponentials memory does not reach "
+                                          r"tol = 1e-14 over a horizon of 2501 steps"):
+        tune_nominal(sc, budget=4, out=tmp_path, evaluator=seen, progress=False)
+    assert seen.seen == []

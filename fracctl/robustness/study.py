@@ -390,6 +390,9 @@ def _prepare(scenario: Any, uncertainty: Any, samples: int) -> tuple[Model, Unce
     unc = as_uncertainty(uncertainty, model.known, getattr(model, "default_parameters", None))
     if not unc.parameters:
         raise ConfigError("uncertainty lists no parameters; nothing to sample")
+    check_horizon = getattr(getattr(model, "plant", None), "check_horizon", None)
+    if callable(check_horizon):  # the operator's memory over the horizon, before any worker
+        check_horizon()
     nominal = model.nominal()
     check_samples_limit(samples, sum(int(np.size(nominal[p.name])) for p in unc.parameters
                                      if p.name in nominal))

@@ -245,6 +245,8 @@ def tune(
     if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
         plant.check_objective(obj)
     reference = plant.parameters()
+    if hasattr(plant, "check_horizon"):  # the starting design's operator memory, up front
+        plant.check_horizon(reference.get("gamma"))
     directory = _run_directory(out, resume)
     lam = check_popsize(o["popsize"], sp.dim)
     sigma0 = check_sigma0(o["sigma0"])

@@ -41,9 +41,9 @@ class _Parser(argparse.ArgumentParser):
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """Return the top-level parser with every sub-command registered.
 
-    With ``only`` (the command of this call) the other sub-commands are listed without their
-    options, so that one command does not import what another needs to describe its options
-    (``fracctl simulate`` would load the tuner for ``tune --budget``'s default)."""
+    With ``only`` (the command of this call, or "" for none) the other sub-commands are listed
+    without their options, so that one command does not import what another needs to describe
+    its options (``fracctl simulate`` would load the tuner for ``tune --budget``'s default)."""
     parser = _Parser(
         prog="fracctl",
         description="Design robust fractional-order controllers.",
@@ -71,7 +71,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (see the module docstring)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     first = next((a for a in argv if not a.startswith("-")), None)
-    parser = build_parser(first if first in COMMANDS else None)
+    # no command (``fracctl --help``, a typo): list the commands, register no options
+    parser = build_parser(first if first in COMMANDS else "")
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()

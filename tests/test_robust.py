@@ -285,6 +285,10 @@ def test_report_figures_have_titles_and_units(tmp_path):
     res = robust(model(), unc, samples=12, seed=1, executor=SerialExecutor(), out=tmp_path / "s")
     for fig in (hist_figure(res), box_figure(res), sensitivity_figure(res, "err")):
         assert figure_problems(fig) == []
+    # phi's nominal value is 0: +-10 % of it never varies, so it gets no sensitivity panel
+    flat = Uncertainty.from_dict({"parameters": ["R", "phi"], "percent": 10}, KNOWN)
+    res = robust(model(), flat, samples=6, seed=1, executor=SerialExecutor())
+    assert [ax.get_title() for ax in sensitivity_figure(res, "err").axes] == ["R"]
     from fracctl.robustness.report import FIGURES
 
     drawn = {f.stem for f in (tmp_path / "s").glob("*.png")}

@@ -80,7 +80,7 @@ def _grid(k: int) -> tuple[int, int]:
 
 def _adjust(fig: Any, nrows: int) -> None:
     """Fixed margins (a layout engine costs seconds per figure on a loaded machine)."""
-    top = 1.0 - 0.45 / fig.get_figheight()
+    top = 1.0 - 0.7 / fig.get_figheight()  # the suptitle above the panels' own titles
     left = min(0.25, 0.75 / fig.get_figwidth())  # room for the y label and its tick labels
     fig.subplots_adjust(left=left, right=0.98, bottom=0.6 / fig.get_figheight(), top=top,
                         wspace=0.45, hspace=0.55)
@@ -132,7 +132,9 @@ def box_figure(result: RobustResult) -> Any:
 def sensitivity_figure(result: RobustResult, metric: str) -> Any:
     from matplotlib.figure import Figure
 
-    names = [n for n in result.uncertainty.names if n in result.nominal]
+    names = [n for n in result.uncertainty.names if n in result.nominal and _varies(result, n)]
+    if not names:
+        names = [n for n in result.uncertainty.names if n in result.nominal][:1]
     nrows, ncols = _grid(len(names))
     fig = Figure(figsize=(3.0 * ncols, 2.5 * nrows))
     chatter = set(result.summary["chattering_indices"])
@@ -159,11 +161,19 @@ def sensitivity_figure(result: RobustResult, metric: str) -> Any:
         ax.set_ylabel(metric_label(metric), fontsize=8)
         ax.set_title(name, fontsize=9)
         ax.tick_params(labelsize=7)
-        if k == 0:
+        if k == 0 and ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=6)
     fig.suptitle(f"{result.scenario}: {metric} against the plant parameters (x: chattering)")
     _adjust(fig, nrows)
     return fig
+
+
+def _varies(result: RobustResult, name: str) -> bool:
+    """True if parameter ``name`` takes more than one value over the sampled plants (a +-% range
+    of a zero nominal value, such as an absent disturbance, does not)."""
+    vals = [np.asarray(r.parameters[name], dtype=float) for r in result.records
+            if name in r.parameters]
+    return len(vals) > 1 and bool(np.ptp(np.stack(vals), axis=0).max() > 0)
 
 
 def _describe_uncertainty(result: RobustResult) -> list[str]:

@@ -161,16 +161,15 @@ class FJEDRPlant:
         """The plant with tunable and/or uncertain values set."""
         return FJEDRPlant(with_values(self.scenario, values, name=name), threads=self.threads)
 
-    def check_horizon(self, gamma: float | None = None) -> None:
+    def check_horizon(self) -> None:
         """Refuse, before any simulation, a horizon over which the fractional operator's memory
-        cannot reach ``controller.operator_tol`` at order ``gamma`` (default: the scenario's):
-        the operator's own ConfigError, raised once here instead of in every worker.  The
-        verified modes are cached, so the workers reuse them."""
+        cannot reach ``controller.operator_tol`` at the scenario's order: the operator's own
+        ConfigError, raised once here instead of in every worker (forked workers inherit the
+        verified modes)."""
         from ..simulation.structure import SimStructure
 
         sc = self.scenario
-        order = sc.controller.gamma if gamma is None else gamma
-        SimStructure.from_scenario(sc).family().modes(order)
+        SimStructure.from_scenario(sc).family().modes(sc.controller.gamma)
 
     def check_objective(self, objective: Any) -> None:
         """ConfigError when the objective or a constraint names no simulation metric (the

@@ -246,7 +246,7 @@ def tune(
         plant.check_objective(obj)
     reference = plant.parameters()
     if hasattr(plant, "check_horizon"):  # the starting design's operator memory, up front
-        plant.check_horizon(reference.get("gamma"))
+        plant.check_horizon()
     directory = _run_directory(out, resume)
     lam = check_popsize(o["popsize"], sp.dim)
     sigma0 = check_sigma0(o["sigma0"])

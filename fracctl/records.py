@@ -62,6 +62,10 @@ class JsonRecord(Mapping):
         for key in required:
             if key not in data:
                 raise ConfigError(f"{at}missing key {key!r} in a {kind}")
+        for f in cls._fields():
+            if f.name in data and not _matches(data[f.name], f.type):
+                raise ConfigError(f"{at}key {f.name!r} of a {kind} must be {f.type}; got "
+                                  f"{type(data[f.name]).__name__} {data[f.name]!r:.60}")
         return cls(**{k: data[k] for k in names if k in data})
 
     # the mapping of the line: rec["status"], rec.get("role"), dict(rec)
@@ -79,3 +83,21 @@ class JsonRecord(Mapping):
 
     def __len__(self) -> int:
         return len(self.to_json())
+
+
+#: JSON types of the annotations a record's fields use (others, such as Any, are not checked)
+_JSON_TYPES: dict[str, tuple[type, ...]] = {
+    "str": (str,), "int": (int,), "float": (int, float), "bool": (bool,), "dict": (dict,),
+    "list": (list,), "None": (type(None),),
+}
+
+
+def _matches(value: Any, annotation: Any) -> bool:
+    """True if ``value`` is of the JSON type the field's annotation (a string) names; an
+    annotation with a part outside :data:`_JSON_TYPES` accepts anything."""
+    parts = [p.strip() for p in str(annotation).split("|")]
+    if not all(p in _JSON_TYPES for p in parts):
+        return True
+    if isinstance(value, bool) and "bool" not in parts:
+        return False
+    return any(isinstance(value, _JSON_TYPES[p]) for p in parts)

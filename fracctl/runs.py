@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ConfigError, DimensionError
+from .metrics import error_norm as metrics_error_norm
 
 __all__ = ["Run", "as_runs", "scenario_setting", "error_norm", "flatten_settings"]
 
@@ -177,4 +178,4 @@ def error_norm(run: Any, space: str = "task") -> np.ndarray:
         err = run.signal("q_d") - run.signal("q")
     else:
         raise ConfigError(f"space must be 'task' or 'joint'; got {space!r}")
-    return np.sqrt(np.sum(err * err, axis=1))
+    return metrics_error_norm(err)

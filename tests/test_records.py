@@ -67,3 +67,13 @@ def test_sample_log_with_a_damaged_record_names_its_line(tmp_path):
                     + json.dumps({k: v for k, v in SAMPLE_LINE.items() if k != "metrics"}) + "\n")
     with pytest.raises(ConfigError, match=r"samples.jsonl, line 3: missing key 'metrics'"):
         _read_log(path, samples=10)
+
+
+@pytest.mark.parametrize(("cls", "line", "key", "bad"), [
+    (EvalRecord, EVAL_LINE, "key", [1]), (EvalRecord, EVAL_LINE, "params", 3),
+    (EvalRecord, EVAL_LINE, "generation", True), (EvalRecord, EVAL_LINE, "reason", 5),
+    (SampleRecord, SAMPLE_LINE, "index", "3"), (SampleRecord, SAMPLE_LINE, "metrics", [1]),
+])
+def test_a_value_of_the_wrong_type_names_the_key_and_the_place(cls, line, key, bad):
+    with pytest.raises(ConfigError, match=rf"f.jsonl, line 4: key '{key}' of a \w+ must be "):
+        cls.from_json({**line, key: bad}, "f.jsonl, line 4")

@@ -374,14 +374,14 @@ def run_search(
     engine = _Engine(problem, history, outcome, on_record)
     lam = check_popsize(popsize, space.dim)
     sigma0 = check_sigma0(sigma0)
-    check_initial(initial, lam)
+    n_init = check_initial(initial, lam)
 
     ref = _evaluate_reference(engine, problem)
     started = time.perf_counter()
     # initial design: a scrambled Sobol' set (seeded) around which nothing is assumed; CMA-ES
     # then starts from the best record so far (the reference included), not blindly from the
     # reference, which may well be infeasible (the paper's gains fail delta on the true loop)
-    generation = _initial_design(engine, seed, min(check_initial(initial, lam), budget), budget)
+    generation = _initial_design(engine, seed, min(n_init, budget), budget)
     start_rec = _best_start(outcome)
     x0 = space.encode(ref if start_rec is None else start_rec.params)
     # keep x0 off the faces of the cube so that the first population is not half clipped
@@ -453,9 +453,10 @@ def _initial_design(engine: _Engine, seed: int, n_init: int, budget: int) -> int
 def _new_strategy(cma: Any, x0: np.ndarray, sigma0: float, lam: int, seed: int, restart: int,
                   n: int) -> tuple[Any, _RandomState]:
     """A seeded CMA-ES instance of one (re)start and the private random state it draws from."""
-    rng = _RandomState(_derived_seed(seed, restart))
+    derived = _derived_seed(seed, restart)
+    rng = _RandomState(derived)
     opts = {
-        "seed": _derived_seed(seed, restart),
+        "seed": derived,
         "popsize": int(lam),
         "bounds": [0.0, 1.0],
         "verbose": -9,

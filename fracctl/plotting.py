@@ -84,6 +84,9 @@ FIGURE_NAMES: dict[str, tuple[str, ...]] = {
     ),
 }
 
+#: The signals :func:`paper_figures` draws from (besides ``t``).
+PAPER_FIGURE_SIGNALS: tuple[str, ...] = ("q", "q_d", "X", "X_d", "u", "v")
+
 _REF_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.2}
 _FIGSIZE = (8.0, 4.8)
 
@@ -143,10 +146,19 @@ def _line(ax: Axes, t: np.ndarray, y: np.ndarray, **kw):
 # ----------------------------------------------------------------------------------------------
 # Figure helpers
 # ----------------------------------------------------------------------------------------------
-def _new_figure(nrows: int = 1, ncols: int = 1, *, figsize=_FIGSIZE, sharex: bool = True):
+def _grid_figure(figsize) -> Figure:
+    """An empty Figure on an Agg canvas (:func:`save_figure` checks its layout with the
+    renderer that drew it), laid out by :func:`_title` once its texts are set."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _new_figure(nrows: int = 1, ncols: int = 1, *, figsize=_FIGSIZE, sharex: bool = True):
+    fig = _grid_figure(figsize)
     axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
     return fig, axes
 
@@ -159,7 +171,13 @@ def _colors(k: int) -> list:
 
 
 def _title(fig: Figure, title: str | None, default: str) -> None:
+    """The figure's suptitle; then, for a figure without a layout engine, its layout
+    (:func:`~fracctl.figure_layout.place_grid`, or constrained layout where that declines)."""
+    from .figure_layout import place_grid
+
     fig.suptitle(default if title is None else title)
+    if fig.get_layout_engine() is None and not place_grid(fig):
+        fig.set_layout_engine("constrained")
 
 
 def _mark_steady_state(ax: Axes, t_ss: float | None) -> None:
@@ -221,13 +239,11 @@ def plot_task_tracking(
         raise ConfigError(f"kind must be 'both', 'path' or 'components'; got {kind!r}")
     runs = as_runs(results, labels)
     colors = _colors(len(runs))
-    from matplotlib.figure import Figure
-
     ref = runs[0]
     Xd = ref.signal("X_d")
     m = Xd.shape[1]  # 2 for the planar arm, 3 for the tip of a URDF arm
     size = (10.0, 4.8 if m == 2 else 6.4) if kind == "both" else _FIGSIZE
-    fig = Figure(figsize=size, layout="constrained")
+    fig = _grid_figure(size)
     comps = "xyz"[:m]
     axes: list = []
     if kind == "both":
@@ -586,7 +602,9 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path
     """Render ``fig`` and write it atomically to ``path``; the format follows the suffix.
 
     Supported suffixes: those of matplotlib's Agg/vector backends (``.png``, ``.pdf``,
-    ``.svg``, ...).  Returns the path.
+    ``.svg``, ...).  A figure laid out by :func:`~fracctl.figure_layout.place_grid` whose
+    drawn texts reach the edge or overlap is drawn again under constrained layout.  Returns
+    the path.
     """
     target = Path(path)
     fmt = target.suffix.lstrip(".").lower()
@@ -597,9 +615,34 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path
         raise ConfigError(
             f"figure format must be one of {', '.join(sorted(supported))}; got {fmt!r}"
         )
+    old_dpi = fig.get_dpi()
+    fig.set_dpi(dpi)  # drawn at the dpi it is saved at: the layout check reuses the renderer
+    try:
+        data = _render(fig, fmt, dpi)
+        if _layout_fails(fig):
+            fig.set_layout_engine("constrained")
+            data = _render(fig, fmt, dpi)
+    finally:
+        fig.set_dpi(old_dpi)
+    return write_bytes(target, data)
+
+
+def _render(fig: Figure, fmt: str, dpi: int) -> bytes:
     buf = _io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi)
-    return write_bytes(target, buf.getvalue())
+    return buf.getvalue()
+
+
+def _layout_fails(fig: Figure) -> bool:
+    """True when ``fig`` was laid out by :func:`~fracctl.figure_layout.place_grid` and a text
+    reaches the edge or overlaps (:func:`~fracctl.figure_layout.layout_problems`)."""
+    from .figure_layout import layout_problems, placed
+
+    if not placed(fig):
+        return False
+    if not hasattr(fig.canvas, "get_renderer"):  # pragma: no cover - _grid_figure gives one
+        fig.draw_without_rendering()
+    return bool(layout_problems(fig, fig._get_renderer()))
 
 
 def save_figures(

@@ -580,6 +580,7 @@ def write_run(
     overrides: Mapping[str, str] | None = None,
     fmt: str = "png",
     dpi: int = 110,
+    figure_worker: Any = None,
 ) -> dict[str, Path]:
     """Write a run's outputs to ``out_dir``; return ``{file name: path}``.
 
@@ -600,6 +601,9 @@ def write_run(
         Figure format (``"png"``, ``"svg"``, ``"pdf"`` ...).
     dpi : int
         Resolution of raster figures.
+    figure_worker : FigureWorker, optional
+        A started :class:`fracctl.figure_worker.FigureWorker`: it draws the figures while the
+        other files are written (they are drawn here if it fails).
     """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -611,14 +615,13 @@ def write_run(
         os.umask(umask)
         os.chmod(staging, 0o777 & ~umask)
         t0 = time.perf_counter()
-        fig_paths: dict[str, str] = {}
-        if figures:
-            drawn = plotting.save_figures(plotting.paper_figure_builders(result), staging,
-                                          fmt=fmt, dpi=dpi)
-            fig_paths = {name: path.name for name, path in drawn.items()}
+        builders = plotting.paper_figure_builders(result) if figures else {}
+        if builders and figure_worker is not None:
+            figure_worker.submit(result, staging, fmt=fmt, dpi=dpi)
         arrays = {k: np.asarray(v) for k, v in result.signals.items()}
         # uncompressed: zlib saves about 20 % of these float signals at 30x the time
         write_npz(staging / "signals.npz", compress=False, t=np.asarray(result.t), **arrays)
+        fig_paths = _finish_figures(builders, staging, fmt, dpi, figure_worker)
         extra = {"report_s": time.perf_counter() - t0}
         write_text(
             staging / "summary.md",
@@ -630,5 +633,19 @@ def write_run(
             os.chmod(staging / name, 0o666 & ~umask)
         _publish(staging, out, files, fmt)
     finally:
+        if figure_worker is not None:  # never leave it writing into the staging directory
+            figure_worker.close()
         shutil.rmtree(staging, ignore_errors=True)
     return {name: out / name for name in files}
+
+
+def _finish_figures(builders: Mapping[str, Any], staging: Path, fmt: str, dpi: int,
+                    worker: Any) -> dict[str, str]:
+    """``{figure name: file name}`` of the figures in ``staging``: those ``worker`` drew, or,
+    without a worker or when it failed, drawn here."""
+    paths = {name: staging / f"{name}.{fmt}" for name in builders}
+    if not builders:
+        return {}
+    if worker is None or not worker.wait() or not all(p.exists() for p in paths.values()):
+        paths = plotting.save_figures(builders, staging, fmt=fmt, dpi=dpi)
+    return {name: path.name for name, path in paths.items()}

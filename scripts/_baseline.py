@@ -47,9 +47,12 @@ def checkout(rev: str = DEFAULT_REV) -> Path:
 
 
 def env_for(tree: Path, extra: dict[str, str] | None = None) -> dict[str, str]:
-    """The environment with ``tree`` first on PYTHONPATH (one BLAS thread)."""
+    """The environment with ``tree`` first on PYTHONPATH (one BLAS thread), bytecode cached
+    as in an installed package (a PYTHONDONTWRITEBYTECODE=1 shell would otherwise add the
+    compile of every fracctl module, ~0.15 s, to each command)."""
     env = dict(os.environ)
     env["PYTHONPATH"] = str(tree)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         env.setdefault(var, "1")
     env.update(extra or {})

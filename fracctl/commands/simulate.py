@@ -15,9 +15,11 @@ import argparse
 import importlib
 import sys
 from pathlib import Path
+from typing import Any
 
 from .. import metrics as mk
 from ..errors import ConfigError, SimulationDiverged
+from ..figure_worker import figure_worker
 from ._common import (
     add_json,
     add_out,
@@ -104,6 +106,20 @@ def _short_summary(result, out: Path) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl simulate``; return the exit code."""
+    # forked first: it loads matplotlib while this process loads the scenario and simulates
+    with figure_worker(enabled=not args.no_figures) as worker:
+        out, result, before = _simulate_and_write(args, worker)
+    if args.json:
+        sys.stdout.write((out / "result.json").read_text(encoding="utf-8"))
+    else:
+        print(_short_summary(result, out))
+        print(written_line(out, before))
+    return 0
+
+
+def _simulate_and_write(args: argparse.Namespace, worker: Any) -> tuple[Path, Any, Any]:
+    """Check the request, simulate, write the outputs (the figures by ``worker`` if not None);
+    return the output directory, the result and the directory's snapshot before writing."""
     from .. import report
 
     overrides = parse_overrides(args.overrides)
@@ -114,11 +130,9 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"--dpi must be <= {MAX_DPI} (a figure of 100000 dpi needs "
                           f"gigabytes); got {args.dpi}")
     out = out_dir(args.out, default_out_dir(scenario.name))
-
-    # CasADi is loaded only for a valid request
-    simulate_module = importlib.import_module("fracctl.simulation")
-
     progress = False if args.no_progress else None  # None: a bar when stderr is a TTY
+    before = snapshot(out)
+    simulate_module = importlib.import_module("fracctl.simulation")  # only for a valid request
     try:
         result = simulate_module.simulate(scenario, progress=progress)
     except SimulationDiverged as err:
@@ -127,13 +141,6 @@ def run(args: argparse.Namespace) -> int:
         raise SimulationDiverged(
             f"scenario {scenario.name!r} diverged (metrics['diverged'] is set); nothing written"
         )
-
-    before = snapshot(out)
     report.write_run(result, out, figures=not args.no_figures, overrides=overrides,
-                     fmt=args.fmt, dpi=args.dpi)
-    if args.json:
-        sys.stdout.write((out / "result.json").read_text(encoding="utf-8"))
-    else:
-        print(_short_summary(result, out))
-        print(written_line(out, before))
-    return 0
+                     fmt=args.fmt, dpi=args.dpi, figure_worker=worker)
+    return out, result, before

@@ -9,8 +9,6 @@ from __future__ import annotations
 import argparse
 import json
 
-from ..stability import DEFAULTS, check_stability
-
 HELP = "check the stability of a fractional-order characteristic equation"
 
 DESCRIPTION = """Check the BIBO stability of 1/P(s) for a fractional-order pseudo-polynomial
@@ -30,6 +28,8 @@ exit codes: 0 stable, 1 not stable (unstable, marginal, inconclusive), 2 bad inp
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the options of ``fracctl stability``."""
+    from ..stability import DEFAULTS  # here: another command's start-up does not load it
+
     parser.add_argument(
         "poly",
         metavar="POLY",
@@ -58,6 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the report; return 0 if stable, else 1 (bad input raises a FracctlError)."""
+    from ..stability import check_stability
+
     report = check_stability(
         args.poly,
         method=args.method,

@@ -24,6 +24,7 @@ from typing import Any
 
 from .. import _validate as v
 from ..errors import ExecutorError
+from ..lifetime import die_with
 from .base import Executor, check_workers, lost_records
 from .tasks import Batch, EvaluatorSpec, build_cached, outcome_failed, run_batch
 
@@ -66,28 +67,12 @@ def _init_worker(spec: EvaluatorSpec, driver: int) -> None:  # pragma: no cover 
     spec and build it once (the compile or the load of the binary happens here)."""
     global _WORKER_SPEC
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with(driver)
+    die_with(driver)
     _WORKER_SPEC = spec
     try:
         build_cached(spec)
     except Exception:  # noqa: BLE001 - run_batch reports the failure per sample
         pass
-
-
-def _die_with(driver: int, period: float = 0.5) -> None:  # pragma: no cover - in workers
-    """Exit this worker as soon as ``driver`` (its parent) is gone, even when the driver was
-    killed with SIGKILL and could not shut the pool down: a daemon thread watches the parent
-    pid (an orphan is re-parented, so ``os.getppid()`` changes)."""
-    if os.getppid() != driver:
-        os._exit(1)
-
-    def watch() -> None:
-        while True:
-            time.sleep(period)
-            if os.getppid() != driver:
-                os._exit(1)
-
-    threading.Thread(target=watch, name="fracctl-driver-watch", daemon=True).start()
 
 
 def _warm(delay: float) -> int:

@@ -87,7 +87,7 @@ def _needs(ax) -> tuple[float, float, float, float]:
         left += mpl.rcParams["axes.labelpad"] + _LINE_EM * label
     bottom = mpl.rcParams["xtick.major.size"]
     if ax.xaxis.get_tick_params(which="major").get("labelbottom", True):
-        bottom += mpl.rcParams["xtick.major.pad"] + _LINE_EM * tick
+        bottom += mpl.rcParams["xtick.major.pad"] + _LINE_EM * _pt(mpl.rcParams["xtick.labelsize"])
         if ax.get_xlabel():
             bottom += mpl.rcParams["axes.labelpad"] + _LINE_EM * label
     right = 2.0 * _DIGIT_EM * tick  # the last x tick label overhangs by half its width
@@ -115,8 +115,8 @@ def _place(fig, grid) -> bool:
     width, height = fig.get_size_inches() * 72.0
     m_top = top[0] + PAD_PT + _suptitle_room(fig)
     m_left, m_right, m_bottom = left[0] + PAD_PT, right[-1] + PAD_PT, bottom[-1] + PAD_PT
-    gap_w = max([r + lf for r, lf in zip(right[:-1], left[1:])], default=0.0) + 2 * PAD_PT
-    gap_h = max([b + t for b, t in zip(bottom[:-1], top[1:])], default=0.0) + 2 * PAD_PT
+    gap_w = _gap(right[:-1], left[1:])
+    gap_h = _gap(bottom[:-1], top[1:])
     axes_w = (width - m_left - m_right - (ncols - 1) * gap_w) / ncols
     axes_h = (height - m_bottom - m_top - (nrows - 1) * gap_h) / nrows
     if axes_w <= 0 or axes_h <= 0:  # the figure is too small for its texts
@@ -128,6 +128,11 @@ def _place(fig, grid) -> bool:
         if ax.get_visible():
             ax._set_position(ax.get_subplotspec().get_position(fig))
     return True
+
+
+def _gap(before: list[float], after: list[float]) -> float:
+    """The gap [pt] between neighbouring columns (rows): the most room their sides need."""
+    return max([a + b for a, b in zip(before, after, strict=True)], default=0.0) + 2 * PAD_PT
 
 
 def _suptitle_room(fig) -> float:
@@ -161,12 +166,12 @@ def layout_problems(fig, renderer) -> list[str]:
                if sup is not None and sup.get_visible() and sup.get_text() else None)
     problems = []
     for ax, texts in boxes.items():
+        others = [frames[o] for o in boxes if o is not ax]
+        others += [b for o in boxes if o is not ax for _, b in boxes[o]]
+        others += [sup_box] if sup_box is not None else []
         for text, box in texts:
             if box.x0 < edge or box.y0 < edge or box.x1 > width - edge or box.y1 > height - edge:
                 problems.append(f"{text!r} reaches the figure's edge")
-            others = [frames[o] for o in boxes if o is not ax]
-            others += [b for o in boxes if o is not ax for _, b in boxes[o]]
-            others += [sup_box] if sup_box is not None else []
             if any(_overlap(box, other) for other in others):
                 problems.append(f"{text!r} runs into another axes or text")
     return problems

@@ -298,3 +298,48 @@ def test_thinned_path_keeps_every_extreme_of_both_coordinates():
     for j in range(2):  # the extremes of each coordinate
         assert P[idx, j].max() == P[:, j].max() and P[idx, j].min() == P[:, j].min()
     assert np.array_equal(_path_indices(P[:3000]), np.arange(3000))  # short paths: every point
+
+
+@pytest.mark.parametrize("space", ["joint", "task"])
+def test_grid_layout_gives_the_axes_the_room_constrained_layout_gives(sim1, sim2, space):
+    """place_grid lays out every paper figure without a text at the edge or overlapping, and
+    leaves the axes at least 90 % of the area constrained layout (the independent method)
+    gives them; the figure is drawn once and keeps its layout."""
+    from fracctl.figure_layout import layout_problems, placed
+
+    result = sim1 if space == "joint" else sim2
+    for name, build in plotting.paper_figure_builders(result).items():
+        fig = build()
+        assert placed(fig), name
+        plotting.save_figure(fig, Path(tempfile.mkdtemp()) / "f.png")
+        assert fig.get_layout_engine() is None, name  # no fallback needed
+        fig.set_dpi(110)
+        fig.draw(fig.canvas.get_renderer())
+        assert layout_problems(fig, fig.canvas.get_renderer()) == [], name
+        ours = sum(ax.get_position().width * ax.get_position().height for ax in fig.axes)
+        ref = build()
+        ref.set_layout_engine("constrained")
+        ref.draw_without_rendering()
+        theirs = sum(ax.get_position().width * ax.get_position().height for ax in ref.axes)
+        assert ours >= 0.9 * theirs, (name, ours / theirs)
+
+
+def test_layout_problems_and_the_constrained_fallback():
+    """Tick labels wider than place_grid plans for run off the figure's edge: layout_problems
+    names them and save_figure draws the figure again under constrained layout."""
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    from fracctl.figure_layout import layout_problems
+
+    t = np.linspace(0.0, 1.0, 11)
+    wide = {"t": t, "u": np.stack([1.0e9 * t, -t], axis=1)}
+    fig = plotting.plot_voltages(wide, v_max=1.0)
+    ax = fig.axes[0]
+    ax.ticklabel_format(axis="y", style="plain")  # "1000000000": wider than planned for
+    fig.set_dpi(110)
+    fig.draw(fig.canvas.get_renderer())
+    problems = layout_problems(fig, fig.canvas.get_renderer())
+    assert any("1000000000" in p and "edge" in p for p in problems), problems
+    path = plotting.save_figure(fig, Path(tempfile.mkdtemp()) / "f.png")
+    assert isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)
+    assert path.exists() and plotting.figure_problems(fig) == []

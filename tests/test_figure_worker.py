@@ -14,13 +14,13 @@ import time
 from pathlib import Path
 
 import pytest
+from _hardening import ROOT, alive
 from _synthetic import make_result
 
 from fracctl import plotting, report
 from fracctl.figure_worker import JOB_FILE, FigureWorker, figure_worker
 
 N = 2001
-ROOT = Path(__file__).resolve().parents[1]
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork") or len(os.sched_getaffinity(0)) < 2,
                                 reason="the figure worker needs os.fork and two cores")
@@ -29,14 +29,6 @@ pytestmark = pytest.mark.skipif(not hasattr(os, "fork") or len(os.sched_getaffin
 @pytest.fixture(scope="module")
 def sim2():
     return make_result(name="paper-sim2", space="task", kappa=0.995, n=N)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
 
 
 def _drawn_here(result, out: Path) -> dict[str, bytes]:
@@ -56,16 +48,16 @@ def test_worker_draws_the_figures_this_process_draws(sim2, tmp_path):
     assert sorted(p.name for p in out.iterdir()) == sorted(f"{n}.png" for n in expected)
     for name, data in expected.items():
         assert (out / f"{name}.png").read_bytes() == data, name
-    assert not (out / JOB_FILE).exists() and not _alive(worker.pid)
+    assert not (out / JOB_FILE).exists() and not alive(worker.pid)
 
 
 def test_unused_worker_is_killed_and_reaped_at_once(tmp_path):
     t0 = time.monotonic()
     with figure_worker() as worker:
         pid = worker.pid
-        assert _alive(pid)
+        assert alive(pid)
     assert time.monotonic() - t0 < 5.0  # killed while it loads matplotlib, not waited for
-    assert not _alive(pid)
+    assert not alive(pid)
     with pytest.raises(ChildProcessError):
         os.waitpid(pid, os.WNOHANG)  # reaped: no zombie left behind
     with figure_worker(enabled=False) as none:
@@ -92,9 +84,9 @@ def test_worker_dies_with_its_parent(tmp_path):
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     pid = int(proc.stdout.split()[0])
     deadline = time.monotonic() + 10.0
-    while _alive(pid) and time.monotonic() < deadline:
+    while alive(pid) and time.monotonic() < deadline:
         time.sleep(0.05)
-    if _alive(pid):  # do not leave it running after the test either
+    if alive(pid):  # do not leave it running after the test either
         os.kill(pid, signal.SIGKILL)
         pytest.fail(f"figure worker {pid} outlived its parent")
 
@@ -119,5 +111,5 @@ def test_simulate_interrupted_leaves_no_process(tmp_path):
     assert kids, "no figure worker was started"
     assert proc.returncode == 130, err
     assert len(err.strip().splitlines()) == 1, err
-    assert not any(_alive(k) for k in kids)
+    assert not any(alive(k) for k in kids)
     assert not (tmp_path / "run").exists()

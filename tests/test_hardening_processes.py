@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _hardening import ROOT, Case, assert_clean, params
+from _hardening import ROOT, Case, alive, assert_clean, params
 
 LONG = ("--set", "sim.duration=2", "--set", "sim.t_ss=1")
 RUNS = {
@@ -43,14 +43,6 @@ def _children(pid: int) -> set[int]:
     return out
 
 
-def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
 def _default_sigint() -> None:
     """In the child: Ctrl-C as a terminal delivers it, even when this test run was started in
     the background of a shell (which leaves SIGINT ignored, and so would the child)."""
@@ -79,9 +71,9 @@ def _kill(cmd: str):
         proc.kill()
         proc.wait()
         deadline = time.time() + 15
-        while time.time() < deadline and any(_alive(p) for p in workers):
+        while time.time() < deadline and any(alive(p) for p in workers):
             time.sleep(0.2)
-        left = [p for p in workers if _alive(p)]
+        left = [p for p in workers if alive(p)]
         for p in left:  # do not leave them running after the test either
             os.kill(p, signal.SIGKILL)
         return {"workers": len(workers), "left": left}

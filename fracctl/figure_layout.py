@@ -56,7 +56,13 @@ def placed(fig) -> bool:
 
 
 def single_grid(fig):
-    """The one top-level GridSpec every visible axes of ``fig`` sits in, else None."""
+    """The one top-level GridSpec every visible axes of ``fig`` sits in.
+
+    Returns
+    -------
+    matplotlib.gridspec.GridSpec or None
+        None when an axes sits elsewhere (a sub-gridspec, an inset, a colorbar's axes).
+    """
     from matplotlib.gridspec import GridSpec
 
     grids = set()
@@ -72,6 +78,7 @@ def single_grid(fig):
 
 
 def _pt(size) -> float:
+    """A font size (points or a name such as ``"small"``) in points."""
     return FontProperties(size=size).get_size_in_points()
 
 
@@ -153,27 +160,41 @@ def _place_suptitle(fig, height_pt: float) -> None:
 
 
 def layout_problems(fig, renderer) -> list[str]:
-    """What a drawn figure's layout gets wrong: a text (tick label, axis label, title,
-    suptitle) cut off by the figure's edge or running into another axes or its texts.
+    """What a drawn figure's layout gets wrong.
 
-    ``fig`` must have been drawn with ``renderer`` (the extents are then known)."""
+    A text around an axes (tick label, axis label, offset text, title) or the suptitle that
+    comes within half a pad of the figure's edge, or that runs into another axes or another
+    axes' texts (the suptitle: into any axes or text).  Legends inside the axes and texts
+    placed on the figure other than the suptitle are not checked.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        Drawn with ``renderer`` (the extents are then known).
+    renderer : RendererAgg
+
+    Returns
+    -------
+    list of str
+        One line per problem, naming the text; empty when the layout is right.
+    """
     width, height = fig.bbox.width, fig.bbox.height
     edge = 0.5 * PAD_PT * fig.dpi / 72.0  # a text closer to the edge looks cut off
     boxes = {ax: _decoration_boxes(ax, renderer) for ax in fig.axes if ax.get_visible()}
     frames = {ax: ax.get_window_extent(renderer) for ax in boxes}
     sup = getattr(fig, "_suptitle", None)
-    sup_box = (sup.get_window_extent(renderer)
-               if sup is not None and sup.get_visible() and sup.get_text() else None)
+    sup_boxes = ([(sup.get_text(), sup.get_window_extent(renderer))]
+                 if sup is not None and sup.get_visible() and sup.get_text() else [])
+    owners = [(ax, text, box) for ax, texts in boxes.items() for text, box in texts]
+    owners += [(None, text, box) for text, box in sup_boxes]
     problems = []
-    for ax, texts in boxes.items():
+    for ax, text, box in owners:
+        if box.x0 < edge or box.y0 < edge or box.x1 > width - edge or box.y1 > height - edge:
+            problems.append(f"{_short(text)!r} reaches the figure's edge")
         others = [frames[o] for o in boxes if o is not ax]
-        others += [b for o in boxes if o is not ax for _, b in boxes[o]]
-        others += [sup_box] if sup_box is not None else []
-        for text, box in texts:
-            if box.x0 < edge or box.y0 < edge or box.x1 > width - edge or box.y1 > height - edge:
-                problems.append(f"{text!r} reaches the figure's edge")
-            if any(_overlap(box, other) for other in others):
-                problems.append(f"{text!r} runs into another axes or text")
+        others += [b for o, _, b in owners if o is not ax]
+        if any(_overlap(box, other) for other in others):
+            problems.append(f"{_short(text)!r} runs into another axes or text")
     return problems
 
 
@@ -191,6 +212,12 @@ def _decoration_boxes(ax, renderer) -> list:
             if t.get_visible() and t.get_text().strip()]
 
 
+def _short(text: str, n: int = 40) -> str:
+    """``text`` cut to ``n`` characters for a message."""
+    return text if len(text) <= n else text[: n - 3] + "..."
+
+
 def _overlap(a, b) -> bool:
+    """True when bounding boxes ``a`` and ``b`` share more than the tolerance."""
     return (min(a.x1, b.x1) - max(a.x0, b.x0) > _TOL_PX
             and min(a.y1, b.y1) - max(a.y0, b.y0) > _TOL_PX)

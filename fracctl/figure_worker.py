@@ -6,10 +6,14 @@ paper-sim2 simulation and its outputs together.  ``fracctl simulate`` therefore 
 waits for the finished run, then draws and saves the figures with
 :func:`fracctl.plotting.save_figures` (which forks once more, so two processes render).
 
-The worker is an optimisation only.  When it cannot start (no ``os.fork``, one core) or fails,
-:meth:`FigureWorker.wait` says so and the caller draws the figures itself, so an error surfaces
-as it would without the worker.  The worker dies with its parent, ignores Ctrl-C (the parent
-handles it) and is killed, with its own copy, by :meth:`FigureWorker.close`.
+The worker is an optimisation only.  :meth:`FigureWorker.start` returns None where it cannot
+run (no ``os.fork``, a single core, no process or file descriptor to spare), and when it fails
+:meth:`FigureWorker.wait` returns False and the caller draws the figures itself, so an error
+surfaces as it would without the worker.  The run reaches the worker through an anonymous
+in-memory file opened before the fork (nothing is written into the output directory).  The
+worker leads its own process group, ignores Ctrl-C (the parent handles it), writes nothing to
+the terminal, is killed with its copy by :meth:`FigureWorker.close`, and kills its group
+within 0.5 s of its parent's death.
 """
 
 from __future__ import annotations
@@ -17,19 +21,18 @@ from __future__ import annotations
 import os
 import pickle
 import signal
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from .lifetime import die_with
+from .lifetime import die_with, usable_cores
 
-#: how long :meth:`FigureWorker.wait` waits for the figures before it gives up [s]
-TIMEOUT_S = 300.0
-
-#: the job file the parent writes into the output's staging directory
-JOB_FILE = ".figure-job.pickle"
+#: how long :meth:`FigureWorker.wait` waits for the figures before it kills the worker (the
+#: caller then draws them itself) [s]; paper-sim2's take about 0.6 s
+TIMEOUT_S = 120.0
 
 
 class FigureWorker:
@@ -39,48 +42,72 @@ class FigureWorker:
     returns whether it drew every figure, :meth:`close` stops it.
     """
 
-    def __init__(self, pid: int, job_fd: int) -> None:
+    def __init__(self, pid: int, go_fd: int, job: Any) -> None:
         self.pid = pid
-        self._job_fd = job_fd  # write end of the pipe the worker reads the job file's path from
-        self._job: Path | None = None
+        self._go_fd = go_fd  # write end of the pipe that tells the worker the job is ready
+        self._job = job  # the in-memory file the job is written to (shared with the worker)
         self._status: int | None = None
 
     @classmethod
     def start(cls) -> FigureWorker | None:
-        """Fork a worker; None when this machine cannot use one (no fork, a single core)."""
-        if not hasattr(os, "fork") or _usable_cores() < 2:
+        """Fork a worker now.
+
+        Returns
+        -------
+        FigureWorker or None
+            None when this machine cannot use one: no ``os.fork``, a single core, or no
+            process or file descriptor to spare.
+        """
+        if not hasattr(os, "fork") or usable_cores() < 2:
             return None
-        read_fd, write_fd = os.pipe()
+        try:
+            job = _anonymous_file()
+            read_fd, write_fd = os.pipe()
+        except OSError:
+            return None
         parent = os.getpid()
-        pid = os.fork()
-        if pid == 0:  # pragma: no cover - the forked copy (its coverage is not collected)
+        try:
+            pid = os.fork()
+        except OSError:
+            job.close()
+            os.close(read_fd)
             os.close(write_fd)
-            _serve(read_fd, parent)
+            return None
+        if pid == 0:  # pragma: no cover - the forked copy (its coverage is not collected)
+            _serve(read_fd, write_fd, job, parent)
         os.close(read_fd)
         try:  # here as well as in the worker, so that close() can kill the group at once
             os.setpgid(pid, pid)
         except OSError:
             pass
-        return cls(pid, write_fd)
+        return cls(pid, write_fd, job)
 
     def submit(self, result: Any, out_dir: Path, *, fmt: str, dpi: int) -> None:
         """Hand the worker ``result`` to draw into ``out_dir`` as ``NAME.fmt`` at ``dpi``.
 
-        The run goes through a file in ``out_dir`` (the pipe carries only its path), so this
-        returns at once even while the worker is still loading matplotlib.
+        Returns at once, also while the worker still loads matplotlib.  A run that cannot be
+        handed over (it does not pickle, memory is short) stops the worker, and :meth:`wait`
+        then returns False.
         """
-        job = Path(out_dir) / JOB_FILE
-        with open(job, "wb") as f:
-            pickle.dump((_figure_data(result), Path(out_dir), fmt, int(dpi)), f, protocol=5)
-        self._job = job
         try:
-            os.write(self._job_fd, os.fsencode(job) + b"\n")
-        except OSError:  # the worker is gone: wait() reports the failure
-            pass
+            pickle.dump((_figure_data(result), Path(out_dir), fmt, int(dpi)), self._job,
+                        protocol=5)
+            self._job.flush()
+            os.write(self._go_fd, b"\n")
+        except Exception:  # noqa: BLE001 - the worker is an optimisation: the caller draws
+            self.close()
+            return
         self._close_pipe()
 
     def wait(self, timeout: float = TIMEOUT_S) -> bool:
-        """Wait for the worker to exit; True when it drew every figure (exit code 0)."""
+        """Wait for the worker to exit (killing it after ``timeout`` seconds).
+
+        Returns
+        -------
+        bool
+            True when it drew every figure (exit code 0).
+        """
+        self._close_pipe()  # without a submitted job the worker exits at once
         deadline = time.monotonic() + timeout
         while self._status is None and time.monotonic() < deadline:
             done, status = os.waitpid(self.pid, os.WNOHANG)
@@ -93,7 +120,7 @@ class FigureWorker:
         return ok
 
     def close(self) -> None:
-        """Stop the worker and its copy if they still run; remove the job file."""
+        """Kill the worker and its copy if they still run, reap it, free the job file."""
         self._close_pipe()
         if self._status is None:
             try:
@@ -101,13 +128,13 @@ class FigureWorker:
             except OSError:
                 os.kill(self.pid, signal.SIGKILL)
             self._status = os.waitstatus_to_exitcode(os.waitpid(self.pid, 0)[1])
-        if self._job is not None:
-            self._job.unlink(missing_ok=True)
+        self._job.close()
 
     def _close_pipe(self) -> None:
-        if self._job_fd >= 0:
-            os.close(self._job_fd)
-            self._job_fd = -1
+        """Close the write end of the go pipe (once): the worker then stops waiting."""
+        if self._go_fd >= 0:
+            os.close(self._go_fd)
+            self._go_fd = -1
 
 
 @contextmanager
@@ -120,6 +147,13 @@ def figure_worker(enabled: bool = True) -> Iterator[FigureWorker | None]:
     finally:
         if worker is not None:
             worker.close()
+
+
+def _anonymous_file():
+    """A read-write binary file without a name: in memory where Linux offers it."""
+    if hasattr(os, "memfd_create"):
+        return os.fdopen(os.memfd_create("fracctl-figure-job"), "w+b")
+    return tempfile.TemporaryFile()  # pragma: no cover - not Linux
 
 
 def _figure_data(result: Any) -> Any:
@@ -136,26 +170,18 @@ def _figure_data(result: Any) -> Any:
     return Run(run.label, run.t, signals, source)
 
 
-def _usable_cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
-def _serve(read_fd: int, parent: int) -> None:  # pragma: no cover - in the forked copy
-    """The worker: load matplotlib, read the job's path, draw and save; never returns."""
+def _serve(read_fd: int, write_fd: int, job: Any, parent: int) -> None:  # pragma: no cover
+    """The worker: load matplotlib, wait for the job, draw and save; never returns."""
     code = 1
     try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        os.setpgid(0, 0)
-        die_with(parent)
+        os.close(write_fd)
+        _detach(parent)
         _warm_up()
         with os.fdopen(read_fd, "rb") as pipe:
-            line = pipe.readline().strip()
-        if line:
-            with open(os.fsdecode(line), "rb") as f:
-                run, out_dir, fmt, dpi = pickle.load(f)
+            ready = pipe.readline()
+        if ready:  # an empty read: the parent closed the pipe without a job
+            job.seek(0)
+            run, out_dir, fmt, dpi = pickle.load(job)
             from . import plotting
 
             plotting.save_figures(plotting.paper_figure_builders(run), out_dir, fmt=fmt, dpi=dpi)
@@ -164,6 +190,19 @@ def _serve(read_fd: int, parent: int) -> None:  # pragma: no cover - in the fork
         code = 1
     finally:
         os._exit(code)
+
+
+def _detach(parent: int) -> None:  # pragma: no cover - in the forked copy
+    """Lead a process group of its own, stay off the terminal (Ctrl-C, job control, output)
+    and kill the group when ``parent`` dies."""
+    for sig in (signal.SIGINT, signal.SIGTTOU, signal.SIGTTIN, signal.SIGTSTP):
+        signal.signal(sig, signal.SIG_IGN)
+    os.setpgid(0, 0)
+    devnull = os.open(os.devnull, os.O_RDWR)
+    for fd in (0, 1, 2):
+        os.dup2(devnull, fd)
+    os.close(devnull)
+    die_with(parent, group=True)
 
 
 def _warm_up() -> None:  # pragma: no cover - in the forked copy

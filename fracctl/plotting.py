@@ -23,6 +23,7 @@ from ._validate import integer
 from .errors import ConfigError, DimensionError
 from .figure_rules import figure_problems, log_floor
 from .io import write_bytes
+from .lifetime import die_with, usable_cores
 from .runs import Run, as_runs, error_norm, scenario_setting
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -619,7 +620,7 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path
     fig.set_dpi(dpi)  # drawn at the dpi it is saved at: the layout check reuses the renderer
     try:
         data = _render(fig, fmt, dpi)
-        if _layout_fails(fig):
+        if _layout_fails(fig, drawn_by_agg=fmt in _AGG_FORMATS):
             fig.set_layout_engine("constrained")
             data = _render(fig, fmt, dpi)
     finally:
@@ -627,22 +628,33 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 110) -> Path
     return write_bytes(target, data)
 
 
+#: formats the Agg canvas draws itself (its renderer then knows every text's extent)
+_AGG_FORMATS = frozenset({"png", "jpg", "jpeg", "tif", "tiff", "webp", "raw", "rgba"})
+
+
 def _render(fig: Figure, fmt: str, dpi: int) -> bytes:
+    """``fig`` saved as ``fmt`` at ``dpi``, as bytes."""
     buf = _io.BytesIO()
     fig.savefig(buf, format=fmt, dpi=dpi)
     return buf.getvalue()
 
 
-def _layout_fails(fig: Figure) -> bool:
+def _layout_fails(fig: Figure, *, drawn_by_agg: bool) -> bool:
     """True when ``fig`` was laid out by :func:`~fracctl.figure_layout.place_grid` and a text
-    reaches the edge or overlaps (:func:`~fracctl.figure_layout.layout_problems`)."""
+    reaches the edge or overlaps (:func:`~fracctl.figure_layout.layout_problems`).  A figure
+    saved in a vector format is drawn with the Agg renderer first (the vector backends draw
+    at 72 dpi, where the extents differ)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     from .figure_layout import layout_problems, placed
 
     if not placed(fig):
         return False
-    if not hasattr(fig.canvas, "get_renderer"):  # pragma: no cover - _grid_figure gives one
-        fig.draw_without_rendering()
-    return bool(layout_problems(fig, fig._get_renderer()))
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    renderer = canvas.get_renderer()
+    if not drawn_by_agg:
+        fig.draw(renderer)
+    return bool(layout_problems(fig, renderer))
 
 
 def save_figures(
@@ -669,11 +681,13 @@ def save_figures(
             save_figure(fig if hasattr(fig, "savefig") else fig(), paths[name], dpi=dpi)
 
     children = []
+    parent = os.getpid()
     for share in shares[1:]:
         pid = os.fork()
         if pid == 0:  # pragma: no cover - the forked copy (its coverage is not collected)
             code = 0
             try:
+                die_with(parent)
                 render(share)
             except BaseException:  # noqa: BLE001 - reported by the exit code
                 code = 1
@@ -707,9 +721,5 @@ def _shares(figures: Mapping[str, Any], k: int) -> list[list[str]]:
 
 def _figure_workers(workers: int | None, n_figures: int) -> int:
     if workers is None:
-        try:
-            cores = len(os.sched_getaffinity(0))
-        except AttributeError:  # pragma: no cover - not Linux
-            cores = os.cpu_count() or 1
-        workers = 2 if cores >= 2 and hasattr(os, "fork") else 1
+        workers = 2 if usable_cores() >= 2 and hasattr(os, "fork") else 1
     return max(1, min(integer("workers", workers, 1), n_figures))

@@ -18,7 +18,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -28,6 +28,12 @@ from .errors import ConfigError
 from .io import to_jsonable, write_json, write_npz, write_text
 from .metrics import CHATTER_LIMIT, METRIC_DOCS, is_chattering, metric_kind
 from .runs import flatten_settings
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .figure_worker import FigureWorker
+
+#: the staging directory's folder the figure worker draws into
+_WORKER_DIR = ".figures"
 
 __all__ = [
     "Claim",
@@ -580,7 +586,7 @@ def write_run(
     overrides: Mapping[str, str] | None = None,
     fmt: str = "png",
     dpi: int = 110,
-    figure_worker: Any = None,
+    figure_worker: FigureWorker | None = None,
 ) -> dict[str, Path]:
     """Write a run's outputs to ``out_dir``; return ``{file name: path}``.
 
@@ -603,7 +609,7 @@ def write_run(
         Resolution of raster figures.
     figure_worker : FigureWorker, optional
         A started :class:`fracctl.figure_worker.FigureWorker`: it draws the figures while the
-        other files are written (they are drawn here if it fails).
+        other files are written (they are drawn here if it fails).  It is closed on return.
     """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -616,8 +622,9 @@ def write_run(
         os.chmod(staging, 0o777 & ~umask)
         t0 = time.perf_counter()
         builders = plotting.paper_figure_builders(result) if figures else {}
-        if builders and figure_worker is not None:
-            figure_worker.submit(result, staging, fmt=fmt, dpi=dpi)
+        if builders and figure_worker is not None:  # its own folder: nothing half-written
+            (staging / _WORKER_DIR).mkdir()       # of a killed worker is published
+            figure_worker.submit(result, staging / _WORKER_DIR, fmt=fmt, dpi=dpi)
         arrays = {k: np.asarray(v) for k, v in result.signals.items()}
         # uncompressed: zlib saves about 20 % of these float signals at 30x the time
         write_npz(staging / "signals.npz", compress=False, t=np.asarray(result.t), **arrays)
@@ -633,19 +640,27 @@ def write_run(
             os.chmod(staging / name, 0o666 & ~umask)
         _publish(staging, out, files, fmt)
     finally:
-        if figure_worker is not None:  # never leave it writing into the staging directory
-            figure_worker.close()
-        shutil.rmtree(staging, ignore_errors=True)
+        try:
+            if figure_worker is not None:  # never leave it writing into the staging directory
+                figure_worker.close()
+        finally:
+            shutil.rmtree(staging, ignore_errors=True)
     return {name: out / name for name in files}
 
 
 def _finish_figures(builders: Mapping[str, Any], staging: Path, fmt: str, dpi: int,
-                    worker: Any) -> dict[str, str]:
-    """``{figure name: file name}`` of the figures in ``staging``: those ``worker`` drew, or,
-    without a worker or when it failed, drawn here."""
-    paths = {name: staging / f"{name}.{fmt}" for name in builders}
+                    worker: FigureWorker | None) -> dict[str, str]:
+    """``{figure name: file name}`` of the figures in ``staging``: those ``worker`` drew into
+    its folder (moved here), or, without a worker or when it failed, drawn here."""
+    names = {name: f"{name}.{fmt}" for name in builders}
     if not builders:
         return {}
-    if worker is None or not worker.wait() or not all(p.exists() for p in paths.values()):
-        paths = plotting.save_figures(builders, staging, fmt=fmt, dpi=dpi)
-    return {name: path.name for name, path in paths.items()}
+    folder = staging / _WORKER_DIR
+    drawn = worker is not None and worker.wait()
+    if drawn and all((folder / file).exists() for file in names.values()):
+        for file in names.values():
+            os.replace(folder / file, staging / file)
+    else:
+        plotting.save_figures(builders, staging, fmt=fmt, dpi=dpi)
+    shutil.rmtree(folder, ignore_errors=True)
+    return names

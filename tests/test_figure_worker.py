@@ -1,7 +1,9 @@
 """Tests of fracctl.figure_worker: the forked process that draws ``fracctl simulate``'s figures.
 
 The worker's figures are compared byte for byte with the figures this process draws itself
-(the independent method); its lifetime is checked in /proc.
+(the independent method); its lifetime is checked in /proc, with the worker's standard streams
+never tied to a pipe the test waits on (a pipe would keep the test waiting until the worker has
+gone, whatever the code under test does).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from _hardening import ROOT, alive
 from _synthetic import make_result
 
 from fracctl import plotting, report
-from fracctl.figure_worker import JOB_FILE, FigureWorker, figure_worker
+from fracctl.figure_worker import FigureWorker, figure_worker
 
 N = 2001
 
@@ -29,6 +31,28 @@ pytestmark = pytest.mark.skipif(not hasattr(os, "fork") or len(os.sched_getaffin
 @pytest.fixture(scope="module")
 def sim2():
     return make_result(name="paper-sim2", space="task", kappa=0.995, n=N)
+
+
+def _group(pgid: int) -> list[int]:
+    """Live processes of process group ``pgid`` (from /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rpartition(")")[2].split()
+        except OSError:
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            out.append(int(entry.name))
+    return out
+
+
+def _gone_within(pids, seconds: float) -> bool:
+    deadline = time.monotonic() + seconds
+    while any(alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.02)
+    return not any(alive(p) for p in pids)
 
 
 def _drawn_here(result, out: Path) -> dict[str, bytes]:
@@ -48,15 +72,26 @@ def test_worker_draws_the_figures_this_process_draws(sim2, tmp_path):
     assert sorted(p.name for p in out.iterdir()) == sorted(f"{n}.png" for n in expected)
     for name, data in expected.items():
         assert (out / f"{name}.png").read_bytes() == data, name
-    assert not (out / JOB_FILE).exists() and not alive(worker.pid)
 
 
-def test_unused_worker_is_killed_and_reaped_at_once(tmp_path):
-    t0 = time.monotonic()
+def test_write_run_with_a_worker_writes_exactly_the_outputs(sim2, tmp_path):
+    expected = _drawn_here(sim2, tmp_path / "here")
+    with figure_worker() as worker:
+        files = report.write_run(sim2, tmp_path / "run", figure_worker=worker)
+    assert worker._status == 0  # it drew them (exit 0), nothing was drawn twice
+    names = sorted(p.name for p in (tmp_path / "run").iterdir())
+    assert names == sorted(files) == sorted(
+        [f"{n}.png" for n in expected] + ["result.json", "signals.npz", "summary.md"])
+    for name, data in expected.items():
+        assert files[f"{name}.png"].read_bytes() == data, name
+    assert not list(tmp_path.glob(".run.*"))  # no staging directory left
+
+
+def test_unused_worker_is_killed_at_once_and_reaped():
     with figure_worker() as worker:
         pid = worker.pid
         assert alive(pid)
-    assert time.monotonic() - t0 < 5.0  # killed while it loads matplotlib, not waited for
+    assert worker._status == -signal.SIGKILL  # killed while it loads matplotlib
     assert not alive(pid)
     with pytest.raises(ChildProcessError):
         os.waitpid(pid, os.WNOHANG)  # reaped: no zombie left behind
@@ -71,45 +106,63 @@ def test_write_run_draws_the_figures_itself_when_the_worker_is_lost(sim2, tmp_pa
     files = report.write_run(sim2, tmp_path / "run", figure_worker=worker)
     for name, data in expected.items():
         assert files[f"{name}.png"].read_bytes() == data, name
-    assert not (tmp_path / "run" / JOB_FILE).exists()
+    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == sorted(files)
 
 
-def test_worker_dies_with_its_parent(tmp_path):
-    """A parent killed with SIGKILL cannot close its worker: the worker exits by itself."""
-    code = ("import os, signal; from fracctl.figure_worker import FigureWorker; "
-            "w = FigureWorker.start(); print(w.pid, flush=True); "
-            "os.kill(os.getpid(), signal.SIGKILL)")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert proc.returncode == -signal.SIGKILL, proc.stderr
-    pid = int(proc.stdout.split()[0])
-    deadline = time.monotonic() + 10.0
-    while alive(pid) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    if alive(pid):  # do not leave it running after the test either
-        os.kill(pid, signal.SIGKILL)
-        pytest.fail(f"figure worker {pid} outlived its parent")
+_ORPHAN = """
+import os, signal, sys, time
+sys.path.insert(0, sys.argv[2])
+from _synthetic import make_result
+from fracctl.figure_worker import FigureWorker
+run = make_result(name="paper-sim2", space="task", n=2001)
+w = FigureWorker.start()
+os.makedirs(sys.argv[1])
+w.submit(run, sys.argv[1], fmt="png", dpi=1200)  # slow: the worker is busy drawing
+time.sleep(2.0)
+print(w.pid, flush=True)
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_worker_and_its_copy_die_with_a_killed_parent(tmp_path):
+    """A parent killed with SIGKILL while its worker draws cannot close it: the worker kills
+    its process group (itself and its copy) within 0.5 s."""
+    log = tmp_path / "stdout"
+    with open(log, "w") as out:
+        proc = subprocess.run([sys.executable, "-c", _ORPHAN, str(tmp_path / "figs"),
+                               str(ROOT / "tests")], stdout=out, stderr=subprocess.DEVNULL,
+                              timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert proc.returncode == -signal.SIGKILL
+    pid = int(log.read_text().split()[0])
+    members = _group(pid)
+    try:
+        assert _gone_within(members + [pid], 2.0), f"{_group(pid)} outlived their parent"
+    finally:
+        for p in _group(pid):  # do not leave them running after the test either
+            os.kill(p, signal.SIGKILL)
+    assert len(members) == 2, members  # the worker and its copy were both drawing
 
 
 def test_simulate_interrupted_leaves_no_process(tmp_path):
-    """Ctrl-C during ``fracctl simulate``: exit 130, one line, no worker left running."""
+    """Ctrl-C during ``fracctl simulate``: exit 130, one line, no process of the command left
+    once it has exited."""
     argv = [sys.executable, "-m", "fracctl", "simulate", "paper-sim2", "--no-progress",
             "--set", "sim.duration=400", "--out", str(tmp_path / "run")]
-    proc = subprocess.Popen(argv, env={**os.environ, "PYTHONPATH": str(ROOT)},
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    kids: set[int] = set()
-    deadline = time.monotonic() + 60
-    while not kids and time.monotonic() < deadline and proc.poll() is None:
-        kids = {int(p) for p in Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
-                .read_text().split()}
-        time.sleep(0.05)
-    time.sleep(0.5)  # into the simulation
-    os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    with open(tmp_path / "err", "w") as err:
+        proc = subprocess.Popen(argv, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                                stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
+                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        kids: set[int] = set()
+        deadline = time.monotonic() + 60
+        while not kids and time.monotonic() < deadline and proc.poll() is None:
+            kids = {int(p) for p in Path(f"/proc/{proc.pid}/task/{proc.pid}/children")
+                    .read_text().split()}
+            time.sleep(0.02)
+        time.sleep(0.5)  # into the simulation
+        os.killpg(proc.pid, signal.SIGINT)
+        code = proc.wait(timeout=60)
     assert kids, "no figure worker was started"
-    assert proc.returncode == 130, err
-    assert len(err.strip().splitlines()) == 1, err
-    assert not any(alive(k) for k in kids)
+    assert not [k for k in kids if alive(k)]  # closed before the command exited
+    lines = (tmp_path / "err").read_text().strip().splitlines()
+    assert code == 130 and len(lines) == 1, lines
     assert not (tmp_path / "run").exists()

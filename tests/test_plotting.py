@@ -301,17 +301,19 @@ def test_thinned_path_keeps_every_extreme_of_both_coordinates():
 
 
 @pytest.mark.parametrize("space", ["joint", "task"])
-def test_grid_layout_gives_the_axes_the_room_constrained_layout_gives(sim1, sim2, space):
+def test_grid_layout_gives_the_axes_the_room_constrained_layout_gives(sim1, sim2, space,
+                                                                     tmp_path):
     """place_grid lays out every paper figure without a text at the edge or overlapping, and
     leaves the axes at least 90 % of the area constrained layout (the independent method)
-    gives them; the figure is drawn once and keeps its layout."""
+    gives them; the figure is drawn once and keeps its layout, in PNG and in SVG."""
     from fracctl.figure_layout import layout_problems, placed
 
     result = sim1 if space == "joint" else sim2
     for name, build in plotting.paper_figure_builders(result).items():
         fig = build()
         assert placed(fig), name
-        plotting.save_figure(fig, Path(tempfile.mkdtemp()) / "f.png")
+        plotting.save_figure(fig, tmp_path / f"{name}.svg")
+        plotting.save_figure(fig, tmp_path / f"{name}.png")
         assert fig.get_layout_engine() is None, name  # no fallback needed
         fig.set_dpi(110)
         fig.draw(fig.canvas.get_renderer())
@@ -324,7 +326,7 @@ def test_grid_layout_gives_the_axes_the_room_constrained_layout_gives(sim1, sim2
         assert ours >= 0.9 * theirs, (name, ours / theirs)
 
 
-def test_layout_problems_and_the_constrained_fallback():
+def test_layout_problems_and_the_constrained_fallback(tmp_path):
     """Tick labels wider than place_grid plans for run off the figure's edge: layout_problems
     names them and save_figure draws the figure again under constrained layout."""
     from matplotlib.layout_engine import ConstrainedLayoutEngine
@@ -340,6 +342,6 @@ def test_layout_problems_and_the_constrained_fallback():
     fig.draw(fig.canvas.get_renderer())
     problems = layout_problems(fig, fig.canvas.get_renderer())
     assert any("1000000000" in p and "edge" in p for p in problems), problems
-    path = plotting.save_figure(fig, Path(tempfile.mkdtemp()) / "f.png")
+    path = plotting.save_figure(fig, tmp_path / "f.png")
     assert isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)
     assert path.exists() and plotting.figure_problems(fig) == []

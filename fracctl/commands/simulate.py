@@ -19,7 +19,7 @@ from typing import Any
 
 from .. import metrics as mk
 from ..errors import ConfigError, SimulationDiverged
-from ..figure_worker import figure_worker
+from ..figure_worker import FigureWorker, figure_worker
 from ._common import (
     add_json,
     add_out,
@@ -117,7 +117,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _simulate_and_write(args: argparse.Namespace, worker: Any) -> tuple[Path, Any, Any]:
+def _simulate_and_write(args: argparse.Namespace,
+                        worker: FigureWorker | None) -> tuple[Path, Any, Any]:
     """Check the request, simulate, write the outputs (the figures by ``worker`` if not None);
     return the output directory, the result and the directory's snapshot before writing."""
     from .. import report

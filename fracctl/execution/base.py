@@ -2,22 +2,19 @@
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator, Sequence
 from typing import Any
 
 from .. import _validate as v
+from ..lifetime import usable_cores
 from .tasks import Batch, EvaluatorSpec, outcome_failed
 
 __all__ = ["Executor", "default_workers", "check_workers", "lost_records"]
 
 
 def default_workers() -> int:
-    """Usable cores of this process (``os.sched_getaffinity`` where available)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # pragma: no cover - not Linux
-        return max(1, os.cpu_count() or 1)
+    """Usable cores of this process (:func:`fracctl.lifetime.usable_cores`), at least 1."""
+    return max(1, usable_cores())
 
 
 def check_workers(workers: object) -> int:

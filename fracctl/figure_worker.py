@@ -210,6 +210,7 @@ def _warm_up() -> None:  # pragma: no cover - in the forked copy
     and a mathtext label, so that the fonts and the mathtext parser are loaded too."""
     import io
 
+    _skip_set_docstrings()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -220,3 +221,16 @@ def _warm_up() -> None:  # pragma: no cover - in the forked copy
     ax = fig.subplots()
     ax.set_ylabel("$v_1$ [V]")
     fig.savefig(io.BytesIO(), format="png", dpi=20)
+
+
+def _skip_set_docstrings() -> None:  # pragma: no cover - in the forked copy
+    """Import matplotlib without writing the signature and docstring of each Artist class's
+    ``set()``: a third of its import time, for help texts the worker never shows.
+
+    ``set()`` works as before (each class's ``set`` still calls ``Artist.set``); the test
+    suite checks that the worker's figures are byte for byte those drawn without this.
+    """
+    from matplotlib import artist
+
+    if hasattr(artist.Artist, "_update_set_signature_and_docstring"):
+        artist.Artist._update_set_signature_and_docstring = classmethod(lambda cls: None)

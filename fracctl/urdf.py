@@ -12,6 +12,7 @@ the tree of :mod:`fracctl.rigid_body` with its tip link.  Used as the ``links`` 
 from __future__ import annotations
 
 import os
+import threading
 import xml.parsers.expat
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -295,6 +296,7 @@ class _Numeric:
         self._buf.set_arg(0, memoryview(self._q))
         self._buf.set_res(0, memoryview(self._X))
         self._buf.set_res(1, memoryview(self._J))
+        self._lock = threading.Lock()  # one buffer: Dask's threaded workers share this object
         self._rigid = ca.Function("rigid", [q, qd], list(arm.rigid_terms(q, qd)))
 
     def fk(self, q) -> np.ndarray:
@@ -306,10 +308,11 @@ class _Numeric:
         return np.array(self._jac(np.asarray(q, dtype=float)))
 
     def fk_jacobian(self, q) -> tuple[np.ndarray, np.ndarray]:
-        """``(X, J)`` in one evaluation (new arrays)."""
-        self._q[:] = q
-        self._eval()
-        return self._X.copy(), self._J.T.copy()
+        """``(X, J)`` in one evaluation (new arrays; safe across threads)."""
+        with self._lock:
+            self._q[:] = q
+            self._eval()
+            return self._X.copy(), self._J.T.copy()
 
     def rigid_terms(self, q, qd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(D, C q_dot, g)`` as arrays."""

@@ -113,8 +113,11 @@ STUDY = {
     "list": "[]",
     "string": '"x"',
     "empty": "",
-    "samples-text": None,  # filled below: the real manifest with samples = "many"
+    # the real manifest, edited by _study_edit
+    "samples-text": None,
     "samples-negative": None,
+    "samples-missing": None,
+    "model-list": None,
 }
 
 
@@ -122,7 +125,12 @@ def _study_edit(key):
     def edit(run):
         path = run / "study.json"
         data = json.loads(path.read_text())
-        data["samples"] = "many" if key == "samples-text" else -5
+        if key == "samples-missing":
+            del data["samples"]
+        elif key == "model-list":
+            data["model"] = [1, 2]
+        else:
+            data["samples"] = "many" if key == "samples-text" else -5
         path.write_text(json.dumps(data))
 
     return edit

@@ -227,3 +227,27 @@ def test_motors_of_the_wrong_length():
     with pytest.raises(DimensionError, match="links describe 6 joints but motors describe 2"):
         robots.RobotParams(arm, robots.two_link_params().motors)
     assert issubclass(DimensionError, FracctlError)
+
+
+def test_fk_jacobian_is_safe_across_threads():
+    """The numeric kinematics of an arm is one cached object with one CasADi buffer; Dask's
+    threaded workers call it at once.  Every (X, J) must match the separate fk / jacobian
+    evaluations (without the lock about 2 % of 20000 calls in 4 threads did not)."""
+    import threading
+
+    arm = urdf.from_urdf("fracctl:ur5", tip="tool0")
+    num = urdf._Numeric(arm)
+    qs = np.random.default_rng(0).uniform(-1.0, 1.0, (4, 5000, arm.n))
+    bad = [0] * 4
+
+    def work(k):
+        for q in qs[k]:
+            X, J = num.fk_jacobian(q)
+            bad[k] += not (np.allclose(X, num.fk(q)) and np.allclose(J, num.jacobian(q)))
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert bad == [0, 0, 0, 0]

@@ -219,11 +219,11 @@ def _load_manifest(out: Path) -> dict[str, Any]:
         old = json.loads(read_text(path, STUDY_FILE))
     except ValueError as exc:
         raise ConfigError(f"--resume {out}: {STUDY_FILE} is not valid JSON ({exc})") from None
-    samples = old.get("samples", 0) if isinstance(old, dict) else None
-    if not isinstance(old, dict) or isinstance(samples, bool) or not isinstance(samples, int) \
-            or samples < 0:
+    samples = old.get("samples") if isinstance(old, dict) else None
+    if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0 \
+            or not isinstance(old.get("model", {}), dict):
         raise ConfigError(f"--resume {out}: {STUDY_FILE} is damaged (not a study manifest "
-                          f"with a number of samples)")
+                          f"with a number of samples and a model table)")
     return old
 
 
@@ -235,7 +235,7 @@ def _check_resume(out: Path, manifest: dict[str, Any]) -> dict[str, Any]:
                 f"--resume {out}: {key} differs from the study's ({STUDY_FILE}); "
                 f"resume with the same {key}, or start a new study in another directory"
             )
-    if manifest["samples"] < int(old.get("samples", 0)):
+    if manifest["samples"] < old["samples"]:
         raise ConfigError(
             f"--resume {out}: samples must be >= the study's {old['samples']}; "
             f"got {manifest['samples']}"

@@ -9,6 +9,7 @@ missing key with a :class:`~fracctl.errors.ConfigError` that names the key and t
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Iterator, Mapping
 from typing import Any, ClassVar, TypeVar
 
@@ -93,11 +94,21 @@ _JSON_TYPES: dict[str, tuple[type, ...]] = {
 
 
 def _matches(value: Any, annotation: Any) -> bool:
-    """True if ``value`` is of the JSON type the field's annotation (a string) names; an
-    annotation with a part outside :data:`_JSON_TYPES` accepts anything."""
-    parts = [p.strip() for p in str(annotation).split("|")]
-    if not all(p in _JSON_TYPES for p in parts):
+    """True if ``value`` is of the JSON type the field's annotation (a string, or a type)
+    names; an annotation with a part outside :data:`_JSON_TYPES` accepts anything."""
+    name = annotation.__name__ if isinstance(annotation, type) else str(annotation)
+    allowed = _allowed(name)
+    if allowed is None:
         return True
-    if isinstance(value, bool) and "bool" not in parts:
-        return False
-    return any(isinstance(value, _JSON_TYPES[p]) for p in parts)
+    types, bool_ok = allowed
+    return isinstance(value, types) and (bool_ok or not isinstance(value, bool))
+
+
+@functools.cache
+def _allowed(annotation: str) -> tuple[tuple[type, ...], bool] | None:
+    """The types ``annotation`` (``"int | None"``) allows and whether bool is one of them;
+    None when a part is not a JSON type (parsed once per annotation, not once per line)."""
+    parts = [p.strip() for p in annotation.split("|")]
+    if not all(p in _JSON_TYPES for p in parts):
+        return None
+    return tuple(t for p in parts for t in _JSON_TYPES[p]), "bool" in parts

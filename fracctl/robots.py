@@ -402,10 +402,10 @@ def state_derivative(robot, x, u, phi=None, *, closed_form: bool = True, trig=No
     spring = K * (r * th - q)
     rhs = -Cqd - g + spring
     if n == 2:
-        det = D[0, 0] * D[1, 1] - D[0, 1] * D[1, 0]
+        inv_det = reciprocal(D[0, 0] * D[1, 1] - D[0, 1] * D[1, 0])  # one division, not two
         qdd = ca.vertcat(
-            (D[1, 1] * rhs[0] - D[0, 1] * rhs[1]) / det,
-            (D[0, 0] * rhs[1] - D[1, 0] * rhs[0]) / det,
+            (D[1, 1] * rhs[0] - D[0, 1] * rhs[1]) * inv_det,
+            (D[0, 0] * rhs[1] - D[1, 0] * rhs[0]) * inv_det,
         )
     else:
         qdd = _spd_solve(D, rhs)

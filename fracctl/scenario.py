@@ -329,8 +329,9 @@ class Scenario:
 
     def get(self, key: str) -> Any:
         """The value of a dotted scenario key (``"robot.motors.R"``, ``"controller.kd"``): the
-        one accessor of the parameter names that overrides, tuning, uncertainty and the
-        simulator's parameter layout use."""
+        one accessor of the parameter names that overrides, tuning and uncertainty use.  The
+        simulator's parameter layout (``ParamLayout.pack``, once per run) walks the same
+        names without this check, which it makes once when the layout is built."""
         obj: Any = self
         for part in key.split("."):
             if not dataclasses.is_dataclass(obj) or part not in {

@@ -48,6 +48,10 @@ def _space(plant: LTIPlant, bounds: tuple[float, float]) -> dict:
     return out
 
 
+#: what every tuned controller must meet (and the ``met`` column reports)
+OBJECTIVE = Objective("itae", (Constraint("pm", ">=", 45.0), Constraint("diverged", "==", False)))
+
+
 def _row(name: str, plant: LTIPlant, params: dict, wall: float, budget: int,
          warnings: list | None = None) -> dict:
     m = plant.with_parameters(params).metrics()
@@ -55,7 +59,7 @@ def _row(name: str, plant: LTIPlant, params: dict, wall: float, budget: int,
             "itae": m["itae"], "overshoot_pct": m["overshoot"], "pm_deg": m["pm"],
             "gm_db": m["gm"], "ss_error": m["ss_error"], "horizon_s": plant.horizon,
             "budget": budget, "wall_s": wall,
-            "constraints_met": bool(m["pm"] >= 45.0 and not m["diverged"]),
+            "constraints_met": not any(v > 0 for v in OBJECTIVE.violations(m).values()),
             "bound_warnings": list(warnings or [])}
 
 
@@ -66,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=None, help="worker processes")
     parser.add_argument("--only", default=None, help="comma-separated plant names")
     args = parser.parse_args(argv)
-    obj = Objective("itae", (Constraint("pm", ">=", 45.0), Constraint("diverged", "==", False)))
+    obj = OBJECTIVE
     g2 = LTIPlant(PLANTS[1][1], "pd-mu", horizon=PLANTS[1][2])
     ref = _row("G2 Podlubny C = 20.5 + 3.7343 s^1.15", g2, PODLUBNY, 0.0, 0)  # warm-up
     times = []
@@ -76,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         g2.with_parameters(PODLUBNY).metrics()
         times.append(time.perf_counter() - t0)
     one_eval = sorted(times)[2]
-    rows = [ref]
+    rows = [ref]  # Podlubny's controller: the reference, not judged by the constraints
     only = None if args.only is None else set(args.only.split(","))
     for name, tf, horizon, bounds, budget in PLANTS:
         if only and name not in only:
@@ -92,10 +96,11 @@ def main(argv: list[str] | None = None) -> int:
         r["wall_ratio_to_one_evaluation"] = r["wall_s"] / one_eval
     g2row = next((r for r in rows if r["plant"] == "G2"), None)
     itae_ratio = g2row["itae"] / ref["itae"] if g2row else math.nan
+    code = 0 if all(r["constraints_met"] for r in rows[1:]) else 1
     if args.json:
         print(json.dumps({"rows": rows, "g2_itae_ratio_to_podlubny": itae_ratio,
                           "one_evaluation_s": one_eval}, indent=2, default=str))
-        return 0
+        return code
     print(f"FO-PID tuning, ITAE with pm >= 45 deg (one evaluation of Podlubny's controller: "
           f"{1e3 * one_eval:.1f} ms)")
     head = (f"{'plant':<38} {'ITAE':>10} {'OS %':>7} {'PM':>7} {'GM dB':>7} {'e_ss':>8} "
@@ -114,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"G2: tuned ITAE / Podlubny's = {itae_ratio:.3g}; wall {g2row['wall_s']:.1f} s "
               f"(target < 20 s) = {g2row['wall_ratio_to_one_evaluation']:.0f} evaluations; "
               f"every constraint met: {'yes' if g2row['constraints_met'] else 'NO'}")
-    return 0 if all(r["constraints_met"] for r in rows[1:]) else 1
+    return code
 
 
 if __name__ == "__main__":

@@ -285,3 +285,11 @@ def alive(pid: int) -> bool:
     except OSError:
         return False
     return state != "Z"
+
+
+def default_sigint() -> None:
+    """``preexec_fn`` of a child that must see Ctrl-C: SIGINT back to its default (a test run
+    started in the background of a shell leaves it ignored, and so would the child)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

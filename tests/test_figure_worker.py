@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _hardening import ROOT, alive
+from _hardening import ROOT, alive, default_sigint
 from _synthetic import make_result
 
 from fracctl import plotting, report
@@ -151,7 +151,7 @@ def test_simulate_interrupted_leaves_no_process(tmp_path):
     with open(tmp_path / "err", "w") as err:
         proc = subprocess.Popen(argv, env={**os.environ, "PYTHONPATH": str(ROOT)},
                                 stdout=subprocess.DEVNULL, stderr=err, start_new_session=True,
-                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                                preexec_fn=default_sigint)
         kids: set[int] = set()
         deadline = time.monotonic() + 60
         while not kids and time.monotonic() < deadline and proc.poll() is None:

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from _hardening import ROOT, Case, alive, assert_clean, params
+from _hardening import ROOT, Case, alive, assert_clean, default_sigint, params
 
 LONG = ("--set", "sim.duration=2", "--set", "sim.t_ss=1")
 RUNS = {
@@ -43,17 +43,11 @@ def _children(pid: int) -> set[int]:
     return out
 
 
-def _default_sigint() -> None:
-    """In the child: Ctrl-C as a terminal delivers it, even when this test run was started in
-    the background of a shell (which leaves SIGINT ignored, and so would the child)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def _start(cmd: str, tmp: Path):
     argv = [sys.executable, "-m", "fracctl", *RUNS[cmd], "--out", str(tmp / "run")]
     proc = subprocess.Popen(argv, env={**os.environ, "PYTHONPATH": str(ROOT)},
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, preexec_fn=_default_sigint)
+                            start_new_session=True, preexec_fn=default_sigint)
     # wait until the workers run and a first result is on disk
     log = tmp / "run" / ("samples.jsonl" if cmd == "robust" else "history.jsonl")
     deadline = time.time() + 180

@@ -14,6 +14,7 @@ import threading
 from pathlib import Path
 
 import pytest
+from _hardening import default_sigint
 
 from fracctl import interrupt
 from fracctl.progress import ProgressReporter
@@ -35,11 +36,6 @@ def _ctrl_c_not_ignored():
     yield
     if ignored and threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-def default_sigint() -> None:
-    """``preexec_fn`` of a child that must see Ctrl-C: SIGINT back to its default."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _ctrl_c_then_spin():
@@ -76,9 +72,13 @@ def test_a_swallowed_interrupt_is_raised_again_at_the_next_progress_update():
 
 
 def test_checkpoint_does_nothing_without_ctrl_c():
+    bar = ProgressReporter(3, "run", enabled=False, stream=io.StringIO())
     with interrupt.handling():
         interrupt.checkpoint()
+        assert not interrupt.requested()
+        bar.update(2)  # no pending Ctrl-C: the update counts
     interrupt.checkpoint()
+    assert bar.done == 2 and not interrupt.requested()
 
 
 SCRIPT = """

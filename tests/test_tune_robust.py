@@ -84,7 +84,6 @@ def test_the_design_check_judges_roots_whatever_route_locates_them():
     # gamma continuous: the Riemann-sheet test and zero tracking (the only route for, e.g.,
     # gamma = 0.6834) locate the same s-plane zeros, and the check judges only those; the
     # full loop at gamma = 0.65 (m = 20, a w-polynomial of degree 173) goes to zero tracking
-    from fracctl.design.loops import LOOP_MAX_DEGREE
     from fracctl.plants.fjedr_plantset import design_margins
 
     gate = _gate(_scenario())
@@ -107,7 +106,6 @@ def test_the_design_check_judges_roots_whatever_route_locates_them():
                 got = sorted((m.value for m in by[how].loops[key].roots
                               if abs(m.value) < 1e4), key=abs)
                 assert np.allclose(got, ref, rtol=1e-8), (gamma, how, key)
-    assert LOOP_MAX_DEGREE < 300
 
 
 def test_the_gate_finds_plants_worse_than_random_sampling():

@@ -184,3 +184,16 @@ def parse_space(text: str | None):
     if not out:
         raise ConfigError(f"--space: no parameter given in {text!r}")
     return out
+
+
+def robust_tuning_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The robust-tuning options of ``fracctl tune`` and ``fracctl tune --plant`` as keywords
+    of :func:`fracctl.tune` (one place, so that the two commands cannot drift apart)."""
+    from ..tuning.certify import DEFAULT_CERTIFY
+
+    return {
+        "nominal": True if args.nominal else None, "risk": args.risk,
+        "plant_set": args.plant_set, "plant_samples": args.plant_samples,
+        "scheduler": args.scheduler, "certify_seed": args.certify_seed,
+        "certify": DEFAULT_CERTIFY if args.certify is None else args.certify,
+    }

@@ -27,6 +27,7 @@ from ._common import (
     out_dir,
     parse_overrides,
     parse_space,
+    robust_tuning_options,
     snapshot,
     written_line,
 )
@@ -214,9 +215,7 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed, delta=args.delta, delta_s=args.delta_s, delta_full=args.delta_full,
         out=out, resume=args.resume, progress=False if args.no_progress else None,
         popsize=args.popsize, workers=args.workers, margin=args.margin,
-        figures=not args.no_figures, nominal=True if args.nominal else None, risk=args.risk,
-        plant_set=args.plant_set, plant_samples=args.plant_samples, scheduler=args.scheduler,
-        certify=200 if args.certify is None else args.certify, certify_seed=args.certify_seed,
+        figures=not args.no_figures, **robust_tuning_options(args),
     )
     if args.json:
         print(json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False))

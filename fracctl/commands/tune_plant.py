@@ -124,7 +124,7 @@ def run_plant(args: argparse.Namespace) -> int:
     from ..tuning.core import tune
     from ..tuning.objective import Constraint, as_objective, parse_constraint
     from ..tuning.resume import resumed_plant
-    from ._common import default_out_dir, fresh_default_dir, parse_space
+    from ._common import default_out_dir, fresh_default_dir, parse_space, robust_tuning_options
 
     header = _header(Path(args.resume)) if args.resume is not None else None
     plant = _plant(args, header)
@@ -145,10 +145,7 @@ def run_plant(args: argparse.Namespace) -> int:
         objective=objective, budget=PLANT_BUDGET if args.budget is None else args.budget,
         seed=args.seed, out=out, resume=args.resume,
         progress=False if args.no_progress else None, popsize=args.popsize,
-        workers=args.workers, figures=not args.no_figures,
-        nominal=True if args.nominal else None, risk=args.risk, plant_set=args.plant_set,
-        plant_samples=args.plant_samples, scheduler=args.scheduler,
-        certify=200 if args.certify is None else args.certify, certify_seed=args.certify_seed,
+        workers=args.workers, figures=not args.no_figures, **robust_tuning_options(args),
     )
     plant = result.reference_scenario
     if args.json:

@@ -25,6 +25,7 @@ from ..limits import check_budget as budget_limit
 from ..plants import as_plant
 from ..progress import ProgressReporter
 from ..scenario import Scenario
+from .certify import DEFAULT_CERTIFY
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
@@ -109,7 +110,7 @@ def tune(
     plant_samples: int | None = None,
     worst_plants: int | None = None,
     scheduler: Any = None,
-    certify: int = 200,
+    certify: int = DEFAULT_CERTIFY,
     certify_seed: int | None = None,
     plant: Any = None,
     controller: str = "fopid",

@@ -115,7 +115,7 @@ def test_whole_transfer_function_approximation_reports_its_error():
     assert rep.method == "matsuda" and rep.band == band
     assert rep.max_magnitude_error_db < 0.5 and rep.max_phase_error_deg < 5
     w = np.geomspace(*band, 3001)
-    ratio = tf(1j * w) / G.frequency_response(w)
+    ratio = tf(1j * w) / G(1j * w)
     assert np.abs(20 * np.log10(np.abs(ratio))).max() <= rep.max_magnitude_error_db + 1e-12
     assert np.abs(np.degrees(np.angle(ratio))).max() <= rep.max_phase_error_deg + 1e-12
     assert np.all(tf.poles().real < 0)

@@ -130,7 +130,10 @@ SYSTEMS = [
 def test_integer_order_results_equal_python_control(sys):
     F = from_control(sys)
     w = np.geomspace(1e-2, 1e2, 50)
-    np.testing.assert_allclose(F.frequency_response(w), sys(1j * w), rtol=1e-12)
+    np.testing.assert_allclose(F(1j * w), sys(1j * w), rtol=1e-12)
+    mine, theirs = F.frequency_response(w), sys.frequency_response(w)  # python-control's type
+    np.testing.assert_allclose(mine.magnitude, theirs.magnitude, rtol=1e-12)
+    np.testing.assert_allclose(mine.phase, theirs.phase, rtol=1e-12, atol=1e-12)
     gm, pm, sm, wpc, wgc, wms = control.stability_margins(sys)
     m = F.margins()
     for mine, theirs in ((m.gain_margin, gm), (m.phase_margin_deg, pm), (m.stability_margin, sm),

@@ -1,4 +1,21 @@
-"""Integer-order models of FO transfer functions for python-control.
+"""python-control interop: the LTI interface of fracctl systems, and integer-order models.
+
+:class:`ExactLTI` is the base of :class:`~fracctl.fotf.FOTransferFunction` and
+:class:`~fracctl.fotf.FeedbackLoop`: a ``control.FrequencyResponseData`` whose response is not
+data but the exact ``G(j omega)`` at any frequency, so that python-control's own functions take
+fracctl systems: ``control.bode_plot``, ``nyquist_plot``, ``frequency_response``,
+``stability_margins`` and ``series``/``parallel``/``feedback`` in both argument orders. Its
+sample grid :attr:`ExactLTI.omega` (used where python-control wants data: ``bode_plot`` of the
+system alone, ``stability_margins``) is the default Bode grid plus the crossover and
+stability-margin frequencies found by :meth:`margins`, so that python-control's interpolating
+spline passes through the exact response at the crossings and its margins are fracctl's.
+python-control 0.10's ``TransferFunction.feedback`` and ``StateSpace.feedback`` convert their
+argument to their own class and fail on anything else (``bdalg.feedback`` has a TODO for an
+``__rfeedback__``); importing this module wraps those two methods so that an fracctl system as
+the feedback path is handed to its :meth:`ExactLTI.__rfeedback__`; every other call goes to
+python-control unchanged. Sums, products and loops that are neither an FO transfer function nor
+a delayed loop are :class:`FrequencyFunction` objects: exact in frequency, without time
+responses.
 
 :func:`approximate` replaces every s^alpha of N(s) and D(s) by one Oustaloup or Matsuda filter
 per fractional part (:mod:`fracctl.fotf.approximations`) and returns the rational model with its
@@ -13,20 +30,277 @@ An integer-order transfer function converts exactly.
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any
 
+import control
 import numpy as np
+from control.lti import _process_frequency_response
 
+from ..errors import ConfigError
 from ..polynomial import FOPolynomial
 from . import approximations as _approx
 
 __all__ = [
-    "Approximation", "STEP_ERROR_WARN", "approximate", "integer_coefficients",
-    "modal_statespace", "rational_approximation",
+    "Approximation", "ExactLTI", "FrequencyFunction", "STEP_ERROR_WARN", "approximate",
+    "integer_coefficients", "modal_statespace", "rational_approximation",
 ]
+
+
+class ExactLTI(control.FrequencyResponseData):
+    """python-control's LTI interface over an exact frequency response (module docstring).
+
+    A subclass provides ``_evaluate(s)`` (the value at complex s, principal branch),
+    ``_default_omega()`` (its default Bode grid) and ``margins()``. python-control's
+    per-instance attributes are fixed here for a continuous-time SISO system; signal names
+    cannot be changed (:meth:`update_names`).
+    """
+
+    ninputs = 1
+    noutputs = 1
+    nstates = None
+    input_index = {"u[0]": 0}  # noqa: RUF012 - python-control's layout, never mutated
+    output_index = {"y[0]": 0}  # noqa: RUF012
+    state_index: dict = {}  # noqa: RUF012
+    params: dict = {}  # noqa: RUF012
+    dt = 0
+    _ifunc = None
+    squeeze = None
+    return_magphase = False
+    _return_singvals = False
+    plot_phase = None
+    plot_magnitude = None
+    title = None
+    plot_type = "bode"
+    _repr_format = None
+    #: Jupyter shows ``_repr_latex_``, not python-control's HTML table of the samples.
+    _repr_html_ = None
+    _repr_markdown_ = None
+
+    def _evaluate(self, s: Any) -> Any:  # pragma: no cover - every subclass defines it
+        raise NotImplementedError
+
+    def _default_omega(self) -> np.ndarray:  # pragma: no cover - every subclass defines it
+        raise NotImplementedError
+
+    @property
+    def name(self) -> str:
+        """The system's text (python-control's legends and titles show it)."""
+        return str(self)
+
+    @property
+    def sysname(self) -> str:
+        """Same as :attr:`name`."""
+        return str(self)
+
+    @cached_property
+    def omega(self) -> np.ndarray:
+        """The sample grid [rad/s]: the default Bode grid with the margin frequencies."""
+        grid = np.asarray(self._default_omega(), dtype=float)
+        m = self.margins()
+        marks = np.array([w for w in (*m.phase_crossovers, *m.gain_crossovers, m.omega_stability)
+                          if math.isfinite(w) and w > 0])
+        if marks.size:  # drop grid points within 1e-6 of a mark (a spline needs distinct nodes)
+            near = np.min(np.abs(np.log(grid[:, None] / marks[None, :])), axis=1) < 1e-6
+            grid = np.unique(np.concatenate([grid[~near], marks]))
+        return grid
+
+    @cached_property
+    def frdata(self) -> np.ndarray:
+        """The exact response on :attr:`omega`, shape (1, 1, n) as python-control keeps it."""
+        return self._jw(self.omega).reshape(1, 1, -1)
+
+    def _jw(self, omega: Any) -> np.ndarray:
+        """Exact G(j omega) for real frequencies omega [rad/s] (complex ndarray)."""
+        return np.asarray(self._evaluate(1j * np.asarray(omega, dtype=float)), dtype=complex)
+
+    def __call__(self, x: Any, squeeze: bool | None = None, warn_infinite: bool = True) -> Any:
+        """Evaluate at the complex point(s) x (principal branch), as python-control's LTI.
+
+        With ``squeeze=None`` the result has the shape of ``x``; ``squeeze=False`` gives
+        python-control's (1, 1, ...) layout. ``warn_infinite`` is accepted and unused: a pole
+        evaluates to inf or nan silently.
+        """
+        out = self._evaluate(x)
+        if squeeze is None:
+            return out
+        data = np.asarray(out, dtype=complex).reshape(1, 1, -1)
+        return _process_frequency_response(self, x, data, squeeze=squeeze)
+
+    def eval(self, omega: Any, squeeze: bool | None = None) -> Any:
+        """G(j omega) at real frequencies, exact (python-control's ``FRD.eval``)."""
+        return self(1j * np.asarray(omega, dtype=float), squeeze=squeeze)
+
+    def frequency_response(self, omega: Any = None, squeeze: bool | None = None) -> Any:
+        """python-control's frequency response: ``control.FrequencyResponseData`` of the exact
+        G(j omega) at ``omega`` [rad/s] (default :attr:`omega`); ``mag, phase, omega = ...``
+        unpacks it. For the complex values themselves call ``G(1j * omega)``."""
+        from .frequency import omega_grid
+
+        w = self.omega if omega is None else np.sort(omega_grid(omega))
+        return control.FrequencyResponseData(
+            self._jw(w), w, return_magphase=True, squeeze=squeeze, sysname=self.name,
+            plot_type="bode")
+
+    def update_names(self, **kwargs: Any) -> None:
+        """Signal and system names are fixed: only an empty call (python-control's own) passes.
+
+        Raises
+        ------
+        ConfigError
+            Any name given.
+        """
+        if kwargs:
+            raise ConfigError(
+                f"fracctl systems carry no signal names; got {sorted(kwargs)} (name the "
+                "python-control system instead)"
+            )
+
+    def _isstatic(self) -> bool:
+        return False
+
+    def __rfeedback__(self, first: Any, sign: int = -1) -> Any:
+        """``first / (1 - sign first self)``: python-control's ``feedback(first, self)``."""
+        from .tf import as_fotf
+
+        return as_fotf(first).feedback(self, sign)
+
+    # ---------------------------------------------------------- algebra in frequency only
+    def __mul__(self, other: Any) -> Any:
+        return _compose(self, other, "*", lambda a, b: a * b)
+
+    def __rmul__(self, other: Any) -> Any:
+        return _compose(other, self, "*", lambda a, b: a * b)
+
+    def __add__(self, other: Any) -> Any:
+        return _compose(self, other, "+", lambda a, b: a + b)
+
+    def __radd__(self, other: Any) -> Any:
+        return _compose(other, self, "+", lambda a, b: a + b)
+
+    def __sub__(self, other: Any) -> Any:
+        return _compose(self, other, "-", lambda a, b: a - b)
+
+    def __rsub__(self, other: Any) -> Any:
+        return _compose(other, self, "-", lambda a, b: a - b)
+
+    def __truediv__(self, other: Any) -> Any:
+        return _compose(self, other, "/", lambda a, b: a / b)
+
+    def __rtruediv__(self, other: Any) -> Any:
+        return _compose(other, self, "/", lambda a, b: a / b)
+
+    def __neg__(self) -> Any:
+        return _compose(-1.0, self, "*", lambda a, b: a * b)
+
+    def feedback(self, other: Any = 1, sign: int = -1) -> Any:
+        """Closed loop ``self / (1 - sign self other)``, exact in frequency."""
+        if sign not in (1, -1):
+            raise ConfigError(f"sign must be -1 (negative feedback) or +1; got {sign!r}")
+        h = _as_evaluable(other)
+        if h is None:
+            raise ConfigError(
+                f"feedback needs a transfer function or a real number; got {type(other).__name__}"
+            )
+        f = self._evaluate
+
+        def closed(s: Any) -> Any:
+            with np.errstate(all="ignore"):
+                fs = f(s)
+                return fs / (1 - sign * fs * h(s))
+
+        return FrequencyFunction(closed, f"feedback({self}, {other}, sign = {sign:+d})",
+                                 self._default_omega())
+
+
+def loop_latex(forward: Any, backward: Any, sign: int) -> str:
+    """LaTeX of the closed loop ``F / (1 - sign F H)`` (Jupyter's view of a FeedbackLoop)."""
+    f = forward._latex_body()
+    unity = backward.num == backward.den and not backward.delay
+    fh = rf"\left({f}\right)" + ("" if unity else rf"\left({backward._latex_body()}\right)")
+    op = "+" if sign < 0 else "-"
+    return rf"$$ T(s) = \frac{{{f}}}{{1 {op} {fh}}} $$"
+
+
+def _as_evaluable(obj: Any) -> Any:
+    """A callable s -> value for an fracctl system, a python-control system or a number."""
+    if isinstance(obj, ExactLTI):
+        return obj._evaluate
+    from .tf import _coerce
+
+    g = _coerce(obj)
+    return None if g is None else g._evaluate
+
+
+def _compose(a: Any, b: Any, op: str, fn: Any) -> Any:
+    fa, fb = _as_evaluable(a), _as_evaluable(b)
+    if fa is None or fb is None:
+        return NotImplemented
+    grid = next(x._default_omega() for x in (a, b) if isinstance(x, ExactLTI))
+
+    def value(s: Any) -> Any:
+        with np.errstate(all="ignore"):
+            return fn(fa(s), fb(s))
+
+    return FrequencyFunction(value, f"({a}) {op} ({b})", grid)
+
+
+@dataclass(frozen=True, eq=False)
+class FrequencyFunction(ExactLTI):
+    """An exact frequency response that is neither an FO transfer function nor a delayed loop.
+
+    What sums and products with a :class:`~fracctl.fotf.FeedbackLoop` give: python-control's
+    plots, frequency responses and margins work on it; time responses need a transfer function
+    or a loop (build it with :func:`fracctl.fotf.feedback`).
+    """
+
+    function: Any
+    label: str
+    grid: Any
+
+    def _evaluate(self, s: Any) -> Any:
+        return self.function(s)
+
+    def _default_omega(self) -> np.ndarray:
+        return np.asarray(self.grid, dtype=float)
+
+    @property
+    def is_proper(self) -> bool:
+        """Unknown in general: time responses are refused."""
+        return False
+
+    def margins(self, omega_range: tuple[float, float] | None = None, n: int = 4000) -> Any:
+        """Margins of this response as a loop transfer function (default: its grid's band)."""
+        from .frequency import margins
+
+        w = self._default_omega()
+        return margins(self._jw, omega_range or (float(w[0]), float(w[-1])), n)
+
+    def __str__(self) -> str:
+        return self.label
+
+
+def _fracctl_feedback(original: Any) -> Any:
+    """python-control's ``feedback`` method, handing an fracctl feedback path to it."""
+    if getattr(original, "_fracctl_hook", False):
+        return original
+
+    @functools.wraps(original)
+    def feedback(self: Any, other: Any = 1, sign: int = -1, *args: Any, **kwargs: Any) -> Any:
+        if isinstance(other, ExactLTI) and not args and not kwargs:
+            return other.__rfeedback__(self, sign)
+        return original(self, other, sign, *args, **kwargs)
+
+    feedback._fracctl_hook = True  # type: ignore[attr-defined]
+    return feedback
+
+
+for _cls in (control.TransferFunction, control.StateSpace):
+    _cls.feedback = _fracctl_feedback(_cls.feedback)
 
 
 def integer_coefficients(p: FOPolynomial) -> np.ndarray:
@@ -127,10 +401,6 @@ def approximate(
     step response of ``model`` against :func:`~fracctl.fotf.step_response` on the default
     horizon; above :data:`STEP_ERROR_WARN` a ``UserWarning`` says so.
     """
-    import control
-
-    from ..errors import ConfigError
-
     if getattr(G, "delay", 0.0):
         raise ConfigError(
             f"a delayed transfer function (L = {G.delay:g} s) has no rational approximation "
@@ -150,7 +420,7 @@ def approximate(
         model = modal_statespace(zeros, poles, gain)
         evaluate = _zpk_response(zeros, poles, gain)
     report = _approx.approximation_error(
-        G.frequency_response,
+        G._jw,
         evaluate,
         wb_wh,
         method=m,

@@ -23,7 +23,8 @@ import numpy as np
 from ..errors import ConfigError
 from ..polynomial import FOPolynomial
 from .cq import _shift, _undelayed_response, cq_weights, forced_samples, lagrange
-from .frequency import FrequencyResponse, NyquistData, omega_grid, to_frd
+from .frequency import FrequencyResponse, NyquistData, margins, omega_grid, to_frd
+from .interop import ExactLTI, loop_latex
 
 __all__ = ["FeedbackLoop", "DelayStability", "rhp_zero_count"]
 
@@ -95,7 +96,7 @@ def rhp_zero_count(a: FOPolynomial, b: FOPolynomial, delay: float) -> DelayStabi
 
 
 @dataclass(frozen=True, eq=False)
-class FeedbackLoop:
+class FeedbackLoop(ExactLTI):
     """The closed loop ``F / (1 - sign F H)`` of transfer functions with delays (module doc).
 
     Parameters
@@ -137,30 +138,41 @@ class FeedbackLoop:
             return -1.0 / (self.sign * hh) if hh else math.inf
         return f / (1 - self.sign * f * hh)
 
-    def __call__(self, x: Any) -> Any:
-        """Evaluate the closed loop at complex s (principal branch)."""
+    def _evaluate(self, x: Any) -> Any:
+        """The closed loop at complex s (principal branch); ``loop(s)`` calls it."""
         f, hh = self.forward(x), self.backward(x)
         with np.errstate(all="ignore"):
             return f / (1 - self.sign * f * hh)
 
-    def frequency_response(self, omega: Any) -> np.ndarray:
-        """Exact T(j omega) for the frequencies omega [rad/s]."""
-        return np.asarray(self(1j * np.asarray(omega, dtype=float)), dtype=complex)
+    def _default_omega(self) -> np.ndarray:
+        return self.forward.default_frequencies()
 
     def bode(self, omega: Any = None) -> FrequencyResponse:
         """Exact Bode data (default: the forward path's frequencies)."""
         w = self.forward.default_frequencies() if omega is None else omega_grid(omega)
-        return FrequencyResponse(w, self.frequency_response(w), str(self))
+        return FrequencyResponse(w, self._jw(w), str(self))
 
     def nyquist(self, omega: Any = None) -> NyquistData:
         """Exact Nyquist data of the closed loop."""
         w = self.forward.default_frequencies() if omega is None else omega_grid(omega)
-        return NyquistData(w, self.frequency_response(w), str(self))
+        return NyquistData(w, self._jw(w), str(self))
+
+    def margins(self, omega_range: tuple[float, float] | None = None, n: int = 4000) -> Any:
+        """Margins of the closed-loop response taken as a loop transfer function (for
+        python-control's ``stability_margins``); default band: the forward path's."""
+        if omega_range is None:
+            lo, hi = self.forward._corner_range()
+            omega_range = (lo / 1e3, hi * 1e3)
+        return margins(self._jw, omega_range, n)
 
     def to_frd(self, omega: Any = None) -> Any:
         """``control.FrequencyResponseData`` of the exact closed-loop response."""
         w = self.forward.default_frequencies(4000) if omega is None else omega
-        return to_frd(self.frequency_response, w, str(self))
+        return to_frd(self._jw, w, str(self))
+
+    def _repr_latex_(self) -> str:
+        """LaTeX for Jupyter: F / (1 - sign F H) with F and H written out."""
+        return loop_latex(self.forward, self.backward, self.sign)
 
     def stability(self) -> DelayStability:
         """Right-half-plane zeros of D_F D_H - sign N_F N_H exp(-L s) (:func:`rhp_zero_count`)."""

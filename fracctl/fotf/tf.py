@@ -119,8 +119,13 @@ def _coerce(obj: Any) -> FOTransferFunction | None:
 
 
 @dataclass(frozen=True)
-class FOTransferFunction:
+class FOTransferFunction(_interop.ExactLTI):
     """A SISO fractional-order transfer function N(s)/D(s) (module docstring).
+
+    It is a python-control LTI system (:class:`~fracctl.fotf.interop.ExactLTI`): ``G(s)``
+    evaluates it exactly, ``G.frequency_response(omega)`` is python-control's
+    ``FrequencyResponseData``, and ``control.bode_plot(G)``, ``control.stability_margins(G)``,
+    ``control.feedback(C, G)`` and the like take it.
 
     Parameters
     ----------
@@ -360,6 +365,8 @@ class FOTransferFunction:
         :class:`~fracctl.fotf.loop.FeedbackLoop` is returned.
         """
         h = _coerce(other)
+        if h is None and isinstance(other, _interop.ExactLTI):
+            return _interop.ExactLTI.feedback(self, other, sign)
         if h is None:
             raise ConfigError(
                 f"feedback needs a transfer function or a real number; got {type(other).__name__}"
@@ -375,16 +382,14 @@ class FOTransferFunction:
         )
 
     # ------------------------------------------------------------------ evaluation
-    def __call__(self, x: Any) -> complex | np.ndarray:
-        """Evaluate G at the complex point(s) x (principal branch)."""
+    def _evaluate(self, x: Any) -> complex | np.ndarray:
+        """G at the complex point(s) x (principal branch); ``G(x)`` calls it."""
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             g = self.num(x) / self.den(x)
             return g * np.exp(-self.delay * np.asarray(x)) if self.delay else g
 
-    def frequency_response(self, omega: Any) -> np.ndarray:
-        """Exact G(j omega) for the frequencies omega [rad/s] (complex ndarray)."""
-        w = np.asarray(omega, dtype=float)
-        return np.asarray(self(1j * w), dtype=complex)
+    def _default_omega(self) -> np.ndarray:
+        return self.default_frequencies()
 
     def default_frequencies(self, n: int = 1000) -> np.ndarray:
         """A log grid covering every corner frequency of N and D by two decades each side."""
@@ -405,12 +410,12 @@ class FOTransferFunction:
     def bode(self, omega: Any = None) -> FrequencyResponse:
         """Exact Bode data over ``omega`` (default :meth:`default_frequencies`)."""
         w = self.default_frequencies() if omega is None else omega_grid(omega)
-        return FrequencyResponse(w, self.frequency_response(w), str(self))
+        return FrequencyResponse(w, self._jw(w), str(self))
 
     def nyquist(self, omega: Any = None) -> NyquistData:
         """Exact Nyquist data G(j omega), omega > 0 (the plot mirrors it for omega < 0)."""
         w = self.default_frequencies() if omega is None else omega_grid(omega)
-        return NyquistData(w, self.frequency_response(w), str(self))
+        return NyquistData(w, self._jw(w), str(self))
 
     def margins(self, omega_range: tuple[float, float] | None = None, n: int = 4000) -> Margins:
         """Gain, phase and stability margins of this loop transfer function L (module docstring).
@@ -425,14 +430,14 @@ class FOTransferFunction:
         if omega_range is None:
             lo, hi = self._corner_range()
             omega_range = (lo / 1e3, hi * 1e3)
-        return margins(self.frequency_response, omega_range, n)
+        return margins(self._jw, omega_range, n)
 
     def to_frd(self, omega: Any = None) -> Any:
         """The exact response as ``control.FrequencyResponseData`` (for python-control's
         ``bode_plot``, ``nyquist_plot``, ``stability_margins``); default
         :meth:`default_frequencies` with 4000 points."""
         w = self.default_frequencies(4000) if omega is None else omega
-        return to_frd(self.frequency_response, w, str(self))
+        return to_frd(self._jw, w, str(self))
 
     # ------------------------------------------------------------------ to python-control
     def approximate(
@@ -496,10 +501,14 @@ class FOTransferFunction:
 
     def _repr_latex_(self) -> str:
         """LaTeX for Jupyter: the fraction, the delay as e^{-Ls}."""
-        body = rf"\frac{{{_latex(self.num)}}}{{{_latex(self.den)}}}"
+        return f"$$ {self._latex_body()} $$"
+
+    def _latex_body(self) -> str:
+        body = (_latex(self.num) if self.den == _ONE else
+                rf"\frac{{{_latex(self.num)}}}{{{_latex(self.den)}}}")
         if self.delay:
             body += rf"\, e^{{-{self.delay:.6g}s}}"
-        return f"$$ {body} $$"
+        return body
 
     def to_dict(self) -> dict:
         """JSON-ready dict with the numerator and denominator polynomials and the delay."""

@@ -100,7 +100,7 @@ def plot_nyquist(runs: Mapping[str, Any]) -> Any:
     fig, ax = plt.subplots(figsize=(6.0, 6.0), layout="constrained")
     w = _omega(runs)
     for name, run in runs.items():
-        g = _loop(run).frequency_response(w)
+        g = _loop(run)(1j * w)
         keep = np.abs(g) < 20
         (line,) = ax.plot(g.real[keep], g.imag[keep],
                           label=f"{_label(name)}: Ms {run.metrics['ms']:.3g}")

@@ -9,6 +9,9 @@ Each sub-command lives in its own module under :mod:`fracctl.commands` and provi
 Exit codes: 0 success, 1 a negative answer (not stable, nothing feasible), 2 bad input or
 configuration, 3 a run that failed (diverged, worker lost beyond retries), 130 interrupted.
 A :class:`~fracctl.errors.FracctlError` is printed as one line on stderr, never a traceback.
+A warning is one line too (``fracctl CMD: warning: ...``); numpy's floating-point
+RuntimeWarnings are not shown (what they signal reaches the user as a failed or rejected
+candidate, a diverged run, with its reason).
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
 from . import __version__, interrupt
@@ -78,7 +82,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        with interrupt.handling():  # Ctrl-C: exit 130 even if library code swallows it once
+        with interrupt.handling(), warnings.catch_warnings():  # Ctrl-C: exit 130 always
+            _one_line_warnings(args.command)
             code = int(args._run(args))
         sys.stdout.flush()
         return code
@@ -97,6 +102,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(args, f"cannot write{where}: {err.strerror or err}", 2)
     except MemoryError:
         return _fail(args, "out of memory; reduce the size of the job (see fracctl.limits)", 3)
+
+
+def _one_line_warnings(command: str) -> None:
+    """Warnings as ``fracctl CMD: warning: message`` (one line); numpy's RuntimeWarnings off."""
+    warnings.simplefilter("ignore", RuntimeWarning)
+
+    def show(message, category, filename, lineno, file=None, line=None):  # noqa: ARG001
+        text = " ".join(str(message).split())
+        try:
+            print(f"fracctl {command}: warning: {text}", file=file or sys.stderr)
+        except OSError:
+            pass
+
+    warnings.showwarning = show
 
 
 def _fail(args: argparse.Namespace, message: str, code: int) -> int:

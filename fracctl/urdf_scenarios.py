@@ -108,6 +108,9 @@ def check_per_joint(d: Mapping, inherited: Mapping[str, str], arm: Any) -> None:
         value = _get(d, key)
         if value is None or isinstance(value, int | float):
             continue
+        if isinstance(value, str):
+            raise ConfigError(f"{key} must be a number or a list of {n} numbers (one per joint "
+                              f"of {kind}); got the text {value!r}")
         m = len(value) if isinstance(value, list | tuple) else 1
         want = 0 if (urdf and key == "controller.link_lengths") else n
         if m != want:

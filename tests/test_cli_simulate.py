@@ -30,16 +30,17 @@ def _one_line_error(err: str) -> str:
 
 @pytest.fixture
 def occupied(tmp_path):
-    """An output directory holding an earlier file that a failed run must not touch."""
+    """An output directory holding an earlier file that a failed run must not touch (not a
+    result.json: a directory holding a run is refused up front)."""
     out = tmp_path / "out"
     out.mkdir()
-    (out / "result.json").write_text("earlier")
+    (out / "notes.txt").write_text("earlier")
     return out
 
 
 def _untouched(out):
-    assert [p.name for p in out.iterdir()] == ["result.json"]
-    assert (out / "result.json").read_text() == "earlier"
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
+    assert (out / "notes.txt").read_text() == "earlier"
     assert [p.name for p in out.parent.iterdir()] == [out.name]
 
 

@@ -29,7 +29,7 @@ def test_to_control_is_sound_for_the_high_order_loop():
     exact = np.asarray(step_response(loop, t).outputs)
     assert np.abs(y - exact).max() < 5e-3  # was -4580 at t = 30 s through the companion form
     rep = model.approximation
-    assert rep.step_error < 1e-2 and rep.step_horizon > 30
+    assert rep.step_error < 1e-2 and rep.step_horizon == pytest.approx(loop.default_horizon())
     assert "step error" in str(rep) and "step_error" in rep.to_dict()
 
 
@@ -103,7 +103,8 @@ def test_stability_margins_of_fracctl_systems_are_fracctl_margins():
 def test_stability_margins_of_an_integer_order_system_match_python_controls_polynomial_method():
     sys = control.tf([4.0], [1.0, 2.0, 3.0, 1.0])
     F = from_control(sys)
-    for mine, theirs in zip(control.stability_margins(F), control.stability_margins(sys)):
+    for mine, theirs in zip(control.stability_margins(F), control.stability_margins(sys),
+                            strict=True):
         assert mine == pytest.approx(theirs, rel=1e-7)
 
 
@@ -151,10 +152,11 @@ def test_series_parallel_feedback_in_both_orders_are_exact(other):
 def test_series_parallel_feedback_of_a_delayed_loop():
     T = feedback(C2 * G2.with_delay(0.3))
     t, c = T(1j * W), CT(1j * W)
+    g = G2(1j * W)
     for sys, ref in ((control.series(T, CT), c * t), (control.series(CT, T), c * t),
                      (control.parallel(CT, T), c + t), (control.feedback(T, CT), t / (1 + t * c)),
-                     (control.feedback(CT, T), c / (1 + c * t)), (control.feedback(G2, T),
-                                                                  G2(1j * W) / (1 + G2(1j * W) * t))):
+                     (control.feedback(CT, T), c / (1 + c * t)),
+                     (control.feedback(G2, T), g / (1 + g * t))):
         np.testing.assert_allclose(sys(1j * W), ref, rtol=1e-12)
         np.testing.assert_allclose(control.frequency_response(sys, W).complex, ref, rtol=1e-12)
     m = T.margins()

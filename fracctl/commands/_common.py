@@ -25,9 +25,13 @@ __all__ = [
     "interrupted_hint",
     "load_with_overrides",
     "fresh_default_dir",
+    "refuse_earlier_run",
+    "out_arg",
     "parse_space",
     "snapshot",
     "written_line",
+    "check_scheduler",
+    "cli_scheduler",
 ]
 
 #: Default parent of the output directories (relative to the working directory).
@@ -54,8 +58,16 @@ def add_set(parser: argparse.ArgumentParser, example: str = "controller.kd=80") 
 
 def add_out(parser: argparse.ArgumentParser, default: str) -> None:
     """``--out DIR`` with the default described by ``default``."""
-    parser.add_argument("--out", metavar="DIR", default=None,
-                        help=f"output directory (default: {default})")
+    parser.add_argument("--out", metavar="DIR", default=None, type=out_arg,
+                        help=f"output directory (default: {default}, or -2, -3 ... when an "
+                             "earlier run is there; an explicit DIR holding a run is refused)")
+
+
+def out_arg(text: str) -> str:
+    """argparse type of ``--out``: a non-empty directory name (a usage error, exit 2)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a directory name; got {text!r}")
+    return text
 
 
 def add_json(parser: argparse.ArgumentParser, what: str) -> None:
@@ -103,8 +115,12 @@ def out_dir(given: str | os.PathLike | None, default: Path) -> Path:
     out = Path(given) if given else Path(default)
     try:
         is_file = out.exists() and not out.is_dir()
+        dangling = out.is_symlink() and not out.exists()
     except OSError as exc:  # e.g. a name longer than the file system allows
         raise write_error(out, exc) from None
+    if dangling:
+        raise ConfigError(f"--out {str(out)!r} is a symbolic link to {os.readlink(out)!r}, "
+                          "which does not exist; remove the link or create its target")
     if is_file:
         raise ConfigError(f"--out must be a directory; {str(out)!r} is a file")
     probe_dir(out)
@@ -146,16 +162,35 @@ def load_with_overrides(scenario: Any, items: list[str]) -> Any:
     return sc.with_overrides(overrides) if overrides else sc
 
 
-def fresh_default_dir(base: Path) -> Path:
-    """``base``, or ``base-2``, ``base-3`` ... when an earlier run's history is there (an
-    explicit ``--out`` is never renamed: reusing it needs ``--resume``)."""
+def fresh_default_dir(base: Path, marker: str | None = None) -> Path:
+    """``base``, or ``base-2``, ``base-3`` ... when an earlier run is there (its ``marker``
+    file: tune's history.jsonl by default, simulate's result.json, robust's study.json).
+
+    The rule of every command: the default directory is numbered, an explicit ``--out`` is
+    never renamed and never overwritten (:func:`refuse_earlier_run`).
+    """
     from ..tuning.history import HISTORY_NAME
 
+    name = marker or HISTORY_NAME
     candidate, k = base, 1
-    while (candidate / HISTORY_NAME).exists():
+    while (candidate / name).exists() or (candidate / name).is_symlink():
         k += 1
         candidate = base.with_name(f"{base.name}-{k}")
     return candidate
+
+
+def refuse_earlier_run(out: Path, marker: str, command: str, *, resumable: bool) -> None:
+    """An explicit ``--out`` that holds an earlier run (its ``marker`` file) is refused.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and what to do: another --out, removing it, or ``--resume``.
+    """
+    if (out / marker).exists() or (out / marker).is_symlink():
+        then = (f"continue it with fracctl {command} --resume {out}, or choose another --out"
+                if resumable else "choose another --out or remove it")
+        raise ConfigError(f"--out {str(out)!r} already holds a run ({marker}); {then}")
 
 
 def parse_space(text: str | None):
@@ -166,13 +201,21 @@ def parse_space(text: str | None):
     if text in ("outer", "all", "outer+inner", "estimates", "all+estimates"):
         return text
     if "=" not in text:
-        return [t.strip() for t in text.split(",") if t.strip()]
+        names = [t.strip() for t in text.split(",") if t.strip()]
+        twice = sorted({n for n in names if names.count(n) > 1})
+        if twice:
+            raise ConfigError(f"--space: {', '.join(twice)} given twice in {text!r}; give each "
+                              "parameter once")
+        return names
     out: dict[str, tuple[float, float]] = {}
     for part in text.split(","):
         part = part.strip()
         if not part:
             continue
         name, sep, bounds = part.partition("=")
+        if name.strip() in out:
+            raise ConfigError(f"--space: {name.strip()} is given twice in {text!r}; give each "
+                              "parameter once")
         lo, colon, hi = bounds.partition(":")
         if not sep or not colon:
             raise ConfigError(f"--space: expected NAME=LO:HI; got {part!r}")
@@ -194,6 +237,20 @@ def robust_tuning_options(args: argparse.Namespace) -> dict[str, Any]:
     return {
         "nominal": True if args.nominal else None, "risk": args.risk,
         "plant_set": args.plant_set, "plant_samples": args.plant_samples,
-        "scheduler": args.scheduler, "certify_seed": args.certify_seed,
+        "scheduler": cli_scheduler(args.scheduler), "certify_seed": args.certify_seed,
         "certify": DEFAULT_CERTIFY if args.certify is None else args.certify,
     }
+
+
+def check_scheduler(address: str | None) -> None:
+    """``--scheduler``: ``local`` or ``tcp://HOST:PORT`` (ConfigError naming it otherwise)."""
+    if address is not None:
+        from ..execution.dask import check_address
+
+        check_address(address)
+
+
+def cli_scheduler(address: str | None) -> str | None:
+    """The executor name of ``--scheduler``: one meaning in every command, ``local`` being a
+    Dask LocalCluster (as ``fracctl robust --scheduler local``), no option local processes."""
+    return "dask:local" if address == "local" else address

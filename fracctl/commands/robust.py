@@ -28,10 +28,12 @@ from ._common import (
     add_scenario,
     add_set,
     default_out_dir,
+    fresh_default_dir,
     integer_arg,
     interrupted_hint,
     out_dir,
     parse_overrides,
+    refuse_earlier_run,
     snapshot,
     written_line,
 )
@@ -176,6 +178,7 @@ def _resumed_study(args: argparse.Namespace, overrides: dict) -> tuple:
 
 def _new_study(args: argparse.Namespace, overrides: dict) -> tuple:
     """(model, uncertainty, seed, samples, out) of a new study from the options."""
+    from ..robustness import study
     from ..robustness.scenario_model import ScenarioModel
     from ..uncertainty import Uncertainty
 
@@ -192,7 +195,12 @@ def _new_study(args: argparse.Namespace, overrides: dict) -> tuple:
         unc = None
     seed = args.seed if args.seed is not None else 0
     samples = args.samples if args.samples is not None else 100
-    out = out_dir(args.out, default_out_dir(f"{model.name}-robust"))
+    if args.out is None:  # the default directory is numbered, an explicit one never overwritten
+        out = out_dir(None, fresh_default_dir(default_out_dir(f"{model.name}-robust"),
+                                              study.STUDY_FILE))
+    else:
+        out = out_dir(args.out, Path(args.out))
+        refuse_earlier_run(out, study.STUDY_FILE, "robust", resumable=True)
     return model, unc, seed, samples, out
 
 

@@ -26,12 +26,17 @@ from ._common import (
     add_scenario,
     add_set,
     default_out_dir,
+    fresh_default_dir,
     load_with_overrides,
     out_dir,
     parse_overrides,
+    refuse_earlier_run,
     snapshot,
     written_line,
 )
+
+#: The file that marks a directory as holding a run of ``fracctl simulate``.
+RESULT_NAME = "result.json"
 
 #: the finest figure resolution (dots per inch): the paper's figures at 2400 dpi are ~100 MB
 MAX_DPI = 2400
@@ -39,11 +44,15 @@ MAX_DPI = 2400
 HELP = "simulate a closed loop and write result.json, signals.npz, figures and summary.md"
 
 DESCRIPTION = """\
-Simulate the flexible-joint electrically driven robot under the paper's controllers.
+Simulate the flexible-joint electrically driven robot under the paper's controllers, or,
+given DIR/tuned.toml of a `tune --plant` run, that run's closed loop (its step response and
+metrics again: result.json, signals.npz with t, y, u, the step/effort/Bode/Nyquist figures).
 
 SCENARIO is a built-in name (paper-sim1: joint-space FO-PID, Simulation 1 of the paper;
 paper-sim2: task-space controller, Simulation 2) or a TOML file (see fracctl.scenario).
-The run's outputs go to DIR (default ./fracctl-out/<scenario name>):
+The run's outputs go to DIR (default ./fracctl-out/<scenario name>, or -2, -3 ... when an
+earlier run is there; an explicit --out DIR that holds a result.json is refused, as tune and
+robust refuse theirs):
 
   result.json   scenario, metrics, stability, timings, and the paper's claims vs ours
   signals.npz   t and every signal (q, q_d, theta, current, u, v, X, X_d ...)
@@ -106,6 +115,16 @@ def _short_summary(result, out: Path) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl simulate``; return the exit code."""
+    from .simulate_plant import is_plant_file, plant_summary, simulate_plant
+
+    if is_plant_file(args.scenario):  # DIR/tuned.toml of a tune --plant run: its closed loop
+        out, run_, before = simulate_plant(args)
+        if args.json:
+            sys.stdout.write((out / RESULT_NAME).read_text(encoding="utf-8"))
+        else:
+            print(plant_summary(run_))
+            print(written_line(out, before))
+        return 0
     # forked first: it loads matplotlib while this process loads the scenario and simulates
     with figure_worker(enabled=not args.no_figures) as worker:
         out, result, before = _simulate_and_write(args, worker)
@@ -130,7 +149,11 @@ def _simulate_and_write(args: argparse.Namespace,
     if args.dpi > MAX_DPI:
         raise ConfigError(f"--dpi must be <= {MAX_DPI} (a figure of 100000 dpi needs "
                           f"gigabytes); got {args.dpi}")
-    out = out_dir(args.out, default_out_dir(scenario.name))
+    if args.out is None:  # the default directory is numbered, an explicit one never overwritten
+        out = out_dir(None, fresh_default_dir(default_out_dir(scenario.name), RESULT_NAME))
+    else:
+        out = out_dir(args.out, Path(args.out))
+        refuse_earlier_run(out, RESULT_NAME, "simulate", resumable=False)
     progress = False if args.no_progress else None  # None: a bar when stderr is a TTY
     before = snapshot(out)
     simulate_module = importlib.import_module("fracctl.simulation")  # only for a valid request

@@ -20,6 +20,7 @@ from ._common import (
     add_out,
     add_scenario,
     add_set,
+    check_scheduler,
     default_out_dir,
     fresh_default_dir,
     integer_arg,
@@ -27,10 +28,14 @@ from ._common import (
     out_dir,
     parse_overrides,
     parse_space,
+    refuse_earlier_run,
     robust_tuning_options,
     snapshot,
     written_line,
 )
+from ._options import TUNE_RULES, check_options
+
+HISTORY_NAME = "history.jsonl"  # fracctl.tuning.history.HISTORY_NAME (not imported: startup)
 
 HELP = "tune the gains under the stability constraint (starting gains vs tuned gains)"
 
@@ -144,8 +149,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plant-samples", metavar="N", type=integer_arg, default=None,
                         help="sampled plants per candidate (default 4)")
     parser.add_argument("--scheduler", metavar="ADDR", default=None,
-                        help="where candidate x plant simulations run: local (default) or "
-                             "tcp://HOST:PORT (a Dask scheduler), as fracctl robust")
+                        help="where candidate x plant simulations run, as fracctl robust: "
+                             "without it local processes; 'local' a Dask LocalCluster; "
+                             "tcp://HOST:PORT a running Dask scheduler")
     parser.add_argument("--certify", metavar="N", type=integer_arg, default=None,
                         help="fresh Monte-Carlo samples certifying tuned vs paper gains at "
                              "the end (default 200; 0: none)")
@@ -198,7 +204,10 @@ def run(args: argparse.Namespace) -> int:
     from .tune_plant import is_plant_run, run_plant
 
     if is_plant_run(args):  # FO-PID tuning of a transfer function (commands/tune_plant.py)
+        _check_plant_options(args)
         return run_plant(args)
+    check_options(args, TUNE_RULES, "robot")
+    check_scheduler(args.scheduler)
 
     overrides = parse_overrides(args.overrides)
     scenario = _scenario(args, overrides)
@@ -207,6 +216,7 @@ def run(args: argparse.Namespace) -> int:
     if args.resume is None:  # a resumed run continues in its directory
         out = args.out or fresh_default_dir(default_out_dir(f"tune-{scenario.name}"))
         out = out_dir(out, out)
+        refuse_earlier_run(out, HISTORY_NAME, "tune", resumable=True)
     interrupted_hint(args, args.resume if args.resume is not None else out)
     before_dir = args.resume or args.out
     before = snapshot(before_dir)
@@ -223,6 +233,91 @@ def run(args: argparse.Namespace) -> int:
         _print_result(result, before_dir, before)
     sys.stdout.flush()
     return 0
+
+
+def _check_plant_options(args: argparse.Namespace) -> None:
+    """Refuse what a plant run cannot use (:data:`~._options.TUNE_RULES`), a ``--plant`` that
+    names no readable plant file, and a bad ``--scheduler``."""
+    from ..tuning.resume import resume_header
+
+    if args.plant is None:  # --resume of a plant run: its plant decides the rules
+        args._plant_header = resume_header(args.resume)
+    check_options(args, TUNE_RULES, "plant")
+    if args.plant is not None:
+        check_plant_arg(args.plant)
+        if not args.plant.endswith(".toml"):
+            from ..fotf import parse_tf
+
+            check_loop_gain(parse_tf(args.plant), args.controller or "fopid",
+                            args.filter is not None)
+    check_scheduler(args.scheduler)
+    if args.out is not None and args.resume is None:
+        refuse_earlier_run(out_dir(args.out, Path(args.out)), HISTORY_NAME, "tune",
+                           resumable=True)
+
+
+def check_plant_arg(text: str) -> None:
+    """``--plant`` that names a file must name a regular ``.toml`` plant file (a directory,
+    a FIFO or a missing file is refused naming it, not parsed as a transfer function).
+
+    Raises
+    ------
+    ConfigError
+        The path is a directory, not a regular file, not a .toml file, or missing.
+    """
+    from ..errors import ConfigError
+
+    hint = ("give a transfer function such as '1/(s+1)' or a plant file written by a run "
+            "(DIR/tuned.toml)")
+    path = Path(text).expanduser()
+    try:
+        exists, is_dir, is_file = path.exists(), path.is_dir(), path.is_file()
+    except (OSError, ValueError):  # too long a name, a NUL: not a file, the parser says more
+        return
+    if is_dir:
+        raise ConfigError(f"--plant {text!r} is a directory; {hint}")
+    if exists and not is_file:
+        raise ConfigError(f"--plant {text!r} is not a regular file (a FIFO or a device); {hint}")
+    if is_file and path.suffix != ".toml":
+        raise ConfigError(f"--plant {text!r} is a file but not a .toml plant file; {hint}")
+    if not exists and (text.endswith(".toml") or text.startswith(("/", "./", "../", "~"))):
+        raise ConfigError(f"--plant {text!r}: no such plant file; {hint}")
+
+
+def check_loop_gain(G, form: str, filtered: bool) -> None:
+    """Refuse a plant whose every loop C G is outside the stability test, before the search.
+
+    An improper plant, a biproper one (deg N = deg D, a pure gain or delay among them) with an
+    unfiltered derivative (C G improper), or a biproper one with a delay (C G biproper with a
+    delay: a neutral loop, whose stability is not decided) would only end in "no stable
+    candidate ... widen the bounds".
+
+    Raises
+    ------
+    ConfigError
+        Naming the plant, the rule and the way out.
+    """
+    from ..errors import ConfigError
+    from ..plants.fopid import FORMS, check_form
+
+    form = check_form(form)
+    relative = (G.den.degree - G.num.degree) if not G.num.is_zero else 1.0
+    kind = "a pure delay" if G.delay and G.num.degree == G.den.degree == 0 else (
+        "a pure gain" if G.num.degree == G.den.degree == 0 else "biproper (deg N = deg D)")
+    if relative < -1e-12:
+        raise ConfigError(f"--plant {G} is improper (deg N > deg D): no closed loop of it has "
+                          "a time response; give a proper plant")
+    if relative > 1e-12:
+        return
+    if G.delay:
+        raise ConfigError(
+            f"--plant {G} is {kind}: with the delay every loop gain C G keeps kp G(inf) "
+            "exp(-L s) at high frequency (a neutral loop, whose stability is not decided here); "
+            "give a strictly proper plant (add its actuator or sensor lag)")
+    if "kd" in FORMS[form] and not filtered:
+        raise ConfigError(
+            f"--plant {G} is {kind}: the derivative of the {form} controller makes C G improper "
+            "for every candidate; band-limit it (--filter W) or use --controller pi-lambda")
 
 
 def _print_result(result, before_dir, before) -> None:

@@ -101,6 +101,9 @@ def parse_uncertainty(text: str | None) -> Any:
     for part in filter(None, (p.strip() for p in text.split(","))):
         name, sep, value = part.partition("=")
         name = name.strip()
+        if name in kw:
+            raise ConfigError(f"--plant-uncertainty: {name} is given twice in {text!r}; give "
+                              "each once")
         try:
             if name in ("coefficients", "orders") and sep:
                 kw[name] = float(value) / 100.0
@@ -124,7 +127,13 @@ def run_plant(args: argparse.Namespace) -> int:
     from ..tuning.core import tune
     from ..tuning.objective import Constraint, as_objective, parse_constraint
     from ..tuning.resume import resumed_plant
-    from ._common import default_out_dir, fresh_default_dir, parse_space, robust_tuning_options
+    from ._common import (
+        default_out_dir,
+        fresh_default_dir,
+        interrupted_hint,
+        parse_space,
+        robust_tuning_options,
+    )
 
     header = _header(Path(args.resume)) if args.resume is not None else None
     plant = _plant(args, header)
@@ -140,6 +149,7 @@ def run_plant(args: argparse.Namespace) -> int:
     out = args.out
     if args.resume is None and out is None:
         out = fresh_default_dir(default_out_dir("tune-plant"))
+    interrupted_hint(args, args.resume if args.resume is not None else out)
     result = tune(
         plant=plant, space=parse_space(args.space) if args.space else None,
         objective=objective, budget=PLANT_BUDGET if args.budget is None else args.budget,

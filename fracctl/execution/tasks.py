@@ -84,8 +84,18 @@ def outcome_failed(error: str) -> Outcome:
     return {"status": "failed", "metrics": {}, "error": error}
 
 
+#: What a user reads for Python's arithmetic errors (not the class name).
+_ARITHMETIC = {OverflowError: "a numerical overflow (a value beyond 1.8e308)",
+               ZeroDivisionError: "a division by zero",
+               FloatingPointError: "a floating-point error"}
+
+
 def _describe(exc: BaseException) -> str:
     text = str(exc).strip() or traceback.format_exception_only(type(exc), exc)[-1].strip()
+    for kind, words in _ARITHMETIC.items():
+        if isinstance(exc, kind):
+            detail = exc.args[-1] if exc.args and isinstance(exc.args[-1], str) else text
+            return f"{words} in the evaluation ({detail})"
     return f"{type(exc).__name__}: {text}"
 
 

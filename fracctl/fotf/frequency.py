@@ -50,6 +50,16 @@ def to_frd(response: Any, omega: np.ndarray, name: str = "") -> Any:
 
 
 
+def _span(omega: np.ndarray, response: np.ndarray, label: str) -> str:
+    """``'G': 1000 frequencies in [0.01, 100] rad/s, |G| in [-40, 0.5] dB`` (no arrays)."""
+    with np.errstate(divide="ignore"):
+        db = 20.0 * np.log10(np.abs(response))
+    db = db[np.isfinite(db)]
+    mag = f", |G| in [{db.min():.4g}, {db.max():.4g}] dB" if db.size else ""
+    return (f"{label!r}: {omega.size} frequencies in [{omega.min():.4g}, {omega.max():.4g}] "
+            f"rad/s{mag}")
+
+
 @dataclass(frozen=True, eq=False)
 class FrequencyResponse:
     """Exact frequency response G(j omega) (principal branch).
@@ -70,6 +80,9 @@ class FrequencyResponse:
     def magnitude(self) -> np.ndarray:
         """|G(j omega)|."""
         return np.abs(self.response)
+
+    def __repr__(self) -> str:
+        return f"FrequencyResponse({_span(self.omega, self.response, self.label)})"
 
     @property
     def magnitude_db(self) -> np.ndarray:
@@ -108,6 +121,9 @@ class NyquistData:
     omega: np.ndarray
     response: np.ndarray
     label: str = ""
+
+    def __repr__(self) -> str:
+        return f"NyquistData({_span(self.omega, self.response, self.label)})"
 
     def to_dict(self) -> dict:
         """JSON-ready dict."""
@@ -149,6 +165,20 @@ class Margins:
     omega_stability: float
     phase_crossovers: tuple[float, ...] = ()
     gain_crossovers: tuple[float, ...] = ()
+
+    def __repr__(self) -> str:
+        """One line at 4 significant digits; the crossings counted, the first three shown."""
+        def crossings(ws: tuple[float, ...], what: str) -> str:
+            shown = ", ".join(f"{w:.4g}" for w in ws[:3]) + (", ..." if len(ws) > 3 else "")
+            return f"{len(ws)} {what} crossover{'s' if len(ws) != 1 else ''}" + (
+                f" [{shown}] rad/s" if ws else "")
+
+        return (f"Margins(gain {self.gain_margin_db:.4g} dB at {self.omega_phase_crossover:.4g}"
+                f" rad/s, phase {self.phase_margin_deg:.4g} deg at "
+                f"{self.omega_gain_crossover:.4g} rad/s, stability {self.stability_margin:.4g} "
+                f"at {self.omega_stability:.4g} rad/s; "
+                f"{crossings(self.phase_crossovers, 'phase')}, "
+                f"{crossings(self.gain_crossovers, 'gain')})")
 
     @property
     def gain_margin_db(self) -> float:

@@ -146,22 +146,36 @@ class ExactLTI(control.FrequencyResponseData):
             self._jw(w), w, return_magphase=True, squeeze=squeeze, sysname=self.name,
             plot_type="bode")
 
-    def update_names(self, **kwargs: Any) -> None:
-        """Signal and system names are fixed: only an empty call (python-control's own) passes.
+    def update_names(self, *, name: Any = None, inputs: Any = None, outputs: Any = None,
+                     states: Any = None, input_prefix: Any = None, output_prefix: Any = None,
+                     state_prefix: Any = None) -> None:
+        """Signal and system names are fixed: only an empty call (python-control's own
+        ``series``/``parallel``/``feedback`` make one) passes.
 
         Raises
         ------
         ConfigError
             Any name given.
         """
-        if kwargs:
+        given = {k: v for k, v in {"name": name, "inputs": inputs, "outputs": outputs,
+                                   "states": states, "input_prefix": input_prefix,
+                                   "output_prefix": output_prefix,
+                                   "state_prefix": state_prefix}.items() if v is not None}
+        if given:
             raise ConfigError(
-                f"fracctl systems carry no signal names; got {sorted(kwargs)} (name the "
+                f"fracctl systems carry no signal names; got {sorted(given)} (name the "
                 "python-control system instead)"
             )
 
     def _isstatic(self) -> bool:
         return False
+
+    def default_horizon(self) -> float:
+        """Default final time [s] of the time responses (:func:`fracctl.fotf.tf.default_horizon`:
+        until the response is within about 1 % of its final value)."""
+        from .tf import default_horizon
+
+        return default_horizon(self)
 
     def __rfeedback__(self, first: Any, sign: int = -1) -> Any:
         """``first / (1 - sign first self)``: python-control's ``feedback(first, self)``."""
@@ -272,6 +286,11 @@ class FrequencyFunction(ExactLTI):
     def is_proper(self) -> bool:
         """Unknown in general: time responses are refused."""
         return False
+
+    def default_horizon(self) -> float:
+        """No time responses here (ConfigError)."""
+        raise ConfigError(f"{self} has no time response here; build the loop with "
+                          "fracctl.fotf.feedback")
 
     def margins(self, omega_range: tuple[float, float] | None = None, n: int = 4000) -> Any:
         """Margins of this response as a loop transfer function (default: its grid's band)."""
@@ -456,11 +475,12 @@ def _zpk_response(zeros: np.ndarray, poles: np.ndarray, gain: float) -> Any:
 def _step_error(G: Any, model: Any) -> tuple[float, float]:
     import control
 
-    from .cq import DEFAULT_ORDER, _horizon, response_samples
+    from .cq import DEFAULT_ORDER, response_samples
+    from .tf import default_horizon
 
     if not G.is_proper:
         return math.nan, math.nan
-    fine = np.linspace(0.0, _horizon(G), 20_001)  # fine enough that the exact one is exact
+    fine = np.linspace(0.0, default_horizon(G), 20_001)  # fine enough that the exact one is exact
     exact = response_samples(G, "step", fine, DEFAULT_ORDER)[::10]
     t = fine[::10]  # python-control's step is exact at any spacing (zero-order hold)
     with np.errstate(all="ignore"):

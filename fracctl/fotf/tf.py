@@ -31,7 +31,8 @@ from ..polynomial import FOPolynomial, as_polynomial
 from . import interop as _interop
 from .frequency import FrequencyResponse, Margins, NyquistData, margins, omega_grid, to_frd
 
-__all__ = ["FOTransferFunction", "s", "exp", "as_fotf", "feedback", "from_control"]
+__all__ = ["FOTransferFunction", "s", "exp", "as_fotf", "feedback", "from_control",
+           "default_horizon"]
 
 _ONE = FOPolynomial(((1.0, 0.0),))
 
@@ -392,9 +393,23 @@ class FOTransferFunction(_interop.ExactLTI):
         return self.default_frequencies()
 
     def default_frequencies(self, n: int = 1000) -> np.ndarray:
-        """A log grid covering every corner frequency of N and D by two decades each side."""
-        lo, hi = self._corner_range()
+        """A log grid two decades beyond the poles and zeros each side (their moduli, as
+        python-control's default range), or beyond the corner frequencies of N and D when
+        there are none (an FO system with no pole on the principal sheet)."""
+        lo, hi = self._feature_range()
         return np.geomspace(lo / 100.0, hi * 100.0, int(n))
+
+    def _feature_range(self) -> tuple[float, float]:
+        from ..errors import FracctlError
+
+        try:
+            feats = np.abs(np.concatenate([self.poles(), self.zeros()]))
+        except FracctlError:
+            feats = np.zeros(0)
+        feats = feats[np.isfinite(feats) & (feats > 1e-12 * max(1.0, feats.max(initial=0)))]
+        if feats.size == 0:
+            return self._corner_range()
+        return float(feats.min()), float(feats.max())
 
     def _corner_range(self) -> tuple[float, float]:
         corners = []
@@ -517,6 +532,87 @@ class FOTransferFunction(_interop.ExactLTI):
 
 #: The Laplace variable: ``kd * s**1.8 + kp * s + ki`` builds an FOTransferFunction.
 s = FOTransferFunction(FOPolynomial(((1.0, 1.0),)), _ONE)
+
+
+#: The default horizon shows a response until it is within about this fraction of its end.
+HORIZON_TOLERANCE = 0.01
+
+
+def default_horizon(G: Any) -> float:
+    """Default final time [s] of ``step_response``/``impulse_response`` of ``G``.
+
+    The time by which the response is within about 1 % (:data:`HORIZON_TOLERANCE`) of its
+    final value, from the two slow parts of an FO response: the modes ``r e^(p t)`` of the
+    poles p of G on the principal sheet (r = N(p) / (p D'(p)), the residue of G(s)/s, doubled
+    for a complex pair; each
+    until ``|r| e^(Re p t) = tol |G(0)|``; a growing pole: ``ln(100) / Re p``; one on the
+    imaginary axis: ten periods) and the power-law tail of an FO system, ``y(t) - G(0) ~ c
+    t^-nu / Gamma(1 - nu)`` with ``G(s) - G(0) ~ c s^nu`` at s -> 0 (non-integer nu), capped
+    at 100 / the lowest corner frequency of N and D (a slower tail creeps for ever and would
+    hide the transient). Without either, 20 / that corner frequency. A delayed
+    :class:`~fracctl.fotf.FeedbackLoop`: that of the loop without its delay plus five round
+    trips. Clipped to [1e-3, 1e6] s; plus G's own delay.
+    """
+    if getattr(G, "is_delayed_loop", False):
+        inner = G.forward.undelayed().feedback(G.backward.undelayed(), G.sign)
+        return min(default_horizon(inner) + 5.0 * G.loop_delay, 1e6) + G.forward.delay
+    G0 = G.undelayed()
+    lo, _ = G0._corner_range()
+    span = max(_pole_span(G0), min(_tail_span(G0), 100.0 / lo))
+    if span == 0.0:
+        span = 20.0 / lo
+    return float(min(max(span, 1e-3), 1e6)) + G.delay
+
+
+def _pole_span(G: FOTransferFunction) -> float:
+    """When the slowest step-response mode ``r e^(p t)``, r = N(p) / (p D'(p)) (twice that
+    for a complex pair), falls to tol |G(0)| (the largest over the poles); a growing pole:
+    ln(1/tol) / Re p; a pole on the imaginary axis: ten periods; 0 without poles."""
+    from ..errors import FracctlError
+
+    try:
+        p = np.asarray(G.poles(), dtype=complex)
+    except FracctlError:
+        return 0.0
+    p = p[np.isfinite(p) & (np.abs(p) > 1e-9 * max(1.0, np.abs(p).max(initial=0)))]
+    if p.size == 0:
+        return 0.0
+    decays = math.log(1.0 / HORIZON_TOLERANCE)
+    if np.any(p.real > 1e-12 * np.abs(p)):
+        return decays / float(p.real.max())
+    if np.any(np.abs(p.real) <= 1e-12 * np.abs(p)):
+        return 10 * 2 * math.pi / float(np.abs(p).min())
+    g0 = abs(G.dcgain())
+    scale = HORIZON_TOLERANCE * (g0 if math.isfinite(g0) and g0 > 0 else 1.0)
+    with np.errstate(all="ignore"):
+        slope = sum(c * a * p ** (a - 1) for c, a in G.den.terms if a != 0)
+        pair = np.where(np.abs(p.imag) > 1e-9 * np.abs(p), 2.0, 1.0)
+        r = np.abs(G.num(p) / (p * slope)) * pair
+    r = np.where(np.isfinite(r), r, 1.0 / HORIZON_TOLERANCE)  # a double pole: no residue
+    return float(np.max(np.log(np.maximum(r / scale, 1.0)) / -p.real))
+
+
+def _tail_span(G: FOTransferFunction) -> float:
+    """When |c| t^-nu / |Gamma(1 - nu)| falls to tol |G(0)| (module docstring); 0 if no tail."""
+    g0 = G.dcgain()
+    if G.num.is_zero or not math.isfinite(g0) or g0 == 0.0:
+        return 0.0
+
+    def low(p: FOPolynomial) -> tuple[float, list]:
+        c0 = next((c for c, a in p.terms if a == 0), 0.0)
+        return c0, [(c, a) for c, a in p.terms if a > 0]
+
+    n0, n_pos = low(G.num)
+    d0, d_pos = low(G.den)
+    terms = [(c / d0, a) for c, a in n_pos] + [(-n0 * c / d0**2, a) for c, a in d_pos]
+    if not terms:
+        return 0.0
+    nu = min(a for _, a in terms)
+    c = sum(ci for ci, a in terms if abs(a - nu) < 1e-12)
+    if abs(nu - round(nu)) < 1e-9 or c == 0.0:
+        return 0.0  # an integer power: no power-law tail (the poles decide)
+    scale = abs(c) / (HORIZON_TOLERANCE * abs(g0) * abs(math.gamma(1.0 - nu)))
+    return float(scale ** (1.0 / nu))
 
 
 def feedback(sys1: Any, sys2: Any = 1, sign: int = -1) -> Any:

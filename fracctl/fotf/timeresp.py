@@ -27,14 +27,13 @@ from ..errors import ConfigError
 from .cq import (
     DEFAULT_ORDER,
     _check_order,
-    _horizon,
     _time_grid,
     cq_weights,
     forced_samples,
     response_samples,
 )
 from .loop import FeedbackLoop
-from .tf import as_fotf
+from .tf import as_fotf, default_horizon
 
 __all__ = ["DEFAULT_ORDER", "cq_weights", "step_response", "impulse_response", "forced_response"]
 
@@ -69,7 +68,8 @@ def step_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | None 
         A proper transfer function, possibly delayed.
     timepts : float or array, optional
         A final time (``timepts_num`` samples from 0) or a uniformly spaced time vector; the
-        system is at rest at ``timepts[0]``. Default: 20 / the lowest corner frequency.
+        system is at rest at ``timepts[0]``. Default: until the slowest pole has decayed to
+        0.25 % (:func:`~fracctl.fotf.tf.default_horizon`).
     timepts_num : int, optional
         Samples when ``timepts`` is a final time (default 2000).
     order : int
@@ -82,7 +82,7 @@ def step_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | None 
         work as for python-control's own responses.
     """
     G = _as_system(sysdata)
-    t = _time_grid(timepts, timepts_num, _horizon(G))
+    t = _time_grid(timepts, timepts_num, default_horizon(G))
     y = response_samples(G, "step", t, _check_order(order))
     return _response(G, t, y, np.ones_like(t), "Step response")
 
@@ -97,7 +97,7 @@ def impulse_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | No
     error at t > 0 is O(h^p t^(mu-1-p)).
     """
     G = _as_system(sysdata)
-    t = _time_grid(timepts, timepts_num, _horizon(G))
+    t = _time_grid(timepts, timepts_num, default_horizon(G))
     if G.high_frequency_gain() != 0.0:
         warnings.warn(
             "the system has a direct feedthrough G(inf) != 0: the Dirac impulse at t = L is "

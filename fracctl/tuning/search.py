@@ -266,7 +266,8 @@ class _Engine:
             status = "diverged" if isinstance(res, SimulationDiverged) else "failed"
             return EvalRecord(**where, status=status, cost=TIER_FAILED, objective=None,
                               metrics=None, violations=None,
-                              reason=f"{type(res).__name__}: {res}")
+                              reason=str(res) if isinstance(res, FracctlError)
+                              else f"{type(res).__name__}: {res}")
         status, cost, viol = self.p.objective.score(res, self.scale)
         return EvalRecord(
             **where, status=status, cost=cost, objective=self.p.objective.value(res),

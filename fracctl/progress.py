@@ -8,7 +8,11 @@ and a last one when the run ends::
     tune paper-sim2: 40/160 (25%), best 0.0123, elapsed 0:12, ETA 0:36
 
 ``progress=None`` (the default of every command) picks the form from ``stream.isatty()``;
-``True`` forces a report, ``False`` silences it.
+``True`` forces a report, ``False`` silences it. ``with labelled("certify tuned"):`` names the
+runs started inside (``robust [certify tuned]: 40/200``), so that two runs of the same kind
+are told apart. The ETA divides the work left by a smoothed rate: an exponential average
+over about :data:`ETA_TIME_CONSTANT` seconds (tqdm's own smoothing on a terminal), so that a
+batch finishing at once does not make it jump.
 """
 
 from __future__ import annotations
@@ -17,11 +21,15 @@ import math
 import shutil
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
 from typing import Any, TextIO
 
 from .interrupt import checkpoint
 
-__all__ = ["ProgressReporter", "BAR_FORMAT", "MIN_BAR", "DEFAULT_INTERVAL", "format_duration"]
+__all__ = ["ProgressReporter", "BAR_FORMAT", "MIN_BAR", "DEFAULT_INTERVAL", "ETA_TIME_CONSTANT",
+           "format_duration", "labelled"]
 
 #: Columns the bar keeps on a terminal whatever text follows it.
 MIN_BAR = 20
@@ -29,6 +37,22 @@ MIN_BAR = 20
 BAR_FORMAT = "{l_bar}{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}]{postfix}"
 #: Seconds between two plain lines when stderr is not a terminal.
 DEFAULT_INTERVAL = 5.0
+#: Time constant [s] of the exponential average of the rate behind the ETA.
+ETA_TIME_CONSTANT = 30.0
+#: tqdm's smoothing of its rate on a terminal (0: the overall average, 1: the last update).
+BAR_SMOOTHING = 0.05
+
+_LABEL: ContextVar[str | None] = ContextVar("fracctl_progress_label", default=None)
+
+
+@contextmanager
+def labelled(label: str) -> Iterator[None]:
+    """Name every progress report started inside: ``robust [certify tuned]: 40/200``."""
+    token = _LABEL.set(label)
+    try:
+        yield
+    finally:
+        _LABEL.reset(token)
 
 
 def format_duration(seconds: float) -> str:
@@ -77,7 +101,8 @@ class ProgressReporter:
         clock: Any = time.monotonic,
     ) -> None:
         self.total = int(total)
-        self.desc = desc
+        label = _LABEL.get()
+        self.desc = f"{desc} [{label}]" if label else desc
         self.done = int(initial)
         self.stream = stream if stream is not None else sys.stderr
         self.interval = float(interval)
@@ -88,6 +113,8 @@ class ProgressReporter:
         self._printed_done = self.done
         self._best: str | None = None
         self._closed = False
+        self._rate: float | None = None  # the smoothed rate [units/s] (None: not yet known)
+        self._rate_at = (self._start, self.done)
         tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.mode = "off" if enabled is False else ("bar" if tty else "lines")
         self._bar = self._make_bar(unit) if self.mode == "bar" else None
@@ -98,7 +125,7 @@ class ProgressReporter:
         return tqdm(
             total=self.total, initial=self.done, desc=self.desc[:24], unit=unit,
             file=self.stream, dynamic_ncols=True, leave=True,
-            bar_format=BAR_FORMAT,
+            bar_format=BAR_FORMAT, smoothing=BAR_SMOOTHING,
         )
 
     # -- updates ---------------------------------------------------------------------------
@@ -118,10 +145,29 @@ class ProgressReporter:
         pressed and its first exception was swallowed (:func:`fracctl.interrupt.checkpoint`)."""
         checkpoint()
         self.done += int(n)
+        self._smooth_rate()
         if self._bar is not None:
             self._bar.update(n)
         elif self.mode == "lines" and self._clock() - self._last_line >= self.interval:
             self._write_line()
+
+    def _smooth_rate(self) -> None:
+        """Fold the rate since the last fold into the exponential average (at most every
+        second: a burst of updates at one instant is one sample)."""
+        now = self._clock()
+        t0, n0 = self._rate_at
+        dt = now - t0
+        if dt < 1.0 and self._rate is not None:
+            return
+        if dt <= 0:
+            return
+        inst = (self.done - n0) / dt
+        if self._rate is None:
+            self._rate = inst
+        else:
+            w = 1.0 - math.exp(-dt / ETA_TIME_CONSTANT)
+            self._rate += w * (inst - self._rate)
+        self._rate_at = (now, self.done)
 
     def close(self) -> None:
         """End the report (a last plain line if anything happened since the previous one)."""
@@ -157,6 +203,8 @@ class ProgressReporter:
         new = self.done - self._initial
         pct = 100.0 * self.done / self.total if self.total else 100.0
         rate = new / elapsed if elapsed > 0 and new > 0 else 0.0
+        if self._rate is not None and self._rate > 0 and elapsed >= ETA_TIME_CONSTANT:
+            rate = self._rate  # the smoothed rate once it has a time constant of history
         eta = (self.total - self.done) / rate if rate > 0 else math.inf
         parts = [f"{self.desc}: {self.done}/{self.total} ({pct:.0f}%)"]
         if self._best:

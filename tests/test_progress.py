@@ -101,3 +101,34 @@ def test_bar_keeps_its_width_at_narrow_terminals(monkeypatch, cols):
 def test_format_duration():
     assert [format_duration(s) for s in (0, 59.6, 61, 3600, float("inf"), -1)] == [
         "0:00", "1:00", "1:01", "1:00:00", "?", "?"]
+
+
+def test_a_labelled_run_says_which_run_it_is():
+    from fracctl.progress import labelled
+
+    out, clock = io.StringIO(), Clock()
+    with labelled("certify tuned"):
+        rep = ProgressReporter(200, "robust", stream=out, interval=0.0, clock=clock)
+    other = ProgressReporter(200, "robust", stream=out, interval=0.0, clock=clock)
+    clock.t += 1.0
+    rep.update(40)
+    assert rep.line().startswith("robust [certify tuned]: 40/200")
+    assert other.desc == "robust"  # outside the block: no label
+
+
+def test_the_eta_follows_a_smoothed_rate_not_one_burst():
+    from fracctl.progress import ETA_TIME_CONSTANT
+
+    out, clock = io.StringIO(), Clock()
+    rep = ProgressReporter(10_000, "robust", stream=out, interval=1e9, clock=clock)
+    for _ in range(int(2 * ETA_TIME_CONSTANT)):  # 10 units/s for two time constants
+        clock.t += 1.0
+        rep.update(10)
+    assert rep.line().endswith(f"ETA {format_duration((10_000 - rep.done) / 10.0)}")
+    clock.t += 1.0
+    rep.update(500)  # a batch of 500 lands at once: instant rate 500/s
+    done = rep.done
+    w = 1 - __import__("math").exp(-1.0 / ETA_TIME_CONSTANT)
+    smoothed = 10.0 + w * (500.0 - 10.0)  # the exponential average's one step, by hand
+    assert rep.line().endswith(f"ETA {format_duration((10_000 - done) / smoothed)}")
+    assert (10_000 - done) / smoothed > 10 * (10_000 - done) / 500.0  # not the burst's rate

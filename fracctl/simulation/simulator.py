@@ -415,7 +415,12 @@ class CompiledSimulator:
 def _want_progress(progress: bool | None, compiled: bool, n_steps: int) -> bool:
     if progress is not None:
         return bool(progress)
-    # the compiled loop runs 1e5 steps in well under 0.1 s: a report only for the slow VM
-    # path (a bar on a terminal, plain lines otherwise: fracctl.progress)
-    return (not compiled) and n_steps >= 20_000
+    # the compiled loop runs 1e5 steps in well under 0.1 s: a report for the slow VM path
+    # from 2e4 steps, for the compiled one from 2e6 (a run of seconds; a bar on a terminal,
+    # plain lines otherwise: fracctl.progress)
+    return n_steps >= (COMPILED_PROGRESS_STEPS if compiled else 20_000)
+
+
+#: Steps of a compiled run from which ``progress=None`` reports (about 2 s of stepping).
+COMPILED_PROGRESS_STEPS = 2_000_000
 

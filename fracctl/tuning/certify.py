@@ -72,6 +72,8 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
         raise ConfigError(f"certification samples must be an integer >= 1; got {samples!r}")
     designs = {"paper": getattr(reference, "scenario", reference),
                "tuned": getattr(tuned, "scenario", tuned)}
+    from ..progress import labelled
+
     results = {}
     for name, scen in designs.items():
         sub = None if out is None else Path(out) / "certification" / name
@@ -79,11 +81,13 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
               "out": sub, "figures": False, "progress": progress}
         if sub is not None and (sub / "study.json").exists():
             try:  # a resumed tuning run: the same study continues, nothing is re-simulated
-                results[name] = robust(scen, resume=sub, **kw)
+                with labelled(f"certify {name}"):
+                    results[name] = robust(scen, resume=sub, **kw)
                 continue
             except ConfigError:  # another design or seed: this run's study replaces it
                 shutil.rmtree(sub)
-        results[name] = robust(scen, **kw)
+        with labelled(f"certify {name}"):  # the two runs' reports are told apart
+            results[name] = robust(scen, **kw)
     entry: dict[str, Any] = {"samples": samples, "seed": seed, "starting": starting,
                              "itae_unit": _itae_unit(reference),
                              "uncertainty": results["tuned"].uncertainty.to_dict(),

@@ -73,3 +73,23 @@ def test_notebook_representations_are_short():
     latex = feedback(G2.with_delay(0.3))._repr_latex_()
     assert latex.startswith("$$ T(s) = \\frac{") and "e^{-0.3s}" in latex and "1 +" in latex
     assert G2._repr_html_ is None  # Jupyter shows the LaTeX, not python-control's table
+
+
+def test_a_long_response_title_is_wrapped_and_fits_the_figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from fracctl.fotf.timeresp import TITLE_WIDTH
+
+    G = 1 / (0.8 * s**2.2 + 0.5 * s**0.9 + 1)
+    resp = step_response(feedback((3 + 1.5 * s**-0.9 + 2.4 * s**0.9) * G.with_delay(0.1)), 5)
+    lines = resp.title.splitlines()
+    assert len(lines) > 1 and max(map(len, lines)) <= TITLE_WIDTH
+    assert " ".join(lines) == f"Step response for {resp.sysname}"
+    fig = resp.plot().figure
+    fig.canvas.draw()
+    box = fig._suptitle.get_window_extent()
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
+    plt.close(fig)

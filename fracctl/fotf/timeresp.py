@@ -47,12 +47,23 @@ def _as_system(sysdata: Any) -> Any:
     return G
 
 
+#: Characters per line of a response's title (python-control's plot does not wrap it).
+TITLE_WIDTH = 60
+
+
+def _title(title: str, G: Any) -> str:
+    """``"Step response for G"``, on lines of at most :data:`TITLE_WIDTH` characters."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(f"{title} for {G}", TITLE_WIDTH, break_on_hyphens=False))
+
+
 def _response(G: Any, t: np.ndarray, y: np.ndarray, u: np.ndarray | None, title: str,
               plot_inputs: bool = False) -> Any:
     import control
 
     return control.TimeResponseData(
-        t, y, inputs=u, issiso=True, title=f"{title} for {G}", sysname=str(G),
+        t, y, inputs=u, issiso=True, title=_title(title, G), sysname=str(G),
         output_labels=["y"], input_labels=["u"] if u is not None else None,
         plot_inputs=plot_inputs and u is not None,
     )
@@ -68,8 +79,8 @@ def step_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | None 
         A proper transfer function, possibly delayed.
     timepts : float or array, optional
         A final time (``timepts_num`` samples from 0) or a uniformly spaced time vector; the
-        system is at rest at ``timepts[0]``. Default: until the slowest pole has decayed to
-        0.25 % (:func:`~fracctl.fotf.tf.default_horizon`).
+        system is at rest at ``timepts[0]``. Default: until the response is within about
+        1 % of its final value (:func:`~fracctl.fotf.tf.default_horizon`).
     timepts_num : int, optional
         Samples when ``timepts`` is a final time (default 2000).
     order : int
@@ -78,7 +89,8 @@ def step_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | None 
     Returns
     -------
     control.TimeResponseData
-        ``.time``, ``.outputs``; ``.plot()``, ``control.step_info(resp)`` and ``.to_pandas()``
+        ``.time``, ``.outputs``; ``.plot()``, ``control.step_info(resp.outputs, resp.time)`` and
+        ``.to_pandas()``
         work as for python-control's own responses.
     """
     G = _as_system(sysdata)

@@ -24,7 +24,8 @@ def _number(page: str, pattern: str) -> float:
 
 
 DOCUMENTED = [
-    ("docs/guide/tune.md", r"candidates \(default (\d+) for the robust design", DEFAULT_ROBUST_BUDGET),
+    ("docs/guide/tune.md", r"candidates \(default (\d+) for the robust design",
+     DEFAULT_ROBUST_BUDGET),
     ("docs/guide/tune.md", r"(\d+) with `--nominal`", DEFAULT_BUDGET),
     ("docs/guide/tune.md", r"(\d+) with `--plant`\)", PLANT_BUDGET),
     ("docs/guide/tune.md", r"`--delta`, default ([\d.]+) rad", DEFAULT_DELTA),

@@ -164,6 +164,23 @@ def _new_figure(nrows: int = 1, ncols: int = 1, *, figsize=_FIGSIZE, sharex: boo
     return fig, axes
 
 
+#: The colours of the two designs in every comparison figure (step, effort, Bode, Nyquist,
+#: error norms, voltages, certification, history): the starting (paper) design, the tuned one.
+STARTING_COLOR = "tab:blue"
+TUNED_COLOR = "tab:orange"
+
+
+def design_color(name: str) -> str | None:
+    """:data:`STARTING_COLOR` for a starting/paper design's label, :data:`TUNED_COLOR` for a
+    tuned one's, None for another run (the figure's own cycle)."""
+    low = name.lower()
+    if low.startswith(("paper", "starting")):
+        return STARTING_COLOR
+    if low.startswith("tuned"):
+        return TUNED_COLOR
+    return None
+
+
 def _colors(k: int) -> list:
     from matplotlib import colormaps
 

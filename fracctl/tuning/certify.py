@@ -155,7 +155,9 @@ def certification_figure(entry: dict) -> Any:
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     names = {"paper": _starting(entry)[1], "tuned": "tuned gains"}
-    for name, colour in (("paper", "tab:red"), ("tuned", "tab:blue")):
+    from ..plotting import STARTING_COLOR, TUNED_COLOR
+
+    for name, colour in (("paper", STARTING_COLOR), ("tuned", TUNED_COLOR)):
         x = np.sort(np.asarray(entry[name]["itae_values"], dtype=float))
         x = x[np.isfinite(x) & (x > 0)]
         if x.size == 0:

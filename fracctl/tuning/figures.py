@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..metrics import ITAE
+from ..plotting import STARTING_COLOR, TUNED_COLOR
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -39,7 +40,7 @@ def _objective(rec: Mapping[str, Any]) -> float:
 
 def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
                  starting_label: str = "starting gains", title: str | None = None,
-                 risk: str | None = None) -> Figure:
+                 risk: str | None = None, unit: str | None = None) -> Figure:
     """Convergence figure of a tuning run: best objective against candidates evaluated.
 
     Parameters
@@ -57,6 +58,9 @@ def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
     risk : str, optional
         The risk measure of a robust run (``"q95"``, ...): the objective is then that measure
         of the metric over each candidate's plant set, and the axis and title say so.
+    unit : str, optional
+        The objective's unit when the plant has its own (an FO plant's ITAE is in s^2, not the
+        robot's m s^2 or rad s^2); default :func:`fracctl.metrics.metric_label`'s.
 
     Returns
     -------
@@ -80,11 +84,11 @@ def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
     fig = Figure(figsize=(9.0, 5.0), layout="constrained")
     ax = fig.subplots()
     if feasible.any():
-        ax.scatter(x[feasible], obj[feasible], s=10, color="tab:blue", alpha=0.6, zorder=3,
+        ax.scatter(x[feasible], obj[feasible], s=10, color="0.45", alpha=0.6, zorder=3,
                    label=f"feasible candidates ({int(feasible.sum())})")
         best = np.minimum.accumulate(np.where(feasible, obj, np.inf))
         shown = np.isfinite(best)
-        ax.step(x[shown], best[shown], where="post", color="black", lw=1.6, zorder=4,
+        ax.step(x[shown], best[shown], where="post", color=TUNED_COLOR, lw=1.6, zorder=4,
                 label=f"best so far ({best[-1]:.3g})")
     if broken.any():
         ax.scatter(x[broken], obj[broken], s=22, marker="x", color="tab:orange", zorder=3,
@@ -97,13 +101,14 @@ def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
                 label=f"rejected by the stability test, not simulated ({int(rejected.sum())})")
     ref_obj = _objective(reference) if reference is not None else math.nan
     if math.isfinite(ref_obj):
-        ax.axhline(ref_obj, color="tab:green", ls="--", lw=1.2, zorder=2,
+        ax.axhline(ref_obj, color=STARTING_COLOR, ls="--", lw=1.2, zorder=2,
                    label=f"{starting_label} ({ref_obj:.3g})")
     _mark_design(ax, x, search)
     ax.set_xlim(0.5, len(search) + 0.5)
     ax.set_xlabel("candidate, in the order evaluated [-]")
     name = objective_name(objective, risk)
-    ax.set_ylabel(f"objective: {name}{metric_label(objective)[len(objective):]}")
+    label = metric_label(objective)[len(objective):] if unit is None else f" [{unit}]"
+    ax.set_ylabel(f"objective: {name}{label}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize="small", loc="upper right")
     fig.suptitle(title if title is not None else

@@ -165,7 +165,9 @@ class TuningResult:
             from .figures import plot_history
 
             robust = self.settings.get("robust") or {}
-            return plot_history(self.history, objective=self.settings["objective"]["metric"],
+            metric = self.settings["objective"]["metric"]
+            units = getattr(self.reference_scenario, "metric_units", None) or {}
+            return plot_history(self.history, objective=metric, unit=units.get(metric),
                                 starting_label=self.starting_label, risk=robust.get("risk"))
         runs = {self.starting_label: self.results["paper"], "tuned gains": self.results["tuned"]}
         if kind == "error":

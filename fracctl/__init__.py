@@ -24,7 +24,11 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from . import _deprecated
+
 __version__ = "0.1.0"
+
+_deprecated.install()
 
 #: public name -> module (inside fracctl) that defines it
 _EXPORTS: dict[str, str] = {
@@ -33,10 +37,10 @@ _EXPORTS: dict[str, str] = {
     "StabilityReport": "stability",
     "fracdiff": "operators",
     "FOTransferFunction": "fotf",
-    "Scenario": "scenario",
-    "load_scenario": "scenario",
-    "simulate": "simulation",
-    "SimResult": "simulation",
+    "Scenario": "fjedr",
+    "load_scenario": "fjedr",
+    "simulate": "fjedr",
+    "SimResult": "fjedr",
     "tune": "tuning",
     "TuningResult": "tuning",
     "robust": "robustness",
@@ -50,21 +54,13 @@ _SUBMODULES = (
     "operators",
     "fotf",
     "approx",
-    "robots",
-    "controllers",
-    "trajectories",
-    "scenario",
-    "uncertainty",
-    "simulation",
-    "metrics",
-    "design",
-    "plants",
+    "problem",
+    "fjedr",
+    "lti",
+    "figures",
     "execution",
     "tuning",
     "robustness",
-    "plotting",
-    "report",
-    "io",
     "cli",
 )
 
@@ -77,7 +73,7 @@ def __getattr__(name: str) -> Any:
         value = getattr(module, name)
         globals()[name] = value
         return value
-    if name in _SUBMODULES:
+    if name in _SUBMODULES or f"{__name__}.{name}" in _deprecated.MOVED:
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'fracctl' has no attribute {name!r}")
 

@@ -19,7 +19,8 @@ import os
 import sys
 from collections.abc import Sequence
 
-from . import __version__, interrupt
+from . import __version__
+from ._support import interrupt
 from .errors import FracctlError
 
 #: Sub-commands in the order ``--help`` lists them (module names in fracctl.commands).

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import real
+from ._support.validate import real
 from .errors import ConfigError, OrderError, ParseError, ResourceLimitError
 
 __all__ = ["FOPolynomial", "as_polynomial"]

@@ -25,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
 
 import fracctl  # noqa: E402
-from fracctl.plants.lti import LTIPlant  # noqa: E402
+from fracctl.lti._plant import LTIPlant  # noqa: E402
 from fracctl.tuning.objective import Constraint, Objective  # noqa: E402
 
 #: name, plant, horizon [s], gain bounds (log), budget

@@ -47,7 +47,7 @@ except ImportError:  # run from a checkout without installing
 
 from tqdm import tqdm  # noqa: E402
 
-from fracctl.io import write_json  # noqa: E402
+from fracctl._support.io import write_json  # noqa: E402
 from fracctl.operators import SumOfExponentialsGL, fracdiff, gl_weights  # noqa: E402
 from fracctl.operators.whole import _kernel  # noqa: E402
 

@@ -44,7 +44,10 @@ MEASURE = r"""
 import hashlib, json, os, time
 import distributed  # imported before the timing: a constant of the library, not a start-up
 from fracctl.robustness import DaskExecutor, LocalExecutor, SerialExecutor, robust
-from fracctl.robustness.scenario_model import ScenarioModel
+try:
+    from fracctl.fjedr._robust_model import ScenarioModel
+except ImportError:  # the layout before fracctl.fjedr
+    from fracctl.robustness.scenario_model import ScenarioModel
 
 SAMPLES, SERIAL, WORKERS, PERCENT = {samples}, {serial}, {workers}, {percent}
 if __name__ == "__main__":

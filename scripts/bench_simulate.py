@@ -53,11 +53,15 @@ MEASURE = r"""
 import json, os, time
 import numpy as np
 try:
-    from fracctl.simulation import SimStructure
-except ImportError:
-    from fracctl._compile import SimStructure
-from fracctl.simulation import CompiledSimulator
-from fracctl.scenario import load_scenario
+    from fracctl.fjedr._scenario import load_scenario
+    from fracctl.fjedr.simulation import CompiledSimulator, SimStructure
+except ImportError:  # the layouts before fracctl.fjedr
+    try:
+        from fracctl.simulation import SimStructure
+    except ImportError:
+        from fracctl._compile import SimStructure
+    from fracctl.simulation import CompiledSimulator
+    from fracctl.scenario import load_scenario
 
 OVER, REPEAT, BATCH = {over!r}, {repeat}, {batch}
 
@@ -104,11 +108,15 @@ print(json.dumps(out))
 LOAD = r"""
 import json, time
 try:
-    from fracctl.simulation import SimStructure
-except ImportError:
-    from fracctl._compile import SimStructure
-from fracctl.simulation import CompiledSimulator
-from fracctl.scenario import load_scenario
+    from fracctl.fjedr._scenario import load_scenario
+    from fracctl.fjedr.simulation import CompiledSimulator, SimStructure
+except ImportError:  # the layouts before fracctl.fjedr
+    try:
+        from fracctl.simulation import SimStructure
+    except ImportError:
+        from fracctl._compile import SimStructure
+    from fracctl.simulation import CompiledSimulator
+    from fracctl.scenario import load_scenario
 sc = load_scenario("paper-sim2").with_overrides({over!r})
 t0 = time.perf_counter()
 sim = CompiledSimulator(SimStructure.from_scenario(sc))
@@ -139,9 +147,9 @@ def _fmt(value: float, unit: str) -> str:
 
 def _accuracy(over: dict, numpy_loop: bool, say) -> dict:
     """SOE against full memory (this checkout), and the NumPy loop's time."""
-    from fracctl.scenario import load_scenario
-    from fracctl.simulation import CompiledSimulator
-    from fracctl.simulation.reference import simulate_reference
+    from fracctl.fjedr._scenario import load_scenario
+    from fracctl.fjedr.simulation import CompiledSimulator
+    from fracctl.fjedr.simulation._reference import simulate_reference
 
     out: dict = {}
     for gamma in (None, 0.37):
@@ -171,8 +179,8 @@ def _accuracy(over: dict, numpy_loop: bool, say) -> dict:
 UR5 = r"""
 import json, time
 t0 = time.perf_counter()
-from fracctl.scenario import load_scenario
-from fracctl.simulation import CompiledSimulator, SimStructure, simulate
+from fracctl.fjedr._scenario import load_scenario
+from fracctl.fjedr.simulation import CompiledSimulator, SimStructure, simulate
 sc = load_scenario("ur5-ts").with_overrides({over!r})
 st = SimStructure.from_scenario(sc)
 out = {{"import_s": time.perf_counter() - t0}}

@@ -111,8 +111,8 @@ def _print(report: dict) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(ROOT))
+    from fracctl._support.io import to_jsonable
     from fracctl.execution import default_workers
-    from fracctl.io import to_jsonable
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--budget", type=int, default=None, help="both runs (default: each one's)")

@@ -80,7 +80,7 @@ _fracctl_check_mfig.Figure.__init__ = _fracctl_check_record
 FIGURE_CHECK = """\
 def _fracctl_check_run():
     import json
-    from fracctl.plotting import figure_problems
+    from fracctl.figures import figure_problems
     problems = []
     for n, fig in enumerate(_fracctl_check_figures, start=1):
         problems += [f"figure {n}: {p}" for p in figure_problems(fig)]
@@ -247,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
             p.add_argument("--out", help="write executed copies (with outputs) to this directory")
             p.add_argument("--timeout", type=int, default=600, help="per-cell timeout [s]")
     args = parser.parse_args(argv)
-    from fracctl.io import write_text
+    from fracctl._support.io import write_text
     status = 0
     for path in _paths(args.notebooks):
         if not path.exists():

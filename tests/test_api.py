@@ -20,7 +20,7 @@ def test_every_exported_name_resolves():
 
 
 def test_functions_stay_functions_after_their_modules_are_imported():
-    importlib.import_module("fracctl.simulation")
+    importlib.import_module("fracctl.fjedr.simulation")
     importlib.import_module("fracctl.tuning")
     importlib.import_module("fracctl.robustness")
     for name in ("simulate", "tune", "robust", "check_stability"):
@@ -41,13 +41,13 @@ def test_every_entry_point_takes_a_path(tmp_path):
     from pathlib import Path
 
     import fracctl
-    from fracctl.scenario import as_scenario, load_scenario
+    from fracctl.fjedr._scenario import as_scenario, load_scenario
 
     sc = load_scenario("paper-sim2").with_overrides({"sim.duration": 0.2, "sim.t_ss": 0.1})
     path = Path(sc.to_toml(tmp_path / "short.toml"))
     assert as_scenario(path) == as_scenario(str(path)) == load_scenario(path)
     res = fracctl.simulate(path, signals=False)
     assert res.scenario == load_scenario(path) and not res.metrics["diverged"]
-    assert fracctl.design.analyse(path).scenario == sc.name
+    assert fracctl.fjedr.design.analyse(path).scenario == sc.name
     with pytest.raises(fracctl.errors.ConfigError, match="got int"):
         as_scenario(3)

@@ -121,8 +121,8 @@ def test_missing_dask_is_a_config_error(monkeypatch):
 def test_scenario_uncertainty_table_is_the_default(tmp_path, capsys):
     """A scenario TOML whose [uncertainty] varies only motors.R on a range: the study samples
     R in that range, nothing else, and each sample is the nominal plant with that R."""
-    from fracctl.scenario import load_scenario
-    from fracctl.simulation import simulate
+    from fracctl.fjedr._scenario import load_scenario
+    from fracctl.fjedr.simulation import simulate
 
     path = tmp_path / "r-only.toml"
     path.write_text(

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from _synthetic import make_result
 
-from fracctl import plotting, report
 from fracctl.cli import main
 from fracctl.commands.simulate import default_out_dir, parse_overrides
 from fracctl.errors import ConfigError, SimulationDiverged
+from fracctl.fjedr import _plotting as plotting
+from fracctl.fjedr import _report as report
 
 
 def _run(argv, capsys):
@@ -90,13 +91,13 @@ def test_parse_overrides_and_default_dir():
 
 
 def test_divergence_exits_3_naming_time_and_state(tmp_path, monkeypatch, capsys):
-    import fracctl.simulation
+    import fracctl.fjedr.simulation
 
     def diverging(scenario, **kw):
         raise SimulationDiverged("state became non-finite", time=1.25,
                                  state={"q": [math.nan, 0.1]})
 
-    monkeypatch.setattr(fracctl.simulation, "simulate", diverging)
+    monkeypatch.setattr(fracctl.fjedr.simulation, "simulate", diverging)
     out = tmp_path / "run"
     code, stdout, err = _run(["paper-sim2", "--out", str(out)], capsys)
     line = _one_line_error(err)
@@ -106,9 +107,9 @@ def test_divergence_exits_3_naming_time_and_state(tmp_path, monkeypatch, capsys)
 
 
 def test_diverged_metric_exits_3_without_writing(tmp_path, monkeypatch, capsys):
-    import fracctl.simulation
+    import fracctl.fjedr.simulation
 
-    monkeypatch.setattr(fracctl.simulation, "simulate",
+    monkeypatch.setattr(fracctl.fjedr.simulation, "simulate",
                         lambda scenario, **kw: make_result(n=201, diverged=True))
     out = tmp_path / "run"
     code, _, err = _run(["paper-sim1", "--out", str(out)], capsys)
@@ -117,7 +118,7 @@ def test_diverged_metric_exits_3_without_writing(tmp_path, monkeypatch, capsys):
 
 
 def test_json_output_equals_result_json_synthetic(tmp_path, monkeypatch, capsys):
-    import fracctl.simulation
+    import fracctl.fjedr.simulation
 
     seen = {}
 
@@ -125,7 +126,7 @@ def test_json_output_equals_result_json_synthetic(tmp_path, monkeypatch, capsys)
         seen["scenario"] = scenario
         return make_result(n=201)
 
-    monkeypatch.setattr(fracctl.simulation, "simulate", fake)
+    monkeypatch.setattr(fracctl.fjedr.simulation, "simulate", fake)
     out = tmp_path / "run"
     code, stdout, err = _run(["paper-sim1", "--out", str(out), "--json", "--no-figures",
                               "--set", "controller.kd=80"], capsys)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from fracctl._support.io import read_jsonl
 from fracctl.cli import main
-from fracctl.io import read_jsonl
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ["--set", "sim.duration=2", "--set", "sim.t_ss=1"]

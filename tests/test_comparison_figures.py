@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fracctl import plotting
-from fracctl.comparison import plot_tracking_comparison, plot_voltage_comparison
 from fracctl.errors import ConfigError
+from fracctl.fjedr import _plotting as plotting
+from fracctl.fjedr._comparison import plot_tracking_comparison, plot_voltage_comparison
 from fracctl.tuning.figures import plot_history
 
 
@@ -72,7 +72,7 @@ def test_log_error_axis_has_a_floor_two_decades_below_the_smallest_steady_state_
 
 
 def test_log_floor_skips_levels_that_are_not_positive_and_finite():
-    from fracctl.figure_rules import log_floor
+    from fracctl.figures._rules import log_floor
 
     assert log_floor([2e-3, 0.0, np.nan, np.inf, 5e-4], decades=3) == pytest.approx(5e-7)
     assert log_floor([0.0, np.nan]) is None
@@ -114,7 +114,7 @@ def test_history_figure_refuses_an_empty_history():
 
 
 def test_figures_of_a_tuning_run_pass_the_house_rule(tmp_path, monkeypatch):
-    from fracctl.plants import as_plant
+    from fracctl.problem._plant import as_plant
 
     checked = {}
     save = plotting.save_figure

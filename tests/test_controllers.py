@@ -8,9 +8,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from fracctl import controllers as ctl
-from fracctl import robots
 from fracctl.errors import ConfigError, DimensionError
+from fracctl.fjedr import _controllers as ctl
+from fracctl.fjedr import _model as robots
 
 x = ca.SX.sym("x")
 SAT = ca.Function("sat", [x], [ctl.sat(x)])
@@ -104,7 +104,7 @@ def test_controller_config_errors(kw, error, match):
 
 
 def test_planar_arm_needs_two_links():
-    from fracctl.scenario import paper_sim2
+    from fracctl.fjedr._scenario import paper_sim2
 
     sc = paper_sim2()
     three = robots.LinkParams(mass=(1.0,) * 3, length=(1.0,) * 3, com=(0.5,) * 3,

@@ -20,6 +20,7 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
+from fracctl.fjedr._robust_model import ScenarioModel  # noqa: E402
 from fracctl.robustness import (  # noqa: E402
     DaskExecutor,
     FunctionModel,
@@ -27,7 +28,6 @@ from fracctl.robustness import (  # noqa: E402
     Uncertainty,
     robust,
 )
-from fracctl.robustness.scenario_model import ScenarioModel  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 STARTUP_TIMEOUT = 60.0

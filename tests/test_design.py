@@ -12,8 +12,8 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 from scipy.signal import find_peaks
 
-from fracctl import design as an
 from fracctl.errors import ConfigError, FracctlError
+from fracctl.fjedr import design as an
 from fracctl.fotf import as_fotf, s
 from fracctl.polynomial import FOPolynomial
 
@@ -398,8 +398,8 @@ def test_pade_hold_matches_the_exact_sampled_loop(gains, h):
 def test_simulation_chatters_exactly_where_the_analysis_says_unstable(name, overrides, unstable):
     """fracctl.simulate (the compiled nonlinear two-link loop, sampled at h) against the
     per-joint linear analysis with the same sample period."""
-    from fracctl.scenario import load_scenario
-    from fracctl.simulation import simulate
+    from fracctl.fjedr._scenario import load_scenario
+    from fracctl.fjedr.simulation import simulate
 
     sc = load_scenario(name).with_overrides({**overrides, "sim.duration": "3", "sim.t_ss": "1.5"})
     check = an.analyse(sc)

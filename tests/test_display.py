@@ -12,7 +12,7 @@ import pytest
 
 import fracctl
 from fracctl.commands._common import snapshot, written_line
-from fracctl.simulation import SimResult
+from fracctl.fjedr.simulation import SimResult
 from fracctl.tuning.result import TuningResult, comparison_table, starting_label
 
 

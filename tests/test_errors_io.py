@@ -7,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from fracctl import _validate as v
-from fracctl import errors, io
+from fracctl import errors
+from fracctl._support import io
+from fracctl._support import validate as v
 
 
 @pytest.mark.parametrize(

@@ -19,8 +19,9 @@ import pytest
 from _hardening import ROOT, alive, default_sigint
 from _synthetic import make_result
 
-from fracctl import plotting, report
-from fracctl.figure_worker import FigureWorker, figure_worker
+from fracctl.figures._worker import FigureWorker, figure_worker
+from fracctl.fjedr import _plotting as plotting
+from fracctl.fjedr import _report as report
 
 N = 2001
 

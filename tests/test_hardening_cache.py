@@ -29,7 +29,7 @@ def _key(name: str = "paper-sim2") -> str:
 
     sc = fracctl.load_scenario(name).with_overrides({"sim.duration": 0.05, "sim.t_ss": 0.01})
     try:
-        from fracctl.simulation import cache_key  # after the simulation/ package split
+        from fracctl.fjedr.simulation import cache_key  # after the simulation/ package split
     except ImportError:
         from fracctl._compile import SimStructure
 

@@ -140,9 +140,9 @@ _VALUES = st.one_of(
 
 
 #: where the work starts (before and after the package splits); patched to raise _Reached
-_WORK = ("fracctl._compile.compile_functions", "fracctl.simulation.simulate",
-         "fracctl.simulation.cache.compile_functions",
-         "fracctl.simulation.codegen.compile_functions",
+_WORK = ("fracctl._compile.compile_functions", "fracctl.fjedr.simulation.simulate",
+         "fracctl.fjedr.simulation._cache.compile_functions",
+         "fracctl.fjedr.simulation._codegen.compile_functions",
          "fracctl.tuning.core.tune", "fracctl.tuning.tune", "fracctl.robustness.study.robust",
          "fracctl.robustness.robust")
 

@@ -29,8 +29,8 @@ def _names_memory_verification(res, tmp):
 
 
 def test_memory_limit_is_tol_over_the_error_per_step():
+    from fracctl._support.limits import MEMORY_ERROR_PER_STEP, check_memory
     from fracctl.errors import ResourceLimitError
-    from fracctl.limits import MEMORY_ERROR_PER_STEP, check_memory
 
     limit = 1e-10 / MEMORY_ERROR_PER_STEP  # 4e7 steps
     check_memory((limit - 2) * 2e-4, 2e-4, 1e-10)  # limit - 1 steps: the verification decides

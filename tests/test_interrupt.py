@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 from _hardening import default_sigint
 
-from fracctl import interrupt
-from fracctl.progress import ProgressReporter
+from fracctl._support import interrupt
+from fracctl._support.progress import ProgressReporter
 
 ROOT = Path(__file__).resolve().parents[1]
 main_thread_only = pytest.mark.skipif(

@@ -69,12 +69,12 @@ def _takes_kwargs(f) -> bool:
 
 def _option_calls():
     """Valid calls of every public callable that takes ``**options``, plus a bogus keyword."""
-    from fracctl import design
+    from fracctl.fjedr import design
+    from fracctl.fjedr._gates import StabilityTests, stability_margins
+    from fracctl.fjedr._scenario import load_scenario
     from fracctl.fotf import s
-    from fracctl.plants import as_plant
-    from fracctl.plants.fjedr_gates import StabilityTests, stability_margins
-    from fracctl.plants.lti import LTIPlant
-    from fracctl.scenario import load_scenario
+    from fracctl.lti._plant import LTIPlant
+    from fracctl.problem._plant import as_plant
 
     sc = load_scenario("paper-sim1")
     G = 1 / (s**0.5 + 1)

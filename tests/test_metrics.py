@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fracctl import metrics as M
 from fracctl.errors import ConfigError, DimensionError
+from fracctl.problem import _metrics as M
 
 H = 2e-4
 T = np.arange(50_001) * H  # 0 .. 10 s
@@ -92,7 +92,7 @@ def test_shape_errors():
 
 
 def test_registry_constants_are_the_json_keys_and_kinds_are_declared():
-    from fracctl import metrics as m
+    from fracctl.problem import _metrics as m
 
     for key, metric in m.METRICS.items():
         assert getattr(m, key.upper()) == key == metric.key  # the constant spells the key
@@ -106,7 +106,7 @@ def test_registry_constants_are_the_json_keys_and_kinds_are_declared():
 
 
 def test_flag_set_reads_the_declared_kind_and_guesses_nothing():
-    from fracctl.report import flag_set
+    from fracctl.fjedr._report import flag_set
 
     assert flag_set({"diverged": True}, "diverged") is True
     assert flag_set({"diverged": False}, "diverged") is False
@@ -119,18 +119,19 @@ def test_flag_set_reads_the_declared_kind_and_guesses_nothing():
 
 def test_metric_keys_are_spelt_once_in_the_package():
     # keys that are never also a status, a label or an accumulator's name appear as string
-    # literals only in fracctl/metrics.py; everything else uses its constant
+    # literals only in fracctl/problem/_metrics.py; everything else uses its constant (the
+    # re-export table of fracctl/problem/__init__.py names functions, not keys)
     import ast
     from pathlib import Path
 
-    from fracctl import metrics as m
+    from fracctl.problem import _metrics as m
 
     shared = {"diverged", "chatter", "itae", "itae_ts", "itae_js"}
     keys = set(m.METRICS) - shared
-    root = Path(m.__file__).parent
+    root = Path(m.__file__).parent.parent
     found = []
     for path in sorted(root.rglob("*.py")):
-        if path.name == "metrics.py":
+        if path.relative_to(root).as_posix() in ("problem/_metrics.py", "problem/__init__.py"):
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Constant) and node.value in keys:

@@ -14,9 +14,9 @@ os.environ.setdefault(
     "FRACCTL_CACHE", os.path.join(tempfile.gettempdir(), f"fracctl-test-cache-{os.getuid()}")
 )
 
-from fracctl.scenario import load_scenario  # noqa: E402
-from fracctl.simulation import CompiledSimulator, simulate  # noqa: E402
-from fracctl.simulation.reference import simulate_reference  # noqa: E402
+from fracctl.fjedr._scenario import load_scenario  # noqa: E402
+from fracctl.fjedr.simulation import CompiledSimulator, simulate  # noqa: E402
+from fracctl.fjedr.simulation._reference import simulate_reference  # noqa: E402
 
 ERROR_KEYS = ("ts_error_max_ss_m", "ts_error_rms_ss_m", "js_error_max_ss_rad",
               "js_error_rms_ss_rad", "itae", "u_peak_ss_V", "v_demand_peak_ss_V")

@@ -19,10 +19,10 @@ import fracctl
 from fracctl.errors import ConfigError, FracctlError, ParseError, TuningError
 from fracctl.fotf import exp, s
 from fracctl.fotf.parse import parse_tf
-from fracctl.plants import Plant
-from fracctl.plants.fopid import FOPID
-from fracctl.plants.lti import LTIPlant, load_lti
-from fracctl.plants.lti_loop import loop_gate, loop_metrics
+from fracctl.lti._fopid import FOPID
+from fracctl.lti._loop import loop_gate, loop_metrics
+from fracctl.lti._plant import LTIPlant, load_lti
+from fracctl.problem._plant import Plant
 from fracctl.tuning.objective import Constraint, Objective
 
 G2 = "1/(0.8s^2.2+0.5s^0.9+1)"
@@ -177,8 +177,8 @@ def test_fracctl_error_for_bad_plants():
 
 @pytest.mark.slow
 def test_robust_design_over_the_plant_box_is_certified(tmp_path):
-    from fracctl.plants.lti_robust import LTIRobustGate, box_ranges
-    from fracctl.plants.lti_uncertain import LTIUncertainty
+    from fracctl.lti._robust import LTIRobustGate, box_ranges
+    from fracctl.lti._uncertainty import LTIUncertainty
 
     unc = LTIUncertainty(coefficients=0.1, orders=0.02)
     p = LTIPlant(G2, "pd-mu", uncertainty=unc)
@@ -203,8 +203,8 @@ def test_robust_design_over_the_plant_box_is_certified(tmp_path):
 
 def test_resuming_a_robust_plant_run_keeps_its_uncertainty_and_reevaluates_nothing(
         tmp_path, capsys):
+    from fracctl._support.io import read_jsonl
     from fracctl.cli import main
-    from fracctl.io import read_jsonl
 
     out = tmp_path / "run"
     argv = ["tune", "--plant", G2, "--controller", "pd-mu", "--plant-uncertainty",
@@ -251,8 +251,8 @@ def test_a_delay_range_is_certified_and_each_plant_meets_its_own_threshold(tmp_p
     # a delay range puts delayed plants (threshold: the relative distance 1e-3) into the box
     # of an undelayed plant (threshold: the angle margin); the certification's samples carry
     # the delay as a scalar (it used to break the study's JSON)
-    from fracctl.plants.lti_robust import LTIRobustGate
-    from fracctl.plants.lti_uncertain import LTIUncertainty
+    from fracctl.lti._robust import LTIRobustGate
+    from fracctl.lti._uncertainty import LTIUncertainty
 
     p = LTIPlant(G2, "pd-mu", uncertainty=LTIUncertainty(coefficients=0.05, delay=(0.1, 0.2)))
     rep = LTIRobustGate(p, p.parameters())("k", {"kp": 2.0, "kd": 1.0, "mu": 0.9})
@@ -266,7 +266,7 @@ def test_a_delay_range_is_certified_and_each_plant_meets_its_own_threshold(tmp_p
     assert cert["samples"] == 4 and cert["starting"] == "starting gains"
     assert cert["itae_unit"] == "s^2"
     delays = [s["parameters"]["delay"] for s in
-              fracctl.io.read_jsonl(tmp_path / "certification" / "tuned" / "samples.jsonl")
+              fracctl._support.io.read_jsonl(tmp_path / "certification" / "tuned" / "samples.jsonl")
               if "parameters" in s]
     assert delays and all(0.1 <= d <= 0.2 for d in delays)
     assert "certification (seed" in p.table(res)

@@ -23,9 +23,9 @@ from _synthetic import (
     make_result,
 )
 
-from fracctl import plotting
+from fracctl._support.io import write_npz
 from fracctl.errors import ConfigError, DimensionError
-from fracctl.io import write_npz
+from fracctl.fjedr import _plotting as plotting
 
 N = 2001  # 1e-2 s samples over 20 s: enough for the closed forms, cheap to draw
 
@@ -207,7 +207,7 @@ def test_bad_runs_raise_named_errors(sim1):
 
 def test_lazy_matplotlib_and_no_pyplot():
     code = (
-        "import sys; import fracctl.plotting as p; assert 'matplotlib' not in sys.modules;"
+        "import sys; import fracctl.fjedr._plotting as p; assert 'matplotlib' not in sys.modules;"
         "import numpy as np; t = np.linspace(0, 1, 11); z = np.zeros((11, 2));"
         "f = p.plot_voltages({'t': t, 'u': z}, v_max=1.0); p.save_figure(f, sys.argv[1]);"
         "assert 'matplotlib.pyplot' not in sys.modules; print('ok')"
@@ -285,7 +285,7 @@ def test_every_paper_figure_passes_the_house_rule(sim1, sim2, space):
 def test_thinned_path_keeps_every_extreme_of_both_coordinates():
     """The x-y path is thinned by the min/max envelope of each coordinate: a one-sample
     excursion in x or in y (a glitch a stride would skip) survives."""
-    from fracctl.plotting import MAX_POINTS, _path_indices
+    from fracctl.fjedr._plotting import MAX_POINTS, _path_indices
 
     n = 100_001
     a = np.linspace(0, 4 * np.pi, n)
@@ -306,7 +306,7 @@ def test_grid_layout_gives_the_axes_the_room_constrained_layout_gives(sim1, sim2
     """place_grid lays out every paper figure without a text at the edge or overlapping, and
     leaves the axes at least 90 % of the area constrained layout (the independent method)
     gives them; the figure is drawn once and keeps its layout, in PNG and in SVG."""
-    from fracctl.figure_layout import layout_problems, placed
+    from fracctl.figures._layout import layout_problems, placed
 
     result = sim1 if space == "joint" else sim2
     for name, build in plotting.paper_figure_builders(result).items():
@@ -331,7 +331,7 @@ def test_layout_problems_and_the_constrained_fallback(tmp_path):
     names them and save_figure draws the figure again under constrained layout."""
     from matplotlib.layout_engine import ConstrainedLayoutEngine
 
-    from fracctl.figure_layout import layout_problems
+    from fracctl.figures._layout import layout_problems
 
     t = np.linspace(0.0, 1.0, 11)
     wide = {"t": t, "u": np.stack([1.0e9 * t, -t], axis=1)}

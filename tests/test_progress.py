@@ -6,7 +6,7 @@ import io
 
 import pytest
 
-from fracctl.progress import BAR_FORMAT, MIN_BAR, ProgressReporter, format_duration
+from fracctl._support.progress import BAR_FORMAT, MIN_BAR, ProgressReporter, format_duration
 
 
 class Clock:

@@ -10,8 +10,8 @@ import json
 
 import pytest
 
+from fracctl._support.io import append_jsonl
 from fracctl.errors import ConfigError
-from fracctl.io import append_jsonl
 from fracctl.robustness.study import SampleRecord, _read_log
 from fracctl.tuning.history import EvalRecord, History
 

@@ -13,8 +13,9 @@ import pytest
 from _synthetic import A_V, CENTRE, RADIUS, TAU_V, V0, make_result, with_scenario
 from scipy.optimize import brentq
 
-from fracctl import plotting, report
 from fracctl.errors import ConfigError
+from fracctl.fjedr import _plotting as plotting
+from fracctl.fjedr import _report as report
 
 N = 2001
 

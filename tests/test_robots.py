@@ -8,8 +8,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from fracctl import robots
 from fracctl.errors import ConfigError, DimensionError
+from fracctl.fjedr import _model as robots
 
 ROBOT = robots.two_link_params()
 RNG = np.random.default_rng(7)
@@ -25,7 +25,7 @@ def test_paper_parameters():
     assert m.r == (0.02, 0.02)
     # docs/paper-notes.md §5: the electromechanical mode sqrt(k_m k_b / (L J_m)) of the preset's
     # motor is about 581 rad/s, and the inner-loop analysis finds that mode there
-    from fracctl import design
+    from fracctl.fjedr import design
 
     em = [np.sqrt(m.k_m[j] * m.k_b[j] / (m.L[j] * m.J_m[j])) for j in range(2)]
     assert em == pytest.approx([581.4, 581.4], abs=0.1)

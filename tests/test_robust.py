@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 from _standins import STUDY_NOMINAL, study_closed_form
 
+from fracctl._support.io import read_jsonl
 from fracctl.errors import ConfigError
 from fracctl.execution import Batch, CallableEvaluator, run_batch
-from fracctl.io import read_jsonl
+from fracctl.problem._uncertainty import as_uncertainty
 from fracctl.robustness import (
     FunctionModel,
     SerialExecutor,
@@ -23,7 +24,6 @@ from fracctl.robustness import (
     summarize,
 )
 from fracctl.robustness.study import default_batch_size, make_batches
-from fracctl.uncertainty import as_uncertainty
 
 NOMINAL = STUDY_NOMINAL
 KNOWN = tuple(NOMINAL)
@@ -278,7 +278,7 @@ def test_existing_study_is_not_overwritten_and_resume_checks_it(tmp_path):
 
 
 def test_report_figures_have_titles_and_units(tmp_path):
-    from fracctl.plotting import figure_problems
+    from fracctl.fjedr._plotting import figure_problems
     from fracctl.robustness.report import box_figure, hist_figure, sensitivity_figure
 
     unc = Uncertainty.from_dict({"parameters": ["R", "k_b"], "percent": 10}, KNOWN)

@@ -15,14 +15,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fracctl.robustness import Uncertainty, robust
-from fracctl.robustness.scenario_model import (
+from fracctl.fjedr._robust_model import (
     DEFAULT_PARAMETERS,
     KNOWN_PARAMETERS,
     ScenarioModel,
     apply_parameters,
 )
-from fracctl.simulation import simulate
+from fracctl.fjedr.simulation import simulate
+from fracctl.robustness import Uncertainty, robust
 
 # one structure (h, N) for every test here and in test_dask_cluster: one compiled binary
 SETTINGS = {"sim.duration": "1.0", "sim.t_ss": "0.5"}
@@ -116,7 +116,7 @@ def test_spec_ships_the_compiled_binary_to_a_fresh_worker(model, tmp_path):
         "from fracctl.execution import Batch, run_batch\n"
         f"spec, params = pickle.loads(open({str(tmp_path / 'spec.pkl')!r}, 'rb').read())\n"
         "rec = run_batch(spec, Batch(0, (0,), (params,)))\n"
-        "from fracctl.simulation import CompiledSimulator\n"
+        "from fracctl.fjedr.simulation import CompiledSimulator\n"
         "info = CompiledSimulator.for_scenario(spec.scenario).info\n"
         "print(json.dumps({'rec': rec, 'compile_s': info['compile_s']}))\n"
     )

@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 from fracctl.errors import ConfigError
-from fracctl.scenario import Scenario, builtin_scenarios, load_scenario
+from fracctl.fjedr._scenario import Scenario, builtin_scenarios, load_scenario
 
 
 def test_builtin_paper_gains():
@@ -110,7 +110,7 @@ def test_bad_uncertainty_table_is_a_config_error_naming_the_key(tmp_path, table,
 
 
 def test_scenario_rejects_an_uncertainty_over_other_parameters():
-    from fracctl.uncertainty import Uncertainty
+    from fracctl.problem._uncertainty import Uncertainty
 
     s = load_scenario("paper-sim1")
     with pytest.raises(ConfigError, match="unknown uncertain parameter 'R'"):

@@ -15,19 +15,19 @@ os.environ.setdefault(
 )
 
 from fracctl.errors import ConfigError, SimulationDiverged  # noqa: E402
-from fracctl.metrics import summarize  # noqa: E402
-from fracctl.scenario import load_scenario  # noqa: E402
-from fracctl.simulation import (  # noqa: E402
+from fracctl.fjedr._scenario import load_scenario  # noqa: E402
+from fracctl.fjedr.simulation import (  # noqa: E402
     CompiledSimulator,
     SimResult,
-    codegen,  # noqa: E402
     initial_conditions,
     simulate,
 )
-from fracctl.simulation.layout import signal_layout  # noqa: E402
-from fracctl.simulation.reference import simulate_reference  # noqa: E402
-from fracctl.simulation.step import build_step  # noqa: E402
-from fracctl.simulation.structure import SimStructure  # noqa: E402
+from fracctl.fjedr.simulation import _codegen as codegen  # noqa: E402
+from fracctl.fjedr.simulation._layout import signal_layout  # noqa: E402
+from fracctl.fjedr.simulation._reference import simulate_reference  # noqa: E402
+from fracctl.fjedr.simulation._step import build_step  # noqa: E402
+from fracctl.fjedr.simulation._structure import SimStructure  # noqa: E402
+from fracctl.problem._metrics import summarize  # noqa: E402
 
 SHORT = {"sim.duration": 0.1, "sim.t_ss": 0.05}  # 500 steps
 
@@ -122,7 +122,7 @@ def test_result_contract(short_result):
     assert set(d["timings"]) >= {"compile_s", "run_s", "total_s"}
     import json
 
-    from fracctl.io import to_jsonable
+    from fracctl._support.io import to_jsonable
 
     json.dumps(to_jsonable(d), allow_nan=False)
 
@@ -260,8 +260,8 @@ def test_package_level_simulate_is_callable(short):
 def test_in_loop_reversal_counter_equals_reversal_count():
     """The compiled loop's hysteresis counter against fracctl.metrics.reversal_count on random
     walks with many reversals (two channels, threshold 1)."""
-    from fracctl.metrics import reversal_count
-    from fracctl.simulation.step import _hysteresis
+    from fracctl.fjedr.simulation._step import _hysteresis
+    from fracctl.problem._metrics import reversal_count
 
     u = ca.SX.sym("u", 2)
     lo, hi, dr, rev = (ca.SX.sym(k, 2) for k in ("lo", "hi", "dr", "rev"))
@@ -295,9 +295,9 @@ def test_native_loop_equals_the_virtual_machine_step_by_step(short):
 def test_rk4_with_shared_sines_matches_plain_rk4():
     """The planar arm's RK4 with two sin/cos pairs per joint (angle-sum identities and a series
     for the small stage increments) against :func:`fracctl.integrators.rk4`."""
-    from fracctl import robots
-    from fracctl.integrators import rk4
-    from fracctl.simulation.step import _rk4_shared_trig
+    from fracctl.fjedr import _model as robots
+    from fracctl.fjedr._integrators import rk4
+    from fracctl.fjedr.simulation._step import _rk4_shared_trig
 
     robot = robots.two_link_params()
     x = ca.SX.sym("x", 10)
@@ -321,9 +321,9 @@ def test_rk4_with_shared_sines_matches_plain_rk4():
 def test_workspace_check_of_a_circle_agrees_with_the_sampled_check():
     """The analytic test (the circle inside the annulus with a margin) never accepts a circle
     the sampled inverse kinematics refuses; near the boundary the points are checked."""
-    from fracctl.robots import inverse_kinematics_np
-    from fracctl.simulation.simulator import _circle_inside
-    from fracctl.trajectories import Circle
+    from fracctl.fjedr._model import inverse_kinematics_np
+    from fracctl.fjedr._trajectories import Circle
+    from fracctl.fjedr.simulation._simulator import _circle_inside
 
     rng = np.random.default_rng(7)
     accepted = 0

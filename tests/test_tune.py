@@ -12,9 +12,9 @@ import math
 import pytest
 
 import fracctl
+from fracctl._support.io import read_jsonl
 from fracctl.errors import ConfigError, TuningError
-from fracctl.io import read_jsonl
-from fracctl.plants.fjedr_gates import stability_margins
+from fracctl.fjedr._gates import stability_margins
 
 
 def tune_nominal(*args, **kwargs):
@@ -144,8 +144,8 @@ def _hurwitz_quartic(a):
     (0.5, 1.0, None), (2.0, 0.2, 1.6),  # R_hat = R: the current feedback cancels all damping
 ])
 def test_inner_loop_test_agrees_with_routh_hurwitz(rho, epsilon, r_hat):
-    from fracctl.design import InnerGains, inner_loop_polynomial
-    from fracctl.plants.fjedr_gates import StabilityTests
+    from fracctl.fjedr._gates import StabilityTests
+    from fracctl.fjedr.design import InnerGains, inner_loop_polynomial
 
     sc = fracctl.load_scenario("paper-sim2")
     if r_hat is not None:
@@ -166,7 +166,7 @@ def test_inner_loop_test_agrees_with_routh_hurwitz(rho, epsilon, r_hat):
 def test_s_plane_floor_catches_what_the_w_rule_lets_through():
     # gamma = 0.5 (m = 2): for the principal-sheet roots |arg s| = m |arg w|, so the s-plane
     # margin is m times the w-plane one, and delta = 0.05 in w asks for only 0.1 rad in s
-    from fracctl.plants.fjedr_gates import StabilityTests
+    from fracctl.fjedr._gates import StabilityTests
 
     sc = fracctl.load_scenario("paper-sim2")
     gains = {"kd": 603.1, "kp": 5483.0, "ki": 2.0e5, "gamma": 0.5}

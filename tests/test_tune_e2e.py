@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 import fracctl
+from fracctl._support.io import read_jsonl
 from fracctl.execution import LocalExecutor
-from fracctl.io import read_jsonl
-from fracctl.plants.fjedr_gates import StabilityTests
-from fracctl.scenario import load_scenario
-from fracctl.simulation import simulate
+from fracctl.fjedr._gates import StabilityTests
+from fracctl.fjedr._scenario import load_scenario
+from fracctl.fjedr.simulation import simulate
 from fracctl.stability import check_stability
 from fracctl.tuning.evaluate import BatchEvaluator
 from fracctl.tuning.space import candidate_key

@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 
 import fracctl
-from fracctl import design
+from fracctl._support.io import read_jsonl
 from fracctl.cli import main
 from fracctl.errors import ConfigError
-from fracctl.io import read_jsonl
-from fracctl.plants.fjedr_params import tunable_values, with_values
-from fracctl.plants.fjedr_plantset import LinearGate, UncertaintyBox
-from fracctl.scenario import load_scenario
-from fracctl.simulation import simulate
+from fracctl.fjedr import design
+from fracctl.fjedr._params import tunable_values, with_values
+from fracctl.fjedr._plantset import LinearGate, UncertaintyBox
+from fracctl.fjedr._scenario import load_scenario
+from fracctl.fjedr.simulation import simulate
 from fracctl.tuning.plant_eval import RISK_MEASURES, aggregate, risk
 from fracctl.tuning.robust_setup import binding_constraint, bound_warnings
 from fracctl.tuning.space import SearchSpace, as_space
@@ -84,7 +84,7 @@ def test_the_design_check_judges_roots_whatever_route_locates_them():
     # gamma continuous: the Riemann-sheet test and zero tracking (the only route for, e.g.,
     # gamma = 0.6834) locate the same s-plane zeros, and the check judges only those; the
     # full loop at gamma = 0.65 (m = 20, a w-polynomial of degree 173) goes to zero tracking
-    from fracctl.plants.fjedr_plantset import design_margins
+    from fracctl.fjedr._plantset import design_margins
 
     gate = _gate(_scenario())
     plants, kappas = gate.joint_plants(np.zeros(gate.box.dim))
@@ -371,7 +371,7 @@ def _overlapping_tick_labels(ax):
 
 
 def test_certification_names_the_starting_design_and_its_ticks_never_overlap():
-    from fracctl import plotting
+    from fracctl.fjedr import _plotting as plotting
     from fracctl.tuning.certify import certification_figure, certification_table
 
     rng = np.random.default_rng(0)

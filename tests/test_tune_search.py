@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from fracctl._support.io import read_jsonl
 from fracctl.errors import ConfigError
-from fracctl.io import read_jsonl
 from fracctl.tuning.history import History
 from fracctl.tuning.objective import Constraint, Objective, default_objective
 from fracctl.tuning.search import Problem, run_search

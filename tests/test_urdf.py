@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fracctl import robots, urdf
 from fracctl.errors import ConfigError, DimensionError, FracctlError, ParseError
+from fracctl.fjedr import _model as robots
+from fracctl.fjedr import _urdf as urdf
 
 pin = pytest.importorskip("pinocchio")
 

@@ -6,8 +6,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from fracctl import redundancy, robots
 from fracctl.errors import ConfigError
+from fracctl.fjedr import _model as robots
+from fracctl.fjedr import _redundancy as redundancy
 
 RNG = np.random.default_rng(2)
 

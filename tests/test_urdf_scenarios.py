@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from fracctl.errors import ConfigError
-from fracctl.scenario import Scenario, load_scenario
-from fracctl.urdf_scenarios import UR5_JOINTS
+from fracctl.fjedr._scenario import Scenario, load_scenario
+from fracctl.fjedr._urdf_scenarios import UR5_JOINTS
 
 
 def _toml(tmp_path, text: str):
@@ -32,7 +32,7 @@ def test_ur5_stiffness_is_scaled_to_the_arm():
     sc = load_scenario("ur5-ts")
     arm = sc.robot.links
     num = arm.numeric()
-    from fracctl.redundancy import solve_ik
+    from fracctl.fjedr._redundancy import solve_ik
 
     q_c = solve_ik(num.fk, num.jacobian, np.array([sc.trajectory.center]), np.array(arm.home))
     d = np.diag(num.rigid_terms(q_c[0], np.zeros(3))[0])
@@ -95,7 +95,7 @@ def test_planar_arms_other_than_two_links_point_to_urdf(tmp_path, n):
 
 
 def test_relative_urdf_path_is_relative_to_the_toml(tmp_path, monkeypatch):
-    from fracctl.urdf import resolve_urdf
+    from fracctl.fjedr._urdf import resolve_urdf
 
     sub = tmp_path / "robots"
     sub.mkdir()

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import fracctl
-from fracctl import robots, urdf
 from fracctl.errors import ConfigError
-from fracctl.scenario import load_scenario, paper_sim1, paper_sim2
+from fracctl.fjedr import _model as robots
+from fracctl.fjedr import _urdf as urdf
+from fracctl.fjedr._scenario import load_scenario, paper_sim1, paper_sim2
 
 KEYS = ("ts_error_max_ss_m", "ts_error_rms_m", "itae_ts", "u_peak_V", "v_demand_peak_V",
         "saturated_fraction", "chatter")
@@ -46,7 +47,7 @@ def test_urdf_path_matches_the_planar_path():
     d["robot"] = {"urdf": arm.to_dict(), "motors": d["robot"]["motors"]}
     d["controller"]["link_lengths"] = []
     d["uncertainty"] = None
-    got = fracctl.simulate(fracctl.scenario.Scenario.from_dict(d)).metrics
+    got = fracctl.simulate(fracctl.fjedr._scenario.Scenario.from_dict(d)).metrics
     for key in KEYS:
         assert got[key] == pytest.approx(planar[key], rel=1e-7, abs=1e-12), key
     # q_d: closed-form inverse kinematics against the closed-loop one (gain k_ik = 100 /s)
@@ -92,7 +93,7 @@ def test_redundant_arm_keeps_its_posture():
     d["sim"].update(duration=4.0, t_ss=2.0)
     d["controller"]["damping"] = 1e-3
     d["controller"]["k_posture"] = 1.0  # over 4 s; the default 0.5 is the one safe over 60 s
-    sc4 = fracctl.scenario.Scenario.from_dict(d)
+    sc4 = fracctl.fjedr._scenario.Scenario.from_dict(d)
     res = fracctl.simulate(sc4)
     m = res.metrics
     assert sc4.robot.n == 4 and not m["diverged"] and m["ts_error_max_ss_m"] < 5e-3
@@ -165,8 +166,8 @@ def test_urdf_rk4_with_shared_sines_matches_plain_rk4():
     sub-step): the step agrees with :func:`fracctl.integrators.rk4` to rounding."""
     import casadi as ca
 
-    from fracctl.integrators import rk4
-    from fracctl.simulation.step import _rk4_shared_trig
+    from fracctl.fjedr._integrators import rk4
+    from fracctl.fjedr.simulation._step import _rk4_shared_trig
 
     robot = load_scenario("ur5-ts").robot
     n = robot.n

@@ -9,8 +9,8 @@ import re
 from pathlib import Path
 from typing import Any
 
+from .._support.io import probe_dir, write_error
 from ..errors import ConfigError
-from ..io import probe_dir, write_error
 
 __all__ = [
     "DEFAULT_OUT_PARENT",
@@ -139,7 +139,7 @@ def interrupted_hint(args: argparse.Namespace, directory: str | os.PathLike) -> 
 
 def load_with_overrides(scenario: Any, items: list[str]) -> Any:
     """The scenario (:func:`fracctl.scenario.as_scenario`) with the ``--set`` items applied."""
-    from ..scenario import as_scenario
+    from ..fjedr._scenario import as_scenario
 
     overrides = parse_overrides(items)
     sc = as_scenario(scenario)

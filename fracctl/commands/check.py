@@ -86,8 +86,8 @@ def _parse_q(text: str | None) -> list[float] | None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl check``; return 0 (all pass) or 1 (a warning)."""
-    from .. import design
-    from ..io import to_jsonable, write_json
+    from .._support.io import to_jsonable, write_json
+    from ..fjedr import design
 
     scenario = load_with_overrides(args.scenario, args.overrides)
     out = out_dir(args.out, default_out_dir(scenario.name) / "check")

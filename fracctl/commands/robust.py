@@ -20,8 +20,8 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from .. import metrics as mk
 from ..errors import ConfigError
+from ..problem import _metrics as mk
 from ._common import (
     add_json,
     add_out,
@@ -99,7 +99,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _read_uncertainty_file(path: str) -> dict[str, Any]:
-    from ..io import read_text
+    from .._support.io import read_text
 
     try:
         data = tomllib.loads(read_text(path, "--uncertainty file"))
@@ -176,8 +176,8 @@ def _resumed_study(args: argparse.Namespace, overrides: dict) -> tuple:
 
 def _new_study(args: argparse.Namespace, overrides: dict) -> tuple:
     """(model, uncertainty, seed, samples, out) of a new study from the options."""
-    from ..robustness.scenario_model import ScenarioModel
-    from ..uncertainty import Uncertainty
+    from ..fjedr._robust_model import ScenarioModel
+    from ..problem._uncertainty import Uncertainty
 
     if args.scenario is None:
         raise ConfigError("give a SCENARIO (paper-sim1, paper-sim2 or a .toml file), "

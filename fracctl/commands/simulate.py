@@ -17,9 +17,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .. import metrics as mk
 from ..errors import ConfigError, SimulationDiverged
-from ..figure_worker import FigureWorker, figure_worker
+from ..figures._worker import FigureWorker, figure_worker
+from ..problem import _metrics as mk
 from ._common import (
     add_json,
     add_out,
@@ -83,7 +83,7 @@ def _diverged_message(err: SimulationDiverged) -> str:
 
 
 def _short_summary(result, out: Path) -> str:
-    from .. import report
+    from ..fjedr import _report as report
 
     m = result.metrics
     lines = [f"{result.scenario.name}: simulated {result.t[-1]:g} s"]
@@ -121,7 +121,7 @@ def _simulate_and_write(args: argparse.Namespace,
                         worker: FigureWorker | None) -> tuple[Path, Any, Any]:
     """Check the request, simulate, write the outputs (the figures by ``worker`` if not None);
     return the output directory, the result and the directory's snapshot before writing."""
-    from .. import report
+    from ..fjedr import _report as report
 
     overrides = parse_overrides(args.overrides)
     scenario = load_with_overrides(args.scenario, args.overrides)
@@ -133,7 +133,7 @@ def _simulate_and_write(args: argparse.Namespace,
     out = out_dir(args.out, default_out_dir(scenario.name))
     progress = False if args.no_progress else None  # None: a bar when stderr is a TTY
     before = snapshot(out)
-    simulate_module = importlib.import_module("fracctl.simulation")  # only for a valid request
+    simulate_module = importlib.import_module("fracctl.fjedr.simulation")  # valid requests only
     try:
         result = simulate_module.simulate(scenario, progress=progress)
     except SimulationDiverged as err:

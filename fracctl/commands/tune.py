@@ -177,7 +177,7 @@ def _objective(args: argparse.Namespace, scenario) -> object:
 def _scenario(args: argparse.Namespace, overrides: dict):
     """The scenario of the options; ``None`` on ``--resume`` without SCENARIO or ``--set``
     (the history's, restored by :func:`fracctl.tune`)."""
-    from ..scenario import load_scenario
+    from ..fjedr._scenario import load_scenario
     from ..tuning.core import DEFAULT_SCENARIO
 
     if args.resume is not None and args.scenario is None:
@@ -193,7 +193,7 @@ def _scenario(args: argparse.Namespace, overrides: dict):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl tune``; return the exit code."""
-    from ..io import to_jsonable
+    from .._support.io import to_jsonable
     from ..tuning.core import tune
     from .tune_plant import is_plant_run, run_plant
 

@@ -65,8 +65,8 @@ _PLANT_OPTIONS = ("controller", "filter", "horizon", "samples", "plant_uncertain
 def _plant(args: argparse.Namespace, header: dict | None) -> Any:
     """The plant of the options; ``None`` on a resume that changes nothing of the history's
     plant (:func:`fracctl.tune` restores it)."""
-    from ..plants.fopid import check_form
-    from ..plants.lti import LTIPlant, load_lti
+    from ..lti._fopid import check_form
+    from ..lti._plant import LTIPlant, load_lti
     from ..tuning.resume import resumed_plant
 
     if args.plant is None:  # resume: the history's plant
@@ -93,7 +93,7 @@ def _plant(args: argparse.Namespace, header: dict | None) -> Any:
 
 def parse_uncertainty(text: str | None) -> Any:
     """``coefficients=10,orders=2,delay=0.1:0.3`` -> LTIUncertainty (None for None)."""
-    from ..plants.lti_uncertain import LTIUncertainty
+    from ..lti._uncertainty import LTIUncertainty
 
     if text is None:
         return None
@@ -120,7 +120,7 @@ def parse_uncertainty(text: str | None) -> Any:
 
 def run_plant(args: argparse.Namespace) -> int:
     """Run ``fracctl tune --plant``; return the exit code."""
-    from ..io import to_jsonable
+    from .._support.io import to_jsonable
     from ..tuning.core import tune
     from ..tuning.objective import Constraint, as_objective, parse_constraint
     from ..tuning.resume import resumed_plant

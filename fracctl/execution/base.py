@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from .. import _validate as v
-from ..lifetime import usable_cores
+from .._support import validate as v
+from .._support.lifetime import usable_cores
 from .tasks import Batch, EvaluatorSpec, outcome_failed
 
 __all__ = ["Executor", "default_workers", "check_workers", "lost_records"]
@@ -21,7 +21,7 @@ def check_workers(workers: object) -> int:
     """``workers`` as an integer >= 1; ``None`` gives :func:`default_workers`."""
     if workers is None:
         return default_workers()
-    from ..limits import MAX_WORKERS
+    from .._support.limits import MAX_WORKERS
 
     return v.integer("workers", workers, 1, MAX_WORKERS)
 

@@ -18,7 +18,7 @@ import uuid
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from .. import _validate as v
+from .._support import validate as v
 from ..errors import ConfigError, ExecutorError
 from .base import Executor, check_workers, lost_records
 from .tasks import Batch, EvaluatorSpec, build_cached, run_batch

@@ -22,9 +22,9 @@ import time
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from .. import _validate as v
+from .._support import validate as v
+from .._support.lifetime import die_with
 from ..errors import ExecutorError
-from ..lifetime import die_with
 from .base import Executor, check_workers, lost_records
 from .tasks import Batch, EvaluatorSpec, build_cached, outcome_failed, run_batch
 

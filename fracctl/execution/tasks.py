@@ -20,7 +20,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import SimulationDiverged
-from ..metrics import DIVERGED
+from ..problem._metrics import DIVERGED
 
 __all__ = [
     "Batch",

@@ -23,7 +23,7 @@ from numbers import Integral, Real
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from .._validate import positive, real
+from .._support.validate import positive, real
 from ..errors import ConfigError, OrderError
 
 __all__ = [

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import finite_array
+from .._support.validate import finite_array
 from ..errors import ConfigError
 
 __all__ = ["DEFAULT_ORDER", "cq_weights", "lagrange", "response_samples", "forced_samples"]

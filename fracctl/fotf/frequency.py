@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
-from .._validate import finite_array, integer
+from .._support.limits import check_length
+from .._support.validate import finite_array, integer
 from ..errors import ConfigError
-from ..limits import check_length
 from .approximations import validate_band
 
 __all__ = ["FrequencyResponse", "NyquistData", "Margins", "margins", "to_frd", "omega_grid"]

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import real
+from .._support.validate import real
 from ..errors import ConfigError, DimensionError, OrderError
 from ..polynomial import FOPolynomial, as_polynomial
 from . import interop as _interop

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import finite_array
+from .._support.validate import finite_array
 from ..errors import ConfigError
 from .cq import (
     DEFAULT_ORDER,

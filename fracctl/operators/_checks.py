@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from numbers import Integral
 
-from .._validate import in_range, positive, real
+from .._support.validate import in_range, positive, real
 from ..errors import ConfigError, OrderError
 
 #: Orders supported everywhere: alpha in (-2, 2], alpha != 0 (negative alpha = RL integral).

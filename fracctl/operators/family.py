@@ -20,7 +20,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .._validate import real
+from .._support.validate import real
 from ..errors import ConfigError, OrderError
 from ._checks import check_count, check_step, check_tol
 from ._soe import SOEModes, _gauss_discrete, _max_rel_error

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .._validate import finite_array
+from .._support.validate import finite_array
 from ..errors import ConfigError, DimensionError
 from ._checks import check_count, check_order, check_step, check_tol
 from ._soe import SOEModes, soe_modes

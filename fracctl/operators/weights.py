@@ -14,9 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import real
+from .._support.limits import check_length
+from .._support.validate import real
 from ..errors import OrderError
-from ..limits import check_length
 from ._checks import check_count
 
 __all__ = ["gl_weights", "bdf2_weights"]

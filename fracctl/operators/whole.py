@@ -16,7 +16,7 @@ from numbers import Integral
 
 import numpy as np
 
-from .._validate import finite_array
+from .._support.validate import finite_array
 from ..errors import ConfigError, DimensionError
 from ._checks import check_order, check_step
 from .weights import _bdf2_scaled, gl_weights

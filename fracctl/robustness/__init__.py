@@ -26,7 +26,7 @@ from ..execution import (
     make_executor,
     run_batch,
 )
-from ..uncertainty import ParameterUncertainty, Uncertainty
+from ..problem._uncertainty import ParameterUncertainty, Uncertainty
 from .aggregate import summarize
 from .models import FunctionModel
 from .sampling import sample_parameters

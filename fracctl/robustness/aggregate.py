@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics as mk
-from ..metrics import is_chattering
-from ..uncertainty import Uncertainty
+from ..problem import _metrics as mk
+from ..problem._metrics import is_chattering
+from ..problem._uncertainty import Uncertainty
 
 __all__ = ["QUANTILES", "latest_records", "flags", "summarize", "relative_deviation"]
 

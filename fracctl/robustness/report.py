@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .. import metrics as mk
-from ..io import write_text
-from ..metrics import metric_label
+from .._support.io import write_text
+from ..problem import _metrics as mk
+from ..problem._metrics import metric_label
 
 if TYPE_CHECKING:  # pragma: no cover
     from .models import Model
@@ -274,7 +274,7 @@ def write_report(
 ) -> dict[str, Path]:
     """Write the figures (unless ``figures`` is False) and ``summary.md`` into ``out``; return
     ``{name: path}``."""
-    from ..plotting import save_figures
+    from ..fjedr._plotting import save_figures
 
     figs: dict[str, Any] = {}
     metric = primary_metric(result, model)
@@ -292,7 +292,7 @@ def write_report(
             ch = result.metrics[mk.CHATTER]
             worst_ch = model.resimulate(ch["worst_parameters"])
             if worst_ch is not None:
-                from .. import plotting
+                from ..fjedr import _plotting as plotting
 
                 figs["worst_chatter_voltages"] = plotting.plot_voltages(
                     {f"worst chatter (sample {ch['worst_index']}, {ch['worst']:.0f} "
@@ -311,7 +311,7 @@ def _worst_case_figures(
     worst = model.resimulate(parameters)
     if worst is None:
         return {}
-    from ..comparison import plot_tracking_comparison, plot_voltage_comparison
+    from ..fjedr._comparison import plot_tracking_comparison, plot_voltage_comparison
 
     nominal = model.resimulate(result.nominal)
     runs = {"nominal plant": nominal, f"worst plant (sample {index})": worst}

@@ -15,9 +15,9 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from .. import _validate as v
+from .._support import validate as v
 from ..errors import ConfigError
-from ..uncertainty import ParameterUncertainty, Uncertainty
+from ..problem._uncertainty import ParameterUncertainty, Uncertainty
 
 __all__ = ["draw", "sample_parameters"]
 

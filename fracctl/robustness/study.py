@@ -25,14 +25,14 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from .. import _validate as v
+from .._support import validate as v
+from .._support.io import append_jsonl, read_jsonl, read_text, to_jsonable, write_json
+from .._support.limits import check_samples as check_samples_limit
+from .._support.progress import ProgressReporter
+from .._support.records import JsonRecord
 from ..errors import ConfigError
 from ..execution import Batch, Executor, make_executor
-from ..io import append_jsonl, read_jsonl, read_text, to_jsonable, write_json
-from ..limits import check_samples as check_samples_limit
-from ..progress import ProgressReporter
-from ..records import JsonRecord
-from ..uncertainty import Uncertainty, as_uncertainty
+from ..problem._uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
 from .models import Model
 from .sampling import sample_parameters
@@ -165,12 +165,12 @@ class RobustResult:
         )
 
     def __repr__(self) -> str:
-        from .._display import robust_repr
+        from .._support.display import robust_repr
 
         return robust_repr(self)
 
     def _repr_html_(self) -> str:
-        from .._display import robust_html
+        from .._support.display import robust_html
 
         return robust_html(self)
 
@@ -371,7 +371,7 @@ def _restored(out_path: Path, scenario: Any, uncertainty: Any, samples: Any,
     resumed study, as ``fracctl robust --resume DIR``)."""
     old = _load_manifest(out_path)
     if scenario is None:
-        from .scenario_model import ScenarioModel
+        from ..fjedr._robust_model import ScenarioModel
 
         scenario = ScenarioModel.from_manifest(old.get("model", {}))
     if uncertainty is None and isinstance(old.get("uncertainty"), dict):
@@ -528,9 +528,9 @@ def _read_log(path: Path, samples: int) -> list[SampleRecord]:
 
 def _as_model(scenario: Any) -> Model:
     """A Model as is; a Plant (other than the paper's robot) as a PlantModel; else a scenario."""
-    from ..plants import Plant
-    from ..plants.fjedr import FJEDRPlant
-    from .scenario_model import PlantModel, ScenarioModel
+    from ..fjedr._plant import FJEDRPlant
+    from ..fjedr._robust_model import PlantModel, ScenarioModel
+    from ..problem._plant import Plant
 
     if hasattr(scenario, "evaluator_spec") and hasattr(scenario, "nominal"):
         return scenario

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import positive
+from .._support.validate import positive
 from ..errors import (
     CommensurateOrderError,
     ConfigError,

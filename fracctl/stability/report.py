@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from .._support.io import to_jsonable
 from ..errors import ConfigError
-from ..io import to_jsonable
 from ..polynomial import FOPolynomial
 from .zeros import HALF_PI
 
@@ -151,12 +151,12 @@ class StabilityReport:
         return _format_report(self)
 
     def __repr__(self) -> str:
-        from .._display import stability_repr
+        from .._support.display import stability_repr
 
         return stability_repr(self)
 
     def _repr_html_(self) -> str:
-        from .._display import stability_html
+        from .._support.display import stability_html
 
         return stability_html(self)
 

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics as mk
 from ..errors import ConfigError
+from ..problem import _metrics as mk
 
 __all__ = ["certify", "certification_figure", "certification_table", "DEFAULT_CERTIFY",
            "CERT_METRICS", "certification_seed"]

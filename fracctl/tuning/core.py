@@ -17,14 +17,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .. import _validate as v
-from .._validate import positive
+from .._support import validate as v
+from .._support.io import to_jsonable, write_json, write_text
+from .._support.limits import check_budget as budget_limit
+from .._support.progress import ProgressReporter
+from .._support.validate import positive
 from ..errors import ConfigError, TuningError
-from ..io import to_jsonable, write_json, write_text
-from ..limits import check_budget as budget_limit
-from ..plants import as_plant
-from ..progress import ProgressReporter
-from ..scenario import Scenario
+from ..fjedr._scenario import Scenario
+from ..problem._plant import as_plant
 from .certify import DEFAULT_CERTIFY
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
@@ -380,7 +380,7 @@ def _plant_of(scenario: Any, plant: Any, controller: Any, delta: float) -> tuple
     scenario's) and the threshold its messages and table quote."""
     if plant is None:
         return as_plant(scenario), delta
-    from ..plants.lti import LTIPlant
+    from ..lti._plant import LTIPlant
 
     plant = plant if isinstance(plant, LTIPlant) else LTIPlant(plant, controller)
     return plant, plant.threshold  # the gate's own threshold
@@ -447,7 +447,7 @@ def _record_keys(plant: Any, robust: bool) -> tuple[str, ...] | None:
 def _certify_options(certify: Any, certify_seed: Any, seed: int, scheduler: Any,
                      workers: int | None, progress: bool | None) -> dict | None:
     """Validated options of the final certification (None: no certification)."""
-    from .._validate import integer
+    from .._support.validate import integer
     from .certify import certification_seed
 
     if integer("certify", certify, 0) == 0:
@@ -715,13 +715,13 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
         runs = {start: result.results["paper"], "tuned gains": result.results["tuned"]}
         fig_files = plant.write_figures(runs, directory)
         if result.certification is not None:
-            from .. import plotting
+            from ..fjedr import _plotting as plotting
             from .certify import certification_figure
 
             plotting.save_figure(certification_figure(result.certification),
                                  directory / "certification.png")
             fig_files["certification"] = "certification.png"
-        from ..plotting import save_figure
+        from ..fjedr._plotting import save_figure
         from .figures import HISTORY_FIGURE
 
         save_figure(result.plot("history"), directory / HISTORY_FIGURE)

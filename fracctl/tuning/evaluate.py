@@ -40,7 +40,7 @@ def _as_spec(target: Any) -> Any:
         return target
     if hasattr(target, "evaluator"):
         return target.evaluator()
-    from ..plants.fjedr import FJEDRPlant
+    from ..fjedr._plant import FJEDRPlant
 
     return FJEDRPlant(target).evaluator()
 

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..metrics import ITAE
+from ..problem._metrics import ITAE
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -64,7 +64,7 @@ def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
     """
     from matplotlib.figure import Figure
 
-    from ..metrics import metric_label
+    from ..problem._metrics import metric_label
 
     evals = [r for r in records if r.get("type", "eval") == "eval"]
     reference = next((r for r in evals if r.get("role") == "reference"), None)

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._support.io import append_jsonl, read_jsonl, to_jsonable
+from .._support.records import JsonRecord
 from ..errors import ConfigError
-from ..io import append_jsonl, read_jsonl, to_jsonable
-from ..records import JsonRecord
 
 __all__ = ["History", "HISTORY_NAME", "EvalRecord", "read_header"]
 
@@ -133,7 +133,7 @@ class History:
             # cut the torn line so that appends start on a fresh line
             text = self.path.read_text(encoding="utf-8")
             keep = text.splitlines(keepends=True)[: self.torn_line - 1]
-            from ..io import write_text
+            from .._support.io import write_text
 
             write_text(self.path, "".join(keep))
 

@@ -15,10 +15,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .. import metrics as mk
-from .._validate import real
+from .._support.validate import real
 from ..errors import ConfigError
-from ..metrics import CHATTER_LIMIT
+from ..problem import _metrics as mk
+from ..problem._metrics import CHATTER_LIMIT
 
 __all__ = [
     "Constraint",

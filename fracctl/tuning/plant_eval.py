@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics as mk
 from ..errors import ConfigError
+from ..problem import _metrics as mk
 
 __all__ = ["RISK_MEASURES", "PLANT_SETS", "risk", "aggregate", "PlantEvaluator",
            "check_risk", "check_plant_set"]

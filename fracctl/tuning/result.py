@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .. import metrics as mk
+from ..problem import _metrics as mk
 
 __all__ = ["TuningResult", "comparison_table", "starting_label", "TABLE_METRICS", "PLOT_KINDS"]
 
@@ -140,12 +140,12 @@ class TuningResult:
         return self.table()
 
     def __repr__(self) -> str:
-        from .._display import tuning_repr
+        from .._support.display import tuning_repr
 
         return tuning_repr(self)
 
     def _repr_html_(self) -> str:
-        from .._display import tuning_html
+        from .._support.display import tuning_html
 
         return tuning_html(self, {"paper": self.starting_label, "tuned": "tuned gains"})
 
@@ -169,10 +169,10 @@ class TuningResult:
                                 starting_label=self.starting_label, risk=robust.get("risk"))
         runs = {self.starting_label: self.results["paper"], "tuned gains": self.results["tuned"]}
         if kind == "error":
-            from .. import plotting
+            from ..fjedr import _plotting as plotting
 
             return plotting.plot_error_norms(runs, space=_space_of(self.scenario), logy=True)
-        from ..comparison import plot_voltage_comparison
+        from ..fjedr._comparison import plot_voltage_comparison
 
         return plot_voltage_comparison(runs)
 
@@ -188,7 +188,7 @@ def starting_label(reference: Any) -> str:
     controller = getattr(reference, "controller", None)
     if controller is None or not isinstance(name, str):
         return "starting gains"
-    from ..scenario import builtin_scenarios, load_scenario
+    from ..fjedr._scenario import builtin_scenarios, load_scenario
 
     if name not in builtin_scenarios():
         return "starting gains"

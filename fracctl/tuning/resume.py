@@ -43,11 +43,11 @@ def resumed_plant(header: Mapping[str, Any], directory: str | os.PathLike = "") 
     d = header["scenario"]
     try:
         if "plant" not in d:
-            from ..scenario import Scenario
+            from ..fjedr._scenario import Scenario
 
             return Scenario.from_dict(d)
-        from ..plants.lti import LTIPlant
-        from ..plants.lti_uncertain import LTIUncertainty
+        from ..lti._plant import LTIPlant
+        from ..lti._uncertainty import LTIUncertainty
 
         unc = d.get("uncertainty")
         return LTIPlant(d["plant"]["transfer_function"], d["controller"],

@@ -69,7 +69,7 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
     plant's uncertainty); ``executor`` as in :func:`make_tuning_executor`; ``simulate=False``
     builds the gate alone (an injected evaluator does the simulations).
     """
-    from .._validate import integer
+    from .._support.validate import integer
     from ..robustness.sampling import sample_parameters
 
     check_risk(risk)

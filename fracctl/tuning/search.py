@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import _validate as v
+from .._support import validate as v
 from ..errors import ConfigError, FracctlError, SimulationDiverged
 from .history import EvalRecord, History
 from .objective import TIER_FAILED, Objective, rejected_cost

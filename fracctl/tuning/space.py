@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .._validate import real
+from .._support.validate import real
 from ..errors import ConfigError
 
 __all__ = [

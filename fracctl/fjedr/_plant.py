@@ -1,0 +1,275 @@
+"""The paper's flexible-joint electrically driven robot as a :class:`~fracctl.plants.Plant`.
+
+:class:`FJEDRPlant` wraps a :class:`~fracctl.scenario.Scenario` (robot, two-loop controller,
+reference, simulation settings, uncertainty): its tunable parameters are the controller's gains
+(:mod:`fracctl.plants.fjedr_params`), its gates the stability tests of
+:class:`~fracctl.plants.fjedr_gates.StabilityTests`, its evaluator the compiled closed loop
+(:class:`FJEDREvaluator`, metrics only, one binary per structure) and its file a scenario TOML.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..execution import outcome_ok
+from ..problem import _metrics as mk
+from ..tuning.objective import Objective, default_objective
+from ..tuning.space import DEFAULT_PARAMETERS, INNER, PRESETS, Parameter
+from ._gates import StabilityTests
+from ._params import tunable_values, uncertain_values, with_values
+from ._scenario import Scenario, as_scenario, load_scenario
+
+__all__ = ["FJEDRPlant", "FJEDREvaluator", "RECORD_METRICS"]
+
+#: Metrics kept in every tuning-history record.
+RECORD_METRICS: tuple[str, ...] = (
+    mk.ITAE, mk.TS_ERROR_MAX_SS_M, mk.TS_ERROR_RMS_SS_M, mk.JS_ERROR_MAX_SS_RAD,
+    mk.JS_ERROR_RMS_SS_RAD, mk.U_PEAK_V, mk.U_PEAK_SS_V, mk.V_DEMAND_PEAK_V, mk.SATURATED_FRACTION,
+    mk.SATURATED_FRACTION_SS, mk.CHATTER, mk.DIVERGED,
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class FJEDREvaluator:
+    """Evaluator spec of the compiled closed loop (:class:`fracctl.simulation.CompiledSimulator`).
+
+    ``build()`` returns ``evaluate([values, ...])``: each entry (tunable or uncertain names,
+    :func:`~fracctl.plants.fjedr_params.with_values`) is applied to ``scenario`` and simulated,
+    metrics only, entries of one structure in one batch call. Shipped once per worker; it
+    carries the compiled shared object's bytes, so a worker whose cache lacks the binary installs
+    it (atomically, same name) instead of compiling; a worker with another CasADi version or
+    other sources computes another name and compiles its own. ``threads > 1`` evaluates a batch
+    with CasADi's GIL-free ``map(B, "thread", k)``.
+    """
+
+    scenario: Any
+    binary: bytes | None = None
+    binary_name: str | None = None
+    threads: int = 1
+    key: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.key:
+            from .simulation import cache_key
+
+            skey = cache_key(self.scenario)
+            content = hashlib.sha256(self.scenario.to_json().encode()).hexdigest()[:16]
+            object.__setattr__(self, "key", f"simulator:{skey}:{content}:{self.threads}")
+
+    def _install_binary(self) -> None:
+        if not self.binary or not self.binary_name:
+            return
+        from .simulation._cache import install
+
+        install(self.binary_name, self.binary)
+
+    def prepare(self, entries: Sequence[Mapping[str, Any]]) -> list[Exception | None]:
+        """In the driver, before dispatch: validate each entry (the exception, or None) and
+        compile the binary of every structure first needed, so workers only load it."""
+        from ..errors import FracctlError
+        from .simulation import CompiledSimulator
+
+        out: list[Exception | None] = []
+        for values in entries:
+            try:
+                CompiledSimulator.for_scenario(with_values(self.scenario, values))
+                out.append(None)
+            except FracctlError as exc:
+                out.append(exc)
+        return out
+
+    def build(self) -> Any:
+        """``evaluate(entries) -> [outcome, ...]`` (the simulator is loaded here, once)."""
+        from .simulation import CompiledSimulator, cache_key
+
+        self._install_binary()
+        base = self.scenario
+        CompiledSimulator.for_scenario(base)
+        threads = self.threads
+
+        def evaluate(entries: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+            scenarios = [with_values(base, values) for values in entries]
+            groups: dict[str, list[int]] = {}
+            for i, sc in enumerate(scenarios):
+                groups.setdefault(cache_key(sc), []).append(i)
+            out: list[Any] = [None] * len(scenarios)
+            for members in groups.values():
+                sim = CompiledSimulator.for_scenario(scenarios[members[0]])
+                metrics = sim.run_batch([scenarios[i] for i in members], threads=threads)
+                for i, m in zip(members, metrics, strict=True):
+                    out[i] = outcome_ok(m)
+            return out
+
+        return evaluate
+
+
+class FJEDRPlant:
+    """The paper's robot under its two-loop controller, described by a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or path
+        A scenario, a built-in name or a TOML path (:func:`fracctl.scenario.as_scenario`).
+    threads : int
+        CasADi map threads per evaluation batch (1: one simulation at a time per worker).
+    """
+
+    def __init__(self, scenario: Scenario | str | os.PathLike, *, threads: int = 1) -> None:
+        from .._support.validate import integer
+
+        self.scenario = as_scenario(scenario)
+        self.threads = integer("threads", threads, 1)
+        self.name = self.scenario.name
+        self.record_metrics = RECORD_METRICS
+        self._spec: FJEDREvaluator | None = None
+
+    def __repr__(self) -> str:
+        return f"FJEDRPlant({self.name!r})"
+
+    @property
+    def uncertainty(self) -> Any:
+        """The scenario's ``[uncertainty]`` table."""
+        return self.scenario.uncertainty
+
+    # -- tuning ----------------------------------------------------------------------------
+    def parameters(self) -> dict[str, float]:
+        """``kd, kp, ki, gamma, c1, rho, epsilon`` of the controller."""
+        return tunable_values(self.scenario)
+
+    def search_parameters(self) -> Mapping[str, Parameter]:
+        """Default bounds and scales (:data:`fracctl.tuning.space.DEFAULT_PARAMETERS`)."""
+        return DEFAULT_PARAMETERS
+
+    def space_presets(self) -> dict[str, tuple[str, ...]]:
+        """``default``/``outer``: the outer gains; ``all``: outer and inner."""
+        return dict(PRESETS)
+
+    def default_objective(self) -> Objective:
+        """ITAE under the voltage, saturation, chatter and divergence constraints."""
+        return default_objective(self.scenario.controller.v_max)
+
+    def with_parameters(self, values: Mapping[str, Any], *,
+                        name: str | None = None) -> FJEDRPlant:
+        """The plant with tunable and/or uncertain values set."""
+        return FJEDRPlant(with_values(self.scenario, values, name=name), threads=self.threads)
+
+    def check_horizon(self) -> None:
+        """Refuse, before any simulation, a horizon over which the fractional operator's memory
+        cannot reach ``controller.operator_tol`` at the scenario's order: the operator's own
+        ConfigError, raised once here instead of in every worker (forked workers inherit the
+        verified modes)."""
+        from .simulation._structure import SimStructure
+
+        sc = self.scenario
+        SimStructure.from_scenario(sc).family().modes(sc.controller.gamma)
+
+    def check_objective(self, objective: Any) -> None:
+        """ConfigError when the objective or a constraint names no simulation metric (the
+        registry :data:`fracctl.metrics.METRICS`), before any candidate is simulated."""
+        from ..errors import ConfigError
+        from ..problem._metrics import METRICS
+
+        names = [objective.metric, *(c.metric for c in objective.constraints)]
+        unknown = [n for n in names if n not in METRICS]
+        if unknown:
+            raise ConfigError(f"unknown metric {unknown[0]!r} in the objective or a constraint; "
+                              f"known: {', '.join(sorted(METRICS))}")
+
+    def gates(self, *, searched: Sequence[str] = (), **options: Any) -> StabilityTests:
+        """The stability tests of a candidate (:class:`StabilityTests`; ``options`` go to it).
+
+        ``searched`` names the parameters of the search: the inner-loop test is on when it
+        holds c1, rho or epsilon (unless ``inner`` is given).
+        """
+        options.setdefault("inner", any(n in INNER for n in searched))
+        return StabilityTests(self.scenario, **options)
+
+    def evaluator(self) -> FJEDREvaluator:
+        """Compile (or load) the simulator here, once, and ship its binary with the spec."""
+        if self._spec is None:
+            from .simulation import CompiledSimulator
+
+            sim = CompiledSimulator.for_scenario(self.scenario)
+            path = sim.info.get("path") if sim.compiled else None
+            binary = Path(path).read_bytes() if path and Path(path).exists() else None
+            self._spec = FJEDREvaluator(self.scenario, binary=binary,
+                                        binary_name=Path(path).name if binary else None,
+                                        threads=self.threads)
+        return self._spec
+
+    # -- robust design (fracctl.tuning.robust_setup) ----------------------------------------
+    def robust_space(self) -> Any:
+        """The robust tuner's default space (:data:`fracctl.tuning.space.ROBUST_PARAMETERS`)."""
+        from ..tuning.space import ROBUST_PARAMETERS, SearchSpace
+
+        return SearchSpace(ROBUST_PARAMETERS, known=tuple(self.parameters()))
+
+    def robust_gate(self, reference: Mapping[str, float]) -> Any:
+        """The design check over the uncertainty box for candidates completed by ``reference``
+        (:class:`~fracctl.plants.fjedr_plantset.LinearGate`)."""
+        from ._plantset import LinearGate, UncertaintyBox
+
+        base, ref = self.scenario, dict(reference)
+        return LinearGate(base, UncertaintyBox(base),
+                          lambda cand: with_values(base, {**ref, **cand}))
+
+    def check_uncertainty(self, space: Any, reference: Mapping[str, float]) -> dict:
+        """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold
+        (:func:`~fracctl.plants.fjedr_plantset.check_possible`)."""
+        from ._plantset import check_possible
+
+        return check_possible(self.scenario, space, reference)
+
+    # -- Monte-Carlo -------------------------------------------------------------------------
+    def nominal(self) -> dict[str, np.ndarray]:
+        """Nominal values of :data:`~fracctl.plants.fjedr_params.UNCERTAIN`."""
+        return uncertain_values(self.scenario)
+
+    # -- evidence ----------------------------------------------------------------------------
+    def simulate(self) -> Any:
+        """The full closed-loop run with signals (returned also when it diverges)."""
+        from .simulation import simulate
+
+        return simulate(self.scenario, progress=False, on_divergence="return")
+
+    def write(self, path: str | os.PathLike) -> FJEDRPlant:
+        """Write the scenario as TOML; return the plant read back from the file."""
+        self.scenario.to_toml(path)
+        return FJEDRPlant(load_scenario(path), threads=self.threads)
+
+    def write_figures(self, runs: Mapping[str, Any], directory: Path) -> dict[str, str]:
+        """``error_norm.png`` and ``voltages.png`` of labelled :class:`SimResult` runs."""
+        from . import _plotting as plotting
+
+        space = "task" if self.scenario.controller.space == "task" else "joint"
+        names = list(runs)
+        labels = " vs ".join(names)
+        if all(n.endswith(" gains") for n in names):  # "paper vs tuned gains"
+            labels = " vs ".join(n[: -len(" gains")] for n in names) + " gains"
+        fig = plotting.plot_error_norms(dict(runs), space=space, logy=True,
+                                        title=f"{space}-space error norm: {labels}")
+        # the error starts at zero (matched initial state): show the decades that matter
+        t_ss = self.scenario.sim.t_ss
+        floor = min(float(np.min(plotting.error_norm(r, space)[np.asarray(r.t) >= t_ss]))
+                    for r in runs.values())
+        if floor > 0 and math.isfinite(floor):
+            fig.axes[0].set_ylim(bottom=0.2 * floor)
+        plotting.save_figure(fig, Path(directory) / "error_norm.png")
+        from ._comparison import plot_voltage_comparison
+
+        fig = plot_voltage_comparison(dict(runs), title=f"motor voltages: {labels}")
+        plotting.save_figure(fig, Path(directory) / "voltages.png")
+        return {"error_norm": "error_norm.png", "voltages": "voltages.png"}
+
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as a dict (:meth:`Scenario.to_dict`)."""
+        return self.scenario.to_dict()
+

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from fracctl.commands.tune_plant import PLANT_BUDGET
-from fracctl.plants.lti import DEFAULT_HORIZON
+from fracctl.lti import DEFAULT_HORIZON
 from fracctl.tuning.certify import DEFAULT_CERTIFY
 from fracctl.tuning.core import DEFAULT_BUDGET, DEFAULT_DELTA, DEFAULT_ROBUST_BUDGET
 

@@ -166,7 +166,7 @@ def test_simulate_of_a_plant_runs_tuned_toml_reproduces_its_metrics(tmp_path):
 
 def test_default_out_is_numbered_and_explicit_out_is_never_overwritten(tmp_path):
     plant = tmp_path / "p.toml"
-    from fracctl.plants.lti import LTIPlant
+    from fracctl.lti import LTIPlant
 
     LTIPlant("1/(s+1)", "pi-lambda", name="p").write(plant)
     for _ in range(2):

@@ -12,9 +12,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from fracctl.plants.lti import LTIPlant  # noqa: E402
-from fracctl.plants.lti_figures import plot_bode, plot_effort, plot_nyquist, plot_step  # noqa: E402
-from fracctl.plotting import STARTING_COLOR, TUNED_COLOR  # noqa: E402
+from fracctl.figures import STARTING_COLOR, TUNED_COLOR  # noqa: E402
+from fracctl.lti import (  # noqa: E402
+    LTIPlant,  # noqa: E402
+    plot_bode,
+    plot_effort,
+    plot_nyquist,
+    plot_step,
+)
 
 
 @pytest.fixture(scope="module")

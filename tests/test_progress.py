@@ -6,7 +6,7 @@ import io
 
 import pytest
 
-from fracctl.progress import BAR_FORMAT, MIN_BAR, ProgressReporter, format_duration
+from fracctl._support.progress import BAR_FORMAT, MIN_BAR, ProgressReporter, format_duration
 
 
 class Clock:
@@ -104,7 +104,7 @@ def test_format_duration():
 
 
 def test_a_labelled_run_says_which_run_it_is():
-    from fracctl.progress import labelled
+    from fracctl._support.progress import labelled
 
     out, clock = io.StringIO(), Clock()
     with labelled("certify tuned"):
@@ -117,7 +117,7 @@ def test_a_labelled_run_says_which_run_it_is():
 
 
 def test_the_eta_follows_a_smoothed_rate_not_one_burst():
-    from fracctl.progress import ETA_TIME_CONSTANT
+    from fracctl._support.progress import ETA_TIME_CONSTANT
 
     out, clock = io.StringIO(), Clock()
     rep = ProgressReporter(10_000, "robust", stream=out, interval=1e9, clock=clock)

@@ -2,7 +2,7 @@
 
 A plant file (a TOML file with a ``[plant]`` table, as ``tune --plant`` writes tuned.toml) is
 not a robot scenario: its unit-step response under its controller is computed exactly as the
-tuner scored it (:meth:`fracctl.plants.lti.LTIPlant.simulate`) and written as result.json
+tuner scored it (:meth:`fracctl.lti.LTIPlant.simulate`) and written as result.json
 (``plant``, ``metrics``), signals.npz (``t``, ``y``, ``u``) and the step, control-effort, Bode
 and Nyquist figures, so that the run's metrics are reproduced.
 """
@@ -21,7 +21,7 @@ __all__ = ["is_plant_file", "simulate_plant"]
 
 def is_plant_file(text: str) -> bool:
     """True when ``text`` names a TOML file with a ``[plant]`` table and no ``[robot]``."""
-    from ..io import read_text
+    from .._support.io import read_text
 
     path = Path(text)
     try:
@@ -41,8 +41,8 @@ def simulate_plant(args: argparse.Namespace) -> tuple[Path, Any, dict]:
     ConfigError
         ``--set`` given (a plant file has no scenario settings), or a bad file.
     """
-    from ..io import write_json, write_npz
-    from ..plants.lti import load_lti
+    from .._support.io import write_json, write_npz
+    from ..lti import load_lti
     from ._common import (
         default_out_dir,
         fresh_default_dir,

@@ -183,7 +183,7 @@ def _objective(args: argparse.Namespace, scenario) -> object:
 def _scenario(args: argparse.Namespace, overrides: dict):
     """The scenario of the options; ``None`` on ``--resume`` without SCENARIO or ``--set``
     (the history's, restored by :func:`fracctl.tune`)."""
-    from ..scenario import load_scenario
+    from ..fjedr._scenario import load_scenario
     from ..tuning.core import DEFAULT_SCENARIO
 
     if args.resume is not None and args.scenario is None:
@@ -199,7 +199,7 @@ def _scenario(args: argparse.Namespace, overrides: dict):
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fracctl tune``; return the exit code."""
-    from ..io import to_jsonable
+    from .._support.io import to_jsonable
     from ..tuning.core import tune
     from .tune_plant import is_plant_run, run_plant
 
@@ -298,7 +298,7 @@ def check_loop_gain(G, form: str, filtered: bool) -> None:
         Naming the plant, the rule and the way out.
     """
     from ..errors import ConfigError
-    from ..plants.fopid import FORMS, check_form
+    from ..lti import FORMS, check_form
 
     form = check_form(form)
     relative = (G.den.degree - G.num.degree) if not G.num.is_zero else 1.0

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics as mk
 from ..errors import ConfigError
+from ..problem import _metrics as mk
 
 __all__ = ["certify", "certification_figure", "certification_table", "DEFAULT_CERTIFY",
            "CERT_METRICS", "certification_seed"]
@@ -72,7 +72,7 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
         raise ConfigError(f"certification samples must be an integer >= 1; got {samples!r}")
     designs = {"paper": getattr(reference, "scenario", reference),
                "tuned": getattr(tuned, "scenario", tuned)}
-    from ..progress import labelled
+    from .._support.progress import labelled
 
     results = {}
     for name, scen in designs.items():
@@ -155,7 +155,7 @@ def certification_figure(entry: dict) -> Any:
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     names = {"paper": _starting(entry)[1], "tuned": "tuned gains"}
-    from ..plotting import STARTING_COLOR, TUNED_COLOR
+    from ..figures._colors import STARTING_COLOR, TUNED_COLOR
 
     for name, colour in (("paper", STARTING_COLOR), ("tuned", TUNED_COLOR)):
         x = np.sort(np.asarray(entry[name]["itae_values"], dtype=float))

@@ -17,8 +17,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import ConfigError
-from ..metrics import ITAE
-from ..plotting import STARTING_COLOR, TUNED_COLOR
+from ..figures._colors import STARTING_COLOR, TUNED_COLOR
+from ..problem._metrics import ITAE
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -68,7 +68,7 @@ def plot_history(records: Iterable[Mapping[str, Any]], *, objective: str = ITAE,
     """
     from matplotlib.figure import Figure
 
-    from ..metrics import metric_label
+    from ..problem._metrics import metric_label
 
     evals = [r for r in records if r.get("type", "eval") == "eval"]
     reference = next((r for r in evals if r.get("role") == "reference"), None)

@@ -61,8 +61,11 @@ def test_a_short_tuned_transient_gets_a_zoom(runs):
 
 
 def test_each_design_keeps_its_colour_in_every_figure(runs):
+    from fracctl.figures import figure_problems
+
     for draw in (plot_step, plot_effort, plot_bode, plot_nyquist):
         fig = draw(runs)
+        assert figure_problems(fig) == [], draw.__name__  # the house rules: nothing cut off
         lines = [ln for ln in fig.axes[0].get_lines() if ln.get_label().endswith(
             tuple("0123456789")) or ":" in ln.get_label()]
         by_label = {ln.get_label().split(":")[0]: _colour(ln) for ln in lines}

@@ -102,7 +102,7 @@ def plot_effort(runs: Mapping[str, Any]) -> Any:
             efforts[name] = (u, f", derivative band-limited at {w_f:.3g} rad/s")
     title = "control effort of the unit step (exact)"
     if any(note for _, note in efforts.values()):
-        title += ("; an ideal derivative's is a pulse at t = 0+ (unbounded): drawn with "
+        title += ("; an ideal derivative's is an unbounded pulse at t = 0+, so it is drawn as "
                   "kd s^mu / (s/omega_f + 1)^ceil(mu), omega_f = 10 x the gain crossover")
     for k, ax in enumerate(axes[:, 0]):
         for name, run in runs.items():
@@ -117,7 +117,7 @@ def plot_effort(runs: Mapping[str, Any]) -> Any:
     return fig
 
 
-def _wrap(text: str, width: int = 95) -> str:
+def _wrap(text: str, width: int = 75) -> str:
     import textwrap
 
     return "\n".join(textwrap.wrap(text, width))

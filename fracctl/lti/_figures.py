@@ -102,25 +102,19 @@ def plot_effort(runs: Mapping[str, Any]) -> Any:
             efforts[name] = (u, f", derivative band-limited at {w_f:.3g} rad/s")
     title = "control effort of the unit step (exact)"
     if any(note for _, note in efforts.values()):
-        title += ("; an ideal derivative's is an unbounded pulse at t = 0+, so it is drawn as "
-                  "kd s^mu / (s/omega_f + 1)^ceil(mu), omega_f = 10 x the gain crossover")
+        title += ("\nan ideal derivative's is an unbounded pulse at t = 0+: drawn band-limited,"
+                  "\nkd s^mu / (s/omega_f + 1)^ceil(mu) with omega_f = 10 x the gain crossover")
     for k, ax in enumerate(axes[:, 0]):
         for name, run in runs.items():
             u, note = efforts[name]
             ax.plot(run.t, u, color=_color(name),
                     label=f"{_label(name)}: peak |u| {np.max(np.abs(u)):.4g}{note}")
         if k == 0:
-            _labelled(fig, ax, "time [s]", "control effort u [-]", _wrap(title))
+            _labelled(fig, ax, "time [s]", "control effort u [-]", title)
         else:
             ax.set_xlim(0.0, end)
             _labelled(fig, ax, "time [s]", "control effort u [-]", f"the first {end:.3g} s")
     return fig
-
-
-def _wrap(text: str, width: int = 75) -> str:
-    import textwrap
-
-    return "\n".join(textwrap.wrap(text, width))
 
 
 def _band_limited_effort(run: Any) -> tuple[np.ndarray, float]:

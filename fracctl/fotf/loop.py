@@ -35,63 +35,190 @@ class DelayStability:
     Attributes
     ----------
     unstable_zeros : int
-        Zeros counted in the open right half-plane.
+        Zeros counted in the open right half-plane (meaningful only when ``resolved``).
     distance : float
         min over omega of |chi(j omega)| / (|A(j omega)| + |B(j omega)|): 0 on the boundary.
-    stable : bool
-        ``unstable_zeros == 0`` and a distance above 1e-9.
+    resolved : bool
+        False when the count could not be made reliably (a phase that the frequency grid does
+        not resolve, a count far from an integer, a loop gain above 1/2 up to 1e12 rad/s):
+        the verdict is then "inconclusive", never "stable".
+    reason : str
+        Why the count is unresolved ("" when resolved).
     """
 
     unstable_zeros: int
     distance: float
+    resolved: bool = True
+    reason: str = ""
 
     @property
     def stable(self) -> bool:
-        """True when no zero lies in the closed right half-plane."""
-        return self.unstable_zeros == 0 and self.distance > 1e-9
+        """True when the count is resolved and no zero lies in the closed right half-plane."""
+        return self.resolved and self.unstable_zeros == 0 and self.distance > 1e-9
+
+    @property
+    def verdict(self) -> str:
+        """"stable", "unstable" or "inconclusive"."""
+        if not self.resolved:
+            return "inconclusive"
+        return "stable" if self.stable else "unstable"
 
     def to_dict(self) -> dict:
         """JSON-ready dict."""
         return {"unstable_zeros": self.unstable_zeros, "distance": self.distance,
-                "stable": self.stable}
+                "stable": self.stable, "resolved": self.resolved, "verdict": self.verdict,
+                "reason": self.reason}
+
+
+#: frequencies of the first log grid of :func:`rhp_zero_count` (refined where a phase jumps)
+_BASE_POINTS = 6000
+#: most frequencies of the refined grid (beyond: unresolved, "inconclusive")
+_MAX_AXIS_POINTS = 400_000
+#: most frequencies of the exact evaluation of |chi| for the distance (else its lower bound)
+_MAX_DISTANCE_POINTS = 400_000
+#: largest turn of arg a or arg b between two frequencies of the grid [rad]
+_MAX_TURN = math.pi / 8
 
 
 def rhp_zero_count(a: FOPolynomial, b: FOPolynomial, delay: float) -> DelayStability:
-    """Right-half-plane zeros of ``a(s) + b(s) exp(-delay s)`` (deg b < deg a).
+    """Right-half-plane zeros of ``chi(s) = a(s) + b(s) exp(-delay s)`` (deg b < deg a).
 
-    Z = deg(a)/2 - Delta_{omega: 0 -> inf} arg chi(j omega) / pi. Up to R, beyond which
-    |b/a| < 1/2 at every probe (R, 3R, ..., 1e4 R), chi is followed on a grid fine enough for
-    the rotation of exp(-j omega L) (spacing <= pi / (16 L)); beyond R the factor
-    1 + (b/a) exp(-j omega L) cannot wind around 0 and tends to 1, so the rest of the change is
-    that of arg a (a log grid, no delay) minus arg(1 + (b/a) exp(-j R L)) at R.
+    Z = deg(a)/2 - Delta_{omega: 0 -> inf} arg chi(j omega) / pi, counted exactly in the delay,
+    whatever its size: with z = (b/a) exp(-j omega L), where |b/a| < 1 ``chi = a (1 + z)`` and
+    arg(1 + z) is a principal value (Re(1 + z) > 0); where |b/a| > 1 ``chi = b exp(-j omega
+    L) (1 + 1/z)``, whose phase is arg b - omega L plus a principal value.  So only the
+    delay-free phases of a and b are followed, on a log grid from 1e-9 rad/s to 1e8 R (R:
+    beyond it |b/a| < 1/2 at every probe up to 1e4 R) refined until no step turns either by
+    more than pi/8, and the two kinds of band are joined where |b/a| = 1 (bisection).  The
+    count is unresolved (verdict "inconclusive", never "stable") when the grid cannot be
+    refined enough, when the count is not within 0.25 of an integer, or when |b/a| >= 1/2
+    persists up to 1e12 rad/s.  The distance is :func:`_distance`.
     """
     if not b.is_zero and b.degree >= a.degree:
         raise ConfigError(
             f"the delayed loop is of neutral type (deg {b.degree:g} of the delayed term >= deg "
             f"{a.degree:g}): its stability is not decided here; use a strictly proper loop gain"
         )
-    d = a.degree
+    r = _small_gain_start(a, b)
+    if r is None:
+        return DelayStability(0, 0.0, False, "the loop gain |b/a| of the delayed loop stays "
+                              "above 1/2 up to 1e12 rad/s")
+    grid = _axis_grid(a, b, np.geomspace(1e-9, r * 1e8, _BASE_POINTS))
+    if grid is None:
+        return DelayStability(0, 0.0, False, "a phase of the loop turns too fast for "
+                              f"{_MAX_AXIS_POINTS} frequencies (a pole or zero on the axis?)")
+    w, aw, bw = grid
+    rho = np.abs(bw) / np.abs(aw) if not b.is_zero else np.zeros(w.size)
+    with np.errstate(all="ignore"):
+        rot = np.exp(-1j * w * delay)
+        lo = np.angle(aw[1:] / aw[:-1]) + np.diff(np.angle(1 + bw / aw * rot))
+        hi = (np.angle(bw[1:] / bw[:-1]) - np.diff(w) * delay
+              + np.diff(np.angle(1 + aw / (bw * rot))))
+    high = rho[1:] + rho[:-1] > 2  # no band changes inside a step (joined at |b/a| = 1)
+    delta = float(np.sum(np.where(high, hi, lo)))
+    count = a.degree / 2 - delta / math.pi
+    dist = _distance(a, b, w, aw, bw, rho, delay, r)
+    z = int(round(count)) if math.isfinite(count) else 0
+    if not math.isfinite(count) or abs(count - z) > 0.25:
+        return DelayStability(max(z, 0), dist, False,
+                              f"the argument principle gave {count:.3g} zeros, not an integer")
+    return DelayStability(max(z, 0), dist)
+
+
+def _small_gain_start(a: FOPolynomial, b: FOPolynomial) -> float | None:
+    """R with |b/a| < 1/2 at R, 3R, ..., 1e4 R (None: not below 1e12 rad/s)."""
     r = 1e-2
     probes = np.geomspace(1.0, 1e4, 9)
-    while r < 1e12 and not b.is_zero:
+    while not b.is_zero:
+        if r >= 1e12:
+            return None
         w = r * probes
         if np.all(np.abs(b(1j * w)) < 0.5 * np.abs(a(1j * w))):
             break
         r *= 2
-    grid = [np.geomspace(1e-9, r, 4000)]
-    if delay > 0 and not b.is_zero:
-        step = math.pi / (16 * delay)
-        grid.append(np.linspace(0.0, r, min(int(r / step) + 2, 400_000))[1:])
-    w = np.unique(np.concatenate(grid))
-    aw, bw = a(1j * w), b(1j * w) * np.exp(-1j * w * delay)
-    chi = aw + bw
-    delta = float(np.unwrap(np.angle(chi))[-1] - np.angle(chi[0]))
-    tail = np.geomspace(r, r * 1e8, 2000)
-    delta += float(np.unwrap(np.angle(a(1j * tail)))[-1] - np.angle(a(1j * r)))
-    delta -= float(np.angle(chi[-1] / aw[-1]))
-    z = int(round(d / 2 - delta / math.pi))
-    dist = float(np.min(np.abs(chi) / (np.abs(aw) + np.abs(bw))))
-    return DelayStability(max(z, 0), dist)
+    return r
+
+
+def _axis_grid(a: FOPolynomial, b: FOPolynomial, w: np.ndarray):
+    """``(w, a(jw), b(jw))`` refined until arg a turns by at most pi/8 per step where
+    |b/a| <= 1 and arg b where |b/a| >= 1, with the points |b/a| = 1 inserted (None: more
+    than :data:`_MAX_AXIS_POINTS` needed)."""
+    for _ in range(40):
+        aw, bw = a(1j * w), b(1j * w)
+        mag = np.abs(bw) - np.abs(aw)
+        with np.errstate(all="ignore"):
+            turn_a = np.abs(np.angle(aw[1:] / aw[:-1]))
+            turn_b = np.abs(np.angle(bw[1:] / bw[:-1])) if not b.is_zero else 0 * turn_a
+        low = (mag[1:] <= 0) | (mag[:-1] <= 0)
+        up = (mag[1:] >= 0) | (mag[:-1] >= 0)
+        bad = (low & ~(turn_a <= _MAX_TURN)) | (up & ~(turn_b <= _MAX_TURN))
+        if not bad.any():
+            return _join_bands(a, b, w, aw, bw, mag)
+        if w.size + bad.sum() > _MAX_AXIS_POINTS:
+            return None
+        w = np.sort(np.concatenate([w, np.sqrt(w[:-1][bad] * w[1:][bad])]))
+    return None
+
+
+def _join_bands(a, b, w, aw, bw, mag):
+    """Insert the frequencies where |b| = |a| between grid points (60 bisections in log w)."""
+    cross = np.flatnonzero(mag[1:] * mag[:-1] < 0)
+    if cross.size == 0:
+        return w, aw, bw
+    lo, hi = np.log(w[cross]), np.log(w[cross + 1])
+    sign_lo = np.sign(mag[cross])
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        wm = np.exp(mid)
+        m = np.abs(b(1j * wm)) - np.abs(a(1j * wm))
+        same = np.sign(m) == sign_lo
+        lo, hi = np.where(same, mid, lo), np.where(same, hi, mid)
+    wj = np.exp(0.5 * (lo + hi))
+    w = np.insert(w, cross + 1, wj)
+    return w, a(1j * w), b(1j * w)
+
+
+def _distance(a, b, w, aw, bw, rho, delay: float, r: float) -> float:
+    """min over omega of |chi(j omega)| / (|a| + |b|).
+
+    Exact on the grid ``w`` refined up to R to steps of at most pi / (16 L) while that takes
+    at most :data:`_MAX_DISTANCE_POINTS` frequencies; beyond, exact on ``w`` and on a fine grid
+    of +-4 pi / L around each point |b| = |a|; elsewhere (and beyond R) the lower bound
+    ||a| - |b|| / (|a| + |b|), which the loop comes within pi / L (in omega) of reaching, since
+    exp(-j omega L) turns through every phase.
+    """
+    def exact(x):
+        ax, bx = a(1j * x), b(1j * x)
+        with np.errstate(all="ignore"):
+            return np.abs(ax + bx * np.exp(-1j * x * delay)) / (np.abs(ax) + np.abs(bx))
+
+    with np.errstate(all="ignore"):
+        best = float(np.nanmin(np.abs(aw + bw * np.exp(-1j * w * delay))
+                               / (np.abs(aw) + np.abs(bw))))
+    if delay == 0 or not np.any(rho):
+        return best
+    bound = np.abs(1 - rho) / (1 + rho)
+    step = math.pi / (16 * delay)
+    inside = w[1:] <= r
+    per = np.where(inside, np.ceil(np.diff(w) / step), 0.0)
+    if per.sum() <= _MAX_DISTANCE_POINTS:
+        fine = np.flatnonzero(per > 1)
+        parts = [np.linspace(w[i], w[i + 1], int(per[i]) + 1)[1:-1] for i in fine]
+        far = w > r
+    else:
+        near = w[np.abs(rho - 1) < 1e-9]
+        parts = [x + step * np.arange(-64, 65) for x in near]
+        far = np.ones(w.size, bool)
+        for x in near:
+            far &= np.abs(w - x) > 4 * math.pi / delay
+    if far.any():
+        best = min(best, float(np.nanmin(bound[far])))
+    if parts:
+        x = np.concatenate(parts)
+        x = x[x > 0]
+        for k in range(0, x.size, 100_000):
+            best = min(best, float(np.nanmin(exact(x[k:k + 100_000]))))
+    return best
 
 
 @dataclass(frozen=True, eq=False)

@@ -50,10 +50,11 @@ def loop_gate(G: Any, C: Any, threshold: float) -> dict[str, Any]:
             return _gate("improper", -math.inf, threshold, str(a),
                          reason="a delayed loop needs a strictly proper C G")
         rep = rhp_zero_count(a, b, G.delay)
-        verdict = "stable" if rep.stable else "unstable"
-        return _gate(verdict, rep.distance if rep.stable else -float(rep.unstable_zeros),
-                     threshold, f"{a} + ({b}) exp(-{G.delay:g}s)",
-                     unstable_zeros=rep.unstable_zeros)
+        poly = f"{a} + ({b}) exp(-{G.delay:g}s)"
+        if not rep.resolved:
+            return _gate("inconclusive", -math.inf, threshold, poly, reason=rep.reason)
+        return _gate(rep.verdict, rep.distance if rep.stable else -float(rep.unstable_zeros),
+                     threshold, poly, unstable_zeros=rep.unstable_zeros)
     if not L.is_proper:
         return _gate("improper", -math.inf, threshold, str(a + b),
                      reason="C G is improper (mu above the plant's relative degree)")

@@ -20,6 +20,7 @@ from typing import Any
 
 from .. import _validate as v
 from ..errors import ConfigError, ExecutorError
+from ._handshake import probe_scheduler
 from .base import Executor, check_workers, lost_records
 from .tasks import Batch, EvaluatorSpec, build_cached, run_batch
 
@@ -126,9 +127,13 @@ class DaskExecutor(Executor):
                 )
                 self.client = distributed.Client(self._cluster, set_as_default=False)
             else:
+                probe_scheduler(self.address, self.connect_timeout)
                 self.client = distributed.Client(
                     self.address, timeout=self.connect_timeout, set_as_default=False
                 )
+        except ConfigError:
+            self.close()
+            raise
         except (OSError, TimeoutError) as exc:
             self.close()
             if self.address == "local":

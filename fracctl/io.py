@@ -195,24 +195,38 @@ def append_jsonl(path: str | os.PathLike, record: Any) -> None:
         raise write_error(target, exc) from None
 
 
+def _open_input(path: str | os.PathLike):
+    """A binary file object of ``path`` opened without waiting for a writer (a named pipe with
+    no writer would block ``open`` forever; opened non-blocking, then read blocking, it reads
+    as empty).  Raises OSError, or ValueError for an embedded NUL."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
 def read_text(path: str | os.PathLike, what: str = "file",
               limit: int = MAX_INPUT_BYTES) -> str:
     """The UTF-8 text of ``path``, read without ever holding more than ``limit`` bytes.
 
     Works on pipes and devices (``/dev/stdin``); a device that never ends is refused at the
-    limit.
+    limit, and a named pipe without a writer reads as empty instead of waiting for one.
 
     Raises
     ------
     ResourceLimitError
         More than ``limit`` bytes.
     ConfigError
-        Unreadable (missing, a directory, no permission) or not UTF-8 text.
+        Unreadable (missing, a directory, no permission, a NUL in the path) or not UTF-8 text.
     """
     from .errors import ConfigError, ResourceLimitError
 
     try:
-        with open(path, "rb") as fh:
+        with _open_input(path) as fh:
             data = fh.read(limit + 1)
     except ValueError as exc:  # an embedded NUL character
         raise ConfigError(f"cannot read {what} {os.fspath(path)!r:.120}: {exc}") from None
@@ -242,19 +256,32 @@ def read_jsonl(
     A malformed line anywhere but at the end raises ``ValueError`` naming the line.
     ``numbered=True`` returns ``(line number, record)`` pairs (blank lines are skipped).
     """
+    from .limits import MAX_JSONL_BYTES
+
     target = Path(path)
     if not target.exists():
         return []
     try:
-        lines = target.read_bytes().decode("utf-8").splitlines()
+        with _open_input(target) as fh:
+            data = fh.read(MAX_JSONL_BYTES + 1)
+    except OSError as exc:
+        raise ValueError(f"{target}: cannot read: {exc.strerror or exc}") from None
+    if len(data) > MAX_JSONL_BYTES:
+        raise ValueError(f"{target} is larger than the limit of {MAX_JSONL_BYTES} bytes "
+                         f"({MAX_JSONL_BYTES / 2**30:g} GiB, fracctl.limits.MAX_JSONL_BYTES)")
+    try:
+        lines = data.decode("utf-8").splitlines()
     except UnicodeDecodeError as exc:
         raise ValueError(f"{target}: byte {exc.start} is not UTF-8 text") from None
+    del data
     out = []
     for i, line in enumerate(lines):
         if not line.strip():
             continue
         try:
             value = json.loads(line)
+        except RecursionError:
+            raise ValueError(f"{target}: line {i + 1} nests too deeply") from None
         except json.JSONDecodeError as exc:
             if i == len(lines) - 1:
                 if on_torn is not None:

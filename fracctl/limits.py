@@ -15,7 +15,8 @@ from .errors import ResourceLimitError
 
 __all__ = ["MAX_WORKERS", "MAX_STEPS", "MAX_SIGNAL_BYTES", "MAX_TABLE_BYTES", "MAX_SAMPLES",
            "MAX_BUDGET",
-           "MAX_WEIGHTS", "STEPS_PER_SECOND", "MEMORY_ERROR_PER_STEP", "check_steps",
+           "MAX_WEIGHTS", "MAX_JSONL_BYTES", "MAX_URDF_JOINTS", "STEPS_PER_SECOND",
+           "MEMORY_ERROR_PER_STEP", "check_steps",
            "check_memory", "check_signals", "check_samples", "check_budget", "check_length"]
 
 #: integration steps of one simulation, ``duration / h * substeps`` (about a minute compiled)
@@ -32,6 +33,12 @@ MAX_BUDGET = 1_000_000
 MAX_WORKERS = 256
 #: length of a weight or frequency array computed at once (8 bytes each: 0.8 GB)
 MAX_WEIGHTS = 100_000_000
+#: bytes of a JSON-lines log read back (a tuning history, Monte-Carlo results; about 1 kB per
+#: record: a million records); the file is held in memory once while its lines are parsed
+MAX_JSONL_BYTES = 2**30
+#: joints of one URDF (the UR5 has 8, a humanoid about 40; a 2000-joint chain overflowed
+#: CasADi's thread-local stack)
+MAX_URDF_JOINTS = 200
 #: compiled closed-loop steps per second on one core (paper-sim2), for the time estimates
 STEPS_PER_SECOND = 2e6
 #: least growth per step of the horizon of the relative weight error of the fractional

@@ -12,6 +12,7 @@ the tree of :mod:`fracctl.rigid_body` with its tip link.  Used as the ``links`` 
 from __future__ import annotations
 
 import os
+import re
 import threading
 import xml.parsers.expat
 from collections.abc import Sequence
@@ -24,11 +25,13 @@ import numpy as np
 
 from . import rigid_body as rb
 from .errors import ConfigError, ParseError
+from .io import read_text
 
 __all__ = ["URDFArm", "from_urdf", "resolve_urdf", "BUNDLED"]
 
 #: URDF files shipped with fracctl (``"fracctl:NAME"``).
 BUNDLED = {"ur5": "ur5.urdf", "two-link": "two_link.urdf"}
+_ERD_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]*")
 _ERD_FILES = {
     "ur3": "ur_description/urdf/ur3_robot.urdf",
     "ur5": "ur_description/urdf/ur5_robot.urdf",
@@ -60,8 +63,13 @@ def _parse_xml(text: str, source: str) -> _Element:
         (stack[-1].children if stack else root).append(el)
         stack.append(el)
 
+    def doctype(*_):
+        raise ParseError(f"URDF {source}: a <!DOCTYPE> (entity declarations) is not accepted "
+                         f"in a URDF (line {parser.CurrentLineNumber})")
+
     parser.StartElementHandler = start
     parser.EndElementHandler = lambda tag: stack.pop()
+    parser.StartDoctypeDeclHandler = doctype
     try:
         parser.Parse(text, True)
     except xml.parsers.expat.ExpatError as exc:
@@ -118,22 +126,64 @@ def _inertial(el: _Element, source: str) -> tuple[float, np.ndarray, np.ndarray]
     keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
     v = [float(_floats(ie, k, "0", 1, source)[0]) for k in keys] if ie is not None else [0.0] * 6
     Ic = np.array([[v[0], v[1], v[2]], [v[1], v[3], v[4]], [v[2], v[4], v[5]]])
+    _check_inertial(el, mass, Ic, source)
     return mass, p, R @ Ic @ R.T
 
 
+#: largest link mass [kg] and principal moment [kg m^2] accepted (beyond them the merged
+#: inertias of :func:`_bodies` overflow or lose every digit of the small ones)
+MAX_MASS = 1e9
+MAX_MOMENT = 1e9
+
+
+def _check_inertial(el: _Element, mass: float, Ic: np.ndarray, source: str) -> None:
+    """A physical rigid body: 0 <= mass <= MAX_MASS, inertia entries at most MAX_MOMENT and
+    positive semi-definite (the triangle inequality I3 <= I1 + I2 is not asked: 10 of the
+    45 URDFs of example-robot-data break it)."""
+    where = f"URDF {source}: link {el.attrs.get('name')!r} at line {el.line}"
+    if not 0.0 <= mass <= MAX_MASS:
+        raise ParseError(f"{where} has mass {mass:g} kg; a mass must be in [0, {MAX_MASS:g}] "
+                         "kg (fracctl.urdf.MAX_MASS)")
+    moments = np.linalg.eigvalsh(Ic) if np.all(np.abs(Ic) <= MAX_MOMENT) else None
+    if moments is None:
+        raise ParseError(f"{where}: an inertia entry exceeds {MAX_MOMENT:g} kg m^2 "
+                         "(fracctl.urdf.MAX_MOMENT)")
+    tol = 1e-9 * float(np.max(np.abs(moments)))
+    if moments[0] < -tol:
+        raise ParseError(
+            f"{where} has an inertia that is not positive semi-definite (principal moments "
+            f"{', '.join(f'{m:.4g}' for m in moments)} kg m^2); a rigid body's are >= 0"
+        )
+
+
 def _read_model(text: str, source: str):
+    from .limits import MAX_URDF_JOINTS
+
     robot = _parse_xml(text, source)
+    n_joints = sum(el.tag == "joint" for el in robot.children)
+    if n_joints > MAX_URDF_JOINTS:
+        raise ConfigError(
+            f"URDF {source} has {n_joints} joints; the limit is {MAX_URDF_JOINTS} "
+            "(fracctl.limits.MAX_URDF_JOINTS: the symbolic model of a longer chain outgrows "
+            "CasADi's stack)"
+        )
     links = {}
     for el in robot.children:
         if el.tag == "link":
             if "name" not in el.attrs:
                 raise ParseError(f"URDF {source}: <link> at line {el.line} has no name")
+            if el.attrs["name"] in links:
+                raise ParseError(f"URDF {source}: link {el.attrs['name']!r} at line {el.line} "
+                                 "is defined twice")
             links[el.attrs["name"]] = _inertial(el, source)
     joints = {}
     for el in robot.children:
         if el.tag != "joint":
             continue
         name = el.attrs.get("name")
+        if name in joints:
+            raise ParseError(f"URDF {source}: joint {name!r} at line {el.line} is defined twice "
+                             f"(first at line {joints[name].line})")
         parent, child = el.find("parent"), el.find("child")
         if name is None or parent is None or child is None:
             raise ParseError(
@@ -141,6 +191,8 @@ def _read_model(text: str, source: str):
             )
         R, p = _pose(el.find("origin"), source)
         axis = _floats(el.find("axis"), "xyz", "1 0 0", 3, source)
+        big = float(np.max(np.abs(axis)))
+        axis = axis / big if big > 0 else axis  # 1e308 1e308 0: no overflow to a zero axis
         norm = float(np.linalg.norm(axis))
         if norm == 0 and el.attrs.get("type") in ("revolute", "continuous", "prismatic"):
             raise ParseError(f"URDF {source}: joint {name!r} at line {el.line} has a zero axis")
@@ -172,14 +224,8 @@ def resolve_urdf(source: str | os.PathLike) -> tuple[str, str]:
         if name not in BUNDLED:
             raise ConfigError(f"unknown bundled URDF {key!r}; bundled: {sorted(BUNDLED)}")
         return key, resources.files("fracctl").joinpath("data", BUNDLED[name]).read_text()
-    if key.startswith("example-robot-data:"):
-        path = _erd_path(key.split(":", 1)[1])
-    else:
-        path = Path(key)
-    try:
-        return key, path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"cannot read URDF {key!r}: {exc.strerror or exc}") from None
+    path = _erd_path(key.split(":", 1)[1]) if key.startswith("example-robot-data:") else key
+    return key, read_text(path, "URDF")
 
 
 def _erd_path(name: str) -> Path:
@@ -192,10 +238,20 @@ def _erd_path(name: str) -> Path:
             f"URDF 'example-robot-data:{name}' needs the example-robot-data package "
             "(pip install 'fracctl[urdf]')"
         ) from None
+    if not _ERD_NAME.fullmatch(name):
+        raise ConfigError(
+            f"URDF 'example-robot-data:{name}': a model name is letters, digits, '_' and '-' "
+            f"(no path or pattern); known names: {sorted(_ERD_FILES)}"
+        )
     robots = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
     if name in _ERD_FILES:
         return robots / _ERD_FILES[name]
     found = sorted(robots.glob(f"*/urdf/{name}.urdf"))
+    if len(found) > 1:
+        raise ConfigError(
+            f"example-robot-data has several URDFs {name!r}: "
+            f"{[str(f.relative_to(robots)) for f in found]}; give one as a path"
+        )
     if not found:
         raise ConfigError(
             f"example-robot-data has no URDF {name!r}; known names: {sorted(_ERD_FILES)} or "
@@ -345,6 +401,19 @@ def _tree(links, joints, source):
     roots = [name for name in links if name not in parent_joint]
     if len(roots) != 1:
         raise ParseError(f"URDF {source}: expected one root link; got {roots}")
+    reached = {roots[0]}
+    for link in links:
+        walk = []
+        while link not in reached:
+            if link in walk:
+                cycle = walk[walk.index(link):]
+                raise ParseError(
+                    f"URDF {source}: the joints {[parent_joint[k].name for k in cycle]} form "
+                    f"a cycle through links {cycle}; a URDF is a tree"
+                )
+            walk.append(link)
+            link = parent_joint[link].parent
+        reached.update(walk)
     return parent_joint, roots[0]
 
 

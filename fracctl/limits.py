@@ -15,7 +15,9 @@ from .errors import ResourceLimitError
 
 __all__ = ["MAX_WORKERS", "MAX_STEPS", "MAX_SIGNAL_BYTES", "MAX_TABLE_BYTES", "MAX_SAMPLES",
            "MAX_BUDGET",
-           "MAX_WEIGHTS", "MAX_JSONL_BYTES", "MAX_URDF_JOINTS", "STEPS_PER_SECOND",
+           "MAX_WEIGHTS", "MAX_JSONL_BYTES", "MAX_URDF_JOINTS", "MAX_PLANT_DEGREE",
+           "MAX_PLANT_TERMS", "check_plant_size", "MAX_RESPONSE_BYTES",
+           "check_response_samples", "STEPS_PER_SECOND",
            "MEMORY_ERROR_PER_STEP", "check_steps",
            "check_memory", "check_signals", "check_samples", "check_budget", "check_length"]
 
@@ -39,6 +41,16 @@ MAX_JSONL_BYTES = 2**30
 #: joints of one URDF (the UR5 has 8, a humanoid about 40; a 2000-joint chain overflowed
 #: CasADi's thread-local stack)
 MAX_URDF_JOINTS = 200
+#: largest degree (highest order of s) of a plant tuned by ``fracctl tune --plant``
+MAX_PLANT_DEGREE = 20
+#: most terms (numerator and denominator) of such a plant
+MAX_PLANT_TERMS = 64
+#: bytes of one convolution-quadrature time response (:mod:`fracctl.fotf.cq`)
+MAX_RESPONSE_BYTES = 2 * 2**30
+#: its bytes per point of the FFT circle (m = the power of two >= 2 n for n samples):
+#: measured 462 MB for n = 2e6 (m = 4.2e6) and 908 MB for 4e6, a step response of
+#: 1/(s^0.5+1); a delayed loop 513 MB for 2e6
+RESPONSE_BYTES_PER_POINT = 128
 #: compiled closed-loop steps per second on one core (paper-sim2), for the time estimates
 STEPS_PER_SECOND = 2e6
 #: least growth per step of the horizon of the relative weight error of the fractional
@@ -141,5 +153,41 @@ def check_length(name: str, n: int, limit: int = MAX_WEIGHTS) -> int:
         named = " (fracctl.limits.MAX_WEIGHTS)" if limit == MAX_WEIGHTS else ""
         raise ResourceLimitError(
             f"{name} = {n} values need {8.0 * n / 2**30:.3g} GiB; the limit is {limit}{named}"
+        )
+    return n
+
+
+def check_plant_size(G: object) -> None:
+    """Refuse a plant (an FO transfer function) of degree above :data:`MAX_PLANT_DEGREE` or
+    with more than :data:`MAX_PLANT_TERMS` terms, before a tuning search starts.
+
+    The stability gate of every candidate tests a pseudo-polynomial of the plant's degree plus
+    the controller's, in w = s^q with q the orders' common step: ``1/(s+1)^1000`` cost 2.5 s
+    per candidate and no candidate was ever decided.
+    """
+    num, den = G.num, G.den  # type: ignore[attr-defined]
+    degree = max(float(num.degree), float(den.degree))
+    terms = len(num.terms) + len(den.terms)
+    if degree > MAX_PLANT_DEGREE or terms > MAX_PLANT_TERMS:
+        raise ResourceLimitError(
+            f"the plant has degree {degree:g} and {terms} terms; every candidate's stability "
+            f"test grows with both (1/(s+1)^1000: 2.5 s per candidate, none decided); the "
+            f"limits are degree {MAX_PLANT_DEGREE} and {MAX_PLANT_TERMS} terms "
+            "(fracctl.limits.MAX_PLANT_DEGREE, MAX_PLANT_TERMS)"
+        )
+
+
+def check_response_samples(n: int, what: str = "timepts") -> int:
+    """Refuse a convolution-quadrature response of ``n`` samples whose memory estimate
+    (:data:`RESPONSE_BYTES_PER_POINT` per point of its FFT circle of m >= 2 n points) exceeds
+    :data:`MAX_RESPONSE_BYTES`; return ``n``."""
+    m = 1 << max(int(math.ceil(math.log2(2 * max(n, 1)))), 4)
+    need = RESPONSE_BYTES_PER_POINT * m
+    if need > MAX_RESPONSE_BYTES:
+        raise ResourceLimitError(
+            f"{what}: a time response of {n} samples needs about {need / 2**30:.3g} GiB "
+            f"(an FFT circle of {m} points, {RESPONSE_BYTES_PER_POINT} bytes each); the limit "
+            f"is {MAX_RESPONSE_BYTES / 2**30:g} GiB (fracctl.limits.MAX_RESPONSE_BYTES): use "
+            "fewer samples or a shorter horizon"
         )
     return n

@@ -15,6 +15,7 @@ import numpy as np
 
 from .._validate import finite_array
 from ..errors import ConfigError
+from ..limits import check_response_samples
 
 __all__ = ["DEFAULT_ORDER", "cq_weights", "lagrange", "response_samples", "forced_samples"]
 
@@ -22,7 +23,6 @@ __all__ = ["DEFAULT_ORDER", "cq_weights", "lagrange", "response_samples", "force
 DEFAULT_ORDER = 4
 #: Samples of a time vector built from a final time.
 DEFAULT_NUM = 2000
-_MAX_SAMPLES = 50_000_000
 
 
 def _delta(zeta: np.ndarray, order: int) -> np.ndarray:
@@ -69,7 +69,9 @@ def cq_weights(
     if denominator is not None:
         reduced = _without_integrator(denominator)
         for _ in range(200):
-            if _winding(reduced(_delta(np.exp(log_test + theta), p) / h)) == 0:
+            with np.errstate(all="ignore"):
+                test = reduced(_delta(np.exp(log_test + theta), p) / h)
+            if _winding(test) == 0:
                 break
             log_test -= 2.0 / n
     log_rho = log_rho0 + min(log_test, 0.0) if denominator is not None else log_rho0
@@ -82,8 +84,16 @@ def cq_weights(
             "the transfer function is not finite on the quadrature contour (a pole on the "
             "imaginary axis other than s = 0, or an improper G)"
         )
-    coef = np.fft.fft(values)[:n] / m
-    return (coef * np.exp(-log_rho * np.arange(n))).real
+    with np.errstate(all="ignore"):
+        coef = np.fft.fft(values)[:n] / m
+        out = (coef * np.exp(-log_rho * np.arange(n))).real
+    if not np.all(np.isfinite(out)):
+        raise ConfigError(
+            f"the quadrature weights overflow on the step h = {h:g} s (|K| up to "
+            f"{float(np.max(np.abs(values))):.3g} on the contour): use a shorter horizon or "
+            "scale the transfer function"
+        )
+    return out
 
 
 def _without_integrator(p: Any) -> Any:
@@ -95,6 +105,11 @@ def _without_integrator(p: Any) -> Any:
 
 
 def _winding(values: np.ndarray) -> int:
+    if not np.all(np.isfinite(values)):
+        raise ConfigError(
+            "the denominator of the transfer function is not finite on the quadrature contour "
+            "(its coefficients or orders overflow, e.g. 1e308 or s^1e308): scale it"
+        )
     phase = np.unwrap(np.angle(np.append(values, values[:1])))
     return int(round((phase[-1] - phase[0]) / (2 * np.pi)))
 
@@ -118,13 +133,11 @@ def _time_grid(timepts: Any, num: Any, horizon: float) -> np.ndarray:
         n = DEFAULT_NUM if num is None else num
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
             raise ConfigError(f"timepts_num must be an integer >= 2; got {n!r}")
-        if n > _MAX_SAMPLES:
-            raise ConfigError(f"timepts_num must be <= {_MAX_SAMPLES}; got {n}")
+        check_response_samples(int(n), f"timepts_num = {n}")
         return np.linspace(0.0, float(t), int(n))
     if t.ndim != 1 or t.size < 2:
         raise ConfigError("timepts must be a final time or a 1-D array of >= 2 times")
-    if t.size > _MAX_SAMPLES:
-        raise ConfigError(f"timepts must have <= {_MAX_SAMPLES} samples; got {t.size}")
+    check_response_samples(t.size, f"timepts of {t.size} samples")
     d = np.diff(t)
     if np.any(d <= 0) or np.ptp(d) > 1e-6 * d.mean():
         raise ConfigError(
@@ -135,7 +148,13 @@ def _time_grid(timepts: Any, num: Any, horizon: float) -> np.ndarray:
 
 
 def _horizon(G: Any) -> float:
-    lo, _ = G.undelayed()._corner_range() if hasattr(G, "undelayed") else (0.1, 10.0)
+    try:
+        lo, _ = G.undelayed()._corner_range() if hasattr(G, "undelayed") else (0.1, 10.0)
+    except (OverflowError, ValueError, ZeroDivisionError):
+        raise ConfigError(
+            f"the corner frequencies of {G} overflow (coefficients or orders near 1e308); "
+            "give timepts, or scale the transfer function"
+        ) from None
     return float(min(max(20.0 / lo, 1e-3), 1e6)) + getattr(G, "delay", 0.0)
 
 
@@ -208,9 +227,21 @@ def response_samples(G: Any, kind: str, t: np.ndarray, order: int) -> np.ndarray
     h = float(t[1] - t[0])
     n = t.size
     if getattr(G, "is_delayed_loop", False):
-        return G.time_response(kind, n, h, order)
+        return _finite(G.time_response(kind, n, h, order), G, t)
     y0 = _undelayed_response(G, kind, n, h, order)
-    return _shift(y0, h, G.delay) if G.delay else y0
+    return _finite(_shift(y0, h, G.delay) if G.delay else y0, G, t)
+
+
+def _finite(y: np.ndarray, G: Any, t: np.ndarray) -> np.ndarray:
+    """``y``, or ConfigError when a sample is not finite (never NaN samples silently)."""
+    if not np.all(np.isfinite(y)):
+        bad = int(np.flatnonzero(~np.isfinite(y))[0])
+        raise ConfigError(
+            f"the time response of {G} is not finite from t = {t[bad]:g} s (sample {bad} of "
+            f"{t.size}; step {t[1] - t[0]:g} s): the horizon {t[-1]:g} s is beyond what "
+            "double precision holds for this system; use a shorter one"
+        )
+    return y
 
 
 def forced_samples(G: Any, t: np.ndarray, u: np.ndarray, p: int) -> np.ndarray:
@@ -233,4 +264,4 @@ def forced_samples(G: Any, t: np.ndarray, u: np.ndarray, p: int) -> np.ndarray:
             y0 = y0 + _convolve(_undelayed_weights(G, "impulse", n, h, p), r)
             y0 = y0 + G.undelayed().high_frequency_gain() * r
         y = _shift(y0, h, G.delay) if G.delay else y0
-    return y
+    return _finite(y, G, t)

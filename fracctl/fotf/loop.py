@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..limits import check_response_samples
 from ..polynomial import FOPolynomial
 from .cq import _shift, _undelayed_response, cq_weights, forced_samples, lagrange
 from .frequency import FrequencyResponse, NyquistData, omega_grid, to_frd
@@ -308,7 +309,12 @@ class FeedbackLoop:
         big = self.loop_delay
         m = max(int(math.ceil(big / h - 1e-9)), 1)
         hi = big / m
-        return hi, m, int(math.ceil((n - 1) * h / hi - 1e-9)) + 1
+        ni = (n - 1) * h / hi + 1
+        if ni > 2**62:
+            check_response_samples(2**62, f"the loop's internal grid (step L = {hi:g} s)")
+        ni = int(math.ceil(ni - 1e-9))
+        check_response_samples(ni, f"the loop's internal grid of step L/{m} = {hi:g} s")
+        return hi, m, ni
 
     def time_response(self, kind: str, n: int, h: float, order: int) -> np.ndarray:
         """Step (``kind="step"``) or impulse response at ``k h``, k < n (module docstring)."""

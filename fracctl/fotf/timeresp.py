@@ -118,7 +118,13 @@ def forced_response(sysdata: Any, timepts: Any, inputs: Any = 0.0, *,
     """
     G = _as_system(sysdata)
     t = _time_grid(timepts, None, 0.0)
-    u = np.broadcast_to(finite_array("inputs", inputs), t.shape).astype(float)
+    u = np.asarray(finite_array("inputs", inputs), dtype=float)
+    if u.ndim == 2 and u.shape[0] == 1:  # python-control's (ninputs, ntimes) of a SISO system
+        u = u[0]
+    if u.ndim > 1 or u.size not in (1, t.size):
+        raise ConfigError(f"inputs must be one number or one value per time ({t.size}); got "
+                          f"shape {u.shape}")
+    u = np.broadcast_to(u.reshape(-1), t.shape).astype(float)
     p = _check_order(order)
     y = forced_samples(G, t, u, p)
     return _response(G, t, y, u.copy(), "Forced response", plot_inputs=True)

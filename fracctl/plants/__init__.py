@@ -137,7 +137,10 @@ def _is_lti_file(path: Path) -> bool:
         return False
     import tomllib
 
+    from ..errors import FracctlError
+    from ..io import read_text
+
     try:
-        return "plant" in tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError):
+        return "plant" in tomllib.loads(read_text(path, "plant file"))
+    except (FracctlError, tomllib.TOMLDecodeError, RecursionError):
         return False

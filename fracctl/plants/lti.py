@@ -46,6 +46,7 @@ def as_transfer_function(plant: Any) -> Any:
     FOTransferFunction or a python-control system; ConfigError if improper."""
     from ..fotf import as_fotf
     from ..fotf.parse import parse_tf
+    from ..limits import check_plant_size
 
     G = parse_tf(plant) if isinstance(plant, str) else as_fotf(plant)
     if not G.is_proper:
@@ -53,6 +54,7 @@ def as_transfer_function(plant: Any) -> Any:
                           f"got {G} (deg N = {G.num.degree:g} > deg D = {G.den.degree:g})")
     if G.num.is_zero:
         raise ConfigError("the plant must not be 0")
+    check_plant_size(G)
     return G
 
 
@@ -403,13 +405,17 @@ def _toml_str(text: str) -> str:
 
 def load_lti(path: str | os.PathLike, *, uncertainty: Any = None) -> LTIPlant:
     """Read the TOML file :meth:`LTIPlant.write` writes (``[plant]`` with ``transfer_function``)."""
+    from ..io import read_text
+
     p = Path(path)
+    text = read_text(p, "plant file")
     try:
-        data = tomllib.loads(p.read_text())
-    except OSError as exc:
-        raise ConfigError(f"cannot read plant file {os.fspath(p)!r}: {exc.strerror}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParseError(f"plant file {os.fspath(p)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ParseError(f"plant file {os.fspath(p)!r} nests arrays or tables too deeply "
+                         "to read") from None
     plant = data.get("plant")
     if not isinstance(plant, dict) or "transfer_function" not in plant:
         raise ConfigError(f"{os.fspath(p)!r} has no [plant] table with transfer_function")

@@ -400,7 +400,11 @@ class LTIPlant:
 
 
 def _toml_str(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """``text`` as a TOML basic string: quotes, backslashes and every control character
+    escaped (a newline in a plant's name made the run's own tuned.toml invalid)."""
+    import json
+
+    return json.dumps(str(text), ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
 def load_lti(path: str | os.PathLike, *, uncertainty: Any = None) -> LTIPlant:

@@ -7,7 +7,8 @@ Each sub-command lives in its own module under :mod:`fracctl.commands` and provi
 * ``run(args) -> int``: the work, returning the exit code.
 
 Exit codes: 0 success, 1 a negative answer (not stable, nothing feasible), 2 bad input or
-configuration, 3 a run that failed (diverged, worker lost beyond retries), 130 interrupted.
+configuration, 3 a run that failed (diverged, worker lost beyond retries), 130 interrupted
+(Ctrl-C), 143 terminated (SIGTERM).
 A :class:`~fracctl.errors.FracctlError` is printed as one line on stderr, never a traceback.
 """
 
@@ -84,9 +85,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return code
     except FracctlError as err:
         return _fail(args, str(err), err.exit_code)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         hint = getattr(args, "_resume_hint", None)
-        return _fail(args, "interrupted" + (f"; continue with: {hint}" if hint else ""), 130)
+        what, code = getattr(stop, "what", "interrupted"), getattr(stop, "exit_code", 130)
+        return _fail(args, what + (f"; continue with: {hint}" if hint else ""), code)
     except BrokenPipeError:
         # the reader went away (e.g. `fracctl stability ... | head`): not an error of ours
         _silence_stdout()
@@ -102,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 def _fail(args: argparse.Namespace, message: str, code: int) -> int:
     """Print ``fracctl CMD: error: message`` as one line on stderr; return ``code``."""
     text = " ".join(message.split())
-    label = "" if code == 130 else "error: "
+    label = "" if code in (130, 143) else "error: "
     try:
         print(f"fracctl {args.command}: {label}{text}", file=sys.stderr)
     except OSError:

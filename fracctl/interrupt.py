@@ -8,6 +8,8 @@ again.  The subclass matters as well: CPython marks the process as killed by Ctr
 ``KeyboardInterrupt`` leaves code run by ``exec()`` of a string (as imports of some packages do),
 even if the exception is caught later, and then ends the process by SIGINT instead of with the
 exit code the command returned (130); a subclass of ``KeyboardInterrupt`` is not marked.
+SIGTERM (``kill PID``, a batch system's stop) is handled the same way: the run stops cleanly
+(its staging directories removed, its history saved) and the command exits 143 with one line.
 """
 
 from __future__ import annotations
@@ -17,39 +19,56 @@ import signal
 import threading
 from collections.abc import Iterator
 
-__all__ = ["Interrupted", "handling", "checkpoint", "requested"]
+__all__ = ["Interrupted", "handling", "checkpoint", "requested", "SIGNALS"]
 
 _pending = threading.Event()
 
 
+_signum = [int(signal.SIGINT)]
+#: the signals :func:`handling` turns into :class:`Interrupted`
+SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 class Interrupted(KeyboardInterrupt):
-    """Ctrl-C (SIGINT) during a command: a ``KeyboardInterrupt``, caught as one."""
+    """Ctrl-C (SIGINT) or SIGTERM during a command: a ``KeyboardInterrupt``, caught as one.
+
+    ``signum`` is the signal, ``exit_code`` the command's exit code 128 + signum (130 for
+    Ctrl-C, 143 for SIGTERM) and ``what`` says which ("interrupted", "terminated").
+    """
+
+    def __init__(self, signum: int = signal.SIGINT) -> None:
+        super().__init__()
+        self.signum = int(signum)
+        self.exit_code = 128 + self.signum
+        self.what = "terminated (SIGTERM)" if self.signum == signal.SIGTERM else "interrupted"
 
 
 def _on_sigint(signum: int, frame: object) -> None:
+    _signum[0] = signum
     _pending.set()
-    raise Interrupted
+    raise Interrupted(signum)
 
 
 @contextlib.contextmanager
 def handling() -> Iterator[None]:
-    """SIGINT raises :class:`Interrupted` (and is remembered for :func:`checkpoint`) inside
-    the block; the previous handler is restored and the request cleared when it ends.
+    """SIGINT and SIGTERM raise :class:`Interrupted` (remembered for :func:`checkpoint`)
+    inside the block; the previous handler is restored and the request cleared when it ends.
 
     Outside the main thread, or where SIGINT is ignored (a background job of a shell), the
     block runs with the signal handling as it is.
     """
     main = threading.current_thread() is threading.main_thread()
-    previous = signal.getsignal(signal.SIGINT) if main else None
-    install = main and previous not in (signal.SIG_IGN, None)  # None: set outside Python
+    previous = {sig: signal.getsignal(sig) for sig in SIGNALS} if main else {}
+    # None: set outside Python; SIG_IGN: a background job of a shell (nohup for SIGTERM)
+    installed = [sig for sig, old in previous.items() if old not in (signal.SIG_IGN, None)]
     _pending.clear()
-    if install:
-        signal.signal(signal.SIGINT, _on_sigint)
+    for sig in installed:
+        signal.signal(sig, _on_sigint)
     try:
         yield
     finally:
-        if install:
-            signal.signal(signal.SIGINT, previous)
+        for sig in installed:
+            signal.signal(sig, previous[sig])
         _pending.clear()
 
 
@@ -62,4 +81,4 @@ def checkpoint() -> None:
     """Raise :class:`Interrupted` if Ctrl-C was pressed and the run is still going (its first
     exception was swallowed somewhere)."""
     if _pending.is_set():
-        raise Interrupted
+        raise Interrupted(_signum[0])

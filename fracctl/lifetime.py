@@ -3,7 +3,8 @@
 :func:`die_with` is called first thing in a forked or spawned child (a pool worker of
 :mod:`fracctl.execution`, the figure worker of :mod:`fracctl.figure_worker` and the copies
 :func:`fracctl.plotting.save_figures` forks): the child exits as soon as its parent is gone,
-even when the parent was killed with SIGKILL and could not shut its children down.
+even when the parent was killed with SIGKILL and could not shut its children down; SIGTERM
+ends it at once (the default action, restored).
 """
 
 from __future__ import annotations
@@ -30,6 +31,11 @@ def die_with(parent: int, period: float = 0.5, *, group: bool = False) -> None:
         Kill this process's whole process group (this process leads it, with the children
         it forked) instead of exiting alone.
     """
+
+    # SIGTERM ends a child at once: the parent's handler (fracctl.interrupt), inherited
+    # through fork, would raise Interrupted in it instead
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
     def gone() -> None:  # pragma: no cover - in children
         if group:

@@ -578,6 +578,49 @@ def _publish(staging: Path, out: Path, files: Sequence[str], fmt: str) -> None:
         os.replace(staging / name, out / name)
 
 
+def clean_stale_staging(out: Path) -> list[Path]:
+    """Remove the staging directories ``.NAME.PID.XXXX.partial`` beside ``out`` that a killed
+    run (SIGKILL, a power cut: 27-37 MB each) left behind; return them.
+
+    Only a directory of this user (not a link) whose name has that exact form and whose
+    process PID is gone is removed: a run still writing is never touched (a reused PID keeps
+    its directory until that process ends too).
+    """
+    removed = []
+    try:
+        entries = list(os.scandir(out.parent))
+    except OSError:
+        return removed
+    prefix = f".{out.name}."
+    for entry in entries:
+        name = entry.name
+        if not (name.startswith(prefix) and name.endswith(".partial")):
+            continue
+        pid_text = name[len(prefix):-len(".partial")].partition(".")[0]
+        try:
+            pid = int(pid_text)
+            if not entry.is_dir(follow_symlinks=False) or \
+                    entry.stat(follow_symlinks=False).st_uid != os.getuid():
+                continue
+        except (ValueError, OSError):
+            continue
+        if pid <= 0 or pid == os.getpid() or _alive(pid):
+            continue
+        shutil.rmtree(entry.path, ignore_errors=True)
+        removed.append(Path(entry.path))
+    return removed
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process: alive
+        return True
+    return True
+
+
 def write_run(
     result: Any,
     out_dir: str | os.PathLike,
@@ -615,7 +658,9 @@ def write_run(
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out must be a directory; {os.fspath(out)!r} is a file")
     out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    clean_stale_staging(out)
+    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.", suffix=".partial",
+                                    dir=out.parent))
     try:
         umask = os.umask(0)
         os.umask(umask)

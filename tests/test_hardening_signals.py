@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from _hardening import ROOT, Case, alive, assert_clean, default_sigint, params
 
-from fracctl.report import clean_stale_staging
+from fracctl.fjedr._report import clean_stale_staging
 
 SIM = ("simulate", "paper-sim2")
 TUNE = ("tune", "--budget", "400", "--workers", "2", "--no-figures", "--no-progress",

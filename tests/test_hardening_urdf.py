@@ -12,7 +12,7 @@ import os
 import pytest
 from _hardening import Case, assert_clean, params
 
-from fracctl.urdf import from_urdf
+from fracctl.fjedr import from_urdf
 
 LINK = ('<link name="{n}"><inertial><mass value="{m}"/><inertia ixx="{i}" ixy="0" ixz="0" '
         'iyy="{i}" iyz="0" izz="{i}"/></inertial></link>')
@@ -114,7 +114,7 @@ def test_case(case, tmp_path):
 
 
 def test_a_chain_at_the_joint_limit_still_builds(tmp_path):
-    from fracctl.limits import MAX_URDF_JOINTS
+    from fracctl._support.limits import MAX_URDF_JOINTS
 
     (tmp_path / "r.urdf").write_text(chain(MAX_URDF_JOINTS))
     arm = from_urdf(tmp_path / "r.urdf", joints=["j0", "j1"], tip="l2")

@@ -18,7 +18,7 @@ import uuid
 from collections.abc import Iterator, Sequence
 from typing import Any
 
-from .. import _validate as v
+from .._support import validate as v
 from ..errors import ConfigError, ExecutorError
 from ._handshake import probe_scheduler
 from .base import Executor, check_workers, lost_records

@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import finite_array
+from .._support.limits import check_response_samples
+from .._support.validate import finite_array
 from ..errors import ConfigError
-from ..limits import check_response_samples
 
 __all__ = ["DEFAULT_ORDER", "cq_weights", "lagrange", "response_samples", "forced_samples"]
 

@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from .._support.limits import check_response_samples
 from ..errors import ConfigError
-from ..limits import check_response_samples
 from ..polynomial import FOPolynomial
 from .cq import _shift, _undelayed_response, cq_weights, forced_samples, lagrange
 from .frequency import FrequencyResponse, NyquistData, omega_grid, to_frd

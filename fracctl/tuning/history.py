@@ -15,9 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .._support.io import append_jsonl, read_jsonl, to_jsonable
+from .._support.records import JsonRecord
 from ..errors import ConfigError
-from ..io import append_jsonl, read_jsonl, to_jsonable
-from ..records import JsonRecord
 from .objective import TIER_FAILED, TIER_INFEASIBLE, TIER_REJECTED
 
 __all__ = ["History", "HISTORY_NAME", "EvalRecord", "read_header", "check_record",
@@ -107,7 +107,7 @@ class History:
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            from ..io import write_error
+            from .._support.io import write_error
 
             raise write_error(self.path, exc) from None
         self._lock = run_lock(self.path.parent)
@@ -152,7 +152,7 @@ class History:
             # cut the torn line so that appends start on a fresh line
             text = self.path.read_text(encoding="utf-8")
             keep = text.splitlines(keepends=True)[: self.torn_line - 1]
-            from ..io import write_text
+            from .._support.io import write_text
 
             write_text(self.path, "".join(keep))
 

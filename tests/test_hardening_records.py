@@ -103,7 +103,36 @@ def _locked(res, tmp):
     return None if "locked" in res.err else f"not refused as locked: {res.err!r}"
 
 
+def _deep_history(tmp):
+    _run(tmp, *BASE, "--out", "{tmp}/d")
+    with open(tmp / "d" / "history.jsonl", "a") as fh:
+        fh.write('{"type": "eval", "key": ' + "[" * 100_000 + "]" * 100_000 + "}\n")
+        fh.write('{"type": "eval"}\n')
+
+
+def _deep_tuning_json(tmp):
+    _run(tmp, *BASE, "--out", "{tmp}/d")
+    (tmp / "d" / "tuning.json").write_text("[" * 100_000 + "]" * 100_000)
+
+
+def _zero_tuning_json(tmp):
+    _run(tmp, *BASE, "--out", "{tmp}/d")
+    (tmp / "d" / "tuning.json").unlink()
+    (tmp / "d" / "tuning.json").symlink_to("/dev/zero")
+
+
+def _deep_study(tmp):
+    (tmp / "r").mkdir()
+    (tmp / "r" / "study.json").write_text("[" * 100_000 + "]" * 100_000)
+
+
 CASES = [
+    Case("resume-deep-json-line", RESUME, setup=_deep_history),
+    Case("resume-deep-tuning-json", RESUME, setup=_deep_tuning_json, codes=(0, 1)),
+    Case("resume-tuning-json-dev-zero", RESUME, setup=_zero_tuning_json, codes=(0, 1),
+         max_s=30.0),
+    Case("robust-resume-deep-study-json", ("robust", "--resume", "{tmp}/r", "--no-figures",
+                                           "--no-progress")),
     Case("resume-status-weird", RESUME, setup=_set(status="weird")),
     Case("resume-cost-abc", RESUME, setup=_set(cost="abc")),
     Case("resume-feasible-cost-1e300", RESUME, setup=_set(status="feasible", cost=-1e300)),

@@ -98,6 +98,11 @@ CASES = API + [
     Case("erd-star", api=_api("example-robot-data:*")),
     Case("erd-double-star", api=_api("example-robot-data:a**b")),
     Case("erd-slash", api=_api("example-robot-data:ur_description/urdf/ur5_robot")),
+    Case("cli-nul-in-path", ("check", "{tmp}/sc.toml", "--no-plot"), setup=_file(
+        'base = "ur5-ts"\n[robot.urdf]\npath = "r\\u0000.urdf"\njoints = ["a"]\n', "sc.toml"),
+        max_s=5.0),
+    Case("cli-latin1-urdf", (*CHECK, "robot.urdf.path={tmp}/r.urdf"),
+         setup=_file(b'<robot name="caf\xe9"/>'), max_s=5.0),
     Case("cli-dev-zero", (*CHECK, "robot.urdf.path=/dev/zero"), max_s=5.0),
     Case("cli-fifo", (*CHECK, "robot.urdf.path={tmp}/r.urdf"), setup=_fifo, max_s=5.0,
          timeout=30),

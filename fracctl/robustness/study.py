@@ -219,6 +219,9 @@ def _load_manifest(out: Path) -> dict[str, Any]:
         old = json.loads(read_text(path, STUDY_FILE))
     except ValueError as exc:
         raise ConfigError(f"--resume {out}: {STUDY_FILE} is not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ConfigError(f"--resume {out}: {STUDY_FILE} nests too deeply to be a study "
+                          "manifest") from None
     samples = old.get("samples") if isinstance(old, dict) else None
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0 \
             or not isinstance(old.get("model", {}), dict):

@@ -463,10 +463,13 @@ def _check_no_shrink(directory: Path | None, budget: int) -> None:
     result would be replaced by the best of fewer candidates."""
     if directory is None or not (directory / "tuning.json").is_file():
         return
-    try:
-        done = json.loads((directory / "tuning.json").read_text(encoding="utf-8"))
+    from .._support.io import read_text
+    from ..errors import FracctlError
+
+    try:  # size-limited: tuning.json may be a link to /dev/zero, or nest 10^5 deep
+        done = json.loads(read_text(directory / "tuning.json", "tuning.json"))
         previous = done["settings"]["budget"]
-    except (OSError, ValueError, KeyError, TypeError):
+    except (FracctlError, ValueError, KeyError, TypeError, RecursionError):
         return  # no finished settings to protect (a partial or damaged file)
     if isinstance(previous, int) and not isinstance(previous, bool) and budget < previous:
         raise ConfigError(

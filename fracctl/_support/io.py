@@ -264,21 +264,18 @@ def read_jsonl(
     target = Path(path)
     if not target.exists():
         return []
+    out: list[Any] = []
     try:
         with _open_input(target) as fh:
-            data = fh.read(MAX_JSONL_BYTES + 1)
+            lines = list(_raw_lines(fh, target, MAX_JSONL_BYTES))
     except OSError as exc:
         raise ValueError(f"{target}: cannot read: {exc.strerror or exc}") from None
-    if len(data) > MAX_JSONL_BYTES:
-        raise ValueError(f"{target} is larger than the limit of {MAX_JSONL_BYTES} bytes "
-                         f"({MAX_JSONL_BYTES / 2**30:g} GiB, fracctl.limits.MAX_JSONL_BYTES)")
-    try:
-        lines = data.decode("utf-8").splitlines()
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{target}: byte {exc.start} is not UTF-8 text") from None
-    del data
-    out = []
-    for i, line in enumerate(lines):
+    for i, raw in enumerate(lines):
+        try:
+            line = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{target}: line {i + 1}, byte {exc.start} is not UTF-8 "
+                             "text") from None
         if not line.strip():
             continue
         try:
@@ -291,5 +288,29 @@ def read_jsonl(
                     on_torn(i + 1)
                 break
             raise ValueError(f"{target}: line {i + 1} is not valid JSON ({exc.msg})") from exc
+        lines[i] = b""  # keep one copy of the file: its records
         out.append((i + 1, value) if numbered else value)
     return out
+
+
+#: longest line of a JSON-lines file read back (a record is about 1 kB)
+MAX_LINE_BYTES = 16 * 2**20
+
+
+def _raw_lines(fh: Any, target: Path, limit: int) -> Iterator[bytes]:
+    """The lines of ``fh`` (bytes, without their newline), at most ``limit`` bytes in all
+    and :data:`MAX_LINE_BYTES` per line (a file with no newline, e.g. /dev/zero, is refused at
+    that length); ValueError beyond either."""
+    total = 0
+    while True:
+        raw = fh.readline(MAX_LINE_BYTES + 1)
+        if not raw:
+            return
+        total += len(raw)
+        if total > limit:
+            raise ValueError(f"{target} is larger than the limit of {limit} bytes "
+                             f"({limit / 2**30:g} GiB, fracctl.limits.MAX_JSONL_BYTES)")
+        if len(raw) > MAX_LINE_BYTES:
+            raise ValueError(f"{target} has a line longer than {MAX_LINE_BYTES} bytes "
+                             "(fracctl.io.MAX_LINE_BYTES): not a JSON-lines log")
+        yield raw.rstrip(b"\r\n")

@@ -17,6 +17,8 @@ Data flow (each arrow is one public function taking frozen objects or arrays)::
 
 Public names are imported lazily (``import fracctl`` does not load CasADi); ``simulate``,
 ``tune`` and ``robust`` live in :mod:`fracctl.simulation`, :mod:`.tuning`, :mod:`.robustness`.
+``fracctl.identify`` is the package :mod:`fracctl.identify` and is callable as its function:
+``fracctl.identify(t, u, y, model="fo1")`` -> IdentificationResult.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ _EXPORTS: dict[str, str] = {
     "TuningResult": "tuning",
     "robust": "robustness",
     "RobustResult": "robustness",
+    "IdentificationResult": "identify",
 }
 
 _SUBMODULES = (
@@ -62,6 +65,7 @@ _SUBMODULES = (
     "execution",
     "tuning",
     "robustness",
+    "identify",
     "plotting",
     "report",
     "io",

@@ -28,7 +28,7 @@ from typing import Any
 from ._api import DEFAULT_TEMPLATES, ConvergenceWarning, identify
 from ._data import IdentificationData, prepare, read_table
 from ._frequency import identify_frequency
-from ._result import IdentificationResult
+from ._result import IdentificationResult, fitted_uncertainty
 from ._templates import Template, template
 
 __all__ = [
@@ -36,6 +36,7 @@ __all__ = [
     "identify_frequency",
 
     "IdentificationResult",
+    "fitted_uncertainty",
     "IdentificationData",
     "ConvergenceWarning",
     "DEFAULT_TEMPLATES",

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["IdentificationResult", "MODEL_FILE", "RESULT_FILE"]
+__all__ = ["IdentificationResult", "MODEL_FILE", "RESULT_FILE", "fitted_uncertainty"]
 
 #: File names of a run (DESIGN.md: fixed).
 RESULT_FILE = "identification.json"
@@ -171,3 +171,34 @@ def summary_markdown(r: IdentificationResult, figures: dict[str, str]) -> str:
     for name, file in figures.items():
         lines += ["", f"![{name}]({file})"]
     return "\n".join(lines) + "\n"
+
+
+def fitted_uncertainty(path: str | os.PathLike | None) -> str:
+    """The ``[uncertainty] spec`` of a model.toml written by ``fracctl identify``: what
+    ``fracctl tune --plant DIR/model.toml --plant-uncertainty from-fit`` designs for.
+
+    Raises
+    ------
+    ConfigError
+        No plant file, or one without that table (not written by identify, or a fit whose
+        intervals were unbounded).
+    """
+    import tomllib
+
+    from ..errors import ConfigError
+    from ..io import read_text
+
+    if path is None or not str(path).endswith(".toml") or not Path(path).is_file():
+        raise ConfigError("--plant-uncertainty from-fit needs --plant DIR/model.toml, the "
+                          f"model file of fracctl identify; got --plant {path!r}")
+    try:
+        data = tomllib.loads(read_text(path, "plant file"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"plant file {os.fspath(path)!r} is not valid TOML: {exc}") from None
+    spec = data.get("uncertainty", {}).get("spec") if isinstance(
+        data.get("uncertainty"), dict) else None
+    if not isinstance(spec, str):
+        raise ConfigError(f"{os.fspath(path)!r} has no [uncertainty] spec: it was not written "
+                          "by fracctl identify, or the fit left an interval unbounded; give "
+                          "--plant-uncertainty coefficients=PCT,orders=PCT,delay=LO:HI")
+    return spec

@@ -39,7 +39,8 @@ def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
                    help="band-limit the derivative at W rad/s (makes peak |u| finite)")
     g.add_argument("--plant-uncertainty", metavar="SPEC", default=None,
                    help="robust design over the plant's uncertainty, e.g. "
-                        "'coefficients=10,orders=2,delay=0.1:0.3' (percent; delay range in s)")
+                        "'coefficients=10,orders=2,delay=0.1:0.3' (percent; delay range in s), "
+                        "or from-fit: the 95 %% box of a model.toml of fracctl identify")
 
 
 def is_plant_run(args: argparse.Namespace) -> bool:
@@ -82,7 +83,12 @@ def _plant(args: argparse.Namespace, header: dict | None) -> Any:
         ctrl = {**ctrl, "form": check_form(args.controller)}
     if args.filter is not None:
         ctrl["omega_f"] = args.filter
-    uncertainty = parse_uncertainty(args.plant_uncertainty)
+    spec = args.plant_uncertainty
+    if spec is not None and spec.strip() == "from-fit":
+        from ..identify import fitted_uncertainty
+
+        spec = fitted_uncertainty(args.plant)
+    uncertainty = parse_uncertainty(spec)
     if uncertainty is None and args.plant is None:  # resume: the history's uncertainty
         uncertainty = base.lti_uncertainty
     return LTIPlant(base.G, ctrl, name=base.name, uncertainty=uncertainty,

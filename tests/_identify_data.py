@@ -60,37 +60,31 @@ def prbs(n: int, period: int, seed: int) -> np.ndarray:
 
 
 def heat_rod(n: int = 1000, dt: float = 1.0, quantum: float = 0.3, seed: int = 0,
-             power: float = 40.0):
-    """A heater step test: times, heater power [%], sensor temperature [degC] (quantised)."""
-    m = 40
-    L = 1.0
-    dx = L / m
-    kappa = 2e-4  # thermal diffusivity over the rod's length squared [1/s] (slow rod)
-    loss = 2e-4
-    x = np.zeros(m)
-    sensor = m // 4
-    t = np.arange(n) * dt
-    u = np.where(t >= 10.0, power, 0.0)
-    y = np.empty(n)
-    sub = 20
+             rise: float = 30.0, sensor: float = 0.25):
+    """A heater step test that no template contains: a rod (the heat equation, 40 cells,
+    implicit Euler in 20 sub-steps a sample) with heat loss along it, heated at one end from
+    t = 10 s, read at the relative depth ``sensor``; the rise scaled to ``rise`` degC at the
+    end, 0.05 degC sensor noise, quantised to ``quantum`` like a laboratory thermometer.
+    Returns times [s], heater power [%] and temperature [degC]."""
+    m, sub = 40, 20
+    dx = 1.0 / m
+    kappa, loss = 1.0 / 600.0, 1.0 / 400.0  # diffusion over the rod, loss [1/s]
+    lap = -2.0 * np.eye(m) + np.eye(m, k=1) + np.eye(m, k=-1)
+    lap[0, 0] = lap[-1, -1] = -1.0  # insulated ends; the heater's flux enters cell 0
     h = dt / sub
-    lap = np.zeros((m, m))
-    for i in range(m):
-        lap[i, i] = -2.0
-        if i > 0:
-            lap[i, i - 1] = 1.0
-        if i < m - 1:
-            lap[i, i + 1] = 1.0
-    lap[0, 0] = -1.0
-    lap[-1, -1] = -1.0
-    A = kappa / dx**2 * lap - loss * np.eye(m)
-    step = np.linalg.inv(np.eye(m) - h * A)
+    step = np.linalg.inv(np.eye(m) - h * (kappa / dx**2 * lap - loss * np.eye(m)))
+    t = np.arange(n) * dt
+    u = np.where(t >= 10.0, 50.0, 0.0)
+    x = np.zeros(m)
+    y = np.empty(n)
+    k_sensor = int(sensor * m)
     for k in range(n):
-        y[k] = x[sensor]
+        y[k] = x[k_sensor]
         b = np.zeros(m)
-        b[0] = 0.05 * u[k] / dx
+        b[0] = u[k] / dx
         for _ in range(sub):
             x = step @ (x + h * b)
+    y *= rise / y[-1]
     rng = np.random.default_rng(seed)
     y = 22.0 + y + 0.05 * rng.standard_normal(n)
     return t, u, quantum * np.round(y / quantum)

@@ -69,17 +69,54 @@ def _bounds(template: Any, features: dict[str, float]) -> tuple[np.ndarray, np.n
     return lo, hi
 
 
-def residual_function(template: Any, sim: Any, y: np.ndarray):
-    """``r(x) = y_model(x) - y``; a vector the model cannot take gives a large residual."""
+def residual_function(template: Any, sim: Any, y: np.ndarray, gain: int | None = None):
+    """``r(x) = y_model(x) - y``; a vector the model cannot take gives a large residual.
+
+    With ``gain`` (the index of K) ``x`` leaves K out and the residual is that of the best K
+    for the rest (variable projection: K enters linearly, or additively in ln|G|)."""
 
     def fun(x: np.ndarray) -> np.ndarray:
+        full = np.insert(x, gain, 1.0) if gain is not None else x
         try:
-            r = sim.response(template.build(x)) - y
+            r = sim.response(template.build(full))
         except FracctlError:
             return np.full(y.size, _PENALTY)
-        return r if np.all(np.isfinite(r)) else np.full(y.size, _PENALTY)
+        if not np.all(np.isfinite(r)):
+            return np.full(y.size, _PENALTY)
+        return (best_gain(sim, r, y)[1] if gain is not None else r) - y
 
     return fun
+
+
+def best_gain(sim: Any, r: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
+    """The factor K that fits ``K r`` to ``y`` best and ``K r`` (the simulator's own rule when
+    it has one: a shift of ln|G| for a frequency response)."""
+    if hasattr(sim, "solve_gain"):
+        return sim.solve_gain(r, y)
+    k = float(np.dot(r, y) / max(np.dot(r, r), 1e-300))
+    return k, k * r
+
+
+def _projects(template: Any, lo: np.ndarray, hi: np.ndarray) -> int | None:
+    k = template.gain_index
+    if k is None or "K" in template.start or np.isfinite(lo[k]) or np.isfinite(hi[k]):
+        return None
+    return k
+
+
+def jacobian(fun: Any, x: np.ndarray, f0: np.ndarray, lo: np.ndarray,
+             hi: np.ndarray) -> np.ndarray:
+    """Central-difference Jacobian of ``fun`` at ``x`` (one-sided at a bound)."""
+    J = np.empty((f0.size, x.size))
+    for j in range(x.size):
+        step = 1e-5 * max(abs(x[j]), 1e-3)
+        up, down = x.copy(), x.copy()
+        up[j] = min(x[j] + step, hi[j])
+        down[j] = max(x[j] - step, lo[j])
+        fu = fun(up) if up[j] != x[j] else f0
+        fd = fun(down) if down[j] != x[j] else f0
+        J[:, j] = (fu - fd) / (up[j] - down[j])
+    return J
 
 
 def fit_template(template: Any, sim: Any, y: np.ndarray, features: dict[str, float], *,
@@ -87,26 +124,38 @@ def fit_template(template: Any, sim: Any, y: np.ndarray, features: dict[str, flo
                  x0: np.ndarray | None = None) -> Fit:
     """Fit ``template`` to the output deviations ``y`` simulated by ``sim`` (module docstring).
 
-    ``x0`` replaces the data-driven starts (the bootstrap restarts at the optimum)."""
+    The static gain K of a built-in template is eliminated (variable projection), the solver
+    sees the other parameters only; the Jacobian of the covariance is the full one, by
+    central differences at the optimum. ``x0`` replaces the data-driven starts (the
+    bootstrap restarts at the optimum)."""
     from scipy.optimize import least_squares
 
     from ._starts import starts
 
     lo, hi = _bounds(template, features)
-    fun = residual_function(template, sim, y)
+    k = _projects(template, lo, hi)
+    fun = residual_function(template, sim, y, k)
     points = [np.clip(x0, lo, hi)] if x0 is not None else \
         starts(template, sim, y, features, lo, hi, base=base)
     budget = DEFAULT_MAX_EVALUATIONS if max_evaluations is None else int(max_evaluations)
+    keep = np.arange(lo.size) != (k if k is not None else -1)
     best, nfev = None, 0
     for p in points:
-        p = _interior(p, lo, hi)
-        res = least_squares(fun, p, bounds=(lo, hi), method="trf", x_scale="jac",
-                            max_nfev=budget, ftol=1e-10, xtol=1e-10, gtol=1e-10)
-        nfev += int(res.nfev)
+        p = _interior(p, lo, hi)[keep]
+        res = least_squares(fun, p, bounds=(lo[keep], hi[keep]), method="trf",
+                            x_scale="jac", max_nfev=budget)
+        nfev += int(res.nfev) + int(res.njev or 0) * int(keep.sum())
         if best is None or res.cost < best.cost:
             best = res
-    x, perm = template.canonical(best.x)
-    return Fit(x, best.fun, best.jac[:, perm], bool(best.status > 0), nfev, str(best.message),
+    x = best.x
+    if k is not None:
+        x = np.insert(x, k, 1.0)
+        x[k] = best_gain(sim, sim.response(template.build(x)), y)[0]
+    full = residual_function(template, sim, y)
+    f0 = full(x)
+    J = jacobian(full, x, f0, lo, hi)
+    x, perm = template.canonical(x)
+    return Fit(x, f0, J[:, perm], bool(best.status > 0), nfev + 2 * x.size, str(best.message),
                len(points))
 
 

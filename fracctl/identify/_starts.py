@@ -65,6 +65,8 @@ def starts(template: Any, sim: Any, y: np.ndarray, features: dict[str, float],
     """The ``keep`` best grid points (gain solved linearly), clipped into the bounds; the
     user's starting values replace grid values; a free template starts at its bounds' middle
     (or 1) and at the named-parameter guesses (K gain, L delay, T/a time constant)."""
+    from ._fit import best_gain
+
     if template.name not in ("fopdt", "fo1", "fo2"):
         return [_free_start(template, features, lower, upper)]
     scored = []
@@ -78,12 +80,8 @@ def starts(template: Any, sim: Any, y: np.ndarray, features: dict[str, float],
         except Exception:  # noqa: BLE001 - a candidate the model cannot take is skipped
             continue
         if "K" not in template.start:  # the gain enters linearly: y ~ (K / x[k]) r
-            if hasattr(sim, "solve_gain"):
-                factor, r = sim.solve_gain(r, y)
-            else:
-                factor = float(np.dot(r, y) / max(np.dot(r, r), 1e-300)) or 1.0
-                r = r * factor
-            x[k] *= factor
+            factor, r = best_gain(sim, r, y)
+            x[k] *= factor or 1.0
         cost = float(np.sum((r - y) ** 2))
         scored.append((cost, x))
     scored.sort(key=lambda p: p[0])

@@ -111,7 +111,7 @@ def _substitute(text: str, values: Mapping[str, float]) -> Any:
 
     def repl(m: re.Match) -> str:
         word = m.group()
-        return f"({values[word]!r})" if word in values else word
+        return f"({float(values[word])!r})" if word in values else word
 
     return parse_tf(_TOKEN.sub(repl, text))
 

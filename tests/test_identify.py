@@ -196,7 +196,7 @@ def test_outputs_and_the_chain_to_tune_plant(tmp_path):
     yn = _noisy(y, 0.01)
     csv = tmp_path / "step.csv"
     rows = [",time,u,y"] + [f"{i},{a:.17g},{b:.17g},{c:.17g}"
-                            for i, (a, b, c) in enumerate(zip(t, u, yn))]
+                            for i, (a, b, c) in enumerate(zip(t, u, yn, strict=True))]
     csv.write_text("\n".join(rows) + "\n")
     out = tmp_path / "o"
     code = main(["identify", str(csv), "--time", "time", "--input", "u", "--output", "y",

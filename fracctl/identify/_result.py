@@ -81,6 +81,35 @@ class IdentificationResult:
 
         return parse_tf(self.model)
 
+    def lti_uncertainty(self) -> Any:
+        """The fitted 95 % box as an :class:`~fracctl.plants.lti_uncertain.LTIUncertainty`
+        (what ``--plant-uncertainty from-fit`` reads); None when an interval is unbounded."""
+        if self.plant_uncertainty is None:
+            return None
+        from ..plants.lti_uncertain import LTIUncertainty
+
+        kw: dict[str, Any] = {}
+        for part in self.plant_uncertainty.split(","):
+            name, _, value = part.partition("=")
+            if name == "delay":
+                lo, hi = value.split(":")
+                kw["delay"] = (float(lo), float(hi))
+            else:
+                kw[name] = float(value) / 100.0
+        return LTIUncertainty(**kw)
+
+    def to_plant(self, controller: Any = "fopid", *, uncertain: bool = True,
+                 horizon: float | None = None, samples: int | None = None,
+                 name: str = "identified") -> Any:
+        """The model as an :class:`~fracctl.plants.lti.LTIPlant` under ``controller`` with the
+        fitted uncertainty (``uncertain=False``: nominal); ``horizon`` and ``samples`` of its
+        step responses (LTIPlant's defaults when None)."""
+        from ..plants.lti import LTIPlant
+
+        given = {k: v for k, v in (("horizon", horizon), ("samples", samples)) if v is not None}
+        return LTIPlant(self.model, controller, name=name, uncertainty=self.lti_uncertainty()
+                        if uncertain else None, **given)
+
     def to_dict(self) -> dict[str, Any]:
         """identification.json (keys fixed by DESIGN.md; arrays left out)."""
         return {

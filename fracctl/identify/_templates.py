@@ -74,8 +74,9 @@ class Template:
 
     def model_text(self, x: Sequence[float], digits: int = 7) -> str:
         """The model at ``x`` as text that :func:`fracctl.fotf.parse_tf` reads, each value
-        rounded to ``digits`` significant digits."""
-        rounded = [float(f"{v:.{digits}g}") for v in np.asarray(x, dtype=float)]
+        rounded to ``digits`` significant digits (a delay below 1 ns is 0)."""
+        rounded = [0.0 if name == "L" and abs(v) < 1e-9 else float(f"{v:.{digits}g}")
+                   for name, v in zip(self.params, np.asarray(x, dtype=float), strict=True)]
         G = self.build(rounded)
         delay = f" exp(-{G.delay!r}s)" if G.delay else ""
         return f"({G.num}){delay} / ({G.den})"

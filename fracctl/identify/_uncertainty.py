@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["covariance", "intervals", "criteria", "fit_percent", "rmse", "plant_uncertainty",
-           "bootstrap"]
+__all__ = ["covariance", "intervals", "criteria", "fit_percent", "rmse", "box",
+           "plant_uncertainty", "bootstrap"]
 
 
 def covariance(residual: np.ndarray, jac: np.ndarray) -> np.ndarray:
@@ -69,14 +69,15 @@ def fit_percent(y: np.ndarray, y_model: np.ndarray) -> float:
     return 100.0 * (1.0 - float(np.linalg.norm(y - y_model)) / ref) if ref > 0 else -math.inf
 
 
-def plant_uncertainty(template: Any, x: np.ndarray, ci: np.ndarray) -> str | None:
-    """The 95 % box as a ``--plant-uncertainty`` text: the largest relative half-width of the
-    coefficients (gain and time constants) and of the orders, in percent, and the delay's
-    interval; None when an interval is unbounded (the box would be everything).
+def box(template: Any, x: np.ndarray, ci: np.ndarray) -> dict[str, Any] | None:
+    """The 95 % box in the form of :class:`~fracctl.plants.lti_uncertain.LTIUncertainty`:
+    ``coefficients`` and ``orders`` (the largest relative half-width of the gain and time
+    constants, and of the orders, as fractions, rounded up to three significant digits of
+    a percent and kept below 99 %), ``delay`` (the delay's interval, or None). None when an
+    interval is unbounded (the box would be everything).
 
-    The spread of :class:`~fracctl.plants.lti_uncertain.LTIUncertainty` is one percentage
-    for every coefficient and one for every order, so the box is the smallest of that form
-    that holds every parameter's interval.
+    The spread of ``LTIUncertainty`` is one fraction for every coefficient and one for every
+    order, so the box is the smallest of that form that holds every parameter's interval.
     """
     coef, orders, delay = 0.0, 0.0, None
     for i, name in enumerate(template.params):
@@ -91,9 +92,18 @@ def plant_uncertainty(template: Any, x: np.ndarray, ci: np.ndarray) -> str | Non
             orders = max(orders, rel)
         else:
             coef = max(coef, rel)
-    parts = [f"coefficients={_pct(coef)}", f"orders={_pct(orders)}"]
-    if delay is not None:
-        parts.append(f"delay={delay[0]:.6g}:{delay[1]:.6g}")
+    return {"coefficients": float(_pct(coef)) / 100, "orders": float(_pct(orders)) / 100,
+            "delay": delay}
+
+
+def plant_uncertainty(template: Any, x: np.ndarray, ci: np.ndarray) -> str | None:
+    """:func:`box` as a ``--plant-uncertainty`` text (percent; the delay range in s)."""
+    b = box(template, x, ci)
+    if b is None:
+        return None
+    parts = [f"coefficients={100 * b['coefficients']:.6g}", f"orders={100 * b['orders']:.6g}"]
+    if b["delay"] is not None:
+        parts.append(f"delay={b['delay'][0]:.6g}:{b['delay'][1]:.6g}")
     return ",".join(parts)
 
 

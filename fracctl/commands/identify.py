@@ -21,10 +21,11 @@ from ..errors import ConfigError
 HELP = "identify an FO model (fopdt, fo1, fo2 or your template) from measured data"
 
 DESCRIPTION = """Identify a fractional-order model from a step test, a PRBS test or a measured
-frequency response. The first samples are the operating point (deviations are fitted) unless
---input-baseline / --output-baseline are given; a step switched on at the first sample needs
---input-baseline (the value before the step). The result carries standard errors, 95 %
-intervals, RMSE, the NRMSE fit percentage (as MATLAB's compare) and a --plant-uncertainty box:
+frequency response. The start of the record is the operating point: deviations from u(0) and
+from the output's mean before the input changes are fitted, unless --input-baseline or
+--output-baseline are given; a step switched on at the first sample needs --input-baseline
+(the value before the step). The result carries standard errors, 95 % intervals, RMSE, the
+NRMSE fit percentage (as MATLAB's compare) and a --plant-uncertainty box:
 `fracctl tune --plant DIR/model.toml --plant-uncertainty from-fit` designs for it."""
 
 EPILOG = """examples:
@@ -50,7 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--input-baseline", metavar="U0", type=float, default=None,
                    help="the input's operating point (default: its first sample)")
     g.add_argument("--output-baseline", metavar="Y0", type=float, default=None,
-                   help="the output's operating point (default: its first sample)")
+                   help="the output's operating point (default: its mean before the input "
+                        "first changes, y(0) when it changes at once)")
     g.add_argument("--split", metavar="F", type=float, default=None,
                    help="fit the first fraction F of the record, validate on the rest")
     g.add_argument("--dropna", action="store_true",

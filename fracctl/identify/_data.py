@@ -1,10 +1,12 @@
 """Measured data for identification: read (CSV, NPZ), checked, made deviations from the
 operating point.
 
-A record is a time column, an input column and an output column. The output's first value is
-an operating point, not a response: the fit sees ``u - u0`` and ``y - y0`` with ``u0 = u(0)``,
-``y0 = y(0)`` unless the baselines are given (a step switched on at the first sample needs
-``input_baseline``, the value before the step). Time must increase strictly; samples may be
+A record is a time column, an input column and an output column. Its start is an operating
+point, not a response: the fit sees ``u - u0`` and ``y - y0`` with ``u0 = u(0)`` and ``y0``
+the mean of the output over the samples before the input first leaves ``u0`` (``y(0)`` when it
+moves at the second sample; a mean of the rest period keeps one noisy first sample from
+biasing the gain), unless the baselines are given. A step switched on at the first sample
+needs ``input_baseline``, the value before the step. Time must increase strictly; samples may be
 non-uniform (the model is then simulated on a uniform grid, :mod:`._simulate`).
 """
 
@@ -167,6 +169,14 @@ def _check_time(t: np.ndarray) -> bool:
     return bool(np.ptp(d) <= UNIFORM_TOL * d.mean())
 
 
+def _rest_level(u: np.ndarray, y: np.ndarray, u0: float) -> float:
+    """The output's operating point: the mean of the samples before the input first leaves
+    ``u0`` (the record's rest period), ``y(0)`` when the input moves at once."""
+    moved = np.flatnonzero(u != u0)
+    k = int(moved[0]) if moved.size else 1
+    return float(np.mean(y[: max(k, 1)]))
+
+
 def prepare(t: Any, u: Any, y: Any, *, input_baseline: float | None = None,
             output_baseline: float | None = None, dropna: bool = False,
             names: dict | None = None) -> IdentificationData:
@@ -193,7 +203,7 @@ def prepare(t: Any, u: Any, y: Any, *, input_baseline: float | None = None,
         raise ConfigError(f"identification needs at least 3 samples; got {tt.size}")
     uniform = _check_time(tt)
     u0 = float(uu[0]) if input_baseline is None else float(input_baseline)
-    y0 = float(yy[0]) if output_baseline is None else float(output_baseline)
+    y0 = float(output_baseline) if output_baseline is not None else _rest_level(uu, yy, u0)
     du, dy = uu - u0, yy - y0
     scale = max(np.abs(uu).max(), 1e-300)
     if np.all(np.abs(du) <= 1e-12 * scale):

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from _hardening import Case, assert_clean, params
 
-from fracctl.io import MAX_INPUT_BYTES
+from fracctl._support.io import MAX_INPUT_BYTES
 
 
 def _csv(name: str = "d.csv", n: int = 200, *, nan_rows=(), time=None, u=None, y=None,

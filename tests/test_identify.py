@@ -190,7 +190,7 @@ def test_outputs_and_the_chain_to_tune_plant(tmp_path):
     from fracctl.commands.tune_plant import parse_uncertainty
     from fracctl.fotf import parse_tf
     from fracctl.identify import fitted_uncertainty
-    from fracctl.plants.lti import load_lti
+    from fracctl.lti import load_lti
 
     t, u, y = _record("fo1", "step")
     yn = _noisy(y, 0.01)

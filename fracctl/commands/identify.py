@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
         result = _identify(args)
     result.write(out, figures=not args.no_figures)
     if args.json:
-        from ..io import to_jsonable
+        from .._support.io import to_jsonable
 
         print(json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False))
     else:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import choice, in_range, integer
+from .._support.validate import choice, in_range, integer
 from ..errors import ConfigError
 from ._data import IdentificationData, prepare
 from ._fit import Fit, fit_template

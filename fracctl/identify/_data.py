@@ -21,8 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from .._support.io import MAX_INPUT_BYTES, read_text
 from ..errors import ConfigError, DimensionError, ResourceLimitError
-from ..io import MAX_INPUT_BYTES, read_text
 
 __all__ = ["IdentificationData", "read_table", "prepare", "columns"]
 
@@ -78,7 +78,7 @@ def read_table(path: str | os.PathLike, limit: int = MAX_INPUT_BYTES) -> dict[st
     Raises
     ------
     ResourceLimitError
-        A file larger than ``limit`` bytes (:data:`fracctl.io.MAX_INPUT_BYTES`).
+        A file larger than ``limit`` bytes (:data:`fracctl._support.io.MAX_INPUT_BYTES`).
     ConfigError
         Unreadable, no header, a cell that is not a number, ragged rows, an NPZ entry that is
         not a 1-D numeric array.

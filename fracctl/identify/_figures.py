@@ -158,7 +158,7 @@ def write_figures(r: Any, directory: Path) -> dict[str, str]:
     """``fit.png``, ``residuals.png``, ``bode.png`` in ``directory``."""
     import matplotlib.pyplot as plt
 
-    from ..plotting import save_figure
+    from ..fjedr._plotting import save_figure
 
     out = {}
     for key, draw in FIGURES.items():

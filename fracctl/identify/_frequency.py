@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import choice
+from .._support.validate import choice
 from ..errors import ConfigError, DimensionError
 from ._data import columns
 from ._result import IdentificationResult

@@ -82,11 +82,11 @@ class IdentificationResult:
         return parse_tf(self.model)
 
     def lti_uncertainty(self) -> Any:
-        """The fitted 95 % box as an :class:`~fracctl.plants.lti_uncertain.LTIUncertainty`
+        """The fitted 95 % box as an :class:`~fracctl.lti.LTIUncertainty`
         (what ``--plant-uncertainty from-fit`` reads); None when an interval is unbounded."""
         if self.plant_uncertainty is None:
             return None
-        from ..plants.lti_uncertain import LTIUncertainty
+        from ..lti import LTIUncertainty
 
         kw: dict[str, Any] = {}
         for part in self.plant_uncertainty.split(","):
@@ -101,10 +101,10 @@ class IdentificationResult:
     def to_plant(self, controller: Any = "fopid", *, uncertain: bool = True,
                  horizon: float | None = None, samples: int | None = None,
                  name: str = "identified") -> Any:
-        """The model as an :class:`~fracctl.plants.lti.LTIPlant` under ``controller`` with the
+        """The model as an :class:`~fracctl.lti.LTIPlant` under ``controller`` with the
         fitted uncertainty (``uncertain=False``: nominal); ``horizon`` and ``samples`` of its
         step responses (LTIPlant's defaults when None)."""
-        from ..plants.lti import LTIPlant
+        from ..lti import LTIPlant
 
         given = {k: v for k, v in (("horizon", horizon), ("samples", samples)) if v is not None}
         return LTIPlant(self.model, controller, name=name, uncertainty=self.lti_uncertainty()
@@ -124,7 +124,7 @@ class IdentificationResult:
     def plot(self, kind: str = "fit") -> Any:
         """A matplotlib Figure: ``fit`` (data and model response), ``residuals`` (with their
         autocorrelation) or ``bode`` (the model with its 95 % band)."""
-        from .._validate import choice
+        from .._support.validate import choice
         from ._figures import FIGURES
 
         return FIGURES[choice("kind", kind, tuple(FIGURES))](self)
@@ -132,7 +132,7 @@ class IdentificationResult:
     def write(self, out: str | os.PathLike, *, figures: bool = True) -> dict[str, str]:
         """Write identification.json, model.toml, summary.md and the figures into ``out``
         (each file atomically); return ``{what: file name}``."""
-        from ..io import write_json, write_text
+        from .._support.io import write_json, write_text
         from ._figures import write_figures
 
         d = Path(out)
@@ -214,8 +214,8 @@ def fitted_uncertainty(path: str | os.PathLike | None) -> str:
     """
     import tomllib
 
+    from .._support.io import read_text
     from ..errors import ConfigError
-    from ..io import read_text
 
     if path is None or not str(path).endswith(".toml") or not Path(path).is_file():
         raise ConfigError("--plant-uncertainty from-fit needs --plant DIR/model.toml, the "

@@ -70,7 +70,7 @@ def fit_percent(y: np.ndarray, y_model: np.ndarray) -> float:
 
 
 def box(template: Any, x: np.ndarray, ci: np.ndarray) -> dict[str, Any] | None:
-    """The 95 % box in the form of :class:`~fracctl.plants.lti_uncertain.LTIUncertainty`:
+    """The 95 % box in the form of :class:`~fracctl.lti.LTIUncertainty`:
     ``coefficients`` and ``orders`` (the largest relative half-width of the gain and time
     constants, and of the orders, as fractions, rounded up to three significant digits of
     a percent and kept below 99 %), ``delay`` (the delay's interval, or None). None when an

@@ -23,6 +23,10 @@ PLANTS = {
             {"K": 1.0, "a": 0.8, "alpha": 2.2, "b": 0.5, "beta": 0.9, "L": 0.0}),
 }
 _CACHE: dict = {}
+#: (template, input) of the recovery tests (the fo2 fits take seconds each)
+RECORDS = [("fo1", "step"), ("fo1", "prbs"),
+           pytest.param("fo2", "step", marks=pytest.mark.slow),
+           pytest.param("fo2", "prbs", marks=pytest.mark.slow)]
 
 
 def _record(plant: str, inp: str, n: int = 1001):
@@ -55,9 +59,7 @@ def test_gl_test_data_and_the_cq_simulator_agree():
     assert np.allclose(ys[:8], 2 * (1 - np.array(ml)), atol=1e-5)
 
 
-@pytest.mark.parametrize("plant,inp", [("fo1", "step"), ("fo1", "prbs"),
-                                       pytest.param("fo2", "step", marks=pytest.mark.slow),
-                                       pytest.param("fo2", "prbs", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("plant,inp", RECORDS)
 def test_recovery_every_true_value_in_its_95_percent_interval(plant, inp):
     t, u, y = _record(plant, inp)
     truth = PLANTS[plant][4]
@@ -70,9 +72,7 @@ def test_recovery_every_true_value_in_its_95_percent_interval(plant, inp):
     assert r.rmse == pytest.approx(0.01 * np.ptp(y), rel=0.1)
 
 
-@pytest.mark.parametrize("plant,inp", [("fo1", "step"), ("fo1", "prbs"),
-                                       pytest.param("fo2", "step", marks=pytest.mark.slow),
-                                       pytest.param("fo2", "prbs", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("plant,inp", RECORDS)
 def test_recovery_within_2_percent_at_0_1_percent_noise(plant, inp):
     t, u, y = _record(plant, inp)
     truth = PLANTS[plant][4]
@@ -182,6 +182,25 @@ def test_frequency_domain_recovers_a_delayed_fo1():
     for k, v in {"K": 2.0, "T": 3.0, "alpha": 0.7, "L": 0.5}.items():
         assert r.ci95[k][0] <= v <= r.ci95[k][1], k
         assert r.params[k] == pytest.approx(v, rel=0.03), k
+
+
+def test_cli_frequency_response_from_magnitude_and_phase(tmp_path, capsys):
+    from fracctl.cli import main
+
+    G = template("fopdt").build([1.5, 2.0, 0.3])
+    w = np.geomspace(0.05, 20.0, 60)
+    g = G.frequency_response(w)
+    rows = ["w,mag,phase_deg"] + [f"{a:.17g},{abs(b):.17g},{np.degrees(np.angle(b)):.17g}"
+                                  for a, b in zip(w, g, strict=True)]
+    (tmp_path / "frd.csv").write_text("\n".join(rows) + "\n")
+    code = main(["identify", str(tmp_path / "frd.csv"), "--frequency", "w", "--magnitude",
+                 "mag", "--phase", "phase_deg", "--model", "fopdt", "--json", "--no-figures",
+                 "--out", str(tmp_path / "o")])
+    assert code == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["domain"] == "frequency"
+    # exact data (the phase wrapped to (-180, 180] in the file): the model itself
+    assert d["params"] == pytest.approx({"K": 1.5, "T": 2.0, "L": 0.3}, rel=1e-6)
 
 
 @pytest.mark.slow

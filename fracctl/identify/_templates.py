@@ -79,7 +79,8 @@ class Template:
                    for name, v in zip(self.params, np.asarray(x, dtype=float), strict=True)]
         G = self.build(rounded)
         delay = f" exp(-{G.delay!r}s)" if G.delay else ""
-        return f"({G.num}){delay} / ({G.den})"
+        num = str(G.num) if len(G.num.terms) == 1 else f"({G.num})"
+        return f"{num}{delay} / ({G.den})"
 
     def canonical(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(x, permutation)``: fo2's two terms ordered alpha > beta (the same model)."""

@@ -41,6 +41,7 @@ _EXPORTS: dict[str, str] = {
     "TuningResult": "tuning",
     "robust": "robustness",
     "RobustResult": "robustness",
+    "export": "export",
 }
 
 _SUBMODULES = (
@@ -62,6 +63,7 @@ _SUBMODULES = (
     "execution",
     "tuning",
     "robustness",
+    "export",
     "plotting",
     "report",
     "io",

@@ -23,7 +23,7 @@ from . import __version__, interrupt
 from .errors import FracctlError
 
 #: Sub-commands in the order ``--help`` lists them (module names in fracctl.commands).
-COMMANDS: tuple[str, ...] = ("stability", "simulate", "tune", "check", "robust")
+COMMANDS: tuple[str, ...] = ("stability", "simulate", "tune", "check", "robust", "export")
 
 EPILOG = """examples:
   fracctl stability "70s^1.8+1400s+2000"

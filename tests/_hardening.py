@@ -37,7 +37,7 @@ ROOT = HERE.parent
 #: the factor keeps a busy CI machine from failing a refusal that takes 1.1 s instead of 0.2 s)
 SLACK = float(os.environ.get("FRACCTL_HARDEN_SLACK", "5"))
 FAMILIES = ("cache", "limits", "files", "resume", "processes", "cli_errors", "api_errors",
-            "stability")
+            "stability", "export")
 
 
 @dataclass(frozen=True)

@@ -66,6 +66,8 @@ class DiscreteLTI:
     B: np.ndarray
     C: np.ndarray
     D: float
+    #: optional fast unit-step response ``f(n) -> y[0 .. n-1]`` (the GL forms' own)
+    stepper: Any = None
 
     @property
     def states(self) -> int:
@@ -107,6 +109,8 @@ class DiscreteLTI:
         """Unit-step response at the samples ``ks`` (closed form by the eigenvectors of A when
         they are well conditioned, else by running the system)."""
         ks = np.asarray(ks, dtype=int)
+        if self.stepper is not None:
+            return self.stepper(int(ks.max()) + 1)[ks]
         n = self.states
         if n == 0:
             return np.full(ks.size, self.D)
@@ -243,9 +247,9 @@ def gl_operator(alpha: float, method: str, h: float, n_steps: int, *, tol: float
     from ..operators import ShortMemoryGL, SumOfExponentialsGL
 
     if method == "soe":
-        A, B, C, D = SumOfExponentialsGL(alpha, h, tol, max(n_steps, recent + 1),
-                                         recent).state_space()
-        return DiscreteLTI(A, B, C, float(D))
+        soe = SumOfExponentialsGL(alpha, h, tol, max(n_steps, recent + 1), recent)
+        A, B, C, D = soe.state_space()
+        return DiscreteLTI(A, B, C, float(D), stepper=lambda n: soe.run(np.ones(n)))
     op = ShortMemoryGL(alpha, h, window or n_steps)
     w = op._w
     n = w.size - 1
@@ -253,7 +257,12 @@ def gl_operator(alpha: float, method: str, h: float, n_steps: int, *, tol: float
     A[np.arange(1, n), np.arange(n - 1)] = 1.0
     B = np.zeros(n)
     B[0] = 1.0
-    return DiscreteLTI(A, B, w[1:].copy(), float(w[0]))
+    csum = np.cumsum(w)
+
+    def stepper(count: int) -> np.ndarray:  # y_k = sum_{j <= min(k, window)} w_j
+        return csum[np.minimum(np.arange(count), n)]
+
+    return DiscreteLTI(A, B, w[1:].copy(), float(w[0]), stepper=stepper)
 
 
 def operator_error(op: DiscreteLTI, alpha: float, h: float, n_steps: int,

@@ -16,6 +16,7 @@ once (C) or run on CasADi's virtual machine without a compiler; the metrics are 
 from __future__ import annotations
 
 import math
+import shutil
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -37,7 +38,6 @@ __all__ = ["robot_spec", "robot_loop", "mode_rad_s", "minimum_rate", "SAMPLES_PE
 SAMPLES_PER_PERIOD = 10
 #: test-vector rows kept for a robot (the first ones from init)
 VECTOR_ROWS = 2000
-_CHUNK = 200
 
 
 def mode_rad_s(sc: Any) -> float:
@@ -214,21 +214,81 @@ def _loop_function(sc: Any, spec: ControllerSpec, n: int) -> ca.Function:
     return ca.Function("fracctl_export_loop", [z, k], [ca.vertcat(xp_next, xc_next), row])
 
 
-def _compiled(F: ca.Function, cc: str | None) -> ca.Function:
-    """``F`` compiled to a shared object with ``cc`` (-O1), or F itself (the VM)."""
-    if cc is None:
-        return F
-    import subprocess
+_DRIVER = r"""
+#include <stdlib.h>
+#include <string.h>
+int fracctl_export_run(const double *z0, long long nz, long long n, long long nrow,
+                       double *rows) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  const casadi_real **arg;
+  casadi_real **res, *w, *z, *zn, *tmp, k;
+  casadi_int *iw;
+  long long i;
+  fracctl_export_loop_work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  arg = malloc(sizeof(*arg) * (sz_arg + 2));
+  res = malloc(sizeof(*res) * (sz_res + 2));
+  iw = malloc(sizeof(*iw) * (sz_iw + 1));
+  w = malloc(sizeof(*w) * (sz_w + 1));
+  z = malloc(sizeof(*z) * nz);
+  zn = malloc(sizeof(*zn) * nz);
+  if (!arg || !res || !iw || !w || !z || !zn) return 1;
+  memcpy(z, z0, sizeof(*z) * nz);
+  for (i = 0; i < n; ++i) {
+    k = (double)i;
+    arg[0] = z; arg[1] = &k; res[0] = zn; res[1] = rows + i * nrow;
+    fracctl_export_loop(arg, res, iw, w, 0);
+    tmp = z; z = zn; zn = tmp;
+  }
+  free(arg); free(res); free(iw); free(w); free(z); free(zn);
+  return 0;
+}
+"""
 
-    tmp = Path(tempfile.mkdtemp(prefix="fracctl-export-loop-"))
-    src = F.generate(f"{F.name()}.c", {"with_header": False})
-    Path(src).replace(tmp / src)
-    so = tmp / "loop.so"
-    res = subprocess.run([cc, "-O1", "-shared", "-fPIC", str(tmp / src), "-o", str(so), "-lm"],
-                         capture_output=True, text=True, timeout=600)
-    if res.returncode:
-        return F
-    return ca.external(F.name(), str(so))
+
+def _native_runner(F: ca.Function, cc: str | None):
+    """``run(z0, n) -> rows (n, nrow)``: ``F`` stepped ``n`` times, compiled with a small C
+    driver (one shared object, called through ctypes), or on CasADi's virtual machine."""
+    nz, nrow = F.size1_in(0), F.size1_out(1)
+    if cc is not None:
+        import ctypes
+        import subprocess
+
+        tmp = Path(tempfile.mkdtemp(prefix="fracctl-export-loop-"))
+        try:
+            src = F.generate(f"{F.name()}.c", {"with_header": False})
+            Path(src).replace(tmp / "loop.c")
+            with open(tmp / "loop.c", "a") as fh:
+                fh.write(_DRIVER)
+            so = tmp / "loop.so"
+            res = subprocess.run([cc, "-O1", "-fno-math-errno", "-shared", "-fPIC",
+                                  str(tmp / "loop.c"), "-o", str(so), "-lm"],
+                                 capture_output=True, text=True, timeout=600)
+            if res.returncode == 0:
+                lib = ctypes.CDLL(str(so))
+                fn = lib.fracctl_export_run
+                dp = ctypes.POINTER(ctypes.c_double)
+                fn.argtypes = [dp, ctypes.c_longlong, ctypes.c_longlong, ctypes.c_longlong, dp]
+
+                def run(z0: np.ndarray, n: int) -> np.ndarray:
+                    z = np.ascontiguousarray(z0, dtype=float)
+                    rows = np.zeros((n, nrow))
+                    if fn(z.ctypes.data_as(dp), nz, n, nrow, rows.ctypes.data_as(dp)):
+                        raise MemoryError("the closed-loop driver could not allocate")
+                    return rows
+
+                return run
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+    def run_vm(z0: np.ndarray, n: int) -> np.ndarray:
+        rows = np.zeros((n, nrow))
+        z = ca.DM(z0)
+        for i in range(n):
+            z, r = F(z, float(i))
+            rows[i] = np.asarray(r).ravel()
+        return rows
+
+    return run_vm
 
 
 def robot_loop(sc: Any, spec: ControllerSpec, cc: str | None) -> dict[str, Any]:
@@ -239,14 +299,9 @@ def robot_loop(sc: Any, spec: ControllerSpec, cc: str | None) -> dict[str, Any]:
     h = 1.0 / spec.rate_hz
     n = int(round(sc.sim.duration / h))
     nj = sc.robot.n
-    step = _loop_function(sc, spec, n)
-    # a mapaccum of mapaccums (CasADi unrolls one mapaccum into a chain of calls)
-    chunks = -(-(n + 1) // _CHUNK)
-    run = step.mapaccum("chunk", _CHUNK, [0], [0]).mapaccum("loop", chunks, [0], [0])
-    F = _compiled(run, cc)
+    run = _native_runner(_loop_function(sc, spec, n), cc)
     z0 = np.concatenate([initial_conditions(sc)["plant"], spec.x0])
-    _, rows = F(z0, ca.DM(np.arange(chunks * _CHUNK, dtype=float)).T)
-    rows = np.asarray(rows, dtype=float).T[: n + 1]
+    rows = run(z0, n + 1)
     n_in = len(spec.inputs)
     t = np.arange(n + 1) * h
     u = rows[:, n_in : n_in + nj]

@@ -65,8 +65,9 @@ EXAMPLES: tuple[Example, ...] = (
     Example("simulate-sim2", ("simulate", "paper-sim2", "--no-progress")),
     Example("tune", ("tune",)),
     Example("robust", ("robust", "paper-sim2", "--samples", "16", "--seed", "1")),
+    Example("export", ("export", "paper-sim2", "--rate", "5000")),
     *(Example(f"{cmd}-help", (cmd, "--help"))
-      for cmd in ("stability", "check", "simulate", "tune", "robust")),
+      for cmd in ("stability", "check", "simulate", "tune", "robust", "export")),
 )
 
 
@@ -99,6 +100,8 @@ def canonical_names() -> dict[str, str]:
         if name.startswith("__"):
             continue
         obj = getattr(fracctl, name)
+        if isinstance(obj, types.ModuleType) and callable(obj):  # fracctl.export: a callable
+            obj = getattr(obj, name)                             # package; its function
         home = next(
             (m.__name__ for m in modules
              if name in public_names(m) and getattr(m, name, None) is obj),

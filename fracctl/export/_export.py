@@ -208,6 +208,17 @@ def _rate_range(tg: Target) -> tuple[float, float]:
     return max(wgc / (2 * math.pi) * 2, 1.0), wgc / (2 * math.pi) * 40
 
 
+def _other_metrics(report: dict) -> list[str]:
+    """A note naming the metrics beside the ITAE that differ by more than 10 %."""
+    off = [f"{k} {v['rel_diff'] * 100:+.0f} %" for k, v in report["closed_loop"].items()
+           if k != "itae" and abs(v["continuous"]) > 1e-12 and math.isfinite(v["rel_diff"])
+           and abs(v["rel_diff"]) > 0.10 and k != "chatter"]
+    if not off:
+        return []
+    return ["beside the ITAE, these metrics differ from the design's by more than 10 %: "
+            + ", ".join(off) + " (the ITAE weighs late times and can hide a changed transient)"]
+
+
 def _publish(stage: Path, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
     for name in FILES:
@@ -272,6 +283,7 @@ def export(target: Any, rate: Any = "auto", *, method: str | None = None,
                                f"sweep is {safe:g} Hz (--rate auto)" if safe else
                                f"at {float(r):g} Hz {why}; no safe rate found up to {hi:g} Hz")
     report["sweep"] = sweep
+    report["notes"] += _other_metrics(report)
     with tempfile.TemporaryDirectory(prefix=".fracctl-export-",
                                      dir=dest.parent if dest else None) as tmp:
         stage = Path(tmp)

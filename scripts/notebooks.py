@@ -57,6 +57,7 @@ NOTEBOOKS = (
     "06_robustness.ipynb",
     "07_fopid_design.ipynb",
     "08_your_robot.ipynb",
+    "10_export.ipynb",
 )
 QUICK_ENV = "FRACCTL_NOTEBOOK_QUICK"
 NOTEBOOK_METADATA = {

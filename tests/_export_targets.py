@@ -13,7 +13,7 @@ G2_FOPID = {"form": "fopid", "kp": 20.38, "ki": 65.18, "lambda": 1.14, "kd": 78.
 
 def write_g2(directory: Path, *, controller: bool = True) -> Path:
     """``directory/tuned.toml`` of the G2 FO-PID (or of the bare plant); returns the dir."""
-    from fracctl.plants.lti import LTIPlant
+    from fracctl.lti import LTIPlant
 
     directory.mkdir(parents=True, exist_ok=True)
     LTIPlant(G2, G2_FOPID, name="g2").write(directory / "tuned.toml")

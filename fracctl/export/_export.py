@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
@@ -12,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .._support.io import to_jsonable
 from ..errors import ConfigError
 from ._c import c_sources, find_compiler, self_check
 from ._memory import METHODS
@@ -294,10 +296,6 @@ def export(target: Any, rate: Any = "auto", *, method: str | None = None,
         else:
             report["c_check"] = {"skipped": "not requested"}
         report["seconds"] = time.perf_counter() - t0
-        import json
-
-        from ..io import to_jsonable
-
         files["export.json"] = json.dumps(to_jsonable(report), indent=2, allow_nan=True) + "\n"
         (stage / "export.json").write_text(files["export.json"])
         if dest is not None:

@@ -1,7 +1,7 @@
 """The FO-PID of a transfer-function plant as a discrete controller, and its closed loop.
 
 ``C(s) = kp + ki s^-lambda + kd s^mu / (s / omega_f + 1)^ceil(mu)``
-(:class:`fracctl.plants.fopid.FOPID`) becomes a discrete LTI system ``e -> u`` at step
+(:class:`fracctl.lti.FOPID`) becomes a discrete LTI system ``e -> u`` at step
 ``h = 1 / rate``: with ``soe`` and ``oustaloup`` each branch is a continuous finite-state
 system (:func:`._memory.fractional_power`; the derivative ``s^mu`` written as the rational
 ``(omega_f s / (s + omega_f))^n`` times ``s^(mu - n)``) and then its zero-order-hold
@@ -13,7 +13,7 @@ controller equals the continuous ``C(s)``'s at the samples up to the memory's er
 The closed loop is the exported controller (its generated Python) against the exact plant:
 the plant's output under a held input is ``y(t) = sum_k (u_k - u_{k-1}) s_G(t - t_k)`` with
 ``s_G`` the exact step response of G (convolution quadrature, :func:`fracctl.fotf.
-step_response`) on a grid ``h / 10``; the metrics of :mod:`fracctl.plants.lti_loop` follow on
+step_response`) on a grid ``h / 10``; the metrics of :func:`fracctl.lti.loop_metrics` follow on
 that grid.
 """
 
@@ -155,7 +155,7 @@ def _run_loop(controller: Any, s_fine: np.ndarray, n: int) -> tuple[np.ndarray, 
 
 
 def _metrics(t: np.ndarray, y: np.ndarray, u: np.ndarray, final: float) -> dict[str, float]:
-    """The time-domain metrics of :func:`fracctl.plants.lti_loop.loop_metrics`."""
+    """The time-domain metrics of :func:`fracctl.lti.loop_metrics`."""
     e = 1.0 - y
     ae = np.abs(e)
     scale = abs(final) if final else 1.0
@@ -175,7 +175,7 @@ def fopid_loop(plant: Any, ctrl: Any, controller: Any, rate_hz: float) -> dict[s
     (metric -> continuous, discrete, rel_diff), ``step_check`` (controller alone against the
     exact step response of C(s))."""
     from ..fotf import step_response
-    from ..plants.lti_loop import loop_metrics
+    from ..lti import loop_metrics
 
     h = 1.0 / rate_hz
     n = int(round(plant.horizon / h)) + 1

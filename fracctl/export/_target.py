@@ -32,8 +32,8 @@ def _no_controller(text: str) -> ConfigError:
 def load_target(target: Any) -> Target:
     """A :class:`Target` from a Scenario, an LTIPlant, a built-in name, a ``.toml`` file or a
     directory holding ``tuned.toml`` (ConfigError for anything without a controller)."""
-    from ..plants.lti import LTIPlant, load_lti
-    from ..scenario import Scenario, builtin_scenarios, load_scenario
+    from ..fjedr import Scenario, builtin_scenarios, load_scenario
+    from ..lti import LTIPlant, load_lti
 
     if isinstance(target, Scenario):
         return Target("robot", target.name, scenario=target)

@@ -23,6 +23,7 @@ from ._verify import degraded, lowest_safe_rate, sweep_rates
 
 __all__ = ["export", "ExportResult", "MAX_RATE_HZ", "FILES", "MAX_OPERATOR_ERROR"]
 
+#: the highest sample rate an export accepts [Hz]
 MAX_RATE_HZ = 1e6
 #: the files an export writes
 FILES = ("fracctl_controller.h", "fracctl_controller.c", "controller.py", "test_vectors.csv",

@@ -35,6 +35,7 @@ import numpy as np
 __all__ = ["DiscreteLTI", "ContinuousLTI", "METHODS", "gl_operator", "fractional_power",
            "operator_error", "series", "parallel", "zoh", "gain"]
 
+#: the fractional-memory methods of an export (module docstring)
 METHODS = ("soe", "oustaloup", "gl-short")
 #: trapezoid step in log r of the diffusive SOE, and the relative weight of its cut tails
 DIFFUSIVE_DU = 0.6

@@ -48,6 +48,7 @@ _EXPORTS: dict[str, str] = {
     "robust": "robustness",
     "RobustResult": "robustness",
     "IdentificationResult": "identify",
+    "export": "export",
 }
 
 _SUBMODULES = (
@@ -65,6 +66,7 @@ _SUBMODULES = (
     "tuning",
     "robustness",
     "identify",
+    "export",
     "cli",
 )
 

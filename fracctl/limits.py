@@ -15,7 +15,8 @@ from .errors import ResourceLimitError
 
 __all__ = ["MAX_WORKERS", "MAX_STEPS", "MAX_SIGNAL_BYTES", "MAX_TABLE_BYTES", "MAX_SAMPLES",
            "MAX_BUDGET",
-           "MAX_WEIGHTS", "STEPS_PER_SECOND", "MEMORY_ERROR_PER_STEP", "check_steps",
+           "MAX_WEIGHTS", "MAX_BATCH_BYTES", "BATCH_BYTES_PER_PLANT", "check_batch",
+           "STEPS_PER_SECOND", "MEMORY_ERROR_PER_STEP", "check_steps",
            "check_memory", "check_signals", "check_samples", "check_budget", "check_length"]
 
 #: integration steps of one simulation, ``duration / h * substeps`` (about a minute compiled)
@@ -32,6 +33,11 @@ MAX_BUDGET = 1_000_000
 MAX_WORKERS = 256
 #: length of a weight or frequency array computed at once (8 bytes each: 0.8 GB)
 MAX_WEIGHTS = 100_000_000
+#: bytes of one batch of closed loops held at once (inputs, outputs, scenarios, metrics)
+MAX_BATCH_BYTES = 2**30
+#: bytes per plant of a batch besides its input and output vectors: the scenario object and
+#: the metric dict built for it (measured: about 12 kB for paper-sim2; rounded up)
+BATCH_BYTES_PER_PLANT = 16_384
 #: compiled closed-loop steps per second on one core (paper-sim2), for the time estimates
 STEPS_PER_SECOND = 2e6
 #: least growth per step of the horizon of the relative weight error of the fractional
@@ -136,3 +142,19 @@ def check_length(name: str, n: int, limit: int = MAX_WEIGHTS) -> int:
             f"{name} = {n} values need {8.0 * n / 2**30:.3g} GiB; the limit is {limit}{named}"
         )
     return n
+
+
+def check_batch(plants: int, n_values: int) -> int:
+    """Refuse a batch of ``plants`` closed loops of ``n_values`` numbers each (initial state,
+    parameters, final state and accumulators, 8 bytes each, plus
+    :data:`BATCH_BYTES_PER_PLANT`) above :data:`MAX_BATCH_BYTES`; return the estimate [bytes]."""
+    need = float(plants) * (8.0 * n_values + BATCH_BYTES_PER_PLANT)
+    if need > MAX_BATCH_BYTES:
+        raise ResourceLimitError(
+            f"a batch of {plants} closed loops needs about {need / 2**30:.3g} GiB ({n_values} "
+            f"numbers and {BATCH_BYTES_PER_PLANT // 1024} kB of objects per plant); the limit is "
+            f"{MAX_BATCH_BYTES / 2**30:g} GiB (fracctl.limits.MAX_BATCH_BYTES): split it into "
+            f"batches of at most {int(MAX_BATCH_BYTES // (8.0 * n_values + BATCH_BYTES_PER_PLANT))}"
+            " plants"
+        )
+    return int(need)

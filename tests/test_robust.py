@@ -148,9 +148,11 @@ def test_run_batch_isolates_failing_samples():
 def test_batching_covers_every_index_once():
     idx = list(range(3, 103))
     batches = make_batches(idx, [{}] * len(idx), default_batch_size(len(idx), 2))
-    assert default_batch_size(100, 2) == 13 and default_batch_size(10_000, 2) == 64
+    # ceil(100 / 8) = 13 rounded up to the 8 lanes of the widest batch kernel
+    assert default_batch_size(100, 2) == 16 and default_batch_size(10_000, 2) == 64
+    assert default_batch_size(3, 2) == 3  # never more than the samples
     assert sorted(i for b in batches for i in b.indices) == idx
-    assert max(len(b) for b in batches) == 13
+    assert max(len(b) for b in batches) == 16
 
 
 # --------------------------------------------------------------------------- statistics

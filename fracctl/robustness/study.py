@@ -51,9 +51,18 @@ def check_samples(samples: object) -> int:
     return v.integer("samples", samples, 1)
 
 
+#: batch sizes are rounded up to a multiple of this: the widest SIMD kernel of the batched
+#: closed loop runs 8 plants per step (:mod:`fracctl.simulation.lanes`), and a lane left idle
+#: costs as much as a busy one
+LANE_MULTIPLE = 8
+
+
 def default_batch_size(n: int, slots: int) -> int:
-    """About four batches per slot (load balance), at most ``MAX_BATCH`` samples each."""
-    return max(1, min(MAX_BATCH, math.ceil(n / (4 * max(1, slots)))))
+    """About four batches per slot (load balance), a multiple of :data:`LANE_MULTIPLE` (the
+    SIMD lanes of the batched loop), at most ``MAX_BATCH`` samples each."""
+    size = math.ceil(n / (4 * max(1, slots)))
+    size = LANE_MULTIPLE * math.ceil(size / LANE_MULTIPLE)
+    return max(1, min(MAX_BATCH, size, n))
 
 
 def make_batches(

@@ -8,6 +8,8 @@
                   plant, divergence)
     codegen.py    loops over the step, C code generation, compilation, the binary cache
     native.py     the C driver that runs the compiled step in native loops (ctypes)
+    lanes.py      the step on SIMD lanes (one plant per lane) and the batch's lane pool
+    batch.py      simulate_batch(scenarios): many closed loops in one call
     simulator.py  CompiledSimulator: inputs, metrics-only and batch runs, signals
     run.py        simulate() -> SimResult (result.py)
     reference.py  an independent NumPy loop of the same algorithm (tests and benchmarks only)
@@ -15,6 +17,7 @@
 
 from __future__ import annotations
 
+from .batch import simulate_batch
 from .codegen import binary_path, c_compiler, cache_dir
 from .layout import ParamLayout, StateLayout
 from .result import SimResult
@@ -26,6 +29,7 @@ __all__ = [
     "SimResult",
     "CompiledSimulator",
     "simulate",
+    "simulate_batch",
     "initial_conditions",
     "SimStructure",
     "ParamLayout",

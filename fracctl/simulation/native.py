@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import platform
 import re
 import subprocess
 import tempfile
@@ -27,13 +28,17 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from .lanes import lane_source
+
 __all__ = ["NativeLoop", "write_source", "compile_library", "CFLAGS"]
 
 #: -fno-math-errno lets gcc inline sqrt and fuse sin/cos pairs; hidden symbols let the step's
 #: helpers inline (no PLT calls).  No -ffast-math and no -march: NaN must propagate, and a
-#: cached binary must give the same numbers on every machine that loads it.
-CFLAGS = ("-O2", "-fno-math-errno", "-fvisibility=hidden", "-fno-semantic-interposition",
-          "-shared", "-fPIC")
+#: cached binary must give the same numbers on every machine that loads it (the lane kernels
+#: of wider instruction sets are chosen at run time, :mod:`fracctl.simulation.lanes`); no
+#: FMA contraction, so the scalar step and its lanes round alike.
+CFLAGS = ("-O2", "-fno-math-errno", "-ffp-contract=off", "-Wno-psabi", "-fvisibility=hidden",
+          "-fno-semantic-interposition", "-shared", "-fPIC")
 
 _HEAD = r"""
 #include <math.h>
@@ -141,7 +146,8 @@ static inline void fracctl_ops_push(fracctl_ops* o, const double* th, const doub
    works on the state without the operator blocks (NXC), in two ping-pong buffers; every output
    it writes has a buffer (scratch for the unwanted ones), so it tests no pointer. */
 static int fracctl_run1(const double* xs0, const double* p, long long n_steps, long long every,
-                        double* xs_out, double* acc_out, double* sig, double* w, long long* iw) {
+                        double* xs_out, double* acc_out, double* sig, double* w, long long* iw,
+                        int stop_div) {
   const double* arg[4];
   double* res[5];
   double* a = w;
@@ -154,6 +160,7 @@ static int fracctl_run1(const double* xs0, const double* p, long long n_steps, l
   memcpy(a + OP_X0, xs0 + OP_X0 + OPS, sizeof(double) * (NXC - OP_X0));
   fracctl_ops_load(&ops, xs0);
   arg[1] = p; arg[2] = hist;
+  if (stop_div && a[DIV_X] != 0.0) n_steps = 0;  /* diverged before this run */
   for (long long k = 0; k < n_steps; ++k) {
     fracctl_ops_hist(&ops, th, hist);
     arg[0] = a;
@@ -164,6 +171,7 @@ static int fracctl_run1(const double* xs0, const double* p, long long n_steps, l
     /* diverged (now or before): the plant keeps its last good state */
     if (b[DIV_X] != 0.0) memcpy(b, a, sizeof(double) * NPLANT);
     double* t = a; a = b; b = t;
+    if (stop_div && a[DIV_X] != 0.0) break;  /* the metrics path stops at divergence */
   }
   fracctl_ops_hist(&ops, th, hist);
   arg[0] = a; res[0] = b; res[2] = acc_out; res[3] = err;
@@ -187,7 +195,8 @@ FRACCTL_EXPORT int fracctl_loop_run(const double* xs0, const double* p, long lon
                                     double* sig) {
   long long* iw;
   double* w = fracctl_alloc(&iw);
-  int rc = (w && iw) ? fracctl_run1(xs0, p, n_steps, every, xs_out, acc_out, sig, w, iw) : 2;
+  int rc = (w && iw) ? fracctl_run1(xs0, p, n_steps, every, xs_out, acc_out, sig, w, iw,
+                                    sig == 0) : 2;
   free(w); free(iw);
   return rc;
 }
@@ -200,7 +209,7 @@ FRACCTL_EXPORT int fracctl_loop_batch(long long B, const double* X0, const doubl
   int rc = (w && iw) ? 0 : 2;
   for (long long j = 0; j < B && rc == 0; ++j)
     rc = fracctl_run1(X0 + j * NX, P + j * NP, n_steps, 1, XS + j * NX, ACC + j * NACC, 0, w,
-                      iw);
+                      iw, 1);
   free(w); free(iw);
   return rc;
 }
@@ -228,7 +237,8 @@ def write_source(step: ca.Function, path: Path, operator: dict[str, int]) -> Non
     sizes.update({k: operator[k] for k in ("NE", "OP_L", "OP_P", "OP_X0", "OP_P0", "DIV_X",
                                            "NPLANT")})
     defines = "".join(f"#define {k} {int(v)}\n" for k, v in sizes.items())
-    path.write_text(_HEAD + body + defines + _TAIL)
+    lanes = lane_source(body, platform.machine()) or ""
+    path.write_text(_HEAD + body + defines + _TAIL + lanes)
 
 
 def compile_library(cc: str, source: Path, out: Path) -> subprocess.CompletedProcess:
@@ -268,6 +278,36 @@ class NativeLoop:
         self._run.argtypes = [_PTR, _PTR, _I64, _I64, _PTR, _PTR, _PTR]
         self._batch = lib.fracctl_loop_batch
         self._batch.argtypes = [_I64, _PTR, _PTR, _I64, _PTR, _PTR]
+        self._lanes = getattr(lib, "fracctl_loop_lanes", None)  # None: the step did not translate
+        if self._lanes is not None:
+            self._lanes.argtypes = [_I64, _PTR, _PTR, _I64, ctypes.c_int, _PTR, _PTR,
+                                    ctypes.c_int, _PTR]
+            self.lane_variants = int(lib.fracctl_loop_lane_variants())
+        else:
+            self.lane_variants = 0
+
+    def _kernel_for(self, plants: int) -> int:
+        """The kernel (1-based variant, widest first) for ``plants`` plants: the widest this
+        CPU runs that they fill, else the narrowest (an idle lane costs as much as a busy one)."""
+        widths = [self.lane_width(isa) for isa in range(1, self.lane_variants + 1)]
+        first = widths.index(self.lane_width(0))  # the variants before it need a newer CPU
+        fits = [k for k in range(first, len(widths)) if widths[k] <= plants]
+        return (fits[0] if fits else len(widths) - 1) + 1
+
+    @property
+    def vectorised(self) -> bool:
+        """True when the library has the lane kernels (:mod:`fracctl.simulation.lanes`)."""
+        return self._lanes is not None
+
+    def lane_width(self, isa: int = 0) -> int:
+        """Plants per SIMD step of the kernel ``isa`` (0: the widest this CPU runs)."""
+        if self._lanes is None:
+            return 1
+        width = _I64(0)
+        empty = np.empty(1)
+        self._lanes(-1, empty.ctypes.data, empty.ctypes.data, 0, 1, empty.ctypes.data,
+                    empty.ctypes.data, isa, ctypes.byref(width))
+        return int(width.value)
 
     def run(self, x0: np.ndarray, p: np.ndarray, n_steps: int, *, every: int = 0):
         """One run: ``(xs_N, acc_N, sig)``; ``sig`` is ``(N // every + 1, n_sig)`` (samples 0,
@@ -283,9 +323,13 @@ class NativeLoop:
             raise RuntimeError(f"native loop failed (code {rc})")
         return xs, acc, sig
 
-    def run_batch(self, X0: np.ndarray, P: np.ndarray, n_steps: int, *, threads: int = 1):
+    def run_batch(self, X0: np.ndarray, P: np.ndarray, n_steps: int, *, threads: int = 1,
+                  lanes: bool = True, isa: int = 0):
         """B runs, ``X0`` (B, n_state), ``P`` (B, n_param): ``(XS (B, n_state), ACC (B,
-        n_acc))``; ``threads`` threads share the columns (the GIL is released)."""
+        n_acc))``; ``threads`` threads share the rows (the GIL is released).  ``lanes``: the
+        SIMD lane pool (:mod:`fracctl.simulation.lanes`, same numbers) when the library has it,
+        kernel ``isa`` (0: the widest the CPU runs; 1, 2 ...: the variants widest first);
+        otherwise one plant after the other.  Both stop a plant's run at its divergence."""
         X0 = np.ascontiguousarray(X0, dtype=float)
         P = np.ascontiguousarray(P, dtype=float)
         B = X0.shape[0]
@@ -293,9 +337,16 @@ class NativeLoop:
         ACC = np.empty((B, self.n_acc))
         bounds = np.linspace(0, B, max(1, min(threads, B)) + 1).astype(int)
 
+        use_lanes = lanes and self._lanes is not None and B > 1
+        if use_lanes and isa == 0:  # the widest kernel the CPU runs whose lanes B fills
+            isa = self._kernel_for(-(-B // max(1, min(threads, B))))
+
         def part(lo: int, hi: int) -> int:
             if hi <= lo:
                 return 0
+            if use_lanes:
+                return self._lanes(hi - lo, X0[lo].ctypes.data, P[lo].ctypes.data, n_steps, 1,
+                                   XS[lo].ctypes.data, ACC[lo].ctypes.data, isa, None)
             return self._batch(hi - lo, X0[lo].ctypes.data, P[lo].ctypes.data, n_steps,
                                XS[lo].ctypes.data, ACC[lo].ctypes.data)
 

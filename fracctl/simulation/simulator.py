@@ -20,6 +20,7 @@ import numpy as np
 from .. import metrics as mk
 from .. import robots
 from ..errors import ConfigError, DimensionError
+from ..limits import check_batch
 from ..progress import ProgressReporter
 from ..redundancy import solve_ik
 from ..scenario import Scenario
@@ -209,6 +210,19 @@ class CompiledSimulator:
         """Length of the parameter vector p."""
         return self.param_layout.size
 
+    @property
+    def batch_values(self) -> int:
+        """Numbers held per plant of a batch (initial and final state, parameters,
+        accumulators): the memory estimate of :func:`fracctl.limits.check_batch`."""
+        n_acc = self.state_layout.size - self.state_layout.acc_start
+        return 2 * self.n_state + self.n_param + n_acc
+
+    @property
+    def lane_width(self) -> int:
+        """Plants per SIMD step of the batch kernel on this CPU (1: no lane kernel, the batch
+        runs plant after plant)."""
+        return self._native.lane_width() if self._native is not None else 1
+
     def accepts(self, scenario: Scenario) -> bool:
         """True if ``scenario`` runs on this binary (same structure)."""
         return self.structure.runs(SimStructure.from_scenario(scenario))
@@ -277,18 +291,29 @@ class CompiledSimulator:
         signals = {name: sig[:, sl] for name, sl in self._sig.items()}  # views, no copy
         return t, signals, self.metrics_from_acc(acc, xs, p)
 
-    def run_batch_arrays(self, X0: np.ndarray, P: np.ndarray, *, threads: int = 1) -> list[dict]:
+    def run_batch_arrays(self, X0: np.ndarray, P: np.ndarray, *, threads: int = 1,
+                         lanes: bool = True) -> list[dict]:
         """Metrics of B runs: ``X0`` (n_state, B), ``P`` (n_param, B); one call, ``threads``
-        GIL-free worker threads."""
+        GIL-free worker threads.
+
+        Compiled, the B closed loops advance in lockstep, one per SIMD lane
+        (:mod:`fracctl.simulation.lanes`; ``lanes=False``: one after the other): the same
+        numbers as :meth:`run_metrics` of each column to the last bit, whatever B, the lane
+        width or ``threads``.  A plant that diverges (or meets a NaN) stops at that step and is
+        flagged ``diverged``; it never changes another plant's numbers.  A batch above
+        :data:`fracctl.limits.MAX_BATCH_BYTES` is refused before it starts.
+        """
         X0 = check_dims("X0", X0, self.n_state)
         P = check_dims("P", P, self.n_param)
         if X0.shape[1] != P.shape[1]:
             raise DimensionError(f"X0 and P must have the same columns; got {X0.shape[1]} and "
                                  f"{P.shape[1]}")
         B = X0.shape[1]
+        check_batch(B, self.batch_values)
         threads = max(1, int(threads))
         if self._native is not None:  # several plants per call; threads share the columns
-            XS, ACC = self._native.run_batch(X0.T, P.T, self.structure.n_steps, threads=threads)
+            XS, ACC = self._native.run_batch(X0.T, P.T, self.structure.n_steps, threads=threads,
+                                             lanes=lanes)
             return [self.metrics_from_acc(ACC[j], XS[j], P[:, j]) for j in range(B)]
         key = (B, threads)
         if key not in self._maps:
@@ -298,15 +323,17 @@ class CompiledSimulator:
         XS, ACC = np.asarray(XS), np.asarray(ACC)
         return [self.metrics_from_acc(ACC[:, j], XS[:, j], P[:, j]) for j in range(B)]
 
-    def run_batch(self, scenarios, *, threads: int = 1) -> list[dict]:
-        """Metrics of many scenarios of this structure in one call."""
+    def run_batch(self, scenarios, *, threads: int = 1, lanes: bool = True) -> list[dict]:
+        """Metrics of many scenarios of this structure in one call (:meth:`run_batch_arrays`;
+        :func:`fracctl.simulation.simulate_batch` takes any mix of structures)."""
         scenarios = list(scenarios)
         if not scenarios:
             return []
+        check_batch(len(scenarios), self.batch_values)
         pairs = [self.inputs(s) for s in scenarios]
         X0 = np.stack([a for a, _ in pairs], axis=1)
         P = np.stack([b for _, b in pairs], axis=1)
-        return self.run_batch_arrays(X0, P, threads=threads)
+        return self.run_batch_arrays(X0, P, threads=threads, lanes=lanes)
 
     # -- internals -----------------------------------------------------------------------------
     def _native_pieces(self, x0, p, *, signals: bool, pieces: int = 50):

@@ -33,7 +33,7 @@ def base():
 @pytest.fixture(scope="module")
 def sim(base):
     s = CompiledSimulator.for_scenario(base)
-    if not s.compiled or not s._native.vectorised:
+    if not s.compiled or s.lane_library() is None:
         pytest.skip("no C compiler: the batch runs on the virtual machine")
     return s
 

@@ -55,6 +55,9 @@ class FJEDREvaluator:
     binary_name: str | None = None
     threads: int = 1
     key: str = ""
+    #: the batch's SIMD lane kernels (fracctl.simulation.lanes), shipped like ``binary``
+    lanes_binary: bytes | None = None
+    lanes_binary_name: str | None = None
 
     def __post_init__(self) -> None:
         if not self.key:
@@ -65,11 +68,12 @@ class FJEDREvaluator:
             object.__setattr__(self, "key", f"simulator:{skey}:{content}:{self.threads}")
 
     def _install_binary(self) -> None:
-        if not self.binary or not self.binary_name:
-            return
         from ..simulation.cache import install
 
-        install(self.binary_name, self.binary)
+        for name, data in ((self.binary_name, self.binary),
+                           (self.lanes_binary_name, self.lanes_binary)):
+            if name and data:
+                install(name, data)
 
     def prepare(self, entries: Sequence[Mapping[str, Any]]) -> list[Exception | None]:
         """In the driver, before dispatch: validate each entry (the exception, or None) and
@@ -200,9 +204,13 @@ class FJEDRPlant:
             sim = CompiledSimulator.for_scenario(self.scenario)
             path = sim.info.get("path") if sim.compiled else None
             binary = Path(path).read_bytes() if path and Path(path).exists() else None
+            lanes = sim.lane_library()  # built here once, not in every worker
+            lanes_binary = Path(lanes).read_bytes() if lanes and Path(lanes).exists() else None
             self._spec = FJEDREvaluator(self.scenario, binary=binary,
                                         binary_name=Path(path).name if binary else None,
-                                        threads=self.threads)
+                                        threads=self.threads, lanes_binary=lanes_binary,
+                                        lanes_binary_name=Path(lanes).name if lanes_binary
+                                        else None)
         return self._spec
 
     # -- robust design (fracctl.tuning.robust_setup) ----------------------------------------

@@ -44,6 +44,9 @@ __all__ = [
     "CFLAGS",
     "FUNCTION_NAMES",
     "loop_sizes",
+    "compile_lanes",
+    "lanes_path",
+    "notice",
 ]
 
 def _last_col(F: ca.Function, name: str, with_sig: bool) -> ca.Function:
@@ -157,6 +160,45 @@ def compile_functions(st: SimStructure):
     if cc is None:
         notice("no C compiler found; simulating with the CasADi virtual machine (slower)")
         return _vm_functions(st, info)
+    built = _build(st, so, key, cc, lanes=False)
+    if isinstance(built, str):
+        notice(f"{built}; simulating with the CasADi virtual machine")
+        return _vm_functions(st, info)
+    info["build_s"], info["compile_s"] = built
+    return {"native": NativeLoop(so, sizes)}, info
+
+
+def lanes_path(st: SimStructure) -> Path:
+    """Where the lane kernels of ``st`` live in the cache (:func:`compile_lanes`)."""
+    return cache_dir() / f"fracctl_{st.key()}_lanes.so"
+
+
+def compile_lanes(st: SimStructure) -> Path | None:
+    """The library with the batch's SIMD lane kernels (:mod:`fracctl.simulation.lanes`) of
+    ``st``: from the cache, or built now (a few seconds: three instruction sets); None, after a
+    one-line notice, when it cannot be built (the batch then runs plant after plant).
+
+    Built separately from the scalar loop and only when a batch first needs it, so that
+    ``simulate`` of a new structure compiles in well under a second."""
+    key = f"{st.key()}_lanes"
+    directory = private_cache_dir()
+    so = directory / f"fracctl_{key}.so"
+    why = verified(so, key)
+    if why is None:
+        return so
+    if why != "missing":
+        remove_entry(so)
+    cc = c_compiler()
+    built = _build(st, so, key, cc, lanes=True) if cc else "no C compiler"
+    if isinstance(built, str):
+        notice(f"batch lane kernels not built ({built}); batches run plant after plant")
+        return None
+    return so
+
+
+def _build(st: SimStructure, so: Path, key: str, cc: str, *, lanes: bool
+           ) -> tuple[float, float] | str:
+    """Generate, compile and record the library ``so``: ``(build_s, compile_s)``, or why not."""
     t0 = time.perf_counter()
     step, pl, sl = build_step(st, native_operator=True)
     fam = st.family()
@@ -164,28 +206,24 @@ def compile_functions(st: SimStructure):
                 "OP_X0": sl.slices["op0"].start, "OP_P0": pl.slices["operator.gamma"].start,
                 "DIV_X": sl.slices["diverged"].start - st.n_err * fam.state_size,
                 "NPLANT": 5 * st.n}
-    info["build_s"] = time.perf_counter() - t0
+    build_s = time.perf_counter() - t0
     t1 = time.perf_counter()
     try:
-        with build_dir(directory) as tmp:
+        with build_dir(so.parent) as tmp:
             src = Path(tmp) / f"fracctl_{key}.c"
-            write_source(step, src, operator)
+            if not write_source(step, src, operator, lanes=lanes):
+                return "the step has a statement the lane translator does not know"
             out = Path(tmp) / so.name
             proc = compile_library(cc, src, out)
             if proc.returncode != 0 or not out.is_file() or out.stat().st_size == 0:
-                why = (proc.stderr.strip()[:200] or f"exit {proc.returncode}" if proc.returncode
-                       else f"{cc} exited 0 but wrote no library")
-                notice(f"C compilation failed ({why}); simulating with the CasADi virtual "
-                       "machine")
-                return _vm_functions(st, info)
+                return "C compilation failed (" + (
+                    proc.stderr.strip()[:200] or f"exit {proc.returncode}" if proc.returncode
+                    else f"{cc} exited 0 but wrote no library") + ")"
             os.replace(out, so)  # atomic: parallel builders race harmlessly
         record(so, key)
     except OSError as exc:  # a full or read-only disk under the cache
-        notice(f"cannot build in {directory} ({exc.strerror or exc}); simulating with the "
-               "CasADi virtual machine")
-        return _vm_functions(st, info)
-    info["compile_s"] = time.perf_counter() - t1
-    return {"native": NativeLoop(so, sizes)}, info
+        return f"cannot build in {so.parent} ({exc.strerror or exc})"
+    return build_s, time.perf_counter() - t1
 
 
 def _vm_functions(st: SimStructure, info: dict):

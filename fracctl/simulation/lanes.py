@@ -209,6 +209,14 @@ FV_INL fv fv_b2d(fm m) { return (fv)(m & (fm)fv_bc(1.0)); }
 FV_INL fm fv_nz(fv x) { return (fm)(x != fv_bc(0.0)); }
 FV_INL fv fv_sel(fm m, fv a, fv b) { return (fv)(((fm)a & m) | ((fm)b & ~m)); }
 FV_INL fv fv_sq(fv x) { return x * x; }
+FV_INL int fv_same(fv x) {  /* every lane has the bits of lane 0 */
+  fm b = (fm)x, b0;
+  for (int l = 0; l < W; ++l) b0[l] = b[0];
+  fm eq = (fm)(b == b0);
+  long long all = -1;
+  for (int l = 0; l < W; ++l) all &= eq[l];
+  return all != 0;
+}
 FV_INL fv fv_abs(fv x) { return (fv)((fm)x & ~(fm)fv_bc(-0.0)); }
 FV_INL fv fv_fmax(fv x, fv y) { return fv_sel((fm)(x >= y) | (fm)(y != y), x, y); }
 FV_INL fv fv_fmin(fv x, fv y) { return fv_sel((fm)(x <= y) | (fm)(y != y), x, y); }
@@ -220,11 +228,18 @@ FV_INL fv fv_sign(fv x) {
 
 
 def _libm_helpers() -> str:
-    both = ("FV_INL void fv_sincos(fv x, fv* s, fv* c) { fv rs, rc; for (int l = 0; l < W; ++l)"
-            " { rs[l] = sin(x[l]); rc[l] = cos(x[l]); } *s = rs; *c = rc; }\n")
-    one = "".join(f"FV_INL fv fv_{f}(fv x) {{ fv r; for (int l = 0; l < W; ++l) r[l] = "
-                  f"{f}(x[l]); return r; }}\n" for f in LIBM1)
-    two = "".join(f"FV_INL fv fv_{f}(fv x, fv y) {{ fv r; for (int l = 0; l < W; ++l) r[l] = "
+    """libm on each lane; once for all lanes when every lane has the same argument bits (the
+    reference path at one time, for lanes in step): the same numbers either way."""
+    both = ("FV_INL void fv_sincos(fv x, fv* s, fv* c) {\n"
+            "  if (fv_same(x)) { double s0 = sin(x[0]), c0 = cos(x[0]); *s = fv_bc(s0); "
+            "*c = fv_bc(c0); return; }\n"
+            "  fv rs, rc; for (int l = 0; l < W; ++l) { rs[l] = sin(x[l]); rc[l] = cos(x[l]); }"
+            " *s = rs; *c = rc; }\n")
+    one = "".join(f"FV_INL fv fv_{f}(fv x) {{ if (fv_same(x)) return fv_bc({f}(x[0])); fv r; "
+                  f"for (int l = 0; l < W; ++l) r[l] = {f}(x[l]); return r; }}\n"
+                  for f in LIBM1)
+    two = "".join(f"FV_INL fv fv_{f}(fv x, fv y) {{ if (fv_same(x) && fv_same(y)) return "
+                  f"fv_bc({f}(x[0], y[0])); fv r; for (int l = 0; l < W; ++l) r[l] = "
                   f"{f}(x[l], y[l]); return r; }}\n" for f in LIBM2)
     return both + one + two
 

@@ -216,13 +216,16 @@ FRACCTL_EXPORT int fracctl_loop_batch(long long B, const double* X0, const doubl
 """
 
 
-def write_source(step: ca.Function, path: Path, operator: dict[str, int]) -> None:
+def write_source(step: ca.Function, path: Path, operator: dict[str, int], *,
+                 lanes: bool = False) -> bool:
     """Write the C source of ``step`` (the native-operator step of
     :func:`fracctl.simulation.step.build_step`, named ``fracctl_step``) and the driver to
     ``path``.  ``operator`` gives the operators' layout: ``NE`` operators of ``OP_L`` recent
     inputs and ``OP_P`` modes whose blocks start at ``OP_X0`` of the loop state, their
     parameters at ``OP_P0`` of p; ``DIV_X`` is the divergence flag in the step's state and
-    ``NPLANT`` the plant block at its start, held when the flag is set."""
+    ``NPLANT`` the plant block at its start, held when the flag is set.  ``lanes``: also the
+    SIMD lane kernels of the batch (:func:`fracctl.simulation.lanes.lane_source`); False when
+    the step does not translate (nothing written)."""
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator("fracctl_stepgen.c", {"with_header": False})
         gen.add(step)
@@ -237,8 +240,11 @@ def write_source(step: ca.Function, path: Path, operator: dict[str, int]) -> Non
     sizes.update({k: operator[k] for k in ("NE", "OP_L", "OP_P", "OP_X0", "OP_P0", "DIV_X",
                                            "NPLANT")})
     defines = "".join(f"#define {k} {int(v)}\n" for k, v in sizes.items())
-    lanes = lane_source(body, platform.machine()) or ""
-    path.write_text(_HEAD + body + defines + _TAIL + lanes)
+    extra = lane_source(body, platform.machine()) if lanes else ""
+    if extra is None:
+        return False
+    path.write_text(_HEAD + body + defines + _TAIL + extra)
+    return True
 
 
 def compile_library(cc: str, source: Path, out: Path) -> subprocess.CompletedProcess:
@@ -278,13 +284,22 @@ class NativeLoop:
         self._run.argtypes = [_PTR, _PTR, _I64, _I64, _PTR, _PTR, _PTR]
         self._batch = lib.fracctl_loop_batch
         self._batch.argtypes = [_I64, _PTR, _PTR, _I64, _PTR, _PTR]
-        self._lanes = getattr(lib, "fracctl_loop_lanes", None)  # None: the step did not translate
-        if self._lanes is not None:
-            self._lanes.argtypes = [_I64, _PTR, _PTR, _I64, ctypes.c_int, _PTR, _PTR,
-                                    ctypes.c_int, _PTR]
-            self.lane_variants = int(lib.fracctl_loop_lane_variants())
-        else:
-            self.lane_variants = 0
+        self._lanes = None
+        self.lane_variants = 0
+        self.lanes_path: str | None = None
+
+    def attach_lanes(self, path: str | os.PathLike) -> None:
+        """Load the lane kernels (:func:`fracctl.simulation.codegen.compile_lanes`) for
+        :meth:`run_batch`; RuntimeError when ``path`` is not such a library of these sizes."""
+        other = NativeLoop(path, (self.n_state, self.n_param, self.n_sig, self.n_acc))
+        try:
+            lib = ctypes.CDLL(os.fspath(path))
+            lanes = lib.fracctl_loop_lanes
+            variants = int(lib.fracctl_loop_lane_variants())
+        except (OSError, AttributeError) as exc:
+            raise RuntimeError(f"no lane kernels in {path} ({exc})") from None
+        lanes.argtypes = [_I64, _PTR, _PTR, _I64, ctypes.c_int, _PTR, _PTR, ctypes.c_int, _PTR]
+        self._lanes, self.lane_variants, self.lanes_path = lanes, variants, other.path
 
     def _kernel_for(self, plants: int) -> int:
         """The kernel (1-based variant, widest first) for ``plants`` plants: the widest this

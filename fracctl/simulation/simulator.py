@@ -189,6 +189,7 @@ class CompiledSimulator:
         self.info["cached"] = so_cached and info["compiled"]
         self.compiled = bool(info["compiled"])
         self._maps: dict[tuple[int, int], ca.Function] = {}
+        self._lanes_tried = False
         self._sig = signal_layout(structure.n, structure.m)
 
     # -- construction / pickling ---------------------------------------------------------------
@@ -219,9 +220,26 @@ class CompiledSimulator:
 
     @property
     def lane_width(self) -> int:
-        """Plants per SIMD step of the batch kernel on this CPU (1: no lane kernel, the batch
-        runs plant after plant)."""
-        return self._native.lane_width() if self._native is not None else 1
+        """Plants per SIMD step of the widest batch kernel on this CPU (1: no lane kernels,
+        the batch runs plant after plant); builds the kernels if needed."""
+        return self._native.lane_width() if self.lane_library() else 1
+
+    def lane_library(self) -> str | None:
+        """Path of the batch's lane kernels (:func:`fracctl.simulation.codegen.compile_lanes`),
+        built on first use; None without them (virtual machine, or a build that failed)."""
+        nat = self._native
+        if nat is None:
+            return None
+        if not nat.vectorised and not self._lanes_tried:
+            self._lanes_tried = True
+            path = codegen.compile_lanes(self.structure)
+            if path is not None:
+                try:
+                    nat.attach_lanes(path)
+                except RuntimeError as exc:
+                    codegen.notice(f"batch lane kernels not loaded ({exc}); batches run plant "
+                                   "after plant")
+        return nat.lanes_path
 
     def accepts(self, scenario: Scenario) -> bool:
         """True if ``scenario`` runs on this binary (same structure)."""
@@ -312,6 +330,8 @@ class CompiledSimulator:
         check_batch(B, self.batch_values)
         threads = max(1, int(threads))
         if self._native is not None:  # several plants per call; threads share the columns
+            if lanes and B > 1:
+                self.lane_library()
             XS, ACC = self._native.run_batch(X0.T, P.T, self.structure.n_steps, threads=threads,
                                              lanes=lanes)
             return [self.metrics_from_acc(ACC[j], XS[j], P[:, j]) for j in range(B)]

@@ -12,9 +12,14 @@ speed work), alternately, so both see the same load:
   ``distributed`` not), target < 0.5 s;
 * throughput: simulations per second of the study's run phase, best of ``--rounds``;
   target >= 60 on 2 cores, local processes and Dask alike;
-* the serial executor (one process, one simulation at a time) as the single-core reference.
+* the serial executor (one process, one simulation at a time) as the single-core reference;
+* where the time goes: each stage of the study (``robust.json`` timings: sampling, evaluator
+  build, executor start, simulation, statistics, report) and the CPU time per plant;
+* ``fracctl robust paper-sim2 --samples 1000`` from the command line, wall time with a warm
+  compile cache (figures and files included), target < 8 s.
 
-The records of every executor must be identical (same seed, same results).
+The records of every executor must be identical (same seed, same results), and identical to the
+baseline's.  Compare against the current main with ``--baseline main``.
 
 Usage::
 
@@ -34,7 +39,14 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _baseline import DEFAULT_REV, ROOT, checkout, load_average, run_code  # noqa: E402
+from _baseline import (  # noqa: E402
+    DEFAULT_REV,
+    ROOT,
+    checkout,
+    env_for,
+    load_average,
+    run_code,
+)
 
 THROUGHPUT_TARGET = 60.0
 STARTUP_TARGET = 0.5
@@ -64,9 +76,17 @@ if __name__ == "__main__":
                                            sort_keys=True).encode()).hexdigest()
         out[name] = {{"startup_s": startup, "sims_per_s": res.timings["sims_per_s"],
                       "samples": n, "failed": res.summary["counts"]["failed"],
-                      "digest": digest}}
+                      "digest": digest, "timings": res.timings}}
     print(json.dumps(out))
 """
+
+#: The CLI study of the target (figures and files included), in a fresh process per tree.
+CLI = ["robust", "paper-sim2", "--samples", "{n}", "--seed", "1", "--no-progress", "--out",
+       "{out}"]
+CLI_TARGET = 8.0
+#: stages of robust.json's timings, in the order they happen
+STAGES = ("executor_open_s", "sampling_s", "prepare_s", "executor_start_s", "run_s",
+          "summary_s", "report_s", "total_s")
 
 
 def main(argv=None) -> int:
@@ -77,6 +97,8 @@ def main(argv=None) -> int:
     ap.add_argument("--percent", type=float, default=10.0)
     ap.add_argument("--rounds", type=int, default=2, help="alternating rounds per tree (best)")
     ap.add_argument("--baseline", default=DEFAULT_REV, help="baseline commit (default %(default)s)")
+    ap.add_argument("--cli-samples", type=int, default=1000,
+                    help="samples of the timed `fracctl robust paper-sim2` (0: skip)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
@@ -109,8 +131,14 @@ def main(argv=None) -> int:
         ok = "met" if n["startup_s"] < STARTUP_TARGET else "NOT met"
         say(f"  {ex + ' start-up [s]':28s}{b['startup_s']:10.2f}{n['startup_s']:10.2f}"
             f"{b['startup_s'] / n['startup_s']:7.1f}x  < {STARTUP_TARGET:g} s {ok}")
+    _stages(runs, res, say)
+    if args.cli_samples:
+        _cli(trees, args.cli_samples, res, say)
     same = {key: len({d for ex in ("serial", "local", "dask") for d in res[key][ex]["digests"]})
             == 1 for key in trees}
+    same_trees = res["now"]["serial"]["digests"] == res["baseline"]["serial"]["digests"]
+    res["identical_to_baseline"] = same_trees
+    say(f"  records identical to the baseline's (serial samples): {same_trees}")
     res["identical_results"] = same
     say(f"  identical records on every executor: now {same['now']}, baseline {same['baseline']}")
     res["load_average_end"] = load_average()
@@ -118,6 +146,47 @@ def main(argv=None) -> int:
     if args.json:
         print(json.dumps(res, indent=2))
     return 0 if same["now"] else 1
+
+
+def _stages(runs: dict, res: dict, say) -> None:
+    """Where a study's time goes, per stage (local executor, best round), per plant."""
+    say("  where the time goes (local executor, s; per plant: CPU ms = run_s x workers / n):")
+    say(f"  {'stage':28s}{'baseline':>10s}{'now':>10s}")
+    best = {key: min(rs, key=lambda r: r["local"]["timings"]["run_s"])["local"]
+            for key, rs in runs.items()}
+    res["stages"] = {key: b["timings"] for key, b in best.items()}
+    for stage in STAGES:
+        vals = [best[key]["timings"].get(stage) for key in ("baseline", "now")]
+        cells = "".join(f"{v:10.3f}" if v is not None else f"{'-':>10s}" for v in vals)
+        say(f"  {stage:28s}{cells}")
+    per = [1e3 * best[key]["timings"]["run_s"] * res["workers"] / best[key]["samples"]
+           for key in ("baseline", "now")]
+    say(f"  {'per plant [CPU ms]':28s}{per[0]:10.2f}{per[1]:10.2f}{per[0] / per[1]:7.2f}x")
+
+
+def _cli(trees: dict, n: int, res: dict, say) -> None:
+    """Wall time of ``fracctl robust paper-sim2 --samples n`` (compile cache warm)."""
+    import subprocess
+    import tempfile
+    import time
+
+    out = {}
+    for key, tree in trees.items():
+        with tempfile.TemporaryDirectory() as tmp:
+            args = [a.format(n=n, out=f"{tmp}/study") for a in CLI]
+            warm = [a.format(n=8, out=f"{tmp}/warm") for a in CLI]
+            subprocess.run([sys.executable, "-m", "fracctl", *warm], env=env_for(tree),
+                           capture_output=True, check=False, cwd=tmp)
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-m", "fracctl", *args], env=env_for(tree),
+                                  capture_output=True, text=True, cwd=tmp)
+            out[key] = {"wall_s": time.perf_counter() - t0, "exit": proc.returncode}
+    res["cli"] = {"samples": n, **out}
+    b, w = out["baseline"]["wall_s"], out["now"]["wall_s"]
+    met = "met" if w < CLI_TARGET else "NOT met"
+    say(f"  fracctl robust paper-sim2 --samples {n} [s] (warm cache)"
+        f"{b:8.2f}{w:8.2f}{b / w:7.2f}x  < {CLI_TARGET:g} s {met} "
+        f"(exit {out['baseline']['exit']}, {out['now']['exit']})")
 
 
 if __name__ == "__main__":

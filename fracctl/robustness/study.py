@@ -122,7 +122,13 @@ class RobustResult:
     summary : dict
         :func:`fracctl.robustness.aggregate.summarize`: per-metric statistics and worst cases,
         fractions diverged / saturated / chattering, failed samples.
-    executor, timings : dict
+    executor : dict
+    timings : dict
+        Seconds per stage: ``executor_open_s`` (reaching the scheduler), ``sampling_s`` (the
+        parameter draws), ``prepare_s`` (the evaluator: compile or load the simulator and its
+        lane kernels), ``executor_start_s`` (workers ready), ``run_s`` (the simulations, with
+        ``simulated`` and ``sims_per_s``), ``summary_s`` (statistics), ``report_s`` (figures
+        and the summary page; only with an output directory) and ``total_s``.
     out : Path or None
         The study directory, when one was written.
     """
@@ -345,7 +351,9 @@ def robust(
         i: r for i, r in latest_records(previous).items() if r.get("status") != "failed"
     }
     todo = [i for i in range(samples) if i not in done]
+    t_sample = time.perf_counter()
     params = [sample_parameters(unc, nominal, seed, i) for i in todo]
+    sampling_s = time.perf_counter() - t_sample
     run = _run_samples(make_executor(executor, workers=workers), model, manifest, out_path,
                        todo, params, samples, batch_size, progress)
     all_records = latest_records([*done.values(), *run.records])
@@ -354,6 +362,10 @@ def robust(
         raise RuntimeError(f"robust: no record for samples {missing[:10]}")
     records = tuple(all_records[i] for i in range(samples))
     nominal_list = {k: np.asarray(nominal[k]).tolist() for k in unc.names}
+    t_summary = time.perf_counter()
+    summary = summarize(records, unc, samples=samples, nominal=nominal_list)
+    timings = run.timings(len(todo), t0)
+    timings.update(sampling_s=sampling_s, summary_s=time.perf_counter() - t_summary)
     result = RobustResult(
         scenario=model.name,
         seed=seed,
@@ -361,15 +373,17 @@ def robust(
         uncertainty=unc,
         nominal=nominal_list,
         records=records,
-        summary=summarize(records, unc, samples=samples, nominal=nominal_list),
+        summary=summary,
         executor=run.executor,
-        timings=run.timings(len(todo), t0),
+        timings=timings,
         out=out_path,
     )
     if out_path is not None:
         from .report import write_report
 
+        t_report = time.perf_counter()
         write_report(result, model, out_path, figures=figures)
+        timings.update(report_s=time.perf_counter() - t_report, total_s=time.perf_counter() - t0)
         write_json(out_path / RESULT_FILE, result.to_dict())
     return result
 
@@ -463,6 +477,7 @@ class _Run:
             "simulated": ran,
             "sims_per_s": ran / run_s if ran and run_s > 0 else math.nan,
             "total_s": time.perf_counter() - t0,
+            "executor_open_s": m["open"] - t0,
         }
 
 

@@ -8,12 +8,14 @@ that are really there, per joint::
     inner_loop.py  the linearised inner sliding-mode loop (eqs 7-8, 13, 20), its sweep
     loops.py       the paper's, rigid, flexible and full loop polynomials; true_loop
     check.py       check_joint, joint_models, analyse -> DesignCheck (text, JSON, root map)
+    batch.py       check_joints: the same verdicts for many joints at once (vectorised)
 
 Derivations, assumptions and limits: ``docs/methods-design-check.md``.
 """
 
 from __future__ import annotations
 
+from .batch import check_joints
 from .check import DesignCheck, JointCheck, analyse, check_joint, joint_models
 from .inner_loop import (
     SWEEP_PARAMETERS,
@@ -50,6 +52,7 @@ from .models import (
 )
 
 __all__ = [
+    "check_joints",
     "JointPlant",
     "InnerGains",
     "OuterGains",

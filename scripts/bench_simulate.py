@@ -15,10 +15,15 @@ signals run                     1e5 steps with every signal, as numpy arrays (<=
                                 metrics run)
 a new gamma                     from a scenario with another gamma to its metrics (no
                                 compile: one binary for every order)
-batch                           ``run_batch`` of 32 perturbed plants, 1 and 2 threads
+batch                           ``run_batch`` of 64 plants of the +-10 % box (masses,
+                                lengths, resistances), 1 and 2 threads: SIMD lanes now
+                                (>= 3x the baseline's simulations per second), one plant
+                                after the other before; CPU time per simulation
 ==============================  ==========================================================
 
-This checkout only: the sum-of-exponentials operator against full memory (every reported
+This checkout only: the batch's metrics identical to single runs; the physical floor of one
+lane (flops per step counted in the generated C, libm calls, the machine's peak and the gap
+to it); the sum-of-exponentials operator against full memory (every reported
 metric within 1e-6 relative, at the scenario's gamma and at gamma = 0.37), the plain NumPy
 loop with full-memory GL (>= 50x slower than the metrics run; ``--no-numpy`` skips it), and
 the URDF arm ur5-ts beside paper-sim2 (compile < 60 s and cached; ``simulate`` with every
@@ -89,13 +94,24 @@ sim_g.metrics(sc_g)
 out["new_gamma_s"] = time.perf_counter() - t0
 out["new_gamma_recompiled"] = sim_g is not CompiledSimulator.for_scenario(sc)
 rng = np.random.default_rng(0)
-batch = [sc.with_overrides({{"robot.motors.R": (np.array(sc.robot.motors.R)
-                             * (1 + rng.uniform(-0.1, 0.1, 2))).tolist()}})
+def vary(v):
+    return (np.array(v) * (1 + rng.uniform(-0.1, 0.1, len(v)))).tolist()
+# plants of the scenario's +-10 % box: masses, lengths and motor resistances all differ
+batch = [sc.with_overrides({{"robot.motors.R": vary(sc.robot.motors.R),
+                             "robot.links.mass": vary(sc.robot.links.mass),
+                             "robot.links.length": vary(sc.robot.links.length)}})
          for _ in range(BATCH)]
 for th in (1, 2):
     sim.run_batch(batch[:2], threads=th)
+    sim.run_batch(batch[:8], threads=th)  # the lane kernels are built by the first batch
     out[f"batch_{{th}}_threads_sims_per_s"] = BATCH / best(
         lambda: sim.run_batch(batch, threads=th), 3)
+    out[f"batch_{{th}}_threads_cpu_per_sim_s"] = best(
+        lambda: sim.run_batch(batch, threads=th), 3, time.process_time) / BATCH
+single = batch[:BATCH]
+out["scalar_cpu_per_sim_s"] = best(lambda: [sim.metrics(b) for b in single], 2,
+                                   time.process_time) / len(single)
+out["batch_equals_scalar"] = sim.run_batch(batch) == [sim.metrics(b) for b in batch]
 print(json.dumps(out))
 """
 
@@ -128,8 +144,8 @@ ROWS = (  # key, label, unit, target text, test on "now"
      lambda v, r: v <= 1.5 * r["metrics_cpu_s"]),
     ("new_gamma_s", "a new gamma: load + run", "s", "no compile", lambda v, r: not r[
         "new_gamma_recompiled"]),
-    ("batch_1_threads_sims_per_s", "batch of 32, 1 thread", "1/s", "", None),
-    ("batch_2_threads_sims_per_s", "batch of 32, 2 threads", "1/s", "", None),
+    ("batch_1_threads_sims_per_s", "batch of 64 plants, 1 thread", "1/s", ">= 3x", None),
+    ("batch_2_threads_sims_per_s", "batch of 64 plants, 2 threads", "1/s", ">= 3x", None),
 )
 
 
@@ -163,6 +179,70 @@ def _accuracy(over: dict, numpy_loop: bool, say) -> dict:
         if not numpy_loop:
             break
     return out
+
+
+def _cpu_peak() -> dict:
+    """Cores, clock and double-precision peak of this machine (from /proc/cpuinfo): 16 flops a
+    cycle without FMA (two 512-bit, or four 256-bit, add/multiply pipes), 32 with it."""
+    ghz, flags = 0.0, set()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("cpu MHz") and not ghz:
+                ghz = float(line.split(":")[1]) / 1e3
+            if line.startswith("flags") and not flags:
+                flags = set(line.split(":")[1].split())
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    per_cycle = 16 if ("avx512f" in flags or "avx2" in flags) else 4
+    return {"cores": cores, "ghz": ghz, "flops_per_cycle": per_cycle,
+            "peak_gflops_core": ghz * per_cycle, "peak_gflops": cores * ghz * per_cycle}
+
+
+def _floor(over: dict, now: dict, batch: int, say) -> dict:
+    """The physical floor of one lane: floating-point operations per step counted in the
+    generated C (the step, and the D^gamma operators' sums and mode updates in the driver),
+    libm calls per step, against the machine's peak."""
+    import tempfile as _tf
+
+    from fracctl.scenario import load_scenario
+    from fracctl.simulation import CompiledSimulator
+    from fracctl.simulation.lanes import count_flops
+    from fracctl.simulation.native import write_source
+    from fracctl.simulation.step import build_step
+    from fracctl.simulation.structure import SimStructure
+
+    sc = load_scenario("paper-sim2").with_overrides(over)
+    st = SimStructure.from_scenario(sc)
+    step, pl, sl = build_step(st, native_operator=True)
+    fam = st.family()
+    op = {"NE": st.n_err, "OP_L": fam.recent, "OP_P": fam.n_modes, "OP_X0": 0, "OP_P0": 0,
+          "DIV_X": 0, "NPLANT": 0}
+    with _tf.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "step.c"
+        write_source(step, path, op)
+        counts = count_flops(path.read_text())
+    ops = st.n_err * (2 * (fam.recent + fam.n_modes) + 2 * fam.n_modes)
+    flops = counts["arith"] + ops
+    libm = {k: v for k, v in counts.items() if k not in ("arith", "select")}
+    peak = _cpu_peak()
+    width = CompiledSimulator.for_scenario(sc).lane_width
+    lane_s = now["batch_1_threads_cpu_per_sim_s"] / st.n_steps
+    achieved = flops / lane_s / 1e9
+    say(f"  floor of one lane: {flops} flops a step ({counts['arith']} in the step, {ops} in "
+        f"the {st.n_err} D^gamma operators), {counts['select']} compares/selects, libm "
+        f"{libm}; {width} lanes a SIMD step")
+    say(f"  machine: {peak['cores']} cores at {peak['ghz']:.2f} GHz, peak "
+        f"{peak['peak_gflops_core']:.0f} GFLOP/s a core ({peak['flops_per_cycle']} a cycle, no "
+        f"FMA), {peak['peak_gflops']:.0f} in all")
+    floor_ns = flops / peak["peak_gflops_core"]
+    say(f"  measured {lane_s * 1e9:.0f} ns a lane-step = {achieved:.2f} GFLOP/s a core; the "
+        f"arithmetic floor is {floor_ns:.0f} ns ({lane_s * 1e9 / floor_ns:.0f}x away): the "
+        f"rest is the {sum(libm.values())} libm calls a lane makes each step (scalar, for "
+        "bit-identical numbers), spills and the lane bookkeeping")
+    return {"flops_per_lane_step": flops, "counts": counts, "operator_flops": ops,
+            "machine": peak, "lane_width": width, "lane_step_ns": lane_s * 1e9,
+            "achieved_gflops_core": achieved, "floor_ns": floor_ns}
 
 
 #: ur5-ts in fresh processes on this checkout: compile from an empty cache, then what
@@ -226,7 +306,7 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="2 s horizon instead of 20 s")
     ap.add_argument("--repeat", type=int, default=9, help="timed repetitions (median)")
     ap.add_argument("--rounds", type=int, default=2, help="alternating rounds per tree")
-    ap.add_argument("--batch", type=int, default=32)
+    ap.add_argument("--batch", type=int, default=64)
     ap.add_argument("--baseline", default=DEFAULT_REV, help="baseline commit (default %(default)s)")
     ap.add_argument("--no-numpy", action="store_true", help="skip the slow NumPy loop")
     ap.add_argument("--no-ur5", action="store_true", help="skip the URDF arm ur5-ts")
@@ -260,6 +340,14 @@ def main(argv=None) -> int:
     now, base = best["now"], best["baseline"]
     say(f"  signals / metrics run: now {now['signals_run_s'] / now['metrics_run_s']:.2f}, "
         f"baseline {base['signals_run_s'] / base['metrics_run_s']:.2f}")
+    for th in (1, 2):
+        b, n = (best[k].get(f"batch_{th}_threads_cpu_per_sim_s") for k in ("baseline", "now"))
+        if b and n:
+            say(f"  batch, {th} thread(s): CPU per simulation {b * 1e3:.1f} -> {n * 1e3:.1f} ms "
+                f"({b / n:.2f}x)")
+    say(f"  this checkout: batch metrics identical to single runs: {now['batch_equals_scalar']};"
+        f" single runs {now['scalar_cpu_per_sim_s'] * 1e3:.1f} ms CPU each")
+    res["floor"] = _floor(over, now, args.batch, say)
     res["accuracy"] = _accuracy(over, not args.no_numpy, say)
     first = next(iter(res["accuracy"].values()))
     res["numpy_speedup"] = first["numpy_full_s"] / best["now"]["metrics_run_s"]

@@ -4,9 +4,12 @@ Both runs are the command itself (``fracctl tune [--nominal] --seed S --json``, 
 process, so imports, compilation and worker start-up are timed as a user meets them), tune
 paper-sim2 with their default budgets and the same seed, and are certified on the same fresh
 Monte-Carlo (200 samples of the scenario's +-10 % uncertainty, a seed the searches never saw)
-through the machinery of ``fracctl robust``.  Reported per run: wall time (``--fresh-cache``:
-each run from its own empty compile cache, as on a first install) and its search /
-certification parts, candidates, candidates rejected before simulation, simulations in the
+through the machinery of ``fracctl robust``.  Each command runs under
+``scripts/_stage_timer.py``, which times its stages (the gate's stability tests and design check,
+the simulations of the plant set or the nominal plant, the certification, the figures): printed
+per stage, per candidate and per plant, where the time goes.  Reported per run: wall time
+(``--fresh-cache``: each run from its own empty compile cache, as on a first install) and its
+search / certification parts, candidates, candidates rejected before simulation, simulations in the
 search (the robust run simulates every accepted candidate on its plant set) and in the
 certification, the certified fractions diverged / chattering / saturated of the tuned and the
 paper gains, their q95 ITAE and the ratios tuned/paper (the search's own objective, and the
@@ -40,7 +43,11 @@ def _run(mode: str, args: argparse.Namespace, root: Path) -> dict:
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
     if args.fresh_cache:
         env["FRACCTL_CACHE"] = str(root / f"cache-{mode}")
-    cmd = [sys.executable, "-m", "fracctl", "tune", "--seed", str(args.seed), "--out", str(out),
+    stages = root / f"stages-{mode}.json"
+    # the command under scripts/_stage_timer.py: wall time per stage (gate, simulation,
+    # certification, figures), printed by _print_stages
+    cmd = [sys.executable, str(Path(__file__).with_name("_stage_timer.py")), str(stages), "-m",
+           "fracctl", "tune", "--seed", str(args.seed), "--out", str(out),
            "--certify", str(args.certify), "--no-progress", "--no-figures", "--json"]
     cmd += ["--nominal"] if mode == "nominal" else []
     cmd += ["--budget", str(args.budget)] if args.budget is not None else []
@@ -67,7 +74,36 @@ def _run(mode: str, args: argparse.Namespace, root: Path) -> dict:
         "itae_q95_ratio": cert["ratios"]["itae_q95"],
         "binding": (res.get("binding") or {}).get("name"),
         "warnings": res.get("warnings", []),
+        "stages": json.loads(stages.read_text()) if stages.exists() else {},
     }
+
+
+def _print_stages(report: dict) -> None:
+    """Where the time goes: seconds per stage, per candidate and per plant simulation."""
+    runs = report["runs"]
+    print("where the time goes (wall s; per candidate: of the candidates evaluated; per plant: "
+          "of the simulations):")
+    print(f"{'stage':<40}{'robust':>12}{'--nominal':>12}")
+    names = list(next(iter(runs.values()))["stages"])
+    for name in names:
+        cells = []
+        for r in runs.values():
+            st = r["stages"].get(name, {})
+            cells.append(f"{st.get('s', 0.0):.2f} ({int(st.get('calls', 0))})")
+        print(f"{name:<40}{cells[0]:>12}{cells[1]:>12}")
+    for label, stage_keys, count in (
+        ("gate per candidate [ms]", ("gate: stability tests", "gate: design check on the box"),
+         "budget"),
+        ("simulation per plant [ms]", ("simulation: plant set", "simulation: nominal"),
+         "simulations"),
+        ("certification per plant [ms]", ("certification",), "certification_simulations"),
+    ):
+        cells = []
+        for r in runs.values():
+            t = sum(r["stages"].get(k, {}).get("s", 0.0) for k in stage_keys)
+            n = r[count] or 0
+            cells.append(f"{1e3 * t / n:.2f}" if n else "-")
+        print(f"{label:<40}{cells[0]:>12}{cells[1]:>12}")
 
 
 def _print(report: dict) -> None:
@@ -106,6 +142,7 @@ def _print(report: dict) -> None:
     ratio = report["robust_over_nominal"]
     print(f"robust / nominal: wall time {ratio['wall_s']:.2f}x, simulations "
           f"{ratio['simulations']:.2f}x")
+    _print_stages(report)
     print("targets met (robust):", ", ".join(f"{k}={v}" for k, v in report["met"].items()))
 
 

@@ -107,6 +107,7 @@ class ParamLayout:
         if family is not None:
             fields.append(("operator.gamma", family.n_params, True))
         self._fields = fields
+        self._paths = {key: tuple(key.split(".")) for key, _, _ in fields}
         self.entries = [(key, size) for key, size, _ in fields]
         self.slices, self.size = _contiguous(self.entries)
 
@@ -120,7 +121,7 @@ class ParamLayout:
                 value = self.family.params(sc.controller.gamma)
             else:  # the keys are the sections' own fields (checked when the layout was made)
                 value = sc
-                for part in key.split("."):
+                for part in self._paths[key]:
                     value = getattr(value, part)
             p[self.slices[key]] = value
         return p

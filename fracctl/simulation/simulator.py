@@ -190,6 +190,7 @@ class CompiledSimulator:
         self.compiled = bool(info["compiled"])
         self._maps: dict[tuple[int, int], ca.Function] = {}
         self._lanes_tried = False
+        self._ops: dict[float, Any] = {}
         self._sig = signal_layout(structure.n, structure.m)
 
     # -- construction / pickling ---------------------------------------------------------------
@@ -259,7 +260,7 @@ class CompiledSimulator:
                 f"scenario {scenario.name!r} needs another compiled simulator: structural "
                 f"settings differ (this, given): {diff}"
             )
-        ic = initial_conditions(scenario, self.family.operator(scenario.controller.gamma))
+        ic = initial_conditions(scenario, self._operator(scenario.controller.gamma))
         sl = self.state_layout
         x0 = np.zeros(sl.size)
         x0[sl.slices["plant"]] = ic["plant"]
@@ -269,6 +270,17 @@ class CompiledSimulator:
         x0[sl.slices["hyst_dir"]] = 2.0
         x0[sl.slices["div_time"]] = -1.0
         return x0, self.param_layout.pack(scenario)
+
+    def _operator(self, gamma: float) -> Any:
+        """The family's streaming operator of order ``gamma`` (built once per order: a batch of
+        plants under one design asks for the same order every time)."""
+        key = float(gamma)
+        op = self._ops.get(key)
+        if op is None:
+            if len(self._ops) >= 64:
+                self._ops.clear()
+            op = self._ops[key] = self.family.operator(gamma)
+        return op
 
     # -- runs --------------------------------------------------------------------------------
     def metrics(self, scenario: Scenario) -> dict[str, Any]:

@@ -425,10 +425,11 @@ def lane_source(step_source: str, machine: str) -> str | None:
         cases.append(f"  if ((isa == 0 && {test}) || isa == {k + 1}) {{ if (width) *width = {w};"
                      f" return B < 0 ? 0 : fv{sfx}_lanes_{sfx}(B, X0, P, n_steps, stop_div, XS,"
                      f" ACC); }}")
+    init = "  __builtin_cpu_init();\n" if any(t for _, t, _ in variants) else ""  # x86 only
     entry = (
         "FRACCTL_EXPORT int fracctl_loop_lanes(long long B, const double* X0, const double* P,"
         " long long n_steps, int stop_div, double* XS, double* ACC, int isa, long long* width)"
-        " {\n  __builtin_cpu_init();\n" + "\n".join(cases) + "\n  return 3;\n}\n"
+        " {\n" + init + "\n".join(cases) + "\n  return 3;\n}\n"
         f"FRACCTL_EXPORT int fracctl_loop_lane_variants(void) {{ return {len(variants)}; }}\n"
     )
     return blocks + entry

@@ -19,12 +19,12 @@ import time
 
 #: stage -> (module, attribute path) of the functions timed
 STAGES = {
-    "gate: stability tests": [("fracctl.plants.fjedr_gates", "StabilityTests.__call__")],
-    "gate: design check on the box": [("fracctl.plants.fjedr_plantset", "LinearGate.__call__")],
+    "gate: stability tests": [("fracctl.fjedr._gates", "StabilityTests.__call__")],
+    "gate: design check on the box": [("fracctl.fjedr._plantset", "LinearGate.__call__")],
     "simulation: plant set": [("fracctl.tuning.plant_eval", "PlantEvaluator.__call__")],
     "simulation: nominal": [("fracctl.tuning.evaluate", "BatchEvaluator.__call__")],
     "certification": [("fracctl.tuning.certify", "certify"), ("fracctl.tuning.core", "certify")],
-    "figures": [("fracctl.plants.fjedr", "FJEDRPlant.write_figures"),
+    "figures": [("fracctl.fjedr._plant", "FJEDRPlant.write_figures"),
                 ("fracctl.tuning.figures", "plot_history")],
 }
 _TOTALS: dict[str, dict[str, float]] = {k: {"s": 0.0, "calls": 0} for k in STAGES}

@@ -5,13 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fracctl import design
-from fracctl.design.batch import DECISION_TOL, check_joints
-from fracctl.plants.fjedr_params import with_values
-from fracctl.plants.fjedr_plantset import design_margins
+from fracctl.fjedr import design, design_margins, with_values
+from fracctl.fjedr._scenario import load_scenario
+from fracctl.fjedr.design._batch import DECISION_TOL, check_joints
+from fracctl.problem import Uncertainty
 from fracctl.robustness.sampling import sample_parameters
-from fracctl.scenario import load_scenario
-from fracctl.uncertainty import Uncertainty
 
 BOX = ("links.mass", "links.inertia", "links.length", "motors.K", "motors.J_m", "motors.B_m",
        "motors.k_m", "motors.L", "motors.R", "motors.k_b")

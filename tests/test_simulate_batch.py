@@ -13,14 +13,18 @@ os.environ.setdefault(
     "FRACCTL_CACHE", os.path.join(tempfile.gettempdir(), f"fracctl-test-cache-{os.getuid()}")
 )
 
-from fracctl import limits  # noqa: E402
+from fracctl._support import limits  # noqa: E402
 from fracctl.errors import ResourceLimitError  # noqa: E402
-from fracctl.plants.fjedr_params import with_values  # noqa: E402
+from fracctl.fjedr import with_values  # noqa: E402
+from fracctl.fjedr._scenario import load_scenario  # noqa: E402
+from fracctl.fjedr.simulation import (  # noqa: E402
+    CompiledSimulator,
+    simulate,
+    simulate_batch,
+)
+from fracctl.fjedr.simulation._lanes import count_flops, vector_step_source  # noqa: E402
+from fracctl.problem import Uncertainty  # noqa: E402
 from fracctl.robustness.sampling import sample_parameters  # noqa: E402
-from fracctl.scenario import load_scenario  # noqa: E402
-from fracctl.simulation import CompiledSimulator, simulate, simulate_batch  # noqa: E402
-from fracctl.simulation.lanes import count_flops, vector_step_source  # noqa: E402
-from fracctl.uncertainty import Uncertainty  # noqa: E402
 
 SHORT = {"sim.duration": 0.06, "sim.t_ss": 0.03}  # 300 steps
 

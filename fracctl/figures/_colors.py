@@ -9,9 +9,10 @@ from __future__ import annotations
 
 __all__ = ["STARTING_COLOR", "TUNED_COLOR", "design_color"]
 
-#: The colours of the two designs in every comparison figure (step, effort, Bode, Nyquist,
-#: error norms, voltages, certification, history): the starting (paper) design, the tuned one.
+#: The colour of the starting (paper) design in every comparison figure (step, effort, Bode,
+#: Nyquist, error norms, voltages, certification, history).
 STARTING_COLOR = "tab:blue"
+#: The colour of the tuned design in the same figures.
 TUNED_COLOR = "tab:orange"
 
 

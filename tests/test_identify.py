@@ -175,7 +175,7 @@ def test_frequency_domain_recovers_a_delayed_fo1():
     G = template("fo1").build([2.0, 3.0, 0.7, 0.5])
     w = np.geomspace(0.01, 10.0, 80)
     rng = np.random.default_rng(4)
-    g = G.frequency_response(w) * np.exp(0.01 * rng.standard_normal(w.size)
+    g = G(1j * w) * np.exp(0.01 * rng.standard_normal(w.size)
                                          + 0.01j * rng.standard_normal(w.size))
     r = identify_frequency(w, g, "fo1")
     assert r.domain == "frequency"
@@ -189,7 +189,7 @@ def test_cli_frequency_response_from_magnitude_and_phase(tmp_path, capsys):
 
     G = template("fopdt").build([1.5, 2.0, 0.3])
     w = np.geomspace(0.05, 20.0, 60)
-    g = G.frequency_response(w)
+    g = G(1j * w)
     rows = ["w,mag,phase_deg"] + [f"{a:.17g},{abs(b):.17g},{np.degrees(np.angle(b)):.17g}"
                                   for a, b in zip(w, g, strict=True)]
     (tmp_path / "frd.csv").write_text("\n".join(rows) + "\n")

@@ -109,7 +109,7 @@ def _band(r: Any, w: np.ndarray) -> tuple[np.ndarray, ...] | None:
     hi = np.array([r.ci95[k][1] for k in tmpl.params])
     mags, phases = [], []
     for _ in range(BAND_DRAWS):
-        g = tmpl.build(rng.uniform(lo, hi)).frequency_response(w)
+        g = np.asarray(tmpl.build(rng.uniform(lo, hi))(1j * w), dtype=complex)
         mags.append(20 * np.log10(np.abs(g)))
         phases.append(np.degrees(np.unwrap(np.angle(g))))
     m, p = np.array(mags), np.array(phases)
@@ -127,7 +127,7 @@ def plot_bode(r: Any) -> Any:
         span = float(s["t"][-1] - s["t"][0])
         h = span / max(s["t"].size - 1, 1)
         w = np.geomspace(0.1 / span, np.pi / h, 400)
-    g = G.frequency_response(w)
+    g = np.asarray(G(1j * w), dtype=complex)
     fig, ax = _fig(2)
     band = _band(r, w)
     if band is not None:

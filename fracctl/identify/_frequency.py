@@ -40,7 +40,7 @@ class FrequencyData:
 
     def response(self, G: Any) -> np.ndarray:
         """``[ln|G(j w)|, arg G(j w)]`` with the phase aligned to the data's first point."""
-        v = G.frequency_response(self.omega)
+        v = np.asarray(G(1j * self.omega), dtype=complex)
         ph = np.unwrap(np.angle(v))
         ph += 2 * np.pi * np.round((self.phase[0] - ph[0]) / (2 * np.pi))
         with np.errstate(divide="ignore"):

@@ -28,6 +28,9 @@ __all__ = ["IdentificationData", "read_table", "prepare", "columns"]
 
 #: Relative spread of the time steps below which a record counts as uniformly sampled.
 UNIFORM_TOL = 1e-3
+#: Largest record fitted: a fit costs hundreds of model responses, each O(N log N) (about
+#: 5 ms at N = 1000, 1 s at 2e5).
+MAX_SAMPLES = 200_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,6 +204,11 @@ def prepare(t: Any, u: Any, y: Any, *, input_baseline: float | None = None,
     tt, uu, yy = (c[keep] for c in cols.values())
     if tt.size < 3:
         raise ConfigError(f"identification needs at least 3 samples; got {tt.size}")
+    if tt.size > MAX_SAMPLES:
+        raise ResourceLimitError(
+            f"{tt.size} samples is more than the {MAX_SAMPLES} a fit takes (it costs hundreds "
+            "of model responses of O(N log N) each); decimate the record (e.g. every "
+            f"{-(-tt.size // MAX_SAMPLES)}th sample) or fit a part of it")
     uniform = _check_time(tt)
     u0 = float(uu[0]) if input_baseline is None else float(input_baseline)
     y0 = float(output_baseline) if output_baseline is not None else _rest_level(uu, yy, u0)

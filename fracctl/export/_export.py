@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from .._support.io import to_jsonable
+from .._support.io import probe_dir, to_jsonable, write_error
 from ..errors import ConfigError
 from ._c import c_sources, find_compiler, self_check
 from ._memory import METHODS
@@ -71,6 +71,7 @@ def _check_out(out: Any, force: bool) -> Path | None:
     if p.is_dir() and any(p.iterdir()) and not force:
         raise ConfigError(f"output directory {str(p)!r} exists and is not empty; choose "
                           f"another --out or pass --force to replace its export files")
+    probe_dir(p)  # writable (OutputError naming the cause), nothing left behind
     return p
 
 
@@ -223,9 +224,14 @@ def _other_metrics(report: dict) -> list[str]:
 
 
 def _publish(stage: Path, out: Path) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    for name in FILES:
-        os.replace(stage / name, out / name)
+    """Move the complete files from ``stage`` into ``out`` (a missing ``out``: the staging
+    directory's files are renamed into a new directory made beside it)."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for name in FILES:
+            os.replace(stage / name, out / name)
+    except OSError as exc:
+        raise write_error(out, exc) from None
 
 
 def export(target: Any, rate: Any = "auto", *, method: str | None = None,
@@ -287,6 +293,11 @@ def export(target: Any, rate: Any = "auto", *, method: str | None = None,
                                f"at {float(r):g} Hz {why}; no safe rate found up to {hi:g} Hz")
     report["sweep"] = sweep
     report["notes"] += _other_metrics(report)
+    if dest is not None:
+        try:
+            dest.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise write_error(dest, exc) from None
     with tempfile.TemporaryDirectory(prefix=".fracctl-export-",
                                      dir=dest.parent if dest else None) as tmp:
         stage = Path(tmp)

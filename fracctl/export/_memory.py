@@ -40,6 +40,8 @@ METHODS = ("soe", "oustaloup", "gl-short")
 #: trapezoid step in log r of the diffusive SOE, and the relative weight of its cut tails
 DIFFUSIVE_DU = 0.6
 DIFFUSIVE_EPS = 1e-7
+#: samples kept by ``gl-short`` when no window is given (a state budget sets its own)
+DEFAULT_WINDOW = 1000
 #: Oustaloup's order N (2N + 1 pole-zero pairs) and band [0.1 / T, 10 / h]
 OUSTALOUP_ORDER = 6
 
@@ -251,7 +253,7 @@ def gl_operator(alpha: float, method: str, h: float, n_steps: int, *, tol: float
         soe = SumOfExponentialsGL(alpha, h, tol, max(n_steps, recent + 1), recent)
         A, B, C, D = soe.state_space()
         return DiscreteLTI(A, B, C, float(D), stepper=lambda n: soe.run(np.ones(n)))
-    op = ShortMemoryGL(alpha, h, window or n_steps)
+    op = ShortMemoryGL(alpha, h, window or min(n_steps, DEFAULT_WINDOW))
     w = op._w
     n = w.size - 1
     A = np.zeros((n, n))

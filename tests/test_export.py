@@ -147,3 +147,17 @@ def test_max_states_picks_within_budget(tmp_path):
     rep = fracctl.export(write_g2(tmp_path), 400, max_states=40).report
     assert rep["states"] <= 40 and rep["method"] == "oustaloup"
     assert {t["method"] for t in rep["methods_tried"]} == {"soe", "oustaloup", "gl-short"}
+
+
+def test_robot_export_at_1khz_is_the_simulator_at_1khz(tmp_path):
+    # the compiled simulator sampling the controller at 1 ms with the plant in 5 RK4 sub-steps
+    # is an independent implementation of the exported loop at 1 kHz
+    import fracctl
+
+    sc = fracctl.load_scenario("paper-sim2").with_overrides(
+        {"sim.duration": 2.0, "sim.t_ss": 1.0})
+    rep = fracctl.export(sc, 1000).report
+    sim = fracctl.simulate(sc.with_overrides({"sim.h": 1e-3, "sim.substeps": 5}),
+                           signals=False, progress=False).metrics
+    for key in ("itae", "ts_error_max_ss_m", "u_peak_V"):
+        assert rep["closed_loop"][key]["discrete"] == pytest.approx(sim[key], rel=1e-9), key

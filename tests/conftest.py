@@ -45,6 +45,7 @@ SLOW_FILES = frozenset({
     "test_tune_e2e.py",
     "test_plants_lti.py",
     "test_robust_sim.py",
+    "test_hardening_export.py",
 })
 SLOW_TESTS = frozenset({
     "test_cli_check.py::test_check_json_and_outputs",
@@ -60,6 +61,9 @@ SLOW_TESTS = frozenset({
     "test_design.py::test_mode_growth_and_frequency_agree_with_a_nonlinear_simulation",
     "test_design.py::test_simulation_chatters_exactly_where_the_analysis_says_unstable",
     "test_design.py::test_sweep_and_root_map_figures",
+    "test_export.py::test_robot_export_at_1khz_is_the_simulator_at_1khz",
+    "test_export.py::test_max_states_picks_within_budget",
+    "test_export.py::test_fopid_loop_converges_to_continuous",
     "test_fotf_interop.py::test_frequency_response_data_margins_match_fracctl",
     "test_operators_family.py::test_one_casadi_function_serves_every_order",
     "test_operators_streaming.py::test_soe_matches_full_memory_over_1e5_steps",

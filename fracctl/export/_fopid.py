@@ -122,7 +122,7 @@ def fopid_spec(plant: Any, ctrl: Any, method: str, rate_hz: float, *,
     xn, u = sysd.casadi(x, e[0])
     step = ca.Function("fracctl_controller_step", [x, e], [xn, ca.vertcat(u)], ["x", "in"],
                        ["x_next", "out"])
-    C = ctrl.transfer_function()
+    C = _formula(ctrl)
     notes = (f"Plant G(s) = {plant.G}; controller C(s) = {C} (FO-PID, form {ctrl.form}).",
              "The controller is linear: x' = A x + B e, u = C x + D e, the zero-order-hold "
              "equivalent of C(s) (method soe or oustaloup) or its truncated GL series "
@@ -136,6 +136,19 @@ def fopid_spec(plant: Any, ctrl: Any, method: str, rate_hz: float, *,
                         "sample"),),
         rate_hz=float(rate_hz), method=method,
         title=f"FO-PID of G(s) = {plant.G}, C(s) = {C}", notes=notes, operators=tuple(ops))
+
+
+def _formula(ctrl: Any) -> str:
+    """``C(s)`` in the FO-PID's own form, ``kp + ki s^-lambda + kd s^mu / (s/w + 1)^n``."""
+    text = f"{ctrl.kp:.6g}"
+    if ctrl.ki:
+        text += f" + {ctrl.ki:.6g} s^-{ctrl.lam:.6g}"
+    if ctrl.kd:
+        n = math.ceil(ctrl.mu - 1e-12)
+        text += f" + {ctrl.kd:.6g} s^{ctrl.mu:.6g}"
+        if ctrl.omega_f is not None:
+            text += f" / (s/{ctrl.omega_f:.6g} + 1)" + (f"^{n}" if n > 1 else "")
+    return text
 
 
 def _run_loop(controller: Any, s_fine: np.ndarray, n: int) -> tuple[np.ndarray, ...]:

@@ -144,7 +144,9 @@ _EXPORTS: dict[str, str] = {
     "simulate":                 "simulation",
     "SimResult":                "simulation",
     "CompiledSimulator":        "simulation",
+    "simulate_batch":           "simulation",
     "analyse":                  "design",
+    "check_joints":             "design",
     "DesignCheck":              "design",
 }
 _SUBMODULES: tuple[str, ...] = ("simulation", "design")

@@ -44,6 +44,7 @@ _START = {"kp": 1.0, "ki": 1.0, "lambda": 1.0, "kd": 0.5, "mu": 0.5}
 def as_transfer_function(plant: Any) -> Any:
     """A proper FO transfer function from text (:func:`fracctl.fotf.parse.parse_tf`), an
     FOTransferFunction or a python-control system; ConfigError if improper."""
+    from .._support.limits import check_plant_size
     from ..fotf import as_fotf
     from ..fotf.parse import parse_tf
 
@@ -53,6 +54,7 @@ def as_transfer_function(plant: Any) -> Any:
                           f"got {G} (deg N = {G.num.degree:g} > deg D = {G.den.degree:g})")
     if G.num.is_zero:
         raise ConfigError("the plant must not be 0")
+    check_plant_size(G)
     return G
 
 
@@ -398,18 +400,26 @@ class LTIPlant:
 
 
 def _toml_str(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """``text`` as a TOML basic string: quotes, backslashes and every control character
+    escaped (a newline in a plant's name made the run's own tuned.toml invalid)."""
+    import json
+
+    return json.dumps(str(text), ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
 def load_lti(path: str | os.PathLike, *, uncertainty: Any = None) -> LTIPlant:
     """Read the TOML file :meth:`LTIPlant.write` writes (``[plant]`` with ``transfer_function``)."""
+    from .._support.io import read_text
+
     p = Path(path)
+    text = read_text(p, "plant file")
     try:
-        data = tomllib.loads(p.read_text())
-    except OSError as exc:
-        raise ConfigError(f"cannot read plant file {os.fspath(p)!r}: {exc.strerror}") from None
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ParseError(f"plant file {os.fspath(p)!r} is not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ParseError(f"plant file {os.fspath(p)!r} nests arrays or tables too deeply "
+                         "to read") from None
     plant = data.get("plant")
     if not isinstance(plant, dict) or "transfer_function" not in plant:
         raise ConfigError(f"{os.fspath(p)!r} has no [plant] table with transfer_function")

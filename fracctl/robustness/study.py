@@ -51,9 +51,18 @@ def check_samples(samples: object) -> int:
     return v.integer("samples", samples, 1)
 
 
+#: batch sizes are rounded up to a multiple of this: the widest SIMD kernel of the batched
+#: closed loop runs 8 plants per step (:mod:`fracctl.simulation.lanes`), and a lane left idle
+#: costs as much as a busy one
+LANE_MULTIPLE = 8
+
+
 def default_batch_size(n: int, slots: int) -> int:
-    """About four batches per slot (load balance), at most ``MAX_BATCH`` samples each."""
-    return max(1, min(MAX_BATCH, math.ceil(n / (4 * max(1, slots)))))
+    """About four batches per slot (load balance), a multiple of :data:`LANE_MULTIPLE` (the
+    SIMD lanes of the batched loop), at most ``MAX_BATCH`` samples each."""
+    size = math.ceil(n / (4 * max(1, slots)))
+    size = LANE_MULTIPLE * math.ceil(size / LANE_MULTIPLE)
+    return max(1, min(MAX_BATCH, size, n))
 
 
 def make_batches(
@@ -113,7 +122,13 @@ class RobustResult:
     summary : dict
         :func:`fracctl.robustness.aggregate.summarize`: per-metric statistics and worst cases,
         fractions diverged / saturated / chattering, failed samples.
-    executor, timings : dict
+    executor : dict
+    timings : dict
+        Seconds per stage: ``executor_open_s`` (reaching the scheduler), ``sampling_s`` (the
+        parameter draws), ``prepare_s`` (the evaluator: compile or load the simulator and its
+        lane kernels), ``executor_start_s`` (workers ready), ``run_s`` (the simulations, with
+        ``simulated`` and ``sims_per_s``), ``summary_s`` (statistics), ``report_s`` (figures
+        and the summary page; only with an output directory) and ``total_s``.
     out : Path or None
         The study directory, when one was written.
     """
@@ -219,6 +234,9 @@ def _load_manifest(out: Path) -> dict[str, Any]:
         old = json.loads(read_text(path, STUDY_FILE))
     except ValueError as exc:
         raise ConfigError(f"--resume {out}: {STUDY_FILE} is not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ConfigError(f"--resume {out}: {STUDY_FILE} nests too deeply to be a study "
+                          "manifest") from None
     samples = old.get("samples") if isinstance(old, dict) else None
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0 \
             or not isinstance(old.get("model", {}), dict):
@@ -336,7 +354,9 @@ def robust(
         i: r for i, r in latest_records(previous).items() if r.get("status") != "failed"
     }
     todo = [i for i in range(samples) if i not in done]
+    t_sample = time.perf_counter()
     params = [sample_parameters(unc, nominal, seed, i) for i in todo]
+    sampling_s = time.perf_counter() - t_sample
     run = _run_samples(make_executor(executor, workers=workers), model, manifest, out_path,
                        todo, params, samples, batch_size, progress)
     all_records = latest_records([*done.values(), *run.records])
@@ -345,6 +365,10 @@ def robust(
         raise RuntimeError(f"robust: no record for samples {missing[:10]}")
     records = tuple(all_records[i] for i in range(samples))
     nominal_list = {k: np.asarray(nominal[k]).tolist() for k in unc.names}
+    t_summary = time.perf_counter()
+    summary = summarize(records, unc, samples=samples, nominal=nominal_list)
+    timings = run.timings(len(todo), t0)
+    timings.update(sampling_s=sampling_s, summary_s=time.perf_counter() - t_summary)
     result = RobustResult(
         scenario=model.name,
         seed=seed,
@@ -352,15 +376,17 @@ def robust(
         uncertainty=unc,
         nominal=nominal_list,
         records=records,
-        summary=summarize(records, unc, samples=samples, nominal=nominal_list),
+        summary=summary,
         executor=run.executor,
-        timings=run.timings(len(todo), t0),
+        timings=timings,
         out=out_path,
     )
     if out_path is not None:
         from .report import write_report
 
+        t_report = time.perf_counter()
         write_report(result, model, out_path, figures=figures)
+        timings.update(report_s=time.perf_counter() - t_report, total_s=time.perf_counter() - t0)
         write_json(out_path / RESULT_FILE, result.to_dict())
     return result
 
@@ -454,6 +480,7 @@ class _Run:
             "simulated": ran,
             "sims_per_s": ran / run_s if ran and run_s > 0 else math.nan,
             "total_s": time.perf_counter() - t0,
+            "executor_open_s": m["open"] - t0,
         }
 
 

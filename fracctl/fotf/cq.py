@@ -48,6 +48,8 @@ def cq_weights(
     ----------
     laplace : callable
         Maps complex s (ndarray) to K(s); evaluated at s = delta(zeta)/h, |zeta| = rho < 1.
+        It may return several operators at once (shape ``(k, s.size)``, the same contour):
+        the weights are then of shape ``(k, n)``.
     n : int
         Number of weights.
     h : float
@@ -82,7 +84,7 @@ def cq_weights(
             "the transfer function is not finite on the quadrature contour (a pole on the "
             "imaginary axis other than s = 0, or an improper G)"
         )
-    coef = np.fft.fft(values)[:n] / m
+    coef = np.fft.fft(values, axis=-1)[..., :n] / m
     return (coef * np.exp(-log_rho * np.arange(n))).real
 
 

@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from .._validate import real
-from ..errors import ConfigError, ParseError
-from ..execution import outcome_ok
+from ..errors import ConfigError, FracctlError, ParseError
+from ..execution import outcome_failed, outcome_ok
 from .fopid import FOPID, FORMS, check_form
 from .lti_loop import METRICS, UNITS, loop_gate, loop_metrics, loop_responses
 
@@ -37,6 +37,10 @@ DEFAULT_HORIZON = 20.0
 DEFAULT_SAMPLES = 2000
 #: Default s-plane angle margin [rad] of the closed-loop poles (damping ratio >= sin 0.1).
 DEFAULT_MARGIN = 0.1
+#: Resolution omega_gc h of the search's evaluations (:func:`~fracctl.plants.lti_loop.
+#: loop_metrics`; the reported metrics use the default 0.05): ITAE within 3e-4 (relative) of
+#: the reported value on FOMCON's plants, at a quarter of the samples for a fast loop.
+SEARCH_RESOLUTION = 0.2
 #: Starting controller of each form.
 _START = {"kp": 1.0, "ki": 1.0, "lambda": 1.0, "kd": 0.5, "mu": 0.5}
 
@@ -64,11 +68,11 @@ def _default_parameters(G: Any) -> dict[str, Any]:
     out = {
         "kp": Parameter("kp", 1e-2, 1e2, "log"),
         "ki": Parameter("ki", 1e-2, 1e2, "log"),
-        "lambda": Parameter("lambda", 0.5, 1.5, "linear", step=0.01, domain=(0.0, 2.0001)),
+        "lambda": Parameter("lambda", 0.5, 1.5, "linear", digits=4, domain=(0.0, 2.0001)),
         "kd": Parameter("kd", 1e-2, 1e2, "log"),
     }
     if mu_hi > 0.06:
-        out["mu"] = Parameter("mu", 0.05, round(mu_hi, 2), "linear", step=0.01,
+        out["mu"] = Parameter("mu", 0.05, round(mu_hi, 2), "linear", digits=4,
                               domain=(0.0, 2.0001))
     return out
 
@@ -78,7 +82,8 @@ class LTIEvaluator:
     """Evaluator spec (picklable): ``build()`` returns ``evaluate([values, ...])``.
 
     Each entry holds controller parameters (and, for robust runs, the plant's uncertain
-    values, :meth:`LTIPlant.with_parameters`); the result is :func:`loop_metrics` of that loop.
+    values, :meth:`LTIPlant.with_parameters`); the result is :func:`loop_metrics` of that loop
+    at the search's resolution :data:`SEARCH_RESOLUTION`.
     """
 
     plant: LTIPlant
@@ -92,8 +97,14 @@ class LTIEvaluator:
         """``evaluate(entries) -> [outcome, ...]``."""
         base = self.plant
 
+        def one(values: Mapping[str, Any]) -> dict[str, Any]:
+            try:
+                return outcome_ok(base.with_parameters(values).metrics(SEARCH_RESOLUTION))
+            except (ArithmeticError, FracctlError) as exc:  # this candidate only
+                return outcome_failed(f"{type(exc).__name__}: {exc}")
+
         def evaluate(entries: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-            return [outcome_ok(base.with_parameters(v).metrics()) for v in entries]
+            return [one(v) for v in entries]
 
         return evaluate
 
@@ -133,7 +144,12 @@ class LTIPlant:
         box, the risk over a plant set, the certification), and ``fracctl.robust`` samples it.
     """
 
-    record_metrics = METRICS
+    record_metrics = (*METRICS, "gradients")
+    #: The search of :func:`fracctl.tune` for this plant (:mod:`fracctl.tuning.search`):
+    #: restarts from the stability region polished with the loop's exact gradients, after a
+    #: Sobol' design of ``search_initial`` points.
+    search_strategy = "multistart"
+    search_initial = 64
     #: Unit of each metric of the loop's unit-step response (the reports read it).
     metric_units = UNITS
 
@@ -200,7 +216,7 @@ class LTIPlant:
         return self.controller.params
 
     def search_parameters(self) -> Mapping[str, Any]:
-        """Default bounds: gains log-scaled on [1e-2, 1e2], orders on a 0.01 grid (lambda in
+        """Default bounds: gains log-scaled on [1e-2, 1e2], orders continuous, 4 digits (lambda in
         [0.5, 1.5], mu in [0.05, 1.5] and below the plant's relative degree)."""
         return _default_parameters(self.G)
 
@@ -255,9 +271,14 @@ class LTIPlant:
         """The evaluator spec (this plant; nothing to compile)."""
         return LTIEvaluator(self)
 
-    def metrics(self) -> dict[str, Any]:
-        """:func:`loop_metrics` of this plant and controller on :attr:`time`."""
-        return loop_metrics(self.G, self.controller.transfer_function(), self.time)
+    def metrics(self, resolution: float | None = None) -> dict[str, Any]:
+        """:func:`loop_metrics` of this plant and controller on :attr:`time` (with the exact
+        gradients of the integrals), at ``resolution`` (default that of loop_metrics)."""
+        from .lti_loop import RESOLUTION
+
+        return loop_metrics(self.G, self.controller.transfer_function(), self.time,
+                            controller=self.controller,
+                            resolution=RESOLUTION if resolution is None else resolution)
 
     @property
     def remedy(self) -> str:

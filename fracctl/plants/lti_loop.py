@@ -92,18 +92,23 @@ MAX_REFINE = 64
 
 
 def loop_metrics(G: Any, C: Any, t: np.ndarray, order: int = 4,
-                 margins_grid: int = 1500) -> dict[str, Any]:
+                 margins_grid: int = 1500, controller: Any = None,
+                 resolution: float = RESOLUTION) -> dict[str, Any]:
     """The metrics of the module docstring for the stable loop ``C G``.
 
     The grid is refined (up to :data:`MAX_REFINE` times the samples) until the gain crossover
-    omega_gc satisfies omega_gc h <= :data:`RESOLUTION`, so that a fast loop is never scored on
-    an under-resolved response; a loop faster than that is marked ``diverged``.
+    omega_gc satisfies omega_gc h <= ``resolution`` (default :data:`RESOLUTION`), so that a fast loop is never scored on
+    an under-resolved response; a loop faster than that is marked ``diverged``. With
+    ``controller`` (the :class:`~fracctl.plants.fopid.FOPID` of ``C``) the result also holds
+    ``gradients``, the exact derivatives of itae, iae, ise and itse with respect to its free
+    parameters (:func:`fracctl.plants.lti_gradient.integral_gradients`; None where they do
+    not apply).
     """
     L = C * G
     m = L.margins(n=margins_grid)
     h = float(t[1] - t[0])
     wgc = max((w for w in m.gain_crossovers if math.isfinite(w)), default=0.0)
-    refine = max(1, math.ceil(wgc * h / RESOLUTION))
+    refine = max(1, math.ceil(wgc * h / resolution))
     if refine > MAX_REFINE:
         return {**{k: math.nan for k in METRICS}, "pm": float(m.phase_margin_deg),
                 "gm": float(m.gain_margin_db), "diverged": True}
@@ -131,4 +136,9 @@ def loop_metrics(G: Any, C: Any, t: np.ndarray, order: int = 4,
     out["gm"] = float(m.gain_margin_db)
     out["ms"] = 1.0 / m.stability_margin if m.stability_margin > 0 else math.inf
     out["diverged"] = bool(not np.all(np.isfinite(y)) or np.max(np.abs(y)) > 1e6)
+    if controller is not None:
+        from .lti_gradient import integral_gradients
+
+        out["gradients"] = None if out["diverged"] else \
+            integral_gradients(G, controller, t, y, order)
     return out

@@ -251,8 +251,10 @@ def tune(
     directory = _run_directory(out, resume)
     lam = check_popsize(o["popsize"], sp.dim)
     sigma0 = check_sigma0(o["sigma0"])
+    strategy = getattr(plant, "search_strategy", "cmaes")  # an FO plant: multi-start polish
     n_init = check_initial(DEFAULT_ROBUST_INITIAL if o["initial"] is None and robust
-                           else o["initial"], lam)
+                           else getattr(plant, "search_initial", None)
+                           if o["initial"] is None else o["initial"], lam)
     tests = plant.gates(margin=o["margin"], delta=delta, delta_s=o["delta_s"],
                         full=bool(full_loop), delta_full=o["delta_full"], searched=sp.names)
     rp = None
@@ -268,7 +270,8 @@ def tune(
             "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
             "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
             "space": sp.to_dict(), "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
-            "initial": n_init, **_mode_settings(rp, robust, certify, scheduler),
+            "initial": n_init, **({"strategy": strategy} if strategy != "cmaes" else {}),
+            **_mode_settings(rp, robust, certify, scheduler),
         }
         history = _open_history(directory, plant, settings, resume, budget)
         problem = Problem(
@@ -279,7 +282,8 @@ def tune(
             metric_keys=_record_keys(plant, robust),
         )
         run = _Run(plant, problem, settings, directory, t_start)
-        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress)
+        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress,
+                strategy)
     finally:
         for pool in (sim, rp):
             if pool is not None:
@@ -501,7 +505,8 @@ def _run_directory(out: Any, resume: Any) -> Path | None:
 
 
 def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma0: float,
-            n_init: int, outcome: SearchOutcome, progress: bool | None) -> None:
+            n_init: int, outcome: SearchOutcome, progress: bool | None,
+            strategy: str = "cmaes") -> None:
     """Run the search with a progress bar; write tuning.json when it is interrupted or fails."""
     obj = run.problem.objective
     bar = ProgressReporter(budget, f"tune {run.plant.name}", unit="cand", enabled=progress)
@@ -516,7 +521,8 @@ def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma
 
     try:
         run_search(run.problem, budget=budget, seed=seed, history=history, popsize=lam,
-                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init)
+                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init,
+                   strategy=strategy)
     except KeyboardInterrupt:
         bar.close()
         _write_partial(run, "interrupted", outcome,

@@ -1,10 +1,20 @@
-"""The search engine: seeded CMA-ES with the stability test in front of every simulation.
+"""The search engine: seeded CMA-ES or multi-start polish, the stability test in front of
+every simulation.
 
 :func:`run_search` takes a :class:`Problem` (space, objective, delta, a margins function and a
-batch evaluator, both injectable), evaluates the reference candidate, a seeded Sobol' design,
-then CMA-ES generations from the best record (restarting until the budget is spent); each
-candidate is answered by the history, else by the gates (rejected without simulation), else by
-one batch call of the evaluator per generation. A seed fixes the whole run.
+batch evaluator, both injectable), evaluates the reference candidate and a seeded Sobol'
+design, then follows its ``strategy``:
+
+- ``"cmaes"``: CMA-ES generations from the best record (restarting until the budget is spent);
+- ``"multistart"``: restarts from the stability region: the best feasible records of the
+  design, each far enough from the others (:func:`~fracctl.tuning.polish.distinct_starts`),
+  are polished one after the other by projected quasi-Newton steps
+  (:func:`~fracctl.tuning.polish.polish`: the evaluator's gradient, else batched forward
+  differences); a budget left when no distinct start remains goes to CMA-ES from the best.
+
+Each candidate is answered by the history, else by the gates (rejected without simulation),
+else by one batch call of the evaluator per generation or step. A seed fixes the whole run,
+whatever the worker count (the steps depend on the results only).
 
 Details: ``docs/methods-tuning.md``.
 """
@@ -34,8 +44,20 @@ __all__ = [
     "check_popsize",
     "check_sigma0",
     "check_initial",
+    "check_strategy",
+    "STRATEGIES",
     "num",
 ]
+
+#: Search strategies of :func:`run_search` (module docstring).
+STRATEGIES: tuple[str, ...] = ("cmaes", "multistart")
+#: Multi-start: starts polished briefly (``SCOUT_STEPS`` accepted quasi-Newton steps each),
+#: the steps of the final polish of the best, and the least distance between two starts (unit
+#: cube, divided by sqrt(dim)).
+STARTS = 4
+SCOUT_STEPS = 8
+POLISH_STEPS = 100
+START_RADIUS = 0.08
 
 
 def num(x: Any) -> float:
@@ -119,6 +141,14 @@ def check_sigma0(sigma0: object) -> float:
     if isinstance(sigma0, bool) or not (isinstance(sigma0, int | float) and 0 < sigma0 <= 1):
         raise ConfigError(f"sigma0 must be in (0, 1]; got {sigma0!r}")
     return float(sigma0)
+
+
+def check_strategy(strategy: object) -> str:
+    """Validate a search strategy name (:data:`STRATEGIES`)."""
+    if strategy not in STRATEGIES:
+        raise ConfigError(f"unknown search strategy {strategy!r}; accepted: "
+                          f"{', '.join(STRATEGIES)}")
+    return str(strategy)
 
 
 def check_initial(initial: object, popsize: int) -> int:
@@ -332,8 +362,9 @@ def run_search(
     max_restarts: int = 20,
     outcome: SearchOutcome | None = None,
     initial: int | None = None,
+    strategy: str = "cmaes",
 ) -> SearchOutcome:
-    """Run the seeded CMA-ES search described in the module docstring.
+    """Run the seeded search described in the module docstring.
 
     Parameters
     ----------
@@ -359,6 +390,8 @@ def run_search(
     initial : int, optional
         Size of the initial design (scrambled Sobol' points, seeded; default ``2 * popsize``)
         evaluated before CMA-ES, which starts from the best record found so far.
+    strategy : {"cmaes", "multistart"}
+        What follows the initial design (module docstring); default CMA-ES.
 
     Returns
     -------
@@ -375,6 +408,7 @@ def run_search(
     lam = check_popsize(popsize, space.dim)
     sigma0 = check_sigma0(sigma0)
     n_init = check_initial(initial, lam)
+    strategy = check_strategy(strategy)
 
     ref = _evaluate_reference(engine, problem)
     started = time.perf_counter()
@@ -382,12 +416,14 @@ def run_search(
     # then starts from the best record so far (the reference included), not blindly from the
     # reference, which may well be infeasible (the paper's gains fail delta on the true loop)
     generation = _initial_design(engine, seed, min(n_init, budget), budget)
+    if strategy == "multistart":
+        generation = _multistart(engine, budget, generation)
     start_rec = _best_start(outcome)
     x0 = space.encode(ref if start_rec is None else start_rec.params)
     # keep x0 off the faces of the cube so that the first population is not half clipped
     x0 = np.clip(x0, 0.05, 0.95)
 
-    restart = 0
+    restart = outcome.restarts  # the polishes of a multi-start count as restarts
     stale_total = 0
     while outcome.n_evaluated < budget:
         es, rng = _new_strategy(cma, x0, sigma0, lam, seed, restart, space.dim)
@@ -448,6 +484,45 @@ def _initial_design(engine: _Engine, seed: int, n_init: int, budget: int) -> int
                     limit=budget - engine.out.n_evaluated, role="search")
     engine.out.generations = 1
     return 1
+
+
+def _multistart(engine: _Engine, budget: int, generation: int) -> int:
+    """Polish distinct feasible records one after the other (module docstring) until the
+    budget is spent or no distinct start remains; return the next generation."""
+    from .polish import distinct_starts, polish
+
+    space, outcome = engine.p.space, engine.out
+    counter = [generation]
+
+    def evaluate(points: Sequence[np.ndarray]) -> list[EvalRecord | None]:
+        recs = engine.evaluate([space.decode(u) for u in points], counter[0],
+                               limit=budget - outcome.n_evaluated)
+        counter[0] += 1
+        outcome.generations = counter[0]
+        return recs
+
+    avoid: list[np.ndarray] = []
+    metric = engine.p.objective.metric
+    while outcome.n_evaluated < budget:
+        # a short polish of each distinct start, so that several parts of the stability
+        # region are seen; then each one's result, the best first, is polished until it
+        # stops improving
+        scouts = []
+        for start in distinct_starts(outcome.records, space.encode, avoid, START_RADIUS,
+                                     STARTS):
+            if outcome.n_evaluated >= budget:
+                break
+            res = polish(start, evaluate, space.encode, space, metric, SCOUT_STEPS)
+            avoid += [space.encode(start.params), res.end]
+            outcome.restarts += 1
+            scouts.append(res)
+        if not scouts:
+            break
+        for res in sorted(scouts, key=lambda r: r.best.cost):
+            while outcome.n_evaluated < budget and res.reason == "steps":
+                res = polish(res.best, evaluate, space.encode, space, metric, POLISH_STEPS)
+                avoid.append(res.end)
+    return counter[0]
 
 
 def _new_strategy(cma: Any, x0: np.ndarray, sigma0: float, lam: int, seed: int, restart: int,

@@ -1,125 +1,158 @@
-"""Benchmark FO-PID tuning of FO transfer functions (``fracctl.tune(plant=...)``).
+"""Benchmark FO-PID tuning (``fracctl tune --plant``) on FOMCON's own problem, against main.
 
-FOMCON's test plants G1 = 1/(14994 s^1.31 + 6009.5 s^0.97 + 1.69), G2 = 1/(0.8 s^2.2 + 0.5 s^0.9
-+ 1), G3 = (-2 s^0.63 + 4)/(2 s^3.501 + 3.8 s^2.42 + 2.6 s^1.798 + 2.5 s^1.31 + 1.5), an
-integer-order plant 1/(s + 1)^3 and a delayed one exp(-0.5 s)/(2 s + 1); each tuned for ITAE
-with phase margin >= 45 deg (fopid form, seed 0). Per row: tuned parameters, ITAE and overshoot
-of the exact closed-loop step response, phase and gain margins, wall time. Reference row:
-Podlubny's published controller for G2, C(s) = 20.5 + 3.7343 s^1.15, scored on the same horizon
-by the same code. Ratios: tuned ITAE / Podlubny's ITAE (G2), and each wall time against one
-evaluation (gate + metrics) of Podlubny's controller measured in the same run. Target: G2 under
-20 s on 2 cores, ITAE no worse than Podlubny's, every constraint met.
+FOMCON's ``fpid_optimize`` problem: bounds kp, ki, kd in (0, 1000], lambda, mu in [0.01, 2];
+ITAE of the unit step on [0, T]; only closed-loop stability required. As fracctl options
+(gains log-scaled from 1e-3, a log scale needs a positive bound)::
 
-Usage: ``python scripts/bench_fopid.py [--json] [--budget N] [--workers N] [--only NAME]``
+    fracctl tune --plant "1/(14994s^1.31+6009.5s^0.97+1.69)" --horizon 300 --delta-s 0 \\
+        --space "kp=0.001:1000,ki=0.001:1000,lambda=0.01:2,kd=0.001:1000,mu=0.01:2"
+
+(``--delta-s 0``: stability only, no angle margin; the objective is ITAE by default; G2 uses
+``--horizon 10``, G3 ``--horizon 100``, 1/(s+1)^3 ``--horizon 20``). Each plant is tuned with
+the default budget for seeds 0-3 by this checkout and by the baseline (``--base``, default
+``main``) in the same run, one after the other; FOMCON's published figures
+(:data:`FOMCON`, ITAE and its wall time) are the target: ITAE no worse, time < 1/10 of
+FOMCON's (< 20 s).
+
+Second part: the default margins, ``fracctl tune --plant G2 --constraint "pm>=45"``: every
+constraint met, ITAE no worse than 0.0221 (main before the multi-start search).
+
+Usage: ``python scripts/bench_fopid.py [--json] [--seeds 0,1,2,3] [--only G1,G3] [--base REV]
+[--no-baseline] [--workers N]``. Exit 1 when a target is missed.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
 
-import fracctl  # noqa: E402
-from fracctl.plants.lti import LTIPlant  # noqa: E402
-from fracctl.tuning.objective import Constraint, Objective  # noqa: E402
+from _baseline import checkout, load_average, run_code  # noqa: E402
 
-#: name, plant, horizon [s], gain bounds (log), budget
-PLANTS = [
-    ("G1", "1/(14994s^1.31 + 6009.5s^0.97 + 1.69)", 1000.0, (0.1, 1e4), 200),
-    ("G2", "1/(0.8s^2.2 + 0.5s^0.9 + 1)", 20.0, (0.01, 100.0), 200),
-    ("G3", "(-2s^0.63 + 4)/(2s^3.501 + 3.8s^2.42 + 2.6s^1.798 + 2.5s^1.31 + 1.5)", 40.0,
-     (0.01, 100.0), 200),
-    ("integer", "1/(s + 1)^3", 30.0, (0.01, 100.0), 200),
-    ("delay", "exp(-0.5s)/(2s + 1)", 30.0, (0.01, 100.0), 100),
+#: name, plant, horizon T [s], FOMCON's ITAE, FOMCON's wall time [s] (fpid_optimize)
+FOMCON = [
+    ("G1", "1/(14994s^1.31 + 6009.5s^0.97 + 1.69)", 300.0, 85.05, 206.0),
+    ("G2", "1/(0.8s^2.2 + 0.5s^0.9 + 1)", 10.0, 0.00758, 311.0),
+    ("G3", "(-2s^0.63 + 4)/(2s^3.501 + 3.8s^2.42 + 2.6s^1.798 + 2.5s^1.31 + 1.5)", 100.0,
+     3.767, 311.0),
+    ("integer", "1/(s + 1)^3", 20.0, 0.01269, 206.0),
 ]
-PODLUBNY = {"kp": 20.5, "kd": 3.7343, "mu": 1.15}
+#: FOMCON's bounds as a fracctl space (gains log-scaled: lo > 0)
+SPACE = {"kp": (1e-3, 1e3), "ki": (1e-3, 1e3), "lambda": (0.01, 2.0), "kd": (1e-3, 1e3),
+         "mu": (0.01, 2.0)}
+#: the default-margins case and main's ITAE there before the multi-start search
+G2_PM45_MAIN_ITAE = 0.0221
+#: what the tuned ITAE must not exceed, and the time limit [s]
+TIME_LIMIT = 20.0
+
+#: one run in a fresh interpreter (this checkout or the baseline tree first on the path)
+_CODE = """
+import json, time
+import fracctl
+from fracctl.commands.tune_plant import PLANT_BUDGET
+from fracctl.plants.lti import LTIPlant
+from fracctl.tuning.objective import Constraint, Objective
+case = json.loads({case!r})
+plant = LTIPlant(case["tf"], "fopid", horizon=case["T"], name=case["name"],
+                 **({{"margin": 0.0}} if case["fomcon"] else {{}}))
+kw = {{"space": {{k: tuple(v) for k, v in case["space"].items()}}}} if case["fomcon"] else \\
+    {{"objective": Objective("itae", (Constraint("pm", ">=", 45.0),
+                                      Constraint("diverged", "==", False)))}}
+t0 = time.perf_counter()
+res = fracctl.tune(plant=plant, budget=PLANT_BUDGET, seed=case["seed"], progress=False,
+                   certify=0, figures=False, workers=case["workers"], **kw)
+wall = time.perf_counter() - t0
+row = res.comparison["tuned"]
+print(json.dumps({{"itae": row["metrics"]["itae"], "pm": row["metrics"]["pm"],
+                  "feasible": row["feasible"], "params": res.params, "wall_s": wall,
+                  "evaluated": res.counts["evaluated"]}}))
+"""
 
 
-def _space(plant: LTIPlant, bounds: tuple[float, float]) -> dict:
-    out = {}
-    for name, p in plant.search_parameters().items():
-        out[name] = {"lo": bounds[0], "hi": bounds[1]} if p.scale == "log" else \
-            {"lo": p.lo, "hi": p.hi}
+def _run(tree: Path, case: dict) -> dict:
+    try:
+        return run_code(tree, _CODE.format(case=json.dumps(case)), timeout=1800)
+    except RuntimeError as exc:  # an infeasible run of the baseline, say
+        return {"error": str(exc).strip().splitlines()[-1]}
+
+
+def _cases(args: argparse.Namespace) -> list[dict]:
+    seeds = [int(s) for s in args.seeds.split(",")]
+    only = None if args.only is None else set(args.only.split(","))
+    out = []
+    for name, tf, horizon, itae, secs in FOMCON:
+        if only and name not in only:
+            continue
+        for seed in seeds:
+            out.append({"name": name, "tf": tf, "T": horizon, "seed": seed, "fomcon": True,
+                        "space": SPACE, "workers": args.workers, "target_itae": itae,
+                        "fomcon_s": secs})
+    if not only or "G2-pm45" in only:
+        out.append({"name": "G2-pm45", "tf": FOMCON[1][1], "T": 20.0, "seed": 0,
+                    "fomcon": False, "space": {}, "workers": args.workers,
+                    "target_itae": G2_PM45_MAIN_ITAE, "fomcon_s": None})
     return out
 
 
-#: what every tuned controller must meet (and the ``met`` column reports)
-OBJECTIVE = Objective("itae", (Constraint("pm", ">=", 45.0), Constraint("diverged", "==", False)))
-
-
-def _row(name: str, plant: LTIPlant, params: dict, wall: float, budget: int,
-         warnings: list | None = None) -> dict:
-    m = plant.with_parameters(params).metrics()
-    return {"plant": name, "transfer_function": str(plant.G), "params": params,
-            "itae": m["itae"], "overshoot_pct": m["overshoot"], "pm_deg": m["pm"],
-            "gm_db": m["gm"], "ss_error": m["ss_error"], "horizon_s": plant.horizon,
-            "budget": budget, "wall_s": wall,
-            "constraints_met": not any(v > 0 for v in OBJECTIVE.violations(m).values()),
-            "bound_warnings": list(warnings or [])}
+def _met(row: dict, case: dict) -> bool:
+    if "error" in row:
+        return False
+    ok = row["itae"] <= case["target_itae"] and row["feasible"]
+    return ok and (not case["fomcon"] or row["wall_s"] < TIME_LIMIT)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
-    parser.add_argument("--budget", type=int, default=None, help="candidates per plant")
-    parser.add_argument("--workers", type=int, default=None, help="worker processes")
-    parser.add_argument("--only", default=None, help="comma-separated plant names")
+    parser.add_argument("--seeds", default="0,1,2,3", help="comma-separated seeds")
+    parser.add_argument("--only", default=None,
+                        help="comma-separated names (G1, G2, G3, integer, G2-pm45)")
+    parser.add_argument("--base", default="main", help="baseline revision (default main)")
+    parser.add_argument("--no-baseline", action="store_true", help="skip the baseline")
+    parser.add_argument("--workers", type=int, default=1, help="worker processes")
     args = parser.parse_args(argv)
-    obj = OBJECTIVE
-    g2 = LTIPlant(PLANTS[1][1], "pd-mu", horizon=PLANTS[1][2])
-    ref = _row("G2 Podlubny C = 20.5 + 3.7343 s^1.15", g2, PODLUBNY, 0.0, 0)  # warm-up
-    times = []
-    for _ in range(5):
-        t0 = time.perf_counter()
-        g2.gates()(PODLUBNY)
-        g2.with_parameters(PODLUBNY).metrics()
-        times.append(time.perf_counter() - t0)
-    one_eval = sorted(times)[2]
-    rows = [ref]  # Podlubny's controller: the reference, not judged by the constraints
-    only = None if args.only is None else set(args.only.split(","))
-    for name, tf, horizon, bounds, budget in PLANTS:
-        if only and name not in only:
-            continue
-        plant = LTIPlant(tf, "fopid", horizon=horizon, name=name)
-        budget = args.budget or budget
-        t0 = time.perf_counter()
-        res = fracctl.tune(plant=plant, space=_space(plant, bounds), objective=obj,
-                           budget=budget, progress=False, workers=args.workers)
-        wall = time.perf_counter() - t0
-        rows.append(_row(name, plant, res.params, wall, budget, res.warnings))
-    for r in rows:
-        r["wall_ratio_to_one_evaluation"] = r["wall_s"] / one_eval
-    g2row = next((r for r in rows if r["plant"] == "G2"), None)
-    itae_ratio = g2row["itae"] / ref["itae"] if g2row else math.nan
-    code = 0 if all(r["constraints_met"] for r in rows[1:]) else 1
+    here = Path(__file__).resolve().parents[1]
+    base = None if args.no_baseline else checkout(args.base)
+    rows = []
+    load0 = load_average()
+    for case in _cases(args):
+        new = _run(here, case)
+        old = _run(base, case) if base is not None else None
+        rows.append({"case": case, "new": new, "base": old, "met": _met(new, case)})
+    code = 0 if all(r["met"] for r in rows) else 1
     if args.json:
-        print(json.dumps({"rows": rows, "g2_itae_ratio_to_podlubny": itae_ratio,
-                          "one_evaluation_s": one_eval}, indent=2, default=str))
+        print(json.dumps({"rows": rows, "load_average": [load0, load_average()]}, indent=2,
+                         default=str))
         return code
-    print(f"FO-PID tuning, ITAE with pm >= 45 deg (one evaluation of Podlubny's controller: "
-          f"{1e3 * one_eval:.1f} ms)")
-    head = (f"{'plant':<38} {'ITAE':>10} {'OS %':>7} {'PM':>7} {'GM dB':>7} {'e_ss':>8} "
-            f"{'met':>4} {'wall':>7}  params")
-    print(head)
-    for r in rows:
-        params = ", ".join(f"{k}={v:.4g}" for k, v in r["params"].items())
-        print(f"{r['plant']:<38} {r['itae']:10.4g} {r['overshoot_pct']:7.3g} {r['pm_deg']:7.3g} "
-              f"{r['gm_db']:7.3g} {r['ss_error']:8.2g} {'yes' if r['constraints_met'] else 'NO':>4}"
-              f" {r['wall_s']:6.1f}s  {params}")
-        for w in r["bound_warnings"]:
-            print(f"{'':<40}WARNING {w}")
-    print("met: pm >= 45 deg and not diverged; e_ss: steady-state error of the unit step at "
-          "the horizon (Podlubny's controller has no integral action)")
-    if g2row:
-        print(f"G2: tuned ITAE / Podlubny's = {itae_ratio:.3g}; wall {g2row['wall_s']:.1f} s "
-              f"(target < 20 s) = {g2row['wall_ratio_to_one_evaluation']:.0f} evaluations; "
-              f"every constraint met: {'yes' if g2row['constraints_met'] else 'NO'}")
+    _print(rows, args.base if base is not None else None, load0)
     return code
+
+
+def _fmt(row: dict | None, key: str, spec: str) -> str:
+    if row is None:
+        return "-"
+    if "error" in row:
+        return "error"
+    return format(row[key], spec)
+
+
+def _print(rows: list[dict], base: str | None, load0: list[float]) -> None:
+    print(f"FO-PID on FOMCON's problem (ITAE, stability only, FOMCON's bounds), default "
+          f"budget; load average {load0} -> {load_average()}")
+    print(f"{'plant':<9} {'seed':>4} {'FOMCON':>9} {'this':>10} {base or 'base':>10} "
+          f"{'this s':>7} {base or 'base':>6} s {'FOMCON s':>8}  met  params")
+    for r in rows:
+        c, new, old = r["case"], r["new"], r["base"]
+        params = ", ".join(f"{k}={v:.4g}" for k, v in new.get("params", {}).items())
+        print(f"{c['name']:<9} {c['seed']:>4} {c['target_itae']:>9.4g} "
+              f"{_fmt(new, 'itae', '10.4g'):>10} {_fmt(old, 'itae', '10.4g'):>10} "
+              f"{_fmt(new, 'wall_s', '7.1f'):>7} {_fmt(old, 'wall_s', '8.1f'):>8} "
+              f"{c['fomcon_s'] or '-':>8}  {'yes' if r['met'] else 'NO':>3}  {params}")
+    print(f"met: ITAE <= FOMCON's (G2-pm45: <= {G2_PM45_MAIN_ITAE}, pm >= 45 deg) and, on "
+          f"FOMCON's problem, wall < {TIME_LIMIT:g} s (1/10 of FOMCON's time)")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,7 @@ from fracctl.fotf import exp, s
 from fracctl.fotf.parse import parse_tf
 from fracctl.plants import Plant
 from fracctl.plants.fopid import FOPID
-from fracctl.plants.lti import LTIPlant, load_lti
+from fracctl.plants.lti import SEARCH_RESOLUTION, LTIPlant, load_lti
 from fracctl.plants.lti_loop import loop_gate, loop_metrics
 from fracctl.tuning.objective import Constraint, Objective
 
@@ -117,7 +117,9 @@ def test_plant_protocol_and_file_round_trip(tmp_path):
     assert back.G == p.G and back.horizon == 10
     assert back.metrics() == q.metrics()
     out = p.evaluator().build()([{"kp": 20.5, "kd": 3.7343, "mu": 1.15}])[0]
-    assert out["status"] == "ok" and out["metrics"]["itae"] == pytest.approx(q.metrics()["itae"])
+    # the search evaluates at omega_gc h <= SEARCH_RESOLUTION (the reports at 0.05)
+    assert out["status"] == "ok" and out["metrics"]["itae"] == pytest.approx(
+        q.metrics(SEARCH_RESOLUTION)["itae"]) == pytest.approx(q.metrics()["itae"], rel=1e-4)
 
 
 def test_tune_g2_meets_the_constraint_and_beats_podlubny(tmp_path):

@@ -16,8 +16,9 @@ from typing import Any
 
 from ..errors import ConfigError
 
-#: Candidates evaluated by default for a plant (about 15 s on two busy cores for G2).
-PLANT_BUDGET = 200
+#: Candidates evaluated by default for a plant (= ``LTIPlant.default_budget``, which
+#: ``fracctl.tune(plant=...)`` uses; tested equal).
+PLANT_BUDGET = 400
 
 
 def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
@@ -130,6 +131,9 @@ def run_plant(args: argparse.Namespace) -> int:
     plant = _plant(args, header)
     extra = tuple(parse_constraint(c) for c in args.constraints)
     if args.saturation is not None:
+        if not args.saturation > 0 or args.saturation == float("inf"):
+            raise ConfigError(f"--saturation must be a finite level > 0 (the largest |u| the "
+                              f"actuator gives); got {args.saturation:g}")
         extra += (Constraint("u_peak", "<=", float(args.saturation)),)
     objective = None  # the plant's default, or the history's on --resume
     if header is None or args.objective is not None or extra:

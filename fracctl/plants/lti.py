@@ -150,6 +150,8 @@ class LTIPlant:
     #: Sobol' design of ``search_initial`` points.
     search_strategy = "multistart"
     search_initial = 64
+    #: Candidates of a run by default (``fracctl tune --plant`` and ``fracctl.tune``).
+    default_budget = 400
     #: Unit of each metric of the loop's unit-step response (the reports read it).
     metric_units = UNITS
 
@@ -294,6 +296,33 @@ class LTIPlant:
             text += f", or narrow --plant-uncertainty ({', '.join(parts)})"
         return text
 
+    def nearest_stable(self, space: Any, samples: int = 256) -> str:
+        """Where a stabilising controller is, when none lies inside the bounds of ``space``:
+        the gate on ``samples`` scrambled Sobol' points of a box widened 1000-fold (log
+        scales) or to the orders' domain (0, 2] (linear), the stable point nearest to the
+        bounds (in decades and order units outside them) reported as text; "" when none of
+        them is stable either."""
+        from scipy.stats import qmc
+
+        gate, wide = self.gates(), []
+        for p in space.parameters:
+            lo, hi = (p.lo / 1e3, p.hi * 1e3) if p.scale == "log" else (0.01, 2.0)
+            wide.append((p, lo, hi))
+        best: tuple[float, dict] | None = None
+        for u in qmc.Sobol(len(wide), scramble=True, seed=12345).random(samples):
+            cand = {p.name: (math.exp(math.log(lo) + x * (math.log(hi) - math.log(lo)))
+                             if p.scale == "log" else lo + x * (hi - lo))
+                    for (p, lo, hi), x in zip(wide, u, strict=True)}
+            if gate(cand)["closed loop"]["verdict"] != "stable":
+                continue
+            dist = sum(_outside(p, cand[p.name]) for p, _, _ in wide)
+            if best is None or dist < best[0]:
+                best = (dist, cand)
+        if best is None:
+            return ""
+        text = ", ".join(f"{k} = {v:.4g}" for k, v in best[1].items())
+        return f"the nearest stabilising controller found outside the bounds: {text}"
+
     # -- Monte-Carlo --------------------------------------------------------------------------
     @property
     def uncertainty(self) -> Any:
@@ -392,12 +421,44 @@ class LTIPlant:
 
     # -- reporting hooks of the tuner --------------------------------------------------------
     def check_objective(self, objective: Any) -> None:
-        """ConfigError when the objective or a constraint names no metric of this plant."""
+        """ConfigError when the objective or a constraint names no metric of this plant, or
+        when a constraint can never be met (:func:`~fracctl.plants.lti_report.
+        impossible_constraint`: a bound on peak |u| with an unfiltered derivative, a negative
+        bound on a non-negative quantity, ms < 1)."""
+        from .lti_report import impossible_constraint
+
         names = [objective.metric, *(c.metric for c in objective.constraints)]
         unknown = [n for n in names if n not in METRICS]
         if unknown:
             raise ConfigError(f"unknown quantity {unknown[0]!r} in the objective or a "
                               f"constraint; known: {', '.join(METRICS)}")
+        for con in objective.constraints:
+            why = impossible_constraint(con, self.controller, self.G)
+            if why:
+                raise ConfigError(f"constraint {con} can never be met: {why}")
+
+    def certify_design(self, tuned: LTIPlant, objective: Any, *, samples: int,
+                       seed: int) -> dict:
+        """The certification of ``tuned`` against this (starting) design on fresh plants of
+        the uncertainty, by the run's own constraints
+        (:func:`fracctl.plants.lti_certify.certify_design`)."""
+        from .lti_certify import certify_design
+
+        return certify_design(tuned, self, objective, samples=samples, seed=seed)
+
+    def certification_figure(self, entry: dict) -> Any:
+        """:func:`fracctl.plants.lti_certify.certification_figure`."""
+        from .lti_certify import certification_figure
+
+        return certification_figure(entry)
+
+    def binding_constraints(self, record: Any, objective: Any, space: Any,
+                            warnings: Sequence[str] = ()) -> dict:
+        """What binds at the tuned design, parameter bounds included
+        (:func:`fracctl.plants.lti_report.binding_constraints`)."""
+        from .lti_report import binding_constraints
+
+        return binding_constraints(record, objective, space, warnings)
 
     def table(self, result: Any) -> str:
         """The starting-vs-tuned table (:func:`fracctl.plants.lti_report.table`)."""
@@ -416,6 +477,13 @@ class LTIPlant:
         from .lti_report import summary_markdown
 
         return summary_markdown(result, figures, self)
+
+
+def _outside(p: Any, value: float) -> float:
+    """How far ``value`` lies outside the bounds of ``p`` (decades on a log scale)."""
+    if p.scale == "log":
+        return max(0.0, math.log10(p.lo / value), math.log10(value / p.hi))
+    return max(0.0, p.lo - value, value - p.hi)
 
 
 def _toml_str(text: str) -> str:

@@ -27,7 +27,6 @@ Checked against central differences of the metrics in ``tests/test_lti_gradient.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from typing import Any
 
 import numpy as np

@@ -96,9 +96,10 @@ def loop_metrics(G: Any, C: Any, t: np.ndarray, order: int = 4,
                  resolution: float = RESOLUTION) -> dict[str, Any]:
     """The metrics of the module docstring for the stable loop ``C G``.
 
-    The grid is refined (up to :data:`MAX_REFINE` times the samples) until the gain crossover
-    omega_gc satisfies omega_gc h <= ``resolution`` (default :data:`RESOLUTION`), so that a fast loop is never scored on
-    an under-resolved response; a loop faster than that is marked ``diverged``. With
+    The grid is refined until the gain crossover omega_gc satisfies omega_gc h <=
+    ``resolution`` (default :data:`RESOLUTION`), so that a fast loop is never scored on an
+    under-resolved response; a loop with omega_gc h > ``MAX_REFINE * RESOLUTION`` on the
+    given grid (the same limit at every resolution) is marked ``diverged``. With
     ``controller`` (the :class:`~fracctl.plants.fopid.FOPID` of ``C``) the result also holds
     ``gradients``, the exact derivatives of itae, iae, ise and itse with respect to its free
     parameters (:func:`fracctl.plants.lti_gradient.integral_gradients`; None where they do
@@ -109,7 +110,7 @@ def loop_metrics(G: Any, C: Any, t: np.ndarray, order: int = 4,
     h = float(t[1] - t[0])
     wgc = max((w for w in m.gain_crossovers if math.isfinite(w)), default=0.0)
     refine = max(1, math.ceil(wgc * h / resolution))
-    if refine > MAX_REFINE:
+    if wgc * h > MAX_REFINE * RESOLUTION:  # the same limit at every resolution
         return {**{k: math.nan for k in METRICS}, "pm": float(m.phase_margin_deg),
                 "gm": float(m.gain_margin_db), "diverged": True}
     if refine > 1:

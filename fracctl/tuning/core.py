@@ -238,7 +238,9 @@ def tune(
     cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress)
     plant, delta = _plant_of(o["scenario"], o["plant"], controller, o["delta"])
     robust = _robust_mode(plant, o["nominal"])
-    budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
+    default_budget = getattr(plant, "default_budget", None)  # an FO plant's own
+    budget = check_budget(((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
+                           if default_budget is None else default_budget)
                           if budget is None else budget)
     budget_limit(budget)
     sp = _space_of(plant, o["space"], robust)
@@ -366,7 +368,13 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
     """The result of a finished search (TuningError when nothing was feasible)."""
     t_search = time.perf_counter() - run.t_start
     if outcome.best is None:
-        reason = _infeasible_reason(outcome, delta, budget, getattr(run.plant, "remedy", None))
+        remedy = getattr(run.plant, "remedy", None)
+        nearest = getattr(run.plant, "nearest_stable", None)  # an FO plant: where one is
+        if nearest is not None and outcome.records and \
+                outcome.n_rejected == len(outcome.records):
+            found = nearest(run.problem.space)
+            remedy = f"{remedy}; {found}" if found else remedy
+        reason = _infeasible_reason(outcome, delta, budget, remedy)
         _write_partial(run, "infeasible", outcome, reason)
         raise TuningError(reason)
     try:
@@ -604,14 +612,18 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
     from .robust_setup import binding_constraint, bound_warnings
 
     warns = bound_warnings(problem.space, rec.params)
-    out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
+    binding = getattr(plant, "binding_constraints", None)  # an FO plant: bounds included
+    out: dict[str, Any] = {"warnings": warns, "binding": binding(rec, obj, problem.space, warns)
+                           if binding is not None else binding_constraint(rec, obj, warns)}
+    own = getattr(plant, "certify_design", None)  # an FO plant: the user's constraints
     if certification is not None and getattr(plant, "uncertainty", None) is not None:
         from .certify import certify
 
         t0 = time.perf_counter()
-        out["certification"] = certify(tuned, plant, out=directory,
-                                       starting=starting_label(_description(plant)),
-                                       **certification)
+        out["certification"] = own(tuned, obj, samples=certification["samples"],
+                                   seed=certification["seed"]) if own is not None else \
+            certify(tuned, plant, out=directory, starting=starting_label(_description(plant)),
+                    **certification)
         out["certify_s"] = time.perf_counter() - t0
     return out
 
@@ -679,7 +691,7 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int,
     for r in recs:
         if r.status == "infeasible":
             for k, val in (r.violations or {}).items():
-                if val > 0:
+                if num(val) > 0:
                     counts[k] = counts.get(k, 0) + 1
     by = ", ".join(f"{k} ({v}x)" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
     n_div = sum(r.status in ("diverged", "failed") for r in recs)
@@ -724,7 +736,8 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
             from .. import plotting
             from .certify import certification_figure
 
-            plotting.save_figure(certification_figure(result.certification),
+            own = getattr(plant, "certification_figure", None)  # an FO plant's own
+            plotting.save_figure((own or certification_figure)(result.certification),
                                  directory / "certification.png")
             fig_files["certification"] = "certification.png"
         from ..plotting import save_figure

@@ -122,18 +122,19 @@ class _Polisher:
         g = unit_gradient(rec, self.space, self.metric)
         return g if g is not None else _fd_gradient(self.evaluate, x, fx)
 
-    def line_search(self, x: np.ndarray, fx: float, g: np.ndarray,
-                    d: np.ndarray) -> tuple[Any, np.ndarray, float] | None | str:
+    def line_search(self, x: np.ndarray, fx: float, g: np.ndarray, d: np.ndarray,
+                    extend: bool) -> tuple[Any, np.ndarray, float] | None | str:
         """(record, point, log J) of an accepted step; "failed" when none is; None when the
-        budget ran out. The full step, when accepted, is extended (x EXTEND, at most
-        MAX_EXTENDS times) while that keeps improving, so that a polish crosses a plateau."""
+        budget ran out. With ``extend`` (a step of the scaled identity, whose length is a
+        guess) the full step, when accepted, is extended (x EXTEND, at most MAX_EXTENDS
+        times) while that keeps improving, so that a polish crosses a plateau."""
         a = 1.0
         for k in range(MAX_BACKTRACKS + 1):
             found = self._trial(x, fx, g, a * d)
             if found is None or found == "tiny":
                 return None if found is None else "failed"
             if found != "worse":
-                return found if k else self._extend(x, fx, g, d, found)
+                return found if k or not extend else self._extend(x, fx, g, d, found)
             a *= BACKTRACK
         return "failed"
 
@@ -165,10 +166,50 @@ class _Polisher:
         return found
 
 
+def _face_probes(evaluate: EvalFn, x: np.ndarray, fx: float,
+                 g: np.ndarray) -> tuple[Any, float] | None:
+    """The best of the points ``x`` with one coordinate moved to the face of the cube its
+    gradient descends to (one batch), when it improves on log J = ``fx``; else None."""
+    idx = [i for i in range(x.size) if g[i] and not (x[i] == (0.0 if g[i] > 0 else 1.0))]
+    if not idx:
+        return None
+    points = []
+    for i in idx:
+        p = x.copy()
+        p[i] = 0.0 if g[i] > 0 else 1.0
+        points.append(p)
+    recs = [r for r in evaluate(points) if r is not None]
+    best = min(recs, key=_value, default=None)
+    return (best, _value(best)) if best is not None and _value(best) < fx else None
+
+
 def polish(start: Any, evaluate: EvalFn, encode: Callable[[Any], np.ndarray], space: Any,
-           metric: str, max_steps: int) -> PolishResult:
+           metric: str, max_steps: int, probes: int = 2) -> PolishResult:
     """Polish the feasible record ``start`` by at most ``max_steps`` accepted steps (module
-    docstring); ``evaluate`` answers unit-cube points with records (None beyond the budget)."""
+    docstring); ``evaluate`` answers unit-cube points with records (None beyond the budget).
+
+    Where the steps stop (no descent, or stationary), the points with one coordinate moved
+    to the face of the cube its gradient descends to are tried (one batch; at most ``probes``
+    times): a log-scaled gain far below its useful range has a gradient too small for a step
+    to notice (a plateau), however much raising it helps; the polish goes on from the best
+    such point when it is better."""
+    res = _polish(start, evaluate, encode, space, metric, max_steps)
+    for _ in range(probes):
+        if res.reason not in ("no descent", "stationary"):
+            break
+        pol = _Polisher(evaluate, encode, space, metric)
+        fx = _value(res.best)
+        g = pol.gradient(res.best, res.end, fx)
+        found = None if g is None else _face_probes(evaluate, res.end, fx, g)
+        if found is None:
+            break
+        res = _polish(found[0], evaluate, encode, space, metric, max_steps - res.steps)
+    return res
+
+
+def _polish(start: Any, evaluate: EvalFn, encode: Callable[[Any], np.ndarray], space: Any,
+            metric: str, max_steps: int) -> PolishResult:
+    """The quasi-Newton steps of :func:`polish`."""
     pol = _Polisher(evaluate, encode, space, metric)
     best, x, fx = start, encode(start.params), _value(start)
     if not math.isfinite(fx):
@@ -191,7 +232,7 @@ def polish(start: Any, evaluate: EvalFn, encode: Callable[[Any], np.ndarray], sp
                      FIRST_DECREASE / max(float(g[free] @ g[free]), 1e-300))
         if g @ d >= 0:  # not a descent direction: back to the gradient
             d = np.where(free, -g, 0.0) * FIRST_STEP / max(np.max(np.abs(g[free])), 1e-300)
-        found = pol.line_search(x, fx, g, d)
+        found = pol.line_search(x, fx, g, d, extend=fresh)
         if found is None:
             return PolishResult(best, x, step, "budget")
         if found == "failed":

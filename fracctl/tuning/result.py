@@ -133,6 +133,9 @@ class TuningResult:
             parts.append(f"binding constraint: {b['name']} = {b['value']:.4g} (limit "
                          f"{b['limit']:g})")
         if self.certification is not None:
+            own = getattr(self.reference_scenario, "table", None)  # an FO plant: its own
+            if self.certification.get("kind") == "fo-plant" and own is not None:
+                return own(self)
             parts += ["", certification_table(self.certification)]
         return "\n".join(parts)
 

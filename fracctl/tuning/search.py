@@ -54,8 +54,8 @@ STRATEGIES: tuple[str, ...] = ("cmaes", "multistart")
 #: Multi-start: starts polished briefly (``SCOUT_STEPS`` accepted quasi-Newton steps each),
 #: the steps of the final polish of the best, and the least distance between two starts (unit
 #: cube, divided by sqrt(dim)).
-STARTS = 4
-SCOUT_STEPS = 8
+STARTS = 5
+SCOUT_STEPS = 6
 POLISH_STEPS = 100
 START_RADIUS = 0.08
 

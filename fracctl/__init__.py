@@ -17,6 +17,8 @@ Data flow (each arrow is one public function taking frozen objects or arrays)::
 
 Public names are imported lazily (``import fracctl`` does not load CasADi); ``simulate``,
 ``tune`` and ``robust`` live in :mod:`fracctl.simulation`, :mod:`.tuning`, :mod:`.robustness`.
+``fracctl.identify`` is the package :mod:`fracctl.identify` and is callable as its function:
+``fracctl.identify(t, u, y, model="fo1")`` -> IdentificationResult.
 """
 
 from __future__ import annotations
@@ -24,7 +26,11 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+from . import _deprecated
+
 __version__ = "0.1.0"
+
+_deprecated.install()
 
 #: public name -> module (inside fracctl) that defines it
 _EXPORTS: dict[str, str] = {
@@ -33,14 +39,16 @@ _EXPORTS: dict[str, str] = {
     "StabilityReport": "stability",
     "fracdiff": "operators",
     "FOTransferFunction": "fotf",
-    "Scenario": "scenario",
-    "load_scenario": "scenario",
-    "simulate": "simulation",
-    "SimResult": "simulation",
+    "Scenario": "fjedr",
+    "load_scenario": "fjedr",
+    "simulate": "fjedr",
+    "SimResult": "fjedr",
     "tune": "tuning",
     "TuningResult": "tuning",
     "robust": "robustness",
     "RobustResult": "robustness",
+    "IdentificationResult": "identify",
+    "export": "export",
 }
 
 _SUBMODULES = (
@@ -50,21 +58,15 @@ _SUBMODULES = (
     "operators",
     "fotf",
     "approx",
-    "robots",
-    "controllers",
-    "trajectories",
-    "scenario",
-    "uncertainty",
-    "simulation",
-    "metrics",
-    "design",
-    "plants",
+    "problem",
+    "fjedr",
+    "lti",
+    "figures",
     "execution",
     "tuning",
     "robustness",
-    "plotting",
-    "report",
-    "io",
+    "identify",
+    "export",
     "cli",
 )
 
@@ -77,7 +79,7 @@ def __getattr__(name: str) -> Any:
         value = getattr(module, name)
         globals()[name] = value
         return value
-    if name in _SUBMODULES:
+    if name in _SUBMODULES or f"{__name__}.{name}" in _deprecated.MOVED:
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'fracctl' has no attribute {name!r}")
 

@@ -53,7 +53,7 @@ _CODE = """
 import json, time
 import fracctl
 from fracctl.commands.tune_plant import PLANT_BUDGET
-from fracctl.plants.lti import LTIPlant
+from fracctl.lti import LTIPlant
 from fracctl.tuning.objective import Constraint, Objective
 case = json.loads({case!r})
 plant = LTIPlant(case["tf"], "fopid", horizon=case["T"], name=case["name"],

@@ -36,8 +36,10 @@ ROOT = HERE.parent
 #: a refusal must come within ``max_s`` times this factor (the measured times are in the table;
 #: the factor keeps a busy CI machine from failing a refusal that takes 1.1 s instead of 0.2 s)
 SLACK = float(os.environ.get("FRACCTL_HARDEN_SLACK", "5"))
-FAMILIES = ("cache", "limits", "files", "resume", "processes", "cli_errors", "api_errors",
-            "stability")
+#: every hardening table: the ``tests/test_hardening_<family>.py`` files (found, not listed, so
+#: that a new table needs no edit here)
+FAMILIES = tuple(sorted(p.stem.removeprefix("test_hardening_")
+                        for p in HERE.glob("test_hardening_*.py")))
 
 
 @dataclass(frozen=True)

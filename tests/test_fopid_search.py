@@ -10,9 +10,9 @@ import pytest
 
 import fracctl
 from fracctl.errors import ConfigError
-from fracctl.plants.lti import LTIPlant
-from fracctl.plants.lti_gradient import integral_gradients
-from fracctl.plants.lti_loop import loop_metrics
+from fracctl.lti._plant import LTIPlant
+from fracctl.lti._gradient import integral_gradients
+from fracctl.lti._loop import loop_metrics
 from fracctl.tuning.history import EvalRecord, History
 from fracctl.tuning.objective import Constraint, Objective
 from fracctl.tuning.search import Problem, run_search
@@ -145,7 +145,7 @@ def test_plant_tuning_is_the_same_for_one_and_two_workers():
 
 
 def test_binding_names_the_bounds_the_gradient_pushes_against():
-    from fracctl.plants.lti_report import binding_constraints
+    from fracctl.lti._report import binding_constraints
 
     space = SearchSpace((Parameter("kp", 1e-3, 1e3, "log"), Parameter("ki", 1e-3, 1e3, "log")),
                         known=None)

@@ -40,7 +40,8 @@ def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
                    help="band-limit the derivative at W rad/s (makes peak |u| finite)")
     g.add_argument("--plant-uncertainty", metavar="SPEC", default=None,
                    help="robust design over the plant's uncertainty, e.g. "
-                        "'coefficients=10,orders=2,delay=0.1:0.3' (percent; delay range in s)")
+                        "'coefficients=10,orders=2,delay=0.1:0.3' (percent; delay range in s), "
+                        "or from-fit: the 95 %% box of a model.toml of fracctl identify")
 
 
 def is_plant_run(args: argparse.Namespace) -> bool:
@@ -66,8 +67,8 @@ _PLANT_OPTIONS = ("controller", "filter", "horizon", "samples", "plant_uncertain
 def _plant(args: argparse.Namespace, header: dict | None) -> Any:
     """The plant of the options; ``None`` on a resume that changes nothing of the history's
     plant (:func:`fracctl.tune` restores it)."""
-    from ..plants.fopid import check_form
-    from ..plants.lti import LTIPlant, load_lti
+    from ..lti._fopid import check_form
+    from ..lti._plant import LTIPlant, load_lti
     from ..tuning.resume import resumed_plant
 
     if args.plant is None:  # resume: the history's plant
@@ -83,7 +84,12 @@ def _plant(args: argparse.Namespace, header: dict | None) -> Any:
         ctrl = {**ctrl, "form": check_form(args.controller)}
     if args.filter is not None:
         ctrl["omega_f"] = args.filter
-    uncertainty = parse_uncertainty(args.plant_uncertainty)
+    spec = args.plant_uncertainty
+    if spec is not None and spec.strip() == "from-fit":
+        from ..identify import fitted_uncertainty
+
+        spec = fitted_uncertainty(args.plant)
+    uncertainty = parse_uncertainty(spec)
     if uncertainty is None and args.plant is None:  # resume: the history's uncertainty
         uncertainty = base.lti_uncertainty
     return LTIPlant(base.G, ctrl, name=base.name, uncertainty=uncertainty,
@@ -94,7 +100,7 @@ def _plant(args: argparse.Namespace, header: dict | None) -> Any:
 
 def parse_uncertainty(text: str | None) -> Any:
     """``coefficients=10,orders=2,delay=0.1:0.3`` -> LTIUncertainty (None for None)."""
-    from ..plants.lti_uncertain import LTIUncertainty
+    from ..lti._uncertainty import LTIUncertainty
 
     if text is None:
         return None
@@ -102,6 +108,9 @@ def parse_uncertainty(text: str | None) -> Any:
     for part in filter(None, (p.strip() for p in text.split(","))):
         name, sep, value = part.partition("=")
         name = name.strip()
+        if name in kw:
+            raise ConfigError(f"--plant-uncertainty: {name} is given twice in {text!r}; give "
+                              "each once")
         try:
             if name in ("coefficients", "orders") and sep:
                 kw[name] = float(value) / 100.0
@@ -121,11 +130,17 @@ def parse_uncertainty(text: str | None) -> Any:
 
 def run_plant(args: argparse.Namespace) -> int:
     """Run ``fracctl tune --plant``; return the exit code."""
-    from ..io import to_jsonable
+    from .._support.io import to_jsonable
     from ..tuning.core import tune
     from ..tuning.objective import Constraint, as_objective, parse_constraint
     from ..tuning.resume import resumed_plant
-    from ._common import default_out_dir, fresh_default_dir, parse_space, robust_tuning_options
+    from ._common import (
+        default_out_dir,
+        fresh_default_dir,
+        interrupted_hint,
+        parse_space,
+        robust_tuning_options,
+    )
 
     header = _header(Path(args.resume)) if args.resume is not None else None
     plant = _plant(args, header)
@@ -144,6 +159,7 @@ def run_plant(args: argparse.Namespace) -> int:
     out = args.out
     if args.resume is None and out is None:
         out = fresh_default_dir(default_out_dir("tune-plant"))
+    interrupted_hint(args, args.resume if args.resume is not None else out)
     result = tune(
         plant=plant, space=parse_space(args.space) if args.space else None,
         objective=objective, budget=PLANT_BUDGET if args.budget is None else args.budget,

@@ -22,19 +22,18 @@ from typing import Any
 
 import numpy as np
 
-from .._validate import finite_array
+from .._support.validate import finite_array
 from ..errors import ConfigError
 from .cq import (
     DEFAULT_ORDER,
     _check_order,
-    _horizon,
     _time_grid,
     cq_weights,
     forced_samples,
     response_samples,
 )
 from .loop import FeedbackLoop
-from .tf import as_fotf
+from .tf import as_fotf, default_horizon
 
 __all__ = ["DEFAULT_ORDER", "cq_weights", "step_response", "impulse_response", "forced_response"]
 
@@ -48,12 +47,23 @@ def _as_system(sysdata: Any) -> Any:
     return G
 
 
+#: Characters per line of a response's title (python-control's plot does not wrap it).
+TITLE_WIDTH = 60
+
+
+def _title(title: str, G: Any) -> str:
+    """``"Step response for G"``, on lines of at most :data:`TITLE_WIDTH` characters."""
+    import textwrap
+
+    return "\n".join(textwrap.wrap(f"{title} for {G}", TITLE_WIDTH, break_on_hyphens=False))
+
+
 def _response(G: Any, t: np.ndarray, y: np.ndarray, u: np.ndarray | None, title: str,
               plot_inputs: bool = False) -> Any:
     import control
 
     return control.TimeResponseData(
-        t, y, inputs=u, issiso=True, title=f"{title} for {G}", sysname=str(G),
+        t, y, inputs=u, issiso=True, title=_title(title, G), sysname=str(G),
         output_labels=["y"], input_labels=["u"] if u is not None else None,
         plot_inputs=plot_inputs and u is not None,
     )
@@ -69,7 +79,8 @@ def step_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | None 
         A proper transfer function, possibly delayed.
     timepts : float or array, optional
         A final time (``timepts_num`` samples from 0) or a uniformly spaced time vector; the
-        system is at rest at ``timepts[0]``. Default: 20 / the lowest corner frequency.
+        system is at rest at ``timepts[0]``. Default: until the response is within about
+        1 % of its final value (:func:`~fracctl.fotf.tf.default_horizon`).
     timepts_num : int, optional
         Samples when ``timepts`` is a final time (default 2000).
     order : int
@@ -78,11 +89,12 @@ def step_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | None 
     Returns
     -------
     control.TimeResponseData
-        ``.time``, ``.outputs``; ``.plot()``, ``control.step_info(resp)`` and ``.to_pandas()``
+        ``.time``, ``.outputs``; ``.plot()``, ``control.step_info(resp.outputs, resp.time)`` and
+        ``.to_pandas()``
         work as for python-control's own responses.
     """
     G = _as_system(sysdata)
-    t = _time_grid(timepts, timepts_num, _horizon(G))
+    t = _time_grid(timepts, timepts_num, default_horizon(G))
     y = response_samples(G, "step", t, _check_order(order))
     return _response(G, t, y, np.ones_like(t), "Step response")
 
@@ -97,7 +109,7 @@ def impulse_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | No
     error at t > 0 is O(h^p t^(mu-1-p)).
     """
     G = _as_system(sysdata)
-    t = _time_grid(timepts, timepts_num, _horizon(G))
+    t = _time_grid(timepts, timepts_num, default_horizon(G))
     if G.high_frequency_gain() != 0.0:
         warnings.warn(
             "the system has a direct feedthrough G(inf) != 0: the Dirac impulse at t = L is "
@@ -118,7 +130,13 @@ def forced_response(sysdata: Any, timepts: Any, inputs: Any = 0.0, *,
     """
     G = _as_system(sysdata)
     t = _time_grid(timepts, None, 0.0)
-    u = np.broadcast_to(finite_array("inputs", inputs), t.shape).astype(float)
+    u = np.asarray(finite_array("inputs", inputs), dtype=float)
+    if u.ndim == 2 and u.shape[0] == 1:  # python-control's (ninputs, ntimes) of a SISO system
+        u = u[0]
+    if u.ndim > 1 or u.size not in (1, t.size):
+        raise ConfigError(f"inputs must be one number or one value per time ({t.size}); got "
+                          f"shape {u.shape}")
+    u = np.broadcast_to(u.reshape(-1), t.shape).astype(float)
     p = _check_order(order)
     y = forced_samples(G, t, u, p)
     return _response(G, t, y, u.copy(), "Forced response", plot_inputs=True)

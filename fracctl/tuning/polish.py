@@ -8,7 +8,7 @@ remaining ones. A trial point that is rejected by a gate, infeasible or not bett
 step: the step is shortened, and after repeated failures the Hessian estimate is reset once
 before the polish stops. The gradient is the evaluator's own when its metrics carry one
 (``metrics["gradients"][metric][parameter]``, e.g. the exact convolution-quadrature gradient
-of an FO loop, :mod:`fracctl.plants.lti_gradient`), else forward differences evaluated in one
+of an FO loop, :mod:`fracctl.lti._gradient`), else forward differences evaluated in one
 batch (so that the workers run them in parallel). Every trial goes through the search's engine:
 the history answers repeats, the budget counts every new candidate, and the steps depend on
 the results only, so a seed fixes the polish whatever the worker count.

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import _validate as v
+from .._support import validate as v
 from ..errors import ConfigError, FracctlError, SimulationDiverged
 from .history import EvalRecord, History
 from .objective import TIER_FAILED, Objective, rejected_cost
@@ -296,7 +296,8 @@ class _Engine:
             status = "diverged" if isinstance(res, SimulationDiverged) else "failed"
             return EvalRecord(**where, status=status, cost=TIER_FAILED, objective=None,
                               metrics=None, violations=None,
-                              reason=f"{type(res).__name__}: {res}")
+                              reason=str(res) if isinstance(res, FracctlError)
+                              else f"{type(res).__name__}: {res}")
         status, cost, viol = self.p.objective.score(res, self.scale)
         return EvalRecord(
             **where, status=status, cost=cost, objective=self.p.objective.value(res),

@@ -238,7 +238,9 @@ def tune(
     cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress)
     plant, delta = _plant_of(o["scenario"], o["plant"], controller, o["delta"])
     robust = _robust_mode(plant, o["nominal"])
-    budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
+    default_budget = getattr(plant, "default_budget", None)  # an FO plant's own
+    budget = check_budget(((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
+                           if default_budget is None else default_budget)
                           if budget is None else budget)
     budget_limit(budget)
     sp = _space_of(plant, o["space"], robust)
@@ -251,8 +253,10 @@ def tune(
     directory = _run_directory(out, resume)
     lam = check_popsize(o["popsize"], sp.dim)
     sigma0 = check_sigma0(o["sigma0"])
+    strategy = getattr(plant, "search_strategy", "cmaes")  # an FO plant: multi-start polish
     n_init = check_initial(DEFAULT_ROBUST_INITIAL if o["initial"] is None and robust
-                           else o["initial"], lam)
+                           else getattr(plant, "search_initial", None)
+                           if o["initial"] is None else o["initial"], lam)
     tests = plant.gates(margin=o["margin"], delta=delta, delta_s=o["delta_s"],
                         full=bool(full_loop), delta_full=o["delta_full"], searched=sp.names)
     rp = None
@@ -268,7 +272,8 @@ def tune(
             "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
             "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
             "space": sp.to_dict(), "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
-            "initial": n_init, **_mode_settings(rp, robust, certify, scheduler),
+            "initial": n_init, **({"strategy": strategy} if strategy != "cmaes" else {}),
+            **_mode_settings(rp, robust, certify, scheduler),
         }
         history = _open_history(directory, plant, settings, resume, budget)
         problem = Problem(
@@ -279,7 +284,8 @@ def tune(
             metric_keys=_record_keys(plant, robust),
         )
         run = _Run(plant, problem, settings, directory, t_start)
-        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress)
+        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress,
+                strategy)
     finally:
         for pool in (sim, rp):
             if pool is not None:
@@ -362,7 +368,13 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
     """The result of a finished search (TuningError when nothing was feasible)."""
     t_search = time.perf_counter() - run.t_start
     if outcome.best is None:
-        reason = _infeasible_reason(outcome, delta, budget, getattr(run.plant, "remedy", None))
+        remedy = getattr(run.plant, "remedy", None)
+        nearest = getattr(run.plant, "nearest_stable", None)  # an FO plant: where one is
+        if nearest is not None and outcome.records and \
+                outcome.n_rejected == len(outcome.records):
+            found = nearest(run.problem.space)
+            remedy = f"{remedy}; {found}" if found else remedy
+        reason = _infeasible_reason(outcome, delta, budget, remedy)
         _write_partial(run, "infeasible", outcome, reason)
         raise TuningError(reason)
     try:
@@ -504,7 +516,8 @@ def _run_directory(out: Any, resume: Any) -> Path | None:
 
 
 def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma0: float,
-            n_init: int, outcome: SearchOutcome, progress: bool | None) -> None:
+            n_init: int, outcome: SearchOutcome, progress: bool | None,
+            strategy: str = "cmaes") -> None:
     """Run the search with a progress bar; write tuning.json when it is interrupted or fails."""
     obj = run.problem.objective
     bar = ProgressReporter(budget, f"tune {run.plant.name}", unit="cand", enabled=progress)
@@ -519,7 +532,8 @@ def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma
 
     try:
         run_search(run.problem, budget=budget, seed=seed, history=history, popsize=lam,
-                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init)
+                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init,
+                   strategy=strategy)
     except KeyboardInterrupt:
         bar.close()
         _write_partial(run, "interrupted", outcome,
@@ -601,14 +615,18 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
     from .robust_setup import binding_constraint, bound_warnings
 
     warns = bound_warnings(problem.space, rec.params)
-    out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
+    binding = getattr(plant, "binding_constraints", None)  # an FO plant: bounds included
+    out: dict[str, Any] = {"warnings": warns, "binding": binding(rec, obj, problem.space, warns)
+                           if binding is not None else binding_constraint(rec, obj, warns)}
+    own = getattr(plant, "certify_design", None)  # an FO plant: the user's constraints
     if certification is not None and getattr(plant, "uncertainty", None) is not None:
         from .certify import certify
 
         t0 = time.perf_counter()
-        out["certification"] = certify(tuned, plant, out=directory,
-                                       starting=starting_label(_description(plant)),
-                                       **certification)
+        out["certification"] = own(tuned, obj, samples=certification["samples"],
+                                   seed=certification["seed"]) if own is not None else \
+            certify(tuned, plant, out=directory, starting=starting_label(_description(plant)),
+                    **certification)
         out["certify_s"] = time.perf_counter() - t0
     return out
 
@@ -676,7 +694,7 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int,
     for r in recs:
         if r.status == "infeasible":
             for k, val in (r.violations or {}).items():
-                if val > 0:
+                if num(val) > 0:
                     counts[k] = counts.get(k, 0) + 1
     by = ", ".join(f"{k} ({v}x)" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
     n_div = sum(r.status in ("diverged", "failed") for r in recs)
@@ -721,7 +739,8 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
             from ..fjedr import _plotting as plotting
             from .certify import certification_figure
 
-            plotting.save_figure(certification_figure(result.certification),
+            own = getattr(plant, "certification_figure", None)  # an FO plant's own
+            plotting.save_figure((own or certification_figure)(result.certification),
                                  directory / "certification.png")
             fig_files["certification"] = "certification.png"
         from ..fjedr._plotting import save_figure

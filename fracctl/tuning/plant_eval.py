@@ -36,7 +36,7 @@ PLANT_SETS: tuple[str, ...] = ("adversarial", "sampled")
 _WORST_MAX = (mk.TS_ERROR_MAX_SS_M, mk.TS_ERROR_RMS_SS_M, mk.JS_ERROR_MAX_SS_RAD,
               mk.JS_ERROR_RMS_SS_RAD, mk.U_PEAK_V, mk.U_PEAK_SS_V, mk.V_DEMAND_PEAK_V,
               mk.SATURATED_FRACTION, mk.SATURATED_FRACTION_SS, mk.CHATTER,
-              # an FO plant's loop (fracctl.plants.lti_loop)
+              # an FO plant's loop (fracctl.lti._loop)
               "iae", "ise", "itse", "overshoot", "settling_time", "ss_error", "u_peak", "ms")
 #: Metrics where smaller is worse (the worst over the plants is the smallest).
 _WORST_MIN = ("pm", "gm")

@@ -254,14 +254,14 @@ def test_binding_constraint_is_the_least_relative_slack():
     from fracctl.tuning.objective import default_objective
 
     rec = {"margins": {"plant set": {"criteria": [
-        {"name": "outer damping", "value": 0.42, "threshold": 0.4},
-        {"name": "inner damping", "value": 0.2, "threshold": 0.1}]}},
+        {"name": "damping", "value": 0.42, "threshold": 0.4},
+        {"name": "inner_damping", "value": 0.2, "threshold": 0.1}]}},
         "metrics": {"u_peak_ss_V": 39.0, "chatter": 0.2, "saturated_fraction_ss": 0.0,
                     "diverged": False}}
     b = binding_constraint(rec, default_objective(40.0))
     assert b["name"] == "u_peak_ss_V <= 40" and b["slack"] == pytest.approx(1 / 40)
     rec["metrics"]["u_peak_ss_V"] = 20.0
-    assert binding_constraint(rec, default_objective(40.0))["name"] == "plant set: outer damping"
+    assert binding_constraint(rec, default_objective(40.0))["name"] == "plant set: damping"
 
 
 def test_risk_measures_and_aggregation():

@@ -59,6 +59,15 @@ Outputs in DIR (default ./fracctl-out/<scenario>-robust): study.json, samples.js
 line per sample, as they finish), robust.json, metrics_hist.png, metrics_box.png,
 sensitivity.png, worst_tracking.png, worst_voltages.png, summary.md.
 
+--radius finds instead the design's robustness radius: the largest uniform +-% uncertainty
+(every parameter of the table, or of --uncertainty, made uniform +-p %) at which N fresh
+plants per level (--samples, default 100) give no chattering, saturated or diverged plant;
+plants the scenario cannot run (a path outside the workspace) are infeasible, counted and
+excluded.  The search starts at the table's percent (or --percent), doubles or halves to a
+bracket, then bisects to --radius-tol points; 0 failures in N plants bound the failure rate
+at the radius by 1 - 0.05^(1/N) at 95 % confidence.  Writes DIR/radius.json (JSON key
+"radius", its "percent") and prints every level.
+
 Exit codes: 0 completed, 2 bad input or configuration, 3 some samples failed."""
 
 EPILOG = """examples:
@@ -66,6 +75,7 @@ EPILOG = """examples:
   fracctl robust paper-sim2 --samples 2000 --percent 20 --scheduler local --out runs/mc
   fracctl robust paper-sim1 --samples 5000 --scheduler tcp://10.0.0.5:8786 --json
   fracctl robust --resume runs/mc
+  fracctl robust fracctl-out/tune-paper-sim2/tuned.toml --radius --samples 100
 """
 
 
@@ -96,6 +106,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-figures", action="store_true",
                         help="write no figures (samples, robust.json and summary.md only)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument("--radius", action="store_true",
+                        help="find the largest uniform +-%% uncertainty with no chattering, "
+                             "saturated or diverged plant (--samples fresh plants per level)")
+    parser.add_argument("--radius-tol", type=float, default=None, metavar="PTS",
+                        help="bisection tolerance of --radius in percentage points "
+                             "(default 1)")
 
 
 def _read_uncertainty_file(path: str) -> dict[str, Any]:
@@ -203,6 +219,8 @@ def run(args: argparse.Namespace) -> int:
 
     overrides = parse_overrides(args.overrides)
     _check_args(args)
+    if args.radius:
+        return _run_radius(args, overrides)
     resumed = args.resume is not None
     model, unc, seed, samples, out = (_resumed_study if resumed else _new_study)(args, overrides)
     interrupted_hint(args, out)
@@ -232,4 +250,50 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 3
+    return 0
+
+
+def _run_radius(args: argparse.Namespace, overrides: dict) -> int:
+    """``fracctl robust SCENARIO --radius``: :func:`fracctl.robustness.radius.
+    robustness_radius`, printed and written to DIR/radius.json."""
+    import dataclasses
+
+    from ..execution import DaskExecutor
+    from ..io import to_jsonable, write_json
+    from ..robustness.radius import DEFAULT_RADIUS_TOL, robustness_radius
+    from ..robustness.scenario_model import ScenarioModel
+
+    if args.resume is not None:
+        raise ConfigError("--radius runs fresh samples per level; it does not take --resume")
+    if args.scenario is None:
+        raise ConfigError("--radius needs a SCENARIO (paper-sim2 or a .toml file)")
+    model = ScenarioModel.from_scenario(args.scenario, overrides=overrides)
+    scen = model.scenario
+    if args.uncertainty is not None:
+        from ..uncertainty import Uncertainty
+
+        unc = Uncertainty.from_dict(_read_uncertainty_file(args.uncertainty), model.known,
+                                    model.default_parameters)
+        scen = dataclasses.replace(scen, uncertainty=unc)
+    tol = DEFAULT_RADIUS_TOL if args.radius_tol is None else args.radius_tol
+    if not (math.isfinite(tol) and tol > 0):
+        raise ConfigError(f"--radius-tol must be > 0 percentage points; got {tol:g}")
+    executor: Any = None
+    if args.scheduler is not None:
+        executor = DaskExecutor(args.scheduler, workers=args.workers,
+                                connect_timeout=args.connect_timeout)
+    res = robustness_radius(
+        scen, samples=args.samples if args.samples is not None else 100,
+        seed=args.seed if args.seed is not None else 0, start=args.percent or None, tol=tol,
+        executor=executor, workers=args.workers,
+        progress=False if args.no_progress else None)
+    out = out_dir(args.out, default_out_dir(f"{model.name}-radius"))
+    out.mkdir(parents=True, exist_ok=True)
+    data = {"scenario": model.name, "radius": res.to_dict()}
+    write_json(out / "radius.json", data)
+    if args.json:
+        sys.stdout.write(json.dumps(to_jsonable(data), indent=2) + "\n")
+    else:
+        print(res.table())
+        print(f"wrote {out / 'radius.json'}")
     return 0

@@ -40,16 +40,21 @@ table: a seeded Sobol' design, then CMA-ES from its best point, over kd, kp, ki,
 (continuous) and the estimates R_hat, kb_hat (R_hat_frac, kb_hat_frac: fractions of the nominal
 motor).
 
-Robust design (the default): every candidate must pass the design check of `fracctl check`
-(the same linearised loops with the sampled hold: slow-root damping >= 0.4, inner-loop
-damping >= 0.1) on the nominal plant and on the worst plants of the uncertainty box, found
-without simulation (sensitivities, the predicted worst vertex, a local search); a candidate
-that fails any of them is rejected before any simulation.  The others are simulated on the
+Robust design (the default): the objective is the q95 ITAE over each candidate's plant set;
+every constraint is named and listed in tuning.json and summary.md with its value, and any
+can be set with --constraint.  Two are decided by the design check of `fracctl check` (the
+same linearised loops with the sampled hold) on the nominal plant and on the worst plants of
+the uncertainty box, found without simulation (sensitivities, the predicted worst vertex, a
+local search): damping >= 0.02 (slow roots; every loop stable there) and inner_damping >= 0.1
+(the inner loop's chatter mode); a candidate that violates one is rejected before any
+simulation.  The others are simulated on the
 nominal plant, two worst plants and four sampled plants (--plant-set, --plant-samples); the
 objective is the q95 ITAE over them (--risk), every constraint must hold on every one.  At
 the end a fresh Monte-Carlo (--certify 200 samples, another seed) compares the tuned gains
 with the paper's through the machinery of `fracctl robust` (tuning.json "certification",
-certification.png).  An uncertainty no design can hold exits 1 naming the range.
+certification.png), with each design's robustness radius (the largest uniform +-% with no
+failing plant, `fracctl robust --radius`; tuning.json "certification" "radius_percent").
+An uncertainty no design can hold exits 1 naming the range.
 
 With --nominal (the nominal design, for comparison) every candidate is checked first with
 the commensurate-order test |arg w| > pi/(2m) + delta (and an s-plane margin >= --delta-s)
@@ -123,11 +128,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--objective", metavar="METRIC", default=None,
                         help="simulation metric to minimise (default itae; e.g. "
                              "ts_error_rms_ss_m)")
+    from ..plants.fjedr_plantset import DEFAULT_GATE_LIMITS
+
+    gate = ", ".join(f"{k}>={v:g}" for k, v in DEFAULT_GATE_LIMITS.items())
     parser.add_argument("--constraint", dest="constraints", action="append", default=[],
                         metavar="EXPR",
-                        help="add or replace a constraint, e.g. 'u_peak_ss_V<=30' or "
-                             "'chatter<=2' (repeatable; defaults: u_peak_ss_V<=v_max, "
-                             "saturated_fraction_ss<=0, chatter<=5, diverged==false)")
+                        help="add or replace a constraint, e.g. 'u_peak_ss_V<=30', "
+                             "'chatter<=2' or 'damping>=0.4' (repeatable). Robot defaults, "
+                             "simulated on every plant of the set: u_peak_ss_V<=v_max, "
+                             "saturated_fraction_ss<=0, chatter<=5, diverged==false; design "
+                             f"check on the nominal and the worst plants of the box, before "
+                             f"any simulation: {gate} (damping: slow loop roots; "
+                             "inner_damping: inner-loop and electromechanical roots, the "
+                             "chatter mode). Any metric of fracctl simulate can be "
+                             "constrained")
+    parser.add_argument("--radius-samples", metavar="N", type=integer_arg, default=None,
+                        help="fresh plants per level of the robustness radius of the tuned "
+                             "and the starting design, reported with the certification "
+                             "(default 50; 0: none; see fracctl robust --radius)")
     parser.add_argument("--popsize", metavar="N", type=integer_arg, default=None,
                         help="CMA-ES population (default 4 + 3 ln n)")
     parser.add_argument("--workers", metavar="N", type=integer_arg, default=None,
@@ -215,7 +233,8 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed, delta=args.delta, delta_s=args.delta_s, delta_full=args.delta_full,
         out=out, resume=args.resume, progress=False if args.no_progress else None,
         popsize=args.popsize, workers=args.workers, margin=args.margin,
-        figures=not args.no_figures, **robust_tuning_options(args),
+        figures=not args.no_figures, radius_samples=args.radius_samples,
+        **robust_tuning_options(args),
     )
     if args.json:
         print(json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False))

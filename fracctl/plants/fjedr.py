@@ -176,12 +176,17 @@ class FJEDRPlant:
         registry :data:`fracctl.metrics.METRICS`), before any candidate is simulated."""
         from ..errors import ConfigError
         from ..metrics import METRICS
+        from .fjedr_plantset import GATE_CONSTRAINTS
 
-        names = [objective.metric, *(c.metric for c in objective.constraints)]
-        unknown = [n for n in names if n not in METRICS]
+        if objective.metric not in METRICS:
+            raise ConfigError(f"unknown objective metric {objective.metric!r}; known: "
+                              f"{', '.join(sorted(METRICS))}")
+        known = set(METRICS) | set(GATE_CONSTRAINTS)
+        unknown = [c.metric for c in objective.constraints if c.metric not in known]
         if unknown:
-            raise ConfigError(f"unknown metric {unknown[0]!r} in the objective or a constraint; "
-                              f"known: {', '.join(sorted(METRICS))}")
+            raise ConfigError(f"unknown constraint {unknown[0]!r}; known constraints: design "
+                              f"check {', '.join(GATE_CONSTRAINTS)}; simulation "
+                              f"{', '.join(sorted(METRICS))}")
 
     def gates(self, *, searched: Sequence[str] = (), **options: Any) -> StabilityTests:
         """The stability tests of a candidate (:class:`StabilityTests`; ``options`` go to it).
@@ -212,21 +217,35 @@ class FJEDRPlant:
 
         return SearchSpace(ROBUST_PARAMETERS, known=tuple(self.parameters()))
 
-    def robust_gate(self, reference: Mapping[str, float]) -> Any:
+    def gate_constraints(self) -> dict[str, float]:
+        """The robust gate's named constraints and their default lower limits
+        (:data:`~fracctl.plants.fjedr_plantset.DEFAULT_GATE_LIMITS`)."""
+        from .fjedr_plantset import DEFAULT_GATE_LIMITS
+
+        return dict(DEFAULT_GATE_LIMITS)
+
+    def robust_gate(self, reference: Mapping[str, float],
+                    limits: Mapping[str, float] | None = None) -> Any:
         """The design check over the uncertainty box for candidates completed by ``reference``
-        (:class:`~fracctl.plants.fjedr_plantset.LinearGate`)."""
+        (:class:`~fracctl.plants.fjedr_plantset.LinearGate`), with the gate constraints'
+        ``limits`` (default :meth:`gate_constraints`)."""
         from .fjedr_plantset import LinearGate, UncertaintyBox
 
         base, ref = self.scenario, dict(reference)
+        lim = {**self.gate_constraints(), **dict(limits or {})}
         return LinearGate(base, UncertaintyBox(base),
-                          lambda cand: with_values(base, {**ref, **cand}))
+                          lambda cand: with_values(base, {**ref, **cand}),
+                          min_damping=lim["damping"], inner_min_damping=lim["inner_damping"])
 
-    def check_uncertainty(self, space: Any, reference: Mapping[str, float]) -> dict:
-        """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold
-        (:func:`~fracctl.plants.fjedr_plantset.check_possible`)."""
+    def check_uncertainty(self, space: Any, reference: Mapping[str, float],
+                          limits: Mapping[str, float] | None = None) -> dict:
+        """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold at the
+        ``inner_damping`` limit (:func:`~fracctl.plants.fjedr_plantset.check_possible`)."""
         from .fjedr_plantset import check_possible
 
-        return check_possible(self.scenario, space, reference)
+        lim = {**self.gate_constraints(), **dict(limits or {})}
+        return check_possible(self.scenario, space, reference,
+                              inner_min_damping=lim["inner_damping"])
 
     # -- Monte-Carlo -------------------------------------------------------------------------
     def nominal(self) -> dict[str, np.ndarray]:

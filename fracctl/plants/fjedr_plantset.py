@@ -32,12 +32,32 @@ import numpy as np
 from ..errors import TuningError
 
 __all__ = ["Coordinate", "UncertaintyBox", "LinearGate", "design_margins", "check_possible",
-           "CRITERIA", "LINEAR_PREFIXES"]
+           "CRITERIA", "LINEAR_PREFIXES", "GATE_CONSTRAINTS", "DEFAULT_GATE_LIMITS",
+           "GATE_PROTECTS"]
 
 #: Uncertain parameters the linearised joint model sees (the disturbance does not enter it).
 LINEAR_PREFIXES: tuple[str, ...] = ("links.", "motors.")
 #: The two criteria of the design check, as (name, which damping limit).
 CRITERIA: tuple[str, ...] = ("outer", "inner")
+#: The design check's criteria as named tuning constraints (``--constraint "damping>=0.3"``):
+#: constraint name -> criterion of :func:`design_margins`.
+GATE_CONSTRAINTS: dict[str, str] = {"damping": "outer", "inner_damping": "inner"}
+#: Default limits of the robust tuner (``docs/methods-robust-tuning.md``, "The constraints"):
+#: ``damping >= 0.02``: the slow loops stable on the nominal plant and on every worst plant of
+#: the box, with a small margin (``fracctl check``'s 0.4 is a choice of robustness margin, not
+#: a requirement of the objective: raise it with ``--constraint`` to buy a larger radius);
+#: ``inner_damping >= 0.1`` (``fracctl check``'s own): the margin over the plants the
+#: worst-plant search misses -- a design with 0.078 on the plants it found chattered on 3 of
+#: 200 fresh plants, whose inner damping was 0.002 to 0.016 (a full-loop root exchange).
+DEFAULT_GATE_LIMITS: dict[str, float] = {"damping": 0.02, "inner_damping": 0.1}
+#: What each gate constraint protects (``--help``, summary.md).
+GATE_PROTECTS: dict[str, str] = {
+    "damping": "least damping of the slow complex roots (rigid, flexible, full loop) on the "
+               "nominal plant and the worst plants of the box: overshoot, slow ringing, "
+               "robustness margin of the outer loop",
+    "inner_damping": "least damping of the inner-loop modes (q frozen) and of the full loop's "
+                     "electromechanical roots: the ~85 Hz chatter of the inner SMC loop",
+}
 _SENS_STEP = 0.25  # sensitivity step, in half-widths of a coordinate
 _FLIPS = 2  # coordinates flipped by the local search
 
@@ -213,7 +233,8 @@ class LinearGate:
 
     def settings(self) -> dict:
         """The gate's limits, sample period and box (for ``tuning.json``)."""
-        return {"min_damping": self.zmin, "inner_min_damping": self.zin, "h": self.h,
+        return {"min_damping": self.zmin, "inner_min_damping": self.zin,
+                "constraints": {"damping": self.zmin, "inner_damping": self.zin}, "h": self.h,
                 "box": [{"parameter": c.label, "lo": c.lo, "hi": c.hi}
                         for c in self.box.coordinates]}
 
@@ -376,10 +397,10 @@ class LinearGate:
     def _entry(self, checks: list[tuple[Any, dict]], vertices: list | None) -> dict[str, Any]:
         stable = all(m["stable"] for _, m in checks)
         crit = []
-        for c in CRITERIA:
+        for name, c in GATE_CONSTRAINTS.items():
             vals = [(m[c], jc.joint) for jc, m in checks]
             value, joint = min(vals)
-            crit.append({"name": f"{c} damping", "value": value, "threshold": self.limits[c],
+            crit.append({"name": name, "value": value, "threshold": self.limits[c],
                          "joint": joint})
         margin = min(cr["value"] - cr["threshold"] for cr in crit)
         entry = {"verdict": "stable" if stable else "unstable", "margin": margin,
@@ -442,10 +463,12 @@ def _inner_damping(box: UncertaintyBox, gate: LinearGate, scen: Any,
     return least
 
 
-def check_possible(scen: Any, space: Any, reference: Mapping[str, float]) -> dict:
+def check_possible(scen: Any, space: Any, reference: Mapping[str, float], *,
+                   inner_min_damping: float | None = None) -> dict:
     """Refuse an uncertainty under which no estimate in ``space`` keeps the inner loop's
-    damping >= the design check's limit on every motor vertex of the box (TuningError,
-    exit 1, naming the parameter range responsible); return the least-bad estimate found."""
+    damping >= ``inner_min_damping`` (default the design check's limit) on every motor vertex
+    of the box (TuningError, exit 1, naming the parameter range responsible); return the
+    least-bad estimate found."""
     from .fjedr_params import with_values
 
     def grid(name: str, n: int) -> list[float]:
@@ -456,7 +479,8 @@ def check_possible(scen: Any, space: Any, reference: Mapping[str, float]) -> dic
 
     fractions = list(itertools.product(grid("R_hat_frac", 15), grid("kb_hat_frac", 5)))
     box = UncertaintyBox(scen)
-    gate = LinearGate(scen, box, lambda c: with_values(scen, c))
+    gate = LinearGate(scen, box, lambda c: with_values(scen, c),
+                      inner_min_damping=inner_min_damping)
     motor = [c for c in box.coordinates if c.name in _MOTOR]
     if len(motor) > 10 * len(scen.robot.motors.R):  # 2^10 vertices per joint at most
         return {}
@@ -471,7 +495,7 @@ def check_possible(scen: Any, space: Any, reference: Mapping[str, float]) -> dic
             scen.uncertainty,
             parameters=tuple(p for p in scen.uncertainty.parameters if p.name != name))
         sub = UncertaintyBox(scen, narrowed)
-        g2 = LinearGate(scen, sub, gate.apply)
+        g2 = LinearGate(scen, sub, gate.apply, inner_min_damping=inner_min_damping)
         if float(np.max(_inner_damping(sub, g2, scen, fractions))) >= gate.zin:
             spec = scen.uncertainty[name]
             culprits.append(spec.describe())

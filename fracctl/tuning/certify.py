@@ -22,10 +22,16 @@ from .. import metrics as mk
 from ..errors import ConfigError
 
 __all__ = ["certify", "certification_figure", "certification_table", "DEFAULT_CERTIFY",
-           "CERT_METRICS", "certification_seed"]
+           "CERT_METRICS", "certification_seed", "DEFAULT_RADIUS_SAMPLES", "DEFAULT_RADIUS_TOL",
+           "design_radii"]
 
 #: Default number of fresh samples.
 DEFAULT_CERTIFY = 200
+#: Fresh plants per level of the robustness radius reported by ``fracctl tune`` (0 failures
+#: in 50 plants: failure rate < 5.8 % at 95 % confidence; ``fracctl robust --radius`` uses 100).
+DEFAULT_RADIUS_SAMPLES = 50
+#: Bisection tolerance of that radius [percentage points].
+DEFAULT_RADIUS_TOL = 2.0
 #: Metrics summarised per design: (key, label).
 CERT_METRICS: tuple[tuple[str, str], ...] = (
     (mk.ITAE, "ITAE"),
@@ -54,17 +60,31 @@ def _summary(res: Any) -> dict[str, Any]:
     return out
 
 
+def design_radii(designs: dict[str, Any], *, samples: int, seed: int, executor: Any = None,
+                 workers: int | None = None, tol: float = DEFAULT_RADIUS_TOL) -> dict:
+    """``{"radius_percent": {name: %}, "radius": {name: RadiusResult dict}}`` of scenarios
+    (:func:`fracctl.robustness.radius.robustness_radius`, the same level seeds for each)."""
+    from ..robustness.radius import robustness_radius
+
+    radii = {name: robustness_radius(scen, samples=samples, seed=seed, executor=executor,
+                                     workers=workers, tol=tol)
+             for name, scen in designs.items()}
+    return {"radius_percent": {n: r.percent for n, r in radii.items()},
+            "radius": {n: r.to_dict() for n, r in radii.items()}}
+
+
 def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed: int,
             executor: Any = None, workers: int | None = None,
             out: str | os.PathLike | None = None, progress: bool | None = False,
-            starting: str = "starting gains") -> dict:
+            starting: str = "starting gains", radius_samples: int = 0) -> dict:
     """Monte-Carlo of ``tuned`` and ``reference`` (plants or scenarios) on the same fresh
     plants (module docstring).
 
     ``out`` receives ``certification/tuned`` and ``certification/paper`` (the two studies,
     resumable with ``fracctl robust --resume``); ``executor`` as in :func:`fracctl.robust`;
     ``starting`` names the reference design in the table
-    (:func:`fracctl.tuning.result.starting_label`).
+    (:func:`fracctl.tuning.result.starting_label`); ``radius_samples`` > 0 adds each design's
+    robustness radius (:func:`design_radii`, that many fresh plants per level).
     """
     from ..robustness import robust
 
@@ -102,6 +122,13 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
     entry["certified"] = bool(all(fr[k] == 0 for k in ("diverged", "chattering", "saturated"))
                               and fr["failed"] == 0)
     entry["timings_s"] = {n: r.timings.get("total_s") for n, r in results.items()}
+    if radius_samples and hasattr(designs["tuned"], "uncertainty"):
+        import time
+
+        t0 = time.perf_counter()
+        entry.update(design_radii(designs, samples=radius_samples, seed=seed,
+                                  executor=executor, workers=workers))
+        entry["timings_s"]["radius"] = time.perf_counter() - t0
     return entry
 
 
@@ -141,6 +168,12 @@ def certification_table(entry: dict) -> str:
     if r95 is not None:
         lines.append(f"tuned/{start} q95 ITAE = {r95:.3g}; certified (no diverged, chattering, "
                      f"saturated or failed plant): {'yes' if entry['certified'] else 'NO'}")
+    rad = entry.get("radius_percent")
+    if rad:
+        n = entry["radius"]["tuned"]["samples"]
+        lines.append(f"robustness radius (largest uniform +-% with no chattering, saturated or "
+                     f"diverged plant in {n} fresh plants per level): {start} "
+                     f"{rad['paper']:.3g} %, tuned {rad['tuned']:.3g} %")
     return "\n".join(lines)
 
 

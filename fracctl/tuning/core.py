@@ -25,7 +25,7 @@ from ..limits import check_budget as budget_limit
 from ..plants import as_plant
 from ..progress import ProgressReporter
 from ..scenario import Scenario
-from .certify import DEFAULT_CERTIFY
+from .certify import DEFAULT_CERTIFY, DEFAULT_RADIUS_SAMPLES
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
@@ -112,6 +112,7 @@ def tune(
     scheduler: Any = None,
     certify: int = DEFAULT_CERTIFY,
     certify_seed: int | None = None,
+    radius_samples: int | None = None,
     plant: Any = None,
     controller: str = "fopid",
 ) -> TuningResult:
@@ -212,6 +213,10 @@ def tune(
         starting design at the end (default 200; 0: none).
     certify_seed : int, optional
         Seed of the certification samples (default ``seed + 1000003``: never the search's).
+    radius_samples : int, optional
+        Fresh plants per level of the robustness radius of the tuned and the starting design
+        reported with the certification (default 50; 0: none;
+        :mod:`fracctl.robustness.radius`): ``tuning.json["certification"]["radius_percent"]``.
     plant : FOTransferFunction, str or LTIPlant, optional
         Tune an FO-PID for this transfer function instead of a scenario
         (:class:`fracctl.plants.lti.LTIPlant`; e.g. ``"1/(0.8s^2.2+0.5s^0.9+1)"``).
@@ -235,8 +240,11 @@ def tune(
         "margin": margin, "popsize": popsize, "sigma0": sigma0, "initial": initial,
         "space": space, "objective": objective, "nominal": nominal, "risk": risk,
         "plant_set": plant_set, "plant_samples": plant_samples, "worst_plants": worst_plants})
-    cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress)
     plant, delta = _plant_of(o["scenario"], o["plant"], controller, o["delta"])
+    if radius_samples is None:  # the radius widens the robot's [uncertainty] table
+        radius_samples = DEFAULT_RADIUS_SAMPLES if hasattr(plant, "gate_constraints") else 0
+    cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress,
+                                 radius_samples)
     robust = _robust_mode(plant, o["nominal"])
     budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
                           if budget is None else budget)
@@ -245,6 +253,7 @@ def tune(
     obj: Objective = as_objective(o["objective"], None, base=plant.default_objective())
     if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
         plant.check_objective(obj)
+    obj_full, obj, gate_limits = _gate_constraints(plant, obj, robust)
     reference = plant.parameters()
     if hasattr(plant, "check_horizon"):  # the starting design's operator memory, up front
         plant.check_horizon()
@@ -258,7 +267,7 @@ def tune(
     rp = None
     if robust:
         rp = _robust(plant, sp, reference, obj.metric, o, scheduler, workers,
-                     simulate=evaluator is None)
+                     simulate=evaluator is None, limits=gate_limits)
         margins = rp.margins if margins is None else margins
         evaluator = rp.evaluate if evaluator is None else evaluator
     sim = None if evaluator is not None else BatchEvaluator(plant, workers=workers)
@@ -267,7 +276,8 @@ def tune(
         settings = {
             "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
             "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
-            "space": sp.to_dict(), "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
+            "space": sp.to_dict(), "objective": obj_full.to_dict(), "popsize": lam,
+            "sigma0": sigma0,
             "initial": n_init, **_mode_settings(rp, robust, certify, scheduler),
         }
         history = _open_history(directory, plant, settings, resume, budget)
@@ -412,13 +422,39 @@ def _mode_settings(rp: Any, robust: bool, certify: int, scheduler: Any) -> dict:
             "scheduler": scheduler if isinstance(scheduler, str) else None}
 
 
+def _gate_constraints(plant: Any, obj: Objective, robust: bool
+                      ) -> tuple[Objective, Objective, dict[str, float] | None]:
+    """(objective with every constraint, objective of the simulations, limits of the robust
+    gate's named constraints or None): the design check's ``damping`` and ``inner_damping``
+    of the robot are constraints like the simulated ones, decided by the gate before any
+    simulation (:func:`fracctl.tuning.objective.split_gate_constraints`)."""
+    from .objective import split_gate_constraints
+
+    names = getattr(plant, "gate_constraints", None)
+    if names is None:
+        return obj, obj, None
+    defaults = names()
+    if robust:
+        return split_gate_constraints(obj, defaults)
+    given = [str(c) for c in obj.constraints if c.metric in defaults]
+    if given:
+        raise ConfigError(f"constraint {given[0]} is a criterion of the robust design check; "
+                          "the nominal design (--nominal) is gated by --delta, --delta-s and "
+                          "--delta-full instead")
+    return obj, obj, None
+
+
 def _robust(plant: Any, sp: Any, reference: dict, metric: str, o: Mapping[str, Any],
-            scheduler: Any, workers: int | None, *, simulate: bool) -> Any:
+            scheduler: Any, workers: int | None, *, simulate: bool,
+            limits: Mapping[str, float] | None = None) -> Any:
     """The robust problem of a run (:func:`fracctl.tuning.robust_setup.robust_problem`),
     after refusing an uncertainty no design in ``sp`` can hold."""
-    plant.check_uncertainty(sp, reference)
+    if limits is None:  # a plant without named gate constraints (fracctl.plants.lti)
+        plant.check_uncertainty(sp, reference)
+    else:
+        plant.check_uncertainty(sp, reference, limits)
     return robust_problem(
-        plant, reference, seed=o["seed"], metric=metric, risk=o["risk"],
+        plant, reference, seed=o["seed"], metric=metric, risk=o["risk"], limits=limits,
         plant_set=o["plant_set"],
         plant_samples=DEFAULT_PLANT_SAMPLES if o["plant_samples"] is None
         else o["plant_samples"],
@@ -445,17 +481,19 @@ def _record_keys(plant: Any, robust: bool) -> tuple[str, ...] | None:
 
 
 def _certify_options(certify: Any, certify_seed: Any, seed: int, scheduler: Any,
-                     workers: int | None, progress: bool | None) -> dict | None:
+                     workers: int | None, progress: bool | None,
+                     radius_samples: Any = None) -> dict | None:
     """Validated options of the final certification (None: no certification)."""
     from .._validate import integer
     from .certify import certification_seed
 
     if integer("certify", certify, 0) == 0:
         return None
+    radius_samples = integer("radius_samples", radius_samples or 0, 0)
     cs = certification_seed(seed) if certify_seed is None else v.seed(certify_seed, "certify_seed")
     return {"samples": int(certify), "seed": cs,
             "executor": None if scheduler in (None, "local") else scheduler,
-            "workers": workers, "progress": progress}
+            "workers": workers, "progress": progress, "radius_samples": radius_samples}
 
 
 def _check_no_shrink(directory: Path | None, budget: int) -> None:
@@ -563,6 +601,7 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
         "tuned": _row(tuned, tuned_res, problem.margins({**reference, **rec.params}),
                       obj, delta),
     }
+    _objective_rows(comparison, rec, outcome.reference, settings)
     j_paper = comparison["paper"]["metrics"].get(obj.metric)
     j_tuned = comparison["tuned"]["metrics"].get(obj.metric)
     ratio = (float(j_tuned) / float(j_paper)) if j_paper and j_tuned is not None \
@@ -584,12 +623,38 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
         out=None if directory is None else os.fspath(directory),
         results={"paper": paper_res, "tuned": tuned_res},
         certification=extra.get("certification"), warnings=extra["warnings"],
-        binding=extra["binding"],
+        binding=extra["binding"], constraints=_constraint_rows(plant, settings, rec,
+                                                                outcome.reference),
         history=tuple(([outcome.reference] if outcome.reference else []) + outcome.records),
     )
     if directory is not None:
         _write_outputs(directory, result, tuned, figures)
     return result
+
+
+def _objective_rows(comparison: dict, rec: Any, ref: Any, settings: Mapping[str, Any]) -> None:
+    """Add to each comparison row the objective the search minimised (``objective``: the
+    risk measure over the plant set in a robust run) beside the nominal plant's metric."""
+    if not settings.get("robust"):
+        return
+    for key, r in (("tuned", rec), ("paper", ref)):
+        if r is not None and r.objective is not None:
+            comparison[key]["objective"] = num(r.objective)
+
+
+def _constraint_rows(plant: Any, settings: Mapping[str, Any], rec: Any, ref: Any) -> list:
+    """Every constraint with its values (:func:`fracctl.tuning.robust_setup.constraint_rows`)."""
+    from .robust_setup import constraint_rows
+
+    names = plant.gate_constraints() if settings.get("robust") and hasattr(
+        plant, "gate_constraints") else {}
+    protects = None
+    if names:
+        from ..plants.fjedr_plantset import GATE_PROTECTS
+
+        protects = GATE_PROTECTS
+    return constraint_rows(Objective.from_dict(settings["objective"]), rec, ref, tuple(names),
+                           protects)
 
 
 def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: Any,
@@ -598,7 +663,8 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
     from .robust_setup import binding_constraint, bound_warnings
 
     warns = bound_warnings(problem.space, rec.params)
-    out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
+    out: dict[str, Any] = {"warnings": warns,
+                           "binding": binding_constraint(rec, obj, warns, problem.space)}
     if certification is not None and getattr(plant, "uncertainty", None) is not None:
         from .certify import certify
 

@@ -30,6 +30,7 @@ __all__ = [
     "TIER_FAILED",
     "TIER_REJECTED",
     "DEFAULT_CHATTER_MAX",
+    "split_gate_constraints",
 ]
 
 TIER_INFEASIBLE = 1.0
@@ -247,3 +248,31 @@ def as_objective(spec: object, v_max: float | None = None, *,
             base = default_objective(v_max)
         return base if spec is None else Objective(spec, base.constraints)
     raise ConfigError(f"objective must be None, a metric name or an Objective; got {spec!r}")
+
+
+def split_gate_constraints(objective: Objective, defaults: Mapping[str, float]
+                           ) -> tuple[Objective, Objective, dict[str, float]]:
+    """Separate the constraints a plant's robust gate decides (``defaults``: name -> default
+    lower limit, e.g. ``{"damping": 0.02, "inner_damping": 0.02}`` of the robot's design check)
+    from the simulated ones.
+
+    Returns ``(full, simulated, limits)``: ``full`` is ``objective`` with every gate
+    constraint it lacks added at its default (what ``tuning.json`` records), ``simulated`` the
+    objective without them (what scores a simulation), ``limits`` ``{name: lower limit}``.
+    A gate constraint must read ``name >= limit`` (ConfigError otherwise).
+    """
+    limits = dict(defaults)
+    for c in objective.constraints:
+        if c.metric not in defaults:
+            continue
+        if c.op != ">=" or isinstance(c.limit, bool):
+            raise ConfigError(f"constraint {c}: {c.metric} is a lower limit of the design "
+                              f"check; write it as '{c.metric}>=VALUE'")
+        if not -1.0 <= float(c.limit) < 1.0:
+            raise ConfigError(f"constraint {c}: a damping limit must be in [-1, 1); "
+                              f"got {c.limit:g}")
+        limits[c.metric] = float(c.limit)
+    sim = tuple(c for c in objective.constraints if c.metric not in defaults)
+    gate = tuple(Constraint(n, ">=", v) for n, v in limits.items())
+    full = Objective(objective.metric, sim + gate, objective.scale)
+    return full, Objective(objective.metric, sim, objective.scale), limits

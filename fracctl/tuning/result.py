@@ -14,7 +14,8 @@ from typing import Any
 
 from .. import metrics as mk
 
-__all__ = ["TuningResult", "comparison_table", "starting_label", "TABLE_METRICS", "PLOT_KINDS"]
+__all__ = ["TuningResult", "comparison_table", "constraints_table", "starting_label",
+           "TABLE_METRICS", "PLOT_KINDS"]
 
 #: What :meth:`TuningResult.plot` draws.
 PLOT_KINDS = ("error", "voltage", "history")
@@ -73,7 +74,11 @@ class TuningResult:
     warnings : list of str
         Tuned values within 2 % of their (log) range of a bound.
     binding : dict
-        The constraint with the least relative slack (``name``, ``value``, ``limit``).
+        The constraint with the least relative slack (``name``, ``value``, ``limit``), a
+        parameter bound when one is within 2 % of its range.
+    constraints : list of dict
+        Every constraint (the design check's included) with its value for both designs
+        (:func:`fracctl.tuning.robust_setup.constraint_rows`).
     history : tuple of EvalRecord
         The evaluation records in the order evaluated, the starting gains' first (as in
         ``history.jsonl``; not serialised): what :meth:`plot` draws with ``"history"``.
@@ -94,6 +99,7 @@ class TuningResult:
     certification: dict | None = None
     warnings: list = field(default_factory=list)
     binding: dict = field(default_factory=dict)
+    constraints: list = field(default_factory=list)
     history: tuple = field(default_factory=tuple, repr=False, compare=False)
 
     @property
@@ -119,6 +125,7 @@ class TuningResult:
             "certification": _without_values(self.certification),
             "warnings": list(self.warnings),
             "binding": self.binding,
+            "constraints": list(self.constraints),
         }
 
     def table(self) -> str:
@@ -132,6 +139,8 @@ class TuningResult:
             b = self.binding
             parts.append(f"binding constraint: {b['name']} = {b['value']:.4g} (limit "
                          f"{b['limit']:g})")
+        if self.constraints:
+            parts += ["", constraints_table(self.constraints, self.starting_label)]
         if self.certification is not None:
             parts += ["", certification_table(self.certification)]
         return "\n".join(parts)
@@ -250,8 +259,16 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
         vals = [comparison[c].get("gains", {}).get(n) for c in cols]
         if any(v is not None for v in vals):
             rows.append([n, *[_fmt(v, ".5g") for v in vals]])
+    robust = (settings or {}).get("robust") or {}
+    objective = [comparison[c].get("objective") for c in cols]
+    metric = ((settings or {}).get("objective") or {}).get("metric", mk.ITAE)
+    if robust and any(v is not None for v in objective):
+        rows.append([f"objective: {robust.get('risk', 'q95')} {metric} over the plant set",
+                     *[_fmt(v, ".5g") for v in objective]])
     for key, label, spec in TABLE_METRICS:
         vals = [comparison[c].get("metrics", {}).get(key) for c in cols]
+        if key == mk.ITAE and robust:
+            label = "ITAE, nominal plant"
         if any(v is not None for v in vals):
             rows.append([label, *[_fmt(v, spec) for v in vals]])
     kind = (settings or {}).get("margin", "w")
@@ -284,4 +301,25 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
     for r in rows:
         lines.append("  ".join(c.ljust(w) if i == 0 else c.rjust(w)
                                for i, (c, w) in enumerate(zip(r, widths, strict=True))))
+    return "\n".join(lines)
+
+
+def constraints_table(rows: list, starting: str = "starting gains") -> str:
+    """Plain-text table of every constraint (:attr:`TuningResult.constraints`): its kind, its
+    limit and its value for the starting and the tuned design."""
+    head = ["constraint", "decided by", starting, "tuned gains", "met"]
+    body = []
+    for r in rows:
+        t = r.get("tuned")
+        met = "-"
+        if isinstance(t, int | float) and not isinstance(r["limit"], bool):
+            met = "yes" if (t >= r["limit"] if r["op"] == ">=" else t <= r["limit"]) else "no"
+        elif isinstance(r["limit"], bool) and t is not None:
+            met = "yes" if bool(t) == r["limit"] else "no"
+        body.append([r["name"], "design check" if r["kind"] == "design check"
+                     else "simulation", _fmt(r.get("start"), ".4g"), _fmt(t, ".4g"), met])
+    widths = [max(len(x[i]) for x in [head, *body]) for i in range(len(head))]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True))]
+    lines.append("  ".join("-" * w for w in widths))
+    lines += ["  ".join(c.ljust(w) for c, w in zip(b, widths, strict=True)) for b in body]
     return "\n".join(lines)

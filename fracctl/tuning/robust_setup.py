@@ -19,7 +19,8 @@ from .plant_eval import PlantEvaluator, check_plant_set, check_risk
 from .space import SearchSpace, candidate_key
 
 __all__ = ["RobustProblem", "robust_problem", "bound_warnings", "binding_constraint",
-           "make_tuning_executor", "DEFAULT_PLANT_SAMPLES", "DEFAULT_WORST", "BOUND_FRACTION"]
+           "make_tuning_executor", "constraint_rows", "DEFAULT_PLANT_SAMPLES", "DEFAULT_WORST",
+           "BOUND_FRACTION"]
 
 #: Sampled plants simulated per candidate (besides the nominal and the worst plants).
 DEFAULT_PLANT_SAMPLES = 4
@@ -61,13 +62,15 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
                    risk: str = "q95", plant_set: str = "adversarial",
                    plant_samples: int = DEFAULT_PLANT_SAMPLES, worst: int = DEFAULT_WORST,
                    executor: Any = None, workers: int | None = None,
-                   simulate: bool = True) -> RobustProblem:
+                   simulate: bool = True,
+                   limits: Mapping[str, float] | None = None) -> RobustProblem:
     """The gate and the evaluator of a robust run (module docstring).
 
     ``plant.robust_gate(reference)`` gives the gate; ``seed`` seeds the sampled plants
     (sample ``i`` of :func:`fracctl.robustness.sample_parameters` with this seed, from the
     plant's uncertainty); ``executor`` as in :func:`make_tuning_executor`; ``simulate=False``
-    builds the gate alone (an injected evaluator does the simulations).
+    builds the gate alone (an injected evaluator does the simulations); ``limits`` are the
+    gate constraints' lower limits (``plant.gate_constraints()`` names them).
     """
     from .._validate import integer
     from ..robustness.sampling import sample_parameters
@@ -76,7 +79,7 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
     check_plant_set(plant_set)
     plant_samples = integer("plant_samples", plant_samples, 0)
     worst = integer("worst_plants", worst, 0)
-    gate = plant.robust_gate(reference)
+    gate = plant.robust_gate(reference, limits) if limits else plant.robust_gate(reference)
     nominal_values = plant.nominal()
     samples = [sample_parameters(plant.uncertainty, nominal_values, seed, i)
                for i in range(plant_samples)]
@@ -123,12 +126,33 @@ def bound_warnings(space: SearchSpace, params: Mapping[str, float],
     return out
 
 
+def _bound_slack(space: SearchSpace | None, params: Mapping[str, Any]) -> dict | None:
+    """The parameter closest to a bound of ``space`` (distance as a fraction of its (log)
+    range: the relative slack of the bound), as a binding-constraint entry; None when none is
+    within :data:`BOUND_FRACTION` of one."""
+    best = None
+    for p in getattr(space, "parameters", ()):
+        if p.name not in params:
+            continue
+        u = float(p.encode(params[p.name]))
+        side, slack = ("lower", u) if u <= 0.5 else ("upper", 1.0 - u)
+        if slack > BOUND_FRACTION:
+            continue  # not at the bound: it does not bind
+        if best is None or slack < best["slack"]:
+            op, lim = (">=", p.lo) if side == "lower" else ("<=", p.hi)
+            best = {"kind": "bound", "name": f"{p.name} {op} {lim:g} ({side} bound of the "
+                    "search space)", "value": float(params[p.name]), "limit": float(lim),
+                    "slack": slack}
+    return best
+
+
 def binding_constraint(record: Mapping[str, Any], objective: Any,
-                       warnings: Sequence[str] = ()) -> dict:
+                       warnings: Sequence[str] = (), space: SearchSpace | None = None) -> dict:
     """The constraint of the result with the least relative slack: a stability criterion
-    (on the nominal plant or the plant set) or a simulated constraint (at its worst plant);
-    ``bounds`` lists the bound warnings."""
-    best: dict[str, Any] | None = None
+    (on the nominal plant or the plant set), a simulated constraint (at its worst plant) or,
+    with ``space``, a parameter bound (slack: distance to it as a fraction of the (log)
+    range); ``bounds`` lists the bound warnings."""
+    best: dict[str, Any] | None = _bound_slack(space, record.get("params") or {})
     for test, rep in (record.get("margins") or {}).items():
         for c in rep.get("criteria") or []:
             thr, val = float(c["threshold"]), float(c["value"])
@@ -151,3 +175,35 @@ def binding_constraint(record: Mapping[str, Any], objective: Any,
         return {}
     best["bounds"] = list(warnings)
     return best
+
+
+def _gate_value(record: Mapping[str, Any] | None, name: str) -> float | None:
+    """The least value of gate criterion ``name`` over a record's tests (nominal plant and
+    plant set), None when the record has none."""
+    vals = [float(c["value"]) for rep in ((record or {}).get("margins") or {}).values()
+            for c in rep.get("criteria") or [] if c.get("name") == name]
+    return min(vals) if vals else None
+
+
+def constraint_rows(objective: Any, tuned: Mapping[str, Any],
+                    reference: Mapping[str, Any] | None, gate_names: Sequence[str] = (),
+                    protects: Mapping[str, str] | None = None) -> list[dict]:
+    """Every constraint of ``objective`` (the full one, gate constraints included) with its
+    value for the tuned and the starting record: ``name`` (``str(constraint)``), ``kind``
+    (``"design check"``: decided by the gate on the nominal and the worst plants, before
+    any simulation; ``"simulation"``: worst over the plant set), ``tuned``, ``start``,
+    ``protects`` (what the default is for, when known)."""
+    rows = []
+    for c in objective.constraints:
+        gate = c.metric in gate_names
+
+        def value(rec: Mapping[str, Any] | None, metric: str = c.metric, gate: bool = gate):
+            if gate:
+                return _gate_value(rec, metric)
+            return ((rec or {}).get("metrics") or {}).get(metric)
+
+        rows.append({"name": str(c), "metric": c.metric, "op": c.op, "limit": c.limit,
+                     "kind": "design check" if gate else "simulation",
+                     "tuned": value(tuned), "start": value(reference),
+                     "protects": (protects or {}).get(c.metric)})
+    return rows

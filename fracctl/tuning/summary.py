@@ -49,8 +49,10 @@ def _robust_markdown(result: TuningResult) -> list[str]:
             "## Robust design", "",
             f"Every simulated candidate passed the design check of `fracctl check` (sampled "
             f"hold, h = "
-            f"{rs['h']:g} s: slow-root damping >= {rs['min_damping']:g}, inner-loop damping >= "
-            f"{rs['inner_min_damping']:g}) on the nominal plant and on the worst plants of the "
+            f"{rs['h']:g} s: the constraints damping >= {rs['min_damping']:g} (slow roots) and "
+            f"inner_damping >= {rs['inner_min_damping']:g} (inner-loop and electromechanical "
+            "roots), `--constraint` sets them) on the nominal plant and on the worst plants of "
+            "the "
             f"uncertainty box ({len(rs['box'])} coordinates), found by sensitivities, the "
             "predicted worst vertex and a local search, before any simulation; then it was "
             f"simulated on the nominal plant, {rs['worst_plants']} worst plants and "
@@ -60,6 +62,17 @@ def _robust_markdown(result: TuningResult) -> list[str]:
             f"Candidate x plant simulations in this run: "
             f"{result.counts.get('plant_simulations', '-')}; certification simulations: "
             f"{result.counts.get('certification_simulations', 0)}.", ""]
+    if result.constraints:
+        from .result import constraints_table
+
+        lines += ["## Constraints", "",
+                  "Every constraint of the run, its limit and its value (design check: least "
+                  "over the nominal and the worst plants of the box; simulation: worst over "
+                  "the plant set):", "", "```",
+                  constraints_table(result.constraints, result.starting_label), "```", ""]
+        lines += [f"- `{r['metric']}`: {r['protects']}" for r in result.constraints
+                  if r.get("protects")]
+        lines.append("")
     if result.binding:
         b = result.binding
         lines += [f"Binding constraint: **{b['name']}** ({b['value']:.4g} against "

@@ -142,6 +142,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "inner_damping: inner-loop and electromechanical roots, the "
                              "chatter mode). Any metric of fracctl simulate can be "
                              "constrained")
+    parser.add_argument("--pareto", metavar="LEVELS", default=None,
+                        help="one robust design per uncertainty level, e.g. 10,20,30 (every "
+                             "parameter of the table +-p %%): certified q95 ITAE against the "
+                             "designed level and the measured radius, as pareto.json, "
+                             "pareto.md and pareto.png in DIR (each level in DIR/level-<p>)")
     parser.add_argument("--radius-samples", metavar="N", type=integer_arg, default=None,
                         help="fresh plants per level of the robustness radius of the tuned "
                              "and the starting design, reported with the certification "
@@ -228,14 +233,15 @@ def run(args: argparse.Namespace) -> int:
     interrupted_hint(args, args.resume if args.resume is not None else out)
     before_dir = args.resume or args.out
     before = snapshot(before_dir)
-    result = tune(
-        scenario, space=parse_space(args.space), objective=objective, budget=args.budget,
+    kwargs = dict(
+        space=parse_space(args.space), objective=objective, budget=args.budget,
         seed=args.seed, delta=args.delta, delta_s=args.delta_s, delta_full=args.delta_full,
-        out=out, resume=args.resume, progress=False if args.no_progress else None,
-        popsize=args.popsize, workers=args.workers, margin=args.margin,
-        figures=not args.no_figures, radius_samples=args.radius_samples,
-        **robust_tuning_options(args),
-    )
+        progress=False if args.no_progress else None, popsize=args.popsize,
+        workers=args.workers, margin=args.margin, figures=not args.no_figures,
+        radius_samples=args.radius_samples, **robust_tuning_options(args))
+    if args.pareto is not None:
+        return _run_pareto(args, scenario, out, kwargs)
+    result = tune(scenario, out=out, resume=args.resume, **kwargs)
     if args.json:
         print(json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False))
     else:
@@ -257,3 +263,32 @@ def _print_result(result, before_dir, before) -> None:
         same = before_dir is not None \
             and Path(before_dir).resolve() == Path(result.out).resolve()
         print(written_line(result.out, before if same else None))
+
+
+def _run_pareto(args: argparse.Namespace, scenario, out, kwargs: dict) -> int:
+    """``fracctl tune --pareto LEVELS``: :func:`fracctl.tuning.pareto.pareto`, its table on
+    stdout and pareto.json, pareto.md, pareto.png in ``out``."""
+    from ..errors import ConfigError
+    from ..io import to_jsonable, write_json, write_text
+    from ..tuning.pareto import pareto, pareto_figure, pareto_table, parse_levels
+
+    levels = parse_levels(args.pareto)
+    if args.resume is not None:
+        raise ConfigError("--pareto runs one new design per level; it does not take --resume")
+    rows = pareto(scenario, levels, out=out, **kwargs)
+    table = pareto_table(rows)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    write_json(Path(out) / "pareto.json", {"scenario": scenario.name, "levels": rows})
+    write_text(Path(out) / "pareto.md", f"# fracctl tune --pareto: {scenario.name}\n\n```\n"
+               f"{table}\n```\n\n![trade-off](pareto.png)\n")
+    if not args.no_figures:
+        from ..plotting import save_figure
+
+        save_figure(pareto_figure(rows), Path(out) / "pareto.png")
+    if args.json:
+        print(json.dumps(to_jsonable({"levels": rows}), indent=2, allow_nan=False))
+    else:
+        print(table)
+        print(f"wrote {out}: pareto.json, pareto.md" + ("" if args.no_figures else
+                                                          ", pareto.png"))
+    return 0 if any(r["status"] == "tuned" for r in rows) else 1

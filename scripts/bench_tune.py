@@ -1,20 +1,26 @@
-"""Benchmark of ``fracctl tune``: the robust default against ``--nominal``, side by side.
+"""Benchmark of ``fracctl tune``: this tree's robust default against a baseline commit (main).
 
-Both runs are the command itself (``fracctl tune [--nominal] --seed S --json``, each in its own
-process, so imports, compilation and worker start-up are timed as a user meets them), tune
-paper-sim2 with their default budgets and the same seed, and are certified on the same fresh
-Monte-Carlo (200 samples of the scenario's +-10 % uncertainty, a seed the searches never saw)
-through the machinery of ``fracctl robust``.  Reported per run: wall time (``--fresh-cache``:
-each run from its own empty compile cache, as on a first install) and its search /
-certification parts, candidates, candidates rejected before simulation, simulations in the
-search (the robust run simulates every accepted candidate on its plant set) and in the
-certification, the certified fractions diverged / chattering / saturated of the tuned and the
-paper gains, their q95 ITAE and the ratios tuned/paper (the search's own objective, and the
-certified q95 ITAE); then the robust run against the nominal one.  Acceptance of the robust
-default: wall < 180 s, no diverged, chattering or saturated certification plant, certified
-q95 ITAE <= 0.5 x the paper gains'.
+Each run is the command itself (``fracctl tune --seed S --json``, in its own process, so
+imports, compilation and worker start-up are timed as a user meets them) on paper-sim2 with
+the default budget, certified on 200 fresh plants of the scenario's uncertainty (a seed the
+search never saw) through ``fracctl robust``.  The baseline is the same command on the tree of
+``--baseline`` (default ``main``, exported with ``git archive`` into a temporary directory), in
+the same run, on the same seeds: the ratios printed are measured under the same load.
+``--percent 20`` runs both at +-20 % (``--set uncertainty.percent=20``).  ``--nominal`` adds
+``fracctl tune --nominal`` of this tree for comparison.
 
-    python scripts/bench_tune.py [--json] [--seed S] [--budget N] [--certify N] [--fresh-cache]
+Reported per seed and tree: wall time (``--fresh-cache``: each run from its own empty compile
+cache, as on a first install) and its search / certification parts, candidates and
+rejections, the certified fractions diverged / chattering / saturated, the q95 ITAE of the
+tuned and the paper gains on the same plants and their ratio, the robustness radius of both
+designs (``tuning.json["certification"]["radius_percent"]``, this tree only) and the binding
+constraint; then the spread of the certified q95 over the seeds.  Targets of the robust
+default (issue 22): no diverged, chattering or saturated certification plant on every seed;
+certified q95 ITAE <= 0.015 x the paper gains' (<= 0.1 x at +-20 %) on every seed; the seeds
+within 1.3 x of each other; wall < 120 s per run on 2 cores from an empty compile cache.
+
+    python scripts/bench_tune.py [--seeds 0,1,2,3] [--percent P] [--baseline REF] [--budget N]
+        [--certify N] [--fresh-cache] [--nominal] [--json]
 """
 
 from __future__ import annotations
@@ -30,83 +36,97 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TARGETS = {"wall_s": 180.0, "itae_q95_ratio": 0.5}
+TARGETS = {"wall_s": 120.0, "itae_q95_ratio": 0.015, "itae_q95_ratio_20": 0.1,
+           "seed_spread": 1.3}
 
 
-def _run(mode: str, args: argparse.Namespace, root: Path) -> dict:
-    """One ``fracctl tune`` process; its tuning.json summarised."""
-    out = root / mode
+def _export(ref: str, root: Path) -> Path:
+    """The tree of ``ref`` in ``root/baseline`` (``git archive``)."""
+    dest = root / "baseline"
+    dest.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", ref], capture_output=True,
+                             check=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    return dest
+
+
+def _run(tree: Path, label: str, seed: int, args: argparse.Namespace, root: Path,
+         nominal: bool = False) -> dict:
+    """One ``fracctl tune`` process of ``tree``; its tuning.json summarised."""
+    out = root / f"{label}-{seed}"
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    env["PYTHONPATH"] = str(tree)
     if args.fresh_cache:
-        env["FRACCTL_CACHE"] = str(root / f"cache-{mode}")
-    cmd = [sys.executable, "-m", "fracctl", "tune", "--seed", str(args.seed), "--out", str(out),
+        env["FRACCTL_CACHE"] = str(root / f"cache-{label}-{seed}")
+    cmd = [sys.executable, "-m", "fracctl", "tune", "--seed", str(seed), "--out", str(out),
            "--certify", str(args.certify), "--no-progress", "--no-figures", "--json"]
-    cmd += ["--nominal"] if mode == "nominal" else []
+    cmd += ["--nominal"] if nominal else []
     cmd += ["--budget", str(args.budget)] if args.budget is not None else []
+    cmd += ["--set", f"uncertainty.percent={args.percent:g}"] if args.percent else []
     t0 = time.perf_counter()
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True, cwd=str(root))
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} exited {proc.returncode}: {proc.stderr.strip()}")
+        return {"wall_s": wall, "error": proc.stderr.strip().splitlines()[-1:]}
     res = json.loads(proc.stdout)
     cert, c, t = res["certification"], res["counts"], res["timings"]
     return {
-        "wall_s": wall,
-        "search_s": t.get("search_s"),
-        "certify_s": t.get("certify_s"),
-        "budget": c["evaluated"],
-        "rejected_before_simulation": c["rejected"],
+        "wall_s": wall, "search_s": t.get("search_s"), "certify_s": t.get("certify_s"),
+        "candidates": c["evaluated"], "rejected": c["rejected"],
         "simulations": c.get("plant_simulations", c["simulated"]),
-        "certification_simulations": c.get("certification_simulations", 0),
-        "params": res["params"],
-        "objective_ratio": res["ratio"],
-        "certified": cert["certified"],
+        "params": res["params"], "certified": cert["certified"],
         "fractions": {d: cert[d]["fractions"] for d in ("paper", "tuned")},
         "itae_q95": {d: cert[d]["metrics"]["itae"]["q95"] for d in ("paper", "tuned")},
         "itae_q95_ratio": cert["ratios"]["itae_q95"],
+        "radius_percent": cert.get("radius_percent"),
         "binding": (res.get("binding") or {}).get("name"),
-        "warnings": res.get("warnings", []),
     }
 
 
+def _cell(r: dict, key: str) -> str:
+    if "error" in r:
+        return "error"
+    if key == "failures":
+        f = r["fractions"]["tuned"]
+        return "/".join(f"{f[k]:.3f}" for k in ("chattering", "saturated", "diverged"))
+    if key == "radius":
+        rad = r.get("radius_percent") or {}
+        return f"{rad['tuned']:.3g}/{rad['paper']:.3g}" if rad else "-"
+    val = r[key]
+    return f"{val:.4g}" if isinstance(val, float) else str(val)
+
+
 def _print(report: dict) -> None:
-    rob, nom = report["runs"]["robust"], report["runs"]["nominal"]
-    load = report["load_average_at_start"]
-    print(f"fracctl tune paper-sim2, seed {report['seed']}, {report['cores']} cores, "
+    load = report["load_average"]
+    print(f"fracctl tune paper-sim2 (+-{report['percent'] or 'table'} %), seeds "
+          f"{report['seeds']}, {report['cores']} cores, "
           f"{'empty compile caches' if report['fresh_cache'] else 'warm compile cache'}, load "
-          f"{load[0]:.1f} at start, {report['load_average_at_end'][0]:.1f} at end")
-    rows = [
-        ("wall time of the command [s]", lambda r: f"{r['wall_s']:.1f}"),
-        ("  search [s]", lambda r: f"{r['search_s']:.1f}"),
-        ("  certification [s]", lambda r: f"{r['certify_s']:.1f}"),
-        ("candidates", lambda r: str(r["budget"])),
-        ("rejected before simulation", lambda r: str(r["rejected_before_simulation"])),
-        ("simulations in the search", lambda r: str(r["simulations"])),
-        ("certification simulations", lambda r: str(r["certification_simulations"])),
-        ("search objective tuned/paper (*)", lambda r: f"{r['objective_ratio']:.3g}"),
-        ("certified q95 ITAE, paper gains", lambda r: f"{r['itae_q95']['paper']:.4g}"),
-        ("certified q95 ITAE, tuned gains", lambda r: f"{r['itae_q95']['tuned']:.4g}"),
-        ("certified q95 ITAE tuned/paper", lambda r: f"{r['itae_q95_ratio']:.3g}"),
-    ]
-    for k in ("diverged", "chattering", "saturated"):
-        for d in ("paper", "tuned"):
-            rows.append((f"certified fraction {k} ({d})",
-                         lambda r, k=k, d=d: f"{r['fractions'][d][k]:.3f}"))
-    print(f"{'':<40}{'robust':>12}{'--nominal':>12}")
-    for label, cell in rows:
-        print(f"{label:<40}{cell(rob):>12}{cell(nom):>12}")
-    print("(*) robust: q95 ITAE over each candidate's plant set; --nominal: ITAE on the "
-          "nominal plant")
-    for name, r in (("robust", rob), ("--nominal", nom)):
-        p = ", ".join(f"{k} {v:.4g}" for k, v in r["params"].items())
-        print(f"{name}: {p}; binding: {r['binding']}")
-        for w in r["warnings"]:
-            print(f"  WARNING {w}")
-    ratio = report["robust_over_nominal"]
-    print(f"robust / nominal: wall time {ratio['wall_s']:.2f}x, simulations "
-          f"{ratio['simulations']:.2f}x")
-    print("targets met (robust):", ", ".join(f"{k}={v}" for k, v in report["met"].items()))
+          f"{load[0]:.1f} at start, {report['load_average_end'][0]:.1f} at end; baseline "
+          f"{report['baseline']}")
+    keys = [("wall_s", "wall [s]"), ("search_s", "search [s]"), ("candidates", "candidates"),
+            ("rejected", "rejected"), ("simulations", "simulations"),
+            ("failures", "tuned chatter/sat/div"), ("itae_q95_ratio", "q95 tuned/paper"),
+            ("radius", "radius tuned/paper [%]")]
+    runs = report["runs"]
+    head = f"{'seed':<6}{'tree':<10}" + "".join(f"{lab:>24}" for _, lab in keys)
+    print(head)
+    for seed in report["seeds"]:
+        for tree in runs:
+            r = runs[tree][str(seed)]
+            print(f"{seed:<6}{tree:<10}" + "".join(f"{_cell(r, k):>24}" for k, _ in keys))
+    for tree, by_seed in runs.items():
+        for seed, r in by_seed.items():
+            if "error" not in r:
+                p = ", ".join(f"{k} {v:.4g}" for k, v in r["params"].items())
+                print(f"{tree} seed {seed}: {p}; binding: {r['binding']}")
+    for tree, s in report["spread"].items():
+        print(f"{tree}: certified q95 over the seeds max/min = {s:.3g}")
+    print("targets met (this tree):", ", ".join(f"{k}={v}" for k, v in report["met"].items()))
+
+
+def _spread(by_seed: dict) -> float:
+    vals = [r["itae_q95"]["tuned"] for r in by_seed.values() if "error" not in r]
+    return max(vals) / min(vals) if len(vals) > 1 else 1.0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,36 +135,47 @@ def main(argv: list[str] | None = None) -> int:
     from fracctl.io import to_jsonable
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--budget", type=int, default=None, help="both runs (default: each one's)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seeds", default="0,1,2,3")
+    ap.add_argument("--percent", type=float, default=None)
+    ap.add_argument("--baseline", default="main", help="git ref of the baseline (or 'none')")
+    ap.add_argument("--budget", type=int, default=None, help="every run (default: defaults)")
     ap.add_argument("--certify", type=int, default=200)
-    ap.add_argument("--fresh-cache", action="store_true",
-                    help="each run from its own empty compile cache (FRACCTL_CACHE)")
+    ap.add_argument("--fresh-cache", action="store_true")
+    ap.add_argument("--nominal", action="store_true", help="also run --nominal (this tree)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
+    seeds = [int(s) for s in args.seeds.split(",") if s.strip()]
     if args.certify < 1:
         ap.error("--certify must be >= 1 (the comparison is the certification)")
-
     root = Path(tempfile.mkdtemp(prefix="bench_tune_"))
     load = os.getloadavg()
+    trees = {"this": ROOT}
+    runs: dict[str, dict] = {}
     try:
-        runs = {mode: _run(mode, args, root) for mode in ("robust", "nominal")}
+        if args.baseline != "none":
+            trees[args.baseline] = _export(args.baseline, root)
+        for seed in seeds:  # interleaved: both trees see the same load
+            for label, tree in trees.items():
+                runs.setdefault(label, {})[str(seed)] = _run(tree, label, seed, args, root)
+            if args.nominal:
+                runs.setdefault("nominal", {})[str(seed)] = _run(ROOT, "nominal", seed, args,
+                                                                 root, nominal=True)
     finally:
         shutil.rmtree(root, ignore_errors=True)
-    rob, nom = runs["robust"], runs["nominal"]
-    fr = rob["fractions"]["tuned"]
+    mine = [r for r in runs["this"].values()]
+    ok = [r for r in mine if "error" not in r]
+    limit = TARGETS["itae_q95_ratio_20"] if args.percent else TARGETS["itae_q95_ratio"]
     report = {
-        "seed": args.seed, "cores": default_workers(), "fresh_cache": args.fresh_cache,
-        "load_average_at_start": load, "load_average_at_end": os.getloadavg(),
-        "runs": runs,
-        "robust_over_nominal": {"wall_s": rob["wall_s"] / nom["wall_s"],
-                                "simulations": rob["simulations"] / max(nom["simulations"], 1)},
-        "targets": TARGETS,
+        "seeds": seeds, "percent": args.percent, "baseline": args.baseline,
+        "cores": default_workers(), "fresh_cache": args.fresh_cache,
+        "load_average": load, "load_average_end": os.getloadavg(), "runs": runs,
+        "spread": {t: _spread(r) for t, r in runs.items()}, "targets": TARGETS,
         "met": {
-            "wall_s": rob["wall_s"] < TARGETS["wall_s"],
-            "no_diverged_chattering_saturated": all(fr[k] == 0 for k in
-                                                    ("diverged", "chattering", "saturated")),
-            "itae_q95_ratio": rob["itae_q95_ratio"] <= TARGETS["itae_q95_ratio"],
+            "all_ran": len(ok) == len(mine),
+            "no_failing_plant": all(r["certified"] for r in ok),
+            "itae_q95_ratio": all(r["itae_q95_ratio"] <= limit for r in ok),
+            "seed_spread": _spread(runs["this"]) <= TARGETS["seed_spread"],
+            "wall_s": all(r["wall_s"] < TARGETS["wall_s"] for r in ok),
         },
     }
     if args.json:

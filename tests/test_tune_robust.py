@@ -169,10 +169,15 @@ def test_the_tuned_design_passes_fracctl_check(run, capsys, tmp_path):
     # (no m <= 20 sheets), so the gate and the check decide its loops by zero tracking
     gamma = res.params["gamma"]
     assert all(abs(gamma * m - round(gamma * m)) > 1e-9 for m in range(1, 21)), gamma
-    check = design.analyse(load_scenario(out / "tuned.toml"))
+    # at the run's own limits (the constraints damping and inner_damping)
+    lim = res.settings["robust"]["constraints"]
+    check = design.analyse(load_scenario(out / "tuned.toml"), min_damping=lim["damping"],
+                           inner_min_damping=lim["inner_damping"])
     assert check.passed, check.warnings
     assert {jc.loops["full"].report.method for jc in check.joints} == {"zero-tracking"}
-    assert main(["check", str(out / "tuned.toml"), "--out", str(tmp_path / "check")]) == 0
+    assert main(["check", str(out / "tuned.toml"), "--out", str(tmp_path / "check"),
+                 "--min-damping", str(lim["damping"]),
+                 "--inner-min-damping", str(lim["inner_damping"])]) == 0
     capsys.readouterr()
     # the gate's nominal criteria are those of the check's table
     crit = res.comparison["tuned"]["criteria"]["nominal"]

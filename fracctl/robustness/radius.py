@@ -117,7 +117,7 @@ class RadiusResult:
                          f"{lv['saturated']:>9}  {lv['diverged']:>8}")
         bound = (f"; failure rate < {self.failure_bound:.3g} at {self.confidence:.0%} "
                  "confidence there" if math.isfinite(self.failure_bound) else "")
-        fail = f", first failing level {self.failing:.3g} %" if self.failing else ""
+        fail = f", smallest failing level {self.failing:.3g} %" if self.failing else ""
         lines.append(f"robustness radius: +-{self.percent:.3g} % uniform on every parameter of "
                      f"the table ({self.samples} fresh plants per level{fail}){bound}")
         return "\n".join(lines)

@@ -61,8 +61,10 @@ __all__ = [
 #: and are simulated once each).
 DEFAULT_BUDGET = 480
 #: Default number of candidates of the robust design (each one that passes the robust gate is
-#: simulated on its plant set: seven plants by default).
-DEFAULT_ROBUST_BUDGET = 400
+#: simulated on its plant set: seven plants by default; about 60 % are rejected by the gate
+#: and cost no simulation).  Measured on paper-sim2: the best q95 over the plant set was still
+#: improving at 400 (seed 0: 0.0069 at candidate 360; seed 1: 0.0108 at 400, 0.0065 at 600).
+DEFAULT_ROBUST_BUDGET = 600
 #: Default size of the robust design's Sobol' initial design: the admissible region of the
 #: worst plants is small, and CMA-ES started from a poor admissible point stalls there.
 DEFAULT_ROBUST_INITIAL = 64
@@ -142,7 +144,7 @@ def tune(
     objective : None, str or Objective
         What to minimise and the constraints (:func:`fracctl.tuning.objective.as_objective`).
     budget : int, optional
-        Distinct candidates to evaluate (>= 1), the initial design included; default 400
+        Distinct candidates to evaluate (>= 1), the initial design included; default 600
         (robust design) or 480 (nominal design).
     seed : int, optional
         Seed (>= 0, default 0): a seed fixes the whole run (history included), however many

@@ -149,3 +149,29 @@ def test_radius_levels_without_feasible_plants_are_excluded(monkeypatch):
     res = rad.robustness_radius("paper-sim2", samples=10, start=10.0, tol=1.0)
     assert res.failing is None and res.percent == 10.0  # 20 % had no feasible plant
     assert any(lv["status"] == "infeasible" and lv["infeasible"] == 10 for lv in res.levels)
+
+
+# ------------------------------------------------------------------------------ --pareto
+def test_pareto_levels_are_checked_and_sorted():
+    from fracctl.tuning.pareto import parse_levels
+
+    assert parse_levels("20, 10,30") == (10.0, 20.0, 30.0)
+    for bad in ("10,abc", "0,10", "10,100", "10,10", ""):
+        with pytest.raises(ConfigError, match="--pareto"):
+            parse_levels(bad)
+
+
+@pytest.mark.slow
+def test_pareto_designs_each_level_and_reports_an_unreachable_one(tmp_path, capsys):
+    # at +-45 % the uncertainty admits no design (check_possible: exit 1 for that level),
+    # the other level is tuned, certified and its radius measured
+    code = main(["tune", "paper-sim2", "--pareto", "5,45", "--budget", "4", "--certify", "4",
+                 "--radius-samples", "3", "--set", "sim.duration=1", "--set", "sim.t_ss=0.5",
+                 "--space", "R_hat_frac=0.5:0.8", "--out", str(tmp_path), "--no-progress"])
+    out = capsys.readouterr().out
+    data = __import__("json").loads((tmp_path / "pareto.json").read_text())
+    rows = {r["percent"]: r for r in data["levels"]}
+    assert code == 0 and (tmp_path / "pareto.png").is_file()
+    assert rows[5.0]["status"] == "tuned" and rows[5.0]["samples"] == 4
+    assert rows[5.0]["radius"]["tuned"] >= 0 and (tmp_path / "level-5" / "tuning.json").is_file()
+    assert rows[45.0]["status"] == "infeasible" and "no feasible design" in out

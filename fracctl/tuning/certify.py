@@ -119,8 +119,15 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
                 ratios[f"{key}_{q}"] = a / b
     entry["ratios"] = ratios
     fr = entry["tuned"]["fractions"]
+    # a plant neither design can run (e.g. a path outside the workspace of shortened links)
+    # is infeasible: counted and excluded, as fracctl robust does; a plant only the tuned
+    # design fails on is a failure of the design
+    failed = {d: {int(f["index"]) for f in r.summary["failed"]} for d, r in results.items()}
+    infeasible = failed["tuned"] & failed["paper"]
+    entry["infeasible"] = sorted(infeasible)
     entry["certified"] = bool(all(fr[k] == 0 for k in ("diverged", "chattering", "saturated"))
-                              and fr["failed"] == 0)
+                              and not (failed["tuned"] - infeasible)
+                              and entry["tuned"]["counts"]["completed"] > 0)
     entry["timings_s"] = {n: r.timings.get("total_s") for n, r in results.items()}
     if radius_samples and hasattr(designs["tuned"], "uncertainty"):
         import time
@@ -164,10 +171,14 @@ def certification_table(entry: dict) -> str:
            f"{'tuned':>10}"
     lines = [head, "-" * len(head)]
     lines += [f"{a:<{w}}  {b:>10}  {c:>10}" for a, b, c in rows]
+    if entry.get("infeasible"):
+        lines.append(f"infeasible plants (neither design can run them; excluded): "
+                     f"{len(entry['infeasible'])} of {entry['samples']}")
     r95 = entry["ratios"].get("itae_q95")
     if r95 is not None:
         lines.append(f"tuned/{start} q95 ITAE = {r95:.3g}; certified (no diverged, chattering, "
-                     f"saturated or failed plant): {'yes' if entry['certified'] else 'NO'}")
+                     f"saturated or failed feasible plant): "
+                     f"{'yes' if entry['certified'] else 'NO'}")
     rad = entry.get("radius_percent")
     if rad:
         n = entry["radius"]["tuned"]["samples"]

@@ -69,7 +69,7 @@ def pareto(scenario: Any, levels: Sequence[float], *, out: str | Path | None = N
             "paper_q95": cert.get("paper", {}).get("metrics", {}).get("itae", {}).get("q95"),
             "certified": cert.get("certified"),
             "radius": cert.get("radius_percent", {}),
-            "infeasible": tuned.get("counts", {}).get("failed", 0),
+            "infeasible": len(cert.get("infeasible", [])),
             "samples": cert.get("samples"), "out": None if sub is None else str(sub)})
     return rows
 

@@ -7,6 +7,7 @@ import math
 from types import SimpleNamespace
 
 import pytest
+from test_tune_robust import Counting  # stand-in evaluator: the gate decides
 
 import fracctl
 from fracctl.cli import main
@@ -29,18 +30,6 @@ SHORT = {"sim.duration": 1.0, "sim.t_ss": 0.5}
 #: outer gains that pass the design check on the nominal plant (tests/test_tune_robust.py)
 GAINS = {"controller.kd": 157.1, "controller.kp": 768.2, "controller.ki": 17420.0,
          "controller.gamma": 0.7}
-
-
-class Flat:
-    """Stand-in evaluator: the same metrics for every candidate (the gate decides)."""
-
-    def __init__(self):
-        self.seen = []
-
-    def __call__(self, cands):
-        self.seen += [dict(c) for c in cands]
-        return [{"itae": 1.0, "u_peak_ss_V": 20.0, "saturated_fraction_ss": 0.0,
-                 "chatter": 0.0, "diverged": False} for _ in cands]
 
 
 # ------------------------------------------------------------------ named gate constraints
@@ -68,7 +57,7 @@ def test_a_user_damping_limit_is_what_the_gate_rejects_on(tmp_path):
         out = tmp_path / f"run{limit}"
         try:
             res = fracctl.tune(sc, space={"kd": (60, 400), "R_hat_frac": (0.4, 0.8)},
-                               budget=6, seed=3, objective=obj, evaluator=Flat(),
+                               budget=6, seed=3, objective=obj, evaluator=Counting(),
                                progress=False, certify=0, figures=False, out=out)
             names = [row["name"] for row in res.constraints]
             assert f"damping >= {limit:g}" in names and "inner_damping >= 0" in names

@@ -91,10 +91,15 @@ def _objective_line(s: Mapping[str, Any], obj: Mapping[str, Any], cons: str) -> 
     """The summary's objective sentence (robust or nominal design)."""
     rs = s.get("robust")
     if rs and rs.get("plant_set"):
+        gate = rs.get("constraints") or {}
+        sim = constraints_text({"constraints": [c for c in obj["constraints"]
+                                                if c["metric"] not in gate]})
+        checked = ", ".join(f"{k} >= {v:g}" for k, v in gate.items())
         return (f"Objective: minimise the **{rs['risk']} of {obj['metric']}** over each "
-                f"candidate's plant set subject to {cons} on every plant of the set, and the "
-                "design check on the nominal plant and on the worst plants of the uncertainty "
-                "box before any simulation (see Robust design below).")
+                f"candidate's plant set subject to {sim} on every plant of the set, and to "
+                f"the design check's {checked or 'criteria'} on the nominal plant and on the "
+                "worst plants of the uncertainty box, before any simulation (see Robust "
+                "design below).")
     return (f"Objective: minimise **{obj['metric']}** subject to {cons}; stability margins "
             f"(the Riemann-sheet test of the paper's eqs (32)-(34) on its polynomial, eq (33), "
             f"and on the true per-joint loop, docs/paper-notes.md §4) >= delta = "

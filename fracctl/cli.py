@@ -7,8 +7,12 @@ Each sub-command lives in its own module under :mod:`fracctl.commands` and provi
 * ``run(args) -> int``: the work, returning the exit code.
 
 Exit codes: 0 success, 1 a negative answer (not stable, nothing feasible), 2 bad input or
-configuration, 3 a run that failed (diverged, worker lost beyond retries), 130 interrupted.
+configuration, 3 a run that failed (diverged, worker lost beyond retries), 130 interrupted
+(Ctrl-C), 143 terminated (SIGTERM).
 A :class:`~fracctl.errors.FracctlError` is printed as one line on stderr, never a traceback.
+A warning is one line too (``fracctl CMD: warning: ...``); numpy's floating-point
+RuntimeWarnings are not shown (what they signal reaches the user as a failed or rejected
+candidate, a diverged run, with its reason).
 """
 
 from __future__ import annotations
@@ -17,13 +21,16 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 from collections.abc import Sequence
 
-from . import __version__, interrupt
+from . import __version__
+from ._support import interrupt
 from .errors import FracctlError
 
 #: Sub-commands in the order ``--help`` lists them (module names in fracctl.commands).
-COMMANDS: tuple[str, ...] = ("stability", "simulate", "tune", "check", "robust")
+COMMANDS: tuple[str, ...] = ("stability", "simulate", "tune", "check", "robust", "identify",
+                              "export")
 
 EPILOG = """examples:
   fracctl stability "70s^1.8+1400s+2000"
@@ -78,15 +85,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        with interrupt.handling():  # Ctrl-C: exit 130 even if library code swallows it once
+        with interrupt.handling(), warnings.catch_warnings():  # Ctrl-C: exit 130 always
+            _one_line_warnings(args.command)
             code = int(args._run(args))
         sys.stdout.flush()
         return code
     except FracctlError as err:
         return _fail(args, str(err), err.exit_code)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as stop:
         hint = getattr(args, "_resume_hint", None)
-        return _fail(args, "interrupted" + (f"; continue with: {hint}" if hint else ""), 130)
+        what, code = getattr(stop, "what", "interrupted"), getattr(stop, "exit_code", 130)
+        return _fail(args, what + (f"; continue with: {hint}" if hint else ""), code)
     except BrokenPipeError:
         # the reader went away (e.g. `fracctl stability ... | head`): not an error of ours
         _silence_stdout()
@@ -99,10 +108,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(args, "out of memory; reduce the size of the job (see fracctl.limits)", 3)
 
 
+def _one_line_warnings(command: str) -> None:
+    """Warnings as ``fracctl CMD: warning: message`` (one line); numpy's RuntimeWarnings off."""
+    warnings.simplefilter("ignore", RuntimeWarning)
+
+    def show(message, category, filename, lineno, file=None, line=None):  # noqa: ARG001
+        text = " ".join(str(message).split())
+        try:
+            print(f"fracctl {command}: warning: {text}", file=file or sys.stderr)
+        except OSError:
+            pass
+
+    warnings.showwarning = show
+
+
 def _fail(args: argparse.Namespace, message: str, code: int) -> int:
     """Print ``fracctl CMD: error: message`` as one line on stderr; return ``code``."""
     text = " ".join(message.split())
-    label = "" if code == 130 else "error: "
+    label = "" if code in (130, 143) else "error: "
     try:
         print(f"fracctl {args.command}: {label}{text}", file=sys.stderr)
     except OSError:

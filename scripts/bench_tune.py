@@ -10,7 +10,8 @@ the same run, on the same seeds: the ratios printed are measured under the same 
 ``fracctl tune --nominal`` of this tree for comparison.
 
 Reported per seed and tree: wall time (``--fresh-cache``: each run from its own empty compile
-cache, as on a first install) and its search / certification parts, candidates and
+cache, as on a first install), its search part and the wall time of its stages (the gate, the
+plant-set simulations, the certification: ``scripts/_stage_timer.py``), candidates and
 rejections, the certified fractions diverged / chattering / saturated, the q95 ITAE of the
 tuned and the paper gains on the same plants and their ratio, the robustness radius of both
 designs (``tuning.json["certification"]["radius_percent"]``, this tree only) and the binding
@@ -58,7 +59,10 @@ def _run(tree: Path, label: str, seed: int, args: argparse.Namespace, root: Path
     env["PYTHONPATH"] = str(tree)
     if args.fresh_cache:
         env["FRACCTL_CACHE"] = str(root / f"cache-{label}-{seed}")
-    cmd = [sys.executable, "-m", "fracctl", "tune", "--seed", str(seed), "--out", str(out),
+    stages = root / f"stages-{label}-{seed}.json"
+    # under scripts/_stage_timer.py: wall time per stage (gate, simulation, certification)
+    cmd = [sys.executable, str(Path(__file__).with_name("_stage_timer.py")), str(stages), "-m",
+           "fracctl", "tune", "--seed", str(seed), "--out", str(out),
            "--certify", str(args.certify), "--no-progress", "--no-figures", "--json"]
     cmd += ["--nominal"] if nominal else []
     cmd += ["--budget", str(args.budget)] if args.budget is not None else []
@@ -80,7 +84,14 @@ def _run(tree: Path, label: str, seed: int, args: argparse.Namespace, root: Path
         "itae_q95_ratio": cert["ratios"]["itae_q95"],
         "radius_percent": cert.get("radius_percent"),
         "binding": (res.get("binding") or {}).get("name"),
+        "stages": json.loads(stages.read_text()) if stages.exists() else {},
     }
+
+
+#: table columns summing stages of scripts/_stage_timer.py [wall s]
+_STAGE_COLUMNS = {"gate_s": ("gate: stability tests", "gate: design check on the box"),
+                  "sims_s": ("simulation: plant set", "simulation: nominal"),
+                  "cert_s": ("certification",)}
 
 
 def _cell(r: dict, key: str) -> str:
@@ -89,6 +100,8 @@ def _cell(r: dict, key: str) -> str:
     if key == "failures":
         f = r["fractions"]["tuned"]
         return "/".join(f"{f[k]:.3f}" for k in ("chattering", "saturated", "diverged"))
+    if key in _STAGE_COLUMNS:
+        return f"{sum(r['stages'].get(k, {}).get('s', 0.0) for k in _STAGE_COLUMNS[key]):.1f}"
     if key == "radius":
         rad = r.get("radius_percent") or {}
         return f"{rad['tuned']:.3g}/{rad['paper']:.3g}" if rad else "-"
@@ -103,7 +116,9 @@ def _print(report: dict) -> None:
           f"{'empty compile caches' if report['fresh_cache'] else 'warm compile cache'}, load "
           f"{load[0]:.1f} at start, {report['load_average_end'][0]:.1f} at end; baseline "
           f"{report['baseline']}")
-    keys = [("wall_s", "wall [s]"), ("search_s", "search [s]"), ("candidates", "candidates"),
+    keys = [("wall_s", "wall [s]"), ("search_s", "search [s]"), ("gate_s", "gate [s]"),
+            ("sims_s", "plant-set sims [s]"), ("cert_s", "certification [s]"),
+            ("candidates", "candidates"),
             ("rejected", "rejected"), ("simulations", "simulations"),
             ("failures", "tuned chatter/sat/div"), ("itae_q95_ratio", "q95 tuned/paper"),
             ("radius", "radius tuned/paper [%]")]
@@ -131,8 +146,8 @@ def _spread(by_seed: dict) -> float:
 
 def main(argv: list[str] | None = None) -> int:
     sys.path.insert(0, str(ROOT))
+    from fracctl._support.io import to_jsonable
     from fracctl.execution import default_workers
-    from fracctl.io import to_jsonable
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", default="0,1,2,3")

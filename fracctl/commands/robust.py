@@ -20,18 +20,20 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from .. import metrics as mk
 from ..errors import ConfigError
+from ..problem import _metrics as mk
 from ._common import (
     add_json,
     add_out,
     add_scenario,
     add_set,
     default_out_dir,
+    fresh_default_dir,
     integer_arg,
     interrupted_hint,
     out_dir,
     parse_overrides,
+    refuse_earlier_run,
     snapshot,
     written_line,
 )
@@ -115,7 +117,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _read_uncertainty_file(path: str) -> dict[str, Any]:
-    from ..io import read_text
+    from .._support.io import read_text
 
     try:
         data = tomllib.loads(read_text(path, "--uncertainty file"))
@@ -192,8 +194,9 @@ def _resumed_study(args: argparse.Namespace, overrides: dict) -> tuple:
 
 def _new_study(args: argparse.Namespace, overrides: dict) -> tuple:
     """(model, uncertainty, seed, samples, out) of a new study from the options."""
-    from ..robustness.scenario_model import ScenarioModel
-    from ..uncertainty import Uncertainty
+    from ..fjedr._robust_model import ScenarioModel
+    from ..problem._uncertainty import Uncertainty
+    from ..robustness import study
 
     if args.scenario is None:
         raise ConfigError("give a SCENARIO (paper-sim1, paper-sim2 or a .toml file), "
@@ -208,7 +211,12 @@ def _new_study(args: argparse.Namespace, overrides: dict) -> tuple:
         unc = None
     seed = args.seed if args.seed is not None else 0
     samples = args.samples if args.samples is not None else 100
-    out = out_dir(args.out, default_out_dir(f"{model.name}-robust"))
+    if args.out is None:  # the default directory is numbered, an explicit one never overwritten
+        out = out_dir(None, fresh_default_dir(default_out_dir(f"{model.name}-robust"),
+                                              study.STUDY_FILE))
+    else:
+        out = out_dir(args.out, Path(args.out))
+        refuse_earlier_run(out, study.STUDY_FILE, "robust", resumable=True)
     return model, unc, seed, samples, out
 
 
@@ -259,9 +267,9 @@ def _run_radius(args: argparse.Namespace, overrides: dict) -> int:
     import dataclasses
 
     from ..execution import DaskExecutor
-    from ..io import to_jsonable, write_json
+    from .._support.io import to_jsonable, write_json
     from ..robustness.radius import DEFAULT_RADIUS_TOL, robustness_radius
-    from ..robustness.scenario_model import ScenarioModel
+    from ..fjedr._robust_model import ScenarioModel
 
     if args.resume is not None:
         raise ConfigError("--radius runs fresh samples per level; it does not take --resume")
@@ -270,7 +278,7 @@ def _run_radius(args: argparse.Namespace, overrides: dict) -> int:
     model = ScenarioModel.from_scenario(args.scenario, overrides=overrides)
     scen = model.scenario
     if args.uncertainty is not None:
-        from ..uncertainty import Uncertainty
+        from ..problem._uncertainty import Uncertainty
 
         unc = Uncertainty.from_dict(_read_uncertainty_file(args.uncertainty), model.known,
                                     model.default_parameters)

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import _validate as v
+from .._support import validate as v
 from ..errors import ConfigError
 
 __all__ = ["RadiusResult", "robustness_radius", "failure_bound", "uniform_like",
@@ -63,7 +63,7 @@ def failure_bound(n: int, confidence: float = CONFIDENCE) -> float:
 def uniform_like(uncertainty: Any, percent: float) -> Any:
     """The parameters of ``uncertainty``, every one uniform +-``percent`` %, its flag
     thresholds kept."""
-    from ..uncertainty import Uncertainty
+    from ..problem._uncertainty import Uncertainty
 
     return Uncertainty.uniform(percent, uncertainty.names,
                                saturation_threshold=uncertainty.saturation_threshold,
@@ -169,7 +169,7 @@ def robustness_radius(scenario: Any, *, samples: int = DEFAULT_RADIUS_SAMPLES, s
     confidence : float
         Confidence of the failure-rate bound (default 0.95).
     """
-    from ..scenario import as_scenario
+    from ..fjedr._scenario import as_scenario
     from .study import robust
 
     scen = as_scenario(scenario)

@@ -25,14 +25,14 @@ from typing import Any
 import numpy as np
 
 from .. import __version__
-from .. import _validate as v
+from .._support import validate as v
+from .._support.io import append_jsonl, read_jsonl, read_text, to_jsonable, write_json
+from .._support.limits import check_samples as check_samples_limit
+from .._support.progress import ProgressReporter
+from .._support.records import JsonRecord
 from ..errors import ConfigError
 from ..execution import Batch, Executor, make_executor
-from ..io import append_jsonl, read_jsonl, read_text, to_jsonable, write_json
-from ..limits import check_samples as check_samples_limit
-from ..progress import ProgressReporter
-from ..records import JsonRecord
-from ..uncertainty import Uncertainty, as_uncertainty
+from ..problem._uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
 from .models import Model
 from .sampling import sample_parameters
@@ -51,9 +51,18 @@ def check_samples(samples: object) -> int:
     return v.integer("samples", samples, 1)
 
 
+#: batch sizes are rounded up to a multiple of this: the widest SIMD kernel of the batched
+#: closed loop runs 8 plants per step (:mod:`fracctl.simulation.lanes`), and a lane left idle
+#: costs as much as a busy one
+LANE_MULTIPLE = 8
+
+
 def default_batch_size(n: int, slots: int) -> int:
-    """About four batches per slot (load balance), at most ``MAX_BATCH`` samples each."""
-    return max(1, min(MAX_BATCH, math.ceil(n / (4 * max(1, slots)))))
+    """About four batches per slot (load balance), a multiple of :data:`LANE_MULTIPLE` (the
+    SIMD lanes of the batched loop), at most ``MAX_BATCH`` samples each."""
+    size = math.ceil(n / (4 * max(1, slots)))
+    size = LANE_MULTIPLE * math.ceil(size / LANE_MULTIPLE)
+    return max(1, min(MAX_BATCH, size, n))
 
 
 def make_batches(
@@ -113,7 +122,13 @@ class RobustResult:
     summary : dict
         :func:`fracctl.robustness.aggregate.summarize`: per-metric statistics and worst cases,
         fractions diverged / saturated / chattering, failed samples.
-    executor, timings : dict
+    executor : dict
+    timings : dict
+        Seconds per stage: ``executor_open_s`` (reaching the scheduler), ``sampling_s`` (the
+        parameter draws), ``prepare_s`` (the evaluator: compile or load the simulator and its
+        lane kernels), ``executor_start_s`` (workers ready), ``run_s`` (the simulations, with
+        ``simulated`` and ``sims_per_s``), ``summary_s`` (statistics), ``report_s`` (figures
+        and the summary page; only with an output directory) and ``total_s``.
     out : Path or None
         The study directory, when one was written.
     """
@@ -165,12 +180,12 @@ class RobustResult:
         )
 
     def __repr__(self) -> str:
-        from .._display import robust_repr
+        from .._support.display import robust_repr
 
         return robust_repr(self)
 
     def _repr_html_(self) -> str:
-        from .._display import robust_html
+        from .._support.display import robust_html
 
         return robust_html(self)
 
@@ -219,6 +234,9 @@ def _load_manifest(out: Path) -> dict[str, Any]:
         old = json.loads(read_text(path, STUDY_FILE))
     except ValueError as exc:
         raise ConfigError(f"--resume {out}: {STUDY_FILE} is not valid JSON ({exc})") from None
+    except RecursionError:
+        raise ConfigError(f"--resume {out}: {STUDY_FILE} nests too deeply to be a study "
+                          "manifest") from None
     samples = old.get("samples") if isinstance(old, dict) else None
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 0 \
             or not isinstance(old.get("model", {}), dict):
@@ -336,7 +354,9 @@ def robust(
         i: r for i, r in latest_records(previous).items() if r.get("status") != "failed"
     }
     todo = [i for i in range(samples) if i not in done]
+    t_sample = time.perf_counter()
     params = [sample_parameters(unc, nominal, seed, i) for i in todo]
+    sampling_s = time.perf_counter() - t_sample
     run = _run_samples(make_executor(executor, workers=workers), model, manifest, out_path,
                        todo, params, samples, batch_size, progress)
     all_records = latest_records([*done.values(), *run.records])
@@ -345,6 +365,10 @@ def robust(
         raise RuntimeError(f"robust: no record for samples {missing[:10]}")
     records = tuple(all_records[i] for i in range(samples))
     nominal_list = {k: np.asarray(nominal[k]).tolist() for k in unc.names}
+    t_summary = time.perf_counter()
+    summary = summarize(records, unc, samples=samples, nominal=nominal_list)
+    timings = run.timings(len(todo), t0)
+    timings.update(sampling_s=sampling_s, summary_s=time.perf_counter() - t_summary)
     result = RobustResult(
         scenario=model.name,
         seed=seed,
@@ -352,15 +376,17 @@ def robust(
         uncertainty=unc,
         nominal=nominal_list,
         records=records,
-        summary=summarize(records, unc, samples=samples, nominal=nominal_list),
+        summary=summary,
         executor=run.executor,
-        timings=run.timings(len(todo), t0),
+        timings=timings,
         out=out_path,
     )
     if out_path is not None:
         from .report import write_report
 
+        t_report = time.perf_counter()
         write_report(result, model, out_path, figures=figures)
+        timings.update(report_s=time.perf_counter() - t_report, total_s=time.perf_counter() - t0)
         write_json(out_path / RESULT_FILE, result.to_dict())
     return result
 
@@ -371,7 +397,7 @@ def _restored(out_path: Path, scenario: Any, uncertainty: Any, samples: Any,
     resumed study, as ``fracctl robust --resume DIR``)."""
     old = _load_manifest(out_path)
     if scenario is None:
-        from .scenario_model import ScenarioModel
+        from ..fjedr._robust_model import ScenarioModel
 
         scenario = ScenarioModel.from_manifest(old.get("model", {}))
     if uncertainty is None and isinstance(old.get("uncertainty"), dict):
@@ -454,6 +480,7 @@ class _Run:
             "simulated": ran,
             "sims_per_s": ran / run_s if ran and run_s > 0 else math.nan,
             "total_s": time.perf_counter() - t0,
+            "executor_open_s": m["open"] - t0,
         }
 
 
@@ -528,9 +555,9 @@ def _read_log(path: Path, samples: int) -> list[SampleRecord]:
 
 def _as_model(scenario: Any) -> Model:
     """A Model as is; a Plant (other than the paper's robot) as a PlantModel; else a scenario."""
-    from ..plants import Plant
-    from ..plants.fjedr import FJEDRPlant
-    from .scenario_model import PlantModel, ScenarioModel
+    from ..fjedr._plant import FJEDRPlant
+    from ..fjedr._robust_model import PlantModel, ScenarioModel
+    from ..problem._plant import Plant
 
     if hasattr(scenario, "evaluator_spec") and hasattr(scenario, "nominal"):
         return scenario

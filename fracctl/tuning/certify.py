@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import metrics as mk
 from ..errors import ConfigError
+from ..problem import _metrics as mk
 
 __all__ = ["certify", "certification_figure", "certification_table", "DEFAULT_CERTIFY",
            "CERT_METRICS", "certification_seed", "DEFAULT_RADIUS_SAMPLES", "DEFAULT_RADIUS_TOL",
@@ -92,6 +92,8 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
         raise ConfigError(f"certification samples must be an integer >= 1; got {samples!r}")
     designs = {"paper": getattr(reference, "scenario", reference),
                "tuned": getattr(tuned, "scenario", tuned)}
+    from .._support.progress import labelled
+
     results = {}
     for name, scen in designs.items():
         sub = None if out is None else Path(out) / "certification" / name
@@ -99,11 +101,13 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
               "out": sub, "figures": False, "progress": progress}
         if sub is not None and (sub / "study.json").exists():
             try:  # a resumed tuning run: the same study continues, nothing is re-simulated
-                results[name] = robust(scen, resume=sub, **kw)
+                with labelled(f"certify {name}"):
+                    results[name] = robust(scen, resume=sub, **kw)
                 continue
             except ConfigError:  # another design or seed: this run's study replaces it
                 shutil.rmtree(sub)
-        results[name] = robust(scen, **kw)
+        with labelled(f"certify {name}"):  # the two runs' reports are told apart
+            results[name] = robust(scen, **kw)
     entry: dict[str, Any] = {"samples": samples, "seed": seed, "starting": starting,
                              "itae_unit": _itae_unit(reference),
                              "uncertainty": results["tuned"].uncertainty.to_dict(),
@@ -195,7 +199,9 @@ def certification_figure(entry: dict) -> Any:
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     names = {"paper": _starting(entry)[1], "tuned": "tuned gains"}
-    for name, colour in (("paper", "tab:red"), ("tuned", "tab:blue")):
+    from ..figures._colors import STARTING_COLOR, TUNED_COLOR
+
+    for name, colour in (("paper", STARTING_COLOR), ("tuned", TUNED_COLOR)):
         x = np.sort(np.asarray(entry[name]["itae_values"], dtype=float))
         x = x[np.isfinite(x) & (x > 0)]
         if x.size == 0:

@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from .. import metrics as mk
+from ..problem import _metrics as mk
 
 __all__ = ["TuningResult", "comparison_table", "constraints_table", "starting_label",
            "TABLE_METRICS", "PLOT_KINDS"]
@@ -149,12 +149,12 @@ class TuningResult:
         return self.table()
 
     def __repr__(self) -> str:
-        from .._display import tuning_repr
+        from .._support.display import tuning_repr
 
         return tuning_repr(self)
 
     def _repr_html_(self) -> str:
-        from .._display import tuning_html
+        from .._support.display import tuning_html
 
         return tuning_html(self, {"paper": self.starting_label, "tuned": "tuned gains"})
 
@@ -174,14 +174,16 @@ class TuningResult:
             from .figures import plot_history
 
             robust = self.settings.get("robust") or {}
-            return plot_history(self.history, objective=self.settings["objective"]["metric"],
+            metric = self.settings["objective"]["metric"]
+            units = getattr(self.reference_scenario, "metric_units", None) or {}
+            return plot_history(self.history, objective=metric, unit=units.get(metric),
                                 starting_label=self.starting_label, risk=robust.get("risk"))
         runs = {self.starting_label: self.results["paper"], "tuned gains": self.results["tuned"]}
         if kind == "error":
-            from .. import plotting
+            from ..fjedr import _plotting as plotting
 
             return plotting.plot_error_norms(runs, space=_space_of(self.scenario), logy=True)
-        from ..comparison import plot_voltage_comparison
+        from ..fjedr._comparison import plot_voltage_comparison
 
         return plot_voltage_comparison(runs)
 
@@ -197,7 +199,7 @@ def starting_label(reference: Any) -> str:
     controller = getattr(reference, "controller", None)
     if controller is None or not isinstance(name, str):
         return "starting gains"
-    from ..scenario import builtin_scenarios, load_scenario
+    from ..fjedr._scenario import builtin_scenarios, load_scenario
 
     if name not in builtin_scenarios():
         return "starting gains"

@@ -72,7 +72,7 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
     builds the gate alone (an injected evaluator does the simulations); ``limits`` are the
     gate constraints' lower limits (``plant.gate_constraints()`` names them).
     """
-    from .._validate import integer
+    from .._support.validate import integer
     from ..robustness.sampling import sample_parameters
 
     check_risk(risk)

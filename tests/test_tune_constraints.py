@@ -10,12 +10,12 @@ import pytest
 from test_tune_robust import Counting  # stand-in evaluator: the gate decides
 
 import fracctl
+from fracctl._support.io import read_jsonl
 from fracctl.cli import main
 from fracctl.errors import ConfigError, TuningError
-from fracctl._support.io import read_jsonl
 from fracctl.fjedr import DEFAULT_GATE_LIMITS
-from fracctl.robustness import radius as rad
 from fracctl.fjedr._scenario import load_scenario
+from fracctl.robustness import radius as rad
 from fracctl.tuning.objective import (
     Constraint,
     Objective,

@@ -266,10 +266,10 @@ def _run_radius(args: argparse.Namespace, overrides: dict) -> int:
     robustness_radius`, printed and written to DIR/radius.json."""
     import dataclasses
 
-    from ..execution import DaskExecutor
     from .._support.io import to_jsonable, write_json
-    from ..robustness.radius import DEFAULT_RADIUS_TOL, robustness_radius
+    from ..execution import DaskExecutor
     from ..fjedr._robust_model import ScenarioModel
+    from ..robustness.radius import DEFAULT_RADIUS_TOL, robustness_radius
 
     if args.resume is not None:
         raise ConfigError("--radius runs fresh samples per level; it does not take --resume")

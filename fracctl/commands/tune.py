@@ -363,8 +363,8 @@ def _print_result(result, before_dir, before) -> None:
 def _run_pareto(args: argparse.Namespace, scenario, out, kwargs: dict) -> int:
     """``fracctl tune --pareto LEVELS``: :func:`fracctl.tuning.pareto.pareto`, its table on
     stdout and pareto.json, pareto.md, pareto.png in ``out``."""
-    from ..errors import ConfigError
     from .._support.io import to_jsonable, write_json, write_text
+    from ..errors import ConfigError
     from ..tuning.pareto import pareto, pareto_figure, pareto_table, parse_levels
 
     levels = parse_levels(args.pareto)

@@ -15,7 +15,10 @@ from ..errors import ResourceLimitError
 
 __all__ = ["MAX_WORKERS", "MAX_STEPS", "MAX_SIGNAL_BYTES", "MAX_TABLE_BYTES", "MAX_SAMPLES",
            "MAX_BUDGET",
-           "MAX_WEIGHTS", "STEPS_PER_SECOND", "MEMORY_ERROR_PER_STEP", "check_steps",
+           "MAX_WEIGHTS", "MAX_JSONL_BYTES", "MAX_URDF_JOINTS", "MAX_PLANT_DEGREE",
+           "MAX_PLANT_TERMS", "check_plant_size", "MAX_RESPONSE_BYTES",
+           "check_response_samples", "MAX_BATCH_BYTES", "BATCH_BYTES_PER_PLANT", "check_batch",
+           "STEPS_PER_SECOND", "MEMORY_ERROR_PER_STEP", "check_steps",
            "check_memory", "check_signals", "check_samples", "check_budget", "check_length"]
 
 #: integration steps of one simulation, ``duration / h * substeps`` (about a minute compiled)
@@ -32,6 +35,27 @@ MAX_BUDGET = 1_000_000
 MAX_WORKERS = 256
 #: length of a weight or frequency array computed at once (8 bytes each: 0.8 GB)
 MAX_WEIGHTS = 100_000_000
+#: bytes of a JSON-lines log read back (a tuning history, Monte-Carlo results; about 1 kB per
+#: record: a million records); the file is held in memory once while its lines are parsed
+MAX_JSONL_BYTES = 2**30
+#: joints of one URDF (the UR5 has 8, a humanoid about 40; a 2000-joint chain overflowed
+#: CasADi's thread-local stack)
+MAX_URDF_JOINTS = 200
+#: largest degree (highest order of s) of a plant tuned by ``fracctl tune --plant``
+MAX_PLANT_DEGREE = 20
+#: most terms (numerator and denominator) of such a plant
+MAX_PLANT_TERMS = 64
+#: bytes of one convolution-quadrature time response (:mod:`fracctl.fotf.cq`)
+MAX_RESPONSE_BYTES = 2 * 2**30
+#: its bytes per point of the FFT circle (m = the power of two >= 2 n for n samples):
+#: measured 462 MB for n = 2e6 (m = 4.2e6) and 908 MB for 4e6, a step response of
+#: 1/(s^0.5+1); a delayed loop 513 MB for 2e6
+RESPONSE_BYTES_PER_POINT = 128
+#: bytes of one batch of closed loops held at once (inputs, outputs, scenarios, metrics)
+MAX_BATCH_BYTES = 2**30
+#: bytes per plant of a batch besides its input and output vectors: the scenario object and
+#: the metric dict built for it (measured: about 12 kB for paper-sim2; rounded up)
+BATCH_BYTES_PER_PLANT = 16_384
 #: compiled closed-loop steps per second on one core (paper-sim2), for the time estimates
 STEPS_PER_SECOND = 2e6
 #: least growth per step of the horizon of the relative weight error of the fractional
@@ -136,3 +160,53 @@ def check_length(name: str, n: int, limit: int = MAX_WEIGHTS) -> int:
             f"{name} = {n} values need {8.0 * n / 2**30:.3g} GiB; the limit is {limit}{named}"
         )
     return n
+
+
+def check_plant_size(G: object) -> None:
+    """Refuse a plant (an FO transfer function) of degree above :data:`MAX_PLANT_DEGREE` or
+    with more than :data:`MAX_PLANT_TERMS` terms, before a tuning search starts.
+
+    The stability gate of every candidate tests a pseudo-polynomial of the plant's degree plus
+    the controller's, in w = s^q with q the orders' common step: ``1/(s+1)^1000`` cost 2.5 s
+    per candidate and no candidate was ever decided.
+    """
+    num, den = G.num, G.den  # type: ignore[attr-defined]
+    degree = max(float(num.degree), float(den.degree))
+    terms = len(num.terms) + len(den.terms)
+    if degree > MAX_PLANT_DEGREE or terms > MAX_PLANT_TERMS:
+        raise ResourceLimitError(
+            f"the plant has degree {degree:g} and {terms} terms; every candidate's stability "
+            f"test grows with both (1/(s+1)^1000: 2.5 s per candidate, none decided); the "
+            f"limits are degree {MAX_PLANT_DEGREE} and {MAX_PLANT_TERMS} terms "
+            "(fracctl.limits.MAX_PLANT_DEGREE, MAX_PLANT_TERMS)"
+        )
+
+
+def check_response_samples(n: int, what: str = "timepts") -> int:
+    """Refuse a convolution-quadrature response of ``n`` samples whose memory estimate
+    (:data:`RESPONSE_BYTES_PER_POINT` per point of its FFT circle of m >= 2 n points) exceeds
+    :data:`MAX_RESPONSE_BYTES`; return ``n``."""
+    m = 1 << max(int(math.ceil(math.log2(2 * max(n, 1)))), 4)
+    need = RESPONSE_BYTES_PER_POINT * m
+    if need > MAX_RESPONSE_BYTES:
+        raise ResourceLimitError(
+            f"{what}: a time response of {n} samples needs about {need / 2**30:.3g} GiB "
+            f"(an FFT circle of {m} points, {RESPONSE_BYTES_PER_POINT} bytes each); the limit "
+            f"is {MAX_RESPONSE_BYTES / 2**30:g} GiB (fracctl.limits.MAX_RESPONSE_BYTES): use "
+            "fewer samples or a shorter horizon"
+        )
+    return n
+def check_batch(plants: int, n_values: int) -> int:
+    """Refuse a batch of ``plants`` closed loops of ``n_values`` numbers each (initial state,
+    parameters, final state and accumulators, 8 bytes each, plus
+    :data:`BATCH_BYTES_PER_PLANT`) above :data:`MAX_BATCH_BYTES`; return the estimate [bytes]."""
+    need = float(plants) * (8.0 * n_values + BATCH_BYTES_PER_PLANT)
+    if need > MAX_BATCH_BYTES:
+        raise ResourceLimitError(
+            f"a batch of {plants} closed loops needs about {need / 2**30:.3g} GiB ({n_values} "
+            f"numbers and {BATCH_BYTES_PER_PLANT // 1024} kB of objects per plant); the limit is "
+            f"{MAX_BATCH_BYTES / 2**30:g} GiB (fracctl.limits.MAX_BATCH_BYTES): split it into "
+            f"batches of at most {int(MAX_BATCH_BYTES // (8.0 * n_values + BATCH_BYTES_PER_PLANT))}"
+            " plants"
+        )
+    return int(need)

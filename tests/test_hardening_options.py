@@ -66,6 +66,7 @@ _PLANT_RULES = [
     ("--delta", "0.1"), ("--delta-full", "0.1"), ("--margin", "s"), ("--nominal", None),
     ("--risk", "max"), ("--plant-set", "sampled"), ("--plant-samples", "3"),
     ("--scheduler", "local"), ("--certify", "5"), ("--certify-seed", "5"),
+    ("--pareto", "10,20"), ("--radius-samples", "10"),
 ]
 _ROBOT_RULES = [
     ("--controller", "pid"), ("--horizon", "5"), ("--samples", "100"), ("--filter", "50"),

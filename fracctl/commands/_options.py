@@ -92,6 +92,11 @@ TUNE_RULES: tuple[OptionRule, ...] = (
     OptionRule("certify_seed", "--certify-seed", "plant",
                "the certification samples the plant's uncertainty; give --plant-uncertainty",
                unless=plant_is_uncertain),
+    OptionRule("pareto", "--pareto", "plant",
+               f"{_ROBOT} sweep over the uncertainty levels of a scenario; for a plant, run "
+               "tune --plant once per --plant-uncertainty level"),
+    OptionRule("radius_samples", "--radius-samples", "plant",
+               f"{_ROBOT} robustness radius (fracctl robust --radius) of a scenario"),
     OptionRule("controller", "--controller", "robot",
                "it picks the FO-PID form of --plant; a scenario's controller is its "
                "[controller] table (--set controller.KEY=VALUE)"),

@@ -26,7 +26,7 @@ from .._support import validate as v
 from .._support.lifetime import die_with
 from ..errors import ExecutorError
 from .base import Executor, check_workers, lost_records
-from .tasks import Batch, EvaluatorSpec, build_cached, outcome_failed, run_batch
+from .tasks import Batch, EvaluatorSpec, build_cached, describe_error, outcome_failed, run_batch
 
 __all__ = ["SerialExecutor", "LocalExecutor", "START_METHODS"]
 
@@ -194,7 +194,7 @@ class LocalExecutor(Executor):
                         continue
                     except Exception as exc:  # noqa: BLE001 - pickling errors and the like
                         yield [
-                            {"index": int(i), **outcome_failed(f"{type(exc).__name__}: {exc}")}
+                            {"index": int(i), **outcome_failed(describe_error(exc))}
                             for i in b.indices
                         ]
                         continue

@@ -23,6 +23,7 @@ from ..errors import SimulationDiverged
 from ..problem._metrics import DIVERGED
 
 __all__ = [
+    "describe_error",
     "Batch",
     "EvaluatorSpec",
     "CallableEvaluator",
@@ -90,7 +91,8 @@ _ARITHMETIC = {OverflowError: "a numerical overflow (a value beyond 1.8e308)",
                FloatingPointError: "a floating-point error"}
 
 
-def _describe(exc: BaseException) -> str:
+def describe_error(exc: BaseException) -> str:
+    """One line for a user: ``Class: message``, Python's arithmetic errors in words."""
     text = str(exc).strip() or traceback.format_exception_only(type(exc), exc)[-1].strip()
     for kind, words in _ARITHMETIC.items():
         if isinstance(exc, kind):
@@ -128,10 +130,10 @@ class CallableEvaluator:
                     out.append(outcome_ok(func(p)))
                 except SimulationDiverged as exc:
                     o = outcome_ok({DIVERGED: True})
-                    o["error"] = _describe(exc)
+                    o["error"] = describe_error(exc)
                     out.append(o)
                 except Exception as exc:  # noqa: BLE001 - recorded, never dropped
-                    out.append(outcome_failed(_describe(exc)))
+                    out.append(outcome_failed(describe_error(exc)))
             return out
 
         return evaluate
@@ -168,7 +170,7 @@ def run_batch(spec: EvaluatorSpec, batch: Batch) -> list[dict[str, Any]]:
     try:
         evaluate = build_cached(spec)
     except Exception as exc:  # noqa: BLE001 - every sample is reported as failed
-        msg = f"building the evaluator failed: {_describe(exc)}"
+        msg = f"building the evaluator failed: {describe_error(exc)}"
         return [{"index": i, **outcome_failed(msg)} for i in batch.indices]
     try:
         outcomes = evaluate(list(batch.parameters))
@@ -182,6 +184,6 @@ def run_batch(spec: EvaluatorSpec, batch: Batch) -> list[dict[str, Any]]:
             try:
                 (one,) = evaluate([p])
             except Exception as exc:  # noqa: BLE001
-                one = outcome_failed(_describe(exc))
+                one = outcome_failed(describe_error(exc))
             outcomes.append(one)
     return [{"index": int(i), **o} for i, o in zip(batch.indices, outcomes, strict=True)]

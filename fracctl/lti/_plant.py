@@ -26,6 +26,7 @@ import numpy as np
 from .._support.validate import real
 from ..errors import ConfigError, FracctlError, ParseError
 from ..execution import outcome_failed, outcome_ok
+from ..execution.tasks import describe_error
 from ._fopid import FOPID, FORMS, check_form
 from ._loop import METRICS, UNITS, loop_gate, loop_metrics, loop_responses
 
@@ -102,8 +103,10 @@ class LTIEvaluator:
         def one(values: Mapping[str, Any]) -> dict[str, Any]:
             try:
                 return outcome_ok(base.with_parameters(values).metrics(SEARCH_RESOLUTION))
-            except (ArithmeticError, FracctlError) as exc:  # this candidate only
-                return outcome_failed(f"{type(exc).__name__}: {exc}")
+            except FracctlError as exc:  # this candidate only
+                return outcome_failed(str(exc))
+            except ArithmeticError as exc:
+                return outcome_failed(describe_error(exc))
 
         def evaluate(entries: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
             return [one(v) for v in entries]

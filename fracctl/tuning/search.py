@@ -32,6 +32,7 @@ import numpy as np
 
 from .._support import validate as v
 from ..errors import ConfigError, FracctlError, SimulationDiverged
+from ..execution.tasks import describe_error
 from .history import EvalRecord, History
 from .objective import TIER_FAILED, Objective, rejected_cost
 from .space import SearchSpace, candidate_key
@@ -297,7 +298,7 @@ class _Engine:
             return EvalRecord(**where, status=status, cost=TIER_FAILED, objective=None,
                               metrics=None, violations=None,
                               reason=str(res) if isinstance(res, FracctlError)
-                              else f"{type(res).__name__}: {res}")
+                              else describe_error(res))
         status, cost, viol = self.p.objective.score(res, self.scale)
         return EvalRecord(
             **where, status=status, cost=cost, objective=self.p.objective.value(res),

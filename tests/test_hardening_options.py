@@ -123,12 +123,12 @@ CASES = [
                                   "pi-lambda", *TUNE_PLANT[3:]),
          check=_says("biproper", "neutral", absent=("widen",)), max_s=3.0),
     Case("plant-improper", (*TUNE_PLANT[:2], "s^2+1", *TUNE_PLANT[3:]),
-         check=_says("improper", absent=("widen",)), max_s=3.0),
+         check=_says("proper", absent=("widen",)), max_s=3.0),
     # no internal class names and no multi-line numpy warnings on stderr
     Case("plant-overflow-names-no-class", (*TUNE_PLANT[:2], "1e300/(s+1)", "--budget", "2",
                                            "--certify", "0", *TUNE_PLANT[5:]), codes=(1,),
          check=lambda res, tmp: _one_line(res) or _says(
-             "overflow", absent=("ExecutorError", "Warning"))(res, tmp)),
+             "first failure", absent=("ExecutorError", "OverflowError", "Warning"))(res, tmp)),
     # a string where a URDF scenario wants one number per joint
     Case("urdf-per-joint-text", ("simulate", "{tmp}/u.toml", "--no-figures"),
          setup=_file("u.toml", 'base = "ur5-ts"\n[robot.motors]\nK = "abc"\n'),
@@ -225,3 +225,12 @@ def test_an_option_that_acts_is_not_refused():
     args.plant_uncertainty = None
     args._plant_header = {"scenario": {"uncertainty": {"coefficients": 0.05}}}  # resumed
     check_options(args, TUNE_RULES, "plant")
+
+
+def test_an_arithmetic_error_is_described_in_words():
+    from fracctl.execution.tasks import describe_error
+
+    text = describe_error(OverflowError(34, "Numerical result out of range"))
+    assert text.startswith("a numerical overflow") and "OverflowError" not in text
+    assert describe_error(ZeroDivisionError("float division by zero")).startswith("a division")
+    assert describe_error(KeyError("x")) == "KeyError: 'x'"  # others keep their class

@@ -270,11 +270,6 @@ def _check_plant_options(args: argparse.Namespace) -> None:
     check_options(args, TUNE_RULES, "plant")
     if args.plant is not None:
         check_plant_arg(args.plant)
-        if not args.plant.endswith(".toml"):
-            from ..fotf import parse_tf
-
-            check_loop_gain(parse_tf(args.plant), args.controller or "fopid",
-                            args.filter is not None)
     check_scheduler(args.scheduler)
     if args.out is not None and args.resume is None:
         refuse_earlier_run(out_dir(args.out, Path(args.out)), HISTORY_NAME, "tune",

@@ -416,7 +416,9 @@ class FOTransferFunction(_interop.ExactLTI):
         for p in (self.num, self.den):
             for i, (ci, ai) in enumerate(p.terms):
                 for cj, aj in p.terms[i + 1 :]:
-                    corners.append((abs(cj) / abs(ci)) ** (1.0 / (ai - aj)))
+                    with np.errstate(all="ignore"):  # 1e308 gains: inf, dropped below
+                        corners.append(float(np.exp((np.log(abs(cj)) - np.log(abs(ci)))
+                                                    / (ai - aj))))
         corners = [c for c in corners if math.isfinite(c) and c > 0]
         if not corners:
             return 0.1, 10.0
@@ -604,15 +606,18 @@ def _tail_span(G: FOTransferFunction) -> float:
 
     n0, n_pos = low(G.num)
     d0, d_pos = low(G.den)
-    terms = [(c / d0, a) for c, a in n_pos] + [(-n0 * c / d0**2, a) for c, a in d_pos]
-    if not terms:
-        return 0.0
-    nu = min(a for _, a in terms)
-    c = sum(ci for ci, a in terms if abs(a - nu) < 1e-12)
-    if abs(nu - round(nu)) < 1e-9 or c == 0.0:
-        return 0.0  # an integer power: no power-law tail (the poles decide)
-    scale = abs(c) / (HORIZON_TOLERANCE * abs(g0) * abs(math.gamma(1.0 - nu)))
-    return float(scale ** (1.0 / nu))
+    with np.errstate(all="ignore"):  # gains near 1e308: inf, never an OverflowError
+        terms = [(np.float64(c) / d0, a) for c, a in n_pos] + \
+            [(-np.float64(n0) * c / d0 / d0, a) for c, a in d_pos]
+        if not terms:
+            return 0.0
+        nu = min(a for _, a in terms)
+        c = sum(ci for ci, a in terms if abs(a - nu) < 1e-12)
+        if abs(nu - round(nu)) < 1e-9 or c == 0.0 or not np.isfinite(c):
+            return 0.0  # an integer power: no power-law tail (the poles decide)
+        scale = np.abs(c) / (HORIZON_TOLERANCE * abs(g0) * abs(math.gamma(1.0 - nu)))
+        span = float(np.exp(np.log(scale) / nu))
+    return span if math.isfinite(span) else 0.0
 
 
 def feedback(sys1: Any, sys2: Any = 1, sign: int = -1) -> Any:

@@ -94,7 +94,7 @@ def step_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | None 
         work as for python-control's own responses.
     """
     G = _as_system(sysdata)
-    t = _time_grid(timepts, timepts_num, default_horizon(G))
+    t = _time_grid(timepts, timepts_num, default_horizon(G) if timepts is None else 1.0)
     y = response_samples(G, "step", t, _check_order(order))
     return _response(G, t, y, np.ones_like(t), "Step response")
 
@@ -109,7 +109,7 @@ def impulse_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | No
     error at t > 0 is O(h^p t^(mu-1-p)).
     """
     G = _as_system(sysdata)
-    t = _time_grid(timepts, timepts_num, default_horizon(G))
+    t = _time_grid(timepts, timepts_num, default_horizon(G) if timepts is None else 1.0)
     if G.high_frequency_gain() != 0.0:
         warnings.warn(
             "the system has a direct feedthrough G(inf) != 0: the Dirac impulse at t = L is "

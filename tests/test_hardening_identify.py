@@ -53,11 +53,15 @@ def _says(*words: str):
     return check
 
 
-def _text(text: str):
+def _text_file(name: str, text: str):
     def setup(tmp):
-        (tmp / "d.csv").write_text(text)
+        (tmp / name).write_text(text)
 
     return setup
+
+
+def _text(text: str):
+    return _text_file("d.csv", text)
 
 
 def _huge(tmp):
@@ -133,6 +137,13 @@ CASES = [
          setup=_csv(), check=_says("--phase")),
     Case("no-columns-named", ("identify", "{tmp}/d.csv", "--out", "{tmp}/o"), setup=_csv(),
          check=_says("--time", "--input", "--output")),
+    Case("from-fit-needs-a-model-file", ("tune", "--plant", "1/(s+1)", "--plant-uncertainty",
+                                         "from-fit", "--out", "{tmp}/o"),
+         check=_says("from-fit", "model.toml")),
+    Case("from-fit-without-uncertainty", ("tune", "--plant", "{tmp}/m.toml",
+                                          "--plant-uncertainty", "from-fit", "--out", "{tmp}/o"),
+         setup=_text_file("m.toml", '[plant]\ntransfer_function = "1/(s+1)"\n'),
+         check=_says("[uncertainty]")),
     Case("fit-does-not-converge", _run("--model", "fo1", "--max-evaluations", "2"),
          setup=_csv(), codes=(1,), check=_not_converged),
 ]

@@ -260,3 +260,21 @@ def test_json_flag_prints_identification_json(tmp_path, capsys):
     written.pop("files")
     assert printed == written
     assert printed["validation"]["samples"] == t.size - int(0.6 * t.size)
+
+
+def test_figures_follow_the_house_rule():
+    import matplotlib.pyplot as plt
+
+    from fracctl.figures import figure_problems
+
+    t, u, y = _record("fo1", "prbs")
+    res = fracctl.identify(t, u, _noisy(y, 0.01), "fo1", split=0.7, input_baseline=0.0,
+                           output_baseline=0.0)
+    w = np.geomspace(0.01, 10.0, 40)
+    frd = identify_frequency(w, template("fo1").build([2.0, 3.0, 0.7, 0.5])(1j * w), "fo1")
+    for r in (res, frd):
+        for kind in ("fit", "residuals", "bode"):
+            fig = r.plot(kind)
+            fig.canvas.draw()
+            assert figure_problems(fig) == [], (r.domain, kind)
+            plt.close(fig)

@@ -41,7 +41,7 @@ def plot_fit(r: Any) -> Any:
         ax[0, 0].plot(s["t_validation"], s["y_validation"] + y0, lw=1.2, ls="--",
                       label=f"held out: fit {r.validation['fit_percent']:.1f} %")
     ax[0, 0].set_ylabel("output y [units of y]")
-    ax[0, 0].set_title(f"measured output and the model's response: {r.model}", fontsize=8)
+    ax[0, 0].set_title(f"measured output and the model's response\n{r.model}", fontsize=8)
     ax[0, 0].legend(fontsize=8)
     u0 = r.info.get("input_baseline", 0.0)
     ax[1, 0].step(np.r_[s["t"][0], s["t"]], np.r_[u0, s["u"] + u0], where="post", lw=1.0)
@@ -72,19 +72,21 @@ def plot_residuals(r: Any) -> Any:
         ax[0, 0].semilogx(x, s["res_mag"], ".", ms=3, label="log magnitude [-]")
         ax[0, 0].semilogx(x, s["res_phase"], ".", ms=3, label="phase [rad]")
         ax[0, 0].set_xlabel("frequency omega [rad/s]")
+        ax[0, 0].set_ylabel("residual [-] / [rad]")
         ax[0, 0].legend(fontsize=8)
     else:
         e = s["y_model"] - s["y"]
         ax[0, 0].plot(s["t"], e, lw=0.8)
         ax[0, 0].set_xlabel("time [s]")
-    ax[0, 0].set_ylabel("residual [units of y]")
+        ax[0, 0].set_ylabel("residual [units of y]")
     ax[0, 0].set_title(f"residuals of the {r.template} fit (RMSE {r.rmse:.3g})", fontsize=9)
     lags = int(min(100, e.size // 4))
     acf = _autocorrelation(e, lags)
     ax[1, 0].bar(np.arange(lags + 1), acf, width=0.8)
     band = 2.58 / np.sqrt(e.size)
     ax[1, 0].axhspan(-band, band, color="C1", alpha=0.25, label="99 % band of white noise")
-    ax[1, 0].set_xlabel("lag [samples]")
+    ax[1, 0].set_xlabel("lag [samples]" if r.domain == "time" else
+                        "lag [points of the stacked magnitude and phase residual]")
     ax[1, 0].set_ylabel("autocorrelation [-]")
     ax[1, 0].set_title("autocorrelation of the residuals (white noise stays in the band)",
                        fontsize=9)
@@ -143,7 +145,7 @@ def plot_bode(r: Any) -> Any:
     ax[0, 0].set_ylabel("magnitude [dB]")
     ax[1, 0].set_ylabel("phase [deg]")
     ax[1, 0].set_xlabel("frequency omega [rad/s]")
-    ax[0, 0].set_title(f"Bode diagram of the identified model: {r.model}", fontsize=8)
+    ax[0, 0].set_title(f"Bode diagram of the identified model\n{r.model}", fontsize=8)
     ax[1, 0].set_title("phase", fontsize=9)
     ax[0, 0].legend(fontsize=8)
     for a in ax[:, 0]:

@@ -278,3 +278,16 @@ def test_figures_follow_the_house_rule():
             fig.canvas.draw()
             assert figure_problems(fig) == [], (r.domain, kind)
             plt.close(fig)
+
+
+def test_a_fit_stopped_by_its_budget_warns_and_keeps_its_best_point():
+    from fracctl.identify import ConvergenceWarning
+
+    t, u, y = _record("fo1", "step")
+    with pytest.warns(ConvergenceWarning, match="did not converge"):
+        r = fracctl.identify(t, u, _noisy(y, 0.01), "fo1", input_baseline=0.0,
+                             output_baseline=0.0, max_evaluations=2)
+    assert r.converged is False
+    # the best point is kept: a usable model (RMSE well below the output's range)
+    assert r.rmse < 0.2 * np.ptp(y)
+    assert r.to_dict()["converged"] is False

@@ -75,6 +75,7 @@ def _option_calls():
     from fracctl.fotf import s
     from fracctl.lti._plant import LTIPlant
     from fracctl.problem._plant import as_plant
+    from fracctl.tuning.pareto import pareto
 
     sc = load_scenario("paper-sim1")
     G = 1 / (s**0.5 + 1)
@@ -91,6 +92,8 @@ def _option_calls():
         "FOTransferFunction.stability": lambda **kw: G.stability(**kw),
         "FOTransferFunction.poles": lambda **kw: G.poles(**kw),
         "FOTransferFunction.zeros": lambda **kw: ((s + 2) * G).zeros(**kw),
+        # called only with the bogus keyword: tune() refuses it before any work
+        "pareto": lambda **kw: pareto(sc, [10.0], budget=2, certify=0, **kw),
     }
 
 

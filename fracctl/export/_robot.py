@@ -29,6 +29,7 @@ from ..fjedr import _controllers as ctl  # outer_joint / outer_task: the laws (2
 from ..fjedr import _model as robots
 from ..fjedr import _trajectories as trajectories
 from ..fjedr import rk4
+from ..problem import _metrics as _m
 from ..problem import summarize
 from ._memory import gl_operator, operator_error
 from ._spec import ControllerSpec, Signal
@@ -40,8 +41,8 @@ SAMPLES_PER_PERIOD = 10
 #: test-vector rows kept for a robot (the first ones from init)
 VECTOR_ROWS = 2000
 #: the metrics (fracctl.problem.METRICS keys) compared with the design's
-_LOOP_METRICS = ("itae", "ts_error_max_ss_m", "js_error_max_ss_rad", "u_peak_V", "u_peak_ss_V",
-                 "chatter")
+_LOOP_METRICS = (_m.ITAE, _m.TS_ERROR_MAX_SS_M, _m.JS_ERROR_MAX_SS_RAD, _m.U_PEAK_V,
+                 _m.U_PEAK_SS_V, _m.CHATTER)
 
 
 def mode_rad_s(sc: Any) -> float:

@@ -55,7 +55,7 @@ class FJEDREvaluator:
     binary_name: str | None = None
     threads: int = 1
     key: str = ""
-    #: the batch's SIMD lane kernels (fracctl.simulation.lanes), shipped like ``binary``
+    # the batch's SIMD lane kernels (simulation._lanes), shipped like binary
     lanes_binary: bytes | None = None
     lanes_binary_name: str | None = None
 

@@ -183,7 +183,10 @@ def append_jsonl(path: str | os.PathLike, record: Any) -> None:
     target = Path(path)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        with open(target, "a+b") as fh:
+        # never through a symbolic link: a log stays inside its run's directory
+        fd = os.open(target, os.O_RDWR | os.O_APPEND | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0),
+                     0o666)
+        with os.fdopen(fd, "a+b") as fh:
             if fh.tell() > 0:
                 fh.seek(-1, os.SEEK_END)
                 if fh.read(1) != b"\n":
@@ -195,24 +198,38 @@ def append_jsonl(path: str | os.PathLike, record: Any) -> None:
         raise write_error(target, exc) from None
 
 
+def _open_input(path: str | os.PathLike):
+    """A binary file object of ``path`` opened without waiting for a writer (a named pipe with
+    no writer would block ``open`` forever; opened non-blocking, then read blocking, it reads
+    as empty).  Raises OSError, or ValueError for an embedded NUL."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        return os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+
+
 def read_text(path: str | os.PathLike, what: str = "file",
               limit: int = MAX_INPUT_BYTES) -> str:
     """The UTF-8 text of ``path``, read without ever holding more than ``limit`` bytes.
 
     Works on pipes and devices (``/dev/stdin``); a device that never ends is refused at the
-    limit.
+    limit, and a named pipe without a writer reads as empty instead of waiting for one.
 
     Raises
     ------
     ResourceLimitError
         More than ``limit`` bytes.
     ConfigError
-        Unreadable (missing, a directory, no permission) or not UTF-8 text.
+        Unreadable (missing, a directory, no permission, a NUL in the path) or not UTF-8 text.
     """
     from ..errors import ConfigError, ResourceLimitError
 
     try:
-        with open(path, "rb") as fh:
+        with _open_input(path) as fh:
             data = fh.read(limit + 1)
     except ValueError as exc:  # an embedded NUL character
         raise ConfigError(f"cannot read {what} {os.fspath(path)!r:.120}: {exc}") from None
@@ -242,24 +259,58 @@ def read_jsonl(
     A malformed line anywhere but at the end raises ``ValueError`` naming the line.
     ``numbered=True`` returns ``(line number, record)`` pairs (blank lines are skipped).
     """
+    from .limits import MAX_JSONL_BYTES
+
     target = Path(path)
     if not target.exists():
         return []
+    out: list[Any] = []
     try:
-        lines = target.read_bytes().decode("utf-8").splitlines()
-    except UnicodeDecodeError as exc:
-        raise ValueError(f"{target}: byte {exc.start} is not UTF-8 text") from None
-    out = []
-    for i, line in enumerate(lines):
+        with _open_input(target) as fh:
+            lines = list(_raw_lines(fh, target, MAX_JSONL_BYTES))
+    except OSError as exc:
+        raise ValueError(f"{target}: cannot read: {exc.strerror or exc}") from None
+    for i, raw in enumerate(lines):
+        try:
+            line = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{target}: line {i + 1}, byte {exc.start} is not UTF-8 "
+                             "text") from None
         if not line.strip():
             continue
         try:
             value = json.loads(line)
+        except RecursionError:
+            raise ValueError(f"{target}: line {i + 1} nests too deeply") from None
         except json.JSONDecodeError as exc:
             if i == len(lines) - 1:
                 if on_torn is not None:
                     on_torn(i + 1)
                 break
             raise ValueError(f"{target}: line {i + 1} is not valid JSON ({exc.msg})") from exc
+        lines[i] = b""  # keep one copy of the file: its records
         out.append((i + 1, value) if numbered else value)
     return out
+
+
+#: longest line of a JSON-lines file read back (a record is about 1 kB)
+MAX_LINE_BYTES = 16 * 2**20
+
+
+def _raw_lines(fh: Any, target: Path, limit: int) -> Iterator[bytes]:
+    """The lines of ``fh`` (bytes, without their newline), at most ``limit`` bytes in all
+    and :data:`MAX_LINE_BYTES` per line (a file with no newline, e.g. /dev/zero, is refused at
+    that length); ValueError beyond either."""
+    total = 0
+    while True:
+        raw = fh.readline(MAX_LINE_BYTES + 1)
+        if not raw:
+            return
+        total += len(raw)
+        if total > limit:
+            raise ValueError(f"{target} is larger than the limit of {limit} bytes "
+                             f"({limit / 2**30:g} GiB, fracctl.limits.MAX_JSONL_BYTES)")
+        if len(raw) > MAX_LINE_BYTES:
+            raise ValueError(f"{target} has a line longer than {MAX_LINE_BYTES} bytes "
+                             "(fracctl.io.MAX_LINE_BYTES): not a JSON-lines log")
+        yield raw.rstrip(b"\r\n")

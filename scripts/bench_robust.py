@@ -15,6 +15,8 @@ speed work), alternately, so both see the same load:
 * the serial executor (one process, one simulation at a time) as the single-core reference;
 * where the time goes: each stage of the study (``robust.json`` timings: sampling, evaluator
   build, executor start, simulation, statistics, report) and the CPU time per plant;
+* the design check of 64 plants of the box: ``check_joint`` plant by plant against the
+  vectorised ``check_joints`` (CPU time, verdicts identical), target >= 10x;
 * ``fracctl robust paper-sim2 --samples 1000`` from the command line, wall time with a warm
   compile cache (figures and files included), target < 8 s.
 
@@ -102,6 +104,8 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", default=DEFAULT_REV, help="baseline commit (default %(default)s)")
     ap.add_argument("--cli-samples", type=int, default=1000,
                     help="samples of the timed `fracctl robust paper-sim2` (0: skip)")
+    ap.add_argument("--check-plants", type=int, default=64,
+                    help="plants of the design-check comparison (0: skip)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
     say = (lambda *a: None) if args.json else (lambda *a: print(*a, flush=True))
@@ -135,6 +139,8 @@ def main(argv=None) -> int:
         say(f"  {ex + ' start-up [s]':28s}{b['startup_s']:10.2f}{n['startup_s']:10.2f}"
             f"{b['startup_s'] / n['startup_s']:7.1f}x  < {STARTUP_TARGET:g} s {ok}")
     _stages(runs, res, say)
+    if args.check_plants:
+        _design_check(args.check_plants, res, say)
     if args.cli_samples:
         _cli(trees, args.cli_samples, res, say)
     same = {key: len({d for ex in ("serial", "local", "dask") for d in res[key][ex]["digests"]})
@@ -165,6 +171,55 @@ def _stages(runs: dict, res: dict, say) -> None:
     per = [1e3 * best[key]["timings"]["run_s"] * res["workers"] / best[key]["samples"]
            for key in ("baseline", "now")]
     say(f"  {'per plant [CPU ms]':28s}{per[0]:10.2f}{per[1]:10.2f}{per[0] / per[1]:7.2f}x")
+
+
+CHECK_TARGET = 10.0
+
+
+def _design_check(n: int, res: dict, say) -> None:
+    """The design check of ``n`` plants of paper-sim2's box (both joints each): ``check_joint``
+    plant by plant (the code of ``fracctl check``, unchanged since the baseline) against
+    ``check_joints`` on the whole batch, this checkout, verdicts compared."""
+    import time
+
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT))
+    from fracctl.fjedr import design, with_values
+    from fracctl.fjedr._scenario import load_scenario
+    from fracctl.problem import Uncertainty
+    from fracctl.robustness.sampling import sample_parameters
+
+    sc = load_scenario("paper-sim2")
+    names = ("links.mass", "links.inertia", "links.length", "motors.K", "motors.J_m",
+             "motors.B_m", "motors.k_m", "motors.L", "motors.R", "motors.k_b")
+    unc = Uncertainty.uniform(10.0, names)
+    nominal = {k: np.array(getattr(getattr(sc.robot, k.split(".")[0]), k.split(".")[1]))
+               for k in names}
+    joints = []
+    for i in range(n):
+        models, _ = design.joint_models(with_values(sc, sample_parameters(unc, nominal, 3, i)))
+        joints += list(models)
+    h = sc.sim.h
+    design.check_joints(joints[:4], h=h)  # imports and first calls outside the timing
+    design.check_joint(*joints[0], h=h, margins=False)
+    t0 = time.process_time()
+    ref = [design.check_joint(p, i, o, h=h, margins=False).passed for p, i, o in joints]
+    scalar = time.process_time() - t0
+    t0 = time.process_time()
+    got = design.check_joints(joints, h=h)
+    batch = time.process_time() - t0
+    same = [g["passed"] for g in got] == ref
+    routes = sum(g["route"] == "batch" for g in got)
+    ratio = scalar / batch
+    res["design_check"] = {"plants": n, "joints": len(joints), "scalar_cpu_s": scalar,
+                           "batch_cpu_s": batch, "ratio": ratio, "identical": same,
+                           "batch_route": routes, "passed": sum(ref)}
+    met = "met" if ratio >= CHECK_TARGET and same else "NOT met"
+    say(f"  design check of {n} plants ({len(joints)} joints, CPU): check_joint "
+        f"{1e3 * scalar / n:.1f} ms a plant, check_joints {1e3 * batch / n:.2f} ms a plant, "
+        f"{ratio:.1f}x (>= {CHECK_TARGET:g}x {met}); verdicts identical {same}, {routes} of "
+        f"{len(joints)} joints on the batch route, {sum(ref)} pass")
 
 
 def _cli(trees: dict, n: int, res: dict, say) -> None:

@@ -228,8 +228,9 @@ def _winding(coef: np.ndarray, orders: np.ndarray, s: np.ndarray) -> np.ndarray:
     lo = max(float(mag.min()) if mag.size else 1.0, 1e-12) * 1e-4
     hi = max(float(mag.max()) if mag.size else 1.0, 1e-12) * 1e4
     w = np.geomspace(lo, hi, _GRID)
-    rot = np.exp(0.5j * math.pi * orders)  # j^a on the principal branch
-    terms = coef[:, :, None] * (rot[None, :, None] * w[None, None, :] ** orders[None, :, None])
-    phase = np.unwrap(np.angle(terms.sum(axis=1)), axis=1)
+    # (j w)^a on the principal branch for every order and frequency: P(j w) of all rows is
+    # one matrix product
+    basis = np.exp(0.5j * math.pi * orders)[:, None] * w[None, :] ** orders[:, None]
+    phase = np.unwrap(np.angle(coef.astype(complex) @ basis), axis=1)
     turn = (phase[:, -1] - phase[:, 0]) / math.pi
     return np.rint(orders.max() / 2 - turn).astype(int)

@@ -144,6 +144,8 @@ CASES = [
                                           "--plant-uncertainty", "from-fit", "--out", "{tmp}/o"),
          setup=_text_file("m.toml", '[plant]\ntransfer_function = "1/(s+1)"\n'),
          check=_says("[uncertainty]")),
+    Case("max-evaluations-zero", _run("--model", "fo1", "--max-evaluations", "0"),
+         setup=_csv(), check=_says("max_evaluations", "positive integer")),
     Case("fit-does-not-converge", _run("--model", "fo1", "--max-evaluations", "2"),
          setup=_csv(), codes=(1,), check=_not_converged),
 ]

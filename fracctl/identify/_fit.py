@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from .._support.validate import integer
 from ..errors import FracctlError
 
 __all__ = ["Fit", "fit_template", "DEFAULT_MAX_EVALUATIONS"]
@@ -137,7 +138,8 @@ def fit_template(template: Any, sim: Any, y: np.ndarray, features: dict[str, flo
     fun = residual_function(template, sim, y, k)
     points = [np.clip(x0, lo, hi)] if x0 is not None else \
         starts(template, sim, y, features, lo, hi, base=base)
-    budget = DEFAULT_MAX_EVALUATIONS if max_evaluations is None else int(max_evaluations)
+    budget = DEFAULT_MAX_EVALUATIONS if max_evaluations is None else \
+        integer("max_evaluations", max_evaluations, 1)
     keep = np.arange(lo.size) != (k if k is not None else -1)
     best, nfev = None, 0
     for p in points:

@@ -99,6 +99,16 @@ def _starts(text: str | None) -> dict[str, float] | None:
     return out
 
 
+def _refuse_time_options(args: argparse.Namespace) -> None:
+    """A frequency response takes none of the time-domain options: name those given."""
+    given = [f"--{k.replace('_', '-')}" for k in ("time", "input", "output", "split",
+                                                   "input_baseline", "output_baseline")
+             if getattr(args, k) is not None] + (["--bootstrap"] if args.bootstrap else [])
+    if given:
+        raise ConfigError(f"{', '.join(given)} apply to a time-domain record, not to a "
+                          "frequency response (--frequency); leave them out")
+
+
 def _identify(args: argparse.Namespace) -> Any:
     from ..identify import identify
     from ..identify._data import columns
@@ -107,6 +117,7 @@ def _identify(args: argparse.Namespace) -> Any:
     opts = {"model": args.model, "free": args.free, "start": _starts(args.start),
             "criterion": args.criterion, "max_evaluations": args.max_evaluations}
     if args.frequency is not None:
+        _refuse_time_options(args)
         omega, response = frequency_from_file(args.data, args.frequency, args.magnitude,
                                               args.phase, args.real, args.imag,
                                               dropna=args.dropna)

@@ -291,3 +291,17 @@ def test_a_fit_stopped_by_its_budget_warns_and_keeps_its_best_point():
     # the best point is kept: a usable model (RMSE well below the output's range)
     assert r.rmse < 0.2 * np.ptp(y)
     assert r.to_dict()["converged"] is False
+
+
+def test_covariance_does_not_depend_on_the_parameters_units():
+    """A determined parameter in small units (a Jacobian column 1e-10 of the others) keeps a
+    finite standard error: the linear regression's closed form s^2 (X'X)^-1, rescaled."""
+    from fracctl.identify._uncertainty import covariance
+
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((200, 3))
+    r = 0.1 * rng.standard_normal(200)
+    c = np.array([1.0, 1e-10, 1.0])  # the same regression, parameter 2 in other units
+    ref = float(r @ r) / 197 * np.linalg.inv(X.T @ X)
+    got = covariance(r, X * c)
+    assert np.allclose(got, ref / np.outer(c, c), rtol=1e-8)

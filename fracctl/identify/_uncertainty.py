@@ -3,10 +3,11 @@ the parametric bootstrap, and the box of plants that ``tune --plant-uncertainty`
 
 With residuals ``r`` (N samples, p parameters) and the Jacobian ``J`` at the optimum, the
 noise variance is ``s^2 = r'r / (N - p)`` and the covariance of the estimate
-``s^2 (J'J)^-1`` (from the SVD of J; a direction the data do not determine has an infinite
-standard error). The 95 % interval is ``x +- t_{0.975, N-p} se`` (Student's t), clipped to the
-bounds. AIC = N ln(r'r / N) + 2p, BIC = N ln(r'r / N) + p ln N (smaller is better). The fit
-percentage is MATLAB ``compare``'s NRMSE fit, ``100 (1 - ||y - y_model|| / ||y - mean(y)||)``.
+``s^2 (J'J)^-1`` (from the SVD of J with unit-norm columns; a direction the data do not
+determine has an infinite standard error). The 95 % interval is ``x +- t_{0.975, N-p} se``
+(Student's t), clipped to the bounds. AIC = N ln(r'r / N) + 2p, BIC = N ln(r'r / N) + p ln N
+(smaller is better). The fit percentage is MATLAB ``compare``'s NRMSE fit,
+``100 (1 - ||y - y_model|| / ||y - mean(y)||)``.
 """
 
 from __future__ import annotations
@@ -21,11 +22,16 @@ __all__ = ["covariance", "intervals", "criteria", "fit_percent", "rmse", "box",
 
 
 def covariance(residual: np.ndarray, jac: np.ndarray) -> np.ndarray:
-    """``s^2 (J'J)^-1`` (module docstring); inf on the diagonal where J is rank deficient."""
+    """``s^2 (J'J)^-1`` (module docstring); inf on the diagonal where J is rank deficient.
+
+    The columns of J are scaled to unit norm before the SVD (and the covariance scaled back),
+    so the rank decision does not depend on the parameters' units."""
     n, p = jac.shape
     dof = max(n - p, 1)
     s2 = float(residual @ residual) / dof
-    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    norms = np.linalg.norm(jac, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    _, sv, vt = np.linalg.svd(jac / scale, full_matrices=False)
     tol = sv.max(initial=0.0) * max(n, p) * np.finfo(float).eps * 1e3
     good = sv > tol
     v = vt[good].T
@@ -35,7 +41,7 @@ def covariance(residual: np.ndarray, jac: np.ndarray) -> np.ndarray:
         cov[weak, :] = np.nan
         cov[:, weak] = np.nan
         cov[weak, weak] = np.inf
-    return cov
+    return cov / np.outer(scale, scale)
 
 
 def intervals(x: np.ndarray, cov: np.ndarray, n: int, lower: Any, upper: Any,

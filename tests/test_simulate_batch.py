@@ -164,3 +164,23 @@ def test_translator_rejects_unknown_statements():
     assert vector_step_source(src % "w[3]", "f") is None
     flops = count_flops(src % "(a0*a0)")
     assert flops == {"arith": 1, "select": 0}
+
+
+def test_an_explicit_kernel_runs_only_where_the_cpu_has_it():
+    """Asking for a kernel by number (``isa``) on a CPU without its instruction set returns
+    code 3 (RuntimeError), never runs AVX-512 code on an AVX2 machine (SIGILL): every case of
+    the entry point, explicit or automatic, is guarded by its CPU test."""
+    import re
+
+    src = ("static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
+           "casadi_real* w, int mem) {\n  casadi_real a0;\n  a0=arg[0][0];\n"
+           "  res[0][0]=a0;\n  return 0;\n}")
+    from fracctl.fjedr.simulation._lanes import lane_source, lane_variants
+
+    entry = lane_source(src, "x86_64").split("fracctl_loop_lanes(", 1)[1]
+    cases = re.findall(r"  if \((.*?)\) \{ if \(width\)", entry)
+    assert len(cases) == len(lane_variants("x86_64")) == 3
+    for k, ((_, target, _), cond) in enumerate(zip(lane_variants("x86_64"), cases,
+                                                   strict=True)):
+        test = f'__builtin_cpu_supports("{target}")' if target else "1"
+        assert cond == f"(isa == 0 || isa == {k + 1}) && {test}", cond

@@ -422,7 +422,8 @@ def lane_source(step_source: str, machine: str) -> str | None:
     cases = []
     for k, (sfx, tgt, w) in enumerate(variants):
         test = f'__builtin_cpu_supports("{tgt}")' if tgt else "1"
-        cases.append(f"  if ((isa == 0 && {test}) || isa == {k + 1}) {{ if (width) *width = {w};"
+        # an explicit isa runs only where the CPU has it (else code 3, never SIGILL)
+        cases.append(f"  if ((isa == 0 || isa == {k + 1}) && {test}) {{ if (width) *width = {w};"
                      f" return B < 0 ? 0 : fv{sfx}_lanes_{sfx}(B, X0, P, n_steps, stop_div, XS,"
                      f" ACC); }}")
     init = "  __builtin_cpu_init();\n" if any(t for _, t, _ in variants) else ""  # x86 only

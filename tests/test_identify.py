@@ -305,3 +305,12 @@ def test_covariance_does_not_depend_on_the_parameters_units():
     ref = float(r @ r) / 197 * np.linalg.inv(X.T @ X)
     got = covariance(r, X * c)
     assert np.allclose(got, ref / np.outer(c, c), rtol=1e-8)
+
+
+def test_an_empty_frequency_response_is_a_clear_error():
+    """No frequency points (e.g. every row dropped by --dropna) is a ConfigError naming the
+    count, not an IndexError from inside the start values."""
+    from fracctl.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="0 frequency points"):
+        identify_frequency(np.array([]), np.array([], dtype=complex), "fo1")

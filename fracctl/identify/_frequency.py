@@ -74,6 +74,9 @@ def _check(omega: Any, response: Any) -> tuple[np.ndarray, np.ndarray]:
     if w.ndim != 1 or g.shape != w.shape:
         raise DimensionError(f"omega and the response must be 1-D of one length; got shapes "
                              f"{w.shape} and {g.shape}")
+    if w.size < 3:
+        raise ConfigError(f"{w.size} frequency points: a frequency response needs at least 3 "
+                          "(and 5 per parameter: each gives a magnitude and a phase)")
     bad = ~(np.isfinite(w) & np.isfinite(g))
     if bad.any():
         raise ConfigError(f"{int(bad.sum())} non-finite frequency point(s) (rows "

@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a check
 
 import fracctl  # noqa: E402
 from fracctl.lti._plant import LTIPlant  # noqa: E402
-from fracctl.tuning.objective import Constraint, Objective  # noqa: E402
+from fracctl.problem._objective import Constraint, Objective  # noqa: E402
 
 #: name, plant, horizon [s], gain bounds (log), budget
 PLANTS = [

@@ -1,10 +1,12 @@
 """Structure figures of the fracctl package: modules, sizes, long functions, import cycles.
 
-Usage: ``python scripts/import_graph.py [--json] [PACKAGE_DIR]``.  Reads the sources with
-:mod:`ast` (nothing is imported) and prints the number of modules, the largest module, the
-longest function bodies and the import cycles between modules, counting imports at module
-level and inside functions separately (a function-level import hides a cycle from Python but
-not from the reader).
+Usage: ``python scripts/import_graph.py [--json] [--check] [PACKAGE_DIR]``.  Reads the
+sources with :mod:`ast` (nothing is imported) and prints the number of modules, the largest
+module, the longest function bodies and the import cycles between modules, counting imports
+at module level and inside functions separately (a function-level import hides a cycle from
+Python but not from the reader). Every import counts, a package's imports of its own
+submodules included. ``--check`` exits 1 when there is a cycle, a module over 800 lines or a
+function body over 80 lines (what CI runs).
 """
 
 from __future__ import annotations
@@ -24,16 +26,27 @@ def module_name(root: Path, path: Path) -> str:
 
 
 def resolve(mod: str, is_pkg: bool, node: ast.ImportFrom) -> list[str]:
-    """Absolute module names an ``ImportFrom`` node refers to."""
+    """Absolute names an ``ImportFrom`` node refers to: ``pkg.name`` for each name (a
+    submodule, or else an attribute of ``pkg``: :func:`dependency` decides which)."""
     if node.level:
         base = mod.split(".") if is_pkg else mod.split(".")[:-1]
         base = base[: len(base) - (node.level - 1)]
         prefix = ".".join(base + ([node.module] if node.module else []))
     else:
         prefix = node.module or ""
-    out = [prefix]
-    out += [f"{prefix}.{a.name}" for a in node.names]
-    return out
+    return [f"{prefix}.{a.name}" for a in node.names]
+
+
+def dependency(name: str, known: set[str]) -> str | None:
+    """The module an imported name depends on: the module itself when ``name`` is one, else
+    the module that holds the attribute (``pkg`` of ``pkg.attr``); None outside the package.
+    ``from pkg import sub`` thus depends on ``pkg.sub`` alone (``pkg`` is initialised before
+    any of its submodules anyway), ``from pkg import attr`` on ``pkg``."""
+    while name:
+        if name in known:
+            return name
+        name = name.rpartition(".")[0]
+    return None
 
 
 def body_lines(fn: ast.AST) -> int:
@@ -80,16 +93,14 @@ def scan(root: Path) -> dict:
     known = set(modules)
     for info in modules.values():
         for kind in ("top", "late"):
-            info[kind] = {t for t in info[kind] if t in known}
+            info[kind] = {m for m in (dependency(t, known) for t in info[kind]) if m is not None}
     return modules
 
 
 def cycles(modules: dict, kinds: tuple[str, ...]) -> list[list[str]]:
-    """Strongly connected components (size > 1) of the import graph (Tarjan)."""
+    """Strongly connected components (size > 1) of the import graph (Tarjan), every import
+    counted: a package importing its own submodules (re-exports) too."""
     graph = {m: set().union(*(modules[m][k] for k in kinds)) - {m} for m in modules}
-    # a package importing its own submodules (re-exports) is not a cycle of design
-    for m in graph:
-        graph[m] = {t for t in graph[m] if not t.startswith(m + ".")}
     index: dict[str, int] = {}
     low: dict[str, int] = {}
     stack: list[str] = []
@@ -131,6 +142,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("package", nargs="?", default=str(Path(__file__).parent.parent / "fracctl"))
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--top", type=int, default=5)
+    ap.add_argument("--check", action="store_true",
+                    help="exit 1 on a cycle, a module over 800 lines or a body over 80 lines")
     args = ap.parse_args(argv)
     mods = scan(Path(args.package))
     funcs = sorted((f for m in mods.values() for f in m["funcs"]), reverse=True)
@@ -144,9 +157,11 @@ def main(argv: list[str] | None = None) -> int:
         "cycles_module_level": cycles(mods, ("top",)),
         "cycles_with_function_level": cycles(mods, ("top", "late")),
     }
+    failed = bool(data["modules_over_800"] or data["functions_over_80"]
+                  or data["cycles_with_function_level"])
     if args.json:
         print(json.dumps(data, indent=2))
-        return 0
+        return 1 if args.check and failed else 0
     print(f"modules: {data['modules']}")
     print(f"largest module: {largest[0]} ({largest[1]['lines']} lines); over 800: "
           f"{data['modules_over_800'] or 'none'}")
@@ -160,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{len(data['cycles_with_function_level'])}")
     for c in data["cycles_with_function_level"]:
         print("  " + " <-> ".join(c))
-    return 0
+    return 1 if args.check and failed else 0
 
 
 if __name__ == "__main__":

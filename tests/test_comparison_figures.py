@@ -114,7 +114,7 @@ def test_history_figure_refuses_an_empty_history():
 
 
 def test_figures_of_a_tuning_run_pass_the_house_rule(tmp_path, monkeypatch):
-    from fracctl.problem._plant import as_plant
+    from fracctl.problem._registry import as_plant
 
     checked = {}
     save = plotting.save_figure

@@ -114,7 +114,7 @@ _ORPHAN = """
 import os, signal, sys, time
 sys.path.insert(0, sys.argv[2])
 from _synthetic import make_result
-from fracctl.figure_worker import FigureWorker
+from fracctl.figures import FigureWorker
 run = make_result(name="paper-sim2", space="task", n=2001)
 w = FigureWorker.start()
 os.makedirs(sys.argv[1])

@@ -73,8 +73,9 @@ def _option_calls():
     from fracctl.fjedr._gates import StabilityTests, stability_margins
     from fracctl.fjedr._scenario import load_scenario
     from fracctl.fotf import s
+    from fracctl.lti._kind import KIND as LTI_KIND
     from fracctl.lti._plant import LTIPlant
-    from fracctl.problem._plant import as_plant
+    from fracctl.problem._registry import as_plant, load_plant
 
     sc = load_scenario("paper-sim1")
     G = 1 / (s**0.5 + 1)
@@ -88,6 +89,9 @@ def _option_calls():
         "stability_margins": lambda **kw: stability_margins(sc, **kw),
         "FJEDRPlant.gates": lambda **kw: as_plant(sc).gates(**kw),
         "LTIPlant.gates": lambda **kw: LTIPlant("1/(s^1.5+1)").gates(**kw),
+        "as_plant": lambda **kw: as_plant("paper-sim1", **kw),
+        "load_plant": lambda **kw: load_plant("1/(s+1)", **kw),
+        "LTIKind.load": lambda **kw: LTI_KIND.load("1/(s+1)", **kw),
         "FOTransferFunction.stability": lambda **kw: G.stability(**kw),
         "FOTransferFunction.poles": lambda **kw: G.poles(**kw),
         "FOTransferFunction.zeros": lambda **kw: ((s + 2) * G).zeros(**kw),

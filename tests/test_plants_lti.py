@@ -22,8 +22,8 @@ from fracctl.fotf.parse import parse_tf
 from fracctl.lti._fopid import FOPID
 from fracctl.lti._loop import loop_gate, loop_metrics
 from fracctl.lti._plant import LTIPlant, load_lti
+from fracctl.problem._objective import Constraint, Objective
 from fracctl.problem._plant import Plant
-from fracctl.tuning.objective import Constraint, Objective
 
 G2 = "1/(0.8s^2.2+0.5s^0.9+1)"
 

@@ -14,6 +14,7 @@ from _synthetic import A_V, CENTRE, RADIUS, TAU_V, V0, make_result, with_scenari
 from scipy.optimize import brentq
 
 from fracctl.errors import ConfigError
+from fracctl.figures import _save as figure_saving
 from fracctl.fjedr import _plotting as plotting
 from fracctl.fjedr import _report as report
 
@@ -153,8 +154,8 @@ def test_write_run_failure_leaves_out_dir_untouched(tmp_path, monkeypatch):
             raise OSError("disk full")
         return real(fig, path, **kw)
 
-    real = plotting.save_figure
-    monkeypatch.setattr(plotting, "save_figure", failing)
+    real = figure_saving.save_figure
+    monkeypatch.setattr(figure_saving, "save_figure", failing)
     with pytest.raises(OSError, match="disk full"):
         report.write_run(result, tmp_path / "new", dpi=30)
     assert list(tmp_path.iterdir()) == []  # neither the directory nor a staging area

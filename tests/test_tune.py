@@ -189,7 +189,7 @@ def test_s_plane_floor_catches_what_the_w_rule_lets_through():
 def test_python_resume_restores_the_settings_and_evaluates_nothing_again(tmp_path):
     # a run with non-default settings everywhere, in which no candidate is feasible (the
     # stand-in's voltage 20 V breaks u_peak_ss_V <= 1), so it ends before the final runs
-    from fracctl.tuning.objective import Constraint, Objective
+    from fracctl.problem._objective import Constraint, Objective
 
     sc = fracctl.load_scenario("paper-sim2").with_overrides({"sim.duration": 2.0, "sim.t_ss": 1.0})
     objective = Objective("itae", (Constraint("u_peak_ss_V", "<=", 1.0),

@@ -19,9 +19,9 @@ from fracctl.execution import LocalExecutor
 from fracctl.fjedr._gates import StabilityTests
 from fracctl.fjedr._scenario import load_scenario
 from fracctl.fjedr.simulation import simulate
+from fracctl.problem._space import candidate_key
 from fracctl.stability import check_stability
 from fracctl.tuning.evaluate import BatchEvaluator
-from fracctl.tuning.space import candidate_key
 
 
 def tune_nominal(*args, **kwargs):

@@ -22,9 +22,9 @@ from fracctl.fjedr._params import tunable_values, with_values
 from fracctl.fjedr._plantset import LinearGate, UncertaintyBox
 from fracctl.fjedr._scenario import load_scenario
 from fracctl.fjedr.simulation import simulate
+from fracctl.problem._space import SearchSpace, as_space
 from fracctl.tuning.plant_eval import RISK_MEASURES, aggregate, risk
 from fracctl.tuning.robust_setup import binding_constraint, bound_warnings
-from fracctl.tuning.space import SearchSpace, as_space
 
 try:  # the real cluster of tests/test_dask_cluster.py: a dask scheduler + two dask workers
     from test_dask_cluster import cluster  # noqa: F401
@@ -251,7 +251,7 @@ def test_bound_warnings_follow_the_log_range():
 
 
 def test_binding_constraint_is_the_least_relative_slack():
-    from fracctl.tuning.objective import default_objective
+    from fracctl.problem._objective import default_objective
 
     rec = {"margins": {"plant set": {"criteria": [
         {"name": "outer damping", "value": 0.42, "threshold": 0.4},

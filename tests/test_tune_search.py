@@ -10,10 +10,10 @@ import pytest
 
 from fracctl._support.io import read_jsonl
 from fracctl.errors import ConfigError
+from fracctl.problem._objective import Constraint, Objective, default_objective
+from fracctl.problem._space import DEFAULT_PARAMETERS, Parameter, SearchSpace, as_space
 from fracctl.tuning.history import History
-from fracctl.tuning.objective import Constraint, Objective, default_objective
 from fracctl.tuning.search import Problem, run_search
-from fracctl.tuning.space import DEFAULT_PARAMETERS, Parameter, SearchSpace, as_space
 
 OPT = {"kd": 37.0, "kp": 420.0}
 REF = {"kd": 90.0, "kp": 1000.0}
@@ -262,7 +262,7 @@ def test_one_parameter_space():
 
 
 def test_constraint_text_and_objective_round_trip():
-    from fracctl.tuning.objective import parse_constraint
+    from fracctl.problem._objective import parse_constraint
 
     assert parse_constraint("u_peak_ss_V<=30") == Constraint("u_peak_ss_V", "<=", 30.0)
     assert parse_constraint(" chatter >= 1e-3 ") == Constraint("chatter", ">=", 1e-3)

@@ -176,13 +176,19 @@ def _resumed_study(args: argparse.Namespace, overrides: dict) -> tuple:
 
 def _new_study(args: argparse.Namespace, overrides: dict) -> tuple:
     """(model, uncertainty, seed, samples, out) of a new study from the options."""
-    from ..fjedr._robust_model import ScenarioModel
+    from ..problem import as_plant
     from ..problem._uncertainty import Uncertainty
 
     if args.scenario is None:
         raise ConfigError("give a SCENARIO (paper-sim1, paper-sim2 or a .toml file), "
                           "or --resume DIR")
-    model = ScenarioModel.from_scenario(args.scenario, overrides=overrides)
+    plant = as_plant(args.scenario)  # whichever plant kind reads it (fracctl.problem)
+    if overrides:  # --set: dotted keys of the robot's scenario
+        from ..fjedr._robust_model import ScenarioModel
+
+        model = ScenarioModel.from_scenario(plant, overrides=overrides)
+    else:
+        model = plant.study_model()
     if args.percent is not None:
         unc = model.uniform_uncertainty(args.percent)
     elif args.uncertainty is not None:

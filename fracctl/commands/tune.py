@@ -161,7 +161,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _objective(args: argparse.Namespace, scenario) -> object:
     """The objective of the options (``None``: the plant's default, or the history's)."""
-    from ..tuning.objective import as_objective, parse_constraint
+    from ..problem._objective import as_objective, parse_constraint
 
     extra = tuple(parse_constraint(c) for c in args.constraints)
     if args.objective is None and not extra:
@@ -169,7 +169,7 @@ def _objective(args: argparse.Namespace, scenario) -> object:
     if scenario is None:  # resumed: the history's scenario gives v_max
         from ..tuning.resume import resume_header, resumed_plant
 
-        scenario = resumed_plant(resume_header(args.resume), args.resume)
+        scenario = resumed_plant(resume_header(args.resume), args.resume).description()
     objective = as_objective(args.objective, v_max=scenario.controller.v_max)
     return objective.with_constraints(extra) if extra else objective
 
@@ -185,7 +185,7 @@ def _scenario(args: argparse.Namespace, overrides: dict):
             return None
         from ..tuning.resume import resume_header, resumed_plant
 
-        scenario = resumed_plant(resume_header(args.resume), args.resume)
+        scenario = resumed_plant(resume_header(args.resume), args.resume).description()
     else:
         scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
     return scenario.with_overrides(overrides) if overrides else scenario

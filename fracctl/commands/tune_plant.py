@@ -121,8 +121,8 @@ def parse_uncertainty(text: str | None) -> Any:
 def run_plant(args: argparse.Namespace) -> int:
     """Run ``fracctl tune --plant``; return the exit code."""
     from .._support.io import to_jsonable
+    from ..problem._objective import Constraint, as_objective, parse_constraint
     from ..tuning.core import tune
-    from ..tuning.objective import Constraint, as_objective, parse_constraint
     from ..tuning.resume import resumed_plant
     from ._common import default_out_dir, fresh_default_dir, parse_space, robust_tuning_options
 

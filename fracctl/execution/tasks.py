@@ -15,7 +15,7 @@ from __future__ import annotations
 import traceback
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -48,6 +48,7 @@ class Batch:
         return len(self.indices)
 
 
+@runtime_checkable
 class EvaluatorSpec(Protocol):
     """A picklable description of an evaluator (see the module docstring)."""
 

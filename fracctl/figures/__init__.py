@@ -5,6 +5,7 @@ Modules (private; their public names are re-exported here, imported on first use
     _rules.py   figure_problems (what a figure must have before fracctl writes it), log_floor
     _layout.py  place_grid: a figure's margins from its font sizes, checked after drawing
     _worker.py  the forked process that loads matplotlib while a command computes
+    _save.py    save_figure, save_figures: every figure fracctl writes, atomically
 """
 
 from __future__ import annotations
@@ -21,6 +22,8 @@ _EXPORTS: dict[str, str] = {
     "layout_problems":   "_layout",
     "FigureWorker":      "_worker",
     "figure_worker":     "_worker",
+    "save_figure":       "_save",
+    "save_figures":      "_save",
 }
 _SUBMODULES: tuple[str, ...] = ()
 

@@ -36,14 +36,15 @@ class StabilityTests:
                                                                                ``delta_s``
     ``true``    ``d s^3 + K r kappa K_d s^(1+gamma)                 w and s    ``delta``,
                                                                                ``delta_s``
-                + K (1 + r kappa K_p) s + K r kappa K_I`` (docs/paper-notes.md §4)
+                + K (1 + r kappa K_p) s + K r kappa K_I``
     ``full``    inner SMC + motor + spring + link + outer law,      s-plane    ``delta_full``
                 :func:`fracctl.design.full_loop_polynomial`
     ``inner``   the inner SMC loop alone (integer quartic, m = 1),  s-plane    ``delta_full``
                 :func:`fracctl.design.inner_loop_polynomial`
     ==========  ==================================================  =========  ============
 
-    ``paper`` and ``true`` are the two tests of the issue: the commensurate-order rule
+    ``paper`` and ``true`` (docs/paper-notes.md §4) are the two tests of the issue: the
+    commensurate-order rule
     ``|arg w| > pi/(2m) + delta``.  ``full`` is what makes the search robust: raising K_d
     (or gamma) feeds the ~92 Hz electromechanical mode of the inner loop (docs/paper-notes.md §5),
     and the simulated voltage starts to chatter between +-v_max when that mode's s-plane

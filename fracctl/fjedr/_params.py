@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..problem._space import ESTIMATES, INNER, OUTER
 from ..problem._uncertainty import PLANT_PARAMETERS
-from ..tuning.space import ESTIMATES, INNER, OUTER
 
 __all__ = ["TUNABLE", "ESTIMATES", "UNCERTAIN", "full_key", "tunable_values", "uncertain_values",
            "with_values"]

@@ -19,15 +19,28 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..execution import outcome_ok
 from ..problem import _metrics as mk
-from ..tuning.objective import Objective, default_objective
-from ..tuning.space import DEFAULT_PARAMETERS, INNER, PRESETS, Parameter
+from ..problem._objective import Objective, default_objective
+from ..problem._space import DEFAULT_PARAMETERS, INNER, PRESETS, Parameter, SearchSpace
+from ..problem._uncertainty import DEFAULT_PLANT_PARAMETERS, Uncertainty
+from ..robustness.models import PlantModel
 from ._gates import StabilityTests
-from ._params import tunable_values, uncertain_values, with_values
-from ._scenario import Scenario, as_scenario, load_scenario
+from ._params import UNCERTAIN, tunable_values, uncertain_values, with_values
+from ._plantset import LinearGate
+from ._scenario import Scenario, as_scenario, builtin_scenarios, load_scenario
+from ._urdf import URDFArm
+from ._urdf_scenarios import URDF_DEFAULT_PARAMETERS
 
-__all__ = ["FJEDRPlant", "FJEDREvaluator", "RECORD_METRICS"]
+__all__ = ["FJEDRPlant", "FJEDREvaluator", "RECORD_METRICS", "ScenarioModel",
+           "apply_parameters", "KNOWN_PARAMETERS"]
+
+#: The plant's uncertain parameters and the default list of a study (:mod:`fracctl.problem`).
+KNOWN_PARAMETERS: tuple[str, ...] = UNCERTAIN
+DEFAULT_STUDY_PARAMETERS: tuple[str, ...] = DEFAULT_PLANT_PARAMETERS
+#: The gains whose values name a paper scenario's design ("paper gains").
+_GAIN_NAMES = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")
 
 #: Metrics kept in every tuning-history record.
 RECORD_METRICS: tuple[str, ...] = (
@@ -131,11 +144,16 @@ class FJEDRPlant:
         self.record_metrics = RECORD_METRICS
         self._spec: FJEDREvaluator | None = None
 
+    #: What to change when nothing passes the gates: None, the tuner's advice is the robot's.
+    remedy: str | None = None
+    #: Units of the metrics: the registry's (:data:`fracctl.problem.METRICS`).
+    metric_units: Mapping[str, str] = {}
+
     def __repr__(self) -> str:
         return f"FJEDRPlant({self.name!r})"
 
     @property
-    def uncertainty(self) -> Any:
+    def uncertainty(self) -> Uncertainty | None:
         """The scenario's ``[uncertainty]`` table."""
         return self.scenario.uncertainty
 
@@ -171,7 +189,11 @@ class FJEDRPlant:
         sc = self.scenario
         SimStructure.from_scenario(sc).family().modes(sc.controller.gamma)
 
-    def check_objective(self, objective: Any) -> None:
+    def gate_threshold(self, delta: float) -> float:
+        """The tuner's ``delta`` (the margin the gates require)."""
+        return delta
+
+    def check_objective(self, objective: Objective) -> None:
         """ConfigError when the objective or a constraint names no simulation metric (the
         registry :data:`fracctl.metrics.METRICS`), before any candidate is simulated."""
         from ..errors import ConfigError
@@ -206,22 +228,26 @@ class FJEDRPlant:
         return self._spec
 
     # -- robust design (fracctl.tuning.robust_setup) ----------------------------------------
-    def robust_space(self) -> Any:
-        """The robust tuner's default space (:data:`fracctl.tuning.space.ROBUST_PARAMETERS`)."""
-        from ..tuning.space import ROBUST_PARAMETERS, SearchSpace
+    def robust(self) -> FJEDRPlant:
+        """The robot always has a robust design (the design check over its uncertainty box)."""
+        return self
+
+    def robust_space(self) -> SearchSpace:
+        """The robust tuner's default space (:data:`fracctl.problem.ROBUST_PARAMETERS`)."""
+        from ..problem._space import ROBUST_PARAMETERS
 
         return SearchSpace(ROBUST_PARAMETERS, known=tuple(self.parameters()))
 
-    def robust_gate(self, reference: Mapping[str, float]) -> Any:
+    def robust_gate(self, reference: Mapping[str, float]) -> LinearGate:
         """The design check over the uncertainty box for candidates completed by ``reference``
-        (:class:`~fracctl.plants.fjedr_plantset.LinearGate`)."""
-        from ._plantset import LinearGate, UncertaintyBox
+        (:class:`~fracctl.fjedr.LinearGate`)."""
+        from ._plantset import UncertaintyBox
 
         base, ref = self.scenario, dict(reference)
         return LinearGate(base, UncertaintyBox(base),
                           lambda cand: with_values(base, {**ref, **cand}))
 
-    def check_uncertainty(self, space: Any, reference: Mapping[str, float]) -> dict:
+    def check_uncertainty(self, space: SearchSpace, reference: Mapping[str, float]) -> dict:
         """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold
         (:func:`~fracctl.plants.fjedr_plantset.check_possible`)."""
         from ._plantset import check_possible
@@ -232,6 +258,10 @@ class FJEDRPlant:
     def nominal(self) -> dict[str, np.ndarray]:
         """Nominal values of :data:`~fracctl.plants.fjedr_params.UNCERTAIN`."""
         return uncertain_values(self.scenario)
+
+    def study_model(self) -> ScenarioModel:
+        """The scenario's closed loop as the model of a Monte-Carlo study."""
+        return ScenarioModel(self.scenario, threads=self.threads)
 
     # -- evidence ----------------------------------------------------------------------------
     def simulate(self) -> Any:
@@ -269,7 +299,135 @@ class FJEDRPlant:
         plotting.save_figure(fig, Path(directory) / "voltages.png")
         return {"error_norm": "error_norm.png", "voltages": "voltages.png"}
 
+    def tuning_figure(self, kind: str, runs: Mapping[str, Any]) -> Any:
+        """``"error"``: the error norms of the runs (log scale); ``"voltage"``: their
+        voltages, whole run, start-up and difference
+        (:func:`~fracctl.fjedr.plot_voltage_comparison`)."""
+        if kind == "error":
+            from . import _plotting as plotting
+
+            space = "task" if self.scenario.controller.space == "task" else "joint"
+            return plotting.plot_error_norms(dict(runs), space=space, logy=True)
+        from ._comparison import plot_voltage_comparison
+
+        return plot_voltage_comparison(dict(runs))
+
+    def starting_label(self) -> str:
+        """``"paper gains"`` for a built-in paper scenario (``paper-sim1``, ``paper-sim2``)
+        with the paper's gains; ``"starting gains"`` for anything else (a user's scenario, or
+        a paper scenario whose gains were changed)."""
+        name, controller = self.scenario.name, self.scenario.controller
+        if name not in builtin_scenarios():
+            return "starting gains"
+        paper = load_scenario(name).controller
+        same = all(getattr(paper, g) == getattr(controller, g) for g in _GAIN_NAMES)
+        return "paper gains" if same else "starting gains"
+
+    def summary_markdown(self, result: Any, figures: Mapping[str, str]) -> str:
+        """``summary.md`` of a tuning of the robot (:mod:`fracctl.fjedr._tuning_summary`)."""
+        from ._tuning_summary import summary_markdown
+
+        return summary_markdown(result, figures)
+
+    def tuning_entries(self, result: Any) -> dict[str, Any]:
+        """None: the robot's tuning.json has the tuner's entries only."""
+        return {}
+
+    def description(self) -> Scenario:
+        """The scenario (what a TuningResult shows as its ``scenario``)."""
+        return self.scenario
+
     def to_dict(self) -> dict[str, Any]:
         """The scenario as a dict (:meth:`Scenario.to_dict`)."""
         return self.scenario.to_dict()
+
+
+def apply_parameters(scenario: Any, parameters: Mapping[str, Any]) -> Any:
+    """The scenario with its true plant (and disturbance) set to ``parameters``.
+
+    Only ``scenario.robot`` and ``scenario.disturbance`` change: the controller keeps its gains
+    and estimates. Values are validated by the dataclasses (ConfigError when, e.g., a sampled
+    mass is not positive).
+    """
+    for name in parameters:
+        if name not in KNOWN_PARAMETERS:
+            raise ConfigError(
+                f"unknown uncertain parameter {name!r}; known parameters: {list(KNOWN_PARAMETERS)}"
+            )
+    return with_values(scenario, parameters)
+
+
+class ScenarioModel(PlantModel):
+    """A scenario's closed loop over sampled true-plant parameters, the model of a study.
+
+    Uncertain parameters of the paper's robot are those of the **true plant**
+    (``scenario.robot``) and the disturbance amplitude of eq (8), named by their scenario keys
+    without the ``robot.`` prefix (:data:`fracctl.problem.PLANT_PARAMETERS`). With no
+    ``--percent`` and no ``--uncertainty FILE`` a study samples the plant's own uncertainty (a
+    scenario's ``[uncertainty]`` table). The controller (gains, R_hat, kb_hat, link-length
+    estimates) never changes: a study asks how one fixed design copes with many plants.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    threads : int
+        CasADi map threads per task (1: one simulation at a time per worker process).
+    """
+
+    default_parameters = DEFAULT_STUDY_PARAMETERS
+
+    def __init__(self, scenario: Any, *, threads: int = 1) -> None:
+        plant = FJEDRPlant(scenario, threads=threads)
+        super().__init__(plant)
+        self.scenario = plant.scenario
+        if isinstance(self.scenario.robot.links, URDFArm):  # its links are the URDF's
+            self.default_parameters = URDF_DEFAULT_PARAMETERS
+        self.threads = plant.threads
+
+    @classmethod
+    def from_scenario(
+        cls, scenario: Any, *, overrides: Mapping[str, Any] | None = None, threads: int = 1
+    ) -> ScenarioModel:
+        """From a Scenario, a built-in name or a TOML path, with optional dotted overrides."""
+        if isinstance(scenario, ScenarioModel):
+            return scenario
+        if isinstance(scenario, FJEDRPlant):
+            sc = scenario.scenario
+        elif isinstance(scenario, Scenario | str | os.PathLike):
+            sc = as_scenario(scenario)
+        else:
+            raise ConfigError(f"a scenario study needs a scenario; got {type(scenario).__name__}")
+        if overrides:
+            sc = sc.with_overrides(dict(overrides))
+        return cls(sc, threads=threads)
+
+    @classmethod
+    def from_manifest(cls, model: Mapping[str, Any]) -> ScenarioModel:
+        """Rebuild from the ``model`` entry of ``study.json`` (for ``--resume``)."""
+        if model.get("kind") != "scenario" or "scenario" not in model:
+            raise ConfigError(
+                "study.json does not describe a scenario study (kind "
+                f"{model.get('kind')!r}); resume it from Python with the same model"
+            )
+        return cls(Scenario.from_dict(model["scenario"]), threads=int(model.get("threads", 1)))
+
+    def apply(self, parameters: Mapping[str, Any]) -> Any:
+        """The scenario of one sample."""
+        return apply_parameters(self.scenario, parameters)
+
+    def resimulate(self, parameters: Mapping[str, Any]) -> Any:
+        """Full run with signals of one sample (never raises on divergence)."""
+        from .simulation import simulate
+
+        return simulate(self.apply(parameters), progress=False, on_divergence="return")
+
+    def case_figures(self, result: Any, metric: str) -> dict[str, Any]:
+        """The worst cases' voltages and tracking (:mod:`fracctl.fjedr._study_figures`)."""
+        from ._study_figures import case_figures
+
+        return case_figures(self, result, metric)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Kind, name and the scenario's table (JSON-ready; how a study is resumed)."""
+        return {"kind": "scenario", "name": self.name, "scenario": self.scenario.to_dict()}
 

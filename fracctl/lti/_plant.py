@@ -57,7 +57,7 @@ def as_transfer_function(plant: Any) -> Any:
 
 
 def _default_parameters(G: Any) -> dict[str, Any]:
-    from ..tuning.space import Parameter
+    from ..problem._space import Parameter
 
     rel = G.den.degree - G.num.degree  # C G must stay proper: mu <= relative degree
     mu_hi = min(1.5, rel - 0.05) if G.delay else min(1.5, rel)
@@ -211,7 +211,7 @@ class LTIPlant:
 
     def default_objective(self) -> Any:
         """ITAE with the loop not diverged."""
-        from ..tuning.objective import Constraint, Objective
+        from ..problem._objective import Constraint, Objective
 
         return Objective("itae", (Constraint("diverged", "==", False),))
 
@@ -251,6 +251,13 @@ class LTIPlant:
 
         return gate
 
+    def gate_threshold(self, delta: float) -> float:
+        """The gate's own :attr:`threshold` (the tuner's ``delta`` does not apply)."""
+        return self.threshold
+
+    def check_horizon(self) -> None:
+        """Nothing to refuse up front: every horizon can be evaluated."""
+
     def evaluator(self) -> LTIEvaluator:
         """The evaluator spec (this plant; nothing to compile)."""
         return LTIEvaluator(self)
@@ -283,37 +290,35 @@ class LTIPlant:
 
         return uncertainty_table(self.G, self.lti_uncertainty)
 
-    def _need_uncertainty(self, what: str) -> None:
-        if self.lti_uncertainty is None:  # hasattr() is False: the tuner stays nominal
-            raise AttributeError(f"{what}: this plant has no uncertainty "
-                                 "(LTIPlant(..., uncertainty=LTIUncertainty(...)))")
+    def robust(self) -> LTIPlant | None:
+        """This plant when it has an uncertainty (its robust design), else None (nominal)."""
+        return None if self.lti_uncertainty is None else self
 
-    @property
-    def robust_gate(self) -> Any:
-        """``robust_gate(reference)`` -> :class:`~fracctl.plants.lti_robust.LTIRobustGate`."""
-        self._need_uncertainty("robust_gate")
+    def robust_gate(self, reference: Mapping[str, float]) -> Any:
+        """The gate over the uncertainty box (:class:`~fracctl.lti.LTIRobustGate`)."""
         from ._robust import LTIRobustGate
 
-        return lambda reference: LTIRobustGate(self, reference)
+        return LTIRobustGate(self, reference)
 
-    @property
     def robust_space(self) -> Any:
-        """``robust_space()``: the default space of the form."""
-        self._need_uncertainty("robust_space")
-        from ..tuning.space import as_space
+        """The default space of the form."""
+        from ..problem._space import as_space
 
-        return lambda: as_space(None, tuple(self.parameters()),
-                                defaults=self.search_parameters(),
-                                presets=self.space_presets())
+        return as_space(None, tuple(self.parameters()), defaults=self.search_parameters(),
+                        presets=self.space_presets())
 
-    @property
-    def check_uncertainty(self) -> Any:
-        """``check_uncertainty(space, reference)``: every box is admissible here (a relative
-        spread below 100 % keeps each coefficient's sign); returns the box."""
-        self._need_uncertainty("check_uncertainty")
+    def check_uncertainty(self, space: Any, reference: Mapping[str, float]) -> dict[str, Any]:
+        """Every box is admissible here (a relative spread below 100 % keeps each
+        coefficient's sign); returns the box."""
         from ._robust import box_ranges
 
-        return lambda space, reference: {"box": box_ranges(self.G, self.lti_uncertainty)}
+        return {"box": box_ranges(self.G, self.lti_uncertainty)}
+
+    def study_model(self) -> Any:
+        """This plant as the model of a Monte-Carlo study (a generic PlantModel)."""
+        from ..robustness.models import PlantModel
+
+        return PlantModel(self)
 
     def nominal(self) -> dict[str, np.ndarray]:
         """Nominal values of the uncertain plant parameters (coefficients, orders, delay)."""
@@ -327,6 +332,10 @@ class LTIPlant:
         C = self.controller.transfer_function()
         r = loop_responses(self.G, C, self.time)
         return LTIRun(self.metrics(), r["t"], r["y"], r["u"], self)
+
+    def description(self) -> LTIPlant:
+        """This plant (what a TuningResult shows as its ``scenario``)."""
+        return self
 
     def to_dict(self) -> dict[str, Any]:
         """``plant`` (the transfer function as text), ``controller``, ``evaluation``."""
@@ -377,6 +386,16 @@ class LTIPlant:
         if unknown:
             raise ConfigError(f"unknown quantity {unknown[0]!r} in the objective or a "
                               f"constraint; known: {', '.join(METRICS)}")
+
+    def tuning_figure(self, kind: str, runs: Mapping[str, Any]) -> Any:
+        """``"error"``: the step responses of the runs; ``"voltage"``: their control efforts."""
+        from ._figures import plot_effort, plot_step
+
+        return plot_step(runs) if kind == "error" else plot_effort(runs)
+
+    def starting_label(self) -> str:
+        """``"starting gains"`` (a transfer function has no paper gains)."""
+        return "starting gains"
 
     def table(self, result: Any) -> str:
         """The starting-vs-tuned table (:func:`fracctl.plants.lti_report.table`)."""

@@ -91,7 +91,7 @@ def tuning_entries(result: Any, plant: Any) -> dict[str, Any]:
 
 def summary_markdown(result: Any, figures: Mapping[str, str], plant: Any) -> str:
     """The one-page summary of a tuning run of an FO plant (Markdown)."""
-    from ..tuning.summary import constraints_text, figure_lines, space_text
+    from ..fjedr._tuning_summary import constraints_text, figure_lines, space_text
 
     s = result.settings
     obj = s["objective"]

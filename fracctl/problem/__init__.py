@@ -2,7 +2,11 @@
 
 Modules (private; their public names are re-exported here, imported on first use)::
 
-    _plant.py        the Plant protocol, as_plant, the options of plant.gates()
+    _plant.py        the Plant and RobustPlant protocols, as_plant, the options of gates()
+    _registry.py     the plant kinds (can_load, load): which kind a file, name or table is
+    _space.py        SearchSpace, Parameter: what a search varies and within which bounds
+    _objective.py    Objective, Constraint: what a search minimises under which constraints
+    _study.py        the Model protocol of a Monte-Carlo study
     _uncertainty.py  Uncertainty: which plant parameters vary and how
     _metrics.py      the metric registry and pure functions on arrays
 """
@@ -14,9 +18,26 @@ from .._support.lazy import attach
 #: public name -> the module (in this package) that defines it
 _EXPORTS: dict[str, str] = {
     "Plant":                    "_plant",
-    "as_plant":                 "_plant",
+    "as_plant":                 "_registry",
     "GATE_OPTIONS":             "_plant",
     "check_gate_options":       "_plant",
+    "RobustPlant":              "_plant",
+    "RobustGate":               "_plant",
+    "PlantRun":                 "_plant",
+    "PlantKind":                "_registry",
+    "KINDS":                    "_registry",
+    "plant_kinds":              "_registry",
+    "find_kind":                "_registry",
+    "load_plant":               "_registry",
+    "Model":                    "_study",
+    "Parameter":                "_space",
+    "SearchSpace":              "_space",
+    "as_space":                 "_space",
+    "candidate_key":            "_space",
+    "Objective":                "_objective",
+    "Constraint":               "_objective",
+    "as_objective":             "_objective",
+    "parse_constraint":         "_objective",
     "DISTRIBUTIONS":            "_uncertainty",
     "PLANT_PARAMETERS":         "_uncertainty",
     "DEFAULT_PLANT_PARAMETERS": "_uncertainty",

@@ -10,11 +10,16 @@ Data flow (each arrow one call on a plant; a plant is an immutable description):
     plant.with_parameters(v)    the plant with tuned or sampled values (dotted keys, or the
                                 names of parameters() and nominal())
     plant.nominal(), .uncertainty   the uncertain parameters and their spread (robust)
+    plant.robust()              the robust design (a RobustPlant) or None: nominal only
+    plant.study_model()         the plant as the model of a Monte-Carlo study (robust)
     plant.simulate(), plant.write(path), plant.write_figures(runs, dir)   final evidence
+    plant.summary_markdown(result, figures), .tuning_entries(result)   the tuner's report
 
-Implementations: :class:`~fracctl.plants.fjedr.FJEDRPlant` (the paper's robot, from a
-:class:`~fracctl.scenario.Scenario`) and :class:`~fracctl.plants.lti.LTIPlant` (an FO transfer
-function under an FO-PID); :func:`as_plant` makes a plant of a scenario, name or TOML path.
+Implementations: :class:`fracctl.fjedr.FJEDRPlant` (the paper's robot, from a
+:class:`~fracctl.fjedr.Scenario`) and :class:`fracctl.lti.LTIPlant` (an FO transfer function
+under an FO-PID); :func:`~fracctl.problem.as_plant` makes a plant of whatever a registered
+plant kind loads (:mod:`fracctl.problem._registry`: a scenario, a built-in name, a TOML path,
+a transfer function, a history header's table).
 """
 
 from __future__ import annotations
@@ -22,11 +27,21 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, TypeAlias, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Plant", "as_plant", "GATE_OPTIONS", "check_gate_options"]
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from ..execution.tasks import EvaluatorSpec
+    from ._objective import Objective
+    from ._space import Parameter, SearchSpace
+    from ._study import Model
+    from ._uncertainty import Uncertainty
+
+__all__ = ["Plant", "RobustPlant", "RobustGate", "PlantRun", "Gate", "GATE_OPTIONS",
+           "check_gate_options"]
 
 #: The settings ``tune`` passes to ``plant.gates(**options)``; a plant uses those it needs.
 GATE_OPTIONS: frozenset[str] = frozenset(
@@ -44,6 +59,59 @@ def check_gate_options(options: Mapping[str, Any], extra: frozenset[str] = froze
                                  f"{sorted(GATE_OPTIONS | extra)}")
 
 
+#: The stability tests of a candidate: ``{test: {"verdict", "margin", "threshold",
+#: "criteria", ...}}``; a candidate that fails one is never evaluated.
+Gate: TypeAlias = Callable[[Mapping[str, float]], dict[str, dict[str, Any]]]
+
+
+class PlantRun(Protocol):
+    """One full run of a plant (:meth:`Plant.simulate`): its metrics, signals where it has
+    them (``t``, ``u``, ...)."""
+
+    @property
+    def metrics(self) -> Mapping[str, Any]:
+        """The run's metrics by name."""
+        ...
+
+
+class RobustGate(Protocol):
+    """The robust gate of a design over a plant set (e.g. the robot's
+    :class:`~fracctl.fjedr.LinearGate`): ``gate(key, candidate)`` -> reports as :data:`Gate`;
+    ``worst[key]`` the worst plants found for a candidate (plant values by name)."""
+
+    worst: dict[str, list[dict[str, Any]]]
+
+    def __call__(self, key: str, candidate: Mapping[str, float]) -> dict[str, dict[str, Any]]:
+        """The gate's reports of one candidate (``key``: :func:`candidate_key`)."""
+        ...
+
+    def nominal_plant(self) -> dict[str, Any]:
+        """The nominal plant's values (the first plant of every plant set)."""
+        ...
+
+    def settings(self) -> dict[str, Any]:
+        """The gate's settings (in tuning.json and the history's header)."""
+        ...
+
+
+@runtime_checkable
+class RobustPlant(Protocol):
+    """What the robust design needs beyond :class:`Plant` (:meth:`Plant.robust`)."""
+
+    def robust_space(self) -> SearchSpace:
+        """The robust design's default search space."""
+        ...
+
+    def robust_gate(self, reference: Mapping[str, float]) -> RobustGate:
+        """The gate over the plant set for candidates completed by ``reference``."""
+        ...
+
+    def check_uncertainty(self, space: SearchSpace,
+                          reference: Mapping[str, float]) -> dict[str, Any]:
+        """Refuse (TuningError) an uncertainty no design in ``space`` can hold."""
+        ...
+
+
 @runtime_checkable
 class Plant(Protocol):
     """The protocol every plant implements (module docstring).
@@ -54,15 +122,25 @@ class Plant(Protocol):
         Shown in reports and used in default output directory names.
     record_metrics : tuple of str or None
         Metrics kept in each tuning-history record (None: all of them).
-    uncertainty : fracctl.uncertainty.Uncertainty
-        The plant's own uncertainty set (what ``robust`` samples by default).
+    metric_units : mapping
+        Units of the plant's metrics where they differ from the registry's
+        (:data:`fracctl.problem.METRICS`; e.g. ITAE in s^2 of a unit step).
+    remedy : str or None
+        What to change when no candidate passes the gates (the tuner's exit-1 message;
+        None: the tuner's own advice).
     """
 
     name: str
     record_metrics: tuple[str, ...] | None
+    metric_units: Mapping[str, str]
 
     @property
-    def uncertainty(self) -> Any:
+    def remedy(self) -> str | None:
+        """What to change when no candidate passes the gates (None: the tuner's advice)."""
+        ...
+
+    @property
+    def uncertainty(self) -> Uncertainty | None:
         """The plant-parameter uncertainty that ``robust`` samples by default."""
         ...
 
@@ -70,38 +148,58 @@ class Plant(Protocol):
         """Tunable parameters and their current values, by the names a search space uses."""
         ...
 
-    def search_parameters(self) -> Mapping[str, Any]:
-        """Default :class:`~fracctl.tuning.space.Parameter` (bounds, scale, grid) per name."""
+    def search_parameters(self) -> Mapping[str, Parameter]:
+        """Default :class:`~fracctl.problem.Parameter` (bounds, scale, grid) per name."""
         ...
 
     def space_presets(self) -> dict[str, tuple[str, ...]]:
         """Named search spaces (names of :meth:`parameters`); ``"default"`` is always there."""
         ...
 
-    def default_objective(self) -> Any:
-        """The :class:`~fracctl.tuning.objective.Objective` tuned when none is given."""
+    def default_objective(self) -> Objective:
+        """The :class:`~fracctl.problem.Objective` tuned when none is given."""
+        ...
+
+    def check_objective(self, objective: Objective) -> None:
+        """ConfigError when the objective or a constraint names no metric of this plant."""
+        ...
+
+    def check_horizon(self) -> None:
+        """ConfigError, before anything runs, when the plant cannot be simulated as given."""
+        ...
+
+    def gate_threshold(self, delta: float) -> float:
+        """The threshold the gates' messages quote, given the tuner's ``delta``."""
         ...
 
     def with_parameters(self, values: Mapping[str, Any], *, name: str | None = None) -> Plant:
         """A copy with ``values`` set (tunable or uncertain names, or full dotted keys)."""
         ...
 
-    def gates(self, **options: Any) -> Callable[[Mapping[str, float]], dict[str, dict]]:
-        """The stability tests of a candidate: ``{test: {"verdict", "margin", "threshold",
-        "criteria", ...}}``; a candidate that fails one is never evaluated."""
+    def gates(self, **options: Any) -> Gate:
+        """The stability tests of a candidate (:data:`Gate`; options: :data:`GATE_OPTIONS`)."""
         ...
 
-    def evaluator(self) -> Any:
+    def evaluator(self) -> EvaluatorSpec:
         """A picklable :class:`~fracctl.execution.EvaluatorSpec`: ``build()`` returns
         ``evaluate([values, ...]) -> [outcome, ...]`` (values as for :meth:`with_parameters`)."""
+        ...
+
+    def robust(self) -> RobustPlant | None:
+        """The robust design of this plant (a :class:`RobustPlant`), or None when it has
+        none (no uncertainty model for a robust gate): the tuner then stays nominal."""
         ...
 
     def nominal(self) -> dict[str, np.ndarray]:
         """Nominal values of the parameters that may be uncertain."""
         ...
 
-    def simulate(self) -> Any:
-        """One full run of this plant (an object with ``metrics``; signals where it has them)."""
+    def study_model(self) -> Model:
+        """The plant as the model of a Monte-Carlo study (:func:`fracctl.robust`)."""
+        ...
+
+    def simulate(self) -> PlantRun:
+        """One full run of this plant (its metrics; signals where it has them)."""
         ...
 
     def write(self, path: str | os.PathLike) -> Plant:
@@ -112,32 +210,28 @@ class Plant(Protocol):
         """Figures comparing labelled runs of :meth:`simulate`; ``{figure: file name}``."""
         ...
 
+    def tuning_figure(self, kind: str, runs: Mapping[str, Any]) -> Figure:
+        """``TuningResult.plot(kind)`` of labelled runs: ``"error"`` or ``"voltage"``."""
+        ...
+
+    def starting_label(self) -> str:
+        """What the starting point of a tuning of this plant is called ("paper gains" for a
+        paper scenario with the paper's gains, else "starting gains")."""
+        ...
+
+    def summary_markdown(self, result: Any, figures: Mapping[str, str]) -> str:
+        """``summary.md`` of a tuning of this plant (``result``: a TuningResult)."""
+        ...
+
+    def tuning_entries(self, result: Any) -> dict[str, Any]:
+        """Entries this plant adds to ``tuning.json`` (none: ``{}``)."""
+        ...
+
+    def description(self) -> Any:
+        """What a TuningResult shows as its ``scenario``: the frozen description of this plant
+        (the robot's Scenario; the plant itself where it has no other)."""
+        ...
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description (enough to rebuild the plant)."""
         ...
-
-
-def as_plant(target: Any) -> Plant:
-    """A plant from a :class:`Plant` (returned as is), a Scenario, a built-in name or a path."""
-    if isinstance(target, Plant):
-        return target
-    from ..fjedr._plant import FJEDRPlant
-    from ..fjedr._scenario import as_scenario
-
-    if isinstance(target, str | os.PathLike) and _is_lti_file(Path(target)):
-        from ..lti._plant import load_lti
-
-        return load_lti(target)
-    return FJEDRPlant(as_scenario(target))
-
-
-def _is_lti_file(path: Path) -> bool:
-    """A TOML file whose first table is ``[plant]`` (what LTIPlant.write writes)."""
-    if path.suffix != ".toml" or not path.is_file():
-        return False
-    import tomllib
-
-    try:
-        return "plant" in tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError):
-        return False

@@ -1,57 +1,28 @@
-"""What a study samples and simulates: a *model* couples nominal parameters and an evaluator.
-
-A model has
-
-* ``name`` and ``to_dict()`` (written to ``study.json`` so a study can be resumed and audited);
-* ``known``: the names of the parameters that may be uncertain, and ``nominal()``: their
-  nominal values (arrays, one entry per joint);
-* ``evaluator_spec()``: the picklable spec every worker builds once
-  (:mod:`fracctl.execution`);
-* ``resimulate(parameters)``: a full run with signals for one sample (the worst-case
-  trajectories of the report), or ``None`` where the model has no signals.
+"""Models a study samples and simulates (the protocol: :class:`fracctl.problem.Model`).
 
 :class:`FunctionModel` evaluates a plain picklable function of the sampled parameters; it
 makes the Monte-Carlo machinery usable for any model and is how the executors are tested.
-The closed loop of the paper is :class:`fracctl.robustness.scenario_model.ScenarioModel`.
+:class:`PlantModel` is any :class:`~fracctl.problem.Plant` as a model (what
+``plant.study_model()`` returns unless the plant has its own, as the paper's robot has:
+:class:`fracctl.fjedr.ScenarioModel`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from ..errors import ConfigError
 from ..execution import CallableEvaluator, EvaluatorSpec
+from ..problem._metrics import ITAE
+from ..problem._plant import Plant
+from ..problem._study import Model
+from ..problem._uncertainty import Uncertainty
 
-__all__ = ["Model", "FunctionModel"]
-
-
-class Model(Protocol):
-    name: str
-
-    @property
-    def known(self) -> tuple[str, ...]:
-        """Names of the parameters that may be uncertain."""
-        ...
-
-    def nominal(self) -> dict[str, np.ndarray]:
-        """Nominal value of every known parameter."""
-        ...
-
-    def evaluator_spec(self) -> EvaluatorSpec:
-        """The picklable evaluator of sampled parameter sets (see fracctl.execution)."""
-        ...
-
-    def resimulate(self, parameters: Mapping[str, Any]) -> Any:
-        """A full run with signals for one parameter set (worst cases), or None."""
-        ...
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description of the model (stored in study.json)."""
-        ...
+__all__ = ["Model", "FunctionModel", "PlantModel"]
 
 
 @dataclass(frozen=True)
@@ -101,6 +72,10 @@ class FunctionModel:
         """None: a plain function has no signals to re-simulate."""
         return None
 
+    def case_figures(self, result: Any, metric: str) -> dict[str, Any]:
+        """None: a plain function has no signals to draw."""
+        return {}
+
     def to_dict(self) -> dict[str, Any]:
         """Kind, name and nominal values (JSON-ready)."""
         return {
@@ -109,3 +84,53 @@ class FunctionModel:
             "function": f"{self.func.__module__}.{self.func.__qualname__}",
             "nominal": {k: v.tolist() for k, v in self._nominal.items()},
         }
+
+
+class PlantModel:
+    """Any :class:`~fracctl.problem.Plant` as the model of a study (its uncertain parameters,
+    its evaluator, full runs of single samples)."""
+
+    primary_metric = ITAE
+    default_parameters: tuple[str, ...] | None = None
+
+    def __init__(self, plant: Plant) -> None:
+        self.plant = plant
+        self.name = plant.name
+
+    @property
+    def known(self) -> tuple[str, ...]:
+        """The names of the plant's uncertain parameters."""
+        return tuple(self.plant.nominal())
+
+    def nominal(self) -> dict[str, np.ndarray]:
+        """The plant's nominal values of its uncertain parameters."""
+        return self.plant.nominal()
+
+    def scenario_uncertainty(self) -> Uncertainty | None:
+        """The plant's own uncertainty, the default of a study."""
+        return self.plant.uncertainty
+
+    def uniform_uncertainty(self, percent: float) -> Uncertainty:
+        """Every default parameter uniform +-``percent`` %."""
+        return Uncertainty.uniform(percent, self.default_parameters or self.known)
+
+    def evaluator_spec(self) -> EvaluatorSpec:
+        """The plant's evaluator (compiled here once, shipped to every worker)."""
+        return self.plant.evaluator()
+
+    def apply(self, parameters: Mapping[str, Any]) -> Any:
+        """The plant of one sample."""
+        return self.plant.with_parameters(parameters)
+
+    def resimulate(self, parameters: Mapping[str, Any]) -> Any:
+        """Full run (signals where the plant has them) of one sample; never raises on
+        divergence."""
+        return self.apply(parameters).simulate()
+
+    def case_figures(self, result: Any, metric: str) -> dict[str, Any]:
+        """None here: a plant without its own model has no worst-case figures."""
+        return {}
+
+    def to_dict(self) -> dict[str, Any]:
+        """Kind, name and the plant's table (JSON-ready; how a study is resumed)."""
+        return {"kind": "plant", "name": self.name, "plant": self.plant.to_dict()}

@@ -273,8 +273,8 @@ def write_report(
     result: RobustResult, model: Model, out: Path, *, figures: bool = True
 ) -> dict[str, Path]:
     """Write the figures (unless ``figures`` is False) and ``summary.md`` into ``out``; return
-    ``{name: path}``."""
-    from ..fjedr._plotting import save_figures
+    ``{name: path}``. The worst cases' figures are the model's (:meth:`Model.case_figures`)."""
+    from ..figures import save_figures
 
     figs: dict[str, Any] = {}
     metric = primary_metric(result, model)
@@ -283,47 +283,8 @@ def write_report(
         figs["metrics_box"] = box_figure(result)
     if figures and metric is not None:
         figs["sensitivity"] = sensitivity_figure(result, metric)
-        worst = result.metrics[metric]
-        figs.update(_worst_case_figures(model, result, worst["worst_parameters"],
-                                        worst["worst_index"]))
-        if result.summary["chattering_indices"] and mk.CHATTER in result.metrics:
-            # the worst tracking plant rarely is the chattering one: the error hides chatter
-            # (docs/paper-notes.md §5), so the voltages of the worst chatterer are drawn too
-            ch = result.metrics[mk.CHATTER]
-            worst_ch = model.resimulate(ch["worst_parameters"])
-            if worst_ch is not None:
-                from ..fjedr import _plotting as plotting
-
-                figs["worst_chatter_voltages"] = plotting.plot_voltages(
-                    {f"worst chatter (sample {ch['worst_index']}, {ch['worst']:.0f} "
-                     "reversals/s)": worst_ch},
-                    title=f"{result.scenario}: voltages of the most chattering plant",
-                )
+        figs.update(model.case_figures(result, metric))
     written: dict[str, Path] = dict(save_figures(figs, out)) if figs else {}
     rel = {name: path.name for name, path in written.items()}
     written["summary"] = write_text(out / "summary.md", summary_markdown(result, metric, rel))
     return written
-
-
-def _worst_case_figures(
-    model: Any, result: RobustResult, parameters: dict[str, Any], index: int
-) -> dict[str, Any]:
-    worst = model.resimulate(parameters)
-    if worst is None:
-        return {}
-    from ..fjedr._comparison import plot_tracking_comparison, plot_voltage_comparison
-
-    nominal = model.resimulate(result.nominal)
-    runs = {"nominal plant": nominal, f"worst plant (sample {index})": worst}
-    figs = {
-        "worst_voltages": plot_voltage_comparison(
-            runs, title=f"{result.scenario}: voltages, nominal vs worst plant"
-        ),
-    }
-    try:
-        figs["worst_tracking"] = plot_tracking_comparison(
-            runs, title=f"{result.scenario}: tracking, nominal vs worst plant"
-        )
-    except Exception:  # noqa: BLE001 - a model without task-space signals
-        figs["worst_tracking"] = plot_tracking_comparison(runs, space="joint")
-    return figs

@@ -32,9 +32,10 @@ from .._support.progress import ProgressReporter
 from .._support.records import JsonRecord
 from ..errors import ConfigError
 from ..execution import Batch, Executor, make_executor
+from ..problem._registry import as_plant, find_kind
 from ..problem._uncertainty import Uncertainty, as_uncertainty
 from .aggregate import latest_records, summarize
-from .models import Model
+from .models import Model, PlantModel
 from .sampling import sample_parameters
 
 __all__ = ["RobustResult", "SampleRecord", "robust", "check_samples", "make_batches",
@@ -371,9 +372,7 @@ def _restored(out_path: Path, scenario: Any, uncertainty: Any, samples: Any,
     resumed study, as ``fracctl robust --resume DIR``)."""
     old = _load_manifest(out_path)
     if scenario is None:
-        from ..fjedr._robust_model import ScenarioModel
-
-        scenario = ScenarioModel.from_manifest(old.get("model", {}))
+        scenario = _manifest_model(old.get("model"))
     if uncertainty is None and isinstance(old.get("uncertainty"), dict):
         scenario = _as_model(scenario)
         uncertainty = Uncertainty.from_dict(old["uncertainty"], scenario.known)
@@ -390,9 +389,8 @@ def _prepare(scenario: Any, uncertainty: Any, samples: int) -> tuple[Model, Unce
     unc = as_uncertainty(uncertainty, model.known, getattr(model, "default_parameters", None))
     if not unc.parameters:
         raise ConfigError("uncertainty lists no parameters; nothing to sample")
-    check_horizon = getattr(getattr(model, "plant", None), "check_horizon", None)
-    if callable(check_horizon):  # the operator's memory over the horizon, before any worker
-        check_horizon()
+    if isinstance(model, PlantModel):  # e.g. the operator's memory over the horizon, up front
+        model.plant.check_horizon()
     nominal = model.nominal()
     check_samples_limit(samples, sum(int(np.size(nominal[p.name])) for p in unc.parameters
                                      if p.name in nominal))
@@ -527,18 +525,27 @@ def _read_log(path: Path, samples: int) -> list[SampleRecord]:
 
 
 def _as_model(scenario: Any) -> Model:
-    """A Model as is; a Plant (other than the paper's robot) as a PlantModel; else a scenario."""
-    from ..fjedr._plant import FJEDRPlant
-    from ..fjedr._robust_model import PlantModel, ScenarioModel
-    from ..problem._plant import Plant
-
-    if hasattr(scenario, "evaluator_spec") and hasattr(scenario, "nominal"):
+    """A Model as is; else the study model of the plant it is or names
+    (:meth:`Plant.study_model <fracctl.problem.Plant.study_model>`: for the paper's robot its
+    scenario's closed loop)."""
+    if isinstance(scenario, Model):
         return scenario
-    if isinstance(scenario, FJEDRPlant):
-        return ScenarioModel(scenario.scenario, threads=scenario.threads)
-    if isinstance(scenario, Plant):
-        return PlantModel(scenario)
-    return ScenarioModel.from_scenario(scenario)
+    return as_plant(scenario).study_model()
+
+
+def _manifest_model(entry: Any) -> Model:
+    """The model of the ``model`` entry of ``study.json`` (for ``--resume``): the study model
+    of the plant a registered plant kind loads from it."""
+    if not isinstance(entry, Mapping):
+        raise ConfigError(f"study.json has no model table (got {type(entry).__name__}); "
+                          "resume the study from Python with the same model")
+    try:
+        kind = find_kind(entry)
+    except ConfigError:
+        raise ConfigError(f"study.json does not describe a study fracctl can rebuild (kind "
+                          f"{entry.get('kind')!r}); resume it from Python with the same "
+                          "model") from None
+    return kind.load(entry).study_model()
 
 
 def _scenario_uncertainty(model: Model) -> Any:

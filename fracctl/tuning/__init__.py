@@ -18,11 +18,11 @@ robust gate, such as the paper's robot, gets the robust design unless ``nominal=
 
 from __future__ import annotations
 
+from ..problem._objective import Constraint, Objective, default_objective
+from ..problem._space import DEFAULT_PARAMETERS, Parameter, SearchSpace, as_space, default_space
 from .core import DEFAULT_BUDGET, DEFAULT_DELTA, DEFAULT_ROBUST_BUDGET, DEFAULT_SCENARIO, tune
-from .objective import Constraint, Objective, default_objective
 from .plant_eval import PLANT_SETS, RISK_MEASURES
 from .result import TuningResult
-from .space import DEFAULT_PARAMETERS, Parameter, SearchSpace, as_space, default_space
 
 __all__ = [
     "tune",

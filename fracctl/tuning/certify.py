@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..problem import _metrics as mk
+from ..problem._registry import as_plant
 
 __all__ = ["certify", "certification_figure", "certification_table", "DEFAULT_CERTIFY",
            "CERT_METRICS", "certification_seed"]
@@ -70,8 +71,7 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
 
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ConfigError(f"certification samples must be an integer >= 1; got {samples!r}")
-    designs = {"paper": getattr(reference, "scenario", reference),
-               "tuned": getattr(tuned, "scenario", tuned)}
+    designs = {"paper": as_plant(reference), "tuned": as_plant(tuned)}
     results = {}
     for name, scen in designs.items():
         sub = None if out is None else Path(out) / "certification" / name
@@ -108,8 +108,7 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
 def _itae_unit(design: Any) -> str:
     """Unit of the ITAE of a design: the plant's own (``metric_units``: ``s^2`` for an FO
     plant's loop, a unit step), else the registry's (the robot's)."""
-    units = getattr(design, "metric_units", None) or {}
-    return units.get(mk.ITAE, mk.METRICS[mk.ITAE].unit)
+    return as_plant(design).metric_units.get(mk.ITAE, mk.METRICS[mk.ITAE].unit)
 
 
 def _starting(entry: dict) -> tuple[str, str]:

@@ -23,14 +23,15 @@ from .._support.limits import check_budget as budget_limit
 from .._support.progress import ProgressReporter
 from .._support.validate import positive
 from ..errors import ConfigError, TuningError
-from ..fjedr._scenario import Scenario
-from ..problem._plant import as_plant
+from ..problem._objective import Objective, as_objective
+from ..problem._plant import Plant, RobustPlant
+from ..problem._registry import as_plant
+from ..problem._space import as_space
 from .certify import DEFAULT_CERTIFY
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
-from .objective import Objective, as_objective
 from .plant_eval import check_plant_set, check_risk
-from .result import TuningResult, starting_label
+from .result import TuningResult
 from .resume import restore_settings, resume_header, resumed_plant
 from .robust_setup import DEFAULT_PLANT_SAMPLES, DEFAULT_WORST, robust_problem
 from .search import (
@@ -43,8 +44,6 @@ from .search import (
     num,
     run_search,
 )
-from .space import as_space
-from .summary import summary_markdown as tune_summary
 
 __all__ = [
     "tune",
@@ -77,9 +76,9 @@ DEFAULT_DELTA_S = 0.2
 DEFAULT_SCENARIO = "paper-sim2"
 
 
-def _description(plant: Any) -> Any:
+def _description(plant: Plant) -> Any:
     """What a TuningResult calls its scenario: the Scenario of the paper's robot, else the plant."""
-    return getattr(plant, "scenario", plant)
+    return plant.description()
 
 
 def tune(
@@ -237,17 +236,16 @@ def tune(
         "plant_set": plant_set, "plant_samples": plant_samples, "worst_plants": worst_plants})
     cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress)
     plant, delta = _plant_of(o["scenario"], o["plant"], controller, o["delta"])
-    robust = _robust_mode(plant, o["nominal"])
+    design = _robust_design(plant, o["nominal"])
+    robust = design is not None
     budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
                           if budget is None else budget)
     budget_limit(budget)
-    sp = _space_of(plant, o["space"], robust)
+    sp = _space_of(plant, o["space"], design)
     obj: Objective = as_objective(o["objective"], None, base=plant.default_objective())
-    if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
-        plant.check_objective(obj)
+    plant.check_objective(obj)  # a plant with a closed set of metrics
     reference = plant.parameters()
-    if hasattr(plant, "check_horizon"):  # the starting design's operator memory, up front
-        plant.check_horizon()
+    plant.check_horizon()  # e.g. the starting design's operator memory, up front
     directory = _run_directory(out, resume)
     lam = check_popsize(o["popsize"], sp.dim)
     sigma0 = check_sigma0(o["sigma0"])
@@ -256,8 +254,8 @@ def tune(
     tests = plant.gates(margin=o["margin"], delta=delta, delta_s=o["delta_s"],
                         full=bool(full_loop), delta_full=o["delta_full"], searched=sp.names)
     rp = None
-    if robust:
-        rp = _robust(plant, sp, reference, obj.metric, o, scheduler, workers,
+    if design is not None:
+        rp = _robust(plant, design, sp, reference, obj.metric, o, scheduler, workers,
                      simulate=evaluator is None)
         margins = rp.margins if margins is None else margins
         evaluator = rp.evaluate if evaluator is None else evaluator
@@ -302,11 +300,7 @@ def _options(resume: Any, scenario: Any, plant: Any, given: dict[str, Any]) -> d
         header = resume_header(resume)
         given = restore_settings(header, given, resume)
         if scenario is None and plant is None:
-            restored = resumed_plant(header, resume)
-            if isinstance(restored, Scenario):
-                scenario = restored
-            else:
-                plant = restored
+            plant = resumed_plant(header, resume)
     o = {k: (_DEFAULTS.get(k) if val is None else val) for k, val in given.items()}
     o["scenario"] = DEFAULT_SCENARIO if scenario is None else scenario
     o["plant"] = plant
@@ -362,7 +356,7 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
     """The result of a finished search (TuningError when nothing was feasible)."""
     t_search = time.perf_counter() - run.t_start
     if outcome.best is None:
-        reason = _infeasible_reason(outcome, delta, budget, getattr(run.plant, "remedy", None))
+        reason = _infeasible_reason(outcome, delta, budget, run.plant.remedy)
         _write_partial(run, "infeasible", outcome, reason)
         raise TuningError(reason)
     try:
@@ -375,24 +369,25 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
         raise
 
 
-def _plant_of(scenario: Any, plant: Any, controller: Any, delta: float) -> tuple[Any, float]:
-    """The plant tuned (an FO transfer function's when ``plant`` is given, else the
-    scenario's) and the threshold its messages and table quote."""
+def _plant_of(scenario: Any, plant: Any, controller: Any, delta: float) -> tuple[Plant, float]:
+    """The plant tuned (``plant``: a Plant, or a transfer function under ``controller``;
+    else the scenario's) and the threshold its messages and table quote."""
     if plant is None:
-        return as_plant(scenario), delta
-    from ..lti._plant import LTIPlant
+        tuned = as_plant(scenario)
+    elif isinstance(plant, Plant):
+        tuned = plant
+    else:
+        tuned = as_plant(plant, controller=controller)
+    return tuned, tuned.gate_threshold(delta)
 
-    plant = plant if isinstance(plant, LTIPlant) else LTIPlant(plant, controller)
-    return plant, plant.threshold  # the gate's own threshold
 
-
-def _space_of(plant: Any, space: Any, robust: bool) -> Any:
+def _space_of(plant: Plant, space: Any, design: RobustPlant | None) -> Any:
     """The search space (the plant's robust space by default in robust mode), its bounds
     checked against the plant's own rules (e.g. gamma in (0, 1))."""
     defaults = dict(plant.search_parameters())
-    if robust:  # the robust space's scales (gamma continuous) for names given by the user too
-        defaults.update({p.name: p for p in plant.robust_space().parameters})
-        space = plant.robust_space() if space is None else space
+    if design is not None:  # the robust space's scales (gamma continuous) for names given too
+        defaults.update({p.name: p for p in design.robust_space().parameters})
+        space = design.robust_space() if space is None else space
     sp = as_space(space, tuple(plant.parameters()), defaults=defaults,
                   presets=plant.space_presets())
     for p in sp.parameters:
@@ -412,11 +407,12 @@ def _mode_settings(rp: Any, robust: bool, certify: int, scheduler: Any) -> dict:
             "scheduler": scheduler if isinstance(scheduler, str) else None}
 
 
-def _robust(plant: Any, sp: Any, reference: dict, metric: str, o: Mapping[str, Any],
-            scheduler: Any, workers: int | None, *, simulate: bool) -> Any:
+def _robust(plant: Plant, design: RobustPlant, sp: Any, reference: dict, metric: str,
+            o: Mapping[str, Any], scheduler: Any, workers: int | None, *,
+            simulate: bool) -> Any:
     """The robust problem of a run (:func:`fracctl.tuning.robust_setup.robust_problem`),
     after refusing an uncertainty no design in ``sp`` can hold."""
-    plant.check_uncertainty(sp, reference)
+    design.check_uncertainty(sp, reference)
     return robust_problem(
         plant, reference, seed=o["seed"], metric=metric, risk=o["risk"],
         plant_set=o["plant_set"],
@@ -426,19 +422,18 @@ def _robust(plant: Any, sp: Any, reference: dict, metric: str, o: Mapping[str, A
         executor=scheduler, workers=workers, simulate=simulate)
 
 
-def _robust_mode(plant: Any, nominal: bool | None) -> bool:
-    """Whether the run is a robust design (see ``nominal`` of :func:`tune`)."""
-    able = all(hasattr(plant, m) for m in ("robust_gate", "robust_space", "check_uncertainty"))
-    if nominal is None:
-        return able
-    if not nominal and not able:
+def _robust_design(plant: Plant, nominal: bool | None) -> RobustPlant | None:
+    """The plant's robust design when the run is a robust design (see ``nominal`` of
+    :func:`tune`), else None."""
+    design = None if nominal else plant.robust()
+    if nominal is False and design is None:
         raise ConfigError(f"plant {plant.name!r} has no robust gate (an uncertainty model for "
                           "the linearised design check); tune it with nominal=True")
-    return not nominal
+    return design
 
 
-def _record_keys(plant: Any, robust: bool) -> tuple[str, ...] | None:
-    keys = getattr(plant, "record_metrics", None)
+def _record_keys(plant: Plant, robust: bool) -> tuple[str, ...] | None:
+    keys = plant.record_metrics
     if keys is None or not robust:
         return keys
     return tuple(keys) + ("risk", "plants")
@@ -582,7 +577,7 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
         comparison=comparison, ratio=ratio, status=outcome.status, counts=counts,
         settings=settings, timings=timings,
         out=None if directory is None else os.fspath(directory),
-        results={"paper": paper_res, "tuned": tuned_res},
+        results={"paper": paper_res, "tuned": tuned_res}, plant=tuned, reference_plant=plant,
         certification=extra.get("certification"), warnings=extra["warnings"],
         binding=extra["binding"],
         history=tuple(([outcome.reference] if outcome.reference else []) + outcome.records),
@@ -599,12 +594,12 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
 
     warns = bound_warnings(problem.space, rec.params)
     out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
-    if certification is not None and getattr(plant, "uncertainty", None) is not None:
+    if certification is not None and plant.uncertainty is not None:
         from .certify import certify
 
         t0 = time.perf_counter()
         out["certification"] = certify(tuned, plant, out=directory,
-                                       starting=starting_label(_description(plant)),
+                                       starting=plant.starting_label(),
                                        **certification)
         out["certify_s"] = time.perf_counter() - t0
     return out
@@ -714,21 +709,18 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
         start = result.starting_label
         runs = {start: result.results["paper"], "tuned gains": result.results["tuned"]}
         fig_files = plant.write_figures(runs, directory)
+        from ..figures import save_figure
+
         if result.certification is not None:
-            from ..fjedr import _plotting as plotting
             from .certify import certification_figure
 
-            plotting.save_figure(certification_figure(result.certification),
-                                 directory / "certification.png")
+            save_figure(certification_figure(result.certification),
+                        directory / "certification.png")
             fig_files["certification"] = "certification.png"
-        from ..fjedr._plotting import save_figure
         from .figures import HISTORY_FIGURE
 
         save_figure(result.plot("history"), directory / HISTORY_FIGURE)
         fig_files["history"] = HISTORY_FIGURE
-    # a plant may write its own summary and add tuning.json entries (fracctl.plants.lti)
-    summary = getattr(plant, "summary_markdown", None)
-    write_text(directory / "summary.md", summary(result, fig_files) if summary else
-               tune_summary(result, fig_files))
-    extra = getattr(plant, "tuning_entries", None)
-    write_json(directory / "tuning.json", {**result.to_dict(), **(extra(result) if extra else {})})
+    # the plant writes the summary and may add tuning.json entries (fracctl.lti does)
+    write_text(directory / "summary.md", plant.summary_markdown(result, fig_files))
+    write_json(directory / "tuning.json", {**result.to_dict(), **plant.tuning_entries(result)})

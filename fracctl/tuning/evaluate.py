@@ -17,7 +17,8 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 from ..errors import ExecutorError, SimulationDiverged
-from ..execution import Batch, Executor, LocalExecutor, SerialExecutor, check_workers
+from ..execution import Batch, EvaluatorSpec, Executor, LocalExecutor, SerialExecutor, check_workers
+from ..problem._registry import as_plant
 
 __all__ = ["BatchEvaluator", "chunks"]
 
@@ -35,14 +36,11 @@ def chunks(items: list[Any], k: int) -> list[list[Any]]:
 
 
 def _as_spec(target: Any) -> Any:
-    """The evaluator spec of a plant, a scenario (the paper's robot) or a spec itself."""
-    if hasattr(target, "build") and hasattr(target, "key"):
+    """The evaluator spec of a plant (or what :func:`~fracctl.problem.as_plant` makes one
+    of: a scenario, a name) or a spec itself."""
+    if isinstance(target, EvaluatorSpec):
         return target
-    if hasattr(target, "evaluator"):
-        return target.evaluator()
-    from ..fjedr._plant import FJEDRPlant
-
-    return FJEDRPlant(target).evaluator()
+    return as_plant(target).evaluator()
 
 
 def _result(record: Mapping[str, Any]) -> Any:

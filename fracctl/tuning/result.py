@@ -12,13 +12,15 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+from ..errors import FracctlError
 from ..problem import _metrics as mk
+from ..problem._plant import Plant
+from ..problem._registry import as_plant
 
 __all__ = ["TuningResult", "comparison_table", "starting_label", "TABLE_METRICS", "PLOT_KINDS"]
 
 #: What :meth:`TuningResult.plot` draws.
 PLOT_KINDS = ("error", "voltage", "history")
-_GAIN_NAMES = ("kd", "kp", "ki", "gamma", "c1", "rho", "epsilon")
 
 #: Rows of the comparison table: (key, label, format).
 TABLE_METRICS: tuple[tuple[str, str, str], ...] = (
@@ -77,6 +79,9 @@ class TuningResult:
     history : tuple of EvalRecord
         The evaluation records in the order evaluated, the starting gains' first (as in
         ``history.jsonl``; not serialised): what :meth:`plot` draws with ``"history"``.
+    plant, reference_plant : Plant or None
+        The tuned and the starting plant (not serialised): what :meth:`plot` asks for the
+        figures of its kind.
     """
 
     scenario: Any
@@ -95,12 +100,15 @@ class TuningResult:
     warnings: list = field(default_factory=list)
     binding: dict = field(default_factory=dict)
     history: tuple = field(default_factory=tuple, repr=False, compare=False)
+    plant: Plant | None = field(default=None, repr=False, compare=False)
+    reference_plant: Plant | None = field(default=None, repr=False, compare=False)
 
     @property
     def starting_label(self) -> str:
         """``"paper gains"`` when the run started from a paper scenario's gains, else
         ``"starting gains"``."""
-        return starting_label(self.reference_scenario)
+        return starting_label(self.reference_plant if self.reference_plant is not None
+                              else self.reference_scenario)
 
     def to_dict(self) -> dict:
         """JSON-able summary (the content of ``DIR/tuning.json``)."""
@@ -168,33 +176,24 @@ class TuningResult:
             return plot_history(self.history, objective=self.settings["objective"]["metric"],
                                 starting_label=self.starting_label, risk=robust.get("risk"))
         runs = {self.starting_label: self.results["paper"], "tuned gains": self.results["tuned"]}
-        if kind == "error":
-            from ..fjedr import _plotting as plotting
-
-            return plotting.plot_error_norms(runs, space=_space_of(self.scenario), logy=True)
-        from ..fjedr._comparison import plot_voltage_comparison
-
-        return plot_voltage_comparison(runs)
+        if self.reference_plant is None:
+            raise ConfigError(f"plot({kind!r}) needs the plant of the run; this result has none")
+        return self.reference_plant.tuning_figure(kind, runs)
 
 
 def starting_label(reference: Any) -> str:
     """What the starting point of a tuning run is called in tables and figures.
 
-    ``"paper gains"`` when ``reference`` is a built-in paper scenario (``paper-sim1``,
-    ``paper-sim2``) with the paper's gains; ``"starting gains"`` for anything else (a user's own
-    scenario or plant, or a paper scenario whose gains were changed).
+    ``reference`` is a plant (or what :func:`fracctl.problem.as_plant` makes one of); its
+    :meth:`~fracctl.problem.Plant.starting_label`: ``"paper gains"`` for a built-in paper
+    scenario with the paper's gains, ``"starting gains"`` for anything else.
     """
-    name = getattr(reference, "name", None)
-    controller = getattr(reference, "controller", None)
-    if controller is None or not isinstance(name, str):
-        return "starting gains"
-    from ..fjedr._scenario import builtin_scenarios, load_scenario
-
-    if name not in builtin_scenarios():
-        return "starting gains"
-    paper = load_scenario(name).controller
-    same = all(getattr(paper, g) == getattr(controller, g) for g in _GAIN_NAMES)
-    return "paper gains" if same else "starting gains"
+    if not isinstance(reference, Plant):
+        try:
+            reference = as_plant(reference)
+        except (FracctlError, TypeError):
+            return "starting gains"
+    return reference.starting_label()
 
 
 def _without_values(cert: dict | None) -> dict | None:
@@ -204,13 +203,6 @@ def _without_values(cert: dict | None) -> dict | None:
         return None
     return {k: ({kk: vv for kk, vv in v.items() if kk != "itae_values"}
                 if isinstance(v, dict) and "itae_values" in v else v) for k, v in cert.items()}
-
-
-def _space_of(scenario: Any) -> str:
-    try:
-        return "task" if scenario.controller.space == "task" else "joint"
-    except AttributeError:
-        return "task"
 
 
 def _fmt(value: Any, spec: str) -> str:

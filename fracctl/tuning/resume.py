@@ -1,9 +1,9 @@
 """What a resumed tuning run takes from its history's header: the plant and the settings.
 
-:func:`resumed_plant` rebuilds the tuned plant (a scenario of the paper's robot, or an FO
-transfer function's :class:`~fracctl.plants.lti.LTIPlant`) from the header's ``scenario``
-table; :func:`restore_settings` fills every setting a caller left unset (``None``) from the
-header, as ``fracctl tune --resume DIR`` and ``fracctl.tune(resume=DIR)`` both do.
+:func:`resumed_plant` rebuilds the tuned plant from the header's ``scenario`` table (through
+the registry of plant kinds, :mod:`fracctl.problem._registry`); :func:`restore_settings`
+fills every setting a caller left unset (``None``) from the header, as
+``fracctl tune --resume DIR`` and ``fracctl.tune(resume=DIR)`` both do.
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..errors import ConfigError
+from ..problem._plant import Plant
+from ..problem._registry import load_plant
 from .history import HISTORY_NAME, read_header
 
 __all__ = ["resume_header", "resumed_plant", "restore_settings"]
@@ -37,24 +39,12 @@ def _damaged(directory: str | os.PathLike, exc: Exception) -> ConfigError:
                        f"is damaged ({type(exc).__name__}: {exc})")
 
 
-def resumed_plant(header: Mapping[str, Any], directory: str | os.PathLike = "") -> Any:
-    """The plant of a history's header: a :class:`~fracctl.scenario.Scenario`, or an
-    :class:`~fracctl.plants.lti.LTIPlant` when the table describes a transfer function."""
-    d = header["scenario"]
+def resumed_plant(header: Mapping[str, Any], directory: str | os.PathLike = "") -> Plant:
+    """The plant of a history's header: whatever registered plant kind loads its ``scenario``
+    table (:func:`fracctl.problem.load_plant`; the robot's scenario, an FO transfer
+    function's plant)."""
     try:
-        if "plant" not in d:
-            from ..fjedr._scenario import Scenario
-
-            return Scenario.from_dict(d)
-        from ..lti._plant import LTIPlant
-        from ..lti._uncertainty import LTIUncertainty
-
-        unc = d.get("uncertainty")
-        return LTIPlant(d["plant"]["transfer_function"], d["controller"],
-                        name=d["plant"].get("name", "plant"), **d.get("evaluation", {}),
-                        uncertainty=None if unc is None else LTIUncertainty(
-                            unc["coefficients"], unc["orders"],
-                            None if unc.get("delay") is None else tuple(unc["delay"])))
+        return load_plant(header["scenario"])
     except ConfigError:
         raise
     except (TypeError, KeyError, AttributeError, ValueError) as exc:
@@ -71,7 +61,7 @@ def restore_settings(header: Mapping[str, Any], given: Mapping[str, Any],
     :class:`~fracctl.tuning.objective.Objective`; a header without a ``robust`` table marks a
     nominal run; the robust design's risk, plant set and plant counts come from that table.
     """
-    from .objective import Objective
+    from ..problem._objective import Objective
 
     out = dict(given)
     try:

@@ -15,8 +15,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ..errors import ConfigError
+from ..problem._plant import Plant
+from ..problem._space import SearchSpace, candidate_key
 from .plant_eval import PlantEvaluator, check_plant_set, check_risk
-from .space import SearchSpace, candidate_key
 
 __all__ = ["RobustProblem", "robust_problem", "bound_warnings", "binding_constraint",
            "make_tuning_executor", "DEFAULT_PLANT_SAMPLES", "DEFAULT_WORST", "BOUND_FRACTION"]
@@ -57,14 +59,14 @@ def make_tuning_executor(scheduler: Any, workers: int | None) -> Any:
     return make_executor(scheduler, workers=workers)
 
 
-def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, metric: str,
+def robust_problem(plant: Plant, reference: Mapping[str, float], *, seed: int, metric: str,
                    risk: str = "q95", plant_set: str = "adversarial",
                    plant_samples: int = DEFAULT_PLANT_SAMPLES, worst: int = DEFAULT_WORST,
                    executor: Any = None, workers: int | None = None,
                    simulate: bool = True) -> RobustProblem:
     """The gate and the evaluator of a robust run (module docstring).
 
-    ``plant.robust_gate(reference)`` gives the gate; ``seed`` seeds the sampled plants
+    ``plant.robust().robust_gate(reference)`` gives the gate; ``seed`` seeds the sampled plants
     (sample ``i`` of :func:`fracctl.robustness.sample_parameters` with this seed, from the
     plant's uncertainty); ``executor`` as in :func:`make_tuning_executor`; ``simulate=False``
     builds the gate alone (an injected evaluator does the simulations).
@@ -76,7 +78,11 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
     check_plant_set(plant_set)
     plant_samples = integer("plant_samples", plant_samples, 0)
     worst = integer("worst_plants", worst, 0)
-    gate = plant.robust_gate(reference)
+    design = plant.robust()
+    if design is None:
+        raise ConfigError(f"plant {plant.name!r} has no robust gate (an uncertainty model); "
+                          "tune it with nominal=True")
+    gate = design.robust_gate(reference)
     nominal_values = plant.nominal()
     samples = [sample_parameters(plant.uncertainty, nominal_values, seed, i)
                for i in range(plant_samples)]

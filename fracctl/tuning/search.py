@@ -22,9 +22,9 @@ import numpy as np
 
 from .._support import validate as v
 from ..errors import ConfigError, FracctlError, SimulationDiverged
+from ..problem._objective import TIER_FAILED, Objective, rejected_cost
+from ..problem._space import SearchSpace, candidate_key
 from .history import EvalRecord, History
-from .objective import TIER_FAILED, Objective, rejected_cost
-from .space import SearchSpace, candidate_key
 
 __all__ = [
     "Problem",

@@ -10,8 +10,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..polynomial import FOPolynomial
-from .result import TuningResult, comparison_table
-from .search import num
+from ..tuning.result import TuningResult, comparison_table
+from ..tuning.search import num
 
 __all__ = ["summary_markdown", "constraints_text", "space_text", "figure_lines"]
 
@@ -40,7 +40,7 @@ def figure_lines(figures: Mapping[str, str]) -> list[str]:
 
 def _robust_markdown(result: TuningResult) -> list[str]:
     """The summary's sections on the plant set, the warnings and the certification."""
-    from .certify import certification_table
+    from ..tuning.certify import certification_table
 
     lines: list[str] = []
     rs = result.settings.get("robust")

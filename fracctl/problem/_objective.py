@@ -17,8 +17,8 @@ from typing import Any
 
 from .._support.validate import real
 from ..errors import ConfigError
-from ..problem import _metrics as mk
-from ..problem._metrics import CHATTER_LIMIT
+from . import _metrics as mk
+from ._metrics import CHATTER_LIMIT
 
 __all__ = [
     "Constraint",

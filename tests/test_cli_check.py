@@ -13,6 +13,7 @@ def _json(capsys):
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.slow
 def test_check_json_and_outputs(tmp_path, capsys):
     rc = main(["check", "paper-sim1", "--json", "--out", str(tmp_path)])
     assert rc == 1  # the paper's own gains: poorly damped inner and flexible loops

@@ -76,6 +76,7 @@ def _option_calls():
     from fracctl.lti._kind import KIND as LTI_KIND
     from fracctl.lti._plant import LTIPlant
     from fracctl.problem._registry import as_plant, load_plant
+    from fracctl.tuning.pareto import pareto
 
     sc = load_scenario("paper-sim1")
     G = 1 / (s**0.5 + 1)
@@ -92,6 +93,7 @@ def _option_calls():
         "as_plant": lambda **kw: as_plant("paper-sim1", **kw),
         "load_plant": lambda **kw: load_plant("1/(s+1)", **kw),
         "LTIKind.load": lambda **kw: LTI_KIND.load("1/(s+1)", **kw),
+        "pareto": lambda **kw: pareto(sc, [10.0], **kw),
         "FOTransferFunction.stability": lambda **kw: G.stability(**kw),
         "FOTransferFunction.poles": lambda **kw: G.poles(**kw),
         "FOTransferFunction.zeros": lambda **kw: ((s + 2) * G).zeros(**kw),

@@ -15,6 +15,8 @@ import nbformat
 import pytest
 from _notebook_runs import nbtools
 
+pytestmark = pytest.mark.slow  # seconds per test (pytest -m 'not slow': the quick loop)
+
 
 def _read(name: str) -> nbformat.NotebookNode:
     path = nbtools.NOTEBOOK_DIR / name

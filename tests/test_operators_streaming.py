@@ -94,6 +94,7 @@ def test_short_memory_truncates_the_sum_and_loses_the_integral():
 
 
 # -- sum of exponentials -------------------------------------------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("a", [0.6, 0.8])
 def test_soe_matches_full_memory_over_1e5_steps(a):
     """The simulator's use: D^gamma at h = 2e-4 over 1e5 steps, NumPy and CasADi forms."""

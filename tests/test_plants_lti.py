@@ -14,6 +14,7 @@ import sys
 import control
 import numpy as np
 import pytest
+from _tuning import flat_tune
 
 import fracctl
 from fracctl.errors import ConfigError, FracctlError, ParseError, TuningError
@@ -21,9 +22,11 @@ from fracctl.fotf import exp, s
 from fracctl.fotf.parse import parse_tf
 from fracctl.lti._fopid import FOPID
 from fracctl.lti._loop import loop_gate, loop_metrics
-from fracctl.lti._plant import LTIPlant, load_lti
+from fracctl.lti._plant import SEARCH_RESOLUTION, LTIPlant, load_lti
 from fracctl.problem._objective import Constraint, Objective
 from fracctl.problem._plant import Plant
+
+pytestmark = pytest.mark.slow  # seconds per test (pytest -m 'not slow': the quick loop)
 
 G2 = "1/(0.8s^2.2+0.5s^0.9+1)"
 
@@ -117,12 +120,14 @@ def test_plant_protocol_and_file_round_trip(tmp_path):
     assert back.G == p.G and back.horizon == 10
     assert back.metrics() == q.metrics()
     out = p.evaluator().build()([{"kp": 20.5, "kd": 3.7343, "mu": 1.15}])[0]
-    assert out["status"] == "ok" and out["metrics"]["itae"] == pytest.approx(q.metrics()["itae"])
+    # the search evaluates at omega_gc h <= SEARCH_RESOLUTION (the reports at 0.05)
+    assert out["status"] == "ok" and out["metrics"]["itae"] == pytest.approx(
+        q.metrics(SEARCH_RESOLUTION)["itae"]) == pytest.approx(q.metrics()["itae"], rel=1e-4)
 
 
 def test_tune_g2_meets_the_constraint_and_beats_podlubny(tmp_path):
     obj = Objective("itae", (Constraint("pm", ">=", 45.0), Constraint("diverged", "==", False)))
-    res = fracctl.tune(plant=G2, objective=obj, budget=40, out=tmp_path, progress=False,
+    res = flat_tune(plant=G2, objective=obj, budget=40, out=tmp_path, progress=False,
                        workers=1)
     tuned = res.comparison["tuned"]["metrics"]
     assert tuned["pm"] >= 45.0
@@ -141,12 +146,12 @@ def test_tune_g2_meets_the_constraint_and_beats_podlubny(tmp_path):
 def test_no_stabilising_controller_is_a_tuning_error():
     space = {"kp": (0.01, 0.5), "ki": (0.01, 1.0), "lambda": (0.5, 1.5)}
     with pytest.raises(TuningError, match="no stable candidate"):
-        fracctl.tune(plant="1/(s-1)", controller="pi-lambda", space=space, budget=12,
+        flat_tune(plant="1/(s-1)", controller="pi-lambda", space=space, budget=12,
                      progress=False, workers=1)
 
 
 def test_open_loop_unstable_plant_is_tuned_and_said_so(tmp_path):
-    res = fracctl.tune(plant="1/(s^1.5-1)", controller="fopid", budget=30, out=tmp_path,
+    res = flat_tune(plant="1/(s^1.5-1)", controller="fopid", budget=30, out=tmp_path,
                        progress=False, workers=1)
     assert res.comparison["tuned"]["verdicts"]["closed loop"] == "stable"
     data = json.loads((tmp_path / "tuning.json").read_text())
@@ -185,7 +190,8 @@ def test_robust_design_over_the_plant_box_is_certified(tmp_path):
     box = box_ranges(p.G, unc)
     assert box["den.c0"] == pytest.approx((0.72, 0.88)) and box["den.a0"] == pytest.approx(
         (2.2 * 0.98, 2.2 * 1.02))
-    assert not hasattr(LTIPlant(G2), "robust_gate")  # no uncertainty: the tuner stays nominal
+    assert LTIPlant(G2).robust() is None  # no uncertainty: the tuner stays nominal
+    assert p.robust() is p
     gate = LTIRobustGate(p, p.parameters())
     rep = gate("k", {"kp": 20.5, "kd": 3.7343, "mu": 1.15})
     worst = rep["worst plant"]
@@ -194,7 +200,7 @@ def test_robust_design_over_the_plant_box_is_certified(tmp_path):
     assert loop_gate(again.G, again.controller.transfer_function(), p.threshold)["margin"] == \
         pytest.approx(worst["margin"])
     obj = Objective("itae", (Constraint("pm", ">=", 45.0), Constraint("diverged", "==", False)))
-    res = fracctl.tune(plant=p, objective=obj, budget=12, out=tmp_path, progress=False,
+    res = flat_tune(plant=p, objective=obj, budget=12, out=tmp_path, progress=False,
                        certify=8, plant_samples=1, workers=1)
     assert res.settings["mode"] == "robust" and res.certification["samples"] == 8
     assert res.certification["tuned"]["fractions"]["diverged"] == 0.0
@@ -260,7 +266,7 @@ def test_a_delay_range_is_certified_and_each_plant_meets_its_own_threshold(tmp_p
     worst = rep["worst plant"]
     expected = 1e-3 if worst["plant"].get("delay", 0.0) else 0.1
     assert worst["threshold"] == pytest.approx(expected)
-    res = fracctl.tune(plant=p, budget=6, out=tmp_path, progress=False, certify=4,
+    res = flat_tune(plant=p, budget=6, out=tmp_path, progress=False, certify=4,
                        plant_samples=1, workers=1, figures=False)
     cert = res.certification
     assert cert["samples"] == 4 and cert["starting"] == "starting gains"

@@ -115,6 +115,7 @@ def test_notes_report_the_hidden_demand_with_its_window():
     assert "at the limit for 2 % of the steady state" in warn
 
 
+@pytest.mark.slow
 def test_write_run_outputs(tmp_path):
     result = make_result(n=N)
     out = tmp_path / "run"
@@ -144,6 +145,7 @@ def test_write_run_outputs(tmp_path):
     assert f"| `report_s` | {data['timings']['report_s']:.4g} |" in md
 
 
+@pytest.mark.slow
 def test_write_run_failure_leaves_out_dir_untouched(tmp_path, monkeypatch):
     result = make_result(n=N)
     calls = []
@@ -170,6 +172,7 @@ def test_write_run_failure_leaves_out_dir_untouched(tmp_path, monkeypatch):
     assert (old / "result.json").read_text() == "previous"
 
 
+@pytest.mark.slow
 def test_write_run_replaces_an_earlier_run(tmp_path):
     out = tmp_path / "run"
     report.write_run(make_result(n=N), out, dpi=30)

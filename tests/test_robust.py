@@ -103,6 +103,7 @@ def test_samples_depend_on_seed_and_index_only():
     assert "m" not in s2
 
 
+@pytest.mark.slow
 def test_uniform_and_truncated_normal_moments():
     n = 4000
     unc = Uncertainty.from_dict(
@@ -148,12 +149,15 @@ def test_run_batch_isolates_failing_samples():
 def test_batching_covers_every_index_once():
     idx = list(range(3, 103))
     batches = make_batches(idx, [{}] * len(idx), default_batch_size(len(idx), 2))
-    assert default_batch_size(100, 2) == 13 and default_batch_size(10_000, 2) == 64
+    # ceil(100 / 8) = 13 rounded up to the 8 lanes of the widest batch kernel
+    assert default_batch_size(100, 2) == 16 and default_batch_size(10_000, 2) == 64
+    assert default_batch_size(3, 2) == 3  # never more than the samples
     assert sorted(i for b in batches for i in b.indices) == idx
-    assert max(len(b) for b in batches) == 13
+    assert max(len(b) for b in batches) == 16
 
 
 # --------------------------------------------------------------------------- statistics
+@pytest.mark.slow
 def test_study_statistics_match_an_independent_count(tmp_path):
     unc = Uncertainty.from_dict(
         {"parameters": ["R", "k_b"], "percent": 10, "chatter_threshold": 0.05}, KNOWN
@@ -216,6 +220,7 @@ def test_summary_counts_missing_samples():
 
 
 # -------------------------------------------------------------------------------- resume
+@pytest.mark.slow
 def test_resume_runs_only_missing_and_failed_samples(tmp_path):
     out = tmp_path / "study"
     unc = Uncertainty.from_dict({"parameters": ["R", "k_b"]}, KNOWN)
@@ -277,6 +282,7 @@ def test_existing_study_is_not_overwritten_and_resume_checks_it(tmp_path):
     assert (out / "samples.jsonl").read_text() == before
 
 
+@pytest.mark.slow
 def test_report_figures_have_titles_and_units(tmp_path):
     from fracctl.fjedr._plotting import figure_problems
     from fracctl.robustness.report import box_figure, hist_figure, sensitivity_figure

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 import pytest
+from _tuning import flat_tune
 
-import fracctl
 from fracctl._support.io import read_jsonl
 from fracctl.execution import LocalExecutor
 from fracctl.fjedr._gates import StabilityTests
@@ -23,12 +23,14 @@ from fracctl.problem._space import candidate_key
 from fracctl.stability import check_stability
 from fracctl.tuning.evaluate import BatchEvaluator
 
+pytestmark = pytest.mark.slow  # seconds per test (pytest -m 'not slow': the quick loop)
+
 
 def tune_nominal(*args, **kwargs):
     """The nominal tuner (these tests pin its behaviour; tests/test_tune_robust.py has the
     robust default)."""
     kwargs.setdefault("certify", 0)
-    return fracctl.tune(*args, nominal=True, **kwargs)
+    return flat_tune(*args, nominal=True, **kwargs)
 
 SHORT = {"sim.duration": 2.0, "sim.t_ss": 1.0}
 SPACE = {"kd": (30.0, 600.0), "kp": (300.0, 5000.0), "ki": (500.0, 5.0e4)}

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 import pytest
+from _tuning import flat_tune
 
-import fracctl
 from fracctl._support.io import read_jsonl
 from fracctl.cli import main
 from fracctl.errors import ConfigError
@@ -25,6 +25,8 @@ from fracctl.fjedr.simulation import simulate
 from fracctl.problem._space import SearchSpace, as_space
 from fracctl.tuning.plant_eval import RISK_MEASURES, aggregate, risk
 from fracctl.tuning.robust_setup import binding_constraint, bound_warnings
+
+pytestmark = pytest.mark.slow  # seconds per test (pytest -m 'not slow': the quick loop)
 
 try:  # the real cluster of tests/test_dask_cluster.py: a dask scheduler + two dask workers
     from test_dask_cluster import cluster  # noqa: F401
@@ -130,7 +132,7 @@ def test_a_vertex_unstable_candidate_is_rejected_before_any_simulation(tmp_path)
     # R = 0.8 R_nom has R_hat/R = 1 (an unstable electromechanical mode)
     sc = _scenario(**{"uncertainty.parameters": '["motors.R"]', "uncertainty.percent": "20"})
     sim = Counting()
-    fracctl.tune(sc, space={"R_hat_frac": (0.6, 0.86)}, budget=8, seed=0, evaluator=sim,
+    flat_tune(sc, space={"R_hat_frac": (0.6, 0.86)}, budget=8, seed=0, evaluator=sim,
                  progress=False, certify=0, out=tmp_path, figures=False)
     recs = [r for r in read_jsonl(tmp_path / "history.jsonl")[1:] if r["role"] == "search"]
     simulated = {json.dumps(s, sort_keys=True) for s in sim.seen}
@@ -158,7 +160,7 @@ def test_a_vertex_unstable_candidate_is_rejected_before_any_simulation(tmp_path)
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("robust")
-    res = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=out, progress=False,
+    res = flat_tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=out, progress=False,
                        plant_samples=1, worst_plants=1, certify=6, workers=2)
     return res, out
 
@@ -169,10 +171,15 @@ def test_the_tuned_design_passes_fracctl_check(run, capsys, tmp_path):
     # (no m <= 20 sheets), so the gate and the check decide its loops by zero tracking
     gamma = res.params["gamma"]
     assert all(abs(gamma * m - round(gamma * m)) > 1e-9 for m in range(1, 21)), gamma
-    check = design.analyse(load_scenario(out / "tuned.toml"))
+    # at the run's own limits (the constraints damping and inner_damping)
+    lim = res.settings["robust"]["constraints"]
+    check = design.analyse(load_scenario(out / "tuned.toml"), min_damping=lim["damping"],
+                           inner_min_damping=lim["inner_damping"])
     assert check.passed, check.warnings
     assert {jc.loops["full"].report.method for jc in check.joints} == {"zero-tracking"}
-    assert main(["check", str(out / "tuned.toml"), "--out", str(tmp_path / "check")]) == 0
+    assert main(["check", str(out / "tuned.toml"), "--out", str(tmp_path / "check"),
+                 "--min-damping", str(lim["damping"]),
+                 "--inner-min-damping", str(lim["inner_damping"])]) == 0
     capsys.readouterr()
     # the gate's nominal criteria are those of the check's table
     crit = res.comparison["tuned"]["criteria"]["nominal"]
@@ -213,12 +220,12 @@ def test_certification_is_a_fresh_monte_carlo_in_json_summary_and_figure(run):
 
 def test_fixed_seed_gives_identical_results_and_resume_reevaluates_nothing(run, tmp_path):
     res, out = run
-    again = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
+    again = flat_tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
                          progress=False, plant_samples=1, worst_plants=1, certify=0, workers=1)
     a = [(r["key"], r["status"], r["cost"]) for r in read_jsonl(out / "history.jsonl")[1:]]
     b = [(r["key"], r["status"], r["cost"]) for r in read_jsonl(tmp_path / "history.jsonl")[1:]]
     assert a == b and again.params == res.params
-    resumed = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, resume=tmp_path,
+    resumed = flat_tune(_scenario(), space=SPACE, budget=10, seed=SEED, resume=tmp_path,
                            progress=False, plant_samples=1, worst_plants=1, certify=0)
     assert resumed.counts["simulated"] == 0 and resumed.counts["from_history"] == 10
     assert resumed.params == res.params
@@ -254,14 +261,14 @@ def test_binding_constraint_is_the_least_relative_slack():
     from fracctl.problem._objective import default_objective
 
     rec = {"margins": {"plant set": {"criteria": [
-        {"name": "outer damping", "value": 0.42, "threshold": 0.4},
-        {"name": "inner damping", "value": 0.2, "threshold": 0.1}]}},
+        {"name": "damping", "value": 0.42, "threshold": 0.4},
+        {"name": "inner_damping", "value": 0.2, "threshold": 0.1}]}},
         "metrics": {"u_peak_ss_V": 39.0, "chatter": 0.2, "saturated_fraction_ss": 0.0,
                     "diverged": False}}
     b = binding_constraint(rec, default_objective(40.0))
     assert b["name"] == "u_peak_ss_V <= 40" and b["slack"] == pytest.approx(1 / 40)
     rec["metrics"]["u_peak_ss_V"] = 20.0
-    assert binding_constraint(rec, default_objective(40.0))["name"] == "plant set: outer damping"
+    assert binding_constraint(rec, default_objective(40.0))["name"] == "plant set: damping"
 
 
 def test_risk_measures_and_aggregation():
@@ -298,7 +305,7 @@ def test_estimates_as_fractions_of_the_nominal_motor():
 def test_a_real_dask_cluster_gives_the_local_results(run, tmp_path, cluster):  # noqa: F811
     address = cluster["address"]
     res, out = run
-    dask = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
+    dask = flat_tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
                         progress=False, plant_samples=1, worst_plants=1, certify=0,
                         scheduler=address)
     local = read_jsonl(out / "history.jsonl")[1:]

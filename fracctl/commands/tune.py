@@ -20,6 +20,7 @@ from ._common import (
     add_out,
     add_scenario,
     add_set,
+    check_scheduler,
     default_out_dir,
     fresh_default_dir,
     integer_arg,
@@ -27,10 +28,15 @@ from ._common import (
     out_dir,
     parse_overrides,
     parse_space,
+    refuse_earlier_run,
     robust_tuning_options,
+    search_options,
     snapshot,
     written_line,
 )
+from ._options import TUNE_RULES, check_options
+
+HISTORY_NAME = "history.jsonl"  # fracctl.tuning.history.HISTORY_NAME (not imported: startup)
 
 HELP = "tune the gains under the stability constraint (starting gains vs tuned gains)"
 
@@ -40,16 +46,21 @@ table: a seeded Sobol' design, then CMA-ES from its best point, over kd, kp, ki,
 (continuous) and the estimates R_hat, kb_hat (R_hat_frac, kb_hat_frac: fractions of the nominal
 motor).
 
-Robust design (the default): every candidate must pass the design check of `fracctl check`
-(the same linearised loops with the sampled hold: slow-root damping >= 0.4, inner-loop
-damping >= 0.1) on the nominal plant and on the worst plants of the uncertainty box, found
-without simulation (sensitivities, the predicted worst vertex, a local search); a candidate
-that fails any of them is rejected before any simulation.  The others are simulated on the
+Robust design (the default): the objective is the q95 ITAE over each candidate's plant set;
+every constraint is named and listed in tuning.json and summary.md with its value, and any
+can be set with --constraint.  Two are decided by the design check of `fracctl check` (the
+same linearised loops with the sampled hold) on the nominal plant and on the worst plants of
+the uncertainty box, found without simulation (sensitivities, the predicted worst vertex, a
+local search): damping >= 0.02 (slow roots; every loop stable there) and inner_damping >= 0.1
+(the inner loop's chatter mode); a candidate that violates one is rejected before any
+simulation.  The others are simulated on the
 nominal plant, two worst plants and four sampled plants (--plant-set, --plant-samples); the
 objective is the q95 ITAE over them (--risk), every constraint must hold on every one.  At
 the end a fresh Monte-Carlo (--certify 200 samples, another seed) compares the tuned gains
 with the paper's through the machinery of `fracctl robust` (tuning.json "certification",
-certification.png).  An uncertainty no design can hold exits 1 naming the range.
+certification.png), with each design's robustness radius (the largest uniform +-% with no
+failing plant, `fracctl robust --radius`; tuning.json "certification" "radius_percent").
+An uncertainty no design can hold exits 1 naming the range.
 
 With --nominal (the nominal design, for comparison) every candidate is checked first with
 the commensurate-order test |arg w| > pi/(2m) + delta (and an s-plane margin >= --delta-s)
@@ -123,15 +134,45 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--objective", metavar="METRIC", default=None,
                         help="simulation metric to minimise (default itae; e.g. "
                              "ts_error_rms_ss_m)")
+    from ..fjedr import DEFAULT_GATE_LIMITS
+
+    gate = ", ".join(f"{k}>={v:g}" for k, v in DEFAULT_GATE_LIMITS.items())
     parser.add_argument("--constraint", dest="constraints", action="append", default=[],
                         metavar="EXPR",
-                        help="add or replace a constraint, e.g. 'u_peak_ss_V<=30' or "
-                             "'chatter<=2' (repeatable; defaults: u_peak_ss_V<=v_max, "
-                             "saturated_fraction_ss<=0, chatter<=5, diverged==false)")
+                        help="add or replace a constraint, e.g. 'u_peak_ss_V<=30', "
+                             "'chatter<=2' or 'damping>=0.4' (repeatable). Robot defaults, "
+                             "simulated on every plant of the set: u_peak_ss_V<=v_max, "
+                             "saturated_fraction_ss<=0, chatter<=5, diverged==false; design "
+                             f"check on the nominal and the worst plants of the box, before "
+                             f"any simulation: {gate} (damping: slow loop roots; "
+                             "inner_damping: inner-loop and electromechanical roots, the "
+                             "chatter mode). Any metric of fracctl simulate can be "
+                             "constrained")
+    parser.add_argument("--pareto", metavar="LEVELS", default=None,
+                        help="one robust design per uncertainty level, e.g. 10,20,30 (every "
+                             "parameter of the table +-p %%): certified q95 ITAE against the "
+                             "designed level and the measured radius, as pareto.json, "
+                             "pareto.md and pareto.png in DIR (each level in DIR/level-<p>)")
+    parser.add_argument("--radius-samples", metavar="N", type=integer_arg, default=None,
+                        help="fresh plants per level of the robustness radius of the tuned "
+                             "and the starting design, reported with the certification "
+                             "(default 50; 0: none; see fracctl robust --radius)")
     parser.add_argument("--popsize", metavar="N", type=integer_arg, default=None,
                         help="CMA-ES population (default 4 + 3 ln n)")
     parser.add_argument("--workers", metavar="N", type=integer_arg, default=None,
                         help="parallel simulations (default: available cores)")
+    _add_robust_arguments(parser)
+    add_set(parser, "sim.duration=10")
+    parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from .tune_plant import add_plant_arguments
+
+    add_plant_arguments(parser)
+
+
+
+def _add_robust_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of the robust design, where it runs and its certification."""
     parser.add_argument("--nominal", action="store_true",
                         help="design for the nominal plant only (the gates above; the tuner "
                              "before robust design) instead of the scenario's uncertainty")
@@ -144,19 +185,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plant-samples", metavar="N", type=integer_arg, default=None,
                         help="sampled plants per candidate (default 4)")
     parser.add_argument("--scheduler", metavar="ADDR", default=None,
-                        help="where candidate x plant simulations run: local (default) or "
-                             "tcp://HOST:PORT (a Dask scheduler), as fracctl robust")
+                        help="where candidate x plant simulations run, as fracctl robust: "
+                             "without it local processes; 'local' a Dask LocalCluster; "
+                             "tcp://HOST:PORT a running Dask scheduler")
     parser.add_argument("--certify", metavar="N", type=integer_arg, default=None,
                         help="fresh Monte-Carlo samples certifying tuned vs paper gains at "
                              "the end (default 200; 0: none)")
     parser.add_argument("--certify-seed", metavar="S", type=integer_arg, default=None,
                         help="seed of the certification (default: seed + 1000003)")
-    add_set(parser, "sim.duration=10")
-    parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    from .tune_plant import add_plant_arguments
-
-    add_plant_arguments(parser)
 
 
 def _objective(args: argparse.Namespace, scenario) -> object:
@@ -195,10 +231,14 @@ def run(args: argparse.Namespace) -> int:
     """Run ``fracctl tune``; return the exit code."""
     from .._support.io import to_jsonable
     from ..tuning.core import tune
+    from ..tuning.settings import Gates
     from .tune_plant import is_plant_run, run_plant
 
     if is_plant_run(args):  # FO-PID tuning of a transfer function (commands/tune_plant.py)
+        _check_plant_options(args)
         return run_plant(args)
+    check_options(args, TUNE_RULES, "robot")
+    check_scheduler(args.scheduler)
 
     overrides = parse_overrides(args.overrides)
     scenario = _scenario(args, overrides)
@@ -207,22 +247,110 @@ def run(args: argparse.Namespace) -> int:
     if args.resume is None:  # a resumed run continues in its directory
         out = args.out or fresh_default_dir(default_out_dir(f"tune-{scenario.name}"))
         out = out_dir(out, out)
+        refuse_earlier_run(out, HISTORY_NAME, "tune", resumable=True)
     interrupted_hint(args, args.resume if args.resume is not None else out)
     before_dir = args.resume or args.out
     before = snapshot(before_dir)
-    result = tune(
-        scenario, space=parse_space(args.space), objective=objective, budget=args.budget,
-        seed=args.seed, delta=args.delta, delta_s=args.delta_s, delta_full=args.delta_full,
-        out=out, resume=args.resume, progress=False if args.no_progress else None,
-        popsize=args.popsize, workers=args.workers, margin=args.margin,
-        figures=not args.no_figures, **robust_tuning_options(args),
-    )
+    kwargs = dict(
+        space=parse_space(args.space), objective=objective,
+        search=search_options(args, args.budget),
+        gates=Gates(delta=args.delta, delta_s=args.delta_s, delta_full=args.delta_full,
+                    margin=args.margin),
+        **robust_tuning_options(args))
+    if args.pareto is not None:
+        return _run_pareto(args, scenario, out, kwargs)
+    result = tune(scenario, out=out, resume=args.resume, **kwargs)
     if args.json:
         print(json.dumps(to_jsonable(result.to_dict()), indent=2, allow_nan=False))
     else:
         _print_result(result, before_dir, before)
     sys.stdout.flush()
     return 0
+
+
+def _check_plant_options(args: argparse.Namespace) -> None:
+    """Refuse what a plant run cannot use (:data:`~._options.TUNE_RULES`), a ``--plant`` that
+    names no readable plant file, and a bad ``--scheduler``."""
+    from ..tuning.resume import resume_header
+
+    if args.plant is None:  # --resume of a plant run: its plant decides the rules
+        args._plant_header = resume_header(args.resume)
+    check_options(args, TUNE_RULES, "plant")
+    if args.plant is not None:
+        check_plant_arg(args.plant)
+        if not args.plant.endswith(".toml"):
+            from ..fotf import parse_tf
+
+            check_loop_gain(parse_tf(args.plant), args.controller or "fopid",
+                            args.filter is not None)
+    check_scheduler(args.scheduler)
+    if args.out is not None and args.resume is None:
+        refuse_earlier_run(out_dir(args.out, Path(args.out)), HISTORY_NAME, "tune",
+                           resumable=True)
+
+
+def check_plant_arg(text: str) -> None:
+    """``--plant`` that names a file must name a regular ``.toml`` plant file (a directory,
+    a FIFO or a missing file is refused naming it, not parsed as a transfer function).
+
+    Raises
+    ------
+    ConfigError
+        The path is a directory, not a regular file, not a .toml file, or missing.
+    """
+    from ..errors import ConfigError
+
+    hint = ("give a transfer function such as '1/(s+1)' or a plant file written by a run "
+            "(DIR/tuned.toml)")
+    path = Path(text).expanduser()
+    try:
+        exists, is_dir, is_file = path.exists(), path.is_dir(), path.is_file()
+    except (OSError, ValueError):  # too long a name, a NUL: not a file, the parser says more
+        return
+    if is_dir:
+        raise ConfigError(f"--plant {text!r} is a directory; {hint}")
+    if exists and not is_file:
+        raise ConfigError(f"--plant {text!r} is not a regular file (a FIFO or a device); {hint}")
+    if is_file and path.suffix != ".toml":
+        raise ConfigError(f"--plant {text!r} is a file but not a .toml plant file; {hint}")
+    if not exists and (text.endswith(".toml") or text.startswith(("/", "./", "../", "~"))):
+        raise ConfigError(f"--plant {text!r}: no such plant file; {hint}")
+
+
+def check_loop_gain(G, form: str, filtered: bool) -> None:
+    """Refuse a plant whose every loop C G is outside the stability test, before the search.
+
+    An improper plant, a biproper one (deg N = deg D, a pure gain or delay among them) with an
+    unfiltered derivative (C G improper), or a biproper one with a delay (C G biproper with a
+    delay: a neutral loop, whose stability is not decided) would only end in "no stable
+    candidate ... widen the bounds".
+
+    Raises
+    ------
+    ConfigError
+        Naming the plant, the rule and the way out.
+    """
+    from ..errors import ConfigError
+    from ..lti import FORMS, check_form
+
+    form = check_form(form)
+    relative = (G.den.degree - G.num.degree) if not G.num.is_zero else 1.0
+    kind = "a pure delay" if G.delay and G.num.degree == G.den.degree == 0 else (
+        "a pure gain" if G.num.degree == G.den.degree == 0 else "biproper (deg N = deg D)")
+    if relative < -1e-12:
+        raise ConfigError(f"--plant {G} is improper (deg N > deg D): no closed loop of it has "
+                          "a time response; give a proper plant")
+    if relative > 1e-12:
+        return
+    if G.delay:
+        raise ConfigError(
+            f"--plant {G} is {kind}: with the delay every loop gain C G keeps kp G(inf) "
+            "exp(-L s) at high frequency (a neutral loop, whose stability is not decided here); "
+            "give a strictly proper plant (add its actuator or sensor lag)")
+    if "kd" in FORMS[form] and not filtered:
+        raise ConfigError(
+            f"--plant {G} is {kind}: the derivative of the {form} controller makes C G improper "
+            "for every candidate; band-limit it (--filter W) or use --controller pi-lambda")
 
 
 def _print_result(result, before_dir, before) -> None:
@@ -238,3 +366,32 @@ def _print_result(result, before_dir, before) -> None:
         same = before_dir is not None \
             and Path(before_dir).resolve() == Path(result.out).resolve()
         print(written_line(result.out, before if same else None))
+
+
+def _run_pareto(args: argparse.Namespace, scenario, out, kwargs: dict) -> int:
+    """``fracctl tune --pareto LEVELS``: :func:`fracctl.tuning.pareto.pareto`, its table on
+    stdout and pareto.json, pareto.md, pareto.png in ``out``."""
+    from .._support.io import to_jsonable, write_json, write_text
+    from ..errors import ConfigError
+    from ..tuning.pareto import pareto, pareto_figure, pareto_table, parse_levels
+
+    levels = parse_levels(args.pareto)
+    if args.resume is not None:
+        raise ConfigError("--pareto runs one new design per level; it does not take --resume")
+    rows = pareto(scenario, levels, out=out, **kwargs)
+    table = pareto_table(rows)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    write_json(Path(out) / "pareto.json", {"scenario": scenario.name, "levels": rows})
+    write_text(Path(out) / "pareto.md", f"# fracctl tune --pareto: {scenario.name}\n\n```\n"
+               f"{table}\n```\n\n![trade-off](pareto.png)\n")
+    if not args.no_figures:
+        from ..fjedr._plotting import save_figure
+
+        save_figure(pareto_figure(rows), Path(out) / "pareto.png")
+    if args.json:
+        print(json.dumps(to_jsonable({"levels": rows}), indent=2, allow_nan=False))
+    else:
+        print(table)
+        print(f"wrote {out}: pareto.json, pareto.md" + ("" if args.no_figures else
+                                                          ", pareto.png"))
+    return 0 if any(r["status"] == "tuned" for r in rows) else 1

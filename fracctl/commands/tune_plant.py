@@ -16,8 +16,9 @@ from typing import Any
 
 from ..errors import ConfigError
 
-#: Candidates evaluated by default for a plant (about 15 s on two busy cores for G2).
-PLANT_BUDGET = 200
+#: Candidates evaluated by default for a plant (= ``LTIPlant.default_budget``, which
+#: ``fracctl.tune(plant=...)`` uses; tested equal).
+PLANT_BUDGET = 400
 
 
 def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
@@ -39,7 +40,8 @@ def add_plant_arguments(parser: argparse.ArgumentParser) -> None:
                    help="band-limit the derivative at W rad/s (makes peak |u| finite)")
     g.add_argument("--plant-uncertainty", metavar="SPEC", default=None,
                    help="robust design over the plant's uncertainty, e.g. "
-                        "'coefficients=10,orders=2,delay=0.1:0.3' (percent; delay range in s)")
+                        "'coefficients=10,orders=2,delay=0.1:0.3' (percent; delay range in s), "
+                        "or from-fit: the 95 %% box of a model.toml of fracctl identify")
 
 
 def is_plant_run(args: argparse.Namespace) -> bool:
@@ -82,7 +84,12 @@ def _plant(args: argparse.Namespace, header: dict | None) -> Any:
         ctrl = {**ctrl, "form": check_form(args.controller)}
     if args.filter is not None:
         ctrl["omega_f"] = args.filter
-    uncertainty = parse_uncertainty(args.plant_uncertainty)
+    spec = args.plant_uncertainty
+    if spec is not None and spec.strip() == "from-fit":
+        from ..identify import fitted_uncertainty
+
+        spec = fitted_uncertainty(args.plant)
+    uncertainty = parse_uncertainty(spec)
     if uncertainty is None and args.plant is None:  # resume: the history's uncertainty
         uncertainty = base.lti_uncertainty
     return LTIPlant(base.G, ctrl, name=base.name, uncertainty=uncertainty,
@@ -101,6 +108,9 @@ def parse_uncertainty(text: str | None) -> Any:
     for part in filter(None, (p.strip() for p in text.split(","))):
         name, sep, value = part.partition("=")
         name = name.strip()
+        if name in kw:
+            raise ConfigError(f"--plant-uncertainty: {name} is given twice in {text!r}; give "
+                              "each once")
         try:
             if name in ("coefficients", "orders") and sep:
                 kw[name] = float(value) / 100.0
@@ -124,12 +134,22 @@ def run_plant(args: argparse.Namespace) -> int:
     from ..problem._objective import Constraint, as_objective, parse_constraint
     from ..tuning.core import tune
     from ..tuning.resume import resumed_plant
-    from ._common import default_out_dir, fresh_default_dir, parse_space, robust_tuning_options
+    from ._common import (
+        default_out_dir,
+        fresh_default_dir,
+        interrupted_hint,
+        parse_space,
+        robust_tuning_options,
+        search_options,
+    )
 
     header = _header(Path(args.resume)) if args.resume is not None else None
     plant = _plant(args, header)
     extra = tuple(parse_constraint(c) for c in args.constraints)
     if args.saturation is not None:
+        if not args.saturation > 0 or args.saturation == float("inf"):
+            raise ConfigError(f"--saturation must be a finite level > 0 (the largest |u| the "
+                              f"actuator gives); got {args.saturation:g}")
         extra += (Constraint("u_peak", "<=", float(args.saturation)),)
     objective = None  # the plant's default, or the history's on --resume
     if header is None or args.objective is not None or extra:
@@ -140,12 +160,11 @@ def run_plant(args: argparse.Namespace) -> int:
     out = args.out
     if args.resume is None and out is None:
         out = fresh_default_dir(default_out_dir("tune-plant"))
+    interrupted_hint(args, args.resume if args.resume is not None else out)
     result = tune(
-        plant=plant, space=parse_space(args.space) if args.space else None,
-        objective=objective, budget=PLANT_BUDGET if args.budget is None else args.budget,
-        seed=args.seed, out=out, resume=args.resume,
-        progress=False if args.no_progress else None, popsize=args.popsize,
-        workers=args.workers, figures=not args.no_figures, **robust_tuning_options(args),
+        plant, space=parse_space(args.space) if args.space else None, objective=objective,
+        search=search_options(args, PLANT_BUDGET if args.budget is None else args.budget),
+        out=out, resume=args.resume, **robust_tuning_options(args),
     )
     plant = result.reference_scenario
     if args.json:

@@ -6,6 +6,7 @@ Modules (private; their public names are re-exported here, imported on first use
     _layout.py  place_grid: a figure's margins from its font sizes, checked after drawing
     _worker.py  the forked process that loads matplotlib while a command computes
     _save.py    save_figure, save_figures: every figure fracctl writes, atomically
+    _colors.py  one colour per design (starting, tuned) in every comparison figure
 """
 
 from __future__ import annotations
@@ -24,6 +25,9 @@ _EXPORTS: dict[str, str] = {
     "figure_worker":     "_worker",
     "save_figure":       "_save",
     "save_figures":      "_save",
+    "STARTING_COLOR":    "_colors",
+    "TUNED_COLOR":       "_colors",
+    "design_color":      "_colors",
 }
 _SUBMODULES: tuple[str, ...] = ()
 

@@ -106,6 +106,9 @@ _EXPORTS: dict[str, str] = {
     "design_margins":           "_plantset",
     "check_possible":           "_plantset",
     "CRITERIA":                 "_plantset",
+    "GATE_CONSTRAINTS":         "_plantset",
+    "DEFAULT_GATE_LIMITS":      "_plantset",
+    "GATE_PROTECTS":            "_plantset",
     "LINEAR_PREFIXES":          "_plantset",
     "KNOWN_PARAMETERS":         "_robust_model",
     "apply_parameters":         "_robust_model",
@@ -144,7 +147,9 @@ _EXPORTS: dict[str, str] = {
     "simulate":                 "simulation",
     "SimResult":                "simulation",
     "CompiledSimulator":        "simulation",
+    "simulate_batch":           "simulation",
     "analyse":                  "design",
+    "check_joints":             "design",
     "DesignCheck":              "design",
 }
 _SUBMODULES: tuple[str, ...] = ("simulation", "design")

@@ -68,6 +68,9 @@ class FJEDREvaluator:
     binary_name: str | None = None
     threads: int = 1
     key: str = ""
+    #: the batch's SIMD lane kernels (fracctl.simulation.lanes), shipped like ``binary``
+    lanes_binary: bytes | None = None
+    lanes_binary_name: str | None = None
 
     def __post_init__(self) -> None:
         if not self.key:
@@ -78,11 +81,12 @@ class FJEDREvaluator:
             object.__setattr__(self, "key", f"simulator:{skey}:{content}:{self.threads}")
 
     def _install_binary(self) -> None:
-        if not self.binary or not self.binary_name:
-            return
         from .simulation._cache import install
 
-        install(self.binary_name, self.binary)
+        for name, data in ((self.binary_name, self.binary),
+                           (self.lanes_binary_name, self.lanes_binary)):
+            if name and data:
+                install(name, data)
 
     def prepare(self, entries: Sequence[Mapping[str, Any]]) -> list[Exception | None]:
         """In the driver, before dispatch: validate each entry (the exception, or None) and
@@ -148,6 +152,10 @@ class FJEDRPlant:
     remedy: str | None = None
     #: Units of the metrics: the registry's (:data:`fracctl.problem.METRICS`).
     metric_units: Mapping[str, str] = {}
+    #: The tuner's budget, strategy and initial design (None: the tuner's defaults).
+    default_budget: int | None = None
+    search_strategy: str = "cmaes"
+    search_initial: int | None = None
 
     def __repr__(self) -> str:
         return f"FJEDRPlant({self.name!r})"
@@ -198,12 +206,17 @@ class FJEDRPlant:
         registry :data:`fracctl.metrics.METRICS`), before any candidate is simulated."""
         from ..errors import ConfigError
         from ..problem._metrics import METRICS
+        from ._plantset import GATE_CONSTRAINTS
 
-        names = [objective.metric, *(c.metric for c in objective.constraints)]
-        unknown = [n for n in names if n not in METRICS]
+        if objective.metric not in METRICS:
+            raise ConfigError(f"unknown objective metric {objective.metric!r}; known: "
+                              f"{', '.join(sorted(METRICS))}")
+        known = set(METRICS) | set(GATE_CONSTRAINTS)
+        unknown = [c.metric for c in objective.constraints if c.metric not in known]
         if unknown:
-            raise ConfigError(f"unknown metric {unknown[0]!r} in the objective or a constraint; "
-                              f"known: {', '.join(sorted(METRICS))}")
+            raise ConfigError(f"unknown constraint {unknown[0]!r}; known constraints: design "
+                              f"check {', '.join(GATE_CONSTRAINTS)}; simulation "
+                              f"{', '.join(sorted(METRICS))}")
 
     def gates(self, *, searched: Sequence[str] = (), **options: Any) -> StabilityTests:
         """The stability tests of a candidate (:class:`StabilityTests`; ``options`` go to it).
@@ -222,9 +235,13 @@ class FJEDRPlant:
             sim = CompiledSimulator.for_scenario(self.scenario)
             path = sim.info.get("path") if sim.compiled else None
             binary = Path(path).read_bytes() if path and Path(path).exists() else None
+            lanes = sim.lane_library()  # built here once, not in every worker
+            lanes_binary = Path(lanes).read_bytes() if lanes and Path(lanes).exists() else None
             self._spec = FJEDREvaluator(self.scenario, binary=binary,
                                         binary_name=Path(path).name if binary else None,
-                                        threads=self.threads)
+                                        threads=self.threads, lanes_binary=lanes_binary,
+                                        lanes_binary_name=Path(lanes).name if lanes_binary
+                                        else None)
         return self._spec
 
     # -- robust design (fracctl.tuning.robust_setup) ----------------------------------------
@@ -238,21 +255,59 @@ class FJEDRPlant:
 
         return SearchSpace(ROBUST_PARAMETERS, known=tuple(self.parameters()))
 
-    def robust_gate(self, reference: Mapping[str, float]) -> LinearGate:
+    def gate_constraints(self) -> dict[str, float]:
+        """The robust gate's named constraints and their default lower limits
+        (:data:`~fracctl.fjedr._plantset.DEFAULT_GATE_LIMITS`)."""
+        from ._plantset import DEFAULT_GATE_LIMITS
+
+        return dict(DEFAULT_GATE_LIMITS)
+
+    def gate_protects(self) -> dict[str, str]:
+        """What each gate constraint protects (:data:`~fracctl.fjedr.GATE_PROTECTS`)."""
+        from ._plantset import GATE_PROTECTS
+
+        return dict(GATE_PROTECTS)
+
+    def nearest_stable(self, space: SearchSpace) -> str | None:
+        """None: the tuner's advice (the robot's gates say which test failed)."""
+        return None
+
+    def binding_constraints(self, record: Any, objective: Objective, space: SearchSpace,
+                            warnings: Sequence[str] = ()) -> dict[str, Any] | None:
+        """None: the tuner's account of what binds."""
+        return None
+
+    def certify_design(self, tuned: Any, objective: Objective, *, samples: int,
+                       seed: int) -> dict[str, Any] | None:
+        """None: the tuner's Monte-Carlo certification."""
+        return None
+
+    def certification_figure(self, entry: Mapping[str, Any]) -> Any:
+        """None: the tuner's certification figure."""
+        return None
+
+    def robust_gate(self, reference: Mapping[str, float],
+                    limits: Mapping[str, float] | None = None) -> LinearGate:
         """The design check over the uncertainty box for candidates completed by ``reference``
-        (:class:`~fracctl.fjedr.LinearGate`)."""
+        (:class:`~fracctl.fjedr.LinearGate`), with the gate constraints' ``limits`` (default
+        :meth:`gate_constraints`)."""
         from ._plantset import UncertaintyBox
 
         base, ref = self.scenario, dict(reference)
+        lim = {**self.gate_constraints(), **dict(limits or {})}
         return LinearGate(base, UncertaintyBox(base),
-                          lambda cand: with_values(base, {**ref, **cand}))
+                          lambda cand: with_values(base, {**ref, **cand}),
+                          min_damping=lim["damping"], inner_min_damping=lim["inner_damping"])
 
-    def check_uncertainty(self, space: SearchSpace, reference: Mapping[str, float]) -> dict:
-        """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold
-        (:func:`~fracctl.plants.fjedr_plantset.check_possible`)."""
+    def check_uncertainty(self, space: SearchSpace, reference: Mapping[str, float],
+                          limits: Mapping[str, float] | None = None) -> dict:
+        """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold at the
+        ``inner_damping`` limit (:func:`~fracctl.fjedr._plantset.check_possible`)."""
         from ._plantset import check_possible
 
-        return check_possible(self.scenario, space, reference)
+        lim = {**self.gate_constraints(), **dict(limits or {})}
+        return check_possible(self.scenario, space, reference,
+                              inner_min_damping=lim["inner_damping"])
 
     # -- Monte-Carlo -------------------------------------------------------------------------
     def nominal(self) -> dict[str, np.ndarray]:
@@ -322,6 +377,10 @@ class FJEDRPlant:
         paper = load_scenario(name).controller
         same = all(getattr(paper, g) == getattr(controller, g) for g in _GAIN_NAMES)
         return "paper gains" if same else "starting gains"
+
+    def tuning_table(self, result: Any) -> str | None:
+        """None: the tuner's table."""
+        return None
 
     def summary_markdown(self, result: Any, figures: Mapping[str, str]) -> str:
         """``summary.md`` of a tuning of the robot (:mod:`fracctl.fjedr._tuning_summary`)."""

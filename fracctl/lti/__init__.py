@@ -8,7 +8,9 @@ Modules (private; their public names are re-exported here, imported on first use
     _uncertainty.py  coefficient, order and delay uncertainty
     _robust.py       the robust gate over the uncertainty box
     _figures.py      step, effort, Bode and Nyquist figures
-    _report.py       tables and summary.md of a tuning
+    _report.py       tables and summary.md of a tuning; binding constraints; refusals
+    _gradient.py     exact gradients of the step-response integrals (convolution quadrature)
+    _certify.py      certification of a design against the user's constraints
 """
 
 from __future__ import annotations
@@ -45,6 +47,8 @@ _EXPORTS: dict[str, str] = {
     "table":                "_report",
     "tuning_entries":       "_report",
     "summary_markdown":     "_report",
+    "integral_gradients":   "_gradient",
+    "certify_design":       "_certify",
 }
 _SUBMODULES: tuple[str, ...] = ()
 

@@ -26,9 +26,11 @@ def _is_lti_file(path: Path) -> bool:
     """A TOML file whose first table is ``[plant]`` (what LTIPlant.write writes)."""
     if path.suffix != ".toml" or not path.is_file():
         return False
+    from .._support.io import read_text
+
     try:
-        return "plant" in tomllib.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return "plant" in tomllib.loads(read_text(path, "plant file"))
+    except (FracctlError, tomllib.TOMLDecodeError, RecursionError):
         return False
 
 

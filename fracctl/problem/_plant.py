@@ -25,7 +25,7 @@ a transfer function, a history header's table).
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol, TypeAlias, runtime_checkable
 
@@ -102,12 +102,14 @@ class RobustPlant(Protocol):
         """The robust design's default search space."""
         ...
 
-    def robust_gate(self, reference: Mapping[str, float]) -> RobustGate:
-        """The gate over the plant set for candidates completed by ``reference``."""
+    def robust_gate(self, reference: Mapping[str, float],
+                    limits: Mapping[str, float] | None = None) -> RobustGate:
+        """The gate over the plant set for candidates completed by ``reference``, with the
+        lower ``limits`` of its named constraints (:meth:`Plant.gate_constraints`)."""
         ...
 
-    def check_uncertainty(self, space: SearchSpace,
-                          reference: Mapping[str, float]) -> dict[str, Any]:
+    def check_uncertainty(self, space: SearchSpace, reference: Mapping[str, float],
+                          limits: Mapping[str, float] | None = None) -> dict[str, Any]:
         """Refuse (TuningError) an uncertainty no design in ``space`` can hold."""
         ...
 
@@ -125,6 +127,12 @@ class Plant(Protocol):
     metric_units : mapping
         Units of the plant's metrics where they differ from the registry's
         (:data:`fracctl.problem.METRICS`; e.g. ITAE in s^2 of a unit step).
+    default_budget : int or None
+        The tuner's budget when none is given (None: the tuner's default).
+    search_strategy : str
+        ``"cmaes"`` (the tuner's), or ``"multistart"`` (:mod:`fracctl.tuning.polish`).
+    search_initial : int or None
+        Size of the initial design when none is given (None: the tuner's default).
     remedy : str or None
         What to change when no candidate passes the gates (the tuner's exit-1 message;
         None: the tuner's own advice).
@@ -133,6 +141,9 @@ class Plant(Protocol):
     name: str
     record_metrics: tuple[str, ...] | None
     metric_units: Mapping[str, str]
+    default_budget: int | None
+    search_strategy: str
+    search_initial: int | None
 
     @property
     def remedy(self) -> str | None:
@@ -185,6 +196,34 @@ class Plant(Protocol):
         ``evaluate([values, ...]) -> [outcome, ...]`` (values as for :meth:`with_parameters`)."""
         ...
 
+    def gate_constraints(self) -> dict[str, float]:
+        """The robust gate's named constraints and their default lower limits (``{}``: the
+        plant's gate has none); they are constraints of the objective too."""
+        ...
+
+    def gate_protects(self) -> dict[str, str]:
+        """What each named gate constraint protects (the constraint table's wording)."""
+        ...
+
+    def nearest_stable(self, space: SearchSpace) -> str | None:
+        """When every candidate failed the gates: where a stable design is (None: unknown)."""
+        ...
+
+    def binding_constraints(self, record: Any, objective: Objective, space: SearchSpace,
+                            warnings: Sequence[str] = ()) -> dict[str, Any] | None:
+        """What binds at the tuned design (None: the tuner's own account)."""
+        ...
+
+    def certify_design(self, tuned: Plant, objective: Objective, *, samples: int,
+                       seed: int) -> dict[str, Any] | None:
+        """The plant's own certification of ``tuned`` against this design (None: the
+        tuner's Monte-Carlo, :func:`fracctl.tuning.certify.certify`)."""
+        ...
+
+    def certification_figure(self, entry: Mapping[str, Any]) -> Figure | None:
+        """The plant's own figure of a certification entry (None: the tuner's)."""
+        ...
+
     def robust(self) -> RobustPlant | None:
         """The robust design of this plant (a :class:`RobustPlant`), or None when it has
         none (no uncertainty model for a robust gate): the tuner then stays nominal."""
@@ -217,6 +256,10 @@ class Plant(Protocol):
     def starting_label(self) -> str:
         """What the starting point of a tuning of this plant is called ("paper gains" for a
         paper scenario with the paper's gains, else "starting gains")."""
+        ...
+
+    def tuning_table(self, result: Any) -> str | None:
+        """The plant's own table of a tuning (None: the tuner's, ``TuningResult.table``)."""
         ...
 
     def summary_markdown(self, result: Any, figures: Mapping[str, str]) -> str:

@@ -23,10 +23,16 @@ from ..problem import _metrics as mk
 from ..problem._registry import as_plant
 
 __all__ = ["certify", "certification_figure", "certification_table", "DEFAULT_CERTIFY",
-           "CERT_METRICS", "certification_seed"]
+           "CERT_METRICS", "certification_seed", "DEFAULT_RADIUS_SAMPLES", "DEFAULT_RADIUS_TOL",
+           "design_radii"]
 
 #: Default number of fresh samples.
 DEFAULT_CERTIFY = 200
+#: Fresh plants per level of the robustness radius reported by ``fracctl tune`` (0 failures
+#: in 50 plants: failure rate < 5.8 % at 95 % confidence; ``fracctl robust --radius`` uses 100).
+DEFAULT_RADIUS_SAMPLES = 50
+#: Bisection tolerance of that radius [percentage points].
+DEFAULT_RADIUS_TOL = 2.0
 #: Metrics summarised per design: (key, label).
 CERT_METRICS: tuple[tuple[str, str], ...] = (
     (mk.ITAE, "ITAE"),
@@ -55,23 +61,39 @@ def _summary(res: Any) -> dict[str, Any]:
     return out
 
 
+def design_radii(designs: dict[str, Any], *, samples: int, seed: int, executor: Any = None,
+                 workers: int | None = None, tol: float = DEFAULT_RADIUS_TOL) -> dict:
+    """``{"radius_percent": {name: %}, "radius": {name: RadiusResult dict}}`` of scenarios
+    (:func:`fracctl.robustness.radius.robustness_radius`, the same level seeds for each)."""
+    from ..robustness.radius import robustness_radius
+
+    radii = {name: robustness_radius(scen, samples=samples, seed=seed, executor=executor,
+                                     workers=workers, tol=tol)
+             for name, scen in designs.items()}
+    return {"radius_percent": {n: r.percent for n, r in radii.items()},
+            "radius": {n: r.to_dict() for n, r in radii.items()}}
+
+
 def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed: int,
             executor: Any = None, workers: int | None = None,
             out: str | os.PathLike | None = None, progress: bool | None = False,
-            starting: str = "starting gains") -> dict:
+            starting: str = "starting gains", radius_samples: int = 0) -> dict:
     """Monte-Carlo of ``tuned`` and ``reference`` (plants or scenarios) on the same fresh
     plants (module docstring).
 
     ``out`` receives ``certification/tuned`` and ``certification/paper`` (the two studies,
     resumable with ``fracctl robust --resume``); ``executor`` as in :func:`fracctl.robust`;
     ``starting`` names the reference design in the table
-    (:func:`fracctl.tuning.result.starting_label`).
+    (:func:`fracctl.tuning.result.starting_label`); ``radius_samples`` > 0 adds each design's
+    robustness radius (:func:`design_radii`, that many fresh plants per level).
     """
     from ..robustness import robust
 
     if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
         raise ConfigError(f"certification samples must be an integer >= 1; got {samples!r}")
     designs = {"paper": as_plant(reference), "tuned": as_plant(tuned)}
+    from .._support.progress import labelled
+
     results = {}
     for name, scen in designs.items():
         sub = None if out is None else Path(out) / "certification" / name
@@ -79,11 +101,13 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
               "out": sub, "figures": False, "progress": progress}
         if sub is not None and (sub / "study.json").exists():
             try:  # a resumed tuning run: the same study continues, nothing is re-simulated
-                results[name] = robust(scen, resume=sub, **kw)
+                with labelled(f"certify {name}"):
+                    results[name] = robust(scen, resume=sub, **kw)
                 continue
             except ConfigError:  # another design or seed: this run's study replaces it
                 shutil.rmtree(sub)
-        results[name] = robust(scen, **kw)
+        with labelled(f"certify {name}"):  # the two runs' reports are told apart
+            results[name] = robust(scen, **kw)
     entry: dict[str, Any] = {"samples": samples, "seed": seed, "starting": starting,
                              "itae_unit": _itae_unit(reference),
                              "uncertainty": results["tuned"].uncertainty.to_dict(),
@@ -99,9 +123,23 @@ def certify(tuned: Any, reference: Any, *, samples: int = DEFAULT_CERTIFY, seed:
                 ratios[f"{key}_{q}"] = a / b
     entry["ratios"] = ratios
     fr = entry["tuned"]["fractions"]
+    # a plant neither design can run (e.g. a path outside the workspace of shortened links)
+    # is infeasible: counted and excluded, as fracctl robust does; a plant only the tuned
+    # design fails on is a failure of the design
+    failed = {d: {int(f["index"]) for f in r.summary["failed"]} for d, r in results.items()}
+    infeasible = failed["tuned"] & failed["paper"]
+    entry["infeasible"] = sorted(infeasible)
     entry["certified"] = bool(all(fr[k] == 0 for k in ("diverged", "chattering", "saturated"))
-                              and fr["failed"] == 0)
+                              and not (failed["tuned"] - infeasible)
+                              and entry["tuned"]["counts"]["completed"] > 0)
     entry["timings_s"] = {n: r.timings.get("total_s") for n, r in results.items()}
+    if radius_samples and designs["tuned"].uncertainty is not None:
+        import time
+
+        t0 = time.perf_counter()
+        entry.update(design_radii(designs, samples=radius_samples, seed=seed,
+                                  executor=executor, workers=workers))
+        entry["timings_s"]["radius"] = time.perf_counter() - t0
     return entry
 
 
@@ -136,10 +174,20 @@ def certification_table(entry: dict) -> str:
            f"{'tuned':>10}"
     lines = [head, "-" * len(head)]
     lines += [f"{a:<{w}}  {b:>10}  {c:>10}" for a, b, c in rows]
+    if entry.get("infeasible"):
+        lines.append(f"infeasible plants (neither design can run them; excluded): "
+                     f"{len(entry['infeasible'])} of {entry['samples']}")
     r95 = entry["ratios"].get("itae_q95")
     if r95 is not None:
         lines.append(f"tuned/{start} q95 ITAE = {r95:.3g}; certified (no diverged, chattering, "
-                     f"saturated or failed plant): {'yes' if entry['certified'] else 'NO'}")
+                     f"saturated or failed feasible plant): "
+                     f"{'yes' if entry['certified'] else 'NO'}")
+    rad = entry.get("radius_percent")
+    if rad:
+        n = entry["radius"]["tuned"]["samples"]
+        lines.append(f"robustness radius (largest uniform +-% with no chattering, saturated or "
+                     f"diverged plant in {n} fresh plants per level): {start} "
+                     f"{rad['paper']:.3g} %, tuned {rad['tuned']:.3g} %")
     return "\n".join(lines)
 
 
@@ -150,7 +198,9 @@ def certification_figure(entry: dict) -> Any:
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     names = {"paper": _starting(entry)[1], "tuned": "tuned gains"}
-    for name, colour in (("paper", "tab:red"), ("tuned", "tab:blue")):
+    from ..figures._colors import STARTING_COLOR, TUNED_COLOR
+
+    for name, colour in (("paper", STARTING_COLOR), ("tuned", TUNED_COLOR)):
         x = np.sort(np.asarray(entry[name]["itae_values"], dtype=float))
         x = x[np.isfinite(x) & (x > 0)]
         if x.size == 0:

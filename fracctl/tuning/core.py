@@ -23,11 +23,12 @@ from .._support.limits import check_budget as budget_limit
 from .._support.progress import ProgressReporter
 from .._support.validate import positive
 from ..errors import ConfigError, TuningError
+from ..execution import Executor
 from ..problem._objective import Objective, as_objective
 from ..problem._plant import Plant, RobustPlant
 from ..problem._registry import as_plant
 from ..problem._space import as_space
-from .certify import DEFAULT_CERTIFY
+from .certify import DEFAULT_RADIUS_SAMPLES
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
 from .plant_eval import check_plant_set, check_risk
@@ -44,6 +45,7 @@ from .search import (
     num,
     run_search,
 )
+from .settings import Certification, Gates, RobustSet, Search, check_group, flat_settings
 
 __all__ = [
     "tune",
@@ -60,8 +62,10 @@ __all__ = [
 #: and are simulated once each).
 DEFAULT_BUDGET = 480
 #: Default number of candidates of the robust design (each one that passes the robust gate is
-#: simulated on its plant set: seven plants by default).
-DEFAULT_ROBUST_BUDGET = 400
+#: simulated on its plant set: seven plants by default; about 60 % are rejected by the gate
+#: and cost no simulation).  Measured on paper-sim2: the best q95 over the plant set was still
+#: improving at 400 (seed 0: 0.0069 at candidate 360; seed 1: 0.0108 at 400, 0.0065 at 600).
+DEFAULT_ROBUST_BUDGET = 600
 #: Default size of the robust design's Sobol' initial design: the admissible region of the
 #: worst plants is small, and CMA-ES started from a poor admissible point stalls there.
 DEFAULT_ROBUST_INITIAL = 64
@@ -82,140 +86,68 @@ def _description(plant: Plant) -> Any:
 
 
 def tune(
-    scenario: Any = None,
+    plant: Any = None,
     space: Any = None,
     objective: Any = None,
-    budget: int | None = None,
-    seed: int | None = None,
     *,
-    delta: float | None = None,
-    delta_s: float | None = None,
-    delta_full: float | None = None,
-    full_loop: bool = True,
+    search: Search | None = None,
+    gates: Gates | None = None,
+    robust: RobustSet | None = None,
+    certification: Certification | None = None,
+    executor: str | Executor | None = None,
     out: str | os.PathLike | None = None,
     resume: str | os.PathLike | None = None,
-    progress: bool | None = None,
-    popsize: int | None = None,
-    sigma0: float | None = None,
-    initial: int | None = None,
-    workers: int | None = None,
-    margin: str | None = None,
-    figures: bool = True,
-    evaluator: Callable | None = None,
-    margins: Callable | None = None,
-    nominal: bool | None = None,
-    risk: str | None = None,
-    plant_set: str | None = None,
-    plant_samples: int | None = None,
-    worst_plants: int | None = None,
-    scheduler: Any = None,
-    certify: int = DEFAULT_CERTIFY,
-    certify_seed: int | None = None,
-    plant: Any = None,
-    controller: str = "fopid",
 ) -> TuningResult:
     """Tune the controller of a plant under its stability gates.
 
     Every candidate first passes the plant's gates (``plant.gates()``); for the paper's robot
-    (:class:`~fracctl.plants.fjedr_gates.StabilityTests`) the commensurate-order test
+    (:class:`~fracctl.fjedr.StabilityTests`) the commensurate-order test
     ``|arg w| > pi/(2m) + delta`` on the paper's polynomial (eq (33)) and on the true
     per-joint closed-loop polynomial (``docs/paper-notes.md §4``), and the whole linearised
     joint loop with the inner SMC loop (s-plane margin >= ``delta_full``; §5). A candidate
     that fails is rejected without simulation. The others are evaluated and scored by
     ``objective`` (default ``plant.default_objective()``: for the robot, ITAE of the tracking
     error of the controlled space subject to ``u_peak_ss_V <= v_max``, no saturation in
-    steady state, no chatter, no divergence; :mod:`fracctl.tuning.objective`). The search is a
-    seeded CMA-ES (:mod:`fracctl.tuning.search`).
+    steady state, no chatter, no divergence). The search is a seeded CMA-ES
+    (:mod:`fracctl.tuning.search`; a plant may ask for its own strategy). With a robust design
+    (the default for a plant that has one, :meth:`Plant.robust <fracctl.problem.Plant.robust>`)
+    every candidate must pass the plant's robust gate and is evaluated on its plant set
+    (:class:`RobustSet`); the tuned and the starting design are certified on fresh plants at
+    the end (:class:`Certification`).
 
     Parameters
     ----------
-    scenario : Plant, Scenario, str or path, optional
-        A :class:`~fracctl.plants.Plant`, or a scenario, a built-in name (default
-        ``"paper-sim2"``; with ``resume``: the history's plant) or a TOML path (the paper's
-        robot). Its own parameters (the paper's gains, for the built-ins) are the reference and
-        the starting point.
+    plant : Plant, Scenario, str or path, optional
+        A :class:`~fracctl.problem.Plant`, or whatever a registered plant kind loads
+        (:func:`fracctl.problem.as_plant`): a scenario, a built-in name (default
+        ``"paper-sim2"``; with ``resume``: the history's plant), a TOML path, a transfer
+        function (``"1/(0.8s^2.2+0.5s^0.9+1)"``, tuned as an FO-PID; another form:
+        ``fracctl.lti.LTIPlant(G, "pid")``). Its own parameters (the paper's gains, for the
+        built-ins) are the reference and the starting point.
     space : None, str, sequence or mapping, or SearchSpace
-        Parameters and bounds (:func:`fracctl.tuning.space.as_space`); default the outer gains
-        ``kd, kp, ki, gamma``; ``"all"`` adds ``c1, rho, epsilon``.
+        Parameters and bounds (:func:`fracctl.problem.as_space`); default the plant's (the
+        robot's outer gains ``kd, kp, ki, gamma``; ``"all"`` adds ``c1, rho, epsilon``).
     objective : None, str or Objective
-        What to minimise and the constraints (:func:`fracctl.tuning.objective.as_objective`).
-    budget : int, optional
-        Distinct candidates to evaluate (>= 1), the initial design included; default 400
-        (robust design) or 480 (nominal design).
-    seed : int, optional
-        Seed (>= 0, default 0): a seed fixes the whole run (history included), however many
-        workers run.
-    delta : float, optional
-        Required margin [rad] of the paper's and the true-loop tests (default 0.05).
-    delta_s : float, optional
-        Also required of the paper's and the true-loop tests: s-plane angle margin >=
-        ``delta_s`` (default 0.2 rad; 0 switches it off).  The w-plane margin is the s-plane
-        one divided by m, so delta alone asks for less damping at a gamma with few sheets
-        (:class:`~fracctl.plants.fjedr_gates.StabilityTests`).
-    delta_full : float, optional
-        Required s-plane angle margin [rad] of the full-loop test (and of the inner-loop test
-        when c1, rho or epsilon are searched); default 0.03.
-    full_loop : bool
-        Include the full-loop test (default True).
+        What to minimise and the constraints (:func:`fracctl.problem.as_objective`).
+    search : Search, optional
+        Budget, seed, population, initial design, workers, progress, figures
+        (:class:`fracctl.tuning.Search`).
+    gates : Gates, optional
+        The gates' margins (:class:`fracctl.tuning.Gates`).
+    robust : RobustSet, optional
+        Nominal or robust design and the plant set (:class:`fracctl.tuning.RobustSet`).
+    certification : Certification, optional
+        The final Monte-Carlo and the robustness radius (:class:`fracctl.tuning.Certification`).
+    executor : str or Executor, optional
+        Where candidate x plant evaluations and the certification run: ``"local"``
+        (default, processes), ``"serial"``, ``"dask"`` or ``"tcp://HOST:PORT"`` (a Dask
+        scheduler), or an :class:`~fracctl.execution.Executor`, as in :func:`fracctl.robust`.
     out : path, optional
         Output directory (see the module docstring); ``None`` writes nothing.
     resume : path, optional
         Continue the run in this directory: its history answers without re-simulating, and
-        every setting left unset here (``None``: the plant, seed, space, objective, margins,
-        population, initial design, nominal or robust design, risk, plant set) is the
-        history header's (:func:`fracctl.tuning.resume.restore_settings`), as
-        ``fracctl tune --resume DIR`` does.
-    progress : bool, optional
-        Progress on stderr (:class:`fracctl.progress.ProgressReporter`): a bar on a terminal,
-        else a plain line every few seconds (default); False: silent.
-    popsize, sigma0 : optional
-        CMA-ES population and initial step in the unit cube (default 0.25).
-    initial : int, optional
-        Size of the seeded Sobol' initial design evaluated before CMA-ES (default 64 for the
-        robust design, ``2 * popsize`` for the nominal one); CMA-ES starts from the best
-        record so far.
-    workers : int, optional
-        Parallel simulations (default: the available cores).
-    margin : {"w", "s"}, optional
-        The margin compared with ``delta``: ``"w"`` (default) the paper's rule
-        ``min |arg w| - pi/(2m)`` on the natural commensurate form (what ``fracctl stability``
-        prints); ``"s"`` the s-plane angle margin ``min |arg s| - pi/2``, independent of m.
-        Both are reported.
-    figures : bool
-        Draw the comparison figures when ``out`` is given.
-    evaluator, margins : callable, optional
-        Replace the batch simulator or the stability tests (see
-        :class:`fracctl.tuning.search.Problem`).
-    nominal : bool, optional
-        True: design for the nominal plant alone with the gates above (the tuner before robust
-        design). False: the robust design of :mod:`fracctl.tuning.robust_setup` -- every
-        candidate must pass the plant's robust gate (for the robot: the design check of
-        ``fracctl check``, sampled hold, on the nominal plant and on the worst plants of its
-        ``[uncertainty]`` box, found without simulation, :mod:`fracctl.plants.fjedr_plantset`)
-        and is then evaluated on its plant set; the objective is ``risk`` over the set and
-        every constraint holds on every plant. None (default): robust when the plant offers a
-        robust gate (the robot does), else nominal.
-    risk : {"q95", "q90", "max", "mean"}, optional
-        Risk measure of the objective over the plant set (robust design; default q95).
-    plant_set : {"adversarial", "sampled"}, optional
-        Plants evaluated per candidate: the nominal, ``worst_plants`` worst plants of the gate
-        (adversarial only) and ``plant_samples`` sampled plants (seeded by ``seed``); default
-        adversarial.
-    plant_samples, worst_plants : int, optional
-        Defaults 4 and 2.
-    scheduler : str or Executor, optional
-        Where candidate x plant evaluations run: ``"local"`` (default, processes) or
-        ``"tcp://HOST:PORT"`` (a Dask scheduler), as ``fracctl robust --scheduler``.
-    certify : int
-        Fresh Monte-Carlo samples (:mod:`fracctl.tuning.certify`) of the tuned and the
-        starting design at the end (default 200; 0: none).
-    certify_seed : int, optional
-        Seed of the certification samples (default ``seed + 1000003``: never the search's).
-    plant : FOTransferFunction, str or LTIPlant, optional
-        Tune an FO-PID for this transfer function instead of a scenario
-        (:class:`fracctl.plants.lti.LTIPlant`; e.g. ``"1/(0.8s^2.2+0.5s^0.9+1)"``).
-    controller : {"fopid", "pid", "pi-lambda", "pd-mu"}
-        The controller form for ``plant`` (ignored for an LTIPlant, which has its own).
+        every setting left unset here (``None``) is the history header's
+        (:func:`fracctl.tuning.resume.restore_settings`), as ``fracctl tune --resume DIR``.
 
     Returns
     -------
@@ -229,34 +161,46 @@ def tune(
         No candidate met every constraint (the message says why); exit code 1.
     """
     t_start = time.perf_counter()
-    o = _options(resume, scenario, plant, {
-        "seed": seed, "delta": delta, "delta_s": delta_s, "delta_full": delta_full,
-        "margin": margin, "popsize": popsize, "sigma0": sigma0, "initial": initial,
-        "space": space, "objective": objective, "nominal": nominal, "risk": risk,
-        "plant_set": plant_set, "plant_samples": plant_samples, "worst_plants": worst_plants})
-    cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress)
-    plant, delta = _plant_of(o["scenario"], o["plant"], controller, o["delta"])
+    search = check_group("search", search, Search)
+    g = check_group("gates", gates, Gates)
+    rs = check_group("robust", robust, RobustSet)
+    cert = check_group("certification", certification, Certification)
+    o = _options(resume, plant, {**flat_settings(search, g, rs), "space": space,
+                                 "objective": objective})
+    workers, progress = search.workers, search.progress
+    plant, delta = _plant_of(o["plant"], o["delta"])
+    radius_samples = cert.radius_samples
+    if radius_samples is None:  # the radius widens the robot's [uncertainty] table
+        radius_samples = DEFAULT_RADIUS_SAMPLES if plant.gate_constraints() else 0
+    cert_opts = _certify_options(cert.samples, cert.seed, o["seed"], executor, workers,
+                                 progress, radius_samples)
     design = _robust_design(plant, o["nominal"])
-    robust = design is not None
-    budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
-                          if budget is None else budget)
+    robust_run = design is not None
+    default_budget = plant.default_budget  # None: the tuner's
+    budget = check_budget(((DEFAULT_ROBUST_BUDGET if robust_run else DEFAULT_BUDGET)
+                           if default_budget is None else default_budget)
+                          if search.budget is None else search.budget)
     budget_limit(budget)
     sp = _space_of(plant, o["space"], design)
     obj: Objective = as_objective(o["objective"], None, base=plant.default_objective())
     plant.check_objective(obj)  # a plant with a closed set of metrics
+    obj_full, obj, gate_limits = _gate_constraints(plant, obj, robust_run)
     reference = plant.parameters()
     plant.check_horizon()  # e.g. the starting design's operator memory, up front
     directory = _run_directory(out, resume)
     lam = check_popsize(o["popsize"], sp.dim)
     sigma0 = check_sigma0(o["sigma0"])
-    n_init = check_initial(DEFAULT_ROBUST_INITIAL if o["initial"] is None and robust
+    strategy = plant.search_strategy  # "cmaes"; an FO plant: multi-start polish
+    n_init = check_initial(DEFAULT_ROBUST_INITIAL if o["initial"] is None and robust_run
+                           else plant.search_initial if o["initial"] is None
                            else o["initial"], lam)
     tests = plant.gates(margin=o["margin"], delta=delta, delta_s=o["delta_s"],
-                        full=bool(full_loop), delta_full=o["delta_full"], searched=sp.names)
+                        full=bool(g.full_loop), delta_full=o["delta_full"], searched=sp.names)
+    margins, evaluator = search.margins, search.evaluator
     rp = None
     if design is not None:
-        rp = _robust(plant, design, sp, reference, obj.metric, o, scheduler, workers,
-                     simulate=evaluator is None)
+        rp = _robust(plant, design, sp, reference, obj.metric, o, executor, workers,
+                     simulate=evaluator is None, limits=gate_limits)
         margins = rp.margins if margins is None else margins
         evaluator = rp.evaluate if evaluator is None else evaluator
     sim = None if evaluator is not None else BatchEvaluator(plant, workers=workers)
@@ -264,9 +208,11 @@ def tune(
     try:  # the worker processes are closed however this ends (a history that cannot be written)
         settings = {
             "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
-            "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
-            "space": sp.to_dict(), "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
-            "initial": n_init, **_mode_settings(rp, robust, certify, scheduler),
+            "delta_s": o["delta_s"], "delta_full": o["delta_full"] if g.full_loop else None,
+            "space": sp.to_dict(), "objective": obj_full.to_dict(), "popsize": lam,
+            "sigma0": sigma0, "initial": n_init,
+            **({"strategy": strategy} if strategy != "cmaes" else {}),
+            **_mode_settings(rp, robust_run, cert.samples, executor),
         }
         history = _open_history(directory, plant, settings, resume, budget)
         problem = Problem(
@@ -274,15 +220,16 @@ def tune(
             margins=margins if margins is not None else _candidate_fn(tests, reference),
             evaluate=evaluator if evaluator is not None else _batch_fn(sim, reference),
             reference={n: reference[n] for n in sp.names},
-            metric_keys=_record_keys(plant, robust),
+            metric_keys=_record_keys(plant, robust_run),
         )
         run = _Run(plant, problem, settings, directory, t_start)
-        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress)
+        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress,
+                strategy)
     finally:
         for pool in (sim, rp):
             if pool is not None:
                 pool.close()
-    return _conclude(run, reference, obj, delta, outcome, budget, figures, cert_opts,
+    return _conclude(run, reference, obj, delta, outcome, budget, search.figures, cert_opts,
                      getattr(getattr(rp, "evaluate", None), "simulations", None))
 
 
@@ -293,17 +240,17 @@ _DEFAULTS = {"seed": 0, "delta": DEFAULT_DELTA, "delta_s": DEFAULT_DELTA_S,
              "plant_set": "adversarial"}
 
 
-def _options(resume: Any, scenario: Any, plant: Any, given: dict[str, Any]) -> dict[str, Any]:
+def _options(resume: Any, plant: Any, given: dict[str, Any]) -> dict[str, Any]:
     """The run's settings: those given, else the history header's (``resume``), else the
-    defaults; checked (seed, deltas, risk, plant set). Adds ``scenario`` and ``plant``."""
+    defaults; checked (seed, deltas, risk, plant set). Adds ``plant`` (the history's on a
+    resume without one, else the default scenario)."""
     if resume is not None:
         header = resume_header(resume)
         given = restore_settings(header, given, resume)
-        if scenario is None and plant is None:
+        if plant is None:
             plant = resumed_plant(header, resume)
     o = {k: (_DEFAULTS.get(k) if val is None else val) for k, val in given.items()}
-    o["scenario"] = DEFAULT_SCENARIO if scenario is None else scenario
-    o["plant"] = plant
+    o["plant"] = DEFAULT_SCENARIO if plant is None else plant
     check_risk(o["risk"])
     check_plant_set(o["plant_set"])
     o["seed"] = v.seed(o["seed"])
@@ -356,7 +303,11 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
     """The result of a finished search (TuningError when nothing was feasible)."""
     t_search = time.perf_counter() - run.t_start
     if outcome.best is None:
-        reason = _infeasible_reason(outcome, delta, budget, run.plant.remedy)
+        remedy = run.plant.remedy
+        if outcome.records and outcome.n_rejected == len(outcome.records):
+            found = run.plant.nearest_stable(run.problem.space)  # an FO plant: where one is
+            remedy = f"{remedy}; {found}" if found else remedy
+        reason = _infeasible_reason(outcome, delta, budget, remedy)
         _write_partial(run, "infeasible", outcome, reason)
         raise TuningError(reason)
     try:
@@ -369,15 +320,10 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
         raise
 
 
-def _plant_of(scenario: Any, plant: Any, controller: Any, delta: float) -> tuple[Plant, float]:
-    """The plant tuned (``plant``: a Plant, or a transfer function under ``controller``;
-    else the scenario's) and the threshold its messages and table quote."""
-    if plant is None:
-        tuned = as_plant(scenario)
-    elif isinstance(plant, Plant):
-        tuned = plant
-    else:
-        tuned = as_plant(plant, controller=controller)
+def _plant_of(target: Any, delta: float) -> tuple[Plant, float]:
+    """The plant tuned (:func:`fracctl.problem.as_plant`) and the threshold its messages and
+    table quote."""
+    tuned = as_plant(target)
     return tuned, tuned.gate_threshold(delta)
 
 
@@ -400,31 +346,53 @@ def _space_of(plant: Plant, space: Any, design: RobustPlant | None) -> Any:
 _RUN_ONLY = ("budget", "mode", "certify", "scheduler")
 
 
-def _mode_settings(rp: Any, robust: bool, certify: int, scheduler: Any) -> dict:
-    """The settings of the design mode (``tuning.json`` and the history's header)."""
+def _mode_settings(rp: Any, robust: bool, certify: int, executor: Any) -> dict:
+    """The settings of the design mode (``tuning.json`` and the history's header; the
+    executor's address under its 0.1 key ``scheduler``)."""
     return {"robust": None if rp is None else rp.settings,
             "mode": "robust" if robust else "nominal", "certify": certify,
-            "scheduler": scheduler if isinstance(scheduler, str) else None}
+            "scheduler": executor if isinstance(executor, str) else None}
+
+
+def _gate_constraints(plant: Plant, obj: Objective, robust: bool
+                      ) -> tuple[Objective, Objective, dict[str, float] | None]:
+    """(objective with every constraint, objective of the simulations, limits of the robust
+    gate's named constraints or None): the design check's ``damping`` and ``inner_damping``
+    of the robot are constraints like the simulated ones, decided by the gate before any
+    simulation (:func:`fracctl.problem.split_gate_constraints`)."""
+    from ..problem._objective import split_gate_constraints
+
+    defaults = plant.gate_constraints()
+    if not defaults:  # a plant without named gate constraints (fracctl.lti)
+        return obj, obj, None
+    if robust:
+        return split_gate_constraints(obj, defaults)
+    given = [str(c) for c in obj.constraints if c.metric in defaults]
+    if given:
+        raise ConfigError(f"constraint {given[0]} is a criterion of the robust design check; "
+                          "the nominal design (--nominal) is gated by --delta, --delta-s and "
+                          "--delta-full instead")
+    return obj, obj, None
 
 
 def _robust(plant: Plant, design: RobustPlant, sp: Any, reference: dict, metric: str,
-            o: Mapping[str, Any], scheduler: Any, workers: int | None, *,
-            simulate: bool) -> Any:
+            o: Mapping[str, Any], executor: Any, workers: int | None, *, simulate: bool,
+            limits: Mapping[str, float] | None = None) -> Any:
     """The robust problem of a run (:func:`fracctl.tuning.robust_setup.robust_problem`),
     after refusing an uncertainty no design in ``sp`` can hold."""
-    design.check_uncertainty(sp, reference)
+    design.check_uncertainty(sp, reference, limits)
     return robust_problem(
-        plant, reference, seed=o["seed"], metric=metric, risk=o["risk"],
+        plant, reference, seed=o["seed"], metric=metric, risk=o["risk"], limits=limits,
         plant_set=o["plant_set"],
         plant_samples=DEFAULT_PLANT_SAMPLES if o["plant_samples"] is None
         else o["plant_samples"],
         worst=DEFAULT_WORST if o["worst_plants"] is None else o["worst_plants"],
-        executor=scheduler, workers=workers, simulate=simulate)
+        executor=executor, workers=workers, simulate=simulate)
 
 
 def _robust_design(plant: Plant, nominal: bool | None) -> RobustPlant | None:
     """The plant's robust design when the run is a robust design (see ``nominal`` of
-    :func:`tune`), else None."""
+    :class:`RobustSet`), else None."""
     design = None if nominal else plant.robust()
     if nominal is False and design is None:
         raise ConfigError(f"plant {plant.name!r} has no robust gate (an uncertainty model for "
@@ -440,17 +408,19 @@ def _record_keys(plant: Plant, robust: bool) -> tuple[str, ...] | None:
 
 
 def _certify_options(certify: Any, certify_seed: Any, seed: int, scheduler: Any,
-                     workers: int | None, progress: bool | None) -> dict | None:
+                     workers: int | None, progress: bool | None,
+                     radius_samples: Any = None) -> dict | None:
     """Validated options of the final certification (None: no certification)."""
     from .._support.validate import integer
     from .certify import certification_seed
 
     if integer("certify", certify, 0) == 0:
         return None
+    radius_samples = integer("radius_samples", radius_samples or 0, 0)
     cs = certification_seed(seed) if certify_seed is None else v.seed(certify_seed, "certify_seed")
     return {"samples": int(certify), "seed": cs,
             "executor": None if scheduler in (None, "local") else scheduler,
-            "workers": workers, "progress": progress}
+            "workers": workers, "progress": progress, "radius_samples": radius_samples}
 
 
 def _check_no_shrink(directory: Path | None, budget: int) -> None:
@@ -458,10 +428,13 @@ def _check_no_shrink(directory: Path | None, budget: int) -> None:
     result would be replaced by the best of fewer candidates."""
     if directory is None or not (directory / "tuning.json").is_file():
         return
-    try:
-        done = json.loads((directory / "tuning.json").read_text(encoding="utf-8"))
+    from .._support.io import read_text
+    from ..errors import FracctlError
+
+    try:  # size-limited: tuning.json may be a link to /dev/zero, or nest 10^5 deep
+        done = json.loads(read_text(directory / "tuning.json", "tuning.json"))
         previous = done["settings"]["budget"]
-    except (OSError, ValueError, KeyError, TypeError):
+    except (FracctlError, ValueError, KeyError, TypeError, RecursionError):
         return  # no finished settings to protect (a partial or damaged file)
     if isinstance(previous, int) and not isinstance(previous, bool) and budget < previous:
         raise ConfigError(
@@ -496,7 +469,8 @@ def _run_directory(out: Any, resume: Any) -> Path | None:
 
 
 def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma0: float,
-            n_init: int, outcome: SearchOutcome, progress: bool | None) -> None:
+            n_init: int, outcome: SearchOutcome, progress: bool | None,
+            strategy: str = "cmaes") -> None:
     """Run the search with a progress bar; write tuning.json when it is interrupted or fails."""
     obj = run.problem.objective
     bar = ProgressReporter(budget, f"tune {run.plant.name}", unit="cand", enabled=progress)
@@ -511,7 +485,8 @@ def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma
 
     try:
         run_search(run.problem, budget=budget, seed=seed, history=history, popsize=lam,
-                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init)
+                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init,
+                   strategy=strategy)
     except KeyboardInterrupt:
         bar.close()
         _write_partial(run, "interrupted", outcome,
@@ -558,6 +533,7 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
         "tuned": _row(tuned, tuned_res, problem.margins({**reference, **rec.params}),
                       obj, delta),
     }
+    _objective_rows(comparison, rec, outcome.reference, settings)
     j_paper = comparison["paper"]["metrics"].get(obj.metric)
     j_tuned = comparison["tuned"]["metrics"].get(obj.metric)
     ratio = (float(j_tuned) / float(j_paper)) if j_paper and j_tuned is not None \
@@ -579,12 +555,33 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
         out=None if directory is None else os.fspath(directory),
         results={"paper": paper_res, "tuned": tuned_res}, plant=tuned, reference_plant=plant,
         certification=extra.get("certification"), warnings=extra["warnings"],
-        binding=extra["binding"],
+        binding=extra["binding"], constraints=_constraint_rows(plant, settings, rec,
+                                                                outcome.reference),
         history=tuple(([outcome.reference] if outcome.reference else []) + outcome.records),
     )
     if directory is not None:
         _write_outputs(directory, result, tuned, figures)
     return result
+
+
+def _objective_rows(comparison: dict, rec: Any, ref: Any, settings: Mapping[str, Any]) -> None:
+    """Add to each comparison row the objective the search minimised (``objective``: the
+    risk measure over the plant set in a robust run) beside the nominal plant's metric."""
+    if not settings.get("robust"):
+        return
+    for key, r in (("tuned", rec), ("paper", ref)):
+        if r is not None and r.objective is not None:
+            comparison[key]["objective"] = num(r.objective)
+
+
+def _constraint_rows(plant: Plant, settings: Mapping[str, Any], rec: Any, ref: Any) -> list:
+    """Every constraint with its values (:func:`fracctl.tuning.robust_setup.constraint_rows`)."""
+    from .robust_setup import constraint_rows
+
+    names = plant.gate_constraints() if settings.get("robust") else {}
+    protects = plant.gate_protects() if names else None
+    return constraint_rows(Objective.from_dict(settings["objective"]), rec, ref, tuple(names),
+                           protects)
 
 
 def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: Any,
@@ -593,14 +590,17 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
     from .robust_setup import binding_constraint, bound_warnings
 
     warns = bound_warnings(problem.space, rec.params)
-    out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
+    own = plant.binding_constraints(rec, obj, problem.space, warns)  # an FO plant: bounds too
+    out: dict[str, Any] = {"warnings": warns, "binding": own if own is not None
+                           else binding_constraint(rec, obj, warns, problem.space)}
     if certification is not None and plant.uncertainty is not None:
         from .certify import certify
 
         t0 = time.perf_counter()
-        out["certification"] = certify(tuned, plant, out=directory,
-                                       starting=plant.starting_label(),
-                                       **certification)
+        mine = plant.certify_design(tuned, obj, samples=certification["samples"],
+                                    seed=certification["seed"])  # an FO plant: its constraints
+        out["certification"] = mine if mine is not None else \
+            certify(tuned, plant, out=directory, starting=plant.starting_label(), **certification)
         out["certify_s"] = time.perf_counter() - t0
     return out
 
@@ -668,7 +668,7 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int,
     for r in recs:
         if r.status == "infeasible":
             for k, val in (r.violations or {}).items():
-                if val > 0:
+                if num(val) > 0:
                     counts[k] = counts.get(k, 0) + 1
     by = ", ".join(f"{k} ({v}x)" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
     n_div = sum(r.status in ("diverged", "failed") for r in recs)
@@ -703,18 +703,19 @@ def _write_partial(run: _Run, status: str, outcome: SearchOutcome, reason: str) 
         pass
 
 
-def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: bool) -> None:
+def _write_outputs(directory: Path, result: TuningResult, plant: Plant, figures: bool) -> None:
+    from ..figures import save_figure
+
     fig_files: dict[str, str] = {}
     if figures:
         start = result.starting_label
         runs = {start: result.results["paper"], "tuned gains": result.results["tuned"]}
         fig_files = plant.write_figures(runs, directory)
-        from ..figures import save_figure
-
         if result.certification is not None:
             from .certify import certification_figure
 
-            save_figure(certification_figure(result.certification),
+            own = plant.certification_figure(result.certification)  # an FO plant's own
+            save_figure(own if own is not None else certification_figure(result.certification),
                         directory / "certification.png")
             fig_files["certification"] = "certification.png"
         from .figures import HISTORY_FIGURE

@@ -477,3 +477,31 @@ def analyse(
     return DesignCheck(
         scenario.name, joints, config, float(min_damping), float(inner_min_damping), hh
     )
+
+
+def design_margins(check: Any) -> dict[str, Any]:
+    """The design check's criteria of one joint (:class:`~fracctl.fjedr.design.JointCheck`).
+
+    Returns ``{"stable": bool, "outer": float, "inner": float}``: ``stable`` is False when the
+    paper's test or a loop is not stable or an inner-loop mode has Re >= 0; ``outer`` is the
+    least damping of the complex slow roots of the rigid, flexible and full loops; ``inner`` the
+    least damping of the complex inner-loop modes and of the full loop's roots at or above half
+    the electromechanical frequency -- the split and the limits of ``check_joint``, so that
+    ``stable and outer >= min_damping and inner >= inner_min_damping`` exactly when the joint
+    has no warning (tests/test_tune_robust.py checks it).
+    """
+    stable = bool(check.loops["paper"].stable)
+    inner = [m.damping for m in check.inner.modes if m.value.imag != 0]
+    stable = stable and all(m.value.real < 0 for m in check.inner.modes)
+    outer: list[float] = []
+    w_fast = 0.5 * electromechanical_frequency(check.plant)
+    for key in ("rigid", "flexible", "full"):
+        lc = check.loops[key]
+        stable = stable and lc.stable
+        for root in lc.roots:
+            if root.value.imag == 0:
+                continue
+            fast = key == "full" and root.natural_frequency >= w_fast
+            (inner if fast else outer).append(root.damping)
+    return {"stable": stable, "outer": min(outer, default=1.0),
+            "inner": min(inner, default=1.0)}

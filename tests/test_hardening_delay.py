@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from _hardening import Case, assert_clean, params
 
@@ -80,3 +81,27 @@ def test_fractional_pid_loop_with_large_delay_is_unstable():
     rep = rhp_zero_count(a, b, 1e5)
     assert rep.resolved and not rep.stable
     assert rep.unstable_zeros > 1e5
+
+
+def _dense_count(a, b, delay, top, n):
+    """The argument principle on a plain dense grid (linear to ``top``, log beyond), for
+    a loop whose phase that grid resolves (independent of the band joining)."""
+    w = np.unique(np.concatenate([np.linspace(0.0, top, n)[1:], np.geomspace(1e-9, 1e9, 200_000)]))
+    chi = a(1j * w) + b(1j * w) * np.exp(-1j * w * delay)
+    steps = np.angle(chi[1:] / chi[:-1])
+    assert np.abs(steps).max() < 0.1  # resolved
+    return a.degree / 2 - steps.sum() / math.pi
+
+
+def test_resonance_beyond_the_small_gain_probes():
+    # 1/(0.364 s^1.97 + 1) under an FO-PID, L = 0.163 s: a lightly damped plant whose
+    # resonance (w = 1.8) lies between the probes of the small-gain frequency R = 0.64; the
+    # old count (fine grid up to R only) called this loop stable
+    a = FOPolynomial(((0.36376215660796907, 2.5858818082320774), (1.0, 0.6147760085302194)))
+    b = FOPolynomial(((0.029454112438308134, 0.6147760085302194), (0.25757010354889737, 0.0),
+                      (0.05153393939272077, 1.3150677466342615)))
+    rep = rhp_zero_count(a, b, 0.1632967104316248)
+    dense = _dense_count(a, b, 0.1632967104316248, 200.0, 1_000_000)
+    assert rep.resolved and rep.unstable_zeros == round(dense) == 2
+    assert abs(dense - 2) < 1e-3
+    assert rep.distance > 0.2  # |chi| / (|a| + |b|) >= 0.2101 on the dense grid

@@ -199,6 +199,8 @@ def _distance(a, b, w, aw, bw, rho, delay: float, r: float) -> float:
     if delay == 0 or not np.any(rho):
         return best
     bound = np.abs(1 - rho) / (1 + rho)
+    # beyond the last |b/a| >= 1/2 (a resonance may lie beyond R) the bound is above 1/3
+    r = max(r, float(np.max(w[rho >= 0.5], initial=0.0)))
     step = math.pi / (16 * delay)
     inside = w[1:] <= r
     per = np.where(inside, np.ceil(np.diff(w) / step), 0.0)

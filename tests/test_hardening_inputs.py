@@ -53,9 +53,9 @@ CASES = [
     Case("tune-degree-1000", (*TUNE, "1/(s+1)^1000"), max_s=5.0),
     Case("tune-nested-300", (*TUNE, "(" * 300 + "1/(s+1)" + ")" * 300), max_s=5.0),
     Case("tune-pow-1e308", (*TUNE, "1/(2s)^1e308"), max_s=5.0),
-    Case("tune-gains-1e308", (*TUNE, "1e308/(s^1.5 - 1e308 s^0.5 + 1e308)"), codes=(1, 2),
-         timeout=120),
-    Case("tune-plant-file-1e308", (*TUNE, "{tmp}/p.toml"), codes=(1, 2), timeout=120,
+    Case("tune-gains-1e308", (*TUNE, "1e308/(s^1.5 - 1e308 s^0.5 + 1e308)"), max_s=5.0),
+    Case("tune-gain-1e-308", (*TUNE, "1e-308/(s+1)"), max_s=5.0),
+    Case("tune-plant-file-1e308", (*TUNE, "{tmp}/p.toml"), max_s=5.0,
          setup=_plant_file('[plant]\ntransfer_function = "1e308/(s^1.5 - 1e308 s^0.5 + '
                            '1e308)"\n')),
     Case("tune-plant-file-latin1", (*TUNE, "{tmp}/p.toml"),

@@ -16,7 +16,7 @@ from ..errors import ResourceLimitError
 __all__ = ["MAX_WORKERS", "MAX_STEPS", "MAX_SIGNAL_BYTES", "MAX_TABLE_BYTES", "MAX_SAMPLES",
            "MAX_BUDGET",
            "MAX_WEIGHTS", "MAX_JSONL_BYTES", "MAX_URDF_JOINTS", "MAX_PLANT_DEGREE",
-           "MAX_PLANT_TERMS", "check_plant_size", "MAX_RESPONSE_BYTES",
+           "MAX_PLANT_TERMS", "MAX_PLANT_COEFFICIENT", "check_plant_size", "MAX_RESPONSE_BYTES",
            "check_response_samples", "STEPS_PER_SECOND",
            "MEMORY_ERROR_PER_STEP", "check_steps",
            "check_memory", "check_signals", "check_samples", "check_budget", "check_length"]
@@ -45,6 +45,8 @@ MAX_URDF_JOINTS = 200
 MAX_PLANT_DEGREE = 20
 #: most terms (numerator and denominator) of such a plant
 MAX_PLANT_TERMS = 64
+#: largest magnitude (and inverse of the smallest) of such a plant's coefficients
+MAX_PLANT_COEFFICIENT = 1e100
 #: bytes of one convolution-quadrature time response (:mod:`fracctl.fotf.cq`)
 MAX_RESPONSE_BYTES = 2 * 2**30
 #: its bytes per point of the FFT circle (m = the power of two >= 2 n for n samples):
@@ -166,6 +168,15 @@ def check_plant_size(G: object) -> None:
     per candidate and no candidate was ever decided.
     """
     num, den = G.num, G.den  # type: ignore[attr-defined]
+    coefs = [abs(c) for c, _ in (*num.terms, *den.terms) if c]
+    if coefs and (max(coefs) > MAX_PLANT_COEFFICIENT or min(coefs) < 1 / MAX_PLANT_COEFFICIENT):
+        worst = max(coefs) if max(coefs) > MAX_PLANT_COEFFICIENT else min(coefs)
+        raise ResourceLimitError(
+            f"the plant has a coefficient of magnitude {worst:.3g}, outside [1/"
+            f"{MAX_PLANT_COEFFICIENT:g}, {MAX_PLANT_COEFFICIENT:g}] (fracctl.limits."
+            "MAX_PLANT_COEFFICIENT): its products with the controller and its responses "
+            "overflow double precision; scale the plant's time or gain units"
+        )
     degree = max(float(num.degree), float(den.degree))
     terms = len(num.terms) + len(den.terms)
     if degree > MAX_PLANT_DEGREE or terms > MAX_PLANT_TERMS:

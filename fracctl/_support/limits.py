@@ -17,8 +17,8 @@ __all__ = ["MAX_WORKERS", "MAX_STEPS", "MAX_SIGNAL_BYTES", "MAX_TABLE_BYTES", "M
            "MAX_BUDGET",
            "MAX_WEIGHTS", "MAX_JSONL_BYTES", "MAX_URDF_JOINTS", "MAX_PLANT_DEGREE",
            "MAX_PLANT_TERMS", "MAX_PLANT_COEFFICIENT", "check_plant_size", "MAX_RESPONSE_BYTES",
-           "check_response_samples", "STEPS_PER_SECOND",
-           "MEMORY_ERROR_PER_STEP", "check_steps",
+           "check_response_samples", "MAX_BATCH_BYTES", "BATCH_BYTES_PER_PLANT", "check_batch",
+           "STEPS_PER_SECOND", "MEMORY_ERROR_PER_STEP", "check_steps",
            "check_memory", "check_signals", "check_samples", "check_budget", "check_length"]
 
 #: integration steps of one simulation, ``duration / h * substeps`` (about a minute compiled)
@@ -53,6 +53,11 @@ MAX_RESPONSE_BYTES = 2 * 2**30
 #: measured 462 MB for n = 2e6 (m = 4.2e6) and 908 MB for 4e6, a step response of
 #: 1/(s^0.5+1); a delayed loop 513 MB for 2e6
 RESPONSE_BYTES_PER_POINT = 128
+#: bytes of one batch of closed loops held at once (inputs, outputs, scenarios, metrics)
+MAX_BATCH_BYTES = 2**30
+#: bytes per plant of a batch besides its input and output vectors: the scenario object and
+#: the metric dict built for it (measured: about 12 kB for paper-sim2; rounded up)
+BATCH_BYTES_PER_PLANT = 16_384
 #: compiled closed-loop steps per second on one core (paper-sim2), for the time estimates
 STEPS_PER_SECOND = 2e6
 #: least growth per step of the horizon of the relative weight error of the fractional
@@ -202,3 +207,17 @@ def check_response_samples(n: int, what: str = "timepts") -> int:
             "fewer samples or a shorter horizon"
         )
     return n
+def check_batch(plants: int, n_values: int) -> int:
+    """Refuse a batch of ``plants`` closed loops of ``n_values`` numbers each (initial state,
+    parameters, final state and accumulators, 8 bytes each, plus
+    :data:`BATCH_BYTES_PER_PLANT`) above :data:`MAX_BATCH_BYTES`; return the estimate [bytes]."""
+    need = float(plants) * (8.0 * n_values + BATCH_BYTES_PER_PLANT)
+    if need > MAX_BATCH_BYTES:
+        raise ResourceLimitError(
+            f"a batch of {plants} closed loops needs about {need / 2**30:.3g} GiB ({n_values} "
+            f"numbers and {BATCH_BYTES_PER_PLANT // 1024} kB of objects per plant); the limit is "
+            f"{MAX_BATCH_BYTES / 2**30:g} GiB (fracctl.limits.MAX_BATCH_BYTES): split it into "
+            f"batches of at most {int(MAX_BATCH_BYTES // (8.0 * n_values + BATCH_BYTES_PER_PLANT))}"
+            " plants"
+        )
+    return int(need)

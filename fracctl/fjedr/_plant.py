@@ -55,6 +55,9 @@ class FJEDREvaluator:
     binary_name: str | None = None
     threads: int = 1
     key: str = ""
+    #: the batch's SIMD lane kernels (fracctl.simulation.lanes), shipped like ``binary``
+    lanes_binary: bytes | None = None
+    lanes_binary_name: str | None = None
 
     def __post_init__(self) -> None:
         if not self.key:
@@ -65,11 +68,12 @@ class FJEDREvaluator:
             object.__setattr__(self, "key", f"simulator:{skey}:{content}:{self.threads}")
 
     def _install_binary(self) -> None:
-        if not self.binary or not self.binary_name:
-            return
         from .simulation._cache import install
 
-        install(self.binary_name, self.binary)
+        for name, data in ((self.binary_name, self.binary),
+                           (self.lanes_binary_name, self.lanes_binary)):
+            if name and data:
+                install(name, data)
 
     def prepare(self, entries: Sequence[Mapping[str, Any]]) -> list[Exception | None]:
         """In the driver, before dispatch: validate each entry (the exception, or None) and
@@ -176,12 +180,17 @@ class FJEDRPlant:
         registry :data:`fracctl.metrics.METRICS`), before any candidate is simulated."""
         from ..errors import ConfigError
         from ..problem._metrics import METRICS
+        from ._plantset import GATE_CONSTRAINTS
 
-        names = [objective.metric, *(c.metric for c in objective.constraints)]
-        unknown = [n for n in names if n not in METRICS]
+        if objective.metric not in METRICS:
+            raise ConfigError(f"unknown objective metric {objective.metric!r}; known: "
+                              f"{', '.join(sorted(METRICS))}")
+        known = set(METRICS) | set(GATE_CONSTRAINTS)
+        unknown = [c.metric for c in objective.constraints if c.metric not in known]
         if unknown:
-            raise ConfigError(f"unknown metric {unknown[0]!r} in the objective or a constraint; "
-                              f"known: {', '.join(sorted(METRICS))}")
+            raise ConfigError(f"unknown constraint {unknown[0]!r}; known constraints: design "
+                              f"check {', '.join(GATE_CONSTRAINTS)}; simulation "
+                              f"{', '.join(sorted(METRICS))}")
 
     def gates(self, *, searched: Sequence[str] = (), **options: Any) -> StabilityTests:
         """The stability tests of a candidate (:class:`StabilityTests`; ``options`` go to it).
@@ -200,9 +209,13 @@ class FJEDRPlant:
             sim = CompiledSimulator.for_scenario(self.scenario)
             path = sim.info.get("path") if sim.compiled else None
             binary = Path(path).read_bytes() if path and Path(path).exists() else None
+            lanes = sim.lane_library()  # built here once, not in every worker
+            lanes_binary = Path(lanes).read_bytes() if lanes and Path(lanes).exists() else None
             self._spec = FJEDREvaluator(self.scenario, binary=binary,
                                         binary_name=Path(path).name if binary else None,
-                                        threads=self.threads)
+                                        threads=self.threads, lanes_binary=lanes_binary,
+                                        lanes_binary_name=Path(lanes).name if lanes_binary
+                                        else None)
         return self._spec
 
     # -- robust design (fracctl.tuning.robust_setup) ----------------------------------------
@@ -212,21 +225,35 @@ class FJEDRPlant:
 
         return SearchSpace(ROBUST_PARAMETERS, known=tuple(self.parameters()))
 
-    def robust_gate(self, reference: Mapping[str, float]) -> Any:
+    def gate_constraints(self) -> dict[str, float]:
+        """The robust gate's named constraints and their default lower limits
+        (:data:`~fracctl.plants.fjedr_plantset.DEFAULT_GATE_LIMITS`)."""
+        from ._plantset import DEFAULT_GATE_LIMITS
+
+        return dict(DEFAULT_GATE_LIMITS)
+
+    def robust_gate(self, reference: Mapping[str, float],
+                    limits: Mapping[str, float] | None = None) -> Any:
         """The design check over the uncertainty box for candidates completed by ``reference``
-        (:class:`~fracctl.plants.fjedr_plantset.LinearGate`)."""
+        (:class:`~fracctl.plants.fjedr_plantset.LinearGate`), with the gate constraints'
+        ``limits`` (default :meth:`gate_constraints`)."""
         from ._plantset import LinearGate, UncertaintyBox
 
         base, ref = self.scenario, dict(reference)
+        lim = {**self.gate_constraints(), **dict(limits or {})}
         return LinearGate(base, UncertaintyBox(base),
-                          lambda cand: with_values(base, {**ref, **cand}))
+                          lambda cand: with_values(base, {**ref, **cand}),
+                          min_damping=lim["damping"], inner_min_damping=lim["inner_damping"])
 
-    def check_uncertainty(self, space: Any, reference: Mapping[str, float]) -> dict:
-        """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold
-        (:func:`~fracctl.plants.fjedr_plantset.check_possible`)."""
+    def check_uncertainty(self, space: Any, reference: Mapping[str, float],
+                          limits: Mapping[str, float] | None = None) -> dict:
+        """Refuse (TuningError) an uncertainty no estimate of ``space`` can hold at the
+        ``inner_damping`` limit (:func:`~fracctl.plants.fjedr_plantset.check_possible`)."""
         from ._plantset import check_possible
 
-        return check_possible(self.scenario, space, reference)
+        lim = {**self.gate_constraints(), **dict(limits or {})}
+        return check_possible(self.scenario, space, reference,
+                              inner_min_damping=lim["inner_damping"])
 
     # -- Monte-Carlo -------------------------------------------------------------------------
     def nominal(self) -> dict[str, np.ndarray]:

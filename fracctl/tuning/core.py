@@ -25,7 +25,7 @@ from .._support.validate import positive
 from ..errors import ConfigError, TuningError
 from ..fjedr._scenario import Scenario
 from ..problem._plant import as_plant
-from .certify import DEFAULT_CERTIFY
+from .certify import DEFAULT_CERTIFY, DEFAULT_RADIUS_SAMPLES
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
 from .objective import Objective, as_objective
@@ -61,8 +61,10 @@ __all__ = [
 #: and are simulated once each).
 DEFAULT_BUDGET = 480
 #: Default number of candidates of the robust design (each one that passes the robust gate is
-#: simulated on its plant set: seven plants by default).
-DEFAULT_ROBUST_BUDGET = 400
+#: simulated on its plant set: seven plants by default; about 60 % are rejected by the gate
+#: and cost no simulation).  Measured on paper-sim2: the best q95 over the plant set was still
+#: improving at 400 (seed 0: 0.0069 at candidate 360; seed 1: 0.0108 at 400, 0.0065 at 600).
+DEFAULT_ROBUST_BUDGET = 600
 #: Default size of the robust design's Sobol' initial design: the admissible region of the
 #: worst plants is small, and CMA-ES started from a poor admissible point stalls there.
 DEFAULT_ROBUST_INITIAL = 64
@@ -112,6 +114,7 @@ def tune(
     scheduler: Any = None,
     certify: int = DEFAULT_CERTIFY,
     certify_seed: int | None = None,
+    radius_samples: int | None = None,
     plant: Any = None,
     controller: str = "fopid",
 ) -> TuningResult:
@@ -141,7 +144,7 @@ def tune(
     objective : None, str or Objective
         What to minimise and the constraints (:func:`fracctl.tuning.objective.as_objective`).
     budget : int, optional
-        Distinct candidates to evaluate (>= 1), the initial design included; default 400
+        Distinct candidates to evaluate (>= 1), the initial design included; default 600
         (robust design) or 480 (nominal design).
     seed : int, optional
         Seed (>= 0, default 0): a seed fixes the whole run (history included), however many
@@ -212,6 +215,10 @@ def tune(
         starting design at the end (default 200; 0: none).
     certify_seed : int, optional
         Seed of the certification samples (default ``seed + 1000003``: never the search's).
+    radius_samples : int, optional
+        Fresh plants per level of the robustness radius of the tuned and the starting design
+        reported with the certification (default 50; 0: none;
+        :mod:`fracctl.robustness.radius`): ``tuning.json["certification"]["radius_percent"]``.
     plant : FOTransferFunction, str or LTIPlant, optional
         Tune an FO-PID for this transfer function instead of a scenario
         (:class:`fracctl.plants.lti.LTIPlant`; e.g. ``"1/(0.8s^2.2+0.5s^0.9+1)"``).
@@ -235,30 +242,38 @@ def tune(
         "margin": margin, "popsize": popsize, "sigma0": sigma0, "initial": initial,
         "space": space, "objective": objective, "nominal": nominal, "risk": risk,
         "plant_set": plant_set, "plant_samples": plant_samples, "worst_plants": worst_plants})
-    cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress)
     plant, delta = _plant_of(o["scenario"], o["plant"], controller, o["delta"])
+    if radius_samples is None:  # the radius widens the robot's [uncertainty] table
+        radius_samples = DEFAULT_RADIUS_SAMPLES if hasattr(plant, "gate_constraints") else 0
+    cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress,
+                                 radius_samples)
     robust = _robust_mode(plant, o["nominal"])
-    budget = check_budget((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
+    default_budget = getattr(plant, "default_budget", None)  # an FO plant's own
+    budget = check_budget(((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
+                           if default_budget is None else default_budget)
                           if budget is None else budget)
     budget_limit(budget)
     sp = _space_of(plant, o["space"], robust)
     obj: Objective = as_objective(o["objective"], None, base=plant.default_objective())
     if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
         plant.check_objective(obj)
+    obj_full, obj, gate_limits = _gate_constraints(plant, obj, robust)
     reference = plant.parameters()
     if hasattr(plant, "check_horizon"):  # the starting design's operator memory, up front
         plant.check_horizon()
     directory = _run_directory(out, resume)
     lam = check_popsize(o["popsize"], sp.dim)
     sigma0 = check_sigma0(o["sigma0"])
+    strategy = getattr(plant, "search_strategy", "cmaes")  # an FO plant: multi-start polish
     n_init = check_initial(DEFAULT_ROBUST_INITIAL if o["initial"] is None and robust
-                           else o["initial"], lam)
+                           else getattr(plant, "search_initial", None)
+                           if o["initial"] is None else o["initial"], lam)
     tests = plant.gates(margin=o["margin"], delta=delta, delta_s=o["delta_s"],
                         full=bool(full_loop), delta_full=o["delta_full"], searched=sp.names)
     rp = None
     if robust:
         rp = _robust(plant, sp, reference, obj.metric, o, scheduler, workers,
-                     simulate=evaluator is None)
+                     simulate=evaluator is None, limits=gate_limits)
         margins = rp.margins if margins is None else margins
         evaluator = rp.evaluate if evaluator is None else evaluator
     sim = None if evaluator is not None else BatchEvaluator(plant, workers=workers)
@@ -267,8 +282,10 @@ def tune(
         settings = {
             "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
             "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
-            "space": sp.to_dict(), "objective": obj.to_dict(), "popsize": lam, "sigma0": sigma0,
-            "initial": n_init, **_mode_settings(rp, robust, certify, scheduler),
+            "space": sp.to_dict(), "objective": obj_full.to_dict(), "popsize": lam,
+            "sigma0": sigma0, "initial": n_init,
+            **({"strategy": strategy} if strategy != "cmaes" else {}),
+            **_mode_settings(rp, robust, certify, scheduler),
         }
         history = _open_history(directory, plant, settings, resume, budget)
         problem = Problem(
@@ -279,7 +296,8 @@ def tune(
             metric_keys=_record_keys(plant, robust),
         )
         run = _Run(plant, problem, settings, directory, t_start)
-        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress)
+        _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress,
+                strategy)
     finally:
         for pool in (sim, rp):
             if pool is not None:
@@ -362,7 +380,13 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
     """The result of a finished search (TuningError when nothing was feasible)."""
     t_search = time.perf_counter() - run.t_start
     if outcome.best is None:
-        reason = _infeasible_reason(outcome, delta, budget, getattr(run.plant, "remedy", None))
+        remedy = getattr(run.plant, "remedy", None)
+        nearest = getattr(run.plant, "nearest_stable", None)  # an FO plant: where one is
+        if nearest is not None and outcome.records and \
+                outcome.n_rejected == len(outcome.records):
+            found = nearest(run.problem.space)
+            remedy = f"{remedy}; {found}" if found else remedy
+        reason = _infeasible_reason(outcome, delta, budget, remedy)
         _write_partial(run, "infeasible", outcome, reason)
         raise TuningError(reason)
     try:
@@ -412,13 +436,39 @@ def _mode_settings(rp: Any, robust: bool, certify: int, scheduler: Any) -> dict:
             "scheduler": scheduler if isinstance(scheduler, str) else None}
 
 
+def _gate_constraints(plant: Any, obj: Objective, robust: bool
+                      ) -> tuple[Objective, Objective, dict[str, float] | None]:
+    """(objective with every constraint, objective of the simulations, limits of the robust
+    gate's named constraints or None): the design check's ``damping`` and ``inner_damping``
+    of the robot are constraints like the simulated ones, decided by the gate before any
+    simulation (:func:`fracctl.tuning.objective.split_gate_constraints`)."""
+    from .objective import split_gate_constraints
+
+    names = getattr(plant, "gate_constraints", None)
+    if names is None:
+        return obj, obj, None
+    defaults = names()
+    if robust:
+        return split_gate_constraints(obj, defaults)
+    given = [str(c) for c in obj.constraints if c.metric in defaults]
+    if given:
+        raise ConfigError(f"constraint {given[0]} is a criterion of the robust design check; "
+                          "the nominal design (--nominal) is gated by --delta, --delta-s and "
+                          "--delta-full instead")
+    return obj, obj, None
+
+
 def _robust(plant: Any, sp: Any, reference: dict, metric: str, o: Mapping[str, Any],
-            scheduler: Any, workers: int | None, *, simulate: bool) -> Any:
+            scheduler: Any, workers: int | None, *, simulate: bool,
+            limits: Mapping[str, float] | None = None) -> Any:
     """The robust problem of a run (:func:`fracctl.tuning.robust_setup.robust_problem`),
     after refusing an uncertainty no design in ``sp`` can hold."""
-    plant.check_uncertainty(sp, reference)
+    if limits is None:  # a plant without named gate constraints (fracctl.plants.lti)
+        plant.check_uncertainty(sp, reference)
+    else:
+        plant.check_uncertainty(sp, reference, limits)
     return robust_problem(
-        plant, reference, seed=o["seed"], metric=metric, risk=o["risk"],
+        plant, reference, seed=o["seed"], metric=metric, risk=o["risk"], limits=limits,
         plant_set=o["plant_set"],
         plant_samples=DEFAULT_PLANT_SAMPLES if o["plant_samples"] is None
         else o["plant_samples"],
@@ -445,17 +495,19 @@ def _record_keys(plant: Any, robust: bool) -> tuple[str, ...] | None:
 
 
 def _certify_options(certify: Any, certify_seed: Any, seed: int, scheduler: Any,
-                     workers: int | None, progress: bool | None) -> dict | None:
+                     workers: int | None, progress: bool | None,
+                     radius_samples: Any = None) -> dict | None:
     """Validated options of the final certification (None: no certification)."""
     from .._support.validate import integer
     from .certify import certification_seed
 
     if integer("certify", certify, 0) == 0:
         return None
+    radius_samples = integer("radius_samples", radius_samples or 0, 0)
     cs = certification_seed(seed) if certify_seed is None else v.seed(certify_seed, "certify_seed")
     return {"samples": int(certify), "seed": cs,
             "executor": None if scheduler in (None, "local") else scheduler,
-            "workers": workers, "progress": progress}
+            "workers": workers, "progress": progress, "radius_samples": radius_samples}
 
 
 def _check_no_shrink(directory: Path | None, budget: int) -> None:
@@ -504,7 +556,8 @@ def _run_directory(out: Any, resume: Any) -> Path | None:
 
 
 def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma0: float,
-            n_init: int, outcome: SearchOutcome, progress: bool | None) -> None:
+            n_init: int, outcome: SearchOutcome, progress: bool | None,
+            strategy: str = "cmaes") -> None:
     """Run the search with a progress bar; write tuning.json when it is interrupted or fails."""
     obj = run.problem.objective
     bar = ProgressReporter(budget, f"tune {run.plant.name}", unit="cand", enabled=progress)
@@ -519,7 +572,8 @@ def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma
 
     try:
         run_search(run.problem, budget=budget, seed=seed, history=history, popsize=lam,
-                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init)
+                   sigma0=sigma0, on_record=on_record, outcome=outcome, initial=n_init,
+                   strategy=strategy)
     except KeyboardInterrupt:
         bar.close()
         _write_partial(run, "interrupted", outcome,
@@ -566,6 +620,7 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
         "tuned": _row(tuned, tuned_res, problem.margins({**reference, **rec.params}),
                       obj, delta),
     }
+    _objective_rows(comparison, rec, outcome.reference, settings)
     j_paper = comparison["paper"]["metrics"].get(obj.metric)
     j_tuned = comparison["tuned"]["metrics"].get(obj.metric)
     ratio = (float(j_tuned) / float(j_paper)) if j_paper and j_tuned is not None \
@@ -587,12 +642,38 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
         out=None if directory is None else os.fspath(directory),
         results={"paper": paper_res, "tuned": tuned_res},
         certification=extra.get("certification"), warnings=extra["warnings"],
-        binding=extra["binding"],
+        binding=extra["binding"], constraints=_constraint_rows(plant, settings, rec,
+                                                                outcome.reference),
         history=tuple(([outcome.reference] if outcome.reference else []) + outcome.records),
     )
     if directory is not None:
         _write_outputs(directory, result, tuned, figures)
     return result
+
+
+def _objective_rows(comparison: dict, rec: Any, ref: Any, settings: Mapping[str, Any]) -> None:
+    """Add to each comparison row the objective the search minimised (``objective``: the
+    risk measure over the plant set in a robust run) beside the nominal plant's metric."""
+    if not settings.get("robust"):
+        return
+    for key, r in (("tuned", rec), ("paper", ref)):
+        if r is not None and r.objective is not None:
+            comparison[key]["objective"] = num(r.objective)
+
+
+def _constraint_rows(plant: Any, settings: Mapping[str, Any], rec: Any, ref: Any) -> list:
+    """Every constraint with its values (:func:`fracctl.tuning.robust_setup.constraint_rows`)."""
+    from .robust_setup import constraint_rows
+
+    names = plant.gate_constraints() if settings.get("robust") and hasattr(
+        plant, "gate_constraints") else {}
+    protects = None
+    if names:
+        from ..fjedr import GATE_PROTECTS
+
+        protects = GATE_PROTECTS
+    return constraint_rows(Objective.from_dict(settings["objective"]), rec, ref, tuple(names),
+                           protects)
 
 
 def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: Any,
@@ -601,14 +682,19 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
     from .robust_setup import binding_constraint, bound_warnings
 
     warns = bound_warnings(problem.space, rec.params)
-    out: dict[str, Any] = {"warnings": warns, "binding": binding_constraint(rec, obj, warns)}
+    binding = getattr(plant, "binding_constraints", None)  # an FO plant: bounds included
+    out: dict[str, Any] = {"warnings": warns, "binding": binding(rec, obj, problem.space, warns)
+                           if binding is not None
+                           else binding_constraint(rec, obj, warns, problem.space)}
+    own = getattr(plant, "certify_design", None)  # an FO plant: the user's constraints
     if certification is not None and getattr(plant, "uncertainty", None) is not None:
         from .certify import certify
 
         t0 = time.perf_counter()
-        out["certification"] = certify(tuned, plant, out=directory,
-                                       starting=starting_label(_description(plant)),
-                                       **certification)
+        out["certification"] = own(tuned, obj, samples=certification["samples"],
+                                   seed=certification["seed"]) if own is not None else \
+            certify(tuned, plant, out=directory, starting=starting_label(_description(plant)),
+                    **certification)
         out["certify_s"] = time.perf_counter() - t0
     return out
 
@@ -676,7 +762,7 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int,
     for r in recs:
         if r.status == "infeasible":
             for k, val in (r.violations or {}).items():
-                if val > 0:
+                if num(val) > 0:
                     counts[k] = counts.get(k, 0) + 1
     by = ", ".join(f"{k} ({v}x)" for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
     n_div = sum(r.status in ("diverged", "failed") for r in recs)
@@ -721,7 +807,8 @@ def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: b
             from ..fjedr import _plotting as plotting
             from .certify import certification_figure
 
-            plotting.save_figure(certification_figure(result.certification),
+            own = getattr(plant, "certification_figure", None)  # an FO plant's own
+            plotting.save_figure((own or certification_figure)(result.certification),
                                  directory / "certification.png")
             fig_files["certification"] = "certification.png"
         from ..fjedr._plotting import save_figure

@@ -17,6 +17,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..._support.limits import check_batch
 from ..._support.progress import ProgressReporter
 from ...errors import ConfigError, DimensionError
 from ...problem import _metrics as mk
@@ -188,6 +189,8 @@ class CompiledSimulator:
         self.info["cached"] = so_cached and info["compiled"]
         self.compiled = bool(info["compiled"])
         self._maps: dict[tuple[int, int], ca.Function] = {}
+        self._lanes_tried = False
+        self._ops: dict[float, Any] = {}
         self._sig = signal_layout(structure.n, structure.m)
 
     # -- construction / pickling ---------------------------------------------------------------
@@ -209,6 +212,37 @@ class CompiledSimulator:
         """Length of the parameter vector p."""
         return self.param_layout.size
 
+    @property
+    def batch_values(self) -> int:
+        """Numbers held per plant of a batch (initial and final state, parameters,
+        accumulators): the memory estimate of :func:`fracctl._support.limits.check_batch`."""
+        n_acc = self.state_layout.size - self.state_layout.acc_start
+        return 2 * self.n_state + self.n_param + n_acc
+
+    @property
+    def lane_width(self) -> int:
+        """Plants per SIMD step of the widest batch kernel on this CPU (1: no lane kernels,
+        the batch runs plant after plant); builds the kernels if needed."""
+        return self._native.lane_width() if self.lane_library() else 1
+
+    def lane_library(self) -> str | None:
+        """Path of the batch's lane kernels
+        (:func:`fracctl.fjedr.simulation._codegen.compile_lanes`), built on first use; None
+        without them (virtual machine, or a build that failed)."""
+        nat = self._native
+        if nat is None:
+            return None
+        if not nat.vectorised and not self._lanes_tried:
+            self._lanes_tried = True
+            path = codegen.compile_lanes(self.structure)
+            if path is not None:
+                try:
+                    nat.attach_lanes(path)
+                except RuntimeError as exc:
+                    codegen.notice(f"batch lane kernels not loaded ({exc}); batches run plant "
+                                   "after plant")
+        return nat.lanes_path
+
     def accepts(self, scenario: Scenario) -> bool:
         """True if ``scenario`` runs on this binary (same structure)."""
         return self.structure.runs(SimStructure.from_scenario(scenario))
@@ -227,7 +261,7 @@ class CompiledSimulator:
                 f"scenario {scenario.name!r} needs another compiled simulator: structural "
                 f"settings differ (this, given): {diff}"
             )
-        ic = initial_conditions(scenario, self.family.operator(scenario.controller.gamma))
+        ic = initial_conditions(scenario, self._operator(scenario.controller.gamma))
         sl = self.state_layout
         x0 = np.zeros(sl.size)
         x0[sl.slices["plant"]] = ic["plant"]
@@ -237,6 +271,17 @@ class CompiledSimulator:
         x0[sl.slices["hyst_dir"]] = 2.0
         x0[sl.slices["div_time"]] = -1.0
         return x0, self.param_layout.pack(scenario)
+
+    def _operator(self, gamma: float) -> Any:
+        """The family's streaming operator of order ``gamma`` (built once per order: a batch of
+        plants under one design asks for the same order every time)."""
+        key = float(gamma)
+        op = self._ops.get(key)
+        if op is None:
+            if len(self._ops) >= 64:
+                self._ops.clear()
+            op = self._ops[key] = self.family.operator(gamma)
+        return op
 
     # -- runs --------------------------------------------------------------------------------
     def metrics(self, scenario: Scenario) -> dict[str, Any]:
@@ -277,18 +322,31 @@ class CompiledSimulator:
         signals = {name: sig[:, sl] for name, sl in self._sig.items()}  # views, no copy
         return t, signals, self.metrics_from_acc(acc, xs, p)
 
-    def run_batch_arrays(self, X0: np.ndarray, P: np.ndarray, *, threads: int = 1) -> list[dict]:
+    def run_batch_arrays(self, X0: np.ndarray, P: np.ndarray, *, threads: int = 1,
+                         lanes: bool = True) -> list[dict]:
         """Metrics of B runs: ``X0`` (n_state, B), ``P`` (n_param, B); one call, ``threads``
-        GIL-free worker threads."""
+        GIL-free worker threads.
+
+        Compiled, the B closed loops advance in lockstep, one per SIMD lane
+        (:mod:`fracctl.fjedr.simulation._lanes`; ``lanes=False``: one after the other): the same
+        numbers as :meth:`run_metrics` of each column to the last bit, whatever B, the lane
+        width or ``threads``.  A plant that diverges (or meets a NaN) stops at that step and is
+        flagged ``diverged``; it never changes another plant's numbers.  A batch above
+        :data:`fracctl._support.limits.MAX_BATCH_BYTES` is refused before it starts.
+        """
         X0 = check_dims("X0", X0, self.n_state)
         P = check_dims("P", P, self.n_param)
         if X0.shape[1] != P.shape[1]:
             raise DimensionError(f"X0 and P must have the same columns; got {X0.shape[1]} and "
                                  f"{P.shape[1]}")
         B = X0.shape[1]
+        check_batch(B, self.batch_values)
         threads = max(1, int(threads))
         if self._native is not None:  # several plants per call; threads share the columns
-            XS, ACC = self._native.run_batch(X0.T, P.T, self.structure.n_steps, threads=threads)
+            if lanes and B > 1:
+                self.lane_library()
+            XS, ACC = self._native.run_batch(X0.T, P.T, self.structure.n_steps, threads=threads,
+                                             lanes=lanes)
             return [self.metrics_from_acc(ACC[j], XS[j], P[:, j]) for j in range(B)]
         key = (B, threads)
         if key not in self._maps:
@@ -298,15 +356,17 @@ class CompiledSimulator:
         XS, ACC = np.asarray(XS), np.asarray(ACC)
         return [self.metrics_from_acc(ACC[:, j], XS[:, j], P[:, j]) for j in range(B)]
 
-    def run_batch(self, scenarios, *, threads: int = 1) -> list[dict]:
-        """Metrics of many scenarios of this structure in one call."""
+    def run_batch(self, scenarios, *, threads: int = 1, lanes: bool = True) -> list[dict]:
+        """Metrics of many scenarios of this structure in one call (:meth:`run_batch_arrays`;
+        :func:`fracctl.fjedr.simulation.simulate_batch` takes any mix of structures)."""
         scenarios = list(scenarios)
         if not scenarios:
             return []
+        check_batch(len(scenarios), self.batch_values)
         pairs = [self.inputs(s) for s in scenarios]
         X0 = np.stack([a for a, _ in pairs], axis=1)
         P = np.stack([b for _, b in pairs], axis=1)
-        return self.run_batch_arrays(X0, P, threads=threads)
+        return self.run_batch_arrays(X0, P, threads=threads, lanes=lanes)
 
     # -- internals -----------------------------------------------------------------------------
     def _native_pieces(self, x0, p, *, signals: bool, pieces: int = 50):
@@ -415,7 +475,12 @@ class CompiledSimulator:
 def _want_progress(progress: bool | None, compiled: bool, n_steps: int) -> bool:
     if progress is not None:
         return bool(progress)
-    # the compiled loop runs 1e5 steps in well under 0.1 s: a report only for the slow VM
-    # path (a bar on a terminal, plain lines otherwise: fracctl.progress)
-    return (not compiled) and n_steps >= 20_000
+    # the compiled loop runs 1e5 steps in well under 0.1 s: a report for the slow VM path
+    # from 2e4 steps, for the compiled one from 2e6 (a run of seconds; a bar on a terminal,
+    # plain lines otherwise: fracctl.progress)
+    return n_steps >= (COMPILED_PROGRESS_STEPS if compiled else 20_000)
+
+
+#: Steps of a compiled run from which ``progress=None`` reports (about 2 s of stepping).
+COMPILED_PROGRESS_STEPS = 2_000_000
 

@@ -149,17 +149,6 @@ def _time_grid(timepts: Any, num: Any, horizon: float) -> np.ndarray:
     return t
 
 
-def _horizon(G: Any) -> float:
-    try:
-        lo, _ = G.undelayed()._corner_range() if hasattr(G, "undelayed") else (0.1, 10.0)
-    except (OverflowError, ValueError, ZeroDivisionError):
-        raise ConfigError(
-            f"the corner frequencies of {G} overflow (coefficients or orders near 1e308); "
-            "give timepts, or scale the transfer function"
-        ) from None
-    return float(min(max(20.0 / lo, 1e-3), 1e6)) + getattr(G, "delay", 0.0)
-
-
 def _shift(y0: np.ndarray, h: float, delay: float) -> np.ndarray:
     """y0 sampled at k h, returned at k h - delay (0 before the delay), exact on the grid."""
     n = y0.size

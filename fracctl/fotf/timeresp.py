@@ -58,6 +58,19 @@ def _title(title: str, G: Any) -> str:
     return "\n".join(textwrap.wrap(f"{title} for {G}", TITLE_WIDTH, break_on_hyphens=False))
 
 
+def _final_time(G: Any, timepts: Any) -> float:
+    """The default horizon of ``G`` when ``timepts`` is not given (else unused: 0)."""
+    if timepts is not None:
+        return 0.0
+    try:
+        return default_horizon(G)
+    except (OverflowError, ValueError, ZeroDivisionError):
+        raise ConfigError(
+            f"the default horizon of {G} overflows (coefficients or orders near 1e308): give "
+            "timepts, or scale the transfer function"
+        ) from None
+
+
 def _response(G: Any, t: np.ndarray, y: np.ndarray, u: np.ndarray | None, title: str,
               plot_inputs: bool = False) -> Any:
     import control
@@ -94,7 +107,7 @@ def step_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | None 
         work as for python-control's own responses.
     """
     G = _as_system(sysdata)
-    t = _time_grid(timepts, timepts_num, default_horizon(G))
+    t = _time_grid(timepts, timepts_num, _final_time(G, timepts))
     y = response_samples(G, "step", t, _check_order(order))
     return _response(G, t, y, np.ones_like(t), "Step response")
 
@@ -109,7 +122,7 @@ def impulse_response(sysdata: Any, timepts: Any = None, *, timepts_num: int | No
     error at t > 0 is O(h^p t^(mu-1-p)).
     """
     G = _as_system(sysdata)
-    t = _time_grid(timepts, timepts_num, default_horizon(G))
+    t = _time_grid(timepts, timepts_num, _final_time(G, timepts))
     if G.high_frequency_gain() != 0.0:
         warnings.warn(
             "the system has a direct feedthrough G(inf) != 0: the Dirac impulse at t = L is "

@@ -123,9 +123,10 @@ CASES = [
          check=_says("biproper", "neutral", absent=("widen",)), max_s=3.0),
     Case("plant-improper", (*TUNE_PLANT[:2], "s^2+1", *TUNE_PLANT[3:]),
          check=_says("improper", absent=("widen",)), max_s=3.0),
-    # no internal class names and no multi-line numpy warnings on stderr
+    # no internal class names and no multi-line numpy warnings on stderr (exit 2: the plant's
+    # coefficient is refused up front, fracctl.limits.MAX_PLANT_COEFFICIENT)
     Case("plant-overflow-names-no-class", (*TUNE_PLANT[:2], "1e300/(s+1)", "--budget", "2",
-                                           "--certify", "0", *TUNE_PLANT[5:]), codes=(1,),
+                                           "--certify", "0", *TUNE_PLANT[5:]), codes=(1, 2),
          check=lambda res, tmp: _one_line(res) or _says(
              "overflow", absent=("ExecutorError", "Warning"))(res, tmp)),
     # a string where a URDF scenario wants one number per joint

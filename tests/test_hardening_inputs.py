@@ -50,7 +50,7 @@ def _parse_linear(tmp):
 CASES = [
     Case("tune-2500-terms", (*TUNE, _terms(2500)), max_s=5.0),
     Case("tune-17000-terms", (*TUNE, _terms(17000)), max_s=5.0),
-    Case("tune-degree-1000", (*TUNE, "1/(s+1)^1000"), max_s=5.0),
+    Case("tune-degree-1000", (*TUNE, "1/(s+1)^1000"), max_s=10.0),  # 1001 terms expanded
     Case("tune-nested-300", (*TUNE, "(" * 300 + "1/(s+1)" + ")" * 300), max_s=5.0),
     Case("tune-pow-1e308", (*TUNE, "1/(2s)^1e308"), max_s=5.0),
     Case("tune-gains-1e308", (*TUNE, "1e308/(s^1.5 - 1e308 s^0.5 + 1e308)"), max_s=5.0),

@@ -14,8 +14,11 @@ from fracctl._support.io import append_jsonl
 from fracctl.errors import ConfigError
 from fracctl.robustness.study import SampleRecord, _read_log
 from fracctl.tuning.history import EvalRecord, History
+from fracctl.tuning.space import candidate_key
 
-EVAL_LINE = {"type": "eval", "key": "kd=80", "role": "search", "generation": 0,
+# a key as the tuner makes it (a resumed history checks that the key is its parameters')
+KEY_80 = candidate_key({"kd": 80.0})
+EVAL_LINE = {"type": "eval", "key": KEY_80, "role": "search", "generation": 0,
              "params": {"kd": 80.0}, "status": "infeasible", "cost": 1.5, "objective": 0.2,
              "margins": {"paper": {"verdict": "stable", "margin": 0.3, "passed": True}},
              "metrics": {"itae": 0.2}, "violations": {"u_peak_ss_V": 0.1},
@@ -52,13 +55,14 @@ def test_history_with_a_damaged_record_names_its_line(tmp_path):
     path = tmp_path / "history.jsonl"
     History(path, {"seed": 1})
     append_jsonl(path, EVAL_LINE)
-    append_jsonl(path, {**EVAL_LINE, "key": "kd=90", "cost_typo": 1.0})
+    append_jsonl(path, {**EVAL_LINE, "key": candidate_key({"kd": 90.0}),
+                        "params": {"kd": 90.0}, "cost_typo": 1.0})
     with pytest.raises(ConfigError, match=r"history.jsonl, line 3: unknown key 'cost_typo'"):
         History(path, {"seed": 1}, resume=True)
     lines = path.read_text().splitlines()
     path.write_text("\n".join(lines[:2]) + "\n")
     h = History(path, {"seed": 1}, resume=True)
-    assert h.get("kd=80") == EvalRecord.from_json(EVAL_LINE)
+    assert h.get(KEY_80) == EvalRecord.from_json(EVAL_LINE)
 
 
 def test_sample_log_with_a_damaged_record_names_its_line(tmp_path):

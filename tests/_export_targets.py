@@ -11,12 +11,17 @@ G2_FOPID = {"form": "fopid", "kp": 20.38, "ki": 65.18, "lambda": 1.14, "kd": 78.
             "mu": 0.75, "omega_f": 100.0}
 
 
-def write_g2(directory: Path, *, controller: bool = True) -> Path:
+#: a tune --plant result for G2 under ``--constraint "pm>=45"`` (omega_f = 100 rad/s)
+G2_FOPID_PM45 = {"form": "fopid", "kp": 85.98, "ki": 1.23, "lambda": 1.07, "kd": 33.26,
+                 "mu": 1.28, "omega_f": 100.0}
+
+
+def write_g2(directory: Path, *, controller: bool = True, gains: dict | None = None) -> Path:
     """``directory/tuned.toml`` of the G2 FO-PID (or of the bare plant); returns the dir."""
     from fracctl.lti import LTIPlant
 
     directory.mkdir(parents=True, exist_ok=True)
-    LTIPlant(G2, G2_FOPID, name="g2").write(directory / "tuned.toml")
+    LTIPlant(G2, gains or G2_FOPID, name="g2").write(directory / "tuned.toml")
     if not controller:
         text = (directory / "tuned.toml").read_text()
         head, _, tail = text.partition("[controller]")

@@ -12,7 +12,7 @@ import shutil
 
 import numpy as np
 import pytest
-from _export_targets import write_g2
+from _export_targets import G2_FOPID_PM45, write_g2
 
 HAVE_CC = shutil.which("gcc") is not None or shutil.which("cc") is not None
 
@@ -161,3 +161,14 @@ def test_robot_export_at_1khz_is_the_simulator_at_1khz(tmp_path):
                            signals=False, progress=False).metrics
     for key in ("itae", "ts_error_max_ss_m", "u_peak_V"):
         assert rep["closed_loop"][key]["discrete"] == pytest.approx(sim[key], rel=1e-9), key
+
+
+def test_fopid_pm45_at_100hz_itae_within_2_percent(tmp_path):
+    # the design of tune --plant with pm >= 45 deg: the target (ITAE within 2 % of the
+    # exact continuous loop at 100 Hz), and its step response against the exact C(s)
+    import fracctl
+
+    rep = fracctl.export(write_g2(tmp_path, gains=G2_FOPID_PM45), 100).report
+    assert abs(rep["closed_loop"]["itae"]["rel_diff"]) < 0.02
+    assert rep["step_check"]["max_rel_error"] < 0.01
+    assert rep["degraded"] is None

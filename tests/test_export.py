@@ -172,3 +172,15 @@ def test_fopid_pm45_at_100hz_itae_within_2_percent(tmp_path):
     assert abs(rep["closed_loop"]["itae"]["rel_diff"]) < 0.02
     assert rep["step_check"]["max_rel_error"] < 0.01
     assert rep["degraded"] is None
+
+
+def test_soe_step_closed_form_equals_streaming_run():
+    # the closed-form step response used for operator_error against the operator streamed
+    from fracctl.export._memory import gl_operator
+    from fracctl.operators import SumOfExponentialsGL
+
+    a, h, n = 0.6, 2e-4, 5000
+    ref = SumOfExponentialsGL(a, h, 1e-10, n, 16).run(np.ones(n))
+    ks = np.array([0, 5, 16, 17, 100, n - 1])
+    got = gl_operator(a, "soe", h, n).step_response_at(ks)
+    np.testing.assert_allclose(got, ref[ks], rtol=1e-12)

@@ -69,7 +69,7 @@ class DiscreteLTI:
     B: np.ndarray
     C: np.ndarray
     D: float
-    #: optional fast unit-step response ``f(n) -> y[0 .. n-1]`` (the GL forms' own)
+    #: optional closed-form unit-step response ``f(ks) -> y[ks]`` (the GL forms' own)
     stepper: Any = None
 
     @property
@@ -113,7 +113,7 @@ class DiscreteLTI:
         they are well conditioned, else by running the system)."""
         ks = np.asarray(ks, dtype=int)
         if self.stepper is not None:
-            return self.stepper(int(ks.max()) + 1)[ks]
+            return self.stepper(ks)
         n = self.states
         if n == 0:
             return np.full(ks.size, self.D)
@@ -252,7 +252,8 @@ def gl_operator(alpha: float, method: str, h: float, n_steps: int, *, tol: float
     if method == "soe":
         soe = SumOfExponentialsGL(alpha, h, tol, max(n_steps, recent + 1), recent)
         A, B, C, D = soe.state_space()
-        return DiscreteLTI(A, B, C, float(D), stepper=lambda n: soe.run(np.ones(n)))
+        stepper = _soe_stepper(soe) if soe.state_size == recent + soe.n_modes else None
+        return DiscreteLTI(A, B, C, float(D), stepper=stepper)
     op = ShortMemoryGL(alpha, h, window or min(n_steps, DEFAULT_WINDOW))
     w = op._w
     n = w.size - 1
@@ -262,10 +263,27 @@ def gl_operator(alpha: float, method: str, h: float, n_steps: int, *, tol: float
     B[0] = 1.0
     csum = np.cumsum(w)
 
-    def stepper(count: int) -> np.ndarray:  # y_k = sum_{j <= min(k, window)} w_j
-        return csum[np.minimum(np.arange(count), n)]
+    def stepper(ks: np.ndarray) -> np.ndarray:  # y_k = sum_{j <= min(k, window)} w_j
+        return csum[np.minimum(ks, n)]
 
     return DiscreteLTI(A, B, w[1:].copy(), float(w[0]), stepper=stepper)
+
+
+def _soe_stepper(soe: Any):
+    """The SOE operator's unit-step response in closed form: the exact taps' partial sums plus
+    ``sum_i c_i (1 - lambda_i^(k - L)) / (1 - lambda_i)`` for the modes (k > L)."""
+    taps, lam, coef, L = soe._taps, soe._lam, soe._coef, soe.recent
+    ctaps = np.cumsum(taps)
+
+    def stepper(ks: np.ndarray) -> np.ndarray:
+        y = ctaps[np.minimum(ks, L)].astype(float)
+        late = ks > L
+        if lam.size and np.any(late):
+            m = (ks[late] - L).astype(float)
+            y[late] += (1.0 - lam[None, :] ** m[:, None]) @ (coef / (1.0 - lam))
+        return y
+
+    return stepper
 
 
 def operator_error(op: DiscreteLTI, alpha: float, h: float, n_steps: int,

@@ -184,3 +184,30 @@ def test_soe_step_closed_form_equals_streaming_run():
     ks = np.array([0, 5, 16, 17, 100, n - 1])
     got = gl_operator(a, "soe", h, n).step_response_at(ks)
     np.testing.assert_allclose(got, ref[ks], rtol=1e-12)
+
+
+def test_oustaloup_sos_keeps_the_filter_dc_gain_and_chains_like_its_matrix():
+    # Tustin maps s = 0 to z = 1: the cascade's DC gain is Oustaloup's wh^b prod z_k / p_k;
+    # the chained step (what is exported) equals the cascade's state-space matrix form
+    import casadi as ca
+
+    from fracctl.export._memory import OUSTALOUP_ORDER, oustaloup_sos
+
+    b, h, T = 0.6, 2e-4, 20.0
+    cas = oustaloup_sos(b, h, T)
+    assert len(cas.sections) == OUSTALOUP_ORDER + 1 and cas.states == 2 * (OUSTALOUP_ORDER + 1)
+    lti = cas.lti
+    dc = lti.C @ np.linalg.solve(np.eye(lti.states) - lti.A, lti.B) + lti.D
+    wb, wh, N = 0.01 / T, 10 / h, OUSTALOUP_ORDER
+    k = np.arange(-N, N + 1)
+    zs = wb * (wh / wb) ** ((k + N + 0.5 - b / 2) / (2 * N + 1))
+    ps = wb * (wh / wb) ** ((k + N + 0.5 + b / 2) / (2 * N + 1))
+    # Tustin's coefficients of the slowest section cancel to ~ eps * (2/h) / z_min ~ 1e-9
+    assert dc == pytest.approx(wh**b * np.prod(zs / ps), rel=1e-7)
+    x, u = ca.SX.sym("x", cas.states), ca.SX.sym("u")
+    f = ca.Function("f", [x, u], list(cas.casadi(x, u)))
+    rng = np.random.default_rng(1)
+    xv, uv = rng.normal(size=cas.states), 0.7
+    xn, y = (np.asarray(v).ravel() for v in f(xv, uv))
+    np.testing.assert_allclose(xn, lti.A @ xv + lti.B * uv, rtol=1e-12, atol=1e-9)
+    assert float(y[0]) == pytest.approx(lti.C @ xv + lti.D * uv, rel=1e-12)

@@ -24,7 +24,7 @@ Export a design's controller for a microcontroller or a real-time loop.
 TARGET is a scenario (built-in name, .toml file, or the directory of `fracctl tune` with its
 tuned.toml) or an FO-PID result (the directory of `fracctl tune --plant`).  The controller is
 sampled at --rate HZ (zero-order hold) with a bounded fractional memory (--method: soe, the
-sum-of-exponentials memory; oustaloup, Oustaloup filters in second-order sections; gl-short,
+sum-of-exponentials memory; oustaloup, Oustaloup filters held by the zero-order hold; gl-short,
 the short-memory Grunwald-Letnikov series), run in the closed loop against the continuous
 plant and compared with the design.  DIR (default ./fracctl-out/export-<target>) receives:
 

@@ -101,10 +101,7 @@ def _pick(tg: Target, rate: float, method: str | None, max_states: int | None,
     tried = []
     best = None
     for m in ([method] if method else METHODS):
-        window = None
-        if m == "gl-short":
-            n_ops = 2 if tg.kind == "fopid" else 2
-            window = max(1, (max_states - 8) // n_ops)
+        window = _budget_window(tg, rate, omega_f, max_states) if m == "gl-short" else None
         spec, ctrl, note = _spec(tg, m, rate, window, omega_f)
         err = max((o["error"] for o in spec.operators), default=0.0)
         tried.append({"method": m, "states": spec.n_states, "operator_error": err})
@@ -117,6 +114,14 @@ def _pick(tg: Target, rate: float, method: str | None, max_states: int | None,
         raise ConfigError(f"no method meets --max-states {max_states} with an operator error "
                           f"<= {MAX_OPERATOR_ERROR:g} ({opts}); raise --max-states")
     return best[0], best[1], best[2], tried
+
+
+def _budget_window(tg: Target, rate: float, omega_f: Any, max_states: int) -> int:
+    """The longest gl-short window whose controller has at most ``max_states`` states (the
+    states beyond the operators' windows measured on a one-sample window)."""
+    spec = _spec(tg, "gl-short", rate, 1, omega_f)[0]
+    n_ops = max(len(spec.operators), 1)
+    return max(1, (max_states - (spec.n_states - n_ops)) // n_ops)
 
 
 def _loop(tg: Target, spec: Any, ctrl: Any, module: Any, cc: str | None) -> dict[str, Any]:

@@ -14,8 +14,10 @@ Each method turns ``s^alpha`` (sampled at step ``h``, input held between samples
     (those above, one feed-through), each mode held exactly by the zero-order hold.
 ``oustaloup``
     Oustaloup's filter (:func:`fracctl.fotf.approximations.oustaloup`) on the band
-    ``[0.1 / T, 10 / h]``, in first-order sections paired into second-order sections, held by
-    the zero-order hold.
+    ``[0.01 / T, 10 / h]``: its 2N + 1 first-order sections mapped by Tustin and paired into
+    second-order IIR sections (:func:`oustaloup_sos`, as FOMCON's digital implementation) for
+    the robot's ``D^gamma``; inside an FO-PID the filter joins the branch's integrators and
+    derivative filter as one continuous system held exactly by the zero-order hold.
 ``gl-short``
     the Grünwald-Letnikov series truncated to its last ``window`` samples (FIR).
 
@@ -32,8 +34,9 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-__all__ = ["DiscreteLTI", "ContinuousLTI", "METHODS", "gl_operator", "fractional_power",
-           "operator_error", "series", "parallel", "zoh", "gain"]
+__all__ = ["DiscreteLTI", "ContinuousLTI", "Cascade", "oustaloup_sos", "METHODS",
+           "gl_operator", "fractional_power", "operator_error", "series", "parallel", "zoh",
+           "gain"]
 
 #: the fractional-memory methods of an export (module docstring)
 METHODS = ("soe", "oustaloup", "gl-short")
@@ -42,7 +45,7 @@ DIFFUSIVE_DU = 0.6
 DIFFUSIVE_EPS = 1e-7
 #: samples kept by ``gl-short`` when no window is given (a state budget sets its own)
 DEFAULT_WINDOW = 1000
-#: Oustaloup's order N (2N + 1 pole-zero pairs) and band [0.1 / T, 10 / h]
+#: Oustaloup's order N (2N + 1 pole-zero pairs) on the band [0.01 / T, 10 / h]
 OUSTALOUP_ORDER = 6
 
 
@@ -125,6 +128,76 @@ class DiscreteLTI:
         # y_k = D + sum_i c_i b_i (1 - lam_i^k) / (1 - lam_i)
         g = c * b / (1 - lam)
         return np.real(self.D + (1 - lam[None, :] ** ks[:, None]) @ g)
+
+
+@dataclass(frozen=True, eq=False)
+class Cascade:
+    """Sections in series, each a small :class:`DiscreteLTI` (second-order sections): the
+    step chains them, so a step costs O(states), not the O(states^2) of the cascade's
+    triangular state matrix (which :attr:`lti` gives for analysis)."""
+
+    sections: tuple[DiscreteLTI, ...]
+
+    @property
+    def states(self) -> int:
+        """Number of states."""
+        return sum(sec.states for sec in self.sections)
+
+    @property
+    def lti(self) -> DiscreteLTI:
+        """The cascade as one DiscreteLTI."""
+        out = self.sections[0]
+        for sec in self.sections[1:]:
+            out = series(out, sec)
+        return out
+
+    def casadi(self, x: Any, u: Any) -> tuple[Any, Any]:
+        """``(x_next, y)``: each section driven by the previous one's output."""
+        nxt, i, sig = [], 0, u
+        for sec in self.sections:
+            xn, sig = sec.casadi(x[i : i + sec.states], sig)
+            nxt.append(xn)
+            i += sec.states
+        return ca.vertcat(*nxt), sig
+
+    def step_response_at(self, ks: np.ndarray) -> np.ndarray:
+        """Unit-step response at the samples ``ks``."""
+        return self.lti.step_response_at(ks)
+
+
+def _biquad(b: np.ndarray, a: np.ndarray) -> DiscreteLTI:
+    """``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)`` in transposed direct form II."""
+    b0, b1, b2 = b
+    _, a1, a2 = a
+    return DiscreteLTI(np.array([[-a1, 1.0], [-a2, 0.0]]),
+                       np.array([b1 - a1 * b0, b2 - a2 * b0]), np.array([1.0, 0.0]), float(b0))
+
+
+def oustaloup_sos(beta: float, h: float, horizon: float) -> Cascade:
+    """Oustaloup's ``s^beta`` (|beta| < 1) as second-order IIR sections: each first-order
+    section ``(s + z) / (s + p)`` mapped by Tustin, the k-th slowest paired with the k-th
+    fastest, the gain in the first."""
+    wb, wh = 0.01 / horizon, 10.0 / h
+    N = OUSTALOUP_ORDER
+    kk = np.arange(-N, N + 1)
+    mu = wh / wb
+    zeros = wb * mu ** ((kk + N + 0.5 - beta / 2) / (2 * N + 1))
+    poles = wb * mu ** ((kk + N + 0.5 + beta / 2) / (2 * N + 1))
+    c = 2.0 / h
+    firsts = [(np.array([c + z, z - c]) / (c + p), np.array([1.0, (p - c) / (c + p)]))
+              for z, p in zip(zeros, poles, strict=True)]
+    firsts[0] = (firsts[0][0] * wh**beta, firsts[0][1])
+    # pair the slowest section with the fastest: two poles near z = 1 in one biquad would
+    # leave 1 + a1 + a2 ~ (p h)^2 to rounding (5e-5 of the DC gain lost at 5 kHz)
+    sections = []
+    n = len(firsts)
+    for i in range(n // 2):
+        (b1, a1), (b2, a2) = firsts[i], firsts[n - 1 - i]
+        sections.append(_biquad(np.convolve(b1, b2), np.convolve(a1, a2)))
+    if n % 2:
+        b1, a1 = firsts[n // 2]
+        sections.append(_biquad(np.append(b1, 0.0), np.append(a1, 0.0)))
+    return Cascade(tuple(sections))
 
 
 def _madd(acc: Any, a: float, x: Any) -> Any:
@@ -211,7 +284,7 @@ def _diffusive(nu: float, h: float, horizon: float) -> ContinuousLTI:
 
 def _oustaloup(beta: float, h: float, horizon: float) -> ContinuousLTI:
     """Oustaloup's filter of ``s^beta``, |beta| < 1, as a cascade of first-order sections."""
-    wb, wh = 0.1 / horizon, 10.0 / h
+    wb, wh = 0.01 / horizon, 10.0 / h
     N = OUSTALOUP_ORDER
     kk = np.arange(-N, N + 1)
     mu = wh / wb

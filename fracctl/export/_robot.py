@@ -105,8 +105,6 @@ def _errors(sc: Any, inp: Any) -> tuple[Any, Any, Any, list]:
 def _operators(sc: Any, method: str, h: float, n_steps: int, window: int | None):
     gamma = sc.controller.gamma
     if method == "oustaloup":
-        from ._memory import fractional_power, zoh  # noqa: F401
-
         op = _oustaloup_derivative(gamma, h, n_steps * h)
     else:
         op = gl_operator(gamma, method, h, n_steps, tol=sc.controller.operator_tol,
@@ -116,10 +114,10 @@ def _operators(sc: Any, method: str, h: float, n_steps: int, window: int | None)
 
 
 def _oustaloup_derivative(gamma: float, h: float, horizon: float):
-    """Oustaloup's ``s^gamma`` (biproper), held by the zero-order hold."""
-    from ._memory import _oustaloup, zoh
+    """Oustaloup's ``s^gamma`` in second-order IIR sections."""
+    from ._memory import oustaloup_sos
 
-    return zoh(_oustaloup(gamma, h, horizon), h)
+    return oustaloup_sos(gamma, h, horizon)
 
 
 def robot_spec(sc: Any, method: str, rate_hz: float, *,

@@ -29,7 +29,7 @@ from ..fjedr import _controllers as ctl  # outer_joint / outer_task: the laws (2
 from ..fjedr import _model as robots
 from ..fjedr import _trajectories as trajectories
 from ..fjedr import rk4
-from ..problem import summarize
+from ..problem import _metrics as mk
 from ._memory import gl_operator, operator_error
 from ._spec import ControllerSpec, Signal
 
@@ -40,8 +40,8 @@ SAMPLES_PER_PERIOD = 10
 #: test-vector rows kept for a robot (the first ones from init)
 VECTOR_ROWS = 2000
 #: the metrics (fracctl.problem.METRICS keys) compared with the design's
-_LOOP_METRICS = ("itae", "ts_error_max_ss_m", "js_error_max_ss_rad", "u_peak_V", "u_peak_ss_V",
-                 "chatter")
+_LOOP_METRICS = (mk.ITAE, mk.TS_ERROR_MAX_SS_M, mk.JS_ERROR_MAX_SS_RAD, mk.U_PEAK_V,
+                 mk.U_PEAK_SS_V, mk.CHATTER)
 
 
 def mode_rad_s(sc: Any) -> float:
@@ -310,7 +310,7 @@ def robot_loop(sc: Any, spec: ControllerSpec, cc: str | None) -> dict[str, Any]:
     sig = {"X": rows[:, k : k + 2], "X_d": rows[:, k + 2 : k + 4],
            "q": rows[:, k + 4 : k + 4 + nj], "q_d": rows[:, k + 4 + nj : k + 4 + 2 * nj],
            "u": u, "v": u}
-    disc = summarize(t, sig, v_max=sc.controller.v_max, t_ss=sc.sim.t_ss,
+    disc = mk.summarize(t, sig, v_max=sc.controller.v_max, t_ss=sc.sim.t_ss,
                         chatter_threshold=sc.sim.chatter_threshold, space=sc.controller.space)
     cont = simulate(sc, signals=False, progress=False, on_divergence="return").metrics
     closed = {}
@@ -318,6 +318,6 @@ def robot_loop(sc: Any, spec: ControllerSpec, cc: str | None) -> dict[str, Any]:
         cv, dv = float(cont[key]), float(disc[key])
         rel = (dv - cv) / abs(cv) if cv else (0.0 if dv == cv else math.inf)
         closed[key] = {"continuous": cv, "discrete": dv, "rel_diff": rel}
-    diverged = bool(disc["diverged"]) or not np.all(np.isfinite(rows))
+    diverged = bool(disc[mk.DIVERGED]) or not np.all(np.isfinite(rows))
     return {"rows": rows[:VECTOR_ROWS, : n_in + nj], "closed_loop": closed,
-            "diverged": diverged, "chatter": float(disc["chatter"])}
+            "diverged": diverged, "chatter": float(disc[mk.CHATTER])}

@@ -53,11 +53,15 @@ def _says(*words: str):
     return check
 
 
-def _text(text: str):
+def _text_file(name: str, text: str):
     def setup(tmp):
-        (tmp / "d.csv").write_text(text)
+        (tmp / name).write_text(text)
 
     return setup
+
+
+def _text(text: str):
+    return _text_file("d.csv", text)
 
 
 def _huge(tmp):
@@ -122,12 +126,24 @@ CASES = [
          check=_says("line 3", "'abc'")),
     Case("file-over-the-limit", _run(), setup=_huge, check=_says("larger than the limit"),
          max_s=2.0),
+    Case("too-many-samples", ("identify", "{tmp}/d.npz", "--time", "t", "--input", "u",
+                              "--output", "y", "--out", "{tmp}/o"),
+         setup=lambda tmp: np.savez(tmp / "d.npz", t=np.arange(300_000.0),
+                                    u=np.arange(300_000.0) % 2, y=np.arange(300_000.0) % 3),
+         check=_says("300000 samples", "decimate"), max_s=2.0),
     Case("missing-file", _run(data="nope.csv"), check=_says("cannot read")),
     Case("frequency-without-phase", ("identify", "{tmp}/d.csv", "--frequency", "t",
                                      "--magnitude", "y", "--out", "{tmp}/o"),
          setup=_csv(), check=_says("--phase")),
     Case("no-columns-named", ("identify", "{tmp}/d.csv", "--out", "{tmp}/o"), setup=_csv(),
          check=_says("--time", "--input", "--output")),
+    Case("from-fit-needs-a-model-file", ("tune", "--plant", "1/(s+1)", "--plant-uncertainty",
+                                         "from-fit", "--out", "{tmp}/o"),
+         check=_says("from-fit", "model.toml")),
+    Case("from-fit-without-uncertainty", ("tune", "--plant", "{tmp}/m.toml",
+                                          "--plant-uncertainty", "from-fit", "--out", "{tmp}/o"),
+         setup=_text_file("m.toml", '[plant]\ntransfer_function = "1/(s+1)"\n'),
+         check=_says("[uncertainty]")),
     Case("fit-does-not-converge", _run("--model", "fo1", "--max-evaluations", "2"),
          setup=_csv(), codes=(1,), check=_not_converged),
 ]

@@ -1,7 +1,8 @@
 """The paper's two-loop controller of a scenario as a discrete controller, and its loop.
 
-The exported step is the controller part of the simulator's sample (:mod:`fracctl.simulation.
-step`) with the same laws: the outer FO-PID^gamma in joint space (21) or task space (50), its
+The exported step is the controller part of the simulator's sample
+(:mod:`fracctl.fjedr.simulation`) with the same laws: the outer FO-PID^gamma in joint space
+(21) or task space (50), its
 ``D^gamma`` at the export rate (:mod:`._memory`), the sliding surface (13), the voltage demand
 (20)-(22), (25) and the limiter (23)-(24).  The references and measurements are inputs; the
 integrator preset (``theta_d(0) = theta(0)``, docs/paper-notes.md §3) happens at the first
@@ -10,7 +11,7 @@ step (a ``started`` flag in the state).
 The loop: the exported step and the plant of eqs (6)-(8) (RK4 with the voltage held, sub-steps
 no longer than the design's plant step) in one CasADi function over every sample, compiled
 once (C) or run on CasADi's virtual machine without a compiler; the metrics are those of
-:func:`fracctl.metrics.summarize`.
+:func:`fracctl.problem.summarize`.
 """
 
 from __future__ import annotations

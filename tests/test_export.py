@@ -211,3 +211,14 @@ def test_oustaloup_sos_keeps_the_filter_dc_gain_and_chains_like_its_matrix():
     xn, y = (np.asarray(v).ravel() for v in f(xv, uv))
     np.testing.assert_allclose(xn, lti.A @ xv + lti.B * uv, rtol=1e-12, atol=1e-9)
     assert float(y[0]) == pytest.approx(lti.C @ xv + lti.D * uv, rel=1e-12)
+
+
+def test_joint_space_export_reproduces_design():
+    # paper-sim1: the outer law (21) with its integrator preset made at the first step
+    import fracctl
+
+    sc = fracctl.load_scenario("paper-sim1").with_overrides(
+        {"sim.duration": 2.0, "sim.t_ss": 1.0})
+    cl = fracctl.export(sc, 5000).report["closed_loop"]
+    for key in ("itae", "js_error_max_ss_rad", "u_peak_V"):
+        assert abs(cl[key]["rel_diff"]) < 1e-6, key

@@ -63,6 +63,8 @@ CASES = [
          setup=_g2, max_s=5),
     Case("out-is-file", ("export", "{tmp}/g2", "--rate", "100", "--out", "{tmp}/g2/tuned.toml"),
          setup=_g2, max_s=5),
+    Case("urdf-arm", ("export", "ur5-ts", "--rate", "5000", "--out", "{tmp}/o"),
+         check=_nothing_in("o")),
     Case("bad-method", ("export", "paper-sim2", "--rate", "5000", "--method", "tustin")),
     Case("no-compiler", ("export", "{tmp}/g2", "--rate", "400", "--out", "{tmp}/o"),
          setup=_g2, env={"PATH": "/nonexistent", "CC": ""}, codes=(0, 1), check=_skipped,

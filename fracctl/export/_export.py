@@ -81,8 +81,13 @@ def _spec(tg: Target, method: str, rate: float, window: int | None, omega_f: Any
 
         ctrl, note = with_filter(tg.plant.controller, rate, omega_f)
         return fopid_spec(tg.plant, ctrl, method, rate, window=window), ctrl, note
+    from ..fjedr import URDFArm
     from ._robot import minimum_rate, robot_spec
 
+    if isinstance(tg.scenario.robot.links, URDFArm):
+        raise ConfigError(f"export supports the planar arm of eq (52) (paper-sim1, paper-sim2 "
+                          f"and scenarios like them); {tg.name!r} is a URDF arm, whose "
+                          f"controller (closed-loop IK, damped least squares) is not exported")
     lo = minimum_rate(tg.scenario)
     if rate < lo:
         raise ConfigError(f"--rate {rate:g} Hz is too low for the inner loop: its "

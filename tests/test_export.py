@@ -12,7 +12,7 @@ import shutil
 
 import numpy as np
 import pytest
-from _export_targets import write_g2
+from _export_targets import G2_FOPID_PM45, write_g2
 
 HAVE_CC = shutil.which("gcc") is not None or shutil.which("cc") is not None
 
@@ -164,3 +164,64 @@ def test_robot_export_at_1khz_is_the_simulator_at_1khz(tmp_path):
                            signals=False, progress=False).metrics
     for key in ("itae", "ts_error_max_ss_m", "u_peak_V"):
         assert rep["closed_loop"][key]["discrete"] == pytest.approx(sim[key], rel=1e-9), key
+
+
+def test_fopid_pm45_at_100hz_itae_within_2_percent(tmp_path):
+    # the design of tune --plant with pm >= 45 deg: the target (ITAE within 2 % of the
+    # exact continuous loop at 100 Hz), and its step response against the exact C(s)
+    import fracctl
+
+    rep = fracctl.export(write_g2(tmp_path, gains=G2_FOPID_PM45), 100).report
+    assert abs(rep["closed_loop"]["itae"]["rel_diff"]) < 0.02
+    assert rep["step_check"]["max_rel_error"] < 0.01
+    assert rep["degraded"] is None
+
+
+def test_soe_step_closed_form_equals_streaming_run():
+    # the closed-form step response used for operator_error against the operator streamed
+    from fracctl.export._memory import gl_operator
+    from fracctl.operators import SumOfExponentialsGL
+
+    a, h, n = 0.6, 2e-4, 5000
+    ref = SumOfExponentialsGL(a, h, 1e-10, n, 16).run(np.ones(n))
+    ks = np.array([0, 5, 16, 17, 100, n - 1])
+    got = gl_operator(a, "soe", h, n).step_response_at(ks)
+    np.testing.assert_allclose(got, ref[ks], rtol=1e-12)
+
+
+def test_oustaloup_sos_keeps_the_filter_dc_gain_and_chains_like_its_matrix():
+    # Tustin maps s = 0 to z = 1: the cascade's DC gain is Oustaloup's wh^b prod z_k / p_k;
+    # the chained step (what is exported) equals the cascade's state-space matrix form
+    import casadi as ca
+
+    from fracctl.export._memory import OUSTALOUP_ORDER, oustaloup_sos
+
+    b, h, T = 0.6, 2e-4, 20.0
+    cas = oustaloup_sos(b, h, T)
+    assert len(cas.sections) == OUSTALOUP_ORDER + 1 and cas.states == 2 * (OUSTALOUP_ORDER + 1)
+    lti = cas.lti
+    dc = lti.C @ np.linalg.solve(np.eye(lti.states) - lti.A, lti.B) + lti.D
+    wb, wh, N = 0.01 / T, 10 / h, OUSTALOUP_ORDER
+    k = np.arange(-N, N + 1)
+    zs = wb * (wh / wb) ** ((k + N + 0.5 - b / 2) / (2 * N + 1))
+    ps = wb * (wh / wb) ** ((k + N + 0.5 + b / 2) / (2 * N + 1))
+    # Tustin's coefficients of the slowest section cancel to ~ eps * (2/h) / z_min ~ 1e-9
+    assert dc == pytest.approx(wh**b * np.prod(zs / ps), rel=1e-7)
+    x, u = ca.SX.sym("x", cas.states), ca.SX.sym("u")
+    f = ca.Function("f", [x, u], list(cas.casadi(x, u)))
+    rng = np.random.default_rng(1)
+    xv, uv = rng.normal(size=cas.states), 0.7
+    xn, y = (np.asarray(v).ravel() for v in f(xv, uv))
+    np.testing.assert_allclose(xn, lti.A @ xv + lti.B * uv, rtol=1e-12, atol=1e-9)
+    assert float(y[0]) == pytest.approx(lti.C @ xv + lti.D * uv, rel=1e-12)
+
+
+def test_joint_space_export_reproduces_design():
+    # paper-sim1: the outer law (21) with its integrator preset made at the first step
+    import fracctl
+
+    sc = fracctl.load_scenario("paper-sim1").with_overrides(
+        {"sim.duration": 2.0, "sim.t_ss": 1.0})
+    cl = fracctl.export(sc, 5000).report["closed_loop"]
+    for key in ("itae", "js_error_max_ss_rad", "u_peak_V"):
+        assert abs(cl[key]["rel_diff"]) < 1e-6, key

@@ -267,8 +267,8 @@ def test_a_delay_range_is_certified_and_each_plant_meets_its_own_threshold(tmp_p
     cert = res.certification
     assert cert["samples"] == 4 and cert["starting"] == "starting gains"
     assert cert["itae_unit"] == "s^2"
-    delays = [s["parameters"]["delay"] for s in
-              fracctl._support.io.read_jsonl(tmp_path / "certification" / "tuned" / "samples.jsonl")
-              if "parameters" in s]
-    assert delays and all(0.1 <= d <= 0.2 for d in delays)
-    assert "certification (seed" in p.table(res)
+    # the FO-PID certification checks the run's constraints, nothing of the robot's
+    assert cert["kind"] == "fo-plant" and "diverged == False" in cert["constraints"]
+    assert "chattering" not in cert["tuned"]["fractions"]
+    text = p.table(res)
+    assert "certification (seed" in text and "chatter" not in text

@@ -60,6 +60,8 @@ def certify_design(tuned: Any, starting: Any, objective: Any, *, samples: int,
     plants = [sample_parameters(starting.uncertainty, nominal, seed, i) for i in range(samples)]
     entry: dict[str, Any] = {"kind": "fo-plant", "samples": samples, "seed": seed,
                              "starting": starting_label, "metric": objective.metric,
+                             "uncertainty": starting.uncertainty.to_dict(),
+                             "itae_unit": starting.metric_units.get("itae", "s^2"),
                              "constraints": [str(c) for c in objective.constraints]}
     for name, design in (("paper", starting), ("tuned", tuned)):
         entry[name] = _evaluate(design, plants, objective)

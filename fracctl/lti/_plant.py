@@ -440,13 +440,14 @@ class LTIPlant:
                 raise ConfigError(f"constraint {con} can never be met: {why}")
 
     def certify_design(self, tuned: LTIPlant, objective: Any, *, samples: int,
-                       seed: int) -> dict:
+                       seed: int, starting: str = "starting gains") -> dict:
         """The certification of ``tuned`` against this (starting) design on fresh plants of
         the uncertainty, by the run's own constraints
         (:func:`fracctl.lti._certify.certify_design`)."""
         from ._certify import certify_design
 
-        return certify_design(tuned, self, objective, samples=samples, seed=seed)
+        return certify_design(tuned, self, objective, samples=samples, seed=seed,
+                              starting_label=starting)
 
     def certification_figure(self, entry: dict) -> Any:
         """:func:`fracctl.lti._certify.certification_figure`."""

@@ -624,7 +624,9 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
 
         t0 = time.perf_counter()
         out["certification"] = own(tuned, obj, samples=certification["samples"],
-                                   seed=certification["seed"]) if own is not None else \
+                                   seed=certification["seed"],
+                                   starting=starting_label(_description(plant))) \
+            if own is not None else \
             certify(tuned, plant, out=directory, starting=starting_label(_description(plant)),
                     **certification)
         out["certify_s"] = time.perf_counter() - t0

@@ -244,8 +244,11 @@ def summary_markdown(result: Any, figures: Mapping[str, str], plant: Any) -> str
            "characteristic pseudo-polynomial") + ") and rejected without a time response when "
         "it fails.",
         "",
-        f"Search: {s['initial']} seeded Sobol' points, then CMA-ES; seed {s['seed']}, "
-        f"population {s['popsize']}, budget {s['budget']}; space: "
+        f"Search: {s['initial']} seeded Sobol' points, then "
+        + ("restarts from the stability region: distinct feasible points polished by "
+           "quasi-Newton steps with the exact gradient of the objective"
+           if s.get("strategy") == "multistart" else "CMA-ES")
+        + f"; seed {s['seed']}, population {s['popsize']}, budget {s['budget']}; space: "
         + space_text(s["space"], steps=False),
         "",
         f"Status: **{result.status}**. Tuned/starting {obj['metric']}: **{result.ratio:.3g}**.",

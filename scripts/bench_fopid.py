@@ -10,7 +10,8 @@ ITAE of the unit step on [0, T]; only closed-loop stability required. As fracctl
 (``--delta-s 0``: stability only, no angle margin; the objective is ITAE by default; G2 uses
 ``--horizon 10``, G3 ``--horizon 100``, 1/(s+1)^3 ``--horizon 20``). Each plant is tuned with
 the default budget for seeds 0-3 by this checkout and by the baseline (``--base``, default
-``main``) in the same run, one after the other; FOMCON's published figures
+:data:`BASE`, main before the multi-start search; ``--base-seeds`` limits its seeds) in the
+same run, one after the other; FOMCON's published figures
 (:data:`FOMCON`, ITAE and its wall time) are the target: ITAE no worse, time < 1/10 of
 FOMCON's (< 20 s).
 
@@ -18,7 +19,7 @@ Second part: the default margins, ``fracctl tune --plant G2 --constraint "pm>=45
 constraint met, ITAE no worse than 0.0221 (main before the multi-start search).
 
 Usage: ``python scripts/bench_fopid.py [--json] [--seeds 0,1,2,3] [--only G1,G3] [--base REV]
-[--no-baseline] [--workers N]``. Exit 1 when a target is missed.
+[--base-seeds 0] [--no-baseline] [--workers N]``. Exit 1 when a target is missed.
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ FOMCON = [
 #: FOMCON's bounds as a fracctl space (gains log-scaled: lo > 0)
 SPACE = {"kp": (1e-3, 1e3), "ki": (1e-3, 1e3), "lambda": (0.01, 2.0), "kd": (1e-3, 1e3),
          "mu": (0.01, 2.0)}
+#: the baseline: main before the multi-start search (CMA-ES from one start, budget 200)
+BASE = "ee75469"
 #: the default-margins case and main's ITAE there before the multi-start search
 G2_PM45_MAIN_ITAE = 0.0221
 #: what the tuned ITAE must not exceed, and the time limit [s]
@@ -53,7 +56,10 @@ _CODE = """
 import json, time
 import fracctl
 from fracctl.commands.tune_plant import PLANT_BUDGET
-from fracctl.lti import LTIPlant
+try:
+    from fracctl.lti import LTIPlant
+except ImportError:  # a baseline before the package layout
+    from fracctl.plants.lti import LTIPlant
 from fracctl.tuning.objective import Constraint, Objective
 case = json.loads({case!r})
 plant = LTIPlant(case["tf"], "fopid", horizon=case["T"], name=case["name"],
@@ -110,7 +116,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", default="0,1,2,3", help="comma-separated seeds")
     parser.add_argument("--only", default=None,
                         help="comma-separated names (G1, G2, G3, integer, G2-pm45)")
-    parser.add_argument("--base", default="main", help="baseline revision (default main)")
+    parser.add_argument("--base", default=BASE,
+                        help=f"baseline revision (default {BASE}: main before the multi-start "
+                             "search)")
+    parser.add_argument("--base-seeds", default=None,
+                        help="seeds the baseline runs (default: those of --seeds)")
     parser.add_argument("--no-baseline", action="store_true", help="skip the baseline")
     parser.add_argument("--workers", type=int, default=1, help="worker processes")
     args = parser.parse_args(argv)
@@ -118,9 +128,12 @@ def main(argv: list[str] | None = None) -> int:
     base = None if args.no_baseline else checkout(args.base)
     rows = []
     load0 = load_average()
+    base_seeds = None if args.base_seeds is None else \
+        {int(x) for x in args.base_seeds.split(",")}
     for case in _cases(args):
         new = _run(here, case)
-        old = _run(base, case) if base is not None else None
+        old = _run(base, case) if base is not None and (
+            base_seeds is None or case["seed"] in base_seeds) else None
         rows.append({"case": case, "new": new, "base": old, "met": _met(new, case)})
     code = 0 if all(r["met"] for r in rows) else 1
     if args.json:

@@ -3,12 +3,12 @@
 :class:`LTIPlant` holds the plant G(s) (any proper FO transfer function, delay allowed, open-loop
 unstable allowed: feedback is there to stabilise it), the controller (:class:`FOPID`, one of
 four forms) and the evaluation horizon. Its tunable parameters are the form's free ones
-(``kp, ki, lambda, kd, mu``); its gate is :func:`~fracctl.plants.lti_loop.loop_gate` (stability
+(``kp, ki, lambda, kd, mu``); its gate is :func:`~fracctl.lti._loop.loop_gate` (stability
 of the characteristic pseudo-polynomial, or the argument principle with a delay, before any
 time response); its evaluator scores candidates on the exact closed-loop step response
-(:func:`~fracctl.plants.lti_loop.loop_metrics`); its file is a small TOML (``[plant]``,
+(:func:`~fracctl.lti._loop.loop_metrics`); its file is a small TOML (``[plant]``,
 ``[controller]``, ``[evaluation]``) that :func:`load_lti` and ``fracctl tune --plant FILE``
-read back. Robust tuning samples :attr:`LTIPlant.uncertainty` (:mod:`fracctl.plants.lti_uncertain`).
+read back. Robust tuning samples :attr:`LTIPlant.uncertainty` (:mod:`fracctl.lti._uncertainty`).
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ from typing import Any
 import numpy as np
 
 from .._support.validate import real
-from ..errors import ConfigError, ParseError
-from ..execution import outcome_ok
+from ..errors import ConfigError, FracctlError, ParseError
+from ..execution import outcome_failed, outcome_ok
 from ._fopid import FOPID, FORMS, check_form
 from ._loop import METRICS, UNITS, loop_gate, loop_metrics, loop_responses
 
@@ -37,6 +37,10 @@ DEFAULT_HORIZON = 20.0
 DEFAULT_SAMPLES = 2000
 #: Default s-plane angle margin [rad] of the closed-loop poles (damping ratio >= sin 0.1).
 DEFAULT_MARGIN = 0.1
+#: Resolution omega_gc h of the search's evaluations (:func:`~fracctl.lti._loop.
+#: loop_metrics`; the reported metrics use the default 0.05): ITAE within 3e-4 (relative) of
+#: the reported value on FOMCON's plants, at a quarter of the samples for a fast loop.
+SEARCH_RESOLUTION = 0.2
 #: Starting controller of each form.
 _START = {"kp": 1.0, "ki": 1.0, "lambda": 1.0, "kd": 0.5, "mu": 0.5}
 
@@ -66,11 +70,11 @@ def _default_parameters(G: Any) -> dict[str, Any]:
     out = {
         "kp": Parameter("kp", 1e-2, 1e2, "log"),
         "ki": Parameter("ki", 1e-2, 1e2, "log"),
-        "lambda": Parameter("lambda", 0.5, 1.5, "linear", step=0.01, domain=(0.0, 2.0001)),
+        "lambda": Parameter("lambda", 0.5, 1.5, "linear", digits=4, domain=(0.0, 2.0001)),
         "kd": Parameter("kd", 1e-2, 1e2, "log"),
     }
     if mu_hi > 0.06:
-        out["mu"] = Parameter("mu", 0.05, round(mu_hi, 2), "linear", step=0.01,
+        out["mu"] = Parameter("mu", 0.05, round(mu_hi, 2), "linear", digits=4,
                               domain=(0.0, 2.0001))
     return out
 
@@ -80,7 +84,8 @@ class LTIEvaluator:
     """Evaluator spec (picklable): ``build()`` returns ``evaluate([values, ...])``.
 
     Each entry holds controller parameters (and, for robust runs, the plant's uncertain
-    values, :meth:`LTIPlant.with_parameters`); the result is :func:`loop_metrics` of that loop.
+    values, :meth:`LTIPlant.with_parameters`); the result is :func:`loop_metrics` of that loop
+    at the search's resolution :data:`SEARCH_RESOLUTION`.
     """
 
     plant: LTIPlant
@@ -94,8 +99,14 @@ class LTIEvaluator:
         """``evaluate(entries) -> [outcome, ...]``."""
         base = self.plant
 
+        def one(values: Mapping[str, Any]) -> dict[str, Any]:
+            try:
+                return outcome_ok(base.with_parameters(values).metrics(SEARCH_RESOLUTION))
+            except (ArithmeticError, FracctlError) as exc:  # this candidate only
+                return outcome_failed(f"{type(exc).__name__}: {exc}")
+
         def evaluate(entries: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-            return [outcome_ok(base.with_parameters(v).metrics()) for v in entries]
+            return [one(v) for v in entries]
 
         return evaluate
 
@@ -119,7 +130,7 @@ class LTIPlant:
     plant : str, FOTransferFunction or control system
         G(s), e.g. ``"1/(0.8s^2.2+0.5s^0.9+1)"`` or ``"exp(-0.1s)/(s+1)"``.
     controller : str, FOPID or mapping
-        A form name (:data:`~fracctl.plants.fopid.FORMS`; starting values kp = ki = 1,
+        A form name (:data:`~fracctl.lti._fopid.FORMS`; starting values kp = ki = 1,
         lambda = 1, kd = mu = 0.5), an :class:`FOPID`, or its dict.
     horizon : float
         Horizon [s] of the step responses that the metrics integrate (default 20 s).
@@ -130,12 +141,19 @@ class LTIPlant:
     name : str
         Shown in reports and directory names.
     uncertainty : LTIUncertainty, optional
-        Plant uncertainty (:mod:`fracctl.plants.lti_uncertain`). With it, ``fracctl.tune``
-        designs robustly by default (:mod:`fracctl.plants.lti_robust`: the gate over the
+        Plant uncertainty (:mod:`fracctl.lti._uncertainty`). With it, ``fracctl.tune``
+        designs robustly by default (:mod:`fracctl.lti._robust`: the gate over the
         box, the risk over a plant set, the certification), and ``fracctl.robust`` samples it.
     """
 
-    record_metrics = METRICS
+    record_metrics = (*METRICS, "gradients")
+    #: The search of :func:`fracctl.tune` for this plant (:mod:`fracctl.tuning.search`):
+    #: restarts from the stability region polished with the loop's exact gradients, after a
+    #: Sobol' design of ``search_initial`` points.
+    search_strategy = "multistart"
+    search_initial = 64
+    #: Candidates of a run by default (``fracctl tune --plant`` and ``fracctl.tune``).
+    default_budget = 400
     #: Unit of each metric of the loop's unit-step response (the reports read it).
     metric_units = UNITS
 
@@ -202,7 +220,7 @@ class LTIPlant:
         return self.controller.params
 
     def search_parameters(self) -> Mapping[str, Any]:
-        """Default bounds: gains log-scaled on [1e-2, 1e2], orders on a 0.01 grid (lambda in
+        """Default bounds: gains log-scaled on [1e-2, 1e2], orders continuous, 4 digits (lambda in
         [0.5, 1.5], mu in [0.05, 1.5] and below the plant's relative degree)."""
         return _default_parameters(self.G)
 
@@ -257,9 +275,14 @@ class LTIPlant:
         """The evaluator spec (this plant; nothing to compile)."""
         return LTIEvaluator(self)
 
-    def metrics(self) -> dict[str, Any]:
-        """:func:`loop_metrics` of this plant and controller on :attr:`time`."""
-        return loop_metrics(self.G, self.controller.transfer_function(), self.time)
+    def metrics(self, resolution: float | None = None) -> dict[str, Any]:
+        """:func:`loop_metrics` of this plant and controller on :attr:`time` (with the exact
+        gradients of the integrals), at ``resolution`` (default that of loop_metrics)."""
+        from ._loop import RESOLUTION
+
+        return loop_metrics(self.G, self.controller.transfer_function(), self.time,
+                            controller=self.controller,
+                            resolution=RESOLUTION if resolution is None else resolution)
 
     @property
     def remedy(self) -> str:
@@ -274,6 +297,33 @@ class LTIPlant:
                 parts.append(f"delay in [{unc.delay[0]:g}, {unc.delay[1]:g}] s")
             text += f", or narrow --plant-uncertainty ({', '.join(parts)})"
         return text
+
+    def nearest_stable(self, space: Any, samples: int = 256) -> str:
+        """Where a stabilising controller is, when none lies inside the bounds of ``space``:
+        the gate on ``samples`` scrambled Sobol' points of a box widened 1000-fold (log
+        scales) or to the orders' domain (0, 2] (linear), the stable point nearest to the
+        bounds (in decades and order units outside them) reported as text; "" when none of
+        them is stable either."""
+        from scipy.stats import qmc
+
+        gate, wide = self.gates(), []
+        for p in space.parameters:
+            lo, hi = (p.lo / 1e3, p.hi * 1e3) if p.scale == "log" else (0.01, 2.0)
+            wide.append((p, lo, hi))
+        best: tuple[float, dict] | None = None
+        for u in qmc.Sobol(len(wide), scramble=True, seed=12345).random(samples):
+            cand = {p.name: (math.exp(math.log(lo) + x * (math.log(hi) - math.log(lo)))
+                             if p.scale == "log" else lo + x * (hi - lo))
+                    for (p, lo, hi), x in zip(wide, u, strict=True)}
+            if gate(cand)["closed loop"]["verdict"] != "stable":
+                continue
+            dist = sum(_outside(p, cand[p.name]) for p, _, _ in wide)
+            if best is None or dist < best[0]:
+                best = (dist, cand)
+        if best is None:
+            return ""
+        text = ", ".join(f"{k} = {v:.4g}" for k, v in best[1].items())
+        return f"the nearest stabilising controller found outside the bounds: {text}"
 
     # -- Monte-Carlo --------------------------------------------------------------------------
     @property
@@ -292,7 +342,7 @@ class LTIPlant:
 
     @property
     def robust_gate(self) -> Any:
-        """``robust_gate(reference)`` -> :class:`~fracctl.plants.lti_robust.LTIRobustGate`."""
+        """``robust_gate(reference)`` -> :class:`~fracctl.lti._robust.LTIRobustGate`."""
         self._need_uncertainty("robust_gate")
         from ._robust import LTIRobustGate
 
@@ -373,30 +423,69 @@ class LTIPlant:
 
     # -- reporting hooks of the tuner --------------------------------------------------------
     def check_objective(self, objective: Any) -> None:
-        """ConfigError when the objective or a constraint names no metric of this plant."""
+        """ConfigError when the objective or a constraint names no metric of this plant, or
+        when a constraint can never be met (:func:`~fracctl.lti._report.
+        impossible_constraint`: a bound on peak |u| with an unfiltered derivative, a negative
+        bound on a non-negative quantity, ms < 1)."""
+        from ._report import impossible_constraint
+
         names = [objective.metric, *(c.metric for c in objective.constraints)]
         unknown = [n for n in names if n not in METRICS]
         if unknown:
             raise ConfigError(f"unknown quantity {unknown[0]!r} in the objective or a "
                               f"constraint; known: {', '.join(METRICS)}")
+        for con in objective.constraints:
+            why = impossible_constraint(con, self.controller, self.G)
+            if why:
+                raise ConfigError(f"constraint {con} can never be met: {why}")
+
+    def certify_design(self, tuned: LTIPlant, objective: Any, *, samples: int,
+                       seed: int) -> dict:
+        """The certification of ``tuned`` against this (starting) design on fresh plants of
+        the uncertainty, by the run's own constraints
+        (:func:`fracctl.lti._certify.certify_design`)."""
+        from ._certify import certify_design
+
+        return certify_design(tuned, self, objective, samples=samples, seed=seed)
+
+    def certification_figure(self, entry: dict) -> Any:
+        """:func:`fracctl.lti._certify.certification_figure`."""
+        from ._certify import certification_figure
+
+        return certification_figure(entry)
+
+    def binding_constraints(self, record: Any, objective: Any, space: Any,
+                            warnings: Sequence[str] = ()) -> dict:
+        """What binds at the tuned design, parameter bounds included
+        (:func:`fracctl.lti._report.binding_constraints`)."""
+        from ._report import binding_constraints
+
+        return binding_constraints(record, objective, space, warnings)
 
     def table(self, result: Any) -> str:
-        """The starting-vs-tuned table (:func:`fracctl.plants.lti_report.table`)."""
+        """The starting-vs-tuned table (:func:`fracctl.lti._report.table`)."""
         from ._report import table
 
         return table(result)
 
     def tuning_entries(self, result: Any) -> dict[str, Any]:
-        """Extra tuning.json entries (:func:`fracctl.plants.lti_report.tuning_entries`)."""
+        """Extra tuning.json entries (:func:`fracctl.lti._report.tuning_entries`)."""
         from ._report import tuning_entries
 
         return tuning_entries(result, self)
 
     def summary_markdown(self, result: Any, figures: Mapping[str, str]) -> str:
-        """The summary page (:func:`fracctl.plants.lti_report.summary_markdown`)."""
+        """The summary page (:func:`fracctl.lti._report.summary_markdown`)."""
         from ._report import summary_markdown
 
         return summary_markdown(result, figures, self)
+
+
+def _outside(p: Any, value: float) -> float:
+    """How far ``value`` lies outside the bounds of ``p`` (decades on a log scale)."""
+    if p.scale == "log":
+        return max(0.0, math.log10(p.lo / value), math.log10(value / p.hi))
+    return max(0.0, p.lo - value, value - p.hi)
 
 
 def _toml_str(text: str) -> str:

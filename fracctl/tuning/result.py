@@ -142,6 +142,9 @@ class TuningResult:
         if self.constraints:
             parts += ["", constraints_table(self.constraints, self.starting_label)]
         if self.certification is not None:
+            own = getattr(self.reference_scenario, "table", None)  # an FO plant: its own
+            if self.certification.get("kind") == "fo-plant" and own is not None:
+                return own(self)
             parts += ["", certification_table(self.certification)]
         return "\n".join(parts)
 

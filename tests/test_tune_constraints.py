@@ -164,3 +164,28 @@ def test_pareto_designs_each_level_and_reports_an_unreachable_one(tmp_path, caps
     assert rows[5.0]["status"] == "tuned" and rows[5.0]["samples"] == 4
     assert rows[5.0]["radius"]["tuned"] >= 0 and (tmp_path / "level-5" / "tuning.json").is_file()
     assert rows[45.0]["status"] == "infeasible" and "no feasible design" in out
+
+
+def test_plants_the_scenario_cannot_run_are_left_out_of_the_plant_set():
+    # at +-20 % a link-length vertex of the box puts the path outside the workspace
+    from fracctl.problem import as_plant
+    from fracctl.tuning.robust_setup import robust_problem
+
+    sc = load_scenario("paper-sim2").with_overrides({**SHORT, "uncertainty.percent": 20})
+    plant = as_plant(sc)
+    l1, l2 = sc.robot.links.length  # links 0.8 and 1.2 x: the path's inner point unreachable
+    short = {"links.length": [0.8 * l1, 1.2 * l2]}
+    assert not plant.runnable({**plant.parameters(), **short})
+    assert plant.runnable(plant.parameters())
+    rp = robust_problem(plant, plant.parameters(), seed=0, metric="itae", plant_samples=8,
+                        executor="serial")
+    try:
+        cand = {"kd": 356.5, "kp": 1310.0, "ki": 1.465e5, "gamma": 0.7378,
+                "R_hat_frac": 0.638, "kb_hat_frac": 0.56}
+        rp.margins(cand)
+        (out,) = rp.evaluate([cand])
+        assert isinstance(out, dict), out  # no failed plant: the infeasible ones are not run
+        assert all(p["status"] == "ok" for p in out["plants"])
+        assert rp.runnable.infeasible >= 1
+    finally:
+        rp.close()

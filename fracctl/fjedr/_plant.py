@@ -225,6 +225,19 @@ class FJEDRPlant:
 
         return SearchSpace(ROBUST_PARAMETERS, known=tuple(self.parameters()))
 
+    def runnable(self, values: Mapping[str, Any]) -> bool:
+        """Whether the scenario with ``values`` (tunable and uncertain) can run at all: every
+        reference point reachable with the true and the estimated link lengths (a plant of a
+        wide uncertainty whose links are too short is infeasible, not a failure)."""
+        from ..errors import ConfigError
+        from .simulation._simulator import initial_conditions
+
+        try:
+            initial_conditions(with_values(self.scenario, values))
+        except ConfigError:
+            return False
+        return True
+
     def gate_constraints(self) -> dict[str, float]:
         """The robust gate's named constraints and their default lower limits
         (:data:`~fracctl.plants.fjedr_plantset.DEFAULT_GATE_LIMITS`)."""

@@ -40,6 +40,7 @@ class RobustProblem:
     gate: Any
     samples: list[dict]
     settings: dict
+    runnable: Any = None
 
     def close(self) -> None:
         """Close the executor."""
@@ -66,7 +67,9 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
                    limits: Mapping[str, float] | None = None) -> RobustProblem:
     """The gate and the evaluator of a robust run (module docstring).
 
-    ``plant.robust_gate(reference)`` gives the gate; ``seed`` seeds the sampled plants
+    ``plant.robust_gate(reference)`` gives the gate; ``seed`` seeds the sampled plants (a
+    plant the scenario cannot run, e.g. outside the workspace, is left out of the set:
+    :class:`_Runnable`)
     (sample ``i`` of :func:`fracctl.robustness.sample_parameters` with this seed, from the
     plant's uncertainty); ``executor`` as in :func:`make_tuning_executor`; ``simulate=False``
     builds the gate alone (an injected evaluator does the simulations); ``limits`` are the
@@ -89,12 +92,15 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
     def margins(cand: Mapping[str, float]) -> dict:
         return gate(candidate_key(cand), cand)
 
+    runnable = _Runnable(getattr(plant, "runnable", None) if simulate else None, reference)
+    samples = [p for p in samples if runnable(p)]
+
     def plants(cand: Mapping[str, float]) -> list[tuple[str, dict]]:
         key = candidate_key(cand)
         if key not in gate.worst:
             gate(key, cand)
         out = [("nominal", nominal)]
-        out += [("worst", p) for p in gate.worst[key][:n_worst]]
+        out += [("worst", p) for p in [w for w in gate.worst[key] if runnable(w)][:n_worst]]
         out += [("sampled", p) for p in samples]
         return out
 
@@ -105,7 +111,35 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
                                    measure=risk)
     settings = {"risk": risk, "plant_set": plant_set, "plant_samples": plant_samples,
                 "worst_plants": n_worst, "plant_seed": seed, **gate.settings()}
-    return RobustProblem(margins, evaluator, gate, samples, settings)
+    if runnable.infeasible:  # sampled plants the scenario cannot run: left out
+        settings["infeasible_samples"] = plant_samples - len(samples)
+    return RobustProblem(margins, evaluator, gate, samples, settings, runnable)
+
+
+class _Runnable:
+    """Whether the scenario can run a plant at all (``plant.runnable``: e.g. a path that
+    leaves the workspace of shortened links is not a plant of the problem). Such plants are
+    infeasible and left out of the plant set, as ``fracctl robust`` counts and excludes them;
+    ``infeasible`` counts the distinct ones met. Without ``check`` every plant is runnable."""
+
+    def __init__(self, check: Any, reference: Mapping[str, float]) -> None:
+        from .plant_eval import plant_key
+
+        self.check, self.reference, self.key = check, dict(reference), plant_key
+        self.known: dict[str, bool] = {}
+
+    @property
+    def infeasible(self) -> int:
+        """Distinct infeasible plants met so far."""
+        return sum(not ok for ok in self.known.values())
+
+    def __call__(self, p: Mapping[str, Any]) -> bool:
+        if self.check is None:
+            return True
+        k = self.key(p)
+        if k not in self.known:
+            self.known[k] = bool(self.check({**self.reference, **p}))
+        return self.known[k]
 
 
 def bound_warnings(space: SearchSpace, params: Mapping[str, float],

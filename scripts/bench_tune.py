@@ -4,8 +4,10 @@ Each run is the command itself (``fracctl tune --seed S --json``, in its own pro
 imports, compilation and worker start-up are timed as a user meets them) on paper-sim2 with
 the default budget, certified on 200 fresh plants of the scenario's uncertainty (a seed the
 search never saw) through ``fracctl robust``.  The baseline is the same command on the tree of
-``--baseline`` (default ``main``, exported with ``git archive`` into a temporary directory), in
-the same run, on the same seeds: the ratios printed are measured under the same load.
+``--baseline`` (default ``main``, exported with ``git archive`` into a temporary directory; once
+this work is on main, give the commit before it, e.g. ``--baseline ee75469``, the tuner before
+issue 22), in the same run, on the same seeds: the ratios printed are measured under the same
+load.
 ``--percent 20`` runs both at +-20 % (``--set uncertainty.percent=20``).  ``--nominal`` adds
 ``fracctl tune --nominal`` of this tree for comparison.
 

@@ -158,6 +158,7 @@ def sim_runs(tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper-sim1", "paper-sim2"])
 def test_real_run_outputs(sim_runs, name):
     code, stdout, err, out = sim_runs[name]

@@ -29,6 +29,8 @@ from fracctl.robustness import (  # noqa: E402
     robust,
 )
 
+pytestmark = pytest.mark.slow  # seconds per test (pytest -m 'not slow': the quick loop)
+
 REPO = Path(__file__).resolve().parents[1]
 STARTUP_TIMEOUT = 60.0
 

@@ -171,6 +171,7 @@ def test_linearised_inner_loop_matches_a_simulation_of_the_same_loop():
     np.testing.assert_allclose(y[2] - x0[2], resp.states[1], atol=1e-9)
 
 
+@pytest.mark.slow
 def test_mode_growth_and_frequency_agree_with_a_nonlinear_simulation():
     """With gravity: the fitted decay (R_hat = 0.9 R) and growth (R_hat = R) of the
     electromechanical oscillation in a nonlinear simulation equal the analysis' eigenvalue."""
@@ -386,6 +387,7 @@ def test_pade_hold_matches_the_exact_sampled_loop(gains, h):
         assert -em.real / abs(em) < an.inner_loop(PLANT, gains).electromechanical.damping
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, overrides, unstable",
     [
@@ -418,6 +420,7 @@ def test_simulation_chatters_exactly_where_the_analysis_says_unstable(name, over
         assert m["chatter"] == 0 and m["saturated_fraction_ss"] == 0
 
 
+@pytest.mark.slow
 def test_sweep_and_root_map_figures(tmp_path):
     import matplotlib
 

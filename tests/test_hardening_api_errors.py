@@ -125,8 +125,8 @@ CASES = [
     Case("robust-samples-float", api=_robust_api(samples=2.5)),
     Case("robust-samples-bool", api=_robust_api(samples=True)),
     Case("robust-executor-bad", api=_robust_api(samples=2, executor="nope")),
-    Case("tune-budget-neg", api=lambda tmp: __import__("fracctl").tune(budget=-1,
-                                                                        out=tmp / "t")),
+    Case("tune-budget-neg", api=lambda tmp: __import__("fracctl").tune(
+        search=__import__("fracctl").tuning.Search(budget=-1), out=tmp / "t")),
     Case("stability-kw-unknown", api=lambda tmp: __import__("fracctl").check_stability(
         "s+1", bogus=1)),
 ]

@@ -226,6 +226,7 @@ def test_mittag_leffler_evaluation():
     np.testing.assert_allclose(mittag_leffler_neg(0.5, t), erfcx(np.sqrt(t)), rtol=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("a", [0.3, 0.6, 0.9])
 def test_mittag_leffler_solves_relaxation(a):
     """y = E_a(-t^a) solves D_C^a y = -y: the residual converges with order 1 + a (the t^a

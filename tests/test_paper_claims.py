@@ -18,6 +18,8 @@ from fracctl.fjedr._scenario import load_scenario  # noqa: E402
 from fracctl.fjedr.simulation import CompiledSimulator, simulate  # noqa: E402
 from fracctl.fjedr.simulation._reference import simulate_reference  # noqa: E402
 
+pytestmark = pytest.mark.slow  # seconds per test (pytest -m 'not slow': the quick loop)
+
 ERROR_KEYS = ("ts_error_max_ss_m", "ts_error_rms_ss_m", "js_error_max_ss_rad",
               "js_error_rms_ss_rad", "itae", "u_peak_ss_V", "v_demand_peak_ss_V")
 

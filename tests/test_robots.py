@@ -132,6 +132,7 @@ def test_numpy_and_casadi_right_hand_sides_agree():
         )
 
 
+@pytest.mark.slow
 def test_energy_is_conserved_without_losses():
     """B_m = 0, R = 0, no gravity, no input: eqs (6)-(8) conserve the stored energy (k_m = k_b)."""
     m = dataclasses.replace(ROBOT.motors, B_m=(0.0, 0.0), R=(0.0, 0.0))

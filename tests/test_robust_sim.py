@@ -24,6 +24,8 @@ from fracctl.fjedr._robust_model import (
 from fracctl.fjedr.simulation import simulate
 from fracctl.robustness import Uncertainty, robust
 
+pytestmark = pytest.mark.slow  # seconds per test (pytest -m 'not slow': the quick loop)
+
 # one structure (h, N) for every test here and in test_dask_cluster: one compiled binary
 SETTINGS = {"sim.duration": "1.0", "sim.t_ss": "0.5"}
 

@@ -1,7 +1,8 @@
 """The paper's two-loop controller of a scenario as a discrete controller, and its loop.
 
-The exported step is the controller part of the simulator's sample (:mod:`fracctl.simulation.
-step`) with the same laws: the outer FO-PID^gamma in joint space (21) or task space (50), its
+The exported step is the controller part of the simulator's sample
+(:mod:`fracctl.fjedr.simulation`) with the same laws: the outer FO-PID^gamma in joint space
+(21) or task space (50), its
 ``D^gamma`` at the export rate (:mod:`._memory`), the sliding surface (13), the voltage demand
 (20)-(22), (25) and the limiter (23)-(24).  The references and measurements are inputs; the
 integrator preset (``theta_d(0) = theta(0)``, docs/paper-notes.md §3) happens at the first
@@ -10,7 +11,7 @@ step (a ``started`` flag in the state).
 The loop: the exported step and the plant of eqs (6)-(8) (RK4 with the voltage held, sub-steps
 no longer than the design's plant step) in one CasADi function over every sample, compiled
 once (C) or run on CasADi's virtual machine without a compiler; the metrics are those of
-:func:`fracctl.metrics.summarize`.
+:func:`fracctl.problem.summarize`.
 """
 
 from __future__ import annotations
@@ -29,8 +30,7 @@ from ..fjedr import _controllers as ctl  # outer_joint / outer_task: the laws (2
 from ..fjedr import _model as robots
 from ..fjedr import _trajectories as trajectories
 from ..fjedr import rk4
-from ..problem import _metrics as _m
-from ..problem import summarize
+from ..problem import _metrics as mk
 from ._memory import gl_operator, operator_error
 from ._spec import ControllerSpec, Signal
 
@@ -41,8 +41,8 @@ SAMPLES_PER_PERIOD = 10
 #: test-vector rows kept for a robot (the first ones from init)
 VECTOR_ROWS = 2000
 #: the metrics (fracctl.problem.METRICS keys) compared with the design's
-_LOOP_METRICS = (_m.ITAE, _m.TS_ERROR_MAX_SS_M, _m.JS_ERROR_MAX_SS_RAD, _m.U_PEAK_V,
-                 _m.U_PEAK_SS_V, _m.CHATTER)
+_LOOP_METRICS = (mk.ITAE, mk.TS_ERROR_MAX_SS_M, mk.JS_ERROR_MAX_SS_RAD, mk.U_PEAK_V,
+                 mk.U_PEAK_SS_V, mk.CHATTER)
 
 
 def mode_rad_s(sc: Any) -> float:
@@ -106,8 +106,6 @@ def _errors(sc: Any, inp: Any) -> tuple[Any, Any, Any, list]:
 def _operators(sc: Any, method: str, h: float, n_steps: int, window: int | None):
     gamma = sc.controller.gamma
     if method == "oustaloup":
-        from ._memory import fractional_power, zoh  # noqa: F401
-
         op = _oustaloup_derivative(gamma, h, n_steps * h)
     else:
         op = gl_operator(gamma, method, h, n_steps, tol=sc.controller.operator_tol,
@@ -117,10 +115,10 @@ def _operators(sc: Any, method: str, h: float, n_steps: int, window: int | None)
 
 
 def _oustaloup_derivative(gamma: float, h: float, horizon: float):
-    """Oustaloup's ``s^gamma`` (biproper), held by the zero-order hold."""
-    from ._memory import _oustaloup, zoh
+    """Oustaloup's ``s^gamma`` in second-order IIR sections."""
+    from ._memory import oustaloup_sos
 
-    return zoh(_oustaloup(gamma, h, horizon), h)
+    return oustaloup_sos(gamma, h, horizon)
 
 
 def robot_spec(sc: Any, method: str, rate_hz: float, *,
@@ -313,7 +311,7 @@ def robot_loop(sc: Any, spec: ControllerSpec, cc: str | None) -> dict[str, Any]:
     sig = {"X": rows[:, k : k + 2], "X_d": rows[:, k + 2 : k + 4],
            "q": rows[:, k + 4 : k + 4 + nj], "q_d": rows[:, k + 4 + nj : k + 4 + 2 * nj],
            "u": u, "v": u}
-    disc = summarize(t, sig, v_max=sc.controller.v_max, t_ss=sc.sim.t_ss,
+    disc = mk.summarize(t, sig, v_max=sc.controller.v_max, t_ss=sc.sim.t_ss,
                         chatter_threshold=sc.sim.chatter_threshold, space=sc.controller.space)
     cont = simulate(sc, signals=False, progress=False, on_divergence="return").metrics
     closed = {}
@@ -321,6 +319,6 @@ def robot_loop(sc: Any, spec: ControllerSpec, cc: str | None) -> dict[str, Any]:
         cv, dv = float(cont[key]), float(disc[key])
         rel = (dv - cv) / abs(cv) if cv else (0.0 if dv == cv else math.inf)
         closed[key] = {"continuous": cv, "discrete": dv, "rel_diff": rel}
-    diverged = bool(disc["diverged"]) or not np.all(np.isfinite(rows))
+    diverged = bool(disc[mk.DIVERGED]) or not np.all(np.isfinite(rows))
     return {"rows": rows[:VECTOR_ROWS, : n_in + nj], "closed_loop": closed,
-            "diverged": diverged, "chatter": float(disc["chatter"])}
+            "diverged": diverged, "chatter": float(disc[mk.CHATTER])}

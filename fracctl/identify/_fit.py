@@ -16,6 +16,7 @@ import numpy as np
 
 from .._support.validate import integer
 from ..errors import FracctlError
+from ._starts import best_gain
 
 __all__ = ["Fit", "fit_template", "DEFAULT_MAX_EVALUATIONS"]
 
@@ -87,15 +88,6 @@ def residual_function(template: Any, sim: Any, y: np.ndarray, gain: int | None =
         return (best_gain(sim, r, y)[1] if gain is not None else r) - y
 
     return fun
-
-
-def best_gain(sim: Any, r: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
-    """The factor K that fits ``K r`` to ``y`` best and ``K r`` (the simulator's own rule when
-    it has one: a shift of ln|G| for a frequency response)."""
-    if hasattr(sim, "solve_gain"):
-        return sim.solve_gain(r, y)
-    k = float(np.dot(r, y) / max(np.dot(r, r), 1e-300))
-    return k, k * r
 
 
 def _projects(template: Any, lo: np.ndarray, hi: np.ndarray) -> int | None:

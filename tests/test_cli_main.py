@@ -31,6 +31,7 @@ def test_unknown_option_is_one_line_and_exit_2(capsys):
     assert len(err) == 1 and "unrecognized arguments" in err[0]
 
 
+@pytest.mark.slow
 def test_closed_pipe_is_not_a_traceback():
     # `fracctl stability ... --json | head -c 1`: the reader closes the pipe early
     proc = subprocess.run(

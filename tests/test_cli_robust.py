@@ -22,6 +22,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("extra", "match"),
     [
@@ -57,6 +58,7 @@ def test_resume_needs_a_study(tmp_path, capsys):
     assert "give a SCENARIO" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_small_study_json_and_resume(tmp_path, capsys):
     out = tmp_path / "mc"
     rc = main(["robust", "paper-sim2", "--samples", "6", "--percent", "5", "--seed", "3",
@@ -83,6 +85,7 @@ def test_small_study_json_and_resume(tmp_path, capsys):
     assert main(["robust", "paper-sim1", "--resume", str(out)]) == 2
 
 
+@pytest.mark.slow
 def test_failed_samples_are_reported_exit_3(tmp_path, capsys):
     # link lengths sampled on [0.28, 0.40] m: part of the circle (reach 0.65 m) is out of reach
     unc = tmp_path / "unc.toml"
@@ -118,6 +121,7 @@ def test_missing_dask_is_a_config_error(monkeypatch):
         DaskExecutor("local").connect()
 
 
+@pytest.mark.slow
 def test_scenario_uncertainty_table_is_the_default(tmp_path, capsys):
     """A scenario TOML whose [uncertainty] varies only motors.R on a range: the study samples
     R in that range, nothing else, and each sample is the nominal plant with that R."""

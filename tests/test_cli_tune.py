@@ -44,6 +44,7 @@ def test_bad_input_exits_2_with_one_line(argv, message, capsys, tmp_path):
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_no_stable_candidate_exits_1_with_the_reason(capsys, tmp_path):
     out = tmp_path / "o"
     code = main(["tune", "--nominal", "--certify", "0",
@@ -54,6 +55,7 @@ def test_no_stable_candidate_exits_1_with_the_reason(capsys, tmp_path):
     assert json.loads((out / "tuning.json").read_text())["status"] == "infeasible"
 
 
+@pytest.mark.slow
 def test_tune_json_resume_and_simulate_reproduces(capsys, tmp_path):
     out = tmp_path / "run"
     code = main(["tune", "--nominal", "--certify", "0",
@@ -91,6 +93,7 @@ def test_tune_json_resume_and_simulate_reproduces(capsys, tmp_path):
     assert len({r["key"] for r in recs[1:]}) == 25
 
 
+@pytest.mark.slow
 def test_ctrl_c_exits_130_and_keeps_the_history(monkeypatch, capsys, tmp_path):
     from fracctl.tuning import evaluate
 

@@ -51,6 +51,7 @@ def test_modal_realisation_matches_zero_pole_gain():
     np.testing.assert_allclose(twice(2j), 1 / (2j + 1) ** 2, rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_frequency_response_data_margins_match_fracctl():
     L = (20.5 + 3.7343 * s**1.15) * G2  # Podlubny's controller on G2
     mine = L.margins()

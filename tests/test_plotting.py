@@ -141,6 +141,7 @@ def _has_units(label: str) -> bool:
     return "[" in label and label.rstrip().endswith("]")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("space", ["joint", "task"])
 def test_paper_figures_names_titles_units(sim1, sim2, space):
     result = sim1 if space == "joint" else sim2
@@ -205,6 +206,7 @@ def test_bad_runs_raise_named_errors(sim1):
         plotting.plot_joint_tracking([sim1, three])
 
 
+@pytest.mark.slow
 def test_lazy_matplotlib_and_no_pyplot():
     code = (
         "import sys; import fracctl.fjedr._plotting as p; assert 'matplotlib' not in sys.modules;"
@@ -275,6 +277,7 @@ def test_figure_problems_names_what_is_missing():
     ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("space", ["joint", "task"])
 def test_every_paper_figure_passes_the_house_rule(sim1, sim2, space):
     result = sim1 if space == "joint" else sim2

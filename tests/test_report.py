@@ -14,6 +14,7 @@ from _synthetic import A_V, CENTRE, RADIUS, TAU_V, V0, make_result, with_scenari
 from scipy.optimize import brentq
 
 from fracctl.errors import ConfigError
+from fracctl.figures import _save as figure_saving
 from fracctl.fjedr import _plotting as plotting
 from fracctl.fjedr import _report as report
 
@@ -114,6 +115,7 @@ def test_notes_report_the_hidden_demand_with_its_window():
     assert "at the limit for 2 % of the steady state" in warn
 
 
+@pytest.mark.slow
 def test_write_run_outputs(tmp_path):
     result = make_result(n=N)
     out = tmp_path / "run"
@@ -143,6 +145,7 @@ def test_write_run_outputs(tmp_path):
     assert f"| `report_s` | {data['timings']['report_s']:.4g} |" in md
 
 
+@pytest.mark.slow
 def test_write_run_failure_leaves_out_dir_untouched(tmp_path, monkeypatch):
     result = make_result(n=N)
     calls = []
@@ -153,8 +156,8 @@ def test_write_run_failure_leaves_out_dir_untouched(tmp_path, monkeypatch):
             raise OSError("disk full")
         return real(fig, path, **kw)
 
-    real = plotting.save_figure
-    monkeypatch.setattr(plotting, "save_figure", failing)
+    real = figure_saving.save_figure
+    monkeypatch.setattr(figure_saving, "save_figure", failing)
     with pytest.raises(OSError, match="disk full"):
         report.write_run(result, tmp_path / "new", dpi=30)
     assert list(tmp_path.iterdir()) == []  # neither the directory nor a staging area
@@ -169,6 +172,7 @@ def test_write_run_failure_leaves_out_dir_untouched(tmp_path, monkeypatch):
     assert (old / "result.json").read_text() == "previous"
 
 
+@pytest.mark.slow
 def test_write_run_replaces_an_earlier_run(tmp_path):
     out = tmp_path / "run"
     report.write_run(make_result(n=N), out, dpi=30)

@@ -103,6 +103,7 @@ def test_samples_depend_on_seed_and_index_only():
     assert "m" not in s2
 
 
+@pytest.mark.slow
 def test_uniform_and_truncated_normal_moments():
     n = 4000
     unc = Uncertainty.from_dict(
@@ -156,6 +157,7 @@ def test_batching_covers_every_index_once():
 
 
 # --------------------------------------------------------------------------- statistics
+@pytest.mark.slow
 def test_study_statistics_match_an_independent_count(tmp_path):
     unc = Uncertainty.from_dict(
         {"parameters": ["R", "k_b"], "percent": 10, "chatter_threshold": 0.05}, KNOWN
@@ -218,6 +220,7 @@ def test_summary_counts_missing_samples():
 
 
 # -------------------------------------------------------------------------------- resume
+@pytest.mark.slow
 def test_resume_runs_only_missing_and_failed_samples(tmp_path):
     out = tmp_path / "study"
     unc = Uncertainty.from_dict({"parameters": ["R", "k_b"]}, KNOWN)
@@ -279,6 +282,7 @@ def test_existing_study_is_not_overwritten_and_resume_checks_it(tmp_path):
     assert (out / "samples.jsonl").read_text() == before
 
 
+@pytest.mark.slow
 def test_report_figures_have_titles_and_units(tmp_path):
     from fracctl.fjedr._plotting import figure_problems
     from fracctl.robustness.report import box_figure, hist_figure, sensitivity_figure

@@ -57,6 +57,7 @@ def test_dask_local_cluster_matches_serial():
     assert res.executor["name"] == "dask" and res.executor["slots"] == 2
 
 
+@pytest.mark.slow
 def test_unreachable_scheduler_fails_fast_and_writes_nothing(tmp_path):
     import socket
     import time
@@ -86,6 +87,7 @@ if __name__ == "__main__":
 """
 
 
+@pytest.mark.slow
 def test_interrupted_study_resumes_to_the_uninterrupted_result(tmp_path):
     import signal
     import subprocess

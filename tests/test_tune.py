@@ -10,6 +10,7 @@ import json
 import math
 
 import pytest
+from _tuning import flat_tune
 
 import fracctl
 from fracctl._support.io import read_jsonl
@@ -21,7 +22,7 @@ def tune_nominal(*args, **kwargs):
     """The nominal tuner (these tests pin its behaviour; tests/test_tune_robust.py has the
     robust default)."""
     kwargs.setdefault("certify", 0)
-    return fracctl.tune(*args, nominal=True, **kwargs)
+    return flat_tune(*args, nominal=True, **kwargs)
 
 
 class Counting:
@@ -101,6 +102,7 @@ def test_true_loop_margin_of_the_paper_gains():
     assert 0 < m["true"]["margin"] < m["paper"]["margin"]
 
 
+@pytest.mark.slow
 def test_no_stable_candidate_is_tuning_error_with_the_reason(tmp_path):
     sim = Counting()
     with pytest.raises(TuningError, match="no stable candidate") as info:
@@ -116,6 +118,7 @@ def test_no_stable_candidate_is_tuning_error_with_the_reason(tmp_path):
     assert all(r["metrics"] is None for r in recs[2:])
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_history_and_writes_partial_result(tmp_path):
     sim = Counting(stop_after=6)
     with pytest.raises(KeyboardInterrupt):
@@ -189,7 +192,7 @@ def test_s_plane_floor_catches_what_the_w_rule_lets_through():
 def test_python_resume_restores_the_settings_and_evaluates_nothing_again(tmp_path):
     # a run with non-default settings everywhere, in which no candidate is feasible (the
     # stand-in's voltage 20 V breaks u_peak_ss_V <= 1), so it ends before the final runs
-    from fracctl.tuning.objective import Constraint, Objective
+    from fracctl.problem._objective import Constraint, Objective
 
     sc = fracctl.load_scenario("paper-sim2").with_overrides({"sim.duration": 2.0, "sim.t_ss": 1.0})
     objective = Objective("itae", (Constraint("u_peak_ss_V", "<=", 1.0),
@@ -208,7 +211,7 @@ def test_python_resume_restores_the_settings_and_evaluates_nothing_again(tmp_pat
     # initial design and nominal mode all come from the history's header
     again = Counting()
     with pytest.raises(TuningError, match="no feasible candidate"):
-        fracctl.tune(resume=tmp_path, budget=10, evaluator=again, progress=False, certify=0)
+        flat_tune(resume=tmp_path, budget=10, evaluator=again, progress=False, certify=0)
     assert again.seen == []  # nothing evaluated again
     assert (tmp_path / "history.jsonl").read_text() == lines  # nothing appended
     after = json.loads((tmp_path / "tuning.json").read_text())
@@ -217,7 +220,7 @@ def test_python_resume_restores_the_settings_and_evaluates_nothing_again(tmp_pat
     assert before["settings"]["seed"] == 3 and before["settings"]["margin"] == "s"
     # a setting given explicitly still wins, and a different one is refused by the header
     with pytest.raises(ConfigError, match="its seed differs"):
-        fracctl.tune(resume=tmp_path, budget=10, seed=4, evaluator=Counting(), progress=False,
+        flat_tune(resume=tmp_path, budget=10, seed=4, evaluator=Counting(), progress=False,
                      certify=0)
 
 

@@ -39,6 +39,9 @@ DEFAULT_OUT_PARENT = Path("fracctl-out")
 
 _SCENARIO_HELP = "built-in scenario (paper-sim1, paper-sim2) or a .toml file"
 
+#: The file ``fracctl simulate`` writes its result to (a robot's run or a plant's).
+SIMULATE_RESULT = "result.json"
+
 
 def add_scenario(parser: argparse.ArgumentParser, *, optional: str | None = None) -> None:
     """The positional SCENARIO (``optional``: the help's note on when it may be left out)."""
@@ -230,16 +233,28 @@ def parse_space(text: str | None):
 
 
 def robust_tuning_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The robust-tuning options of ``fracctl tune`` and ``fracctl tune --plant`` as keywords
-    of :func:`fracctl.tune` (one place, so that the two commands cannot drift apart)."""
+    """The robust-tuning options of ``fracctl tune`` and ``fracctl tune --plant`` as the
+    ``robust``, ``certification`` and ``executor`` of :func:`fracctl.tune` (one place, so that
+    the two commands cannot drift apart)."""
     from ..tuning.certify import DEFAULT_CERTIFY
+    from ..tuning.settings import Certification, RobustSet
 
     return {
-        "nominal": True if args.nominal else None, "risk": args.risk,
-        "plant_set": args.plant_set, "plant_samples": args.plant_samples,
-        "scheduler": cli_scheduler(args.scheduler), "certify_seed": args.certify_seed,
-        "certify": DEFAULT_CERTIFY if args.certify is None else args.certify,
+        "robust": RobustSet(nominal=True if args.nominal else None, risk=args.risk,
+                            plant_set=args.plant_set, plant_samples=args.plant_samples),
+        "certification": Certification(
+            samples=DEFAULT_CERTIFY if args.certify is None else args.certify,
+            seed=args.certify_seed, radius_samples=getattr(args, "radius_samples", None)),
+        "executor": cli_scheduler(args.scheduler),
     }
+
+
+def search_options(args: argparse.Namespace, budget: int | None) -> Any:
+    """The :class:`~fracctl.tuning.Search` of the options both tune commands share."""
+    from ..tuning.settings import Search
+
+    return Search(budget=budget, seed=args.seed, popsize=args.popsize, workers=args.workers,
+                  progress=False if args.no_progress else None, figures=not args.no_figures)
 
 
 def check_scheduler(address: str | None) -> None:

@@ -43,6 +43,7 @@ def simulate_plant(args: argparse.Namespace) -> tuple[Path, Any, dict]:
     """
     from .._support.io import write_json, write_npz
     from ..lti import load_lti
+    from ._common import SIMULATE_RESULT as RESULT_NAME
     from ._common import (
         default_out_dir,
         fresh_default_dir,
@@ -50,7 +51,6 @@ def simulate_plant(args: argparse.Namespace) -> tuple[Path, Any, dict]:
         refuse_earlier_run,
         snapshot,
     )
-    from .simulate import RESULT_NAME
 
     if args.overrides:
         raise ConfigError(f"--set does not apply to the plant file {args.scenario!r}: it has "

@@ -81,8 +81,13 @@ def _spec(tg: Target, method: str, rate: float, window: int | None, omega_f: Any
 
         ctrl, note = with_filter(tg.plant.controller, rate, omega_f)
         return fopid_spec(tg.plant, ctrl, method, rate, window=window), ctrl, note
+    from ..fjedr import URDFArm
     from ._robot import minimum_rate, robot_spec
 
+    if isinstance(tg.scenario.robot.links, URDFArm):
+        raise ConfigError(f"export supports the planar arm of eq (52) (paper-sim1, paper-sim2 "
+                          f"and scenarios like them); {tg.name!r} is a URDF arm, whose "
+                          f"controller (closed-loop IK, damped least squares) is not exported")
     lo = minimum_rate(tg.scenario)
     if rate < lo:
         raise ConfigError(f"--rate {rate:g} Hz is too low for the inner loop: its "
@@ -101,10 +106,7 @@ def _pick(tg: Target, rate: float, method: str | None, max_states: int | None,
     tried = []
     best = None
     for m in ([method] if method else METHODS):
-        window = None
-        if m == "gl-short":
-            n_ops = 2 if tg.kind == "fopid" else 2
-            window = max(1, (max_states - 8) // n_ops)
+        window = _budget_window(tg, rate, omega_f, max_states) if m == "gl-short" else None
         spec, ctrl, note = _spec(tg, m, rate, window, omega_f)
         err = max((o["error"] for o in spec.operators), default=0.0)
         tried.append({"method": m, "states": spec.n_states, "operator_error": err})
@@ -117,6 +119,14 @@ def _pick(tg: Target, rate: float, method: str | None, max_states: int | None,
         raise ConfigError(f"no method meets --max-states {max_states} with an operator error "
                           f"<= {MAX_OPERATOR_ERROR:g} ({opts}); raise --max-states")
     return best[0], best[1], best[2], tried
+
+
+def _budget_window(tg: Target, rate: float, omega_f: Any, max_states: int) -> int:
+    """The longest gl-short window whose controller has at most ``max_states`` states (the
+    states beyond the operators' windows measured on a one-sample window)."""
+    spec = _spec(tg, "gl-short", rate, 1, omega_f)[0]
+    n_ops = max(len(spec.operators), 1)
+    return max(1, (max_states - (spec.n_states - n_ops)) // n_ops)
 
 
 def _loop(tg: Target, spec: Any, ctrl: Any, module: Any, cc: str | None) -> dict[str, Any]:

@@ -59,14 +59,21 @@ def _grid(name: str, f: dict[str, float], base: np.ndarray | None) -> list[list[
     return out
 
 
+def best_gain(sim: Any, r: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
+    """The factor K that fits ``K r`` to ``y`` best and ``K r`` (the simulator's own rule when
+    it has one: a shift of ln|G| for a frequency response)."""
+    if hasattr(sim, "solve_gain"):
+        return sim.solve_gain(r, y)
+    k = float(np.dot(r, y) / max(np.dot(r, r), 1e-300))
+    return k, k * r
+
+
 def starts(template: Any, sim: Any, y: np.ndarray, features: dict[str, float],
            lower: np.ndarray, upper: np.ndarray, base: np.ndarray | None = None,
            keep: int = 3) -> list[np.ndarray]:
     """The ``keep`` best grid points (gain solved linearly), clipped into the bounds; the
     user's starting values replace grid values; a free template starts at its bounds' middle
     (or 1) and at the named-parameter guesses (K gain, L delay, T/a time constant)."""
-    from ._fit import best_gain
-
     if template.name not in ("fopdt", "fo1", "fo2"):
         return [_free_start(template, features, lower, upper)]
     scored = []

@@ -15,8 +15,10 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from ..errors import ConfigError
+from ..problem._plant import Plant
+from ..problem._space import SearchSpace, candidate_key
 from .plant_eval import PlantEvaluator, check_plant_set, check_risk
-from .space import SearchSpace, candidate_key
 
 __all__ = ["RobustProblem", "robust_problem", "bound_warnings", "binding_constraint",
            "make_tuning_executor", "constraint_rows", "DEFAULT_PLANT_SAMPLES", "DEFAULT_WORST",
@@ -40,6 +42,7 @@ class RobustProblem:
     gate: Any
     samples: list[dict]
     settings: dict
+    runnable: Any = None
 
     def close(self) -> None:
         """Close the executor."""
@@ -58,7 +61,7 @@ def make_tuning_executor(scheduler: Any, workers: int | None) -> Any:
     return make_executor(scheduler, workers=workers)
 
 
-def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, metric: str,
+def robust_problem(plant: Plant, reference: Mapping[str, float], *, seed: int, metric: str,
                    risk: str = "q95", plant_set: str = "adversarial",
                    plant_samples: int = DEFAULT_PLANT_SAMPLES, worst: int = DEFAULT_WORST,
                    executor: Any = None, workers: int | None = None,
@@ -66,7 +69,9 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
                    limits: Mapping[str, float] | None = None) -> RobustProblem:
     """The gate and the evaluator of a robust run (module docstring).
 
-    ``plant.robust_gate(reference)`` gives the gate; ``seed`` seeds the sampled plants
+    ``plant.robust().robust_gate(reference)`` gives the gate; ``seed`` seeds the sampled plants
+    (a plant the scenario cannot run, e.g. outside the workspace, is left out of the set:
+    :class:`_Runnable`)
     (sample ``i`` of :func:`fracctl.robustness.sample_parameters` with this seed, from the
     plant's uncertainty); ``executor`` as in :func:`make_tuning_executor`; ``simulate=False``
     builds the gate alone (an injected evaluator does the simulations); ``limits`` are the
@@ -79,7 +84,11 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
     check_plant_set(plant_set)
     plant_samples = integer("plant_samples", plant_samples, 0)
     worst = integer("worst_plants", worst, 0)
-    gate = plant.robust_gate(reference, limits) if limits else plant.robust_gate(reference)
+    design = plant.robust()
+    if design is None:
+        raise ConfigError(f"plant {plant.name!r} has no robust gate (an uncertainty model); "
+                          "tune it with nominal=True")
+    gate = design.robust_gate(reference, limits) if limits else design.robust_gate(reference)
     nominal_values = plant.nominal()
     samples = [sample_parameters(plant.uncertainty, nominal_values, seed, i)
                for i in range(plant_samples)]
@@ -89,12 +98,15 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
     def margins(cand: Mapping[str, float]) -> dict:
         return gate(candidate_key(cand), cand)
 
+    runnable = _Runnable(getattr(plant, "runnable", None) if simulate else None, reference)
+    samples = [p for p in samples if runnable(p)]
+
     def plants(cand: Mapping[str, float]) -> list[tuple[str, dict]]:
         key = candidate_key(cand)
         if key not in gate.worst:
             gate(key, cand)
         out = [("nominal", nominal)]
-        out += [("worst", p) for p in gate.worst[key][:n_worst]]
+        out += [("worst", p) for p in [w for w in gate.worst[key] if runnable(w)][:n_worst]]
         out += [("sampled", p) for p in samples]
         return out
 
@@ -105,7 +117,35 @@ def robust_problem(plant: Any, reference: Mapping[str, float], *, seed: int, met
                                    measure=risk)
     settings = {"risk": risk, "plant_set": plant_set, "plant_samples": plant_samples,
                 "worst_plants": n_worst, "plant_seed": seed, **gate.settings()}
-    return RobustProblem(margins, evaluator, gate, samples, settings)
+    if runnable.infeasible:  # sampled plants the scenario cannot run: left out
+        settings["infeasible_samples"] = plant_samples - len(samples)
+    return RobustProblem(margins, evaluator, gate, samples, settings, runnable)
+
+
+class _Runnable:
+    """Whether the scenario can run a plant at all (``plant.runnable``: e.g. a path that
+    leaves the workspace of shortened links is not a plant of the problem). Such plants are
+    infeasible and left out of the plant set, as ``fracctl robust`` counts and excludes them;
+    ``infeasible`` counts the distinct ones met. Without ``check`` every plant is runnable."""
+
+    def __init__(self, check: Any, reference: Mapping[str, float]) -> None:
+        from .plant_eval import plant_key
+
+        self.check, self.reference, self.key = check, dict(reference), plant_key
+        self.known: dict[str, bool] = {}
+
+    @property
+    def infeasible(self) -> int:
+        """Distinct infeasible plants met so far."""
+        return sum(not ok for ok in self.known.values())
+
+    def __call__(self, p: Mapping[str, Any]) -> bool:
+        if self.check is None:
+            return True
+        k = self.key(p)
+        if k not in self.known:
+            self.known[k] = bool(self.check({**self.reference, **p}))
+        return self.known[k]
 
 
 def bound_warnings(space: SearchSpace, params: Mapping[str, float],

@@ -10,8 +10,8 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..polynomial import FOPolynomial
-from .result import TuningResult, comparison_table
-from .search import num
+from ..tuning.result import TuningResult, comparison_table
+from ..tuning.search import num
 
 __all__ = ["summary_markdown", "constraints_text", "space_text", "figure_lines"]
 
@@ -40,7 +40,7 @@ def figure_lines(figures: Mapping[str, str]) -> list[str]:
 
 def _robust_markdown(result: TuningResult) -> list[str]:
     """The summary's sections on the plant set, the warnings and the certification."""
-    from .certify import certification_table
+    from ..tuning.certify import certification_table
 
     lines: list[str] = []
     rs = result.settings.get("robust")
@@ -63,7 +63,7 @@ def _robust_markdown(result: TuningResult) -> list[str]:
             f"{result.counts.get('plant_simulations', '-')}; certification simulations: "
             f"{result.counts.get('certification_simulations', 0)}.", ""]
     if result.constraints:
-        from .result import constraints_table
+        from ..tuning.result import constraints_table
 
         lines += ["## Constraints", "",
                   "Every constraint of the run, its limit and its value (design check: least "

@@ -11,6 +11,7 @@ import matplotlib.colors as mcolors  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from _tuning import flat_tune  # noqa: E402
 
 from fracctl.figures import STARTING_COLOR, TUNED_COLOR  # noqa: E402
 from fracctl.lti import (  # noqa: E402
@@ -72,10 +73,9 @@ def test_each_design_keeps_its_colour_in_every_figure(runs):
 
 
 def test_the_history_of_a_plant_run_has_the_plants_units(tmp_path):
-    import fracctl
 
     plant = LTIPlant("1/(s+1)", "pi-lambda")
-    result = fracctl.tune(plant=plant, budget=3, out=tmp_path / "t", certify=0, figures=False,
+    result = flat_tune(plant=plant, budget=3, out=tmp_path / "t", certify=0, figures=False,
                           progress=False)
     fig = result.plot("history")
     label = fig.axes[0].get_ylabel()

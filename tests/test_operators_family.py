@@ -43,6 +43,7 @@ def test_mode_count_is_close_to_the_single_order_operator():
     assert single <= fam.n_modes <= single + 8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("a", [0.37, 0.8])
 def test_one_casadi_function_serves_every_order(a):
     """Streaming 1e5 steps with the runtime parameters of order a matches full-memory GL."""

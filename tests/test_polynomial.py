@@ -126,6 +126,7 @@ poly_st = st.lists(st.tuples(coef_st, orders_st), min_size=0, max_size=5).map(
 point_st = st.complex_numbers(min_magnitude=0.05, max_magnitude=5, allow_nan=False)
 
 
+@pytest.mark.slow
 @settings(max_examples=60, deadline=None)
 @given(poly_st)
 def test_str_parse_round_trip(p):

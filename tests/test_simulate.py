@@ -46,6 +46,7 @@ def _rel(a, b):
     return np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300)
 
 
+@pytest.mark.slow
 def test_compiled_agrees_with_interpreted_step(short, short_result):
     """The generated C and the CasADi virtual machine evaluate the same step."""
     st = SimStructure.from_scenario(short)
@@ -67,6 +68,7 @@ def test_compiled_agrees_with_interpreted_step(short, short_result):
         np.testing.assert_allclose(got, ref, rtol=0, atol=1e-9 * max(1.0, np.abs(ref).max()))
 
 
+@pytest.mark.slow
 def test_compiled_agrees_with_numpy_reference(short, short_result):
     """An independent plain NumPy loop of the same discrete algorithm (both operators).
 
@@ -161,6 +163,7 @@ def test_progress_path_equals_single_call(short, short_result):
     assert m["itae"] == pytest.approx(short_result.metrics["itae"], rel=1e-14)
 
 
+@pytest.mark.slow
 def test_virtual_machine_fallback(monkeypatch, tmp_path, capfd):
     sc = load_scenario("paper-sim2").with_overrides({"sim.duration": 0.02, "sim.t_ss": 0.01})
     monkeypatch.setenv("FRACCTL_CACHE", str(tmp_path))
@@ -177,6 +180,7 @@ def test_virtual_machine_fallback(monkeypatch, tmp_path, capfd):
     assert sig["u"].shape == (101, 2)
 
 
+@pytest.mark.slow
 def test_divergence_runaway_bound():
     # the runaway bound on |I|; the initial current holds gravity, I = r g(q) / k_m ~ 7.8 A
     sc = load_scenario("paper-sim1").with_overrides(SHORT | {"sim.current_bound": 5.0})
@@ -257,6 +261,7 @@ def test_package_level_simulate_is_callable(short):
     assert r.metrics["itae"] == pytest.approx(simulate(short, signals=False).metrics["itae"])
 
 
+@pytest.mark.slow
 def test_in_loop_reversal_counter_equals_reversal_count():
     """The compiled loop's hysteresis counter against fracctl.metrics.reversal_count on random
     walks with many reversals (two channels, threshold 1)."""

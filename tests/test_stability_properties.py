@@ -47,6 +47,7 @@ def fo_polys(draw, orders=orders_grid):
     return p
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(fo_polys(), st.floats(1e-3, 1e3))
 def test_scaling_by_a_positive_constant_changes_nothing(p, k):
@@ -56,6 +57,7 @@ def test_scaling_by_a_positive_constant_changes_nothing(p, k):
     assert b.sheets == a.sheets
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(fo_polys(), st.integers(2, 3))
 def test_a_finer_commensurate_order_changes_nothing(p, k):
@@ -74,6 +76,7 @@ def test_a_finer_commensurate_order_changes_nothing(p, k):
         assert prin_b == pytest.approx(prin_a / k, abs=1e-8)
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(fo_polys(orders=st.floats(0.05, 2.9)))
 def test_exact_float_orders_are_decided_and_cross_checked(p):
@@ -90,6 +93,7 @@ def test_exact_float_orders_are_decided_and_cross_checked(p):
         assert abs(p(s)) <= 1e-9 * scale
 
 
+@pytest.mark.slow
 @SETTINGS
 @given(st.floats(1e-2, 1e4), st.floats(1e-2, 1e4), st.floats(1e-2, 1e4), st.floats(0.01, 0.99))
 def test_paper_family_is_always_stable(kd, kp, ki, gamma):

@@ -7,24 +7,24 @@ import math
 from types import SimpleNamespace
 
 import pytest
+from _tuning import flat_tune
 from test_tune_robust import Counting  # stand-in evaluator: the gate decides
 
-import fracctl
 from fracctl._support.io import read_jsonl
 from fracctl.cli import main
 from fracctl.errors import ConfigError, TuningError
 from fracctl.fjedr import DEFAULT_GATE_LIMITS
 from fracctl.fjedr._scenario import load_scenario
-from fracctl.robustness import radius as rad
-from fracctl.tuning.objective import (
+from fracctl.problem._objective import (
     Constraint,
     Objective,
     default_objective,
     parse_constraint,
     split_gate_constraints,
 )
+from fracctl.problem._space import Parameter, SearchSpace
+from fracctl.robustness import radius as rad
 from fracctl.tuning.robust_setup import binding_constraint
-from fracctl.tuning.space import Parameter, SearchSpace
 
 SHORT = {"sim.duration": 1.0, "sim.t_ss": 0.5}
 #: outer gains that pass the design check on the nominal plant (tests/test_tune_robust.py)
@@ -56,7 +56,7 @@ def test_a_user_damping_limit_is_what_the_gate_rejects_on(tmp_path):
             (Constraint("damping", ">=", limit), Constraint("inner_damping", ">=", 0.0)))
         out = tmp_path / f"run{limit}"
         try:
-            res = fracctl.tune(sc, space={"kd": (60, 400), "R_hat_frac": (0.4, 0.8)},
+            res = flat_tune(sc, space={"kd": (60, 400), "R_hat_frac": (0.4, 0.8)},
                                budget=6, seed=3, objective=obj, evaluator=Counting(),
                                progress=False, certify=0, figures=False, out=out)
             names = [row["name"] for row in res.constraints]

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 import pytest
+from _tuning import flat_tune
 
-import fracctl
 from fracctl._support.io import read_jsonl
 from fracctl.cli import main
 from fracctl.errors import ConfigError
@@ -22,9 +22,11 @@ from fracctl.fjedr._params import tunable_values, with_values
 from fracctl.fjedr._plantset import LinearGate, UncertaintyBox
 from fracctl.fjedr._scenario import load_scenario
 from fracctl.fjedr.simulation import simulate
+from fracctl.problem._space import SearchSpace, as_space
 from fracctl.tuning.plant_eval import RISK_MEASURES, aggregate, risk
 from fracctl.tuning.robust_setup import binding_constraint, bound_warnings
-from fracctl.tuning.space import SearchSpace, as_space
+
+pytestmark = pytest.mark.slow  # seconds per test (pytest -m 'not slow': the quick loop)
 
 try:  # the real cluster of tests/test_dask_cluster.py: a dask scheduler + two dask workers
     from test_dask_cluster import cluster  # noqa: F401
@@ -130,7 +132,7 @@ def test_a_vertex_unstable_candidate_is_rejected_before_any_simulation(tmp_path)
     # R = 0.8 R_nom has R_hat/R = 1 (an unstable electromechanical mode)
     sc = _scenario(**{"uncertainty.parameters": '["motors.R"]', "uncertainty.percent": "20"})
     sim = Counting()
-    fracctl.tune(sc, space={"R_hat_frac": (0.6, 0.86)}, budget=8, seed=0, evaluator=sim,
+    flat_tune(sc, space={"R_hat_frac": (0.6, 0.86)}, budget=8, seed=0, evaluator=sim,
                  progress=False, certify=0, out=tmp_path, figures=False)
     recs = [r for r in read_jsonl(tmp_path / "history.jsonl")[1:] if r["role"] == "search"]
     simulated = {json.dumps(s, sort_keys=True) for s in sim.seen}
@@ -158,7 +160,7 @@ def test_a_vertex_unstable_candidate_is_rejected_before_any_simulation(tmp_path)
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("robust")
-    res = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=out, progress=False,
+    res = flat_tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=out, progress=False,
                        plant_samples=1, worst_plants=1, certify=6, workers=2)
     return res, out
 
@@ -218,12 +220,12 @@ def test_certification_is_a_fresh_monte_carlo_in_json_summary_and_figure(run):
 
 def test_fixed_seed_gives_identical_results_and_resume_reevaluates_nothing(run, tmp_path):
     res, out = run
-    again = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
+    again = flat_tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
                          progress=False, plant_samples=1, worst_plants=1, certify=0, workers=1)
     a = [(r["key"], r["status"], r["cost"]) for r in read_jsonl(out / "history.jsonl")[1:]]
     b = [(r["key"], r["status"], r["cost"]) for r in read_jsonl(tmp_path / "history.jsonl")[1:]]
     assert a == b and again.params == res.params
-    resumed = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, resume=tmp_path,
+    resumed = flat_tune(_scenario(), space=SPACE, budget=10, seed=SEED, resume=tmp_path,
                            progress=False, plant_samples=1, worst_plants=1, certify=0)
     assert resumed.counts["simulated"] == 0 and resumed.counts["from_history"] == 10
     assert resumed.params == res.params
@@ -256,7 +258,7 @@ def test_bound_warnings_follow_the_log_range():
 
 
 def test_binding_constraint_is_the_least_relative_slack():
-    from fracctl.tuning.objective import default_objective
+    from fracctl.problem._objective import default_objective
 
     rec = {"margins": {"plant set": {"criteria": [
         {"name": "damping", "value": 0.42, "threshold": 0.4},
@@ -303,7 +305,7 @@ def test_estimates_as_fractions_of_the_nominal_motor():
 def test_a_real_dask_cluster_gives_the_local_results(run, tmp_path, cluster):  # noqa: F811
     address = cluster["address"]
     res, out = run
-    dask = fracctl.tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
+    dask = flat_tune(_scenario(), space=SPACE, budget=10, seed=SEED, out=tmp_path,
                         progress=False, plant_samples=1, worst_plants=1, certify=0,
                         scheduler=address)
     local = read_jsonl(out / "history.jsonl")[1:]

@@ -95,6 +95,7 @@ def _planar_urdf(lengths, masses, coms, inertias) -> str:
     return "".join(parts)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [1, 3, 4])
 def test_planar_urdf_matches_generic_lagrangian(tmp_path, n):
     rng = np.random.default_rng(n)
@@ -142,6 +143,7 @@ def _lossless_ur5():
     return robots.RobotParams(arm, motors)
 
 
+@pytest.mark.slow
 def test_ur5_energy_is_conserved_without_losses():
     """B_m = 0, R = 0, u = 0, k_m = k_b: eqs (6)-(8) with gravity conserve the stored energy."""
     robot = _lossless_ur5()
@@ -159,6 +161,7 @@ def test_ur5_energy_is_conserved_without_losses():
     assert np.abs(e - e[0]).max() / e[0] < 1e-8
 
 
+@pytest.mark.slow
 def test_ur5_equilibrium_has_zero_derivative():
     robot = _lossless_ur5()
     f = robots.casadi_model(robot)

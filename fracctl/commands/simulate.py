@@ -21,6 +21,7 @@ from ..errors import ConfigError, SimulationDiverged
 from ..figures._worker import FigureWorker, figure_worker
 from ..problem import _metrics as mk
 from ._common import (
+    SIMULATE_RESULT,
     add_json,
     add_out,
     add_scenario,
@@ -36,7 +37,7 @@ from ._common import (
 )
 
 #: The file that marks a directory as holding a run of ``fracctl simulate``.
-RESULT_NAME = "result.json"
+RESULT_NAME = SIMULATE_RESULT  # the file a run writes (commands/_common.py)
 
 #: the finest figure resolution (dots per inch): the paper's figures at 2400 dpi are ~100 MB
 MAX_DPI = 2400

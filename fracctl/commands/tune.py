@@ -30,6 +30,7 @@ from ._common import (
     parse_space,
     refuse_earlier_run,
     robust_tuning_options,
+    search_options,
     snapshot,
     written_line,
 )
@@ -160,6 +161,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="CMA-ES population (default 4 + 3 ln n)")
     parser.add_argument("--workers", metavar="N", type=integer_arg, default=None,
                         help="parallel simulations (default: available cores)")
+    _add_robust_arguments(parser)
+    add_set(parser, "sim.duration=10")
+    parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from .tune_plant import add_plant_arguments
+
+    add_plant_arguments(parser)
+
+
+
+def _add_robust_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of the robust design, where it runs and its certification."""
     parser.add_argument("--nominal", action="store_true",
                         help="design for the nominal plant only (the gates above; the tuner "
                              "before robust design) instead of the scenario's uncertainty")
@@ -180,17 +193,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the end (default 200; 0: none)")
     parser.add_argument("--certify-seed", metavar="S", type=integer_arg, default=None,
                         help="seed of the certification (default: seed + 1000003)")
-    add_set(parser, "sim.duration=10")
-    parser.add_argument("--no-figures", action="store_true", help="do not draw the figures")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    from .tune_plant import add_plant_arguments
-
-    add_plant_arguments(parser)
 
 
 def _objective(args: argparse.Namespace, scenario) -> object:
     """The objective of the options (``None``: the plant's default, or the history's)."""
-    from ..tuning.objective import as_objective, parse_constraint
+    from ..problem._objective import as_objective, parse_constraint
 
     extra = tuple(parse_constraint(c) for c in args.constraints)
     if args.objective is None and not extra:
@@ -198,7 +205,7 @@ def _objective(args: argparse.Namespace, scenario) -> object:
     if scenario is None:  # resumed: the history's scenario gives v_max
         from ..tuning.resume import resume_header, resumed_plant
 
-        scenario = resumed_plant(resume_header(args.resume), args.resume)
+        scenario = resumed_plant(resume_header(args.resume), args.resume).description()
     objective = as_objective(args.objective, v_max=scenario.controller.v_max)
     return objective.with_constraints(extra) if extra else objective
 
@@ -214,7 +221,7 @@ def _scenario(args: argparse.Namespace, overrides: dict):
             return None
         from ..tuning.resume import resume_header, resumed_plant
 
-        scenario = resumed_plant(resume_header(args.resume), args.resume)
+        scenario = resumed_plant(resume_header(args.resume), args.resume).description()
     else:
         scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
     return scenario.with_overrides(overrides) if overrides else scenario
@@ -224,6 +231,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``fracctl tune``; return the exit code."""
     from .._support.io import to_jsonable
     from ..tuning.core import tune
+    from ..tuning.settings import Gates
     from .tune_plant import is_plant_run, run_plant
 
     if is_plant_run(args):  # FO-PID tuning of a transfer function (commands/tune_plant.py)
@@ -244,11 +252,11 @@ def run(args: argparse.Namespace) -> int:
     before_dir = args.resume or args.out
     before = snapshot(before_dir)
     kwargs = dict(
-        space=parse_space(args.space), objective=objective, budget=args.budget,
-        seed=args.seed, delta=args.delta, delta_s=args.delta_s, delta_full=args.delta_full,
-        progress=False if args.no_progress else None, popsize=args.popsize,
-        workers=args.workers, margin=args.margin, figures=not args.no_figures,
-        radius_samples=args.radius_samples, **robust_tuning_options(args))
+        space=parse_space(args.space), objective=objective,
+        search=search_options(args, args.budget),
+        gates=Gates(delta=args.delta, delta_s=args.delta_s, delta_full=args.delta_full,
+                    margin=args.margin),
+        **robust_tuning_options(args))
     if args.pareto is not None:
         return _run_pareto(args, scenario, out, kwargs)
     result = tune(scenario, out=out, resume=args.resume, **kwargs)

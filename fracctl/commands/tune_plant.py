@@ -131,8 +131,8 @@ def parse_uncertainty(text: str | None) -> Any:
 def run_plant(args: argparse.Namespace) -> int:
     """Run ``fracctl tune --plant``; return the exit code."""
     from .._support.io import to_jsonable
+    from ..problem._objective import Constraint, as_objective, parse_constraint
     from ..tuning.core import tune
-    from ..tuning.objective import Constraint, as_objective, parse_constraint
     from ..tuning.resume import resumed_plant
     from ._common import (
         default_out_dir,
@@ -140,6 +140,7 @@ def run_plant(args: argparse.Namespace) -> int:
         interrupted_hint,
         parse_space,
         robust_tuning_options,
+        search_options,
     )
 
     header = _header(Path(args.resume)) if args.resume is not None else None
@@ -161,11 +162,9 @@ def run_plant(args: argparse.Namespace) -> int:
         out = fresh_default_dir(default_out_dir("tune-plant"))
     interrupted_hint(args, args.resume if args.resume is not None else out)
     result = tune(
-        plant=plant, space=parse_space(args.space) if args.space else None,
-        objective=objective, budget=PLANT_BUDGET if args.budget is None else args.budget,
-        seed=args.seed, out=out, resume=args.resume,
-        progress=False if args.no_progress else None, popsize=args.popsize,
-        workers=args.workers, figures=not args.no_figures, **robust_tuning_options(args),
+        plant, space=parse_space(args.space) if args.space else None, objective=objective,
+        search=search_options(args, PLANT_BUDGET if args.budget is None else args.budget),
+        out=out, resume=args.resume, **robust_tuning_options(args),
     )
     plant = result.reference_scenario
     if args.json:

@@ -14,7 +14,9 @@ from typing import Any
 
 import numpy as np
 
+from .._support.validate import integer
 from ..errors import FracctlError
+from ._starts import best_gain
 
 __all__ = ["Fit", "fit_template", "DEFAULT_MAX_EVALUATIONS"]
 
@@ -88,15 +90,6 @@ def residual_function(template: Any, sim: Any, y: np.ndarray, gain: int | None =
     return fun
 
 
-def best_gain(sim: Any, r: np.ndarray, y: np.ndarray) -> tuple[float, np.ndarray]:
-    """The factor K that fits ``K r`` to ``y`` best and ``K r`` (the simulator's own rule when
-    it has one: a shift of ln|G| for a frequency response)."""
-    if hasattr(sim, "solve_gain"):
-        return sim.solve_gain(r, y)
-    k = float(np.dot(r, y) / max(np.dot(r, r), 1e-300))
-    return k, k * r
-
-
 def _projects(template: Any, lo: np.ndarray, hi: np.ndarray) -> int | None:
     k = template.gain_index
     if k is None or "K" in template.start or np.isfinite(lo[k]) or np.isfinite(hi[k]):
@@ -137,7 +130,8 @@ def fit_template(template: Any, sim: Any, y: np.ndarray, features: dict[str, flo
     fun = residual_function(template, sim, y, k)
     points = [np.clip(x0, lo, hi)] if x0 is not None else \
         starts(template, sim, y, features, lo, hi, base=base)
-    budget = DEFAULT_MAX_EVALUATIONS if max_evaluations is None else int(max_evaluations)
+    budget = DEFAULT_MAX_EVALUATIONS if max_evaluations is None else \
+        integer("max_evaluations", max_evaluations, 1)
     keep = np.arange(lo.size) != (k if k is not None else -1)
     best, nfev = None, 0
     for p in points:

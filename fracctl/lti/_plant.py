@@ -63,7 +63,7 @@ def as_transfer_function(plant: Any) -> Any:
 
 
 def _default_parameters(G: Any) -> dict[str, Any]:
-    from ..tuning.space import Parameter
+    from ..problem._space import Parameter
 
     rel = G.den.degree - G.num.degree  # C G must stay proper: mu <= relative degree
     mu_hi = min(1.5, rel - 0.05) if G.delay else min(1.5, rel)
@@ -231,7 +231,7 @@ class LTIPlant:
 
     def default_objective(self) -> Any:
         """ITAE with the loop not diverged."""
-        from ..tuning.objective import Constraint, Objective
+        from ..problem._objective import Constraint, Objective
 
         return Objective("itae", (Constraint("diverged", "==", False),))
 
@@ -270,6 +270,13 @@ class LTIPlant:
                                              threshold)}
 
         return gate
+
+    def gate_threshold(self, delta: float) -> float:
+        """The gate's own :attr:`threshold` (the tuner's ``delta`` does not apply)."""
+        return self.threshold
+
+    def check_horizon(self) -> None:
+        """Nothing to refuse up front: every horizon can be evaluated."""
 
     def evaluator(self) -> LTIEvaluator:
         """The evaluator spec (this plant; nothing to compile)."""
@@ -335,37 +342,48 @@ class LTIPlant:
 
         return uncertainty_table(self.G, self.lti_uncertainty)
 
-    def _need_uncertainty(self, what: str) -> None:
-        if self.lti_uncertainty is None:  # hasattr() is False: the tuner stays nominal
-            raise AttributeError(f"{what}: this plant has no uncertainty "
-                                 "(LTIPlant(..., uncertainty=LTIUncertainty(...)))")
+    def robust(self) -> LTIPlant | None:
+        """This plant when it has an uncertainty (its robust design), else None (nominal)."""
+        return None if self.lti_uncertainty is None else self
 
-    @property
-    def robust_gate(self) -> Any:
-        """``robust_gate(reference)`` -> :class:`~fracctl.lti._robust.LTIRobustGate`."""
-        self._need_uncertainty("robust_gate")
+    def gate_constraints(self) -> dict[str, float]:
+        """``{}``: the gate of a transfer function has no named constraints."""
+        return {}
+
+    def gate_protects(self) -> dict[str, str]:
+        """``{}``: no named gate constraints."""
+        return {}
+
+    def robust_gate(self, reference: Mapping[str, float],
+                    limits: Mapping[str, float] | None = None) -> Any:
+        """The gate over the uncertainty box (:class:`~fracctl.lti.LTIRobustGate`); it has
+        no named constraints (``limits`` must be empty)."""
+        if limits:
+            raise ConfigError(f"an LTI plant's gate has no named constraints; got {dict(limits)}")
         from ._robust import LTIRobustGate
 
-        return lambda reference: LTIRobustGate(self, reference)
+        return LTIRobustGate(self, reference)
 
-    @property
     def robust_space(self) -> Any:
-        """``robust_space()``: the default space of the form."""
-        self._need_uncertainty("robust_space")
-        from ..tuning.space import as_space
+        """The default space of the form."""
+        from ..problem._space import as_space
 
-        return lambda: as_space(None, tuple(self.parameters()),
-                                defaults=self.search_parameters(),
-                                presets=self.space_presets())
+        return as_space(None, tuple(self.parameters()), defaults=self.search_parameters(),
+                        presets=self.space_presets())
 
-    @property
-    def check_uncertainty(self) -> Any:
-        """``check_uncertainty(space, reference)``: every box is admissible here (a relative
-        spread below 100 % keeps each coefficient's sign); returns the box."""
-        self._need_uncertainty("check_uncertainty")
+    def check_uncertainty(self, space: Any, reference: Mapping[str, float],
+                          limits: Mapping[str, float] | None = None) -> dict[str, Any]:
+        """Every box is admissible here (a relative spread below 100 % keeps each
+        coefficient's sign); returns the box."""
         from ._robust import box_ranges
 
-        return lambda space, reference: {"box": box_ranges(self.G, self.lti_uncertainty)}
+        return {"box": box_ranges(self.G, self.lti_uncertainty)}
+
+    def study_model(self) -> Any:
+        """This plant as the model of a Monte-Carlo study (a generic PlantModel)."""
+        from ..robustness.models import PlantModel
+
+        return PlantModel(self)
 
     def nominal(self) -> dict[str, np.ndarray]:
         """Nominal values of the uncertain plant parameters (coefficients, orders, delay)."""
@@ -379,6 +397,10 @@ class LTIPlant:
         C = self.controller.transfer_function()
         r = loop_responses(self.G, C, self.time)
         return LTIRun(self.metrics(), r["t"], r["y"], r["u"], self)
+
+    def description(self) -> LTIPlant:
+        """This plant (what a TuningResult shows as its ``scenario``)."""
+        return self
 
     def to_dict(self) -> dict[str, Any]:
         """``plant`` (the transfer function as text), ``controller``, ``evaluation``."""
@@ -440,13 +462,14 @@ class LTIPlant:
                 raise ConfigError(f"constraint {con} can never be met: {why}")
 
     def certify_design(self, tuned: LTIPlant, objective: Any, *, samples: int,
-                       seed: int) -> dict:
+                       seed: int, starting: str = "starting gains") -> dict:
         """The certification of ``tuned`` against this (starting) design on fresh plants of
         the uncertainty, by the run's own constraints
         (:func:`fracctl.lti._certify.certify_design`)."""
         from ._certify import certify_design
 
-        return certify_design(tuned, self, objective, samples=samples, seed=seed)
+        return certify_design(tuned, self, objective, samples=samples, seed=seed,
+                              starting_label=starting)
 
     def certification_figure(self, entry: dict) -> Any:
         """:func:`fracctl.lti._certify.certification_figure`."""
@@ -461,6 +484,20 @@ class LTIPlant:
         from ._report import binding_constraints
 
         return binding_constraints(record, objective, space, warnings)
+
+    def tuning_figure(self, kind: str, runs: Mapping[str, Any]) -> Any:
+        """``"error"``: the step responses of the runs; ``"voltage"``: their control efforts."""
+        from ._figures import plot_effort, plot_step
+
+        return plot_step(runs) if kind == "error" else plot_effort(runs)
+
+    def starting_label(self) -> str:
+        """``"starting gains"`` (a transfer function has no paper gains)."""
+        return "starting gains"
+
+    def tuning_table(self, result: Any) -> str:
+        """:meth:`table`: the plant's own table of a tuning."""
+        return self.table(result)
 
     def table(self, result: Any) -> str:
         """The starting-vs-tuned table (:func:`fracctl.lti._report.table`)."""

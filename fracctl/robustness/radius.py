@@ -169,17 +169,17 @@ def robustness_radius(scenario: Any, *, samples: int = DEFAULT_RADIUS_SAMPLES, s
     confidence : float
         Confidence of the failure-rate bound (default 0.95).
     """
-    from ..fjedr._scenario import as_scenario
+    from ..problem._registry import as_plant
     from .study import robust
 
-    scen = as_scenario(scenario)
+    scen = as_plant(scenario)
     samples = v.integer("samples", samples, 1)
     seed = v.seed(seed)
     tol = v.positive("tol", tol)
     hi = v.in_range("hi", hi, _LO, 100.0, lo_closed=True)
     confidence = v.in_range("confidence", confidence, 0.0, 1.0)
     unc = scen.uncertainty
-    if not unc.names:
+    if unc is None or not unc.names:
         raise ConfigError(f"scenario {scen.name!r} has an empty [uncertainty] table: no "
                           "parameters to widen")
     if start is None:

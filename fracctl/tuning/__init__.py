@@ -1,12 +1,16 @@
 """Parameter tuning under stability gates: the engine behind :func:`fracctl.tune`.
 
 The modules and what each does: ``docs/methods-tuning.md``.
-Data flow of one candidate (the plant is any :class:`fracctl.plants.Plant`; a plant with a
-robust gate, such as the paper's robot, gets the robust design unless ``nominal=True``)::
+Settings: ``tune(plant, space, objective, search=Search(...), gates=Gates(...),
+robust=RobustSet(...), certification=Certification(...), executor=..., out=..., resume=...)``
+(:mod:`fracctl.tuning.settings`). Data flow of one candidate (the plant is any
+:class:`fracctl.problem.Plant`; a plant with a robust design, ``plant.robust()``, such as the
+paper's robot, gets it unless ``RobustSet(nominal=True)``)::
 
     u in [0,1]^n --space--> rounded values --plant.gates()--> margins >= delta ?     (nominal)
-                                           --plant.robust_gate()--> the design check on the
-                                             nominal plant and the box's worst plants ? (robust)
+                                           --plant.robust().robust_gate()--> the design
+                                             check on the nominal plant and the box's
+                                             worst plants ?                          (robust)
         no  -> rejected (cost 1e5 + shortfall), never evaluated
         yes -> BatchEvaluator (plant.evaluator(), metrics only)                     (nominal)
                PlantEvaluator (nominal + worst + sampled plants; risk of the metric,
@@ -18,15 +22,20 @@ robust gate, such as the paper's robot, gets the robust design unless ``nominal=
 
 from __future__ import annotations
 
+from ..problem._objective import Constraint, Objective, default_objective
+from ..problem._space import DEFAULT_PARAMETERS, Parameter, SearchSpace, as_space, default_space
 from .core import DEFAULT_BUDGET, DEFAULT_DELTA, DEFAULT_ROBUST_BUDGET, DEFAULT_SCENARIO, tune
-from .objective import Constraint, Objective, default_objective
 from .plant_eval import PLANT_SETS, RISK_MEASURES
 from .result import TuningResult
-from .space import DEFAULT_PARAMETERS, Parameter, SearchSpace, as_space, default_space
+from .settings import Certification, Gates, RobustSet, Search
 
 __all__ = [
     "tune",
     "TuningResult",
+    "Search",
+    "Gates",
+    "RobustSet",
+    "Certification",
     "SearchSpace",
     "Parameter",
     "Objective",

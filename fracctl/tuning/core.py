@@ -23,14 +23,16 @@ from .._support.limits import check_budget as budget_limit
 from .._support.progress import ProgressReporter
 from .._support.validate import positive
 from ..errors import ConfigError, TuningError
-from ..fjedr._scenario import Scenario
-from ..problem._plant import as_plant
-from .certify import DEFAULT_CERTIFY, DEFAULT_RADIUS_SAMPLES
+from ..execution import Executor
+from ..problem._objective import Objective, as_objective
+from ..problem._plant import Plant, RobustPlant
+from ..problem._registry import as_plant
+from ..problem._space import as_space
+from .certify import DEFAULT_RADIUS_SAMPLES
 from .evaluate import BatchEvaluator
 from .history import HISTORY_NAME, History
-from .objective import Objective, as_objective
 from .plant_eval import check_plant_set, check_risk
-from .result import TuningResult, starting_label
+from .result import TuningResult
 from .resume import restore_settings, resume_header, resumed_plant
 from .robust_setup import DEFAULT_PLANT_SAMPLES, DEFAULT_WORST, robust_problem
 from .search import (
@@ -43,8 +45,7 @@ from .search import (
     num,
     run_search,
 )
-from .space import as_space
-from .summary import summary_markdown as tune_summary
+from .settings import Certification, Gates, RobustSet, Search, check_group, flat_settings
 
 __all__ = [
     "tune",
@@ -79,151 +80,74 @@ DEFAULT_DELTA_S = 0.2
 DEFAULT_SCENARIO = "paper-sim2"
 
 
-def _description(plant: Any) -> Any:
+def _description(plant: Plant) -> Any:
     """What a TuningResult calls its scenario: the Scenario of the paper's robot, else the plant."""
-    return getattr(plant, "scenario", plant)
+    return plant.description()
 
 
 def tune(
-    scenario: Any = None,
+    plant: Any = None,
     space: Any = None,
     objective: Any = None,
-    budget: int | None = None,
-    seed: int | None = None,
     *,
-    delta: float | None = None,
-    delta_s: float | None = None,
-    delta_full: float | None = None,
-    full_loop: bool = True,
+    search: Search | None = None,
+    gates: Gates | None = None,
+    robust: RobustSet | None = None,
+    certification: Certification | None = None,
+    executor: str | Executor | None = None,
     out: str | os.PathLike | None = None,
     resume: str | os.PathLike | None = None,
-    progress: bool | None = None,
-    popsize: int | None = None,
-    sigma0: float | None = None,
-    initial: int | None = None,
-    workers: int | None = None,
-    margin: str | None = None,
-    figures: bool = True,
-    evaluator: Callable | None = None,
-    margins: Callable | None = None,
-    nominal: bool | None = None,
-    risk: str | None = None,
-    plant_set: str | None = None,
-    plant_samples: int | None = None,
-    worst_plants: int | None = None,
-    scheduler: Any = None,
-    certify: int = DEFAULT_CERTIFY,
-    certify_seed: int | None = None,
-    radius_samples: int | None = None,
-    plant: Any = None,
-    controller: str = "fopid",
 ) -> TuningResult:
     """Tune the controller of a plant under its stability gates.
 
     Every candidate first passes the plant's gates (``plant.gates()``); for the paper's robot
-    (:class:`~fracctl.plants.fjedr_gates.StabilityTests`) the commensurate-order test
+    (:class:`~fracctl.fjedr.StabilityTests`) the commensurate-order test
     ``|arg w| > pi/(2m) + delta`` on the paper's polynomial (eq (33)) and on the true
     per-joint closed-loop polynomial (``docs/paper-notes.md §4``), and the whole linearised
     joint loop with the inner SMC loop (s-plane margin >= ``delta_full``; §5). A candidate
     that fails is rejected without simulation. The others are evaluated and scored by
     ``objective`` (default ``plant.default_objective()``: for the robot, ITAE of the tracking
     error of the controlled space subject to ``u_peak_ss_V <= v_max``, no saturation in
-    steady state, no chatter, no divergence; :mod:`fracctl.tuning.objective`). The search is a
-    seeded CMA-ES (:mod:`fracctl.tuning.search`).
+    steady state, no chatter, no divergence). The search is a seeded CMA-ES
+    (:mod:`fracctl.tuning.search`; a plant may ask for its own strategy). With a robust design
+    (the default for a plant that has one, :meth:`Plant.robust <fracctl.problem.Plant.robust>`)
+    every candidate must pass the plant's robust gate and is evaluated on its plant set
+    (:class:`RobustSet`); the tuned and the starting design are certified on fresh plants at
+    the end (:class:`Certification`).
 
     Parameters
     ----------
-    scenario : Plant, Scenario, str or path, optional
-        A :class:`~fracctl.plants.Plant`, or a scenario, a built-in name (default
-        ``"paper-sim2"``; with ``resume``: the history's plant) or a TOML path (the paper's
-        robot). Its own parameters (the paper's gains, for the built-ins) are the reference and
-        the starting point.
+    plant : Plant, Scenario, str or path, optional
+        A :class:`~fracctl.problem.Plant`, or whatever a registered plant kind loads
+        (:func:`fracctl.problem.as_plant`): a scenario, a built-in name (default
+        ``"paper-sim2"``; with ``resume``: the history's plant), a TOML path, a transfer
+        function (``"1/(0.8s^2.2+0.5s^0.9+1)"``, tuned as an FO-PID; another form:
+        ``fracctl.lti.LTIPlant(G, "pid")``). Its own parameters (the paper's gains, for the
+        built-ins) are the reference and the starting point.
     space : None, str, sequence or mapping, or SearchSpace
-        Parameters and bounds (:func:`fracctl.tuning.space.as_space`); default the outer gains
-        ``kd, kp, ki, gamma``; ``"all"`` adds ``c1, rho, epsilon``.
+        Parameters and bounds (:func:`fracctl.problem.as_space`); default the plant's (the
+        robot's outer gains ``kd, kp, ki, gamma``; ``"all"`` adds ``c1, rho, epsilon``).
     objective : None, str or Objective
-        What to minimise and the constraints (:func:`fracctl.tuning.objective.as_objective`).
-    budget : int, optional
-        Distinct candidates to evaluate (>= 1), the initial design included; default 600
-        (robust design) or 480 (nominal design).
-    seed : int, optional
-        Seed (>= 0, default 0): a seed fixes the whole run (history included), however many
-        workers run.
-    delta : float, optional
-        Required margin [rad] of the paper's and the true-loop tests (default 0.05).
-    delta_s : float, optional
-        Also required of the paper's and the true-loop tests: s-plane angle margin >=
-        ``delta_s`` (default 0.2 rad; 0 switches it off).  The w-plane margin is the s-plane
-        one divided by m, so delta alone asks for less damping at a gamma with few sheets
-        (:class:`~fracctl.plants.fjedr_gates.StabilityTests`).
-    delta_full : float, optional
-        Required s-plane angle margin [rad] of the full-loop test (and of the inner-loop test
-        when c1, rho or epsilon are searched); default 0.03.
-    full_loop : bool
-        Include the full-loop test (default True).
+        What to minimise and the constraints (:func:`fracctl.problem.as_objective`).
+    search : Search, optional
+        Budget, seed, population, initial design, workers, progress, figures
+        (:class:`fracctl.tuning.Search`).
+    gates : Gates, optional
+        The gates' margins (:class:`fracctl.tuning.Gates`).
+    robust : RobustSet, optional
+        Nominal or robust design and the plant set (:class:`fracctl.tuning.RobustSet`).
+    certification : Certification, optional
+        The final Monte-Carlo and the robustness radius (:class:`fracctl.tuning.Certification`).
+    executor : str or Executor, optional
+        Where candidate x plant evaluations and the certification run: ``"local"``
+        (default, processes), ``"serial"``, ``"dask"`` or ``"tcp://HOST:PORT"`` (a Dask
+        scheduler), or an :class:`~fracctl.execution.Executor`, as in :func:`fracctl.robust`.
     out : path, optional
         Output directory (see the module docstring); ``None`` writes nothing.
     resume : path, optional
         Continue the run in this directory: its history answers without re-simulating, and
-        every setting left unset here (``None``: the plant, seed, space, objective, margins,
-        population, initial design, nominal or robust design, risk, plant set) is the
-        history header's (:func:`fracctl.tuning.resume.restore_settings`), as
-        ``fracctl tune --resume DIR`` does.
-    progress : bool, optional
-        Progress on stderr (:class:`fracctl.progress.ProgressReporter`): a bar on a terminal,
-        else a plain line every few seconds (default); False: silent.
-    popsize, sigma0 : optional
-        CMA-ES population and initial step in the unit cube (default 0.25).
-    initial : int, optional
-        Size of the seeded Sobol' initial design evaluated before CMA-ES (default 64 for the
-        robust design, ``2 * popsize`` for the nominal one); CMA-ES starts from the best
-        record so far.
-    workers : int, optional
-        Parallel simulations (default: the available cores).
-    margin : {"w", "s"}, optional
-        The margin compared with ``delta``: ``"w"`` (default) the paper's rule
-        ``min |arg w| - pi/(2m)`` on the natural commensurate form (what ``fracctl stability``
-        prints); ``"s"`` the s-plane angle margin ``min |arg s| - pi/2``, independent of m.
-        Both are reported.
-    figures : bool
-        Draw the comparison figures when ``out`` is given.
-    evaluator, margins : callable, optional
-        Replace the batch simulator or the stability tests (see
-        :class:`fracctl.tuning.search.Problem`).
-    nominal : bool, optional
-        True: design for the nominal plant alone with the gates above (the tuner before robust
-        design). False: the robust design of :mod:`fracctl.tuning.robust_setup` -- every
-        candidate must pass the plant's robust gate (for the robot: the design check of
-        ``fracctl check``, sampled hold, on the nominal plant and on the worst plants of its
-        ``[uncertainty]`` box, found without simulation, :mod:`fracctl.plants.fjedr_plantset`)
-        and is then evaluated on its plant set; the objective is ``risk`` over the set and
-        every constraint holds on every plant. None (default): robust when the plant offers a
-        robust gate (the robot does), else nominal.
-    risk : {"q95", "q90", "max", "mean"}, optional
-        Risk measure of the objective over the plant set (robust design; default q95).
-    plant_set : {"adversarial", "sampled"}, optional
-        Plants evaluated per candidate: the nominal, ``worst_plants`` worst plants of the gate
-        (adversarial only) and ``plant_samples`` sampled plants (seeded by ``seed``); default
-        adversarial.
-    plant_samples, worst_plants : int, optional
-        Defaults 4 and 2.
-    scheduler : str or Executor, optional
-        Where candidate x plant evaluations run: ``"local"`` (default, processes) or
-        ``"tcp://HOST:PORT"`` (a Dask scheduler), as ``fracctl robust --scheduler``.
-    certify : int
-        Fresh Monte-Carlo samples (:mod:`fracctl.tuning.certify`) of the tuned and the
-        starting design at the end (default 200; 0: none).
-    certify_seed : int, optional
-        Seed of the certification samples (default ``seed + 1000003``: never the search's).
-    radius_samples : int, optional
-        Fresh plants per level of the robustness radius of the tuned and the starting design
-        reported with the certification (default 50; 0: none;
-        :mod:`fracctl.robustness.radius`): ``tuning.json["certification"]["radius_percent"]``.
-    plant : FOTransferFunction, str or LTIPlant, optional
-        Tune an FO-PID for this transfer function instead of a scenario
-        (:class:`fracctl.plants.lti.LTIPlant`; e.g. ``"1/(0.8s^2.2+0.5s^0.9+1)"``).
-    controller : {"fopid", "pid", "pi-lambda", "pd-mu"}
-        The controller form for ``plant`` (ignored for an LTIPlant, which has its own).
+        every setting left unset here (``None``) is the history header's
+        (:func:`fracctl.tuning.resume.restore_settings`), as ``fracctl tune --resume DIR``.
 
     Returns
     -------
@@ -237,42 +161,45 @@ def tune(
         No candidate met every constraint (the message says why); exit code 1.
     """
     t_start = time.perf_counter()
-    o = _options(resume, scenario, plant, {
-        "seed": seed, "delta": delta, "delta_s": delta_s, "delta_full": delta_full,
-        "margin": margin, "popsize": popsize, "sigma0": sigma0, "initial": initial,
-        "space": space, "objective": objective, "nominal": nominal, "risk": risk,
-        "plant_set": plant_set, "plant_samples": plant_samples, "worst_plants": worst_plants})
-    plant, delta = _plant_of(o["scenario"], o["plant"], controller, o["delta"])
+    search = check_group("search", search, Search)
+    g = check_group("gates", gates, Gates)
+    rs = check_group("robust", robust, RobustSet)
+    cert = check_group("certification", certification, Certification)
+    o = _options(resume, plant, {**flat_settings(search, g, rs), "space": space,
+                                 "objective": objective})
+    workers, progress = search.workers, search.progress
+    plant, delta = _plant_of(o["plant"], o["delta"])
+    radius_samples = cert.radius_samples
     if radius_samples is None:  # the radius widens the robot's [uncertainty] table
-        radius_samples = DEFAULT_RADIUS_SAMPLES if hasattr(plant, "gate_constraints") else 0
-    cert_opts = _certify_options(certify, certify_seed, o["seed"], scheduler, workers, progress,
-                                 radius_samples)
-    robust = _robust_mode(plant, o["nominal"])
-    default_budget = getattr(plant, "default_budget", None)  # an FO plant's own
-    budget = check_budget(((DEFAULT_ROBUST_BUDGET if robust else DEFAULT_BUDGET)
+        radius_samples = DEFAULT_RADIUS_SAMPLES if plant.gate_constraints() else 0
+    cert_opts = _certify_options(cert.samples, cert.seed, o["seed"], executor, workers,
+                                 progress, radius_samples)
+    design = _robust_design(plant, o["nominal"])
+    robust_run = design is not None
+    default_budget = plant.default_budget  # None: the tuner's
+    budget = check_budget(((DEFAULT_ROBUST_BUDGET if robust_run else DEFAULT_BUDGET)
                            if default_budget is None else default_budget)
-                          if budget is None else budget)
+                          if search.budget is None else search.budget)
     budget_limit(budget)
-    sp = _space_of(plant, o["space"], robust)
+    sp = _space_of(plant, o["space"], design)
     obj: Objective = as_objective(o["objective"], None, base=plant.default_objective())
-    if hasattr(plant, "check_objective"):  # a plant with a closed set of metrics
-        plant.check_objective(obj)
-    obj_full, obj, gate_limits = _gate_constraints(plant, obj, robust)
+    plant.check_objective(obj)  # a plant with a closed set of metrics
+    obj_full, obj, gate_limits = _gate_constraints(plant, obj, robust_run)
     reference = plant.parameters()
-    if hasattr(plant, "check_horizon"):  # the starting design's operator memory, up front
-        plant.check_horizon()
+    plant.check_horizon()  # e.g. the starting design's operator memory, up front
     directory = _run_directory(out, resume)
     lam = check_popsize(o["popsize"], sp.dim)
     sigma0 = check_sigma0(o["sigma0"])
-    strategy = getattr(plant, "search_strategy", "cmaes")  # an FO plant: multi-start polish
-    n_init = check_initial(DEFAULT_ROBUST_INITIAL if o["initial"] is None and robust
-                           else getattr(plant, "search_initial", None)
-                           if o["initial"] is None else o["initial"], lam)
+    strategy = plant.search_strategy  # "cmaes"; an FO plant: multi-start polish
+    n_init = check_initial(DEFAULT_ROBUST_INITIAL if o["initial"] is None and robust_run
+                           else plant.search_initial if o["initial"] is None
+                           else o["initial"], lam)
     tests = plant.gates(margin=o["margin"], delta=delta, delta_s=o["delta_s"],
-                        full=bool(full_loop), delta_full=o["delta_full"], searched=sp.names)
+                        full=bool(g.full_loop), delta_full=o["delta_full"], searched=sp.names)
+    margins, evaluator = search.margins, search.evaluator
     rp = None
-    if robust:
-        rp = _robust(plant, sp, reference, obj.metric, o, scheduler, workers,
+    if design is not None:
+        rp = _robust(plant, design, sp, reference, obj.metric, o, executor, workers,
                      simulate=evaluator is None, limits=gate_limits)
         margins = rp.margins if margins is None else margins
         evaluator = rp.evaluate if evaluator is None else evaluator
@@ -281,11 +208,11 @@ def tune(
     try:  # the worker processes are closed however this ends (a history that cannot be written)
         settings = {
             "budget": budget, "seed": o["seed"], "delta": delta, "margin": o["margin"],
-            "delta_s": o["delta_s"], "delta_full": o["delta_full"] if full_loop else None,
+            "delta_s": o["delta_s"], "delta_full": o["delta_full"] if g.full_loop else None,
             "space": sp.to_dict(), "objective": obj_full.to_dict(), "popsize": lam,
             "sigma0": sigma0, "initial": n_init,
             **({"strategy": strategy} if strategy != "cmaes" else {}),
-            **_mode_settings(rp, robust, certify, scheduler),
+            **_mode_settings(rp, robust_run, cert.samples, executor),
         }
         history = _open_history(directory, plant, settings, resume, budget)
         problem = Problem(
@@ -293,7 +220,7 @@ def tune(
             margins=margins if margins is not None else _candidate_fn(tests, reference),
             evaluate=evaluator if evaluator is not None else _batch_fn(sim, reference),
             reference={n: reference[n] for n in sp.names},
-            metric_keys=_record_keys(plant, robust),
+            metric_keys=_record_keys(plant, robust_run),
         )
         run = _Run(plant, problem, settings, directory, t_start)
         _search(run, budget, o["seed"], history, lam, sigma0, n_init, outcome, progress,
@@ -302,7 +229,7 @@ def tune(
         for pool in (sim, rp):
             if pool is not None:
                 pool.close()
-    return _conclude(run, reference, obj, delta, outcome, budget, figures, cert_opts,
+    return _conclude(run, reference, obj, delta, outcome, budget, search.figures, cert_opts,
                      getattr(getattr(rp, "evaluate", None), "simulations", None))
 
 
@@ -313,21 +240,17 @@ _DEFAULTS = {"seed": 0, "delta": DEFAULT_DELTA, "delta_s": DEFAULT_DELTA_S,
              "plant_set": "adversarial"}
 
 
-def _options(resume: Any, scenario: Any, plant: Any, given: dict[str, Any]) -> dict[str, Any]:
+def _options(resume: Any, plant: Any, given: dict[str, Any]) -> dict[str, Any]:
     """The run's settings: those given, else the history header's (``resume``), else the
-    defaults; checked (seed, deltas, risk, plant set). Adds ``scenario`` and ``plant``."""
+    defaults; checked (seed, deltas, risk, plant set). Adds ``plant`` (the history's on a
+    resume without one, else the default scenario)."""
     if resume is not None:
         header = resume_header(resume)
         given = restore_settings(header, given, resume)
-        if scenario is None and plant is None:
-            restored = resumed_plant(header, resume)
-            if isinstance(restored, Scenario):
-                scenario = restored
-            else:
-                plant = restored
+        if plant is None:
+            plant = resumed_plant(header, resume)
     o = {k: (_DEFAULTS.get(k) if val is None else val) for k, val in given.items()}
-    o["scenario"] = DEFAULT_SCENARIO if scenario is None else scenario
-    o["plant"] = plant
+    o["plant"] = DEFAULT_SCENARIO if plant is None else plant
     check_risk(o["risk"])
     check_plant_set(o["plant_set"])
     o["seed"] = v.seed(o["seed"])
@@ -380,11 +303,9 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
     """The result of a finished search (TuningError when nothing was feasible)."""
     t_search = time.perf_counter() - run.t_start
     if outcome.best is None:
-        remedy = getattr(run.plant, "remedy", None)
-        nearest = getattr(run.plant, "nearest_stable", None)  # an FO plant: where one is
-        if nearest is not None and outcome.records and \
-                outcome.n_rejected == len(outcome.records):
-            found = nearest(run.problem.space)
+        remedy = run.plant.remedy
+        if outcome.records and outcome.n_rejected == len(outcome.records):
+            found = run.plant.nearest_stable(run.problem.space)  # an FO plant: where one is
             remedy = f"{remedy}; {found}" if found else remedy
         reason = _infeasible_reason(outcome, delta, budget, remedy)
         _write_partial(run, "infeasible", outcome, reason)
@@ -399,24 +320,20 @@ def _conclude(run: _Run, reference: dict, obj: Objective, delta: float,
         raise
 
 
-def _plant_of(scenario: Any, plant: Any, controller: Any, delta: float) -> tuple[Any, float]:
-    """The plant tuned (an FO transfer function's when ``plant`` is given, else the
-    scenario's) and the threshold its messages and table quote."""
-    if plant is None:
-        return as_plant(scenario), delta
-    from ..lti._plant import LTIPlant
-
-    plant = plant if isinstance(plant, LTIPlant) else LTIPlant(plant, controller)
-    return plant, plant.threshold  # the gate's own threshold
+def _plant_of(target: Any, delta: float) -> tuple[Plant, float]:
+    """The plant tuned (:func:`fracctl.problem.as_plant`) and the threshold its messages and
+    table quote."""
+    tuned = as_plant(target)
+    return tuned, tuned.gate_threshold(delta)
 
 
-def _space_of(plant: Any, space: Any, robust: bool) -> Any:
+def _space_of(plant: Plant, space: Any, design: RobustPlant | None) -> Any:
     """The search space (the plant's robust space by default in robust mode), its bounds
     checked against the plant's own rules (e.g. gamma in (0, 1))."""
     defaults = dict(plant.search_parameters())
-    if robust:  # the robust space's scales (gamma continuous) for names given by the user too
-        defaults.update({p.name: p for p in plant.robust_space().parameters})
-        space = plant.robust_space() if space is None else space
+    if design is not None:  # the robust space's scales (gamma continuous) for names given too
+        defaults.update({p.name: p for p in design.robust_space().parameters})
+        space = design.robust_space() if space is None else space
     sp = as_space(space, tuple(plant.parameters()), defaults=defaults,
                   presets=plant.space_presets())
     for p in sp.parameters:
@@ -429,25 +346,25 @@ def _space_of(plant: Any, space: Any, robust: bool) -> Any:
 _RUN_ONLY = ("budget", "mode", "certify", "scheduler")
 
 
-def _mode_settings(rp: Any, robust: bool, certify: int, scheduler: Any) -> dict:
-    """The settings of the design mode (``tuning.json`` and the history's header)."""
+def _mode_settings(rp: Any, robust: bool, certify: int, executor: Any) -> dict:
+    """The settings of the design mode (``tuning.json`` and the history's header; the
+    executor's address under its 0.1 key ``scheduler``)."""
     return {"robust": None if rp is None else rp.settings,
             "mode": "robust" if robust else "nominal", "certify": certify,
-            "scheduler": scheduler if isinstance(scheduler, str) else None}
+            "scheduler": executor if isinstance(executor, str) else None}
 
 
-def _gate_constraints(plant: Any, obj: Objective, robust: bool
+def _gate_constraints(plant: Plant, obj: Objective, robust: bool
                       ) -> tuple[Objective, Objective, dict[str, float] | None]:
     """(objective with every constraint, objective of the simulations, limits of the robust
     gate's named constraints or None): the design check's ``damping`` and ``inner_damping``
     of the robot are constraints like the simulated ones, decided by the gate before any
-    simulation (:func:`fracctl.tuning.objective.split_gate_constraints`)."""
-    from .objective import split_gate_constraints
+    simulation (:func:`fracctl.problem.split_gate_constraints`)."""
+    from ..problem._objective import split_gate_constraints
 
-    names = getattr(plant, "gate_constraints", None)
-    if names is None:
+    defaults = plant.gate_constraints()
+    if not defaults:  # a plant without named gate constraints (fracctl.lti)
         return obj, obj, None
-    defaults = names()
     if robust:
         return split_gate_constraints(obj, defaults)
     given = [str(c) for c in obj.constraints if c.metric in defaults]
@@ -458,37 +375,33 @@ def _gate_constraints(plant: Any, obj: Objective, robust: bool
     return obj, obj, None
 
 
-def _robust(plant: Any, sp: Any, reference: dict, metric: str, o: Mapping[str, Any],
-            scheduler: Any, workers: int | None, *, simulate: bool,
+def _robust(plant: Plant, design: RobustPlant, sp: Any, reference: dict, metric: str,
+            o: Mapping[str, Any], executor: Any, workers: int | None, *, simulate: bool,
             limits: Mapping[str, float] | None = None) -> Any:
     """The robust problem of a run (:func:`fracctl.tuning.robust_setup.robust_problem`),
     after refusing an uncertainty no design in ``sp`` can hold."""
-    if limits is None:  # a plant without named gate constraints (fracctl.plants.lti)
-        plant.check_uncertainty(sp, reference)
-    else:
-        plant.check_uncertainty(sp, reference, limits)
+    design.check_uncertainty(sp, reference, limits)
     return robust_problem(
         plant, reference, seed=o["seed"], metric=metric, risk=o["risk"], limits=limits,
         plant_set=o["plant_set"],
         plant_samples=DEFAULT_PLANT_SAMPLES if o["plant_samples"] is None
         else o["plant_samples"],
         worst=DEFAULT_WORST if o["worst_plants"] is None else o["worst_plants"],
-        executor=scheduler, workers=workers, simulate=simulate)
+        executor=executor, workers=workers, simulate=simulate)
 
 
-def _robust_mode(plant: Any, nominal: bool | None) -> bool:
-    """Whether the run is a robust design (see ``nominal`` of :func:`tune`)."""
-    able = all(hasattr(plant, m) for m in ("robust_gate", "robust_space", "check_uncertainty"))
-    if nominal is None:
-        return able
-    if not nominal and not able:
+def _robust_design(plant: Plant, nominal: bool | None) -> RobustPlant | None:
+    """The plant's robust design when the run is a robust design (see ``nominal`` of
+    :class:`RobustSet`), else None."""
+    design = None if nominal else plant.robust()
+    if nominal is False and design is None:
         raise ConfigError(f"plant {plant.name!r} has no robust gate (an uncertainty model for "
                           "the linearised design check); tune it with nominal=True")
-    return not nominal
+    return design
 
 
-def _record_keys(plant: Any, robust: bool) -> tuple[str, ...] | None:
-    keys = getattr(plant, "record_metrics", None)
+def _record_keys(plant: Plant, robust: bool) -> tuple[str, ...] | None:
+    keys = plant.record_metrics
     if keys is None or not robust:
         return keys
     return tuple(keys) + ("risk", "plants")
@@ -640,7 +553,7 @@ def _finish(run: _Run, reference: dict, obj: Objective, delta: float, outcome: S
         comparison=comparison, ratio=ratio, status=outcome.status, counts=counts,
         settings=settings, timings=timings,
         out=None if directory is None else os.fspath(directory),
-        results={"paper": paper_res, "tuned": tuned_res},
+        results={"paper": paper_res, "tuned": tuned_res}, plant=tuned, reference_plant=plant,
         certification=extra.get("certification"), warnings=extra["warnings"],
         binding=extra["binding"], constraints=_constraint_rows(plant, settings, rec,
                                                                 outcome.reference),
@@ -661,17 +574,12 @@ def _objective_rows(comparison: dict, rec: Any, ref: Any, settings: Mapping[str,
             comparison[key]["objective"] = num(r.objective)
 
 
-def _constraint_rows(plant: Any, settings: Mapping[str, Any], rec: Any, ref: Any) -> list:
+def _constraint_rows(plant: Plant, settings: Mapping[str, Any], rec: Any, ref: Any) -> list:
     """Every constraint with its values (:func:`fracctl.tuning.robust_setup.constraint_rows`)."""
     from .robust_setup import constraint_rows
 
-    names = plant.gate_constraints() if settings.get("robust") and hasattr(
-        plant, "gate_constraints") else {}
-    protects = None
-    if names:
-        from ..fjedr import GATE_PROTECTS
-
-        protects = GATE_PROTECTS
+    names = plant.gate_constraints() if settings.get("robust") else {}
+    protects = plant.gate_protects() if names else None
     return constraint_rows(Objective.from_dict(settings["objective"]), rec, ref, tuple(names),
                            protects)
 
@@ -682,19 +590,17 @@ def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: An
     from .robust_setup import binding_constraint, bound_warnings
 
     warns = bound_warnings(problem.space, rec.params)
-    binding = getattr(plant, "binding_constraints", None)  # an FO plant: bounds included
-    out: dict[str, Any] = {"warnings": warns, "binding": binding(rec, obj, problem.space, warns)
-                           if binding is not None
+    own = plant.binding_constraints(rec, obj, problem.space, warns)  # an FO plant: bounds too
+    out: dict[str, Any] = {"warnings": warns, "binding": own if own is not None
                            else binding_constraint(rec, obj, warns, problem.space)}
-    own = getattr(plant, "certify_design", None)  # an FO plant: the user's constraints
-    if certification is not None and getattr(plant, "uncertainty", None) is not None:
+    if certification is not None and plant.uncertainty is not None:
         from .certify import certify
 
         t0 = time.perf_counter()
-        out["certification"] = own(tuned, obj, samples=certification["samples"],
-                                   seed=certification["seed"]) if own is not None else \
-            certify(tuned, plant, out=directory, starting=starting_label(_description(plant)),
-                    **certification)
+        mine = plant.certify_design(tuned, obj, samples=certification["samples"],
+                                    seed=certification["seed"])  # an FO plant: its constraints
+        out["certification"] = mine if mine is not None else \
+            certify(tuned, plant, out=directory, starting=plant.starting_label(), **certification)
         out["certify_s"] = time.perf_counter() - t0
     return out
 
@@ -797,28 +703,25 @@ def _write_partial(run: _Run, status: str, outcome: SearchOutcome, reason: str) 
         pass
 
 
-def _write_outputs(directory: Path, result: TuningResult, plant: Any, figures: bool) -> None:
+def _write_outputs(directory: Path, result: TuningResult, plant: Plant, figures: bool) -> None:
+    from ..figures import save_figure
+
     fig_files: dict[str, str] = {}
     if figures:
         start = result.starting_label
         runs = {start: result.results["paper"], "tuned gains": result.results["tuned"]}
         fig_files = plant.write_figures(runs, directory)
         if result.certification is not None:
-            from ..fjedr import _plotting as plotting
             from .certify import certification_figure
 
-            own = getattr(plant, "certification_figure", None)  # an FO plant's own
-            plotting.save_figure((own or certification_figure)(result.certification),
-                                 directory / "certification.png")
+            own = plant.certification_figure(result.certification)  # an FO plant's own
+            save_figure(own if own is not None else certification_figure(result.certification),
+                        directory / "certification.png")
             fig_files["certification"] = "certification.png"
-        from ..fjedr._plotting import save_figure
         from .figures import HISTORY_FIGURE
 
         save_figure(result.plot("history"), directory / HISTORY_FIGURE)
         fig_files["history"] = HISTORY_FIGURE
-    # a plant may write its own summary and add tuning.json entries (fracctl.plants.lti)
-    summary = getattr(plant, "summary_markdown", None)
-    write_text(directory / "summary.md", summary(result, fig_files) if summary else
-               tune_summary(result, fig_files))
-    extra = getattr(plant, "tuning_entries", None)
-    write_json(directory / "tuning.json", {**result.to_dict(), **(extra(result) if extra else {})})
+    # the plant writes the summary and may add tuning.json entries (fracctl.lti does)
+    write_text(directory / "summary.md", plant.summary_markdown(result, fig_files))
+    write_json(directory / "tuning.json", {**result.to_dict(), **plant.tuning_entries(result)})

@@ -18,7 +18,7 @@ from typing import Any
 from .._support.io import append_jsonl, read_jsonl, to_jsonable
 from .._support.records import JsonRecord
 from ..errors import ConfigError
-from .objective import TIER_FAILED, TIER_INFEASIBLE, TIER_REJECTED
+from ..problem._objective import TIER_FAILED, TIER_INFEASIBLE, TIER_REJECTED
 
 __all__ = ["History", "HISTORY_NAME", "EvalRecord", "read_header", "check_record",
            "run_lock"]
@@ -207,7 +207,7 @@ def check_record(rec: EvalRecord, where: str,
     search record implies the same cost scale ``j0 = j (1 - cost) / cost`` (cost = j / (j +
     j0); the reference is scored before the scale is known): ``scales`` collects them.
     """
-    from .space import candidate_key
+    from ..problem._space import candidate_key
 
     def bad(why: str) -> ConfigError:
         return ConfigError(f"{where}: {why}; the record was not written by fracctl tune "

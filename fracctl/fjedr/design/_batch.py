@@ -128,8 +128,7 @@ def _scalar(plant: JointPlant, inner: InnerGains, outer: OuterGains, h: float, z
             zin: float, joint: int) -> dict[str, Any]:
     """One joint by :func:`~fracctl.fjedr.design.check_joint` (near a boundary, or no batch
     form)."""
-    from .._plantset import design_margins
-    from ._check import check_joint
+    from ._check import check_joint, design_margins
 
     jc = check_joint(plant, inner, outer, joint=joint, min_damping=zmin,
                      inner_min_damping=zin, h=h, margins=False)

@@ -216,3 +216,16 @@ def test_frozen_and_replace():
         s.name = "x"  # type: ignore[misc]
     c = dataclasses.replace(s.controller, kd=10.0)
     assert dataclasses.replace(s, controller=c).controller.kd == 10.0
+
+
+@pytest.mark.parametrize("key", ["sim.initial", "controller.space"])
+def test_an_array_for_a_named_mode_is_a_config_error(key):
+    """A mode given as an array (found by the overrides fuzz test) is refused by name, not by
+    numpy's 'truth value of an array is ambiguous'."""
+    import numpy as np
+
+    from fracctl.errors import ConfigError
+
+    sc = load_scenario("paper-sim1")
+    with pytest.raises(ConfigError, match=f"{key} must be one of"):
+        sc.with_overrides({key: np.array([1.0, 2.0])})

@@ -147,9 +147,11 @@ def flag(name: str, value: object, error: type[FracctlError] = ConfigError) -> b
 
 def choice(name: str, value: object, options: Iterable[object],
            error: type[FracctlError] = ConfigError) -> object:
-    """Return ``value`` if it is one of ``options``, or raise listing them."""
+    """Return ``value`` if it is one of ``options``, or raise listing them (a value that is
+    not a plain scalar, e.g. an array, is never one of them)."""
     opts = tuple(options)
-    if value not in opts:
+    scalar = value is None or isinstance(value, (str, bool, Real))
+    if not scalar or value not in opts:
         shown = ", ".join(repr(o) for o in opts)
         raise error(f"{name} must be one of {shown}; got {value!r}")
     return value

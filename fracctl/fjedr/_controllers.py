@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .._support.validate import flag, in_range, integer, positive, real
+from .._support.validate import choice, flag, in_range, integer, positive, real
 from ..errors import ConfigError
 from ._model import _tuple, reciprocal
 
@@ -105,8 +105,7 @@ class ControllerConfig:
     k_ik: float = 100.0
 
     def __post_init__(self) -> None:
-        if self.space not in SPACES:
-            raise ConfigError(f"controller.space must be one of {SPACES}; got {self.space!r}")
+        choice("controller.space", self.space, SPACES)
         if self.measurement not in MEASUREMENTS:
             raise ConfigError(
                 f"controller.measurement must be one of {MEASUREMENTS}; got {self.measurement!r}"

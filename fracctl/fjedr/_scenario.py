@@ -21,7 +21,7 @@ from typing import Any
 
 from .._support.io import read_text
 from .._support.limits import MAX_STEPS, check_memory, check_steps
-from .._support.validate import in_range, integer, positive, real
+from .._support.validate import choice, in_range, integer, positive, real
 from ..errors import ConfigError, DimensionError
 from ..problem._uncertainty import PLANT_PARAMETERS, Uncertainty, plant_uncertainty
 from ._controllers import ControllerConfig
@@ -144,8 +144,7 @@ class SimSettings:
         object.__setattr__(self, "t_ss", t_ss)
         for name, hi in (("chunk", 10**6), ("substeps", MAX_STEPS)):
             object.__setattr__(self, name, integer(f"sim.{name}", getattr(self, name), 1, hi))
-        if self.initial not in INITIAL_MODES:
-            raise ConfigError(f"sim.initial must be one of {INITIAL_MODES}; got {self.initial!r}")
+        choice("sim.initial", self.initial, INITIAL_MODES)
         for name in ("chatter_threshold", "q_bound", "qdot_bound", "current_bound"):
             object.__setattr__(self, name, positive(f"sim.{name}", getattr(self, name)))
         n = check_steps(self.duration, self.h, self.substeps)

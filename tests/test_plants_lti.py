@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 from _tuning import flat_tune
 
-import fracctl
 from fracctl.errors import ConfigError, FracctlError, ParseError, TuningError
 from fracctl.fotf import exp, s
 from fracctl.fotf.parse import parse_tf

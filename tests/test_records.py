@@ -9,12 +9,12 @@ from __future__ import annotations
 import json
 
 import pytest
+from fracctl.tuning.space import candidate_key
 
 from fracctl._support.io import append_jsonl
 from fracctl.errors import ConfigError
 from fracctl.robustness.study import SampleRecord, _read_log
 from fracctl.tuning.history import EvalRecord, History
-from fracctl.tuning.space import candidate_key
 
 # a key as the tuner makes it (a resumed history checks that the key is its parameters')
 KEY_80 = candidate_key({"kd": 80.0})

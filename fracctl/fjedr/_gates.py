@@ -174,11 +174,11 @@ class StabilityTests:
         for name, poly in self.polynomials(params).items():
             kind, threshold = kinds[name]
             group = poly if isinstance(poly, list) else [poly]
-            entries = []
+            entries: list[dict[str, Any]] = []
             for p in group:
                 try:
                     rep = check_stability(p, **self.options)
-                    e = {"verdict": str(rep.verdict), "margin_w": float(rep.margin),
+                    e: dict[str, Any] = {"verdict": str(rep.verdict), "margin_w": float(rep.margin),
                          "margin_s": float(rep.margin_s), "sheets": rep.sheets}
                 except FracctlError as exc:  # e.g. no commensurate form fine enough
                     e = {"verdict": "inconclusive", "margin_w": math.nan,

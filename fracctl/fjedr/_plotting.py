@@ -83,7 +83,7 @@ FIGURE_NAMES: dict[str, tuple[str, ...]] = {
 #: The signals :func:`paper_figures` draws from (besides ``t``).
 PAPER_FIGURE_SIGNALS: tuple[str, ...] = ("q", "q_d", "X", "X_d", "u", "v")
 
-_REF_STYLE = {"color": "black", "linestyle": "--", "linewidth": 1.2}
+_REF_STYLE: dict[str, Any] = {"color": "black", "linestyle": "--", "linewidth": 1.2}
 _FIGSIZE = (8.0, 4.8)
 
 

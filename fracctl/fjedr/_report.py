@@ -335,7 +335,8 @@ def _settings_rows(result: Any) -> tuple[list[tuple[str, Any]], list[tuple[str, 
     if not callable(to_dict):
         return [], []
     flat = flatten_settings(to_dict())
-    key_rows, other_rows = [], []
+    key_rows: list[tuple[str, Any]] = []
+    other_rows: list[tuple[str, Any]] = []
     for key, value in flat.items():
         if key in ("name", "description"):
             continue
@@ -586,7 +587,7 @@ def clean_stale_staging(out: Path) -> list[Path]:
     process PID is gone is removed: a run still writing is never touched (a reused PID keeps
     its directory until that process ends too).
     """
-    removed = []
+    removed: list[Path] = []
     try:
         entries = list(os.scandir(out.parent))
     except OSError:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -151,7 +152,9 @@ def rnea(chain: Chain, q, qd, qdd, *, gravity: bool = True, trig=None):
     rots = _joint_rotations(chain, q, trig)
     g0 = -np.asarray(chain.gravity, dtype=float) if gravity else np.zeros(3)
     zero = ca.DM.zeros(3, 1)
-    w, wd, a = [], [], []  # angular velocity, angular and linear acceleration (body frames)
+    w: list[Any] = []  # angular velocity, angular and linear acceleration (body frames)
+    wd: list[Any] = []
+    a: list[Any] = []
     for i, b in enumerate(chain.bodies):
         RT = rots[i].T
         p = ca.DM(b.position)
@@ -203,7 +206,7 @@ def rigid_terms(chain: Chain, q, qd, trig=None):
 def _poses(chain: Chain, q) -> list:
     """World rotation and position of every body frame, CasADi."""
     rots = _joint_rotations(chain, q)
-    out = []
+    out: list[Any] = []
     for i, b in enumerate(chain.bodies):
         if b.parent < 0:
             Rp, pp = ca.DM.eye(3), ca.DM.zeros(3, 1)

@@ -141,7 +141,7 @@ def as_runs(results: Any, labels: Sequence[str] | None = None) -> list[Run]:
     (``"run i"`` when there is none); repeated labels get a ``" #k"`` suffix.
     """
     if isinstance(results, Mapping) and "t" not in results:
-        items = [(str(k), v) for k, v in results.items()]
+        items: list[tuple[str | None, Any]] = [(str(k), v) for k, v in results.items()]
     elif isinstance(results, Sequence) and not isinstance(results, str | bytes):
         items = [(None, v) for v in results]
     else:

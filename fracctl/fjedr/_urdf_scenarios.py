@@ -88,7 +88,8 @@ def resolve_urdf_path(data: Any, directory: Path) -> None:
     robot = data.get("robot") if isinstance(data, Mapping) else None
     table = robot.get("urdf") if isinstance(robot, Mapping) else None
     path = table.get("path") if isinstance(table, dict) else None
-    if isinstance(path, str) and ":" not in path and not Path(path).is_absolute():
+    if (isinstance(table, dict) and isinstance(path, str) and ":" not in path
+            and not Path(path).is_absolute()):
         table["path"] = str(directory / path)
 
 

@@ -76,7 +76,7 @@ def certify_design(tuned: Any, starting: Any, objective: Any, *, samples: int,
 
 def certification_table(entry: dict) -> str:
     """Plain text: both designs on the certification plants (module docstring)."""
-    rows = [("plants", str(entry["samples"]), str(entry["samples"]))]
+    rows: list[tuple[str, ...]] = [("plants", str(entry["samples"]), str(entry["samples"]))]
     for k in ("diverged", "failed"):
         rows.append((f"fraction {k}", *(f"{entry[d]['fractions'][k]:.3f}"
                                         for d in ("paper", "tuned"))))

@@ -60,12 +60,12 @@ def loop_gate(G: Any, C: Any, threshold: float) -> dict[str, Any]:
                      reason="C G is improper (mu above the plant's relative degree)")
     chi = a + b
     try:  # beyond degree 100 in w, zero tracking is ~100x cheaper than rooting (same verdict)
-        rep = check_stability(chi, max_degree=100)
+        srep = check_stability(chi, max_degree=100)
     except FracctlError as exc:
         return _gate("inconclusive", -math.inf, threshold, str(chi), reason=str(exc))
-    margin = float(getattr(rep, "margin_s", rep.margin))
-    return _gate(rep.verdict, margin, threshold, str(chi), sheets=rep.sheets,
-                 margin_w=float(rep.margin), margin_s=margin, method=rep.method)
+    margin = float(getattr(srep, "margin_s", srep.margin))
+    return _gate(srep.verdict, margin, threshold, str(chi), sheets=srep.sheets,
+                 margin_w=float(srep.margin), margin_s=margin, method=srep.method)
 
 
 def _gate(verdict: str, margin: float, threshold: float, polynomial: str, **extra: Any) -> dict:

@@ -174,7 +174,8 @@ class DesignCheck:
 
     def to_dict(self) -> dict:
         """JSON-ready dict with ``inner_loop`` and ``true_loop`` per joint (and more)."""
-        per = {key: [] for key in ("paper_test", "true_loop", "rigid_loop", "full_loop")}
+        per: dict[str, list[Any]] = {
+            key: [] for key in ("paper_test", "true_loop", "rigid_loop", "full_loop")}
         inner = []
         for jc in self.joints:
             inner.append({"joint": jc.joint, **jc.inner.to_dict()})

@@ -13,6 +13,7 @@ for a transfer function under an FO-PID.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -98,7 +99,7 @@ def certification_table(entry: dict) -> str:
     return "\n".join(lines)
 
 
-def certification_figure(entry: dict) -> Any:
+def certification_figure(entry: Mapping[str, Any]) -> Any:
     """Empirical CDFs of the objective's metric of both designs over the plants."""
     import matplotlib.pyplot as plt
 

@@ -19,7 +19,7 @@ import os
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from ..execution import outcome_failed, outcome_ok
 from ..execution.tasks import describe_error
 from ._fopid import FOPID, FORMS, check_form
 from ._loop import METRICS, UNITS, loop_gate, loop_metrics, loop_responses
+
+if TYPE_CHECKING:
+    from ..problem._plant import Plant
 
 __all__ = ["LTIPlant", "LTIEvaluator", "LTIRun", "load_lti", "DEFAULT_HORIZON",
            "DEFAULT_SAMPLES", "DEFAULT_MARGIN", "as_transfer_function"]
@@ -464,7 +467,7 @@ class LTIPlant:
             if why:
                 raise ConfigError(f"constraint {con} can never be met: {why}")
 
-    def certify_design(self, tuned: LTIPlant, objective: Any, *, samples: int,
+    def certify_design(self, tuned: Plant, objective: Any, *, samples: int,
                        seed: int, starting: str = "starting gains") -> dict:
         """The certification of ``tuned`` against this (starting) design on fresh plants of
         the uncertainty, by the run's own constraints
@@ -474,7 +477,7 @@ class LTIPlant:
         return certify_design(tuned, self, objective, samples=samples, seed=seed,
                               starting_label=starting)
 
-    def certification_figure(self, entry: dict) -> Any:
+    def certification_figure(self, entry: Mapping[str, Any]) -> Any:
         """:func:`fracctl.lti._certify.certification_figure`."""
         from ._certify import certification_figure
 

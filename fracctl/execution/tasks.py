@@ -53,7 +53,10 @@ class Batch:
 class EvaluatorSpec(Protocol):
     """A picklable description of an evaluator (see the module docstring)."""
 
-    key: str
+    @property
+    def key(self) -> str:
+        """The evaluator's identity (read-only: frozen dataclasses implement it)."""
+        ...
 
     def build(self) -> Evaluate:
         """The evaluator itself, built where it runs (a worker process or this one)."""

@@ -152,16 +152,16 @@ class LTIPlant:
         box, the risk over a plant set, the certification), and ``fracctl.robust`` samples it.
     """
 
-    record_metrics = (*METRICS, "gradients")
+    record_metrics: tuple[str, ...] | None = (*METRICS, "gradients")
     #: The search of :func:`fracctl.tune` for this plant (:mod:`fracctl.tuning.search`):
     #: restarts from the stability region polished with the loop's exact gradients, after a
     #: Sobol' design of ``search_initial`` points.
-    search_strategy = "multistart"
-    search_initial = 64
+    search_strategy: str = "multistart"
+    search_initial: int | None = 64
     #: Candidates of a run by default (``fracctl tune --plant`` and ``fracctl.tune``).
-    default_budget = 400
+    default_budget: int | None = 400
     #: Unit of each metric of the loop's unit-step response (the reports read it).
-    metric_units = UNITS
+    metric_units: Mapping[str, str] = UNITS
 
     def __init__(self, plant: Any, controller: Any = "fopid", *, horizon: float = DEFAULT_HORIZON,
                  samples: int = DEFAULT_SAMPLES, margin: float = DEFAULT_MARGIN,

@@ -570,7 +570,7 @@ def _paper_controller(space: str, robot: RobotParams, **gains: float) -> Control
         epsilon=0.2,
         rho=2.0,
         v_max=40.0,
-        **gains,
+        **gains,  # type: ignore[arg-type]  # only the float gains c1, kd, kp, ki, gamma
     )
 
 

@@ -200,13 +200,15 @@ def ur5_scenario(space: str) -> dict[str, Any]:
                          k_m=(0.26,) * n, L=(1e-3,) * n, R=(1.6,) * n, k_b=(0.26,) * n)
     gains = (dict(c1=50.0, kd=70.0, kp=1400.0, ki=2000.0, gamma=0.8) if space == "joint"
              else dict(c1=10.0, kd=90.0, kp=1000.0, ki=2000.0, gamma=0.6))
+    # gains holds only the float fields c1, kd, kp, ki, gamma (mypy sees any str key)
     ctrl = ControllerConfig(space=space, R_hat=(0.8 * 1.6,) * n, kb_hat=(0.9 * 0.26,) * n,
-                            link_lengths=(), **gains)
+                            link_lengths=(), **gains)  # type: ignore[arg-type]
     law = "joint-space law (21)" if space == "joint" else "task-space law (50)"
     return {
         "name": "ur5-js" if space == "joint" else "ur5-ts",
         "description": f"UR5 (3 positioning joints) on a horizontal circle, {law}",
-        "robot": RobotParams(arm, motors),
+        # RobotParams.links is annotated LinkParams but takes a URDFArm (its docstring)
+        "robot": RobotParams(arm, motors),  # type: ignore[arg-type]
         "controller": ctrl,
         "trajectory": Circle(center=_UR5_CENTER, radius=0.1, period=10.0, plane="xy"),
         "disturbance": {"amplitude": (0.0,) * n, "frequency": (1.0,) * n,

@@ -107,7 +107,8 @@ class FOPID:
             raise ConfigError(f"unknown controller parameter(s) {', '.join(unknown)}; "
                               f"expected kp, ki, lambda, kd, mu")
         changes = {("lam" if k == "lambda" else k): float(v) for k, v in values.items()}
-        return replace(self, **changes)
+        # changes holds only the float fields kp, ki, lam, kd, mu (checked above)
+        return replace(self, **changes)  # type: ignore[arg-type]
 
     def transfer_function(self) -> Any:
         """C(s) as an :class:`~fracctl.fotf.FOTransferFunction`."""

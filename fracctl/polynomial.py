@@ -196,7 +196,7 @@ class FOPolynomial:
                 f"polynomial text of {len(text)} characters; the limit is {MAX_TEXT} "
                 "(fracctl.polynomial.MAX_TEXT)"
             )
-        return cls(_Parser(text).parse())
+        return cls(tuple(_Parser(text).parse()))
 
     # ----------------------------------------------------------------- properties
     @property
@@ -239,15 +239,15 @@ class FOPolynomial:
             for c, a in self.terms:
                 total += c * (1.0 if a == 0 else cmath.exp(a * log_z))
             return complex(total)
-        z = np.asarray(s, dtype=complex)
-        out = np.zeros(z.shape, dtype=complex)
-        nonzero = z != 0
-        log_z = np.log(np.where(nonzero, z, 1.0))
+        zs = np.asarray(s, dtype=complex)
+        out = np.zeros(zs.shape, dtype=complex)
+        nonzero = zs != 0
+        log_zs = np.log(np.where(nonzero, zs, 1.0))
         for c, a in self.terms:
             if a == 0:
                 out += c
             else:
-                out += c * np.where(nonzero, np.exp(a * log_z), 0.0)
+                out += c * np.where(nonzero, np.exp(a * log_zs), 0.0)
         return out
 
     # ----------------------------------------------------------------- arithmetic

@@ -116,7 +116,8 @@ class ApproximationReport:
 def validate_band(band: object) -> tuple[float, float]:
     """Return ``band`` as ``(wb, wh)`` with 0 < wb < wh, or raise ConfigError naming it."""
     try:
-        items = tuple(band)  # type: ignore[arg-type]
+        # any object may come in: a non-iterable one raises TypeError, reported below
+        items: tuple[object, ...] = tuple(band)  # type: ignore[arg-type]
     except TypeError:
         raise ConfigError(
             f"band must be a pair (wb, wh) of frequencies in rad/s; got {band!r}"
@@ -136,12 +137,12 @@ def validate_order(order: object) -> int:
     """Return ``order`` as an int >= 1, or raise ConfigError naming it."""
     if isinstance(order, bool) or not isinstance(order, Integral):
         if isinstance(order, Real) and float(order).is_integer():
-            order = int(order)
+            order = int(math.trunc(order))  # int() of a Real: numbers.Real has __trunc__
         else:
             raise ConfigError(f"approximation order must be an integer >= 1; got {order!r}")
-    if order < 1:
+    if int(order) < 1:
         raise ConfigError(f"approximation order must be an integer >= 1; got {order}")
-    if order > 30:
+    if int(order) > 30:
         raise ConfigError(
             f"approximation order must be <= 30 (higher orders are numerically meaningless "
             f"in polynomial form); got {order}"

@@ -44,6 +44,8 @@ class _TruncatedGL:
 
     alpha: float
     h: float
+    _w: np.ndarray  # set by _setup (declared as init=False fields in the subclasses)
+    _memory: int
 
     def _checked(self, field_name: str, label: str) -> None:
         """Check alpha, h and the memory field ``field_name``, then build the weights."""
@@ -210,7 +212,7 @@ class SumOfExponentialsGL:
     _lam: np.ndarray = field(init=False, repr=False, compare=False)
     _coef: np.ndarray = field(init=False, repr=False, compare=False)
     _sums: int = field(init=False, repr=False, compare=False)
-    _modes: object = field(init=False, repr=False, compare=False)
+    _modes: SOEModes = field(init=False, repr=False, compare=False)
     _ss: tuple | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

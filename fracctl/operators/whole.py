@@ -203,7 +203,8 @@ def _time_last(x: object, axis: object) -> np.ndarray:
     arr = finite_array("x (the signal)", x)
     if arr.ndim == 0:
         raise DimensionError("x must have at least one dimension (the time axis); got a scalar")
-    if isinstance(axis, bool) or not isinstance(axis, Integral) or not -arr.ndim <= axis < arr.ndim:
+    if (isinstance(axis, bool) or not isinstance(axis, Integral)
+            or not -arr.ndim <= int(axis) < arr.ndim):
         raise DimensionError(f"axis must be an integer in [{-arr.ndim}, {arr.ndim - 1}] for x "
                              f"of shape {arr.shape}; got {axis!r}")
     return np.moveaxis(arr, axis, -1)

@@ -212,7 +212,7 @@ def cross_check(coef, alpha, zeros: Zeros, opts) -> tuple[bool, str, list[dict]]
     if theta is None:
         return False, "no sector clear of the located zeros for the cross-check", checks
     inner = winding(coef, alpha, theta, opts["boundary_tol"])
-    expected = int(np.sum(zeros.mult[zeros.phi < theta]))
+    expected = int(np.sum(zeros.multiplicity[zeros.phi < theta]))
     checks.append(_log(theta, inner))
     if not inner.ok or inner.near or inner.count != expected:
         got = inner.reason or (f"{inner.count}" if not inner.near else "a zero on the ray")
@@ -249,7 +249,7 @@ def _certify_margin(coef, alpha, zeros: Zeros, opts, axis: Winding, checks: list
     theta = min(HALF_PI + 0.5 * float(outside.min()), math.pi - 1e-3)
     wider = winding(coef, alpha, theta, opts["boundary_tol"])
     checks.append(_log(theta, wider))
-    expected = int(np.sum(zeros.mult[zeros.phi < theta]))
+    expected = int(np.sum(zeros.multiplicity[zeros.phi < theta]))
     if not wider.ok or wider.near or wider.count != expected:
         got = wider.reason or (f"{wider.count}" if not wider.near else "a zero on the ray")
         return (False, f"in |arg s| < {theta:.6g} the merged zero paths give {expected} "

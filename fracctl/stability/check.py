@@ -249,7 +249,7 @@ def _verdict(loc: _Located, origin: bool, agree: bool, why: str, margins) -> tup
     if m is not None:
         return "stable", (f"all {loc.root_arg.size} roots satisfy |arg w| > pi/(2m) = "
                           f"{math.pi / (2 * m):.4f} (margin {margin:.4f}); {why}")
-    n = int(np.sum(zeros.mult))
+    n = int(np.sum(zeros.multiplicity))
     return "stable", (f"all {n} principal-sheet zero(s) have |arg s| > pi/2 "
                       f"(margin {margin_s:.4f}); {why}")
 

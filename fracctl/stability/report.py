@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -99,7 +99,7 @@ class StabilityReport:
             raise ConfigError(
                 f"verdict must be one of {', '.join(_VERDICTS)}; got {self.verdict!r}"
             )
-        names = ("roots", "poles", "root_abs_arg", "root_sheet")
+        names: tuple[str, ...] = ("roots", "poles", "root_abs_arg", "root_sheet")
         if self.root_multiplicity is not None:
             names += ("root_multiplicity",)
         for name in names:
@@ -251,7 +251,8 @@ def _format_report(r: StabilityReport) -> str:
     m = r.sheets
     if m is not None:
         lines.append(f"commensurate form: w = s^(1/{m}), m = {m} Riemann sheets")
-        lines.append(f"w-polynomial: {_in_w(r.w_polynomial)} = 0")
+        w_poly = cast(FOPolynomial, r.w_polynomial)  # set whenever sheets is (see docstring)
+        lines.append(f"w-polynomial: {_in_w(w_poly)} = 0")
         lines.append(
             f"principal sheet: |arg w| < pi/m = {math.pi / m:.4f}; stability condition (32): "
             f"|arg w| > pi/(2m) = {math.pi / (2 * m):.4f} for every root"

@@ -68,7 +68,8 @@ def _clusters(u: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Group points within ``tol (1 + |u|)`` of each other: (mean of each group, its size).
     The mean of the k computed copies of a k-fold zero is accurate where each copy is not."""
     label = np.full(u.size, -1)
-    centres, mult = [], []
+    centres: list[complex] = []
+    mult: list[int] = []
     for i in range(u.size):
         if label[i] >= 0:
             continue

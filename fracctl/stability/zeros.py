@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -146,6 +147,11 @@ class Zeros:
             self.mult = np.ones(np.shape(self.u), int)
 
     @property
+    def multiplicity(self) -> np.ndarray:
+        """``mult`` as an ndarray (``__post_init__`` replaces None by ones)."""
+        return cast(np.ndarray, self.mult)
+
+    @property
     def phi(self) -> np.ndarray:
         """``|arg s|`` of each zero."""
         return np.abs(self.u.imag)
@@ -154,5 +160,5 @@ class Zeros:
         """Zeros (with multiplicity) strictly inside the right half-plane, and within reach of
         its boundary."""
         d = self.phi - HALF_PI
-        return (int(np.sum(self.mult[d < -self.reach])),
-                int(np.sum(self.mult[np.abs(d) <= self.reach])))
+        return (int(np.sum(self.multiplicity[d < -self.reach])),
+                int(np.sum(self.multiplicity[np.abs(d) <= self.reach])))

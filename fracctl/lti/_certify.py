@@ -18,6 +18,9 @@ from typing import Any
 
 import numpy as np
 
+from ..figures._colors import STARTING_COLOR, TUNED_COLOR
+from ._loop import UNITS
+
 __all__ = ["certify_design", "certification_table", "certification_figure"]
 
 
@@ -105,8 +108,8 @@ def certification_figure(entry: Mapping[str, Any]) -> Any:
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     metric = entry["metric"]
-    for name, label, colour in (("paper", entry["starting"], "tab:red"),
-                                ("tuned", "tuned controller", "tab:blue")):
+    for name, label, colour in (("paper", entry["starting"], STARTING_COLOR),
+                                ("tuned", "tuned controller", TUNED_COLOR)):
         x = np.sort(np.asarray(entry[name]["values"], dtype=float))
         x = x[np.isfinite(x) & (x > 0)]
         if x.size:
@@ -115,8 +118,8 @@ def certification_figure(entry: Mapping[str, Any]) -> Any:
                     label=f"{label}: q95 {q95:.3g}, diverged "
                           f"{entry[name]['fractions']['diverged']:.0%}")
     ax.set_xscale("log")
-    ax.set_xlabel(f"{metric} over {entry['samples']} fresh plants")
-    ax.set_ylabel("fraction of plants")
+    ax.set_xlabel(f"{metric} over {entry['samples']} fresh plants [{UNITS.get(metric, '-')}]")
+    ax.set_ylabel("fraction of plants [-]")
     ax.set_title("certification: the user's constraints on fresh plants")
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(True, which="both", alpha=0.3)

@@ -33,6 +33,7 @@ from __future__ import annotations
 import functools
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import Any
@@ -85,6 +86,11 @@ class ExactLTI(control.FrequencyResponseData):
         raise NotImplementedError
 
     def _default_omega(self) -> np.ndarray:  # pragma: no cover - every subclass defines it
+        raise NotImplementedError
+
+    def default_horizon(self) -> float:  # pragma: no cover - every subclass defines it
+        """Default final time [s] of the time responses (:func:`fracctl.fotf.tf.default_horizon`:
+        until the response is within about 1 % of its final value)."""
         raise NotImplementedError
 
     @property
@@ -170,18 +176,9 @@ class ExactLTI(control.FrequencyResponseData):
     def _isstatic(self) -> bool:
         return False
 
-    def default_horizon(self) -> float:
-        """Default final time [s] of the time responses (:func:`fracctl.fotf.tf.default_horizon`:
-        until the response is within about 1 % of its final value)."""
-        from .tf import default_horizon
-
-        return default_horizon(self)
-
     def __rfeedback__(self, first: Any, sign: int = -1) -> Any:
         """``first / (1 - sign first self)``: python-control's ``feedback(first, self)``."""
-        from .tf import as_fotf
-
-        return as_fotf(first).feedback(self, sign)
+        return _CONVERSIONS["as_fotf"](first).feedback(self, sign)
 
     # ---------------------------------------------------------- algebra in frequency only
     def __mul__(self, other: Any) -> Any:
@@ -231,6 +228,17 @@ class ExactLTI(control.FrequencyResponseData):
                                  self._default_omega())
 
 
+#: FOTransferFunction's conversions ``as_fotf`` (raising) and ``coerce`` (None when ``obj`` is
+#: no system), registered by :mod:`fracctl.fotf.tf` as it is imported: tf subclasses ExactLTI,
+#: so this module cannot import tf.
+_CONVERSIONS: dict[str, Callable[[Any], Any]] = {}
+
+
+def register_conversions(as_fotf: Callable[[Any], Any], coerce: Callable[[Any], Any]) -> None:
+    """Register :mod:`fracctl.fotf.tf`'s ``as_fotf`` and ``_coerce`` (module docstring)."""
+    _CONVERSIONS.update(as_fotf=as_fotf, coerce=coerce)
+
+
 def loop_latex(forward: Any, backward: Any, sign: int) -> str:
     """LaTeX of the closed loop ``F / (1 - sign F H)`` (Jupyter's view of a FeedbackLoop)."""
     f = forward._latex_body()
@@ -244,9 +252,7 @@ def _as_evaluable(obj: Any) -> Any:
     """A callable s -> value for an fracctl system, a python-control system or a number."""
     if isinstance(obj, ExactLTI):
         return obj._evaluate
-    from .tf import _coerce
-
-    g = _coerce(obj)
+    g = _CONVERSIONS["coerce"](obj)
     return None if g is None else g._evaluate
 
 
@@ -476,11 +482,10 @@ def _step_error(G: Any, model: Any) -> tuple[float, float]:
     import control
 
     from .cq import DEFAULT_ORDER, response_samples
-    from .tf import default_horizon
 
     if not G.is_proper:
         return math.nan, math.nan
-    fine = np.linspace(0.0, default_horizon(G), 20_001)  # fine enough that the exact one is exact
+    fine = np.linspace(0.0, G.default_horizon(), 20_001)  # fine enough that the exact one is exact
     exact = response_samples(G, "step", fine, DEFAULT_ORDER)[::10]
     t = fine[::10]  # python-control's step is exact at any spacing (zero-order hold)
     with np.errstate(all="ignore"):

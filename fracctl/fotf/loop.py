@@ -23,6 +23,7 @@ import numpy as np
 from .._support.limits import check_response_samples
 from ..errors import ConfigError
 from ..polynomial import FOPolynomial
+from . import tf as _tf
 from .cq import _shift, _undelayed_response, cq_weights, forced_samples, lagrange
 from .frequency import FrequencyResponse, NyquistData, margins, omega_grid, to_frd
 from .interop import ExactLTI, loop_latex
@@ -313,6 +314,11 @@ class FeedbackLoop(ExactLTI):
         """The forward path without delay (for the default time horizon)."""
         return self.forward.undelayed()
 
+    def default_horizon(self) -> float:
+        """Default final time [s] of the time responses (:func:`fracctl.fotf.tf.default_horizon`:
+        that of the loop without its delays plus five round trips)."""
+        return _tf.default_horizon(self)
+
     def __str__(self) -> str:
         fb = "" if self.backward.num == self.backward.den and not self.backward.delay else \
             f", H = {self.backward}"
@@ -372,3 +378,6 @@ def _resample(y: np.ndarray, hi: float, n: int, h: float) -> np.ndarray:
     if abs(hi - h) <= 1e-12 * h:
         return y[:n]
     return lagrange(y, np.arange(n) * (h / hi))
+
+
+_tf.register_feedback_loop(FeedbackLoop)

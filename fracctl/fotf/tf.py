@@ -36,6 +36,16 @@ __all__ = ["FOTransferFunction", "s", "exp", "as_fotf", "feedback", "from_contro
 
 _ONE = FOPolynomial(((1.0, 0.0),))
 
+#: The class of a closed loop with a delay, :class:`~fracctl.fotf.loop.FeedbackLoop`, registered
+#: by :mod:`fracctl.fotf.loop` as it is imported (loop builds on this module, so tf cannot
+#: import it; ``fracctl.fotf`` imports both).
+_FEEDBACK_LOOP: list[Any] = []
+
+
+def register_feedback_loop(cls: Any) -> None:
+    """Register the delayed closed loop's class (:data:`_FEEDBACK_LOOP`) for :meth:`feedback`."""
+    _FEEDBACK_LOOP[:] = [cls]
+
 
 def _is_control_system(obj: Any) -> bool:
     try:
@@ -375,14 +385,17 @@ class FOTransferFunction(_interop.ExactLTI):
         if sign not in (1, -1):
             raise ConfigError(f"sign must be -1 (negative feedback) or +1; got {sign!r}")
         if self.delay or h.delay:
-            from .loop import FeedbackLoop
-
-            return FeedbackLoop(self, h, sign)
+            return _FEEDBACK_LOOP[0](self, h, sign)
         return FOTransferFunction(
             self.num * h.den, self.den * h.den - sign * (self.num * h.num)
         )
 
     # ------------------------------------------------------------------ evaluation
+    def default_horizon(self) -> float:
+        """Default final time [s] of the time responses (:func:`default_horizon`: until the
+        response is within about 1 % of its final value)."""
+        return default_horizon(self)
+
     def _evaluate(self, x: Any) -> complex | np.ndarray:
         """G at the complex point(s) x (principal branch); ``G(x)`` calls it."""
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -675,3 +688,4 @@ def _latex(p: FOPolynomial) -> str:
     return re.sub(r"s\^([0-9.e+-]+)", r"s^{\1}", text)
 
 
+_interop.register_conversions(as_fotf, _coerce)

@@ -359,7 +359,7 @@ def rational_approximation(
         )
 
     def build(p: FOPolynomial) -> np.ndarray:
-        total = np.zeros(1)
+        total: np.ndarray = np.zeros(1)
         for f, (nf, _) in filt.items():
             terms = [(c, a) for c, a in p.terms if abs((a - f) - round(a - f)) < 1e-9]
             if not terms:

@@ -147,7 +147,7 @@ def _axis_grid(a: FOPolynomial, b: FOPolynomial, w: np.ndarray):
     |b/a| <= 1 and arg b where |b/a| >= 1, with the points |b/a| = 1 inserted (None: more
     than :data:`_MAX_AXIS_POINTS` needed)."""
     for _ in range(40):
-        aw, bw = a(1j * w), b(1j * w)
+        aw, bw = np.asarray(a(1j * w)), np.asarray(b(1j * w))  # complex arrays: w is one
         mag = np.abs(bw) - np.abs(aw)
         with np.errstate(all="ignore"):
             turn_a = np.abs(np.angle(aw[1:] / aw[:-1]))

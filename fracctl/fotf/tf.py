@@ -657,7 +657,7 @@ def exp(x: Any) -> FOTransferFunction:
         t is not None and t.delay == 0 and t.den == _ONE and len(t.num.terms) == 1
         and t.num.terms[0][1] == 1.0
     )
-    if not ok:
+    if t is None or not ok:  # (t is None implies not ok; the test narrows t for mypy)
         raise ConfigError(
             f"exp() takes -L*s, a real multiple of the Laplace variable (a delay L >= 0); "
             f"got {x!r}"

@@ -13,6 +13,7 @@ for a transfer function under an FO-PID.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -76,7 +77,7 @@ def certify_design(tuned: Any, starting: Any, objective: Any, *, samples: int,
 
 def certification_table(entry: dict) -> str:
     """Plain text: both designs on the certification plants (module docstring)."""
-    rows = [("plants", str(entry["samples"]), str(entry["samples"]))]
+    rows: list[tuple[str, ...]] = [("plants", str(entry["samples"]), str(entry["samples"]))]
     for k in ("diverged", "failed"):
         rows.append((f"fraction {k}", *(f"{entry[d]['fractions'][k]:.3f}"
                                         for d in ("paper", "tuned"))))
@@ -98,7 +99,7 @@ def certification_table(entry: dict) -> str:
     return "\n".join(lines)
 
 
-def certification_figure(entry: dict) -> Any:
+def certification_figure(entry: Mapping[str, Any]) -> Any:
     """Empirical CDFs of the objective's metric of both designs over the plants."""
     import matplotlib.pyplot as plt
 

@@ -9,14 +9,13 @@ and :func:`read_jsonl` skips a torn last line.
 
 from __future__ import annotations
 
-import io
 import json
 import os
 import tempfile
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -40,7 +39,7 @@ MAX_INPUT_BYTES = 16 * 2**20
 
 
 @contextmanager
-def atomic_writer(path: str | os.PathLike, mode: str = "w") -> Iterator[io.IOBase]:
+def atomic_writer(path: str | os.PathLike, mode: str = "w") -> Iterator[IO[Any]]:
     """Open a temporary file beside ``path``; on success rename it to ``path``.
 
     On an exception the temporary file is removed and ``path`` is left untouched.  An
@@ -170,7 +169,11 @@ def write_json(path: str | os.PathLike, data: Any, *, indent: int = 2) -> Path:
 def write_npz(path: str | os.PathLike, *, compress: bool = True, **arrays: np.ndarray) -> Path:
     """Write arrays to an ``.npz`` atomically (zlib-compressed unless ``compress=False``)."""
     with atomic_writer(path, "wb") as fh:
-        (np.savez_compressed if compress else np.savez)(fh, **arrays)
+        # numpy's stubs type **kwds so that a key could be taken for allow_pickle (bool)
+        if compress:
+            np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
+        else:
+            np.savez(fh, **arrays)  # type: ignore[arg-type]
     return Path(path)
 
 

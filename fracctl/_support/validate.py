@@ -9,10 +9,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from numbers import Integral, Real
+from typing import TypeVar
 
 import numpy as np
 
 from ..errors import ConfigError, DimensionError, FracctlError
+
+_T = TypeVar("_T")
 
 __all__ = [
     "real",
@@ -145,8 +148,8 @@ def flag(name: str, value: object, error: type[FracctlError] = ConfigError) -> b
     return bool(value)
 
 
-def choice(name: str, value: object, options: Iterable[object],
-           error: type[FracctlError] = ConfigError) -> object:
+def choice(name: str, value: object, options: Iterable[_T],
+           error: type[FracctlError] = ConfigError) -> _T:
     """Return ``value`` if it is one of ``options``, or raise listing them (a value that is
     not a plain scalar, e.g. an array, is never one of them)."""
     opts = tuple(options)
@@ -154,4 +157,4 @@ def choice(name: str, value: object, options: Iterable[object],
     if not scalar or value not in opts:
         shown = ", ".join(repr(o) for o in opts)
         raise error(f"{name} must be one of {shown}; got {value!r}")
-    return value
+    return value  # one of options (checked above), so mypy types it _T

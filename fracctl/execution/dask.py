@@ -248,8 +248,8 @@ class DaskExecutor(Executor):
             fut.release()
             return records, ""
         try:
-            exc = fut.exception(timeout=1)
-            why = f"{type(exc).__name__}: {exc}" if exc is not None else f"task {fut.status}"
+            lost = fut.exception(timeout=1)
+            why = f"{type(lost).__name__}: {lost}" if lost is not None else f"task {fut.status}"
         except Exception as err:  # noqa: BLE001 - cancelled futures raise here
             why = f"{type(err).__name__}: {err}" if str(err) else f"task {fut.status}"
         fut.release()

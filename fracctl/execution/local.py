@@ -20,7 +20,7 @@ import signal
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from typing import Any
+from typing import Any, cast
 
 from .._support import validate as v
 from .._support.lifetime import die_with
@@ -135,7 +135,8 @@ class LocalExecutor(Executor):
             max_workers=self.slots,
             mp_context=mp.get_context(method),
             initializer=_init_worker,
-            initargs=(self._spec, os.getpid()),
+            # open() sets the spec before it (and run()'s restart) start the pool
+            initargs=(cast(EvaluatorSpec, self._spec), os.getpid()),
         )
 
     def open(self, spec: EvaluatorSpec) -> LocalExecutor:

@@ -325,8 +325,8 @@ def gl_operator(alpha: float, method: str, h: float, n_steps: int, *, tol: float
     if method == "soe":
         soe = SumOfExponentialsGL(alpha, h, tol, max(n_steps, recent + 1), recent)
         A, B, C, D = soe.state_space()
-        stepper = _soe_stepper(soe) if soe.state_size == recent + soe.n_modes else None
-        return DiscreteLTI(A, B, C, float(D), stepper=stepper)
+        soe_stepper = _soe_stepper(soe) if soe.state_size == recent + soe.n_modes else None
+        return DiscreteLTI(A, B, C, float(D), stepper=soe_stepper)
     op = ShortMemoryGL(alpha, h, window or min(n_steps, DEFAULT_WINDOW))
     w = op._w
     n = w.size - 1

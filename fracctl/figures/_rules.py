@@ -50,11 +50,13 @@ def _drawn_tick_labels(axis) -> list:
 
 def _texts(fig: Figure) -> list:
     """The texts a reader needs: titles, axis labels, drawn tick labels, legend entries."""
-    texts = [fig._suptitle] if getattr(fig, "_suptitle", None) is not None else []
+    # matplotlib has no public getter for these Text objects and its stubs omit them
+    texts = [fig._suptitle] if getattr(fig, "_suptitle", None) is not None else []  # type: ignore[attr-defined]
     for ax in fig.axes:
         if not (ax.get_visible() and ax.axison):
             continue
-        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+        texts += [ax.title, ax._left_title, ax._right_title,  # type: ignore[attr-defined]  # private, as above
+                  ax.xaxis.label, ax.yaxis.label]
         for axis in (ax.xaxis, ax.yaxis):
             texts += _drawn_tick_labels(axis)
         legend = ax.get_legend()

@@ -164,7 +164,7 @@ def _figure_data(result: Any) -> Any:
     from ..fjedr._runs import Run, as_runs
 
     run = as_runs(result)[0]
-    scenario = getattr(run.source, "scenario", None)
+    scenario: Any = getattr(run.source, "scenario", None)
     source = scenario.to_dict() if hasattr(scenario, "to_dict") else run.source
     signals = {k: v for k, v in run.signals.items() if k in PAPER_FIGURE_SIGNALS}
     return Run(run.label, run.t, signals, source)

@@ -111,7 +111,7 @@ def _band(r: Any, w: np.ndarray) -> tuple[np.ndarray, ...] | None:
     hi = np.array([r.ci95[k][1] for k in tmpl.params])
     mags, phases = [], []
     for _ in range(BAND_DRAWS):
-        g = np.asarray(tmpl.build(rng.uniform(lo, hi))(1j * w), dtype=complex)
+        g = np.asarray(tmpl.build(rng.uniform(lo, hi))(1j * w), dtype=np.complex128)
         mags.append(20 * np.log10(np.abs(g)))
         phases.append(np.degrees(np.unwrap(np.angle(g))))
     m, p = np.array(mags), np.array(phases)

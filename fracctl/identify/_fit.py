@@ -141,6 +141,7 @@ def fit_template(template: Any, sim: Any, y: np.ndarray, features: dict[str, flo
         nfev += int(res.nfev) + int(res.njev or 0) * int(keep.sum())
         if best is None or res.cost < best.cost:
             best = res
+    assert best is not None  # starts() gives at least one point; x0 gives one
     x = best.x
     if k is not None:
         x = np.insert(x, k, 1.0)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ConfigError, FracctlError, ParseError
 
@@ -65,14 +66,14 @@ class Template:
         """Index of the static gain ``K`` when it multiplies the whole model, else None."""
         return self.params.index("K") if "K" in self.params and self.name != "text" else None
 
-    def build(self, x: Sequence[float]) -> Any:
+    def build(self, x: ArrayLike) -> Any:
         """The transfer function at the parameter vector ``x``."""
-        x = np.asarray(x, dtype=float)
+        values = np.asarray(x, dtype=float)
         if self._build is not None:
-            return self._build(x)
-        return _substitute(self.text, dict(zip(self.params, x, strict=True)))
+            return self._build(values)
+        return _substitute(self.text, dict(zip(self.params, values, strict=True)))
 
-    def model_text(self, x: Sequence[float], digits: int = 7) -> str:
+    def model_text(self, x: ArrayLike, digits: int = 7) -> str:
         """The model at ``x`` as text that :func:`fracctl.fotf.parse_tf` reads, each value
         rounded to ``digits`` significant digits (a delay below 1 ns is 0)."""
         rounded = [0.0 if name == "L" and abs(v) < 1e-9 else float(f"{v:.{digits}g}")

@@ -242,10 +242,9 @@ def as_objective(spec: object, v_max: float | None = None, *,
     if isinstance(spec, Objective):
         return spec
     if spec is None or isinstance(spec, str):
-        if base is None and v_max is None:
-            base = Objective(mk.ITAE, (Constraint(mk.DIVERGED, "==", False),))
-        elif base is None:
-            base = default_objective(v_max)
+        if base is None:
+            base = Objective(mk.ITAE, (Constraint(mk.DIVERGED, "==", False),)) \
+                if v_max is None else default_objective(v_max)
         return base if spec is None else Objective(spec, base.constraints)
     raise ConfigError(f"objective must be None, a metric name or an Objective; got {spec!r}")
 

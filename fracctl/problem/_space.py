@@ -264,10 +264,11 @@ class SearchSpace:
 
     def decode(self, u: Sequence[float]) -> dict[str, float]:
         """Map a point of the unit cube to a rounded candidate ``{name: value}``."""
-        u = np.asarray(u, dtype=float).ravel()
-        if u.shape != (self.dim,):
-            raise ConfigError(f"a point of the unit cube needs {self.dim} entries; got {u.size}")
-        return {p.name: p.decode(ui) for p, ui in zip(self.parameters, u, strict=True)}
+        point = np.asarray(u, dtype=float).ravel()
+        if point.shape != (self.dim,):
+            raise ConfigError(f"a point of the unit cube needs {self.dim} entries; "
+                              f"got {point.size}")
+        return {p.name: p.decode(ui) for p, ui in zip(self.parameters, point, strict=True)}
 
     def encode(self, candidate: Mapping[str, float]) -> np.ndarray:
         """Map a candidate to the unit cube (values clipped to the bounds)."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -18,15 +18,17 @@ from ..problem import _metrics as mk
 from ..problem._metrics import is_chattering
 from ..problem._uncertainty import Uncertainty
 
+_R = TypeVar("_R", bound=Mapping[str, Any])
+
 __all__ = ["QUANTILES", "latest_records", "flags", "summarize", "relative_deviation"]
 
 QUANTILES: tuple[float, ...] = (0.05, 0.25, 0.5, 0.75, 0.95)
 _SATURATION_KEYS = (mk.SATURATED_FRACTION_SS, mk.SATURATED_FRACTION)
 
 
-def latest_records(records: Iterable[Mapping[str, Any]]) -> dict[int, Mapping[str, Any]]:
+def latest_records(records: Iterable[_R]) -> dict[int, _R]:
     """Index -> the last record for that index (a resumed run re-runs failed samples)."""
-    out: dict[int, Mapping[str, Any]] = {}
+    out: dict[int, _R] = {}
     for r in records:
         out[int(r["index"])] = r
     return out

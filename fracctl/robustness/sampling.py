@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import zlib
 from collections.abc import Mapping
+from typing import cast
 
 import numpy as np
 
@@ -34,7 +35,8 @@ def draw(spec: ParameterUncertainty, nominal: np.ndarray, rng: np.random.Generat
     nominal = np.asarray(nominal, dtype=float)
     size = nominal.shape
     if spec.distribution == "range":
-        return rng.uniform(spec.low, spec.high, size=size)
+        # ParameterUncertainty's checks make low and high floats for distribution 'range'
+        return rng.uniform(cast(float, spec.low), cast(float, spec.high), size=size)
     p = spec.percent / 100.0
     if spec.distribution == "uniform":
         return nominal * (1.0 + rng.uniform(-p, p, size=size))

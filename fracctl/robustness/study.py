@@ -270,7 +270,11 @@ def _check_support(model: Model, unc: Uncertainty, nominal: Mapping[str, Any]) -
             continue
         for end in (spec.low, spec.high):
             try:
-                model.apply({spec.name: np.full_like(np.asarray(nominal[spec.name], float), end)})
+                # only plant models (they have apply) reach here in practice; the Model
+                # protocol does not declare apply, so a FunctionModel with a 'range'
+                # uncertainty would raise AttributeError (left as is: typing-only change)
+                model.apply(  # type: ignore[attr-defined]
+                    {spec.name: np.full_like(np.asarray(nominal[spec.name], float), end)})
             except ConfigError as exc:
                 raise ConfigError(f"uncertainty of {spec.name}: its range [{spec.low:g}, "
                                   f"{spec.high:g}] reaches invalid plants ({exc})") from None
@@ -540,7 +544,7 @@ def _read_log(path: Path, samples: int) -> list[SampleRecord]:
         lines = read_jsonl(path, numbered=True)
     except ValueError as exc:
         raise ConfigError(f"--resume: {exc}; the study log is damaged") from exc
-    records = []
+    records: list[SampleRecord] = []
     for line, obj in lines:
         index = obj.get("index") if isinstance(obj, dict) else None
         if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < samples:

@@ -270,9 +270,9 @@ def _check_support(model: Model, unc: Uncertainty, nominal: Mapping[str, Any]) -
             continue
         for end in (spec.low, spec.high):
             try:
-                # only plant models (they have apply) reach here in practice; the Model
-                # protocol does not declare apply, so a FunctionModel with a 'range'
-                # uncertainty would raise AttributeError (left as is: typing-only change)
+                # the Model protocol does not declare apply (only plant models have it): a
+                # FunctionModel with a 'range' uncertainty raises AttributeError here (known
+                # bug, left for a behaviour fix; this change is typing only)
                 model.apply(  # type: ignore[attr-defined]
                     {spec.name: np.full_like(np.asarray(nominal[spec.name], float), end)})
             except ConfigError as exc:

@@ -146,7 +146,7 @@ def run_plant(args: argparse.Namespace) -> int:
     header = _header(Path(args.resume)) if args.resume is not None else None
     plant = _plant(args, header)
     if plant is not None:  # every loop C G outside the stability test: refused before the search
-        from .tune import check_loop_gain
+        from ._tune_common import check_loop_gain
 
         check_loop_gain(plant.G, plant.controller.form, plant.controller.omega_f is not None)
     extra = tuple(parse_constraint(c) for c in args.constraints)

@@ -248,7 +248,9 @@ def run(args: argparse.Namespace) -> int:
         out = args.out or fresh_default_dir(default_out_dir(f"tune-{scenario.name}"))
         out = out_dir(out, out)
         refuse_earlier_run(out, HISTORY_NAME, "tune", resumable=True)
-    interrupted_hint(args, args.resume if args.resume is not None else out)
+        interrupted_hint(args, out)
+    else:
+        interrupted_hint(args, args.resume)
     before_dir = args.resume or args.out
     before = snapshot(before_dir)
     kwargs = dict(

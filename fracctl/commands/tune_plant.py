@@ -12,7 +12,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from ..errors import ConfigError
 
@@ -71,10 +71,12 @@ def _plant(args: argparse.Namespace, header: dict | None) -> Any:
     from ..lti._plant import LTIPlant, load_lti
     from ..tuning.resume import resumed_plant
 
+    base: LTIPlant
     if args.plant is None:  # resume: the history's plant
         if all(getattr(args, k) is None for k in _PLANT_OPTIONS):
             return None
-        base = resumed_plant(header, args.resume)
+        # a resume of a plant run (is_plant_run): its header is read and names an LTIPlant
+        base = cast(LTIPlant, resumed_plant(cast(dict, header), args.resume))
     elif args.plant.endswith(".toml") and Path(args.plant).is_file():
         base = load_lti(args.plant)
     else:
@@ -157,7 +159,8 @@ def run_plant(args: argparse.Namespace) -> int:
         extra += (Constraint("u_peak", "<=", float(args.saturation)),)
     objective = None  # the plant's default, or the history's on --resume
     if header is None or args.objective is not None or extra:
-        base = plant if plant is not None else resumed_plant(header, args.resume)
+        base = plant if plant is not None else resumed_plant(
+            cast(dict, header), args.resume)  # plant is None only on a resume: header read
         objective = as_objective(args.objective, base=base.default_objective())
         objective = objective.with_constraints(extra) if extra else objective
         base.check_objective(objective)

@@ -262,7 +262,7 @@ class SearchSpace:
                 return p
         raise KeyError(name)
 
-    def decode(self, u: Sequence[float]) -> dict[str, float]:
+    def decode(self, u: Sequence[float] | np.ndarray) -> dict[str, float]:
         """Map a point of the unit cube to a rounded candidate ``{name: value}``."""
         u = np.asarray(u, dtype=float).ravel()
         if u.shape != (self.dim,):

@@ -159,7 +159,7 @@ def _starting(entry: dict) -> tuple[str, str]:
 def certification_table(entry: dict) -> str:
     """Plain-text table: the starting design (``paper`` for a built-in paper scenario's gains,
     else ``starting``) against the tuned one on the certification samples."""
-    rows = [("plants", str(entry["samples"]), str(entry["samples"]))]
+    rows: list[tuple[str, ...]] = [("plants", str(entry["samples"]), str(entry["samples"]))]
     for k in ("diverged", "chattering", "saturated", "failed"):
         rows.append((f"fraction {k}", *(f"{entry[d]['fractions'][k]:.3f}"
                                         for d in ("paper", "tuned"))))

@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from .._support import validate as v
 from .._support.io import to_jsonable, write_json, write_text
@@ -30,7 +30,7 @@ from ..problem._registry import as_plant
 from ..problem._space import as_space
 from .certify import DEFAULT_RADIUS_SAMPLES
 from .evaluate import BatchEvaluator
-from .history import HISTORY_NAME, History
+from .history import HISTORY_NAME, EvalRecord, History
 from .plant_eval import check_plant_set, check_risk
 from .result import TuningResult
 from .resume import restore_settings, resume_header, resumed_plant
@@ -218,7 +218,8 @@ def tune(
         problem = Problem(
             space=sp, objective=obj, delta=delta,
             margins=margins if margins is not None else _candidate_fn(tests, reference),
-            evaluate=evaluator if evaluator is not None else _batch_fn(sim, reference),
+            evaluate=evaluator if evaluator is not None else _batch_fn(
+                cast(BatchEvaluator, sim), reference),  # built exactly when evaluator is None
             reference={n: reference[n] for n in sp.names},
             metric_keys=_record_keys(plant, robust_run),
         )
@@ -475,7 +476,7 @@ def _search(run: _Run, budget: int, seed: int, history: History, lam: int, sigma
     obj = run.problem.objective
     bar = ProgressReporter(budget, f"tune {run.plant.name}", unit="cand", enabled=progress)
 
-    def on_record(rec: dict) -> None:
+    def on_record(rec: EvalRecord) -> None:
         best = outcome.best
         text = f"{best.objective:.4g}" if best else "-"
         if outcome.reference and outcome.reference.objective is not None:
@@ -584,7 +585,7 @@ def _constraint_rows(plant: Plant, settings: Mapping[str, Any], rec: Any, ref: A
                            protects)
 
 
-def _evidence(problem: Problem, obj: Objective, rec: dict, tuned: Any, plant: Any,
+def _evidence(problem: Problem, obj: Objective, rec: EvalRecord, tuned: Any, plant: Any,
               certification: dict | None, directory: Path | None) -> dict:
     """Bound warnings, the binding constraint and (optionally) the certification."""
     from .robust_setup import binding_constraint, bound_warnings
@@ -649,7 +650,7 @@ def _infeasible_reason(outcome: SearchOutcome, delta: float, budget: int,
     recs = outcome.records
     n = len(recs)
     if n and outcome.n_rejected == n:
-        def worst(r: dict) -> float:
+        def worst(r: EvalRecord) -> float:
             vals = [num(m.get("margin")) for m in r.margins.values()]
             return min((v if math.isfinite(v) else -math.inf) for v in vals)
 

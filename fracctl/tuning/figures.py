@@ -30,7 +30,7 @@ HISTORY_FIGURE = "history.png"
 
 
 def _objective(rec: Mapping[str, Any]) -> float:
-    value = rec.get("objective")
+    value: Any = rec.get("objective")  # a number, a spelt "nan"/"inf", None
     try:
         value = float(value)
     except (TypeError, ValueError):

@@ -133,7 +133,7 @@ class _Polisher:
             found = self._trial(x, fx, g, a * d)
             if found is None or found == "tiny":
                 return None if found is None else "failed"
-            if found != "worse":
+            if isinstance(found, tuple):  # not "worse": an accepted step
                 return found if k or not extend else self._extend(x, fx, g, d, found)
             a *= BACKTRACK
         return "failed"
@@ -235,7 +235,7 @@ def _polish(start: Any, evaluate: EvalFn, encode: Callable[[Any], np.ndarray], s
         found = pol.line_search(x, fx, g, d, extend=fresh)
         if found is None:
             return PolishResult(best, x, step, "budget")
-        if found == "failed":
+        if isinstance(found, str):  # "failed", the one string line_search returns
             if fresh:
                 return PolishResult(best, x, step, "no descent")
             H, fresh = np.eye(n), True

@@ -286,8 +286,8 @@ def comparison_table(comparison: Mapping[str, Mapping[str, Any]],
             rows.append([lab, *[_fmt(v, ".4f") for v in vals]])
     for test in ("nominal", "plant set"):
         crit = [comparison[c].get("criteria", {}).get(test) or [] for c in cols]
-        for k, cr in enumerate(crit[0] if crit else []):
-            vals = [cc[k]["value"] if len(cc) > k else None for cc in crit]
+        for i, cr in enumerate(crit[0] if crit else []):
+            vals = [cc[i]["value"] if len(cc) > i else None for cc in crit]
             rows.append([f"design check, {test}: {cr['name']} (>= {cr['threshold']:g})",
                          *[_fmt(v, ".4f") for v in vals]])
     rows.append(["meets every constraint",

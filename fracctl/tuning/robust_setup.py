@@ -13,11 +13,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 from ..errors import ConfigError
 from ..problem._plant import Plant
 from ..problem._space import SearchSpace, candidate_key
+from ..problem._uncertainty import Uncertainty
 from .plant_eval import PlantEvaluator, check_plant_set, check_risk
 
 __all__ = ["RobustProblem", "robust_problem", "bound_warnings", "binding_constraint",
@@ -90,7 +91,8 @@ def robust_problem(plant: Plant, reference: Mapping[str, float], *, seed: int, m
                           "tune it with nominal=True")
     gate = design.robust_gate(reference, limits) if limits else design.robust_gate(reference)
     nominal_values = plant.nominal()
-    samples = [sample_parameters(plant.uncertainty, nominal_values, seed, i)
+    # a plant with a robust design has an uncertainty model (Plant.robust)
+    samples = [sample_parameters(cast(Uncertainty, plant.uncertainty), nominal_values, seed, i)
                for i in range(plant_samples)]
     nominal = gate.nominal_plant()
     n_worst = worst if plant_set == "adversarial" else 0
@@ -170,7 +172,7 @@ def _bound_slack(space: SearchSpace | None, params: Mapping[str, Any]) -> dict |
     """The parameter closest to a bound of ``space`` (distance as a fraction of its (log)
     range: the relative slack of the bound), as a binding-constraint entry; None when none is
     within :data:`BOUND_FRACTION` of one."""
-    best = None
+    best: dict[str, Any] | None = None
     for p in getattr(space, "parameters", ()):
         if p.name not in params:
             continue

@@ -195,7 +195,7 @@ class _Engine:
     """Answers candidates from the history, the stability test or the batch evaluator."""
 
     def __init__(self, problem: Problem, history: History, outcome: SearchOutcome,
-                 on_record: Callable[[dict], None] | None) -> None:
+                 on_record: Callable[[EvalRecord], None] | None) -> None:
         self.p = problem
         self.h = history
         self.out = outcome
@@ -291,7 +291,7 @@ class _Engine:
 
     def _score(self, key: str, cand: dict, margins: dict, res: Any, generation: int,
                role: str) -> EvalRecord:
-        where = {"key": key, "role": role, "generation": generation, "params": cand,
+        where: dict[str, Any] = {"key": key, "role": role, "generation": generation, "params": cand,
                  "margins": margins}
         if isinstance(res, BaseException):
             status = "diverged" if isinstance(res, SimulationDiverged) else "failed"
@@ -360,7 +360,7 @@ def run_search(
     history: History,
     popsize: int | None = None,
     sigma0: float = 0.25,
-    on_record: Callable[[dict], None] | None = None,
+    on_record: Callable[[EvalRecord], None] | None = None,
     max_restarts: int = 20,
     outcome: SearchOutcome | None = None,
     initial: int | None = None,
@@ -566,7 +566,7 @@ def _generations(engine: _Engine, es: Any, rng: _RandomState, budget: int, gener
         outcome.generations = generation
         if any(r is None for r in recs):
             break  # budget reached inside this generation
-        costs = [float(r.cost) for r in recs]
+        costs = [float(r.cost) for r in recs if r is not None]  # none is None here
         with rng.active():
             es.tell(X, costs)
             stop = es.stop()

@@ -19,7 +19,7 @@ import os
 import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -29,6 +29,9 @@ from ..execution import outcome_failed, outcome_ok
 from ..execution.tasks import describe_error
 from ._fopid import FOPID, FORMS, check_form
 from ._loop import METRICS, UNITS, loop_gate, loop_metrics, loop_responses
+
+if TYPE_CHECKING:
+    from ..problem._plant import Plant
 
 __all__ = ["LTIPlant", "LTIEvaluator", "LTIRun", "load_lti", "DEFAULT_HORIZON",
            "DEFAULT_SAMPLES", "DEFAULT_MARGIN", "as_transfer_function"]
@@ -149,16 +152,16 @@ class LTIPlant:
         box, the risk over a plant set, the certification), and ``fracctl.robust`` samples it.
     """
 
-    record_metrics = (*METRICS, "gradients")
+    record_metrics: tuple[str, ...] | None = (*METRICS, "gradients")
     #: The search of :func:`fracctl.tune` for this plant (:mod:`fracctl.tuning.search`):
     #: restarts from the stability region polished with the loop's exact gradients, after a
     #: Sobol' design of ``search_initial`` points.
-    search_strategy = "multistart"
-    search_initial = 64
+    search_strategy: str = "multistart"
+    search_initial: int | None = 64
     #: Candidates of a run by default (``fracctl tune --plant`` and ``fracctl.tune``).
-    default_budget = 400
+    default_budget: int | None = 400
     #: Unit of each metric of the loop's unit-step response (the reports read it).
-    metric_units = UNITS
+    metric_units: Mapping[str, str] = UNITS
 
     def __init__(self, plant: Any, controller: Any = "fopid", *, horizon: float = DEFAULT_HORIZON,
                  samples: int = DEFAULT_SAMPLES, margin: float = DEFAULT_MARGIN,
@@ -464,7 +467,7 @@ class LTIPlant:
             if why:
                 raise ConfigError(f"constraint {con} can never be met: {why}")
 
-    def certify_design(self, tuned: LTIPlant, objective: Any, *, samples: int,
+    def certify_design(self, tuned: Plant, objective: Any, *, samples: int,
                        seed: int, starting: str = "starting gains") -> dict:
         """The certification of ``tuned`` against this (starting) design on fresh plants of
         the uncertainty, by the run's own constraints
@@ -474,7 +477,7 @@ class LTIPlant:
         return certify_design(tuned, self, objective, samples=samples, seed=seed,
                               starting_label=starting)
 
-    def certification_figure(self, entry: dict) -> Any:
+    def certification_figure(self, entry: Mapping[str, Any]) -> Any:
         """:func:`fracctl.lti._certify.certification_figure`."""
         from ._certify import certification_figure
 

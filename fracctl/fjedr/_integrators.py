@@ -7,11 +7,23 @@ The functions use only arithmetic on their arguments, so the same code integrate
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TypeVar
+from typing import Any, Protocol, TypeVar
 
 __all__ = ["rk4"]
 
-X = TypeVar("X")
+
+
+class _Arithmetic(Protocol):
+    """A value closed under ``+`` and scaling by a float (ndarray, CasADi ``SX``/``MX``)."""
+
+    def __add__(self, other: Any, /) -> Any: ...
+
+    def __radd__(self, other: Any, /) -> Any: ...
+
+    def __rmul__(self, other: Any, /) -> Any: ...
+
+
+X = TypeVar("X", bound=_Arithmetic)
 
 
 def rk4(f: Callable[[float, X], X], t: float, x: X, h: float, substeps: int = 1) -> X:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -54,7 +55,7 @@ def _tuple(name: str, values: object, n: int | None = None, *, pos: bool = True)
     if isinstance(values, int | float) and not isinstance(values, bool):
         values = (values,) * (n if n is not None else 1)
     try:
-        seq = tuple(values)  # type: ignore[arg-type]
+        seq: tuple[Any, ...] = tuple(values)  # type: ignore[arg-type]  # TypeError caught
     except TypeError as exc:
         raise ConfigError(f"{name} must be a sequence of real numbers; got {values!r}") from exc
     check = positive if pos else real
@@ -421,8 +422,9 @@ def _spd_solve(A, b):
     L^T``: n reciprocals and about n^3 / 3 products as SX, where CasADi's general solve
     builds a QR with many more divisions."""
     n = A.shape[0]
-    L = [[None] * n for _ in range(n)]
-    d, inv_d = [None] * n, [None] * n
+    L: list[list[Any]] = [[None] * n for _ in range(n)]
+    d: list[Any] = [None] * n
+    inv_d: list[Any] = [None] * n
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -433,13 +435,13 @@ def _spd_solve(A, b):
             for k in range(j):
                 s = s - L[i][k] * L[j][k] * d[k]
             L[i][j] = s * inv_d[j]
-    y = []
+    y: list[Any] = []
     for i in range(n):  # L y = b
         s = b[i]
         for k in range(i):
             s = s - L[i][k] * y[k]
         y.append(s)
-    x = [None] * n
+    x: list[Any] = [None] * n
     for i in reversed(range(n)):  # L^T x = y / d
         s = y[i] * inv_d[i]
         for k in range(i + 1, n):
@@ -566,7 +568,7 @@ def state_derivative_np(robot: RobotParams, x: np.ndarray, u, phi=None) -> np.nd
     return np.concatenate([qd, qdd, thd, thdd, curd])
 
 
-def forward_kinematics_np(lengths: Sequence[float], q: np.ndarray) -> np.ndarray:
+def forward_kinematics_np(lengths: Sequence[float] | np.ndarray, q: np.ndarray) -> np.ndarray:
     """NumPy forward kinematics, eq (53); q may be (n,) or (N, n)."""
     q = np.asarray(q, dtype=float)
     phi = np.cumsum(q, axis=-1)
@@ -577,7 +579,7 @@ def forward_kinematics_np(lengths: Sequence[float], q: np.ndarray) -> np.ndarray
     )
 
 
-def jacobian_np(lengths: Sequence[float], q: np.ndarray) -> np.ndarray:
+def jacobian_np(lengths: Sequence[float] | np.ndarray, q: np.ndarray) -> np.ndarray:
     """NumPy Jacobian, eq (54) (2 x n)."""
     q = np.asarray(q, dtype=float)
     phi = np.cumsum(q)
@@ -590,7 +592,7 @@ def jacobian_np(lengths: Sequence[float], q: np.ndarray) -> np.ndarray:
     return J
 
 
-def inverse_kinematics_np(lengths: Sequence[float], X) -> np.ndarray:
+def inverse_kinematics_np(lengths: Sequence[float] | np.ndarray, X) -> np.ndarray:
     """NumPy two-link inverse kinematics, elbow branch q2 in (0, pi).
 
     Raises

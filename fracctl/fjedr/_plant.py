@@ -15,7 +15,7 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -145,7 +145,7 @@ class FJEDRPlant:
         self.scenario = as_scenario(scenario)
         self.threads = integer("threads", threads, 1)
         self.name = self.scenario.name
-        self.record_metrics = RECORD_METRICS
+        self.record_metrics: tuple[str, ...] | None = RECORD_METRICS
         self._spec: FJEDREvaluator | None = None
 
     #: What to change when nothing passes the gates: None, the tuner's advice is the robot's.
@@ -238,10 +238,10 @@ class FJEDRPlant:
             lanes = sim.lane_library()  # built here once, not in every worker
             lanes_binary = Path(lanes).read_bytes() if lanes and Path(lanes).exists() else None
             self._spec = FJEDREvaluator(self.scenario, binary=binary,
-                                        binary_name=Path(path).name if binary else None,
+                                        binary_name=Path(cast(str, path)).name if binary else None,
                                         threads=self.threads, lanes_binary=lanes_binary,
-                                        lanes_binary_name=Path(lanes).name if lanes_binary
-                                        else None)
+                                        lanes_binary_name=Path(cast(str, lanes)).name
+                                        if lanes_binary else None)
         return self._spec
 
     # -- robust design (fracctl.tuning.robust_setup) ----------------------------------------

@@ -110,7 +110,8 @@ class UncertaintyBox:
         self.uncertainty = scenario.uncertainty if uncertainty is None else uncertainty
         self.nominal = {k: np.asarray(v, dtype=float)
                         for k, v in uncertain_values(scenario).items()}
-        coords, other = [], []
+        coords: list[Coordinate] = []
+        other: list[Coordinate] = []
         for spec in self.uncertainty.parameters:
             nom = np.atleast_1d(self.nominal[spec.name])
             for i, x in enumerate(nom):
@@ -128,7 +129,7 @@ class UncertaintyBox:
         """Number of coordinates the linearised model sees."""
         return len(self.coordinates)
 
-    def plant(self, u: Sequence[float] | None = None, *, others: float = 0.0) -> dict:
+    def plant(self, u: Sequence[float] | np.ndarray | None = None, *, others: float = 0.0) -> dict:
         """The plant at ``u`` (one value in [-1, 1] per coordinate; None: the centre), as a
         ``{uncertainty name: array}`` sample like :func:`fracctl.robustness.sample_parameters`
         gives; the coordinates the linear model does not see sit at ``others``."""
@@ -216,7 +217,7 @@ class LinearGate:
                 "box": [{"parameter": c.label, "lo": c.lo, "hi": c.hi}
                         for c in self.box.coordinates]}
 
-    def joint_plants(self, u: Sequence[float]) -> tuple[list[Any], list[float]]:
+    def joint_plants(self, u: Sequence[float] | np.ndarray) -> tuple[list[Any], list[float]]:
         """(JointPlant per joint, kappa per joint) of the plant at ``u`` (cached)."""
         from . import design
         from ._params import with_values
@@ -240,7 +241,7 @@ class LinearGate:
                  for k in kappas]
         return inner, outer
 
-    def exact(self, scen: Any, u: Sequence[float]) -> list[tuple[Any, dict]]:
+    def exact(self, scen: Any, u: Sequence[float] | np.ndarray) -> list[tuple[Any, dict]]:
         """``[(JointCheck, design_margins)]`` per joint of ``scen``'s controller on plant ``u``."""
         from . import design
 

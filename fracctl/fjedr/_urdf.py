@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import cast
 
 import casadi as ca
 import numpy as np
@@ -91,6 +92,7 @@ def _floats(el: _Element | None, key: str, default: str, count: int, source: str
         vals = []
     if len(vals) != count or not np.all(np.isfinite(vals)):
         line = "" if el is None else f" at line {el.line}"
+        assert el is not None  # the defaults are valid: only a parsed element fails
         raise ParseError(
             f"URDF {source}: <{el.tag}> {key}={text!r}{line} must be {count} finite numbers"
         )
@@ -176,7 +178,7 @@ def _read_model(text: str, source: str):
                 raise ParseError(f"URDF {source}: link {el.attrs['name']!r} at line {el.line} "
                                  "is defined twice")
             links[el.attrs["name"]] = _inertial(el, source)
-    joints = {}
+    joints: dict[str, _Joint] = {}
     for el in robot.children:
         if el.tag != "joint":
             continue
@@ -243,7 +245,9 @@ def _erd_path(name: str) -> Path:
             f"URDF 'example-robot-data:{name}': a model name is letters, digits, '_' and '-' "
             f"(no path or pattern); known names: {sorted(_ERD_FILES)}"
         )
-    robots = Path(dist.locate_file("cmeel.prefix/share/example-robot-data/robots"))
+    # locate_file returns a pathlib.Path (typeshed: SimplePath)
+    robots = Path(cast("os.PathLike[str]",
+                       dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
     if name in _ERD_FILES:
         return robots / _ERD_FILES[name]
     found = sorted(robots.glob(f"*/urdf/{name}.urdf"))
@@ -349,9 +353,9 @@ class _Numeric:
         self._X = np.zeros(self._fk_jac.size1_out(0))
         self._J = np.zeros((arm.n, self._fk_jac.size1_out(1)))  # J^T: CasADi is column-major
         self._buf, self._eval = self._fk_jac.buffer()  # evaluation without conversions
-        self._buf.set_arg(0, memoryview(self._q))
-        self._buf.set_res(0, memoryview(self._X))
-        self._buf.set_res(1, memoryview(self._J))
+        self._buf.set_arg(0, memoryview(self._q))  # type: ignore[arg-type]  # ndarray: __buffer__ typed for py>=3.12
+        self._buf.set_res(0, memoryview(self._X))  # type: ignore[arg-type]  # ndarray: __buffer__ typed for py>=3.12
+        self._buf.set_res(1, memoryview(self._J))  # type: ignore[arg-type]  # ndarray: __buffer__ typed for py>=3.12
         self._lock = threading.Lock()  # one buffer: Dask's threaded workers share this object
         self._rigid = ca.Function("rigid", [q, qd], list(arm.rigid_terms(q, qd)))
 
@@ -386,11 +390,11 @@ def _check_gravity(gravity) -> tuple[float, float, float]:
         g = ()
     if len(g) != 3 or not all(np.isfinite(g)):
         raise ConfigError(f"gravity must be 3 finite numbers in the base frame; got {gravity!r}")
-    return g  # type: ignore[return-value]
+    return g
 
 
 def _tree(links, joints, source):
-    parent_joint = {}
+    parent_joint: dict[str, _Joint] = {}
     for j in joints.values():
         if j.child in parent_joint:
             raise ParseError(
@@ -403,7 +407,7 @@ def _tree(links, joints, source):
         raise ParseError(f"URDF {source}: expected one root link; got {roots}")
     reached = {roots[0]}
     for link in links:
-        walk = []
+        walk: list[str] = []
         while link not in reached:
             if link in walk:
                 cycle = walk[walk.index(link):]

@@ -23,6 +23,7 @@ the widest the CPU has; every variant gives the same numbers.
 from __future__ import annotations
 
 import re
+from typing import cast
 
 __all__ = ["vector_step_source", "lane_source", "lane_variants", "LANE_DRIVER", "count_flops"]
 
@@ -120,7 +121,9 @@ def vector_step_source(source: str, name: str) -> str | None:
         if m and i in pairs:
             k, first, fn = pairs[i]
             if first:  # sin and cos of one argument in one libm call per lane (sincos)
-                arg = _RE_CALL1.match(m.group(2)).group(2)
+                call = _RE_CALL1.match(m.group(2))
+                assert call is not None  # _sincos_pairs paired this line as a call
+                arg = call.group(2)
                 sin_to, cos_to = (m.group(1), f"sc{k}") if fn == "sin" else (f"sc{k}",
                                                                              m.group(1))
                 out.append(f"  fv_sincos({arg},&{sin_to},&{cos_to});")
@@ -154,6 +157,7 @@ def _sincos_pairs(lines: list[str]) -> dict[int, tuple[int, bool, str]]:
         call = _RE_CALL1.match(m.group(2)) if m else None
         if i in found or not call or call.group(1) not in ("sin", "cos"):
             continue
+        assert m is not None  # call matched inside m
         arg, want = call.group(2), "cos" if call.group(1) == "sin" else "sin"
         for j in range(i + 1, len(lines)):
             mj = _RE_ASSIGN.match(lines[j])
@@ -404,7 +408,8 @@ def _block(suffix: str, target: str | None, width: int, step_source: str) -> str
              f"#define W {width}\n")
     undef = "#undef W\n#undef FV_INL\n"
     body = (types + _HELPERS + _libm_helpers()
-            + vector_step_source(step_source, f"fvstep_{suffix}")
+            # lane_source checked that the step translates, so this is never None
+            + cast(str, vector_step_source(step_source, f"fvstep_{suffix}"))
             + _POOL.replace("SFX", suffix))
     # each block has its own fv/fm and helpers: prefix the names per block
     body = re.sub(r"\bfv", f"fv{suffix}_", body)

@@ -22,6 +22,7 @@ import platform
 import re
 import subprocess
 import tempfile
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -284,7 +285,7 @@ class NativeLoop:
         self._run.argtypes = [_PTR, _PTR, _I64, _I64, _PTR, _PTR, _PTR]
         self._batch = lib.fracctl_loop_batch
         self._batch.argtypes = [_I64, _PTR, _PTR, _I64, _PTR, _PTR]
-        self._lanes = None
+        self._lanes: Callable[..., int] | None = None
         self.lane_variants = 0
         self.lanes_path: str | None = None
 
@@ -360,6 +361,7 @@ class NativeLoop:
             if hi <= lo:
                 return 0
             if use_lanes:
+                assert self._lanes is not None  # use_lanes implies loaded
                 return self._lanes(hi - lo, X0[lo].ctypes.data, P[lo].ctypes.data, n_steps, 1,
                                    XS[lo].ctypes.data, ACC[lo].ctypes.data, isa, None)
             return self._batch(hi - lo, X0[lo].ctypes.data, P[lo].ctypes.data, n_steps,

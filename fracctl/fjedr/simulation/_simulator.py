@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from typing import Any
+from typing import Any, cast
 
 import casadi as ca
 import numpy as np
@@ -139,7 +139,7 @@ def _path(arm: URDFArm, trajectory: Any, t_end: float, points: int) -> tuple:
 def _urdf_initial_conditions(sc: Scenario) -> dict[str, np.ndarray]:
     """Initial conditions of a URDF arm: on the path (IK from home), matched velocity (DLS),
     at the quasi-static state; e(0) = 0 (the integrator preset as for the planar arm)."""
-    arm, c = sc.robot.links, sc.controller
+    arm, c = cast(URDFArm, sc.robot.links), sc.controller  # called for URDF arms only
     _, q_path = urdf_path(sc)
     q0 = q_path[0]
     Xd0, Xd_dot0, _ = sc.trajectory.evaluate(0.0)

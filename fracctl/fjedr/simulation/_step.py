@@ -144,7 +144,8 @@ def _metrics_stage(st: SimStructure, P: SimpleNamespace, acc: dict, t: Any, ref:
     new["sat_ss"] = acc["sat_ss"] + ca.if_else(ss, satj, ca.DM.zeros(n))
     new["sat_any"] = acc["sat_any"] + any_sat
     new["sat_any_ss"] = acc["sat_any_ss"] + ca.if_else(ss, any_sat, 0)
-    old = tuple(acc[k] for k in ("hyst_lo", "hyst_hi", "hyst_dir", "reversals"))
+    old: tuple[Any, Any, Any, Any] = tuple(acc[k] for k in ("hyst_lo", "hyst_hi", "hyst_dir",
+                                                          "reversals"))
     lo, hi, dr, rev = _hysteresis(u, *old, P.sim.chatter_threshold)
     # before t_ss the counter stays "not started" (dir = 2): then it neither counts nor needs
     # its extremes, which its start resets, so only the direction is held

@@ -53,7 +53,10 @@ class Batch:
 class EvaluatorSpec(Protocol):
     """A picklable description of an evaluator (see the module docstring)."""
 
-    key: str
+    @property
+    def key(self) -> str:
+        """Identifies the evaluator (read-only: specs are frozen dataclasses)."""
+        ...
 
     def build(self) -> Evaluate:
         """The evaluator itself, built where it runs (a worker process or this one)."""

@@ -327,12 +327,12 @@ class LinearGate:
                     out.append(v)
         return out
 
-    def __call__(self, key: str, cand: Mapping[str, float]) -> dict[str, dict[str, Any]]:
+    def __call__(self, key: str, candidate: Mapping[str, float]) -> dict[str, dict[str, Any]]:
         """The gate's report of one candidate: tests ``"nominal"`` and ``"plant set"``, each
         with ``verdict`` and ``criteria`` (outer / inner damping against their limits), as
         :class:`~fracctl.tuning.search.Problem` expects; the worst plants go to
         ``self.worst[key]``."""
-        scen = self.apply(cand)
+        scen = self.apply(candidate)
         zero = np.zeros(self.box.dim)
         nominal = self.exact(scen, zero)
         report = {"nominal": self._entry(nominal, None)}

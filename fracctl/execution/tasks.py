@@ -55,7 +55,7 @@ class EvaluatorSpec(Protocol):
 
     @property
     def key(self) -> str:
-        """Identifies the evaluator (read-only: specs are frozen dataclasses)."""
+        """The evaluator's identity (read-only: frozen dataclasses implement it)."""
         ...
 
     def build(self) -> Evaluate:

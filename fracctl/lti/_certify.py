@@ -13,9 +13,13 @@ for a transfer function under an FO-PID.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
+
+from ..figures._colors import STARTING_COLOR, TUNED_COLOR
+from ._loop import UNITS
 
 __all__ = ["certify_design", "certification_table", "certification_figure"]
 
@@ -76,7 +80,7 @@ def certify_design(tuned: Any, starting: Any, objective: Any, *, samples: int,
 
 def certification_table(entry: dict) -> str:
     """Plain text: both designs on the certification plants (module docstring)."""
-    rows = [("plants", str(entry["samples"]), str(entry["samples"]))]
+    rows: list[tuple[str, ...]] = [("plants", str(entry["samples"]), str(entry["samples"]))]
     for k in ("diverged", "failed"):
         rows.append((f"fraction {k}", *(f"{entry[d]['fractions'][k]:.3f}"
                                         for d in ("paper", "tuned"))))
@@ -98,14 +102,14 @@ def certification_table(entry: dict) -> str:
     return "\n".join(lines)
 
 
-def certification_figure(entry: dict) -> Any:
+def certification_figure(entry: Mapping[str, Any]) -> Any:
     """Empirical CDFs of the objective's metric of both designs over the plants."""
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     metric = entry["metric"]
-    for name, label, colour in (("paper", entry["starting"], "tab:red"),
-                                ("tuned", "tuned controller", "tab:blue")):
+    for name, label, colour in (("paper", entry["starting"], STARTING_COLOR),
+                                ("tuned", "tuned controller", TUNED_COLOR)):
         x = np.sort(np.asarray(entry[name]["values"], dtype=float))
         x = x[np.isfinite(x) & (x > 0)]
         if x.size:
@@ -114,8 +118,8 @@ def certification_figure(entry: dict) -> Any:
                     label=f"{label}: q95 {q95:.3g}, diverged "
                           f"{entry[name]['fractions']['diverged']:.0%}")
     ax.set_xscale("log")
-    ax.set_xlabel(f"{metric} over {entry['samples']} fresh plants")
-    ax.set_ylabel("fraction of plants")
+    ax.set_xlabel(f"{metric} over {entry['samples']} fresh plants [{UNITS.get(metric, '-')}]")
+    ax.set_ylabel("fraction of plants [-]")
     ax.set_title("certification: the user's constraints on fresh plants")
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(True, which="both", alpha=0.3)

@@ -34,6 +34,11 @@ from .frequency import FrequencyResponse, Margins, NyquistData, margins, omega_g
 __all__ = ["FOTransferFunction", "s", "exp", "as_fotf", "feedback", "from_control",
            "default_horizon"]
 
+#: order steps below which two terms give no corner frequency (``_corner_range``)
+MIN_CORNER_ORDER_STEP = 0.05
+#: the corner frequencies of the default ranges are clipped to this band [rad/s]
+CORNER_LIMITS = (1e-8, 1e8)
+
 _ONE = FOPolynomial(((1.0, 0.0),))
 
 #: The class of a closed loop with a delay, :class:`~fracctl.fotf.loop.FeedbackLoop`, registered
@@ -425,14 +430,22 @@ class FOTransferFunction(_interop.ExactLTI):
         return float(feats.min()), float(feats.max())
 
     def _corner_range(self) -> tuple[float, float]:
+        """Smallest and largest corner frequency |c_j/c_i|^(1/(a_i - a_j)) of two terms of N
+        or D, within :data:`CORNER_LIMITS` [rad/s].  Terms whose orders differ by less than
+        :data:`MIN_CORNER_ORDER_STEP` are skipped: they hardly change the slope, and their
+        corner runs off to 1e-40 rad/s or overflows (orders 0.9 and 0.9012 of a tuned
+        FO-PID)."""
         corners = []
         for p in (self.num, self.den):
             for i, (ci, ai) in enumerate(p.terms):
                 for cj, aj in p.terms[i + 1 :]:
+                    if abs(ai - aj) < MIN_CORNER_ORDER_STEP:
+                        continue
                     with np.errstate(all="ignore"):  # 1e308 gains: inf, dropped below
                         corners.append(float(np.exp((np.log(abs(cj)) - np.log(abs(ci)))
                                                     / (ai - aj))))
-        corners = [c for c in corners if math.isfinite(c) and c > 0]
+        lo_lim, hi_lim = CORNER_LIMITS
+        corners = [min(max(c, lo_lim), hi_lim) for c in corners if math.isfinite(c) and c > 0]
         if not corners:
             return 0.1, 10.0
         return min(corners), max(corners)

@@ -29,19 +29,6 @@ class StabilityTests:
     :func:`fracctl.design.joint_models` once; each call only builds the candidate's
     polynomials and checks them with :func:`fracctl.stability.check_stability`.
 
-    test        polynomial                                          margin     threshold
-    ==========  ==================================================  =========  ============
-    ``paper``   ``K_d s^(1+gamma) + K_p s + K_I`` (eq (33))         w and s    ``delta``,
-                                                                               ``delta_s``
-    ``true``    ``d s^3 + K r kappa K_d s^(1+gamma)                 w and s    ``delta``,
-                                                                               ``delta_s``
-                + K (1 + r kappa K_p) s + K r kappa K_I``
-    ``full``    inner SMC + motor + spring + link + outer law,      s-plane    ``delta_full``
-                :func:`fracctl.design.full_loop_polynomial`
-    ``inner``   the inner SMC loop alone (integer quartic, m = 1),  s-plane    ``delta_full``
-                :func:`fracctl.design.inner_loop_polynomial`
-    ==========  ==================================================  =========  ============
-=======
     The tests (polynomial; margin; threshold):
 
     - ``paper``: ``K_d s^(1+gamma) + K_p s + K_I`` (eq (33)); w and s; ``delta``, ``delta_s``.

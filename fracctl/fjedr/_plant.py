@@ -148,14 +148,26 @@ class FJEDRPlant:
         self.record_metrics: tuple[str, ...] | None = RECORD_METRICS
         self._spec: FJEDREvaluator | None = None
 
-    #: What to change when nothing passes the gates: None, the tuner's advice is the robot's.
-    remedy: str | None = None
     #: Units of the metrics: the registry's (:data:`fracctl.problem.METRICS`).
     metric_units: Mapping[str, str] = {}
-    #: The tuner's budget, strategy and initial design (None: the tuner's defaults).
-    default_budget: int | None = None
+    #: The tuner's search strategy for the robot (its default, CMA-ES).
     search_strategy: str = "cmaes"
-    search_initial: int | None = None
+
+    @property
+    def remedy(self) -> str | None:
+        """What to change when nothing passes the gates: None, the tuner's advice is the
+        robot's."""
+        return None
+
+    @property
+    def default_budget(self) -> int | None:
+        """None: the tuner's own default budget (a robust or a nominal one)."""
+        return None
+
+    @property
+    def search_initial(self) -> int | None:
+        """None: the tuner's own initial design."""
+        return None
 
     def __repr__(self) -> str:
         return f"FJEDRPlant({self.name!r})"

@@ -141,9 +141,17 @@ class Plant(Protocol):
     name: str
     record_metrics: tuple[str, ...] | None
     metric_units: Mapping[str, str]
-    default_budget: int | None
     search_strategy: str
-    search_initial: int | None
+
+    @property
+    def default_budget(self) -> int | None:
+        """The tuner's budget for this kind of plant (None: the tuner's default)."""
+        ...
+
+    @property
+    def search_initial(self) -> int | None:
+        """The size of the tuner's initial design for this plant (None: the tuner's)."""
+        ...
 
     @property
     def remedy(self) -> str | None:

@@ -9,10 +9,10 @@ from __future__ import annotations
 import json
 
 import pytest
-from fracctl.tuning.space import candidate_key
 
 from fracctl._support.io import append_jsonl
 from fracctl.errors import ConfigError
+from fracctl.problem import candidate_key
 from fracctl.robustness.study import SampleRecord, _read_log
 from fracctl.tuning.history import EvalRecord, History
 

@@ -17,10 +17,9 @@ import textwrap
 from pathlib import Path
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
-from ._graph import Program, lower, rhs
+from ._graph import Program, assignments, lower
 from ._spec import ControllerSpec
 
 __all__ = ["c_sources", "self_check", "find_compiler", "STRICT_FLAGS"]
@@ -82,28 +81,14 @@ void fracctl_controller_step(fracctl_controller_t *c, const double *in, double *
 """
 
 
-def _body(prog: Program) -> list[str]:
-    def name(k: int) -> str:
-        return f"w[{k}]"
-
-    lines = []
-    for ins in prog.code:
-        if ins.op == ca.OP_INPUT:
-            src = "c->x" if ins.args[0] == 0 else "in"
-            lines.append(f"  w[{ins.out[0]}] = {src}[{ins.args[1]}];")
-        elif ins.op == ca.OP_OUTPUT:
-            dst = "xn" if ins.out[0] == 0 else "out"
-            lines.append(f"  {dst}[{ins.out[1]}] = w[{ins.args[0]}];")
-        else:
-            lines.append(f"  w[{ins.out[0]}] = {rhs(ins, name, 'c')};")
-    return lines
-
 
 def c_sources(spec: ControllerSpec) -> tuple[str, str, Program]:
     """``(header, source, program)`` of ``spec``."""
     prog = lower(spec.step)
     x0 = ", ".join(repr(float(v)) for v in spec.x0) or "0.0"
     n = max(spec.n_states, 1)
+    body = "\n".join(assignments(prog, "c", work="w[{}]", state=("c->x", "xn"),
+                                  io=("in", "out"), indent="  ", end=";"))
     src = f"""/* fracctl_controller.c: {spec.title}.  See fracctl_controller.h. */
 #include <math.h>
 #include "fracctl_controller.h"
@@ -121,7 +106,7 @@ void fracctl_controller_step(fracctl_controller_t *c, const double *in, double *
   int k;
   (void)in;
   xn[0] = 0.0;
-{chr(10).join(_body(prog))}
+{body}
   for (k = 0; k < {spec.n_states}; ++k) c->x[k] = xn[k];
 }}
 """

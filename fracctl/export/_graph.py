@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-__all__ = ["Instr", "Program", "lower", "rhs", "FLOP_OPS"]
+__all__ = ["Instr", "Program", "lower", "rhs", "assignments", "FLOP_OPS"]
 
 #: binary infix operators: CasADi op code -> symbol (same in C and Python)
 BINARY = {ca.OP_ADD: "+", ca.OP_SUB: "-", ca.OP_MUL: "*", ca.OP_DIV: "/"}
@@ -165,3 +165,28 @@ def _const(v: float) -> str:
     if v != v or v in (float("inf"), float("-inf")):
         raise ValueError(f"a non-finite constant {v!r} in the controller step")
     return repr(float(v))
+
+
+def assignments(prog: Program, lang: str, *, work: str, state: tuple[str, str],
+                io: tuple[str, str], indent: str, end: str) -> list[str]:
+    """The step's statements in ``lang`` ("c" or "py"), one per instruction of ``prog``.
+
+    ``work`` formats work entry k (``"w[{}]"``, ``"w{}"``); ``state`` names the state in and
+    out arrays, ``io`` the input and output arrays; ``indent`` starts and ``end`` ends each
+    line.  Both emitters call this, so the C and the Python step run the same statements in
+    the same order.
+    """
+    def name(k: int) -> str:
+        return work.format(k)
+
+    lines = []
+    for ins in prog.code:
+        if ins.op == ca.OP_INPUT:
+            src = state[0] if ins.args[0] == 0 else io[0]
+            lines.append(f"{indent}{name(ins.out[0])} = {src}[{ins.args[1]}]{end}")
+        elif ins.op == ca.OP_OUTPUT:
+            dst = state[1] if ins.out[0] == 0 else io[1]
+            lines.append(f"{indent}{dst}[{ins.out[1]}] = {name(ins.args[0])}{end}")
+        else:
+            lines.append(f"{indent}{name(ins.out[0])} = {rhs(ins, name, lang)}{end}")
+    return lines

@@ -9,29 +9,11 @@ from __future__ import annotations
 import textwrap
 from types import ModuleType
 
-import casadi as ca
-
-from ._graph import Program, lower, rhs
+from ._graph import assignments, lower
 from ._spec import ControllerSpec
 
 __all__ = ["python_source", "load_python"]
 
-
-def _body(prog: Program) -> list[str]:
-    def name(k: int) -> str:
-        return f"w{k}"
-
-    lines = []
-    for ins in prog.code:
-        if ins.op == ca.OP_INPUT:
-            src = "x" if ins.args[0] == 0 else "i"
-            lines.append(f"        w{ins.out[0]} = {src}[{ins.args[1]}]")
-        elif ins.op == ca.OP_OUTPUT:
-            dst = "xn" if ins.out[0] == 0 else "o"
-            lines.append(f"        {dst}[{ins.out[1]}] = w{ins.args[0]}")
-        else:
-            lines.append(f"        w{ins.out[0]} = {rhs(ins, name, 'py')}")
-    return lines
 
 
 def python_source(spec: ControllerSpec) -> str:
@@ -47,6 +29,8 @@ def python_source(spec: ControllerSpec) -> str:
     ins = ",\n    ".join(repr((s.name, s.unit)) for s in spec.inputs)
     outs = ",\n    ".join(repr((s.name, s.unit)) for s in spec.outputs)
     x0 = ", ".join(repr(float(v)) for v in spec.x0)
+    body = "\n".join(assignments(prog, "py", work="w{}", state=("x", "xn"), io=("i", "o"),
+                                  indent="        ", end=""))
     return f'''"""{spec.title}.
 
 Discrete controller sampled at {spec.rate_hz:.12g} Hz (one ``step`` per sample, outputs held
@@ -102,7 +86,7 @@ class Controller:
         x = self._x
         xn = [0.0] * max(N_STATES, 1)
         o = [0.0] * N_OUT
-{chr(10).join(_body(prog))}
+{body}
         self._x = xn[:N_STATES]
         return np.array(o, dtype=float)
 '''
